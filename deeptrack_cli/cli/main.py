@@ -1,0 +1,34 @@
+"""The `deeptrack` command: each subcommand parses options and calls one library function."""
+
+from __future__ import annotations
+
+import typer
+
+from deeptrack_cli import __version__
+from deeptrack_cli.cli.collect import collect_command, info_command
+
+app = typer.Typer(
+    name="deeptrack",
+    help="Reproduce and extend Deep-Track: camera-only robot following with a two-stream CNN.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.command("collect")(collect_command)
+app.command("info")(info_command)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(__version__)
+        raise typer.Exit()
+
+
+@app.callback()
+def main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                      help="Print the version and exit.")) -> None:
+    """Reproduce and extend Deep-Track."""
+
+
+if __name__ == "__main__":
+    app()

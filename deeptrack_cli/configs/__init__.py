@@ -1,0 +1,1 @@
+"""One config dataclass per stage; every default of the toolkit lives in these files."""

@@ -1,0 +1,102 @@
+"""The data collection stage: the paper's 4-step protocol at every position."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+from deeptrack_cli.configs.sim import CameraConfig, SimConfig
+from deeptrack_cli.data.classes import PAPER_CLASSES, validate_table
+from deeptrack_cli.data.placements import choose_placements, placement_grid
+from deeptrack_cli.errors import UserInputError
+
+SAMPLING_MODES = ("uniform", "classes")
+COMPRESSIONS = ("gzip", "lzf", "none")
+
+# Fields that say where or how fast a collection runs, not what it contains: two runs that
+# differ only in these make the same file, so resuming across them is allowed.
+RUN_ONLY_FIELDS = ("out", "workers", "overwrite")
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """Everything `deeptrack collect` needs; the defaults make the paper's dataset."""
+
+    positions: int = 20  # relative placements of the target, the paper's 20
+    pairs: int = 8000  # image pairs in all, split evenly over the positions
+    out: str = "data/deeptrack.h5"  # the HDF5 file written
+    seed: int = 0  # one seed for every random draw of the collection
+    workers: int = 0  # worker processes; 0 means one per CPU core
+    step_seconds: float = 2.0  # how long each velocity is sent (the paper: 5 s; see README)
+    sampling: str = "uniform"  # 'uniform': velocities from the ranges; 'classes': exact classes
+    classes: tuple[tuple[float, float], ...] = PAPER_CLASSES  # [v, w] rows, m/s and rad/s
+    classes_file: str | None = None  # where the class table came from, if not the default
+    v_range: tuple[float, float] = (0.0, 0.5)  # m/s, linear velocity range (low excluded)
+    w_range: tuple[float, float] = (-0.3, 0.3)  # rad/s, angular velocity range
+    forward_m: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0)  # placement grid, ahead
+    lateral_m: tuple[float, ...] = (-0.3, -0.1, 0.1, 0.3)  # placement grid, to the left
+    compression: str = "gzip"  # HDF5 filter for the images (see benchmarks/compression.py)
+    compression_level: int = 1  # gzip level
+    overwrite: bool = False  # replace an existing file made with another config
+    sim: SimConfig = field(default_factory=SimConfig)
+
+    def __post_init__(self) -> None:
+        if self.pairs < 1:
+            raise UserInputError(f"--pairs must be at least 1, got {self.pairs}")
+        if self.positions < 1:
+            raise UserInputError(f"--positions must be at least 1, got {self.positions}")
+        if self.pairs % self.positions:
+            raise UserInputError(
+                f"--pairs {self.pairs} is not divisible by --positions {self.positions}; "
+                f"use a multiple of {self.positions}, e.g. {self.pairs - self.pairs % self.positions or self.positions}"
+            )
+        self.placements()  # raises when there are more positions than placements
+        if self.workers < 0:
+            raise UserInputError(f"--workers must be 0 (all cores) or more, got {self.workers}")
+        if not 0.1 <= self.step_seconds <= 10.0:
+            raise UserInputError(f"--step-seconds {self.step_seconds} is outside 0.1..10")
+        if self.sampling not in SAMPLING_MODES:
+            raise UserInputError(f"--sampling {self.sampling!r} is unknown; use one of {', '.join(SAMPLING_MODES)}")
+        if self.compression not in COMPRESSIONS:
+            raise UserInputError(f"compression {self.compression!r} is unknown; use one of {COMPRESSIONS}")
+        if self.v_range[1] > self.sim.robot.max_linear_speed:
+            raise UserInputError(f"v range {self.v_range} exceeds the robot's top speed")
+        validate_table(self.classes, self.v_range, self.w_range, source=self.classes_file or "class table")
+
+    @property
+    def pairs_per_position(self) -> int:
+        return self.pairs // self.positions
+
+    @property
+    def resolved_workers(self) -> int:
+        return self.workers or os.cpu_count() or 1
+
+    def placements(self) -> list[tuple[float, float]]:
+        return choose_placements(placement_grid(self.forward_m, self.lateral_m), self.positions)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def content_dict(self) -> dict[str, Any]:
+        """The fields that decide what the file holds (compared when resuming)."""
+        data = self.to_dict()
+        for name in RUN_ONLY_FIELDS:
+            data.pop(name)
+        return json.loads(json.dumps(data))
+
+
+def with_image_size(config: SimConfig, width: int, height: int) -> SimConfig:
+    return dataclasses.replace(config, camera=dataclasses.replace(config.camera, width=width, height=height))
+
+
+def parse_image_size(text: str) -> tuple[int, int]:
+    """'640x480' -> (640, 480)."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise UserInputError(f"--image-size {text!r} is not WIDTHxHEIGHT, e.g. 640x480") from None
+    CameraConfig(width=width, height=height)  # range check
+    return width, height

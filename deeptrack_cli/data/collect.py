@@ -1,0 +1,190 @@
+"""`deeptrack collect`: every position in worker processes, resumable, merged into one file."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import queue
+import shutil
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from deeptrack_cli import __version__
+from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
+from deeptrack_cli.data.shards import (
+    CONFIG_NAME,
+    atomic_write_text,
+    finished_positions,
+    parts_folder,
+    read_parts_config,
+    shard_path,
+    write_shard,
+)
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.provenance import provenance
+
+ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
+
+
+@dataclass
+class CollectResult:
+    path: Path
+    pairs_collected: int  # by this run; 0 when the file was already complete
+    positions_resumed: int  # finished positions kept from an earlier, interrupted run
+
+
+def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
+    """Collect the dataset ``config`` describes, continuing an interrupted run of it."""
+    out = Path(config.out)
+    if not out.parent.is_dir():
+        raise UserInputError(f"output folder {out.parent} does not exist; create it or choose another --out")
+    if out.exists() and _existing_matches(out, config):
+        return CollectResult(out, 0, config.positions)
+    parts = _prepare_parts(parts_folder(out), config)
+    done = finished_positions(parts, config.positions)
+    todo = [p for p in range(config.positions) if p not in done]
+    total = config.pairs
+    already = len(done) * config.pairs_per_position
+    if on_progress:
+        on_progress(already, total)
+    _run_positions(config, parts, todo, already, on_progress)
+    merge_shards(config, parts, out)
+    shutil.rmtree(parts)
+    return CollectResult(out, len(todo) * config.pairs_per_position, len(done))
+
+
+def _existing_matches(out: Path, config: CollectConfig) -> bool:
+    """True when ``out`` already holds this collection; raise when it holds another one."""
+    try:
+        with h5py.File(out, "r") as handle:
+            stored = json.loads(handle.attrs["config"]) if handle.attrs.get("format") == FORMAT_NAME else None
+    except (OSError, KeyError, ValueError):
+        stored = None
+    if stored is not None and _content(stored) == config.content_dict():
+        return True
+    if config.overwrite:
+        return False
+    what = "a collection with another config" if stored is not None else "not a deeptrack dataset"
+    raise UserInputError(f"{out} exists and is {what}; pass --overwrite to replace it or choose another --out")
+
+
+def _content(stored: dict) -> dict:
+    return {k: v for k, v in stored.items() if k not in ("out", "workers", "overwrite")}
+
+
+def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
+    stored = read_parts_config(parts)
+    if parts.exists() and (stored is None or _content(stored) != config.content_dict()):
+        if not config.overwrite:
+            raise UserInputError(
+                f"{parts} holds an unfinished collection with another config; "
+                "run that command again to finish it, or pass --overwrite to start over"
+            )
+        shutil.rmtree(parts)
+    parts.mkdir(exist_ok=True)
+    for leftover in parts.glob("*.tmp"):
+        leftover.unlink()
+    atomic_write_text(parts / CONFIG_NAME, json.dumps(config.to_dict(), indent=2))
+    return parts
+
+
+_progress_queue = None
+
+
+def _init_worker(progress_queue) -> None:
+    global _progress_queue
+    _progress_queue = progress_queue
+
+
+def _report_pair(position: int) -> None:
+    _progress_queue.put(1)
+
+
+def _worker(config: CollectConfig, position: int, parts: Path) -> int:
+    write_shard(config, position, parts, on_pair=_report_pair)
+    return position
+
+
+def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already: int,
+                   on_progress: ProgressCallback | None) -> None:
+    done = already
+    workers = min(config.resolved_workers, len(todo))
+
+    def tick(_position: int = 0) -> None:
+        nonlocal done
+        done += 1
+        if on_progress:
+            on_progress(done, config.pairs)
+
+    if workers <= 1:
+        for position in todo:
+            write_shard(config, position, parts, on_pair=tick)
+        return
+    ctx = mp.get_context("spawn")
+    progress_queue = ctx.Queue()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                             initargs=(progress_queue,)) as pool:
+        pending = {pool.submit(_worker, config, position, parts) for position in todo}
+        while pending:
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            _drain(progress_queue, tick)
+            for future in finished:
+                future.result()
+        _drain(progress_queue, tick)
+
+
+def _drain(progress_queue, tick: Callable[[], None]) -> None:
+    while True:
+        try:
+            progress_queue.get_nowait()
+        except queue.Empty:
+            return
+        tick()
+
+
+def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:
+    """Copy every shard's datasets (compressed chunks as they are) into ``out``, atomically."""
+    tmp = out.with_name(out.name + ".tmp")
+    with h5py.File(tmp, "w") as dst:
+        write_root_attrs(dst, config)
+        group = dst.create_group(POSITIONS_GROUP)
+        for position in range(config.positions):
+            with h5py.File(shard_path(parts, position), "r") as src:
+                target = group.create_group(position_name(position))
+                for name in src:
+                    src.copy(src[name], target, name=name)
+                for key in ("forward_m", "lateral_m"):
+                    target.attrs[key] = src.attrs[key]
+                target.attrs["pairs"] = src["label"].shape[0]
+    with open(tmp, "rb+") as handle:
+        os.fsync(handle.fileno())
+    os.replace(tmp, out)
+
+
+def write_root_attrs(handle: h5py.File, config: CollectConfig) -> None:
+    camera = config.sim.camera
+    handle.attrs.update({
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "config": json.dumps(config.to_dict()),
+        "seed": config.seed,
+        "classes": np.asarray(config.classes, dtype=np.float64),
+        "camera_intrinsics": np.asarray(camera.intrinsics(), dtype=np.float64),
+        "camera_pose": json.dumps({
+            "frame": "follower base, REP-103 (x forward, y left, z up)",
+            "xyz_m": [camera.mount_x, 0.0, camera.mount_z], "rpy_rad": [0.0, 0.0, 0.0],
+            "hfov_deg": camera.hfov_deg, "vfov_deg": camera.vfov_deg,
+            "clip_m": [camera.near, camera.far],
+        }),
+        "image_size": np.array([camera.width, camera.height]),
+        "step_seconds": config.step_seconds,
+        "package_version": __version__,
+        "provenance": json.dumps(provenance()),
+    })

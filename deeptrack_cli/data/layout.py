@@ -1,0 +1,58 @@
+"""The HDF5 layout of a pair dataset: names, attributes, and how a group is created."""
+
+from __future__ import annotations
+
+import hashlib
+
+import h5py
+import numpy as np
+
+FORMAT_NAME = "deeptrack-pairs"
+FORMAT_VERSION = 1
+POSITIONS_GROUP = "positions"
+
+IMAGE_DATASETS = ("image1", "image2")
+# name -> (per-pair shape, dtype) of the small per-pair datasets
+TABLE_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
+    "label": ((), "int64"),
+    "velocity": ((2,), "float32"),
+    "follower_pose": ((3,), "float32"),
+    "target_pose_before": ((3,), "float32"),
+    "target_pose_after": ((3,), "float32"),
+    "target_visible": ((), "bool"),
+}
+PAIR_DATASETS = IMAGE_DATASETS + tuple(TABLE_DATASETS)
+
+
+def position_name(index: int) -> str:
+    return f"{index:02d}"
+
+
+def image_filter(compression: str, level: int) -> dict:
+    """h5py keyword arguments for the image datasets."""
+    if compression == "gzip":
+        return {"compression": "gzip", "compression_opts": level}
+    if compression == "lzf":
+        return {"compression": "lzf"}
+    return {}
+
+
+def create_pair_datasets(group: h5py.Group, count: int, height: int, width: int,
+                         compression: str, level: int) -> None:
+    """Empty datasets for ``count`` pairs: one image per chunk, so one pair reads alone."""
+    for name in IMAGE_DATASETS:
+        group.create_dataset(name, shape=(count, height, width, 3), dtype="uint8",
+                             chunks=(1, height, width, 3), **image_filter(compression, level))
+    for name, (shape, dtype) in TABLE_DATASETS.items():
+        group.create_dataset(name, shape=(count, *shape), dtype=dtype)
+
+
+def dataset_fingerprint(file: h5py.File) -> str:
+    """A short hash of what decides the data: the collect config and every label and velocity."""
+    digest = hashlib.sha256(str(file.attrs.get("config", "")).encode())
+    group = file[POSITIONS_GROUP]
+    for name in sorted(group):
+        digest.update(name.encode())
+        digest.update(np.ascontiguousarray(group[name]["label"][()]).tobytes())
+        digest.update(np.ascontiguousarray(group[name]["velocity"][()]).tobytes())
+    return digest.hexdigest()[:16]

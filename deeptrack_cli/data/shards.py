@@ -1,0 +1,86 @@
+"""One HDF5 shard per position, written under a temporary name and renamed when complete.
+
+An HDF5 file whose writer dies without a flush may not open at all, so a collection never
+writes its final file in place: a shard either exists whole under its final name or not at
+all, and a killed run keeps every finished position.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import h5py
+
+from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.data.layout import TABLE_DATASETS, create_pair_datasets
+from deeptrack_cli.data.protocol import collect_pairs
+
+PARTS_SUFFIX = ".parts"
+CONFIG_NAME = "config.json"
+
+
+def parts_folder(out: str | Path) -> Path:
+    return Path(str(out) + PARTS_SUFFIX)
+
+
+def shard_path(parts: Path, position: int) -> Path:
+    return parts / f"position_{position:02d}.h5"
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def read_parts_config(parts: Path) -> dict | None:
+    path = parts / CONFIG_NAME
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except ValueError:
+        return None
+
+
+def finished_positions(parts: Path, count: int) -> set[int]:
+    """Positions whose shard is complete (it exists under its final name and opens)."""
+    done = set()
+    for position in range(count):
+        path = shard_path(parts, position)
+        if path.is_file():
+            try:
+                with h5py.File(path, "r") as handle:
+                    if handle.attrs.get("complete", False):
+                        done.add(position)
+            except OSError:
+                path.unlink()
+    return done
+
+
+def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None) -> Path:
+    """Collect one position into its shard; returns the shard's final path."""
+    forward, lateral = config.placements()[position]
+    final = shard_path(parts, position)
+    tmp = final.with_name(final.name + ".tmp")
+    camera = config.sim.camera
+    count = config.pairs_per_position
+    with h5py.File(tmp, "w") as handle:
+        create_pair_datasets(handle, count, camera.height, camera.width,
+                             config.compression, config.compression_level)
+        handle.attrs.update({"position": position, "forward_m": forward, "lateral_m": lateral})
+        for i, record in enumerate(collect_pairs(config, position, (forward, lateral))):
+            handle["image1"][i] = record.image1
+            handle["image2"][i] = record.image2
+            for name in TABLE_DATASETS:
+                handle[name][i] = getattr(record, name)
+            if on_pair is not None:
+                on_pair(position)
+        handle.attrs["complete"] = True
+    os.replace(tmp, final)
+    return final

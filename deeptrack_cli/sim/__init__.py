@@ -1,0 +1,1 @@
+"""PyBullet simulation: the TurtleBot-2 robots, the arena and the follower's camera."""

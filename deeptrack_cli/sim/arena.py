@@ -1,0 +1,69 @@
+"""The indoor room: a textured floor and four textured walls, no obstacles."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+
+from deeptrack_cli.configs.sim import ArenaConfig
+from deeptrack_cli.sim import textures
+from deeptrack_cli.sim.bullet import p
+
+
+def build_arena(client: int, config: ArenaConfig) -> list[int]:
+    """Create the room in ``client``; returns the body ids (floor first)."""
+    rng = np.random.default_rng(config.texture_seed)
+    folder = textures.texture_folder()
+    try:
+        bodies = [_floor(client, config, textures.write_png(textures.floor_texture(rng), folder, "floor.png"))]
+        half = config.size / 2
+        seg = config.size / config.wall_segments
+        thickness = 0.1
+        for side in range(4):
+            for k in range(config.wall_segments):
+                along = -half + seg * (k + 0.5)
+                if side == 0:
+                    center, extents = (half + thickness / 2, along), (thickness / 2, seg / 2)
+                elif side == 1:
+                    center, extents = (-half - thickness / 2, along), (thickness / 2, seg / 2)
+                elif side == 2:
+                    center, extents = (along, half + thickness / 2), (seg / 2, thickness / 2)
+                else:
+                    center, extents = (along, -half - thickness / 2), (seg / 2, thickness / 2)
+                png = textures.write_png(textures.wall_texture(rng), folder, f"wall_{side}_{k}.png")
+                bodies.append(_wall(client, center, extents, config.wall_height, png))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return bodies
+
+
+def _floor(client: int, config: ArenaConfig, texture_png: str, tile_m: float = 2.0) -> int:
+    """A flat mesh whose texture repeats every ``tile_m`` metres (the renderer wraps UVs)."""
+    half = config.size / 2 + 1.0
+    reps = 2 * half / tile_m
+    visual = p.createVisualShape(
+        p.GEOM_MESH,
+        vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
+        indices=[0, 1, 2, 0, 2, 3],
+        uvs=[[0, 0], [reps, 0], [reps, reps], [0, reps]],
+        normals=[[0, 0, 1]] * 4,
+        physicsClientId=client,
+    )
+    collision = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
+    body = p.createMultiBody(0, collision, visual, [0, 0, 0], physicsClientId=client)
+    p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(texture_png, physicsClientId=client),
+                        rgbaColor=[1, 1, 1, 1], physicsClientId=client)
+    p.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=client)
+    return body
+
+
+def _wall(client: int, center: tuple, extents: tuple, height: float, texture_png: str) -> int:
+    half_extents = [extents[0], extents[1], height / 2]
+    # Visual only: the collector keeps the robots clear of the walls, and bodies without a
+    # collision shape cost the physics step nothing.
+    visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half_extents, physicsClientId=client)
+    body = p.createMultiBody(0, -1, visual, [center[0], center[1], height / 2], physicsClientId=client)
+    p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(texture_png, physicsClientId=client),
+                        rgbaColor=[1, 1, 1, 1], physicsClientId=client)
+    return body

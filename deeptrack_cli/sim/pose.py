@@ -1,0 +1,35 @@
+"""Planar poses [x, y, yaw] (REP-103: x forward, y left, yaw counter-clockwise)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def wrap_angle(angle: float) -> float:
+    """The same angle in (-pi, pi]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def compose(base: np.ndarray, offset_forward: float, offset_left: float) -> np.ndarray:
+    """The world pose at (forward, left) in the frame of ``base``, with ``base``'s heading."""
+    x, y, yaw = (float(v) for v in base)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([x + c * offset_forward - s * offset_left, y + s * offset_forward + c * offset_left, yaw])
+
+
+def relative(base: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """``other`` seen from ``base``: [forward, left, yaw difference]."""
+    dx, dy = float(other[0] - base[0]), float(other[1] - base[1])
+    c, s = math.cos(base[2]), math.sin(base[2])
+    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(float(other[2] - base[2]))])
+
+
+def arc_endpoint(v: float, w: float, seconds: float) -> np.ndarray:
+    """Where a unicycle driving (v, w) for ``seconds`` ends, in its start frame."""
+    theta = w * seconds
+    if abs(w) < 1e-9:
+        return np.array([v * seconds, 0.0, 0.0])
+    radius = v / w
+    return np.array([radius * math.sin(theta), radius * (1 - math.cos(theta)), theta])

@@ -1,0 +1,1 @@
+"""Pictures: galleries of pairs, curves, confusion matrices, trajectories."""

@@ -1,0 +1,66 @@
+"""Galleries of image pairs, I1 beside I2, like the paper's Figures 7 and 11."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import h5py
+import numpy as np
+
+from deeptrack_cli.data.layout import POSITIONS_GROUP
+
+TILE_WIDTH = 320  # px of one image in a tile
+
+
+def pair_tile(image1: np.ndarray, image2: np.ndarray, caption: str) -> np.ndarray:
+    """I1 and I2 side by side with a caption bar above (RGB uint8)."""
+    height = int(round(image1.shape[0] * TILE_WIDTH / image1.shape[1]))
+    left = cv2.resize(image1, (TILE_WIDTH, height), interpolation=cv2.INTER_AREA)
+    right = cv2.resize(image2, (TILE_WIDTH, height), interpolation=cv2.INTER_AREA)
+    bar = np.full((26, 2 * TILE_WIDTH + 4, 3), 255, np.uint8)
+    cv2.putText(bar, caption, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    gap = np.full((height, 4, 3), 255, np.uint8)
+    return np.vstack([bar, np.hstack([left, gap, right])])
+
+
+def tile_grid(tiles: list[np.ndarray], columns: int) -> np.ndarray:
+    """Tiles of equal size in rows of ``columns``, with white padding."""
+    if not tiles:
+        return np.full((40, 400, 3), 255, np.uint8)
+    h, w = tiles[0].shape[:2]
+    rows = -(-len(tiles) // columns)
+    sheet = np.full((rows * (h + 8), columns * (w + 8), 3), 255, np.uint8)
+    for k, tile in enumerate(tiles):
+        r, c = divmod(k, columns)
+        sheet[r * (h + 8):r * (h + 8) + h, c * (w + 8):c * (w + 8) + w] = tile
+    return sheet
+
+
+def save_rgb(path: str | Path, image: np.ndarray) -> None:
+    if not cv2.imwrite(str(path), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"could not write {path}")
+
+
+def class_gallery(handle: h5py.File, per_class: int = 2, seed: int = 0) -> np.ndarray:
+    """``per_class`` random pairs of every class, one row per class."""
+    classes = np.asarray(handle.attrs["classes"])
+    group = handle[POSITIONS_GROUP]
+    index = [(name, i, int(label)) for name in sorted(group) for i, label in enumerate(group[name]["label"][()])]
+    rng = np.random.default_rng(seed)
+    tiles = []
+    for k, (v, w) in enumerate(classes):
+        members = [entry for entry in index if entry[2] == k]
+        picks = rng.permutation(len(members))[:per_class]
+        for j in range(per_class):
+            if j < len(picks):
+                name, i, _ = members[picks[j]]
+                pos = group[name]
+                vel = pos["velocity"][i]
+                caption = f"class {k} [{v:.1f}, {w:+.1f}]  sent [{vel[0]:.2f}, {vel[1]:+.2f}]  position {name}"
+                tiles.append(pair_tile(pos["image1"][i], pos["image2"][i], caption))
+            else:
+                blank = np.full_like(tiles[0], 255) if tiles else None
+                if blank is not None:
+                    tiles.append(blank)
+    return tile_grid(tiles, per_class)

@@ -1,0 +1,1 @@
+"""Package data: the robot description files, installed as ``deeptrack_cli.urdf``."""
