@@ -6,6 +6,8 @@ import typer
 
 from deeptrack_cli import __version__
 from deeptrack_cli.cli.collect import collect_command, info_command
+from deeptrack_cli.cli.track import track_command
+from deeptrack_cli.cli.train import cv_command, evaluate_command, split_command, train_command
 
 app = typer.Typer(
     name="deeptrack",
@@ -16,6 +18,11 @@ app = typer.Typer(
 )
 app.command("collect")(collect_command)
 app.command("info")(info_command)
+app.command("split")(split_command)
+app.command("train")(train_command)
+app.command("cv")(cv_command)
+app.command("evaluate")(evaluate_command)
+app.command("track")(track_command)
 
 
 def _version(value: bool) -> None:

@@ -100,3 +100,22 @@ def parse_image_size(text: str) -> tuple[int, int]:
         raise UserInputError(f"--image-size {text!r} is not WIDTHxHEIGHT, e.g. 640x480") from None
     CameraConfig(width=width, height=height)  # range check
     return width, height
+
+
+def collect_config_from_dict(data: dict) -> CollectConfig:
+    """Rebuild a CollectConfig from its JSON form (a dataset's or a checkpoint's copy)."""
+    from deeptrack_cli.configs.sim import ArenaConfig, RobotConfig
+
+    data = dict(data)
+    sim = dict(data.pop("sim", {}))
+    arena = dict(sim.pop("arena", {}))
+    if "light_direction" in arena:
+        arena["light_direction"] = tuple(arena["light_direction"])
+    sim_config = SimConfig(robot=RobotConfig(**sim.pop("robot", {})), camera=CameraConfig(**sim.pop("camera", {})),
+                           arena=ArenaConfig(**arena), **sim)
+    for key in ("v_range", "w_range", "forward_m", "lateral_m"):
+        if key in data:
+            data[key] = tuple(data[key])
+    if "classes" in data:
+        data["classes"] = tuple(tuple(row) for row in data["classes"])
+    return CollectConfig(sim=sim_config, **data)

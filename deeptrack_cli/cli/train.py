@@ -1,0 +1,175 @@
+"""`deeptrack split`, `train`, `cv` and `evaluate`: thin wrappers over deeptrack_cli.train."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from deeptrack_cli.cli.common import ProgressReporter, user_errors
+from deeptrack_cli.configs.train import CVConfig, TrainConfig
+from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.data.split import load_split, split_payload
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.train.cross_validation import cross_validate, format_table1
+from deeptrack_cli.train.evaluate import evaluate
+from deeptrack_cli.train.session import train_model
+
+T = TrainConfig()
+CV = CVConfig()
+
+
+def _positions(text: str) -> tuple[str, ...]:
+    return tuple(p.strip() for p in text.split(",") if p.strip())
+
+
+def split_command(
+    data: Path = typer.Option(Path(T.data), help="Dataset to split."),
+    folds: int = typer.Option(CV.folds, help="Number of folds of whole positions."),
+    seed: int = typer.Option(CV.split_seed, help="Seed of the shuffle."),
+    out: Path = typer.Option(Path("splits.json"), help="Split file to write."),
+) -> None:
+    """Cut the dataset's positions into folds and write them to a split file."""
+    with user_errors(), open_pairs(data) as handle:
+        payload = split_payload(sorted(handle[POSITIONS_GROUP]), folds, seed, str(data), dataset_fingerprint(handle))
+        if not out.parent.is_dir():
+            raise UserInputError(f"folder {out.parent} does not exist; create it or choose another --out")
+    out.write_text(json.dumps(payload, indent=2))
+    for k, fold in enumerate(payload["folds"], start=1):
+        typer.echo(f"fold {k}: positions {', '.join(fold)}")
+    typer.echo(f"wrote {out}")
+
+
+def _train_config(data, out, preset, epochs, batch_size, lr_start, lr_end, seed, precision, threads, iterations,
+                  mirror, train_positions="", val_positions="") -> TrainConfig:
+    return TrainConfig(data=str(data), out=str(out), preset=preset, epochs=epochs, batch_size=batch_size,
+                       lr_start=lr_start, lr_end=lr_end, seed=seed, precision=precision, threads=threads,
+                       iterations=iterations, mirror=mirror, train_positions=_positions(train_positions),
+                       val_positions=_positions(val_positions))
+
+
+class StageProgress:
+    """One bar on stderr for decoding, then training (epoch, loss and pairs/s shown)."""
+
+    def __init__(self) -> None:
+        self.reporter = ProgressReporter("decode", "pairs")
+        self.stage = "decode"
+
+    def __enter__(self) -> StageProgress:
+        self.reporter.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.reporter.__exit__(*exc)
+
+    def _enter(self, stage: str, description: str) -> None:
+        if stage != self.stage:
+            self.stage, self.reporter.start = stage, None
+        self.reporter.progress.update(self.reporter.task, description=description)
+
+    def decode(self, done: int, total: int) -> None:
+        self._enter("decode", "decode")
+        self.reporter(done, total)
+
+    def fold(self, k: int, n: int) -> None:
+        self._enter(f"fold {k}", f"fold {k}/{n}")
+
+    def train(self, done: int, total: int, epoch: int = 0, loss: float = 0.0, rate: float = 0.0, **_) -> None:
+        prefix = self.stage if self.stage.startswith("fold") else "train"
+        self._enter(prefix, f"{prefix} epoch {epoch} loss {loss:.3f}")
+        self.reporter(done, total)
+        self.reporter.progress.update(self.reporter.task, rate=rate)
+
+
+def train_command(
+    data: Path = typer.Option(Path(T.data), help="Dataset made by `deeptrack collect`."),
+    out: Path = typer.Option(Path(T.out), help="Run folder (must not exist unless --resume)."),
+    preset: str = typer.Option(T.preset, help="Network preset: 'cpu' or 'paper'."),
+    train_positions: str = typer.Option("", help="Comma-separated positions to train on (default: all others)."),
+    val_positions: str = typer.Option("", help="Comma-separated held-out positions to validate on."),
+    split: Path | None = typer.Option(None, help="Split file: validate on --fold of it, train on the rest."),
+    fold: int = typer.Option(1, help="With --split: the fold held out (1-based)."),
+    epochs: int = typer.Option(T.epochs),
+    batch_size: int = typer.Option(T.batch_size),
+    lr_start: float = typer.Option(T.lr_start, help="Learning rate of the first step."),
+    lr_end: float = typer.Option(T.lr_end, help="Learning rate of the last step (log-linear decay)."),
+    iterations: int = typer.Option(T.iterations, help="Stop after this many SGD steps (0: --epochs decides)."),
+    seed: int = typer.Option(T.seed),
+    precision: str = typer.Option(T.precision, help="'auto', 'bf16' or 'fp32'."),
+    threads: int = typer.Option(T.threads, help="CPU threads; 0 = one per core."),
+    mirror: bool = typer.Option(T.mirror, help="Augment with mirrored pairs (w -> -w)."),
+    resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
+) -> None:
+    """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png."""
+    with user_errors():
+        if split is not None:
+            with open_pairs(data) as handle:
+                folds = load_split(split, dataset_fingerprint(handle))["folds"]
+            if not 1 <= fold <= len(folds):
+                raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
+            val_positions = ",".join(folds[fold - 1])
+            train_positions = ",".join(p for k, f in enumerate(folds) if k != fold - 1 for p in f)
+        config = _train_config(data, out, preset, epochs, batch_size, lr_start, lr_end, seed, precision, threads,
+                               iterations, mirror, train_positions, val_positions)
+        with StageProgress() as bar:
+            result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
+    last = result.final
+    typer.echo(f"trained {len(result.history)} epochs on {result.runtime}: train loss {last['train_loss']:.4f}, "
+               f"train accuracy {last['train_accuracy']:.4f}, held-out accuracy {last['val_accuracy']:.4f}")
+    typer.echo(f"run folder {result.folder}")
+
+
+def cv_command(
+    data: Path = typer.Option(Path(T.data), help="Dataset made by `deeptrack collect`."),
+    out: Path = typer.Option(Path(CV.out), help="Run folder of the cross-validation."),
+    folds: int = typer.Option(CV.folds),
+    split: Path | None = typer.Option(None, help="Split file (default: make one with --split-seed)."),
+    split_seed: int = typer.Option(CV.split_seed),
+    preset: str = typer.Option(T.preset, help="Network preset: 'cpu' or 'paper'."),
+    epochs: int = typer.Option(T.epochs),
+    batch_size: int = typer.Option(T.batch_size),
+    lr_start: float = typer.Option(T.lr_start, help="Learning rate of the first step."),
+    lr_end: float = typer.Option(T.lr_end, help="Learning rate of the last step (log-linear decay)."),
+    iterations: int = typer.Option(T.iterations, help="SGD steps per fold (0: --epochs decides)."),
+    seed: int = typer.Option(T.seed),
+    precision: str = typer.Option(T.precision),
+    threads: int = typer.Option(T.threads),
+    mirror: bool = typer.Option(T.mirror),
+    resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
+) -> None:
+    """k-fold cross-validation over whole positions: the paper's Table 1 for this dataset."""
+    with user_errors():
+        train = _train_config(data, out, preset, epochs, batch_size, lr_start, lr_end, seed, precision, threads,
+                              iterations, mirror)
+        config = CVConfig(folds=folds, split=str(split) if split else None, split_seed=split_seed, out=str(out),
+                          train=train)
+        with StageProgress() as bar:
+            result = cross_validate(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
+                                    on_progress=bar.train)
+    typer.echo(format_table1(result))
+    typer.echo(f"wrote {result.folder}/cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png")
+
+
+def evaluate_command(
+    model: Path = typer.Option(..., help="Checkpoint (weights/best.pt or last.pt)."),
+    data: Path = typer.Option(Path(T.data), help="Dataset to evaluate on."),
+    positions: str = typer.Option("", help="Comma-separated positions (default: all)."),
+    json_out: Path | None = typer.Option(None, "--json", help="Write the figures as JSON here."),
+    gallery: Path | None = typer.Option(None, help="Write the misclassified pairs as a PNG here."),
+    confusion: Path | None = typer.Option(None, help="Write the confusion matrix as a PNG here."),
+) -> None:
+    """Accuracy, confusion matrix and per-class precision/recall of a checkpoint on a dataset."""
+    with user_errors():
+        result = evaluate(str(model), str(data), _positions(positions), str(json_out) if json_out else None,
+                          str(gallery) if gallery else None, str(confusion) if confusion else None)
+    typer.echo(f"accuracy {result.accuracy:.4f} on {len(result.truth)} pairs "
+               f"at positions {', '.join(result.positions)}")
+    typer.echo("class  v      w       support  precision  recall")
+    for row, (v, w) in zip(result.per_class, result.classes, strict=True):
+        typer.echo(f"{row['class']:>5}  {v:.2f}  {w:+.2f}  {row['support']:>7}  {row['precision']:>9.3f}  "
+                   f"{row['recall']:>6.3f}")
+    typer.echo("confusion (rows true, columns predicted)")
+    for line in result.confusion:
+        typer.echo("  " + " ".join(f"{n:>5}" for n in line))

@@ -1,0 +1,74 @@
+"""The training stage: one model on chosen positions, and the cross-validation built on it."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from deeptrack_cli.errors import UserInputError
+
+PRECISIONS = ("auto", "bf16", "fp32")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything `deeptrack train` needs; `cv` trains one of these per fold."""
+
+    data: str = "data/deeptrack.h5"  # dataset made by `deeptrack collect`
+    out: str = "runs/train"  # run folder, never overwritten unless resuming
+    preset: str = "cpu"  # network preset: 'cpu' (default without a GPU) or 'paper'
+    train_positions: tuple[str, ...] = ()  # positions to train on; empty: all but the validation ones
+    val_positions: tuple[str, ...] = ()  # held-out positions to validate on after each epoch
+    epochs: int = 12  # passes over the training pairs
+    batch_size: int = 32
+    lr_start: float = 0.01  # the paper: decreasing from 0.01 ...
+    lr_end: float = 0.0001  # ... to 0.0001, here log-linearly over all iterations
+    momentum: float = 0.9  # SGD momentum
+    weight_decay: float = 5e-4
+    mirror: bool = True  # augment with the horizontal mirror of both images (w becomes -w)
+    seed: int = 0
+    precision: str = "auto"  # 'auto': bf16 autocast where the CPU or GPU supports it, else fp32
+    threads: int = 0  # CPU threads for torch; 0: one per core
+    iterations: int = 0  # stop after this many optimizer steps in all (0: epochs decide)
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1:
+            raise UserInputError(f"--epochs must be at least 1, got {self.epochs}")
+        if self.batch_size < 1:
+            raise UserInputError(f"--batch-size must be at least 1, got {self.batch_size}")
+        if not 0 < self.lr_end <= self.lr_start:
+            raise UserInputError("learning rates must satisfy 0 < lr_end <= lr_start")
+        from deeptrack_cli.model.presets import PRESETS
+
+        if self.preset not in PRESETS:
+            raise UserInputError(f"unknown preset {self.preset!r}; choose one of {', '.join(PRESETS)}")
+        if self.precision not in PRECISIONS:
+            raise UserInputError(f"--precision {self.precision!r} is unknown; use one of {', '.join(PRECISIONS)}")
+        overlap = set(self.train_positions) & set(self.val_positions)
+        if overlap:
+            raise UserInputError(f"positions {sorted(overlap)} are in both the training and validation sets")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrainConfig:
+        data = dict(data)
+        for key in ("train_positions", "val_positions"):
+            data[key] = tuple(data.get(key, ()))
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class CVConfig:
+    """`deeptrack cv`: k models, each trained on k-1 folds and tested on the one left out."""
+
+    folds: int = 5
+    split: str | None = None  # a split file; None: make one from `split_seed`
+    split_seed: int = 0
+    out: str = "runs/cv"
+    train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)

@@ -1,0 +1,1 @@
+"""The Deep-Track network; it knows nothing about training."""

@@ -1,0 +1,106 @@
+"""The two-stream Deep-Track CNN (the paper's Figure 8 and section 2.2).
+
+Stage one: one branch per image, conv 6x6 stride 2 -> conv 5x5 -> max-pool 3x3 -> conv 5x5
+-> max-pool 3x3, each conv with batch norm. Stage two: the two branch outputs concatenated,
+then conv 5x5 -> max-pool 3x3 -> conv 5x5 -> max-pool 3x3 -> conv 5x5, and three fully
+connected layers (the paper's text says three, its caption four; this follows the text),
+the last with one unit per velocity class. Softmax is left to the loss and the caller.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Everything that rebuilds the network; stored in every checkpoint as a plain dict."""
+
+    input_size: int  # square input side in px (the paper: 472)
+    num_classes: int  # rows of the dataset's class table
+    branch_channels: tuple[int, int, int] = (32, 64, 64)  # the three convs of a branch
+    merge_channels: int = 128  # the three convs of stage two
+    fc_hidden: tuple[int, int] = (512, 128)  # the first two fully connected layers
+    merge_batchnorm: bool = False  # the paper puts batch norm in stage one only
+    dropout: float = 0.5  # before each hidden fully connected layer
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ModelConfig:
+        data = dict(data)
+        for key in ("branch_channels", "fc_hidden"):
+            data[key] = tuple(data[key])
+        return cls(**data)
+
+
+def pooled(size: int) -> int:
+    """Side after a 3x3 max-pool with stride 3 and ceil mode."""
+    return math.ceil((size - 3) / 3) + 1 if size >= 3 else 1
+
+
+def branch_output_size(input_size: int) -> int:
+    """472 -> 236 (conv 6x6/2, pad 2) -> 236 (conv 5x5) -> 79 (pool) -> 79 (conv) -> 27 (pool)."""
+    return pooled(pooled((input_size + 4 - 6) // 2 + 1))
+
+
+def merge_output_size(input_size: int) -> int:
+    return pooled(pooled(branch_output_size(input_size)))
+
+
+def _conv(cin: int, cout: int, kernel: int, stride: int = 1, batchnorm: bool = True) -> list[nn.Module]:
+    layers: list[nn.Module] = [nn.Conv2d(cin, cout, kernel, stride=stride, padding=2, bias=not batchnorm)]
+    if batchnorm:
+        layers.append(nn.BatchNorm2d(cout))
+    layers.append(nn.ReLU(inplace=True))
+    return layers
+
+
+def _pool() -> nn.MaxPool2d:
+    return nn.MaxPool2d(3, stride=3, ceil_mode=True)
+
+
+class Branch(nn.Sequential):
+    """Stage one for one image."""
+
+    def __init__(self, channels: tuple[int, int, int]):
+        c1, c2, c3 = channels
+        super().__init__(*_conv(3, c1, 6, stride=2), *_conv(c1, c2, 5), _pool(), *_conv(c2, c3, 5), _pool())
+
+
+class DeepTrackNet(nn.Module):
+    """Two images in (uint8 or float in 0..255, NCHW), one logit per velocity class out."""
+
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.config = config
+        if branch_output_size(config.input_size) < 3:
+            raise ValueError(f"input size {config.input_size} is too small for the network; use at least 24")
+        self.branch1 = Branch(config.branch_channels)
+        self.branch2 = Branch(config.branch_channels)
+        cin, cm, bn = 2 * config.branch_channels[2], config.merge_channels, config.merge_batchnorm
+        self.merge = nn.Sequential(*_conv(cin, cm, 5, batchnorm=bn), _pool(), *_conv(cm, cm, 5, batchnorm=bn),
+                                   _pool(), *_conv(cm, cm, 5, batchnorm=bn))
+        side = merge_output_size(config.input_size)
+        h1, h2 = config.fc_hidden
+        self.head = nn.Sequential(
+            nn.Flatten(), nn.Dropout(config.dropout), nn.Linear(cm * side * side, h1), nn.ReLU(inplace=True),
+            nn.Dropout(config.dropout), nn.Linear(h1, h2), nn.ReLU(inplace=True), nn.Linear(h2, config.num_classes),
+        )
+
+    @staticmethod
+    def normalize(images: torch.Tensor) -> torch.Tensor:
+        return images.float().div(127.5).sub(1.0)
+
+    def features(self, image1: torch.Tensor, image2: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The two branch outputs (for a 472 input: N x 64 x 27 x 27 each)."""
+        return self.branch1(self.normalize(image1)), self.branch2(self.normalize(image2))
+
+    def forward(self, image1: torch.Tensor, image2: torch.Tensor) -> torch.Tensor:
+        f1, f2 = self.features(image1, image2)
+        return self.head(self.merge(torch.cat([f1, f2], dim=1)))

@@ -1,0 +1,112 @@
+"""One closed-loop episode: the collection protocol with the policy's answer in step 4.
+
+Capture I1; the target drives one step; capture I2; the policy answers a velocity; the
+follower drives it. Nothing is put back, so errors accumulate as on a real robot. When the
+pair nears a wall both robots are moved together to a free spot by one rigid transform: their
+relative pose, the only thing the loop is about, is untouched.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.data.protocol import ROBOT_RADIUS
+from deeptrack_cli.sim import frames
+from deeptrack_cli.sim.pose import compose, relative
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.track.policies.base import Observation, Policy
+
+FrameCallback = Callable[[np.ndarray, np.ndarray, "object", int | None], None]
+
+
+@dataclass
+class Episode:
+    """What happened, step by step; poses in an unrolled world frame (relocations removed)."""
+
+    placement: tuple[float, float]
+    commands: list[np.ndarray] = field(default_factory=list)
+    actions: list[np.ndarray] = field(default_factory=list)
+    predicted: list[int | None] = field(default_factory=list)
+    true_class: list[int] = field(default_factory=list)
+    relative: list[np.ndarray] = field(default_factory=list)  # target seen from follower, after each step
+    follower_path: list[np.ndarray] = field(default_factory=list)
+    target_path: list[np.ndarray] = field(default_factory=list)
+    lost_reason: str | None = None  # 'out of view', 'distance', or None when tracked to the end
+    lost_at: int | None = None  # 1-based step at which the target was lost
+
+
+def bearing(rel: np.ndarray) -> float:
+    """Angle of the target in the follower's frame, positive to the left (REP-103)."""
+    return math.atan2(rel[1], rel[0])
+
+
+def _needs_room(config: CollectConfig, follower: np.ndarray, target: np.ndarray) -> bool:
+    half = config.sim.arena.size / 2 - config.sim.arena.margin
+    reach = config.v_range[1] * config.step_seconds + ROBOT_RADIUS
+    inside = lambda pose, limit: abs(pose[0]) <= limit and abs(pose[1]) <= limit  # noqa: E731
+    return not (inside(follower, half - reach) and inside(target, half - reach))
+
+
+def _relocate(scene: Scene, config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
+    """Move both robots by one rigid transform to where they have room; returns the transform."""
+    follower, target = scene.follower.pose(), scene.target.pose()
+    rel = relative(follower, target)
+    half = config.sim.arena.size / 2
+    for _ in range(10_000):
+        new = np.array([rng.uniform(-half, half), rng.uniform(-half, half), rng.uniform(-math.pi, math.pi)])
+        new_target = compose(new, rel[0], rel[1])
+        new_target[2] = new[2] + rel[2]
+        if not _needs_room(config, new, new_target):
+            transform = frames.matrix(new) @ np.linalg.inv(frames.matrix(follower))
+            scene.follower.place(new)
+            scene.target.place(new_target)
+            return transform
+    return np.eye(3)
+
+
+def run_episode(scene: Scene, config: CollectConfig, policy: Policy, commands: np.ndarray,
+                placement: tuple[float, float], start: np.ndarray, rng: np.random.Generator,
+                distance_band: float, on_frame: FrameCallback | None = None) -> Episode:
+    """Run one episode of ``len(commands)`` steps at most."""
+    scene.follower.place(start)
+    scene.place_target_relative(*placement)
+    start_distance = math.hypot(*placement)
+    classes = np.asarray(config.classes)
+    unroll = np.eye(3)  # actual world -> unrolled frame
+    episode = Episode(placement=placement)
+    policy.reset()
+    for step, command in enumerate(commands, start=1):
+        if _needs_room(config, scene.follower.pose(), scene.target.pose()):
+            unroll = unroll @ np.linalg.inv(_relocate(scene, config, rng))
+        image1, _ = scene.capture()
+        scene.drive(scene.target, *command, config.step_seconds)
+        image2, mask = scene.capture()
+        seen = relative(scene.follower.pose(), scene.target.pose())
+        true_class = int(nearest_class(classes, command)[0])
+        lost = None
+        if not mask.any():
+            lost = "out of view"
+        elif abs(math.hypot(seen[0], seen[1]) - start_distance) > distance_band * start_distance:
+            lost = "distance"
+        action = None if lost else policy.act(Observation(image1, image2, np.asarray(command)))
+        if on_frame:
+            on_frame(image2, command, action, true_class)
+        if action is not None:
+            scene.drive(scene.follower, *action.velocity, config.step_seconds)
+        episode.commands.append(np.asarray(command))
+        episode.actions.append(action.velocity if action else np.zeros(2))
+        episode.predicted.append(action.predicted_class if action else None)
+        episode.true_class.append(true_class)
+        episode.relative.append(relative(scene.follower.pose(), scene.target.pose()))
+        episode.follower_path.append(frames.apply(unroll, scene.follower.pose()))
+        episode.target_path.append(frames.apply(unroll, scene.target.pose()))
+        if lost:
+            episode.lost_reason, episode.lost_at = lost, step
+            break
+    return episode

@@ -1,0 +1,59 @@
+"""Closed-loop figures per episode and over episodes (mean and spread)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from deeptrack_cli.track.loop import Episode, bearing
+
+METRICS = ("steps_tracked", "success", "distance_error_m", "bearing_error_deg", "reward", "step_accuracy")
+
+
+def step_reward(rel: np.ndarray, start_distance: float, start_bearing: float, hfov_rad: float) -> float:
+    """AD-VAT's reward, max(1 - |rho - rho*|/rho* - |theta - theta*|/(theta_max/2), -1).
+
+    theta is measured from the start bearing, so a follower that keeps the start placement
+    exactly scores 1 at every placement, including the lateral ones.
+    """
+    rho, theta = math.hypot(rel[0], rel[1]), bearing(rel)
+    penalty = abs(rho - start_distance) / start_distance + abs(theta - start_bearing) / (hfov_rad / 2)
+    return max(1.0 - penalty, -1.0)
+
+
+def episode_metrics(episode: Episode, steps: int, hfov_deg: float, is_classifier: bool) -> dict:
+    placement = np.array([*episode.placement, 0.0])
+    rho0, theta0 = math.hypot(*episode.placement), bearing(placement)
+    rel = np.asarray(episode.relative)
+    rho = np.hypot(rel[:, 0], rel[:, 1])
+    theta = np.arctan2(rel[:, 1], rel[:, 0])
+    rewards = [step_reward(r, rho0, theta0, math.radians(hfov_deg)) for r in rel]
+    if episode.lost_at is not None:
+        rewards[-1] = -1.0  # losing the target is the worst a step can do
+    tracked = episode.lost_at - 1 if episode.lost_at is not None else len(rel)
+    row = {
+        "steps_tracked": tracked,
+        "success": float(episode.lost_at is None and len(rel) == steps),
+        "distance_error_m": float(np.mean(np.abs(rho - rho0))),
+        "bearing_error_deg": float(np.degrees(np.mean(np.abs(theta - theta0)))),
+        "reward": float(np.sum(rewards)),
+        "step_accuracy": float("nan"),
+        "lost_reason": episode.lost_reason or "",
+    }
+    if is_classifier:
+        answered = [(p, t) for p, t in zip(episode.predicted, episode.true_class, strict=True) if p is not None]
+        if answered:
+            row["step_accuracy"] = float(np.mean([p == t for p, t in answered]))
+    return row
+
+
+def summarize(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation of every metric over episodes (NaN entries left out)."""
+    out = {}
+    for name in METRICS:
+        values = np.array([r[name] for r in rows], dtype=float)
+        values = values[~np.isnan(values)]
+        out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),
+                     "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0}
+    return out

@@ -1,0 +1,1 @@
+"""Training, evaluation and cross-validation of the Deep-Track network."""

@@ -1,0 +1,133 @@
+"""`deeptrack cv`: the paper's Table 1, one model per fold, tested on the fold it never saw."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from deeptrack_cli.configs.train import CVConfig
+from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.layout import POSITIONS_GROUP
+from deeptrack_cli.data.split import load_split, split_payload
+from deeptrack_cli.train.device import pick_runtime
+from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
+from deeptrack_cli.train.predict import predict
+from deeptrack_cli.train.run_folder import open_run_folder, write_config
+from deeptrack_cli.train.session import dataset_info, decode
+from deeptrack_cli.train.trainer import fit
+from deeptrack_cli.viz.curves import plot_confusion, plot_curves
+
+PAPER_TABLE1 = (0.783, 0.813, 0.750, 0.807, 0.778)
+PAPER_MEAN = 0.786
+FOLD_RESULT = "fold_result.json"
+
+
+@dataclass
+class CVResult:
+    folder: Path
+    accuracies: list[float]
+    overall: Evaluation
+    folds: list[list[str]]
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.accuracies))
+
+    @property
+    def std(self) -> float:
+        return float(np.std(self.accuracies, ddof=1)) if len(self.accuracies) > 1 else 0.0
+
+
+def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable | None = None,
+                   on_fold: Callable[[int, int], None] | None = None,
+                   on_progress: Callable | None = None) -> CVResult:
+    """Train and test one model per fold; a resumed run skips finished folds."""
+    with open_pairs(config.train.data) as handle:
+        info = dataset_info(handle)
+        positions = sorted(handle[POSITIONS_GROUP])
+        if config.split:
+            split = load_split(config.split, info.fingerprint)
+        else:
+            split = split_payload(positions, config.folds, config.split_seed, config.train.data, info.fingerprint)
+        folder = open_run_folder(config.out, resume)
+        pairs = decode(handle, positions, config.train.preset, len(info.classes), on_decode)
+    (folder / "split.json").write_text(json.dumps(split, indent=2))
+    write_config(folder, {"cv": config.to_dict(), "dataset": {"path": str(Path(config.train.data).resolve()),
+                                                               "fingerprint": info.fingerprint,
+                                                               "classes": info.classes.tolist()}})
+    folds = split["folds"]
+    runtime = pick_runtime(config.train.precision, config.train.threads)
+    truth, predicted, accuracies = [], [], []
+    for k, held_out in enumerate(folds):
+        if on_fold:
+            on_fold(k + 1, len(folds))
+        fold_dir = folder / f"fold_{k + 1}"
+        result_file = fold_dir / FOLD_RESULT
+        test = pairs.subset(held_out)
+        if not result_file.is_file():
+            train_names = [p for fold in folds if fold is not held_out for p in fold]
+            fold_config = dataclasses.replace(config.train, out=str(fold_dir), train_positions=tuple(train_names),
+                                              val_positions=tuple(held_out))
+            fold_dir = open_run_folder(fold_dir, resume=True)
+            trained = fit(fold_config, pairs.subset(train_names), test, info, fold_dir, resume=True,
+                          on_progress=on_progress)
+            plot_curves(trained.history, fold_dir / "curves.png")
+            model = trained.model.to(runtime.device, memory_format=torch.channels_last)
+            fold_pred = predict(model, test, runtime).argmax(1)
+            result_file.write_text(json.dumps({"held_out": held_out, "predicted": fold_pred.tolist(),
+                                               "accuracy": float((fold_pred == test.label).mean())}))
+        fold_pred = np.asarray(json.loads(result_file.read_text())["predicted"])
+        truth.append(test.label)
+        predicted.append(fold_pred)
+        accuracies.append(float((fold_pred == test.label).mean()))
+    overall = score(np.concatenate(truth), np.concatenate(predicted), info.classes, positions)
+    result = CVResult(folder, accuracies, overall, folds)
+    _write_outputs(result, info.classes)
+    in_file_order = np.empty(len(pairs), dtype=np.int64)
+    for held_out, fold_pred in zip(folds, predicted, strict=True):
+        in_file_order[np.isin(pairs.position, held_out)] = fold_pred
+    with open_pairs(config.train.data) as handle:
+        misclassified_gallery(pairs, in_file_order, info.classes, folder / "misclassified.png", handle)
+    return result
+
+
+def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
+    folder = result.folder
+    payload = {
+        "accuracy_per_fold": result.accuracies, "mean": result.mean, "std": result.std,
+        "folds": result.folds, "paper": {"accuracy_per_fold": list(PAPER_TABLE1), "mean": PAPER_MEAN},
+        "overall": result.overall.to_dict(),
+    }
+    (folder / "cv.json").write_text(json.dumps(payload, indent=2))
+    with open(folder / "cv.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["row", *[f"fold_{k + 1}" for k in range(len(result.accuracies))], "mean", "std"])
+        writer.writerow(["this run", *[f"{a:.4f}" for a in result.accuracies], f"{result.mean:.4f}",
+                         f"{result.std:.4f}"])
+        if len(result.accuracies) == len(PAPER_TABLE1):
+            writer.writerow(["paper", *PAPER_TABLE1, PAPER_MEAN, f"{np.std(PAPER_TABLE1, ddof=1):.4f}"])
+    with open(folder / "per_class.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=["class", "v", "w", "support", "precision", "recall", "f1"])
+        writer.writeheader()
+        for row, (v, w) in zip(result.overall.per_class, classes, strict=True):
+            writer.writerow({**row, "v": v, "w": w})
+    plot_confusion(result.overall.confusion, classes, folder / "confusion.png", "all folds, held-out pairs")
+
+
+def format_table1(result: CVResult) -> str:
+    k = len(result.accuracies)
+    head = "              " + "".join(f"{i + 1:>8}" for i in range(k)) + "    mean     std"
+    ours = ("this run      " + "".join(f"{a:>8.3f}" for a in result.accuracies)
+            + f"{result.mean:>8.3f}{result.std:>8.3f}")
+    lines = ["Table 1: accuracy on the held-out fold", head, ours]
+    if k == len(PAPER_TABLE1):
+        lines.append("paper         " + "".join(f"{a:>8.3f}" for a in PAPER_TABLE1)
+                     + f"{PAPER_MEAN:>8.3f}{np.std(PAPER_TABLE1, ddof=1):>8.3f}")
+    return "\n".join(lines)

@@ -1,0 +1,90 @@
+"""`deeptrack evaluate`: a checkpoint on a dataset's positions; figures, JSON, failure gallery."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.layout import dataset_fingerprint
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.train.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.train.device import pick_runtime
+from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
+from deeptrack_cli.train.pairs import PairSet, load_pairs
+from deeptrack_cli.train.predict import predict
+from deeptrack_cli.train.session import resolve_positions
+from deeptrack_cli.viz.curves import plot_confusion
+from deeptrack_cli.viz.gallery import pair_tile, save_rgb, tile_grid
+
+
+@dataclass
+class Evaluation:
+    accuracy: float
+    confusion: np.ndarray
+    per_class: list[dict]
+    predicted: np.ndarray
+    truth: np.ndarray
+    positions: list[str]
+    classes: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"accuracy": self.accuracy, "pairs": int(len(self.truth)), "positions": self.positions,
+                "classes": self.classes.tolist(), "confusion": self.confusion.tolist(), "per_class": self.per_class}
+
+
+def check_classes(checkpoint_classes: np.ndarray, dataset_classes: np.ndarray, model: str, data: str) -> None:
+    if checkpoint_classes.shape != dataset_classes.shape or not np.allclose(checkpoint_classes, dataset_classes):
+        raise UserInputError(f"the class table of {model} ({len(checkpoint_classes)} classes) differs from "
+                             f"the dataset's {data} ({len(dataset_classes)} classes); use a model trained on it")
+
+
+def score(truth: np.ndarray, predicted: np.ndarray, classes: np.ndarray, positions: list[str]) -> Evaluation:
+    matrix = confusion_matrix(truth, predicted, len(classes))
+    return Evaluation(accuracy(matrix), matrix, per_class(matrix), predicted, truth, positions, classes)
+
+
+def misclassified_gallery(pairs: PairSet, predicted: np.ndarray, classes: np.ndarray, path: Path,
+                          handle, limit: int = 24) -> int:
+    """The paper's Figure 11: wrong pairs at full resolution, true and predicted velocity."""
+    wrong = np.flatnonzero(predicted != pairs.label)[:limit]
+    tiles = []
+    for row in wrong:
+        name, i = str(pairs.position[row]), int(pairs.index[row])
+        group = handle["positions"][name]
+        t, p = classes[pairs.label[row]], classes[predicted[row]]
+        v, w = pairs.velocity[row]
+        caption = (f"pos {name} #{i}  sent [{v:.2f}, {w:+.2f}]  true [{t[0]:.1f}, {t[1]:+.1f}]"
+                   f"  predicted [{p[0]:.1f}, {p[1]:+.1f}]")
+        tiles.append(pair_tile(group["image1"][i], group["image2"][i], caption))
+    save_rgb(path, tile_grid(tiles, 2))
+    return len(wrong)
+
+
+def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_json: str | None = None,
+             gallery: str | None = None, confusion_png: str | None = None) -> Evaluation:
+    """Run ``model_path`` on ``data`` (all positions unless given); write what is asked for."""
+    checkpoint = load_checkpoint(model_path)
+    model = model_from_checkpoint(checkpoint)
+    classes = np.asarray(checkpoint["classes"], dtype=np.float64)
+    runtime = pick_runtime()
+    with open_pairs(data) as handle:
+        check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
+        names, _ = resolve_positions(handle, positions, ())
+        pairs = load_pairs(handle, names, model.config.input_size)
+        probs = predict(model.to(runtime.device, memory_format=torch.channels_last), pairs, runtime)
+        result = score(pairs.label, probs.argmax(1), classes, names)
+        if gallery:
+            misclassified_gallery(pairs, result.predicted, classes, Path(gallery), handle)
+        fingerprint = dataset_fingerprint(handle)
+    if confusion_png:
+        plot_confusion(result.confusion, classes, Path(confusion_png), f"{Path(model_path).name} on {Path(data).name}")
+    if out_json:
+        payload = {**result.to_dict(), "model": str(model_path), "data": str(data), "dataset_fingerprint": fingerprint,
+                   "trained_on_fingerprint": checkpoint.get("dataset_fingerprint")}
+        Path(out_json).write_text(json.dumps(payload, indent=2))
+    return result

@@ -1,0 +1,68 @@
+"""`deeptrack train`: open the dataset, pick positions, decode once, fit, write the run folder."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.presets import preset_config
+from deeptrack_cli.train.pairs import PairSet, load_pairs
+from deeptrack_cli.train.run_folder import open_run_folder, write_config
+from deeptrack_cli.train.trainer import DatasetInfo, TrainResult, fit
+from deeptrack_cli.viz.curves import plot_curves
+
+
+def dataset_info(handle: h5py.File) -> DatasetInfo:
+    return DatasetInfo(handle.filename, dataset_fingerprint(handle), np.asarray(handle.attrs["classes"]),
+                       json.loads(handle.attrs["config"]))
+
+
+def resolve_positions(handle: h5py.File, train: tuple[str, ...], val: tuple[str, ...]) -> tuple[list, list]:
+    """Training and validation positions, checked against the file ('3' means '03')."""
+    available = sorted(handle[POSITIONS_GROUP])
+
+    def normalize(names: tuple[str, ...]) -> list[str]:
+        out = []
+        for name in names:
+            key = f"{int(name):02d}" if str(name).isdigit() else str(name)
+            if key not in available:
+                raise UserInputError(f"position {name} is not in the dataset; it has {', '.join(available)}")
+            out.append(key)
+        return out
+
+    val_names = normalize(val)
+    train_names = normalize(train) or [p for p in available if p not in val_names]
+    if set(train_names) & set(val_names):
+        raise UserInputError("a position is in both the training and the validation set")
+    return train_names, val_names
+
+
+def decode(handle: h5py.File, positions: list[str], preset: str, classes: int,
+           on_progress: Callable | None = None) -> PairSet:
+    size = preset_config(preset, classes).input_size
+    return load_pairs(handle, positions, size, on_progress)
+
+
+def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
+                on_progress: Callable | None = None) -> TrainResult:
+    """The whole `train` command as a library call."""
+    with open_pairs(config.data) as handle:
+        info = dataset_info(handle)
+        train_names, val_names = resolve_positions(handle, config.train_positions, config.val_positions)
+        folder = open_run_folder(config.out, resume)
+        pairs = decode(handle, train_names + val_names, config.preset, len(info.classes), on_decode)
+    write_config(folder, {"train": config.to_dict(), "dataset": {
+        "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint,
+        "classes": info.classes.tolist(), "train_positions": train_names, "val_positions": val_names}})
+    result = fit(config, pairs.subset(train_names), pairs.subset(val_names) if val_names else None, info,
+                 folder, resume=resume, on_progress=on_progress)
+    plot_curves(result.history, folder / "curves.png")
+    return result

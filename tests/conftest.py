@@ -1,0 +1,38 @@
+"""Shared fixtures: tiny datasets made by the real collector (small images, few pairs)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from deeptrack_cli.configs.collect import CollectConfig, with_image_size
+from deeptrack_cli.data.collect import collect
+
+TINY_W, TINY_H = 64, 48
+
+
+def tiny_config(out: Path, **changes) -> CollectConfig:
+    base = CollectConfig(positions=3, pairs=9, out=str(out), workers=1)
+    config = dataclasses.replace(base, sim=with_image_size(base.sim, TINY_W, TINY_H))
+    return dataclasses.replace(config, **changes)
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    """3 positions x 3 pairs at 64x48, collected once for the whole session."""
+    out = tmp_path_factory.mktemp("tiny") / "tiny.h5"
+    collect(tiny_config(out))
+    return out
+
+
+TWO_CLASSES = ((0.2, 0.0), (0.5, 0.0))
+
+
+@pytest.fixture(scope="session")
+def learnable_dataset(tmp_path_factory) -> Path:
+    """4 positions x 12 pairs of two well-separated classes (slow and fast straight ahead)."""
+    out = tmp_path_factory.mktemp("learnable") / "two.h5"
+    collect(tiny_config(out, positions=4, pairs=48, sampling="classes", classes=TWO_CLASSES))
+    return out

@@ -1,0 +1,227 @@
+"""Split, train, checkpoints, resume, cross-validation and evaluation on tiny datasets."""
+
+from __future__ import annotations
+
+import csv
+import json
+import pickle
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.data.split import make_folds
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.train.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.train.session import train_model
+from tests.test_collect_cli import assert_one_line_error
+
+runner = CliRunner()
+FAST = ["--preset", "tiny", "--batch-size", "8", "--threads", "1", "--lr-start", "0.05", "--lr-end", "0.005"]
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def tiny_train(data, out, **changes) -> TrainConfig:
+    base = dict(data=str(data), out=str(out), preset="tiny", epochs=3, batch_size=8, threads=1,
+                lr_start=0.05, lr_end=0.005)
+    return TrainConfig(**{**base, **changes})
+
+
+def test_folds_cover_every_position_once_with_equal_sizes():
+    positions = [f"{i:02d}" for i in range(20)]
+    folds = make_folds(positions, 5, seed=3)
+    flat = [p for fold in folds for p in fold]
+    assert sorted(flat) == positions and len(set(flat)) == 20
+    assert [len(f) for f in folds] == [4] * 5
+    assert make_folds(positions, 5, seed=3) == folds and make_folds(positions, 5, seed=4) != folds
+
+
+def test_split_command_writes_the_fingerprint(learnable_dataset, tmp_path):
+    out = tmp_path / "s.json"
+    result = run("split", "--data", learnable_dataset, "--folds", "2", "--seed", "1", "--out", out)
+    assert result.exit_code == 0, result.output
+    payload = json.loads(out.read_text())
+    assert payload["seed"] == 1 and len(payload["folds"]) == 2 and len(payload["fingerprint"]) == 16
+    assert_one_line_error(run("split", "--data", learnable_dataset, "--folds", "5", "--out", out),
+                          "more than the 4 positions")
+
+
+def test_a_tiny_model_learns_a_tiny_dataset(learnable_dataset, tmp_path):
+    result = train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=20))
+    losses = [row["train_loss"] for row in result.history]
+    assert np.mean(losses[-3:]) < 0.75 * np.mean(losses[:3])
+    assert result.final["train_accuracy"] >= 0.8  # chance is 0.5
+    folder = tmp_path / "run"
+    for name in ("config.json", "results.csv", "curves.png", "weights/best.pt", "weights/last.pt"):
+        assert (folder / name).is_file(), name
+    config = json.loads((folder / "config.json").read_text())
+    assert config["train"]["seed"] == 0 and "git_commit" in config["provenance"]
+    assert "torch" in config["provenance"]["packages"]
+    with open(folder / "results.csv") as handle:
+        assert len(list(csv.DictReader(handle))) == 20
+
+
+def test_checkpoint_rebuilds_the_model_alone(learnable_dataset, tmp_path):
+    result = train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1))
+    payload = load_checkpoint(tmp_path / "run" / "weights" / "last.pt")
+    for key in ("state_dict", "model_config", "classes", "input_size", "preset", "train_config",
+                "dataset_fingerprint", "package_version"):
+        assert key in payload, key
+    rebuilt = model_from_checkpoint(payload)
+    x = torch.randint(0, 255, (2, 3, 48, 48), dtype=torch.uint8)
+    result.model.eval()
+    with torch.no_grad():
+        torch.testing.assert_close(rebuilt(x, x), result.model(x, x))
+
+
+class Exploit:
+    def __reduce__(self):
+        return (print, ("this ran code",))
+
+
+def test_pickled_code_is_refused(tmp_path):
+    bad = tmp_path / "evil.pt"
+    torch.save({"format": "deeptrack-checkpoint", "payload": Exploit()}, bad)
+    with pytest.raises(UserInputError, match="needs pickled code"):
+        load_checkpoint(bad)
+    raw = tmp_path / "raw.pt"
+    raw.write_bytes(pickle.dumps(Exploit()))
+    with pytest.raises(UserInputError):
+        load_checkpoint(raw)
+
+
+def test_truncated_and_foreign_checkpoints(learnable_dataset, tmp_path):
+    train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1))
+    good = tmp_path / "run" / "weights" / "last.pt"
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(good.read_bytes()[:1000])
+    assert_one_line_error(run("evaluate", "--model", cut, "--data", learnable_dataset), "not a readable checkpoint")
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    assert_one_line_error(run("evaluate", "--model", foreign, "--data", learnable_dataset),
+                          "not a deeptrack checkpoint")
+
+
+class Interrupted(Exception):
+    pass
+
+
+def interrupt_at(step: int):
+    def on_progress(done, total, **_):
+        if done >= step:
+            raise Interrupted
+    return on_progress
+
+
+def test_resume_equals_uninterrupted(learnable_dataset, tmp_path):
+    full = train_model(tiny_train(learnable_dataset, tmp_path / "full", epochs=4))
+    config = tiny_train(learnable_dataset, tmp_path / "killed", epochs=4)
+    with pytest.raises(Interrupted):  # 6 steps an epoch: stopped inside epoch 3
+        train_model(config, on_progress=interrupt_at(14))
+    assert load_checkpoint(tmp_path / "killed" / "weights" / "last.pt")["epoch"] == 2
+    resumed = train_model(config, resume=True)
+    assert [r["train_loss"] for r in resumed.history] == pytest.approx([r["train_loss"] for r in full.history])
+    a = load_checkpoint(tmp_path / "full" / "weights" / "last.pt")["state_dict"]
+    b = load_checkpoint(tmp_path / "killed" / "weights" / "last.pt")["state_dict"]
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], msg=key)
+
+
+def test_resume_with_another_config_is_refused(learnable_dataset, tmp_path):
+    train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1))
+    with pytest.raises(UserInputError, match="another config"):
+        train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1, seed=5), resume=True)
+
+
+def test_train_cli_refuses_an_existing_folder_and_resumes(learnable_dataset, tmp_path):
+    out = tmp_path / "run"
+    first = run("train", "--data", learnable_dataset, "--out", out, "--epochs", "1", *FAST)
+    assert first.exit_code == 0, first.output
+    assert_one_line_error(run("train", "--data", learnable_dataset, "--out", out, "--epochs", "1", *FAST),
+                          "exists", "--resume")
+    more = run("train", "--data", learnable_dataset, "--out", out, "--epochs", "1", "--resume", *FAST)
+    assert more.exit_code == 0, more.output
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--preset", "huge"], ["unknown preset 'huge'"]),
+    (["--val-positions", "07"], ["position 07 is not in the dataset"]),
+    (["--epochs", "0"], ["--epochs must be at least 1"]),
+])
+def test_bad_train_options(learnable_dataset, tmp_path, args, words):
+    base = ["train", "--data", learnable_dataset, "--out", tmp_path / "run", *FAST]
+    assert_one_line_error(run(*base, *args), *words)
+    assert not (tmp_path / "run").exists()
+
+
+def test_split_file_of_another_dataset(learnable_dataset, tiny_dataset, tmp_path):
+    split = tmp_path / "s.json"
+    assert run("split", "--data", tiny_dataset, "--folds", "2", "--out", split).exit_code == 0
+    result = run("cv", "--data", learnable_dataset, "--split", split, "--out", tmp_path / "cv", *FAST)
+    assert_one_line_error(result, "made for another dataset")
+    result = run("train", "--data", learnable_dataset, "--split", split, "--out", tmp_path / "t", *FAST)
+    assert_one_line_error(result, "made for another dataset")
+
+
+def test_cv_with_two_folds_writes_its_table_and_files(learnable_dataset, tmp_path):
+    out = tmp_path / "cv"
+    result = run("cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "2", "--out", out, *FAST)
+    assert result.exit_code == 0, result.output
+    assert "Table 1" in result.output and "this run" in result.output
+    for name in ("cv.json", "cv.csv", "per_class.csv", "confusion.png", "misclassified.png", "split.json",
+                 "config.json", "fold_1/weights/last.pt", "fold_2/results.csv"):
+        assert (out / name).is_file(), name
+    payload = json.loads((out / "cv.json").read_text())
+    assert len(payload["accuracy_per_fold"]) == 2
+    assert payload["mean"] == pytest.approx(np.mean(payload["accuracy_per_fold"]))
+    assert np.sum(payload["overall"]["confusion"]) == 48
+    assert_one_line_error(run("cv", "--data", learnable_dataset, "--folds", "5", "--out", tmp_path / "cv5", *FAST),
+                          "more than the 4 positions")
+
+
+def test_cv_resumes_at_the_fold_it_stopped_in(learnable_dataset, tmp_path):
+    out = tmp_path / "cv"
+    args = ["cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "2", "--out", out, *FAST]
+    assert run(*args).exit_code == 0
+    reference = json.loads((out / "cv.json").read_text())
+    shutil.rmtree(out / "fold_2")  # as if killed before the second fold
+    (out / "fold_1" / "results.csv").rename(out / "fold_1" / "results.kept")
+    resumed = run(*args, "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    assert not (out / "fold_1" / "results.csv").exists(), "fold 1 was finished: it must not train again"
+    assert json.loads((out / "cv.json").read_text())["accuracy_per_fold"] == reference["accuracy_per_fold"]
+
+
+def test_evaluate_gives_figures_json_and_gallery(learnable_dataset, tmp_path):
+    train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=2))
+    model = tmp_path / "run" / "weights" / "last.pt"
+    result = run("evaluate", "--model", model, "--data", learnable_dataset, "--positions", "0,1",
+                 "--json", tmp_path / "e.json", "--gallery", tmp_path / "wrong.png", "--confusion", tmp_path / "c.png")
+    assert result.exit_code == 0, result.output
+    payload = json.loads((tmp_path / "e.json").read_text())
+    assert payload["pairs"] == 24 and payload["positions"] == ["00", "01"]
+    assert (tmp_path / "wrong.png").is_file() and (tmp_path / "c.png").is_file()
+
+
+def test_evaluate_refuses_another_class_table(learnable_dataset, tiny_dataset, tmp_path):
+    train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1))
+    result = run("evaluate", "--model", tmp_path / "run" / "weights" / "last.pt", "--data", tiny_dataset)
+    assert_one_line_error(result, "class table", "differs")
+
+
+def test_labels_flip_with_the_mirror(learnable_dataset):
+    from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
+
+    velocity = np.array([[0.2, 0.2], [0.4, -0.3], [0.5, 0.0]])
+    mirrored = nearest_class(PAPER_CLASSES, velocity * [1, -1])
+    assert mirrored.tolist() == [0, 4, 6]
+    with h5py.File(learnable_dataset) as f:
+        assert f.attrs["classes"].shape == (2, 2)
