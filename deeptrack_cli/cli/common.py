@@ -47,15 +47,19 @@ class ProgressReporter:
         )
         self.task = self.progress.add_task(description, total=None, rate=0.0)
         self.start: tuple[float, int] | None = None
+        self.started = False
 
     def __enter__(self) -> ProgressReporter:
-        self.progress.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.progress.stop()
+        if self.started:
+            self.progress.stop()
 
     def __call__(self, done: int, total: int, **fields: object) -> None:
+        if not self.started:  # shown from the first report on, so a bad option prints no empty bar
+            self.progress.start()
+            self.started = True
         now = time.monotonic()
         if self.start is None:
             self.start = (now, done)

@@ -8,7 +8,6 @@ import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.track.session import format_table, track
 
 K = TrackConfig()
 
@@ -31,6 +30,8 @@ def track_command(
     resume: bool = typer.Option(False, help="Reuse an existing run folder."),
 ) -> None:
     """Closed-loop following in the simulator: every policy on the same seeded episodes."""
+    from deeptrack_cli.track.session import format_table, track  # torch: only when tracking
+
     with user_errors():
         names = tuple(p.strip() for p in policy.split(",") if p.strip())
         config = TrackConfig(policies=names, model=str(model) if model else None, data=str(data) if data else None,

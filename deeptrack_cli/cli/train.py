@@ -13,9 +13,9 @@ from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.train.cross_validation import cross_validate, format_table1
-from deeptrack_cli.train.evaluate import evaluate
-from deeptrack_cli.train.session import train_model
+
+# torch is imported inside the commands that need it: `collect` workers re-import this
+# module when they start, and should not pay for torch.
 
 T = TrainConfig()
 CV = CVConfig()
@@ -42,10 +42,11 @@ def split_command(
     typer.echo(f"wrote {out}")
 
 
-def _train_config(data, out, preset, epochs, batch_size, lr_start, lr_end, seed, precision, threads, iterations,
-                  mirror, train_positions="", val_positions="") -> TrainConfig:
+def _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision, threads,
+                  iterations, mirror, train_positions="", val_positions="") -> TrainConfig:
     return TrainConfig(data=str(data), out=str(out), preset=preset, epochs=epochs, batch_size=batch_size,
-                       lr_start=lr_start, lr_end=lr_end, seed=seed, precision=precision, threads=threads,
+                       optimizer=optimizer, lr_start=lr_start, lr_end=lr_end, seed=seed, precision=precision,
+                       threads=threads,
                        iterations=iterations, mirror=mirror, train_positions=_positions(train_positions),
                        val_positions=_positions(val_positions))
 
@@ -91,11 +92,12 @@ def train_command(
     val_positions: str = typer.Option("", help="Comma-separated held-out positions to validate on."),
     split: Path | None = typer.Option(None, help="Split file: validate on --fold of it, train on the rest."),
     fold: int = typer.Option(1, help="With --split: the fold held out (1-based)."),
-    epochs: int = typer.Option(T.epochs),
+    epochs: int | None = typer.Option(None, help="Passes over the data (default: the preset's schedule)."),
     batch_size: int = typer.Option(T.batch_size),
-    lr_start: float = typer.Option(T.lr_start, help="Learning rate of the first step."),
-    lr_end: float = typer.Option(T.lr_end, help="Learning rate of the last step (log-linear decay)."),
-    iterations: int = typer.Option(T.iterations, help="Stop after this many SGD steps (0: --epochs decides)."),
+    optimizer: str | None = typer.Option(None, help="'sgd' or 'adamw' (default: the preset's)."),
+    lr_start: float | None = typer.Option(None, help="Learning rate of the first step (default: the preset's)."),
+    lr_end: float | None = typer.Option(None, help="Learning rate of the last step, log-linear decay."),
+    iterations: int | None = typer.Option(None, help="Stop after this many steps (0: --epochs decides)."),
     seed: int = typer.Option(T.seed),
     precision: str = typer.Option(T.precision, help="'auto', 'bf16' or 'fp32'."),
     threads: int = typer.Option(T.threads, help="CPU threads; 0 = one per core."),
@@ -103,6 +105,8 @@ def train_command(
     resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png."""
+    from deeptrack_cli.train.session import train_model
+
     with user_errors():
         if split is not None:
             with open_pairs(data) as handle:
@@ -111,8 +115,8 @@ def train_command(
                 raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
             val_positions = ",".join(folds[fold - 1])
             train_positions = ",".join(p for k, f in enumerate(folds) if k != fold - 1 for p in f)
-        config = _train_config(data, out, preset, epochs, batch_size, lr_start, lr_end, seed, precision, threads,
-                               iterations, mirror, train_positions, val_positions)
+        config = _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision,
+                               threads, iterations, mirror, train_positions, val_positions)
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
     last = result.final
@@ -128,11 +132,12 @@ def cv_command(
     split: Path | None = typer.Option(None, help="Split file (default: make one with --split-seed)."),
     split_seed: int = typer.Option(CV.split_seed),
     preset: str = typer.Option(T.preset, help="Network preset: 'cpu' or 'paper'."),
-    epochs: int = typer.Option(T.epochs),
+    epochs: int | None = typer.Option(None, help="Passes over the data (default: the preset's schedule)."),
     batch_size: int = typer.Option(T.batch_size),
-    lr_start: float = typer.Option(T.lr_start, help="Learning rate of the first step."),
-    lr_end: float = typer.Option(T.lr_end, help="Learning rate of the last step (log-linear decay)."),
-    iterations: int = typer.Option(T.iterations, help="SGD steps per fold (0: --epochs decides)."),
+    optimizer: str | None = typer.Option(None, help="'sgd' or 'adamw' (default: the preset's)."),
+    lr_start: float | None = typer.Option(None, help="Learning rate of the first step (default: the preset's)."),
+    lr_end: float | None = typer.Option(None, help="Learning rate of the last step, log-linear decay."),
+    iterations: int | None = typer.Option(None, help="Steps per fold (0: --epochs decides)."),
     seed: int = typer.Option(T.seed),
     precision: str = typer.Option(T.precision),
     threads: int = typer.Option(T.threads),
@@ -140,9 +145,11 @@ def cv_command(
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
     """k-fold cross-validation over whole positions: the paper's Table 1 for this dataset."""
+    from deeptrack_cli.train.cross_validation import cross_validate, format_table1
+
     with user_errors():
-        train = _train_config(data, out, preset, epochs, batch_size, lr_start, lr_end, seed, precision, threads,
-                              iterations, mirror)
+        train = _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision,
+                              threads, iterations, mirror)
         config = CVConfig(folds=folds, split=str(split) if split else None, split_seed=split_seed, out=str(out),
                           train=train)
         with StageProgress() as bar:
@@ -161,6 +168,8 @@ def evaluate_command(
     confusion: Path | None = typer.Option(None, help="Write the confusion matrix as a PNG here."),
 ) -> None:
     """Accuracy, confusion matrix and per-class precision/recall of a checkpoint on a dataset."""
+    from deeptrack_cli.train.evaluate import evaluate
+
     with user_errors():
         result = evaluate(str(model), str(data), _positions(positions), str(json_out) if json_out else None,
                           str(gallery) if gallery else None, str(confusion) if confusion else None)

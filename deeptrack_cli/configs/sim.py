@@ -87,5 +87,5 @@ class SimConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     arena: ArenaConfig = field(default_factory=ArenaConfig)
-    physics_hz: int = 120  # physics steps per simulated second (measured: drives within 2 mm of 240 Hz)
-    settle_seconds: float = 0.1  # still time after a drive so the robot rests before a frame
+    physics_hz: int = 100  # physics steps per simulated second (measured: drives within 3 mm of 240 Hz)
+    settle_seconds: float = 0.05  # still time after a drive so the robot rests before a frame

@@ -9,6 +9,19 @@ from typing import Any
 from deeptrack_cli.errors import UserInputError
 
 PRECISIONS = ("auto", "bf16", "fp32")
+OPTIMIZERS = ("sgd", "adamw")
+
+# Each preset's training schedule: what a field left unset (None) takes. 'paper' is the
+# paper's (SGD, 0.01 -> 0.0001 over 30000 iterations); 'cpu' was chosen by measurement on
+# this project's 2-core machine (README, "Presets"); 'tiny' is for tests and quick runs.
+PRESET_SCHEDULES: dict[str, dict[str, Any]] = {
+    "paper": {"optimizer": "sgd", "lr_start": 0.01, "lr_end": 0.0001, "epochs": 1, "iterations": 30000,
+              "weight_decay": 5e-4},
+    "cpu": {"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
+            "weight_decay": 0.01},
+    "tiny": {"optimizer": "sgd", "lr_start": 0.05, "lr_end": 0.005, "epochs": 20, "iterations": 0,
+             "weight_decay": 5e-4},
+}
 
 
 @dataclass(frozen=True)
@@ -20,29 +33,33 @@ class TrainConfig:
     preset: str = "cpu"  # network preset: 'cpu' (default without a GPU) or 'paper'
     train_positions: tuple[str, ...] = ()  # positions to train on; empty: all but the validation ones
     val_positions: tuple[str, ...] = ()  # held-out positions to validate on after each epoch
-    epochs: int = 12  # passes over the training pairs
+    epochs: int | None = None  # passes over the training pairs (None: the preset's schedule)
     batch_size: int = 32
-    lr_start: float = 0.01  # the paper: decreasing from 0.01 ...
-    lr_end: float = 0.0001  # ... to 0.0001, here log-linearly over all iterations
+    lr_start: float | None = None  # learning rate of the first step ...
+    lr_end: float | None = None  # ... and of the last, log-linear in between
+    optimizer: str | None = None  # 'sgd' (the paper) or 'adamw'
     momentum: float = 0.9  # SGD momentum
-    weight_decay: float = 5e-4
+    weight_decay: float | None = None
     mirror: bool = True  # augment with the horizontal mirror of both images (w becomes -w)
     seed: int = 0
     precision: str = "auto"  # 'auto': bf16 autocast where the CPU or GPU supports it, else fp32
     threads: int = 0  # CPU threads for torch; 0: one per core
-    iterations: int = 0  # stop after this many optimizer steps in all (0: epochs decide)
+    iterations: int | None = None  # stop after this many optimizer steps in all (0: epochs decide)
 
     def __post_init__(self) -> None:
+        if self.preset not in PRESET_SCHEDULES:
+            raise UserInputError(f"unknown preset {self.preset!r}; choose one of {', '.join(PRESET_SCHEDULES)}")
+        for name, value in PRESET_SCHEDULES[self.preset].items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)  # resolved here, so config.json shows it
         if self.epochs < 1:
             raise UserInputError(f"--epochs must be at least 1, got {self.epochs}")
         if self.batch_size < 1:
             raise UserInputError(f"--batch-size must be at least 1, got {self.batch_size}")
         if not 0 < self.lr_end <= self.lr_start:
             raise UserInputError("learning rates must satisfy 0 < lr_end <= lr_start")
-        from deeptrack_cli.model.presets import PRESETS
-
-        if self.preset not in PRESETS:
-            raise UserInputError(f"unknown preset {self.preset!r}; choose one of {', '.join(PRESETS)}")
+        if self.optimizer not in OPTIMIZERS:
+            raise UserInputError(f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
         if self.precision not in PRECISIONS:
             raise UserInputError(f"--precision {self.precision!r} is unknown; use one of {', '.join(PRECISIONS)}")
         overlap = set(self.train_positions) & set(self.val_positions)

@@ -10,7 +10,7 @@ PRESETS: dict[str, dict] = {
     "paper": {"input_size": 472, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128)},
     # Same topology, smaller input and width: see README "Presets" for the measurements.
     "cpu": {"input_size": 128, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
-            "merge_batchnorm": True},
+            "merge_batchnorm": True, "dropout": 0.0},
     # For tests and the quick reproduction: seconds per epoch on a laptop, not for accuracy.
     "tiny": {"input_size": 48, "branch_channels": (8, 16, 16), "merge_channels": 32, "fc_hidden": (64, 32),
              "merge_batchnorm": True, "dropout": 0.0},

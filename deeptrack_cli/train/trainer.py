@@ -52,6 +52,13 @@ def lr_factor(step: int, total: int, start: float, end: float) -> float:
     return (end / start) ** (min(step, total - 1) / max(total - 1, 1))
 
 
+def make_optimizer(model: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
+    if config.optimizer == "adamw":
+        return torch.optim.AdamW(model.parameters(), lr=config.lr_start, weight_decay=config.weight_decay)
+    return torch.optim.SGD(model.parameters(), lr=config.lr_start, momentum=config.momentum,
+                           weight_decay=config.weight_decay)
+
+
 def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, dataset: DatasetInfo,
         folder: Path, resume: bool = False, on_progress: Progress | None = None) -> TrainResult:
     """Train on ``train_pairs``, validate on ``val_pairs`` after each epoch, write the run folder."""
@@ -63,8 +70,7 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
     if train_pairs.input_size != model_config.input_size:
         raise ValueError(f"pairs are {train_pairs.input_size} px, preset needs {model_config.input_size}")
     model = DeepTrackNet(model_config).to(runtime.device, memory_format=torch.channels_last)
-    optimizer = torch.optim.SGD(model.parameters(), lr=config.lr_start, momentum=config.momentum,
-                                weight_decay=config.weight_decay)
+    optimizer = make_optimizer(model, config)
     steps_per_epoch = math.ceil(len(train_pairs) / config.batch_size)
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
