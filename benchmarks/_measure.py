@@ -5,42 +5,8 @@ from __future__ import annotations
 import os
 import subprocess
 import time
-from pathlib import Path
 
-
-def _children(pid: int) -> list[int]:
-    try:
-        tasks = Path(f"/proc/{pid}/task")
-        kids = []
-        for task in tasks.iterdir():
-            text = (task / "children").read_text().split()
-            kids += [int(k) for k in text]
-        return kids
-    except OSError:
-        return []
-
-
-def _rss_mb(pid: int) -> float:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return 0.0
-
-
-def tree_rss_mb(pid: int) -> tuple[float, float]:
-    """(sum over the process tree, largest single process) resident memory in MB."""
-    todo, seen, rss = [pid], set(), []
-    while todo:
-        current = todo.pop()
-        if current in seen:
-            continue
-        seen.add(current)
-        rss.append(_rss_mb(current))
-        todo += _children(current)
-    return sum(rss), max(rss, default=0.0)
+from deeptrack_cli.monitor import tree_rss_mb
 
 
 def run_measured(command: list[str], env: dict | None = None, interval: float = 0.2) -> dict:

@@ -6,6 +6,7 @@ import typer
 
 from deeptrack_cli import __version__
 from deeptrack_cli.cli.collect import collect_command, info_command
+from deeptrack_cli.cli.reproduce import reproduce_command
 from deeptrack_cli.cli.track import track_command
 from deeptrack_cli.cli.train import cv_command, evaluate_command, split_command, train_command
 
@@ -23,6 +24,7 @@ app.command("train")(train_command)
 app.command("cv")(cv_command)
 app.command("evaluate")(evaluate_command)
 app.command("track")(track_command)
+app.command("reproduce")(reproduce_command)
 
 
 def _version(value: bool) -> None:

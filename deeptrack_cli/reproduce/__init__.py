@@ -1,0 +1,1 @@
+"""`deeptrack reproduce`: collect, split, cross-validate, train, track, report."""

@@ -1,0 +1,147 @@
+"""The stages of `deeptrack reproduce`, each the library call of its own subcommand.
+
+A stage whose output exists and was made with the same config is skipped; one that was
+interrupted resumes (collection and training keep what they finished, tracking starts its
+scenario again), so running the command again after a kill continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from deeptrack_cli.configs.reproduce import ReproduceConfig
+from deeptrack_cli.configs.train import CVConfig
+from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.dataset import open_pairs, summarize
+from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.data.split import split_payload
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.monitor import StageMonitor
+from deeptrack_cli.provenance import provenance
+from deeptrack_cli.track.session import track
+from deeptrack_cli.train.cross_validation import cross_validate
+from deeptrack_cli.train.session import train_model
+from deeptrack_cli.viz.gallery import class_gallery, save_rgb
+
+STAGES_FILE = "stages.json"
+
+
+@dataclass
+class Paths:
+    root: Path
+
+    @property
+    def data(self) -> Path:
+        return self.root / "data" / "deeptrack.h5"
+
+    @property
+    def split(self) -> Path:
+        return self.root / "splits.json"
+
+    @property
+    def cv(self) -> Path:
+        return self.root / "cv"
+
+    @property
+    def final(self) -> Path:
+        return self.root / "final"
+
+    def track(self, scenario: str) -> Path:
+        return self.root / f"track_{scenario}"
+
+
+class StageBook:
+    """stages.json: per stage its config, seconds, peak memory and whether it finished."""
+
+    def __init__(self, root: Path):
+        self.path = root / STAGES_FILE
+        self.stages: dict = json.loads(self.path.read_text()) if self.path.is_file() else {}
+
+    def finished(self, name: str, config: dict) -> bool:
+        entry = self.stages.get(name)
+        return bool(entry and entry.get("finished") and entry.get("config") == config)
+
+    def record(self, name: str, config: dict, monitor: StageMonitor | None, skipped: bool) -> None:
+        previous = self.stages.get(name, {})
+        self.stages[name] = {
+            "config": config, "finished": True, "skipped_last_run": skipped,
+            "seconds": previous.get("seconds", 0.0) if skipped else round(monitor.seconds, 1),
+            "peak_memory_mb": previous.get("peak_memory_mb", 0.0) if skipped else round(monitor.peak_mb),
+        }
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(json.dumps(self.stages, indent=2, default=str))
+        tmp.replace(self.path)
+
+
+def _json(obj) -> dict:
+    return json.loads(json.dumps(obj, default=str))
+
+
+def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | None = None,
+              progress: Callable[[str], Callable] | None = None) -> Path:
+    """Run every stage of ``config`` under ``config.out``; returns the folder."""
+    root = Path(config.out)
+    if not root.parent.is_dir():
+        raise UserInputError(f"folder {root.parent} does not exist; create it or choose another --out")
+    paths = Paths(root)
+    paths.data.parent.mkdir(parents=True, exist_ok=True)
+    book = StageBook(root)
+    report = progress or (lambda _name: None)
+    data = Path(config.data) if config.data else paths.data
+
+    def stage(name: str, stage_config: dict, run: Callable[[], None]) -> None:
+        stage_config = _json(stage_config)
+        done = book.finished(name, stage_config)
+        if on_stage:
+            on_stage(name, done)
+        if done:
+            book.record(name, stage_config, None, skipped=True)
+            return
+        with StageMonitor() as monitor:
+            run()
+        book.record(name, stage_config, monitor, skipped=False)
+
+    collect_config = dataclasses.replace(config.collect, out=str(data))
+    if config.data is None:
+        stage("collect", collect_config.content_dict(), lambda: collect(collect_config, report("collect")))
+    with open_pairs(data) as handle:
+        fingerprint = dataset_fingerprint(handle)
+        positions = sorted(handle[POSITIONS_GROUP])
+        if not (root / "gallery.png").is_file():
+            save_rgb(root / "gallery.png", class_gallery(handle))
+        (root / "dataset.json").write_text(json.dumps(dataclasses.asdict(summarize(handle)), default=_list, indent=2))
+
+    def write_split() -> None:
+        payload = split_payload(positions, config.folds, config.split_seed, str(data), fingerprint)
+        paths.split.write_text(json.dumps(payload, indent=2))
+
+    stage("split", {"folds": config.folds, "seed": config.split_seed, "fingerprint": fingerprint}, write_split)
+    train = dataclasses.replace(config.train, data=str(data))
+    cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), train=train)
+    stage("cv", {**cv.to_dict(), "fingerprint": fingerprint},
+          lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")))
+    final = dataclasses.replace(train, out=str(paths.final))
+    stage("train", {**final.to_dict(), "fingerprint": fingerprint},
+          lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")))
+    model = paths.final / "weights" / "last.pt"
+    for scenario in config.scenarios:
+        track_config = dataclasses.replace(config.track, model=str(model), data=str(data), scenario=scenario,
+                                           out=str(paths.track(scenario)))
+
+        def run_track(track_config=track_config) -> None:
+            shutil.rmtree(track_config.out, ignore_errors=True)  # an interrupted scenario starts again
+            track(track_config, on_progress=report(f"track {track_config.scenario}"))
+
+        stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint}, run_track)
+    (root / "provenance.json").write_text(json.dumps(provenance(), indent=2))
+    (root / "config.json").write_text(json.dumps(config.to_dict(), indent=2, default=str))
+    return root
+
+
+def _list(value):
+    return value.tolist()

@@ -1,0 +1,173 @@
+"""report.md (and report.html with the pictures inline) from a reproduce run folder.
+
+Every figure is read from the files the stages wrote, so the report says nothing that the run
+folder cannot show.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import re
+from pathlib import Path
+
+from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
+from deeptrack_cli.train.cross_validation import PAPER_MEAN, PAPER_TABLE1
+
+SECTIONS = ("Setup", "Dataset", "Table 1: cross-validation", "Errors", "Training curves", "Closed loop",
+            "Time and memory")
+
+
+def _table(head: list[str], rows: list[list]) -> list[str]:
+    lines = ["| " + " | ".join(str(h) for h in head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return lines + [""]
+
+
+def _fmt(value: float, digits: int = 3) -> str:
+    return "n/a" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def setup_section(root: Path) -> list[str]:
+    config = json.loads((root / "config.json").read_text())
+    prov = json.loads((root / "provenance.json").read_text())
+    collect, sim = config["collect"], config["collect"]["sim"]
+    cam = sim["camera"]
+    lines = ["## Setup", "",
+             f"- Robots: two TurtleBot-2 (Kobuki base, wheel radius {sim['robot']['wheel_radius']} m, "
+             f"separation {sim['robot']['wheel_separation']} m, acceleration limit {sim['robot']['max_wheel_accel']} "
+             "m/s^2), PyBullet wheel velocity control.",
+             f"- Camera: {cam['width']}x{cam['height']}, {cam['hfov_deg']} degrees horizontal view, "
+             f"{cam['mount_z']} m high, {-cam['mount_x']} m behind the base centre.",
+             f"- Positions: {collect['positions']} placements from forward {collect['forward_m']} m x lateral "
+             f"{collect['lateral_m']} m; {collect['pairs']} pairs; step {collect['step_seconds']} s; "
+             f"sampling '{collect['sampling']}'; seed {collect['seed']}.",
+             f"- Network preset '{config['train']['preset']}', {config['folds']} folds (split seed "
+             f"{config['split_seed']}), training seed {config['train']['seed']}.",
+             f"- deeptrack {prov['deeptrack_version']} at commit {prov['git_commit']}; "
+             + ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if k != "deeptrack") + ".",
+             f"- Machine: {prov['machine']['processor']}, {prov['machine']['cpu_count']} CPUs, "
+             f"{prov['machine']['platform']}.", ""]
+    lines += ["Velocity classes:", ""]
+    lines += _table(["class", "v (m/s)", "w (rad/s)"], [[k, v, w] for k, (v, w) in enumerate(collect["classes"])])
+    return lines
+
+
+def dataset_section(root: Path) -> list[str]:
+    summary = json.loads((root / "dataset.json").read_text())
+    lines = ["## Dataset", "", f"{summary['pairs']} pairs at {summary['positions']} positions, "
+             f"{summary['image_size'][0]}x{summary['image_size'][1]}; the target is visible in I2 in "
+             f"{100 * summary['visible_fraction']:.2f} % of pairs; fingerprint `{summary['fingerprint']}`.", ""]
+    lines += _table(["class", *range(len(summary["histogram"]))], [["pairs", *summary["histogram"]]])
+    lines += ["Sample pairs per class (I1 left, I2 right):", "", "![gallery](gallery.png)", ""]
+    return lines
+
+
+def cv_section(root: Path) -> list[str]:
+    cv = json.loads((Paths(root).cv / "cv.json").read_text())
+    k = len(cv["accuracy_per_fold"])
+    head = ["", *[str(i + 1) for i in range(k)], "mean", "std"]
+    rows = [["this run", *[_fmt(a) for a in cv["accuracy_per_fold"]], _fmt(cv["mean"]), _fmt(cv["std"])]]
+    if k == len(PAPER_TABLE1):
+        std = (sum((a - PAPER_MEAN) ** 2 for a in PAPER_TABLE1) / (k - 1)) ** 0.5
+        rows.append(["paper", *PAPER_TABLE1, PAPER_MEAN, _fmt(std)])
+    lines = ["## Table 1: cross-validation", "",
+             "Accuracy of each fold's model (trained on the other folds, last epoch) on the positions of the "
+             "held-out fold:", ""]
+    lines += _table(head, rows)
+    lines += _table(["class", "support", "precision", "recall", "F1"],
+                    [[r["class"], r["support"], _fmt(r["precision"]), _fmt(r["recall"]), _fmt(r["f1"])]
+                     for r in cv["overall"]["per_class"]])
+    return lines
+
+
+def errors_section(root: Path) -> list[str]:
+    return ["## Errors", "", "Confusion matrix, all folds' held-out pairs:", "", "![confusion](cv/confusion.png)", "",
+            "Misclassified held-out pairs with the sent, true and predicted velocity (the paper's Figure 11):", "",
+            "![misclassified](cv/misclassified.png)", ""]
+
+
+def curves_section(root: Path) -> list[str]:
+    lines = ["## Training curves", "", "The final model, trained on every position:", "", "![final](final/curves.png)",
+             ""]
+    for fold in sorted(Paths(root).cv.glob("fold_*/curves.png")):
+        lines += [f"![{fold.parent.name}]({fold.relative_to(root).as_posix()})"]
+    return lines + [""]
+
+
+def track_section(root: Path) -> list[str]:
+    lines = ["## Closed loop", "", "Every policy on the same seeded episodes (mean +- standard deviation over "
+             "episodes); steps tracked before the target was lost, success = never lost.", ""]
+    for folder in sorted(root.glob("track_*")):
+        payload = json.loads((folder / "track.json").read_text())
+        cfg = payload["config"]
+        lines += [f"### Scenario '{cfg['scenario']}': {cfg['episodes']} episodes of up to {cfg['steps']} steps", ""]
+        rows = []
+        for name, s in payload["summary"].items():
+            t = payload["timing"][name]
+            rows.append([name, _fmt(s["success"]["mean"], 2),
+                         f"{_fmt(s['steps_tracked']['mean'], 1)} +- {_fmt(s['steps_tracked']['std'], 1)}",
+                         f"{_fmt(s['distance_error_m']['mean'])} +- {_fmt(s['distance_error_m']['std'])}",
+                         f"{_fmt(s['bearing_error_deg']['mean'], 2)} +- {_fmt(s['bearing_error_deg']['std'], 2)}",
+                         f"{_fmt(s['reward']['mean'], 1)} +- {_fmt(s['reward']['std'], 1)}",
+                         _fmt(s["step_accuracy"]["mean"]), f"{1000 * t['seconds_per_step']:.0f}",
+                         f"{t['network_ms_per_step']:.1f}"])
+        lines += _table(["policy", "success", "steps tracked", "distance error m", "bearing error deg", "reward",
+                         "step accuracy", "ms/step", "network ms/step"], rows)
+        lines += [f"![trajectories]({folder.name}/trajectories.png)", ""]
+    return lines
+
+
+def timing_section(root: Path) -> list[str]:
+    stages = json.loads((root / STAGES_FILE).read_text())
+    rows = [[name, f"{entry['seconds']:.0f}", f"{entry['peak_memory_mb']:.0f}"] for name, entry in stages.items()]
+    total = sum(entry["seconds"] for entry in stages.values())
+    return ["## Time and memory", ""] + _table(["stage", "seconds", "peak memory MB (all processes)"],
+                                               rows + [["total", f"{total:.0f}", ""]])
+
+
+def write_report(root: Path) -> Path:
+    root = Path(root)
+    lines = ["# Deep-Track reproduction report", "",
+             f"Run folder `{root}`. Every figure below is read from the files beside this report.", ""]
+    for section in (setup_section, dataset_section, cv_section, errors_section, curves_section, track_section,
+                    timing_section):
+        lines += section(root)
+    text = "\n".join(lines)
+    (root / "report.md").write_text(text)
+    (root / "report.html").write_text(markdown_to_html(text, root))
+    return root / "report.md"
+
+
+def markdown_to_html(text: str, root: Path) -> str:
+    """Just enough Markdown for this report: headings, lists, tables, images inlined as data URIs."""
+    out, in_table = ["<!doctype html><meta charset='utf-8'><title>Deep-Track reproduction</title>",
+                     "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:"
+                     "collapse}td,th{border:1px solid #ccc;padding:2px 8px}img{max-width:100%}</style>"], False
+    for line in text.splitlines():
+        if line.startswith("|"):
+            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= {"-"}:
+                continue
+            if not in_table:
+                out.append("<table>")
+                in_table = True
+            out.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+            continue
+        if in_table:
+            out.append("</table>")
+            in_table = False
+        image = re.match(r"!\[(.*)\]\((.*)\)", line)
+        if image:
+            data = base64.b64encode((root / image.group(2)).read_bytes()).decode()
+            out.append(f"<p><img alt='{html.escape(image.group(1))}' src='data:image/png;base64,{data}'></p>")
+        elif line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            out.append(f"<h{level}>{html.escape(line.lstrip('#').strip())}</h{level}>")
+        elif line.startswith("- "):
+            out.append(f"<li>{html.escape(line[2:])}</li>")
+        elif line.strip():
+            out.append(f"<p>{html.escape(line)}</p>")
+    return "\n".join(out + (["</table>"] if in_table else []))

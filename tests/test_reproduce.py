@@ -1,0 +1,81 @@
+"""`deeptrack reproduce` on a tiny configuration: every stage, the report, skip, kill and resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from deeptrack_cli.configs.reproduce import ReproduceConfig
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.reproduce.pipeline import reproduce
+from deeptrack_cli.reproduce.report import SECTIONS, write_report
+from tests.conftest import tiny_config
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def tiny_reproduce(out: Path) -> ReproduceConfig:
+    return ReproduceConfig(
+        out=str(out), collect=tiny_config(out / "unused.h5", positions=4, pairs=16), folds=2,
+        train=TrainConfig(preset="tiny", epochs=3, batch_size=8, threads=1),
+        track=TrackConfig(episodes=1, steps=3, workers=1, policies=("oracle", "still", "model")),
+        scenarios=("classes",),
+    )
+
+
+def figures(root: Path) -> tuple:
+    cv = json.loads((root / "cv" / "cv.json").read_text())
+    tracked = json.loads((root / "track_classes" / "track.json").read_text())
+    return cv["accuracy_per_fold"], json.dumps(tracked["episodes"], sort_keys=True)
+
+
+def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
+    out = tmp_path / "run"
+    seen = []
+    reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: seen.append((name, skipped)))
+    assert [name for name, _ in seen] == ["collect", "split", "cv", "train", "track_classes"]
+    assert not any(skipped for _, skipped in seen)
+    report = write_report(out).read_text()
+    for section in SECTIONS:
+        assert f"## {section}" in report, section
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
+    assert len(images) >= 6
+    for image in images:
+        assert (out / image).is_file(), image
+    table1 = report.split("## Table 1")[1].split("\n## ")[0]
+    assert "| this run |" in table1 and "| paper |" not in table1  # the paper's row needs its 5 folds
+    assert (out / "report.html").read_text().count("data:image/png;base64,") == len(images)
+    first = figures(out)
+    again = []
+    reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: again.append((name, skipped)))
+    assert all(skipped for _, skipped in again)
+    assert figures(out) == first
+
+
+def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path):
+    reference = tmp_path / "reference"
+    reproduce(tiny_reproduce(reference))
+    out = tmp_path / "killed"
+    script = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from pathlib import Path; "
+              "from tests.test_reproduce import tiny_reproduce; from deeptrack_cli.reproduce.pipeline import "
+              f"reproduce; reproduce(tiny_reproduce(Path({str(out)!r})))")
+    process = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    marker = out / "cv" / "fold_1" / "weights" / "last.pt"
+    deadline = time.monotonic() + 300
+    while not marker.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert marker.exists() and not (out / "cv" / "cv.json").exists(), "the kill should land inside the cv stage"
+    stages = []
+    reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: stages.append((name, skipped)))
+    assert dict(stages)["collect"] and dict(stages)["split"] and not dict(stages)["cv"]
+    assert figures(out) == figures(reference)
