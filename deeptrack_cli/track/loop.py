@@ -35,7 +35,7 @@ class Episode:
     predicted: list[int | None] = field(default_factory=list)
     true_class: list[int] = field(default_factory=list)
     relative: list[np.ndarray] = field(default_factory=list)  # target seen from follower, after each step
-    follower_path: list[np.ndarray] = field(default_factory=list)
+    follower_path: list[np.ndarray] = field(default_factory=list)  # the start, then after each step
     target_path: list[np.ndarray] = field(default_factory=list)
     lost_reason: str | None = None  # 'out of view', 'distance', or None when tracked to the end
     lost_at: int | None = None  # 1-based step at which the target was lost
@@ -80,6 +80,8 @@ def run_episode(scene: Scene, config: CollectConfig, policy: Policy, commands: n
     classes = np.asarray(config.classes)
     unroll = np.eye(3)  # actual world -> unrolled frame
     episode = Episode(placement=placement)
+    episode.follower_path.append(scene.follower.pose())
+    episode.target_path.append(scene.target.pose())
     policy.reset()
     for step, command in enumerate(commands, start=1):
         if _needs_room(config, scene.follower.pose(), scene.target.pose()):

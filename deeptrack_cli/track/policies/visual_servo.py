@@ -2,8 +2,8 @@
 
 What a roboticist would write instead of a network, after the ROS ``turtlebot_follower``
 (linear = (z - goal) * k_z, angular = -x * k_x), with the depth z read from the image rather
-than a depth camera: the target is the largest dark blob above the follower's own deck, its
-apparent height gives z, its horizontal centre gives x. No simulator ground truth is used.
+than a depth camera: the target is a dark grey blob above the follower's own deck (the one most like
+the previous detection), its apparent height gives z, its horizontal centre gives x. No simulator ground truth is used.
 """
 
 from __future__ import annotations
@@ -16,26 +16,31 @@ import numpy as np
 from deeptrack_cli.track.policies.base import Action, EpisodeContext, Observation, Policy, register
 
 ROBOT_HEIGHT = 0.415  # m, floor to the top plate of a TurtleBot-2
-DARK_VALUE = 70  # HSV value below which a pixel may belong to the robot (its parts are near-black)
-DARK_SATURATION = 90
+DARK_VALUE = 110  # HSV value below which a pixel may belong to the robot (dark parts, lit) ...
+DARK_SATURATION = 40  # ... and saturation below: the robot is grey, the floor's grout and walls are tinted
 OWN_DECK_FRACTION = 0.12  # the bottom of the frame shows the follower's own plate
 
 
-def find_target(image: np.ndarray) -> tuple[float, float] | None:
-    """(horizontal centre in px, height in px) of the largest dark blob, or None."""
+def find_blobs(image: np.ndarray) -> list[tuple[float, float]]:
+    """(horizontal centre in px, height in px) of every dark grey blob above the own deck."""
     hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
     mask = ((hsv[:, :, 2] < DARK_VALUE) & (hsv[:, :, 1] < DARK_SATURATION)).astype(np.uint8)
-    height = image.shape[0]
-    mask[int(height * (1 - OWN_DECK_FRACTION)):] = 0
+    mask[int(image.shape[0] * (1 - OWN_DECK_FRACTION)):] = 0
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
     count, _, stats, _ = cv2.connectedComponentsWithStats(mask)
-    if count <= 1:
+    blobs = [(x + w / 2.0, float(h), area) for x, _y, w, h, area in stats[1:count] if area >= 12]
+    return [(cx, h) for cx, h, _ in sorted(blobs, key=lambda b: -b[2])]
+
+
+def find_target(image: np.ndarray, previous: tuple[float, float] | None = None) -> tuple[float, float] | None:
+    """The blob most like the previous detection (the largest one at first), or None."""
+    blobs = find_blobs(image)
+    if not blobs:
         return None
-    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    x, _y, w, h, area = stats[best]
-    if area < 12:
-        return None
-    return x + w / 2.0, float(h)
+    if previous is None:
+        return blobs[0]
+    px, ph = previous
+    return min(blobs, key=lambda b: abs(b[0] - px) / image.shape[1] + abs(np.log(b[1] / max(ph, 1.0))))
 
 
 @register("visual-servo")
@@ -51,17 +56,19 @@ class VisualServoPolicy(Policy):
         self.k_z = 1.0 / context.step_seconds
         self.k_x = 1.0 / context.step_seconds
         self.goal: float | None = None
+        self.last: tuple[float, float] | None = None
 
     def reset(self) -> None:
-        self.goal = None
+        self.goal, self.last = None, None
 
     def act(self, observation: Observation) -> Action:
         if self.goal is None:
-            first = find_target(observation.image1)
-            self.goal = self._distance(first[1]) if first else self.context.start_distance
-        seen = find_target(observation.image2)
+            self.last = find_target(observation.image1)
+            self.goal = self._distance(self.last[1]) if self.last else self.context.start_distance
+        seen = find_target(observation.image2, self.last)
         if seen is None:
             return Action(np.zeros(2))
+        self.last = seen
         cx, h = seen
         camera = self.context.camera
         bearing = math.atan((cx - camera.width / 2) / camera.focal_px)  # positive: target to the right
