@@ -25,7 +25,6 @@ def main() -> None:
     parser.add_argument("--image-size", default="640x480")
     parser.add_argument("--step-seconds", type=float, default=None)
     parser.add_argument("--out", default="data/benchmark.h5")
-    parser.add_argument("--keep", action="store_true", help="keep the file (default: keep; it is the dataset)")
     parser.add_argument("--json", type=Path, default=None, help="also write the figures here")
     args = parser.parse_args()
 
