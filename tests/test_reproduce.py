@@ -79,3 +79,13 @@ def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path):
     reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: stages.append((name, skipped)))
     assert dict(stages)["collect"] and dict(stages)["split"] and not dict(stages)["cv"]
     assert figures(out) == figures(reference)
+
+
+def test_reproduce_cli_refuses_a_missing_parent_folder(tmp_path):
+    from typer.testing import CliRunner
+
+    from deeptrack_cli.cli.main import app
+    from tests.test_collect_cli import assert_one_line_error
+
+    result = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path / "no" / "run")])
+    assert_one_line_error(result, "does not exist")

@@ -37,7 +37,7 @@ class ReproduceConfig:
 
 def quick_config(out: str = "runs/quick") -> ReproduceConfig:
     """The same pipeline scaled down to finish in minutes on two cores."""
-    base = CollectConfig(positions=8, pairs=1200)
+    base = CollectConfig(positions=8, pairs=800)
     collect = dataclasses.replace(base, sim=with_image_size(base.sim, 320, 240))
-    return ReproduceConfig(out=out, collect=collect, folds=4, train=TrainConfig(epochs=10),
+    return ReproduceConfig(out=out, collect=collect, folds=4, train=TrainConfig(epochs=8),
                            track=TrackConfig(episodes=10, steps=20))

@@ -22,7 +22,7 @@ from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.monitor import StageMonitor
-from deeptrack_cli.provenance import provenance
+from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.cross_validation import cross_validate
 from deeptrack_cli.train.session import train_model
@@ -72,6 +72,7 @@ class StageBook:
             "config": config, "finished": True, "skipped_last_run": skipped,
             "seconds": previous.get("seconds", 0.0) if skipped else round(monitor.seconds, 1),
             "peak_memory_mb": previous.get("peak_memory_mb", 0.0) if skipped else round(monitor.peak_mb),
+            "git_commit": previous.get("git_commit") if skipped else git_commit(),
         }
         tmp = self.path.with_name(self.path.name + ".tmp")
         tmp.write_text(json.dumps(self.stages, indent=2, default=str))
@@ -91,6 +92,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     paths = Paths(root)
     paths.data.parent.mkdir(parents=True, exist_ok=True)
     book = StageBook(root)
+    (root / "provenance.json").write_text(json.dumps(provenance(), indent=2))  # the code that runs now
     report = progress or (lambda _name: None)
     data = Path(config.data) if config.data else paths.data
 
@@ -138,7 +140,6 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
             track(track_config, on_progress=report(f"track {track_config.scenario}"))
 
         stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint}, run_track)
-    (root / "provenance.json").write_text(json.dumps(provenance(), indent=2))
     (root / "config.json").write_text(json.dumps(config.to_dict(), indent=2, default=str))
     return root
 

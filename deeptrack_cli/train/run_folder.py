@@ -21,7 +21,7 @@ def open_run_folder(out: str | Path, resume: bool) -> Path:
         raise UserInputError(f"run folder {out} exists; pass --resume to continue it or choose another --out")
     if not out.parent.exists():
         raise UserInputError(f"folder {out.parent} does not exist; create it or choose another --out")
-    (out / WEIGHTS).mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
     return out
 
 

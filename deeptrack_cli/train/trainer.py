@@ -77,6 +77,7 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
     scheduler = torch.optim.lr_scheduler.LambdaLR(
         optimizer, lambda s: lr_factor(s, total_steps, config.lr_start, config.lr_end))
     history: list[dict] = []
+    (folder / WEIGHTS).mkdir(exist_ok=True)
     last, best = folder / WEIGHTS / "last.pt", folder / WEIGHTS / "best.pt"
     extra = {"preset": config.preset, "classes": torch.as_tensor(dataset.classes, dtype=torch.float64),
              "train_config": config.to_dict(), "dataset_fingerprint": dataset.fingerprint,
