@@ -21,6 +21,7 @@ from torch import nn
 from deeptrack_cli.model.network import DeepTrackNet
 from deeptrack_cli.model.presets import preset_config
 from deeptrack_cli.train.device import Runtime, bf16_supported, pick_runtime, to_input
+from deeptrack_cli.train.trainer import train_step
 
 
 def train_rate(preset: str, runtime: Runtime, batch: int, steps: int, warmup: int = 3) -> float:
@@ -36,12 +37,7 @@ def train_rate(preset: str, runtime: Runtime, batch: int, steps: int, warmup: in
     for step in range(warmup + steps):
         if step == warmup:
             start = time.perf_counter()
-        with runtime.autocast():
-            logits = model(to_input(images, runtime), to_input(images, runtime))
-        loss = loss_fn(logits.float(), labels)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
+        train_step(model, optimizer, loss_fn, images, images, labels, runtime)
     if runtime.device.type == "cuda":
         torch.cuda.synchronize()
     return steps * batch / (time.perf_counter() - start)

@@ -115,6 +115,18 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
     return TrainResult(folder, history, runtime.describe(), model)
 
 
+def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, loss_fn: nn.Module, image1: np.ndarray,
+               image2: np.ndarray, target: torch.Tensor, runtime: Runtime) -> tuple[torch.Tensor, torch.Tensor]:
+    """One optimizer step on a batch of NHWC uint8 pairs: autocast forward, fp32 loss, backward."""
+    with runtime.autocast():
+        logits = model(to_input(image1, runtime), to_input(image2, runtime))
+    loss = loss_fn(logits.float(), target)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+    return loss, logits
+
+
 def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_label: np.ndarray,
                  config: TrainConfig, runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None) -> tuple[float, float, int]:
@@ -137,12 +149,7 @@ def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_la
             image1[flip], image2[flip] = image1[flip, :, ::-1], image2[flip, :, ::-1]
             labels[flip] = mirror_label[idx][flip]
         target = torch.from_numpy(labels).to(runtime.device)
-        with runtime.autocast():
-            logits = model(to_input(image1, runtime), to_input(image2, runtime))
-        loss = loss_fn(logits.float(), target)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
+        loss, logits = train_step(model, optimizer, loss_fn, image1, image2, target, runtime)
         scheduler.step()
         step += 1
         loss_sum += float(loss.detach()) * len(idx)
