@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 
 from deeptrack_cli import __version__
-from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.configs.collect import RUN_ONLY_FIELDS, CollectConfig
 from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
 from deeptrack_cli.data.shards import (
     CONFIG_NAME,
@@ -76,7 +76,8 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
 
 
 def _content(stored: dict) -> dict:
-    return {k: v for k, v in stored.items() if k not in ("out", "workers", "overwrite")}
+    """A stored config without the fields that do not change the file (as content_dict)."""
+    return {k: v for k, v in stored.items() if k not in RUN_ONLY_FIELDS}
 
 
 def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
