@@ -6,6 +6,7 @@ import os
 import pickle
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from deeptrack_cli import __version__
@@ -50,3 +51,9 @@ def model_from_checkpoint(payload: dict) -> DeepTrackNet:
     model = DeepTrackNet(ModelConfig.from_dict(payload["model_config"]))
     model.load_state_dict(payload["state_dict"])
     return model.eval()
+
+
+def check_classes(checkpoint_classes: np.ndarray, dataset_classes: np.ndarray, model: str, data: str) -> None:
+    if checkpoint_classes.shape != dataset_classes.shape or not np.allclose(checkpoint_classes, dataset_classes):
+        raise UserInputError(f"the class table of {model} ({len(checkpoint_classes)} classes) differs from "
+                             f"the dataset's {data} ({len(dataset_classes)} classes); use a model trained on it")

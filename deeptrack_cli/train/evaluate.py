@@ -11,8 +11,7 @@ import torch
 
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
-from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.train.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.train.checkpoint import check_classes, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.train.device import pick_runtime
 from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
 from deeptrack_cli.train.pairs import PairSet, load_pairs
@@ -35,12 +34,6 @@ class Evaluation:
     def to_dict(self) -> dict:
         return {"accuracy": self.accuracy, "pairs": int(len(self.truth)), "positions": self.positions,
                 "classes": self.classes.tolist(), "confusion": self.confusion.tolist(), "per_class": self.per_class}
-
-
-def check_classes(checkpoint_classes: np.ndarray, dataset_classes: np.ndarray, model: str, data: str) -> None:
-    if checkpoint_classes.shape != dataset_classes.shape or not np.allclose(checkpoint_classes, dataset_classes):
-        raise UserInputError(f"the class table of {model} ({len(checkpoint_classes)} classes) differs from "
-                             f"the dataset's {data} ({len(dataset_classes)} classes); use a model trained on it")
 
 
 def score(truth: np.ndarray, predicted: np.ndarray, classes: np.ndarray, positions: list[str]) -> Evaluation:

@@ -9,7 +9,7 @@ import torch
 
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.track.policies.base import Action, EpisodeContext, Observation, Policy, register
-from deeptrack_cli.train.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.train.checkpoint import check_classes, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.train.device import pick_runtime, to_input
 from deeptrack_cli.train.pairs import resize_square
 
@@ -24,9 +24,7 @@ class ModelPolicy(Policy):
             raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")
         checkpoint = load_checkpoint(context.model_path)
         classes = np.asarray(checkpoint["classes"], dtype=np.float64)
-        if classes.shape != context.classes.shape or not np.allclose(classes, context.classes):
-            raise UserInputError(f"the class table of {context.model_path} differs from the loop's; "
-                                 "track with the dataset the model was trained on")
+        check_classes(classes, context.classes, context.model_path, "the loop's scene")
         self.runtime = pick_runtime()
         self.network = model_from_checkpoint(checkpoint).to(self.runtime.device, memory_format=torch.channels_last)
         self.size = self.network.config.input_size
