@@ -155,6 +155,7 @@ def test_train_cli_refuses_an_existing_folder_and_resumes(learnable_dataset, tmp
     (["--preset", "huge"], ["unknown preset 'huge'"]),
     (["--val-positions", "07"], ["position 07 is not in the dataset"]),
     (["--epochs", "0"], ["--epochs must be at least 1"]),
+    (["--label-softness", "-0.1"], ["--label-softness must be 0 or more"]),
 ])
 def test_bad_train_options(learnable_dataset, tmp_path, args, words):
     base = ["train", "--data", learnable_dataset, "--out", tmp_path / "run", *FAST]
@@ -225,3 +226,40 @@ def test_labels_flip_with_the_mirror(learnable_dataset):
     assert mirrored.tolist() == [0, 4, 6]
     with h5py.File(learnable_dataset) as f:
         assert f.attrs["classes"].shape == (2, 2)
+
+
+def test_soft_labels_peak_at_the_papers_label_and_widen_near_a_border():
+    from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
+    from deeptrack_cli.train.trainer import TrainTargets
+
+    classes = np.asarray(PAPER_CLASSES)
+    rng = np.random.default_rng(0)
+    velocity = np.c_[rng.uniform(0.0, 0.5, 200), rng.uniform(-0.3, 0.3, 200)]
+    labels = nearest_class(classes, velocity)
+    soft = TrainTargets(classes, 0.05).make(labels, velocity).numpy()
+    assert soft.shape == (200, 8) and np.allclose(soft.sum(axis=1), 1.0, atol=1e-5)
+    assert (soft.argmax(axis=1) == labels).all()
+    at_class, at_border = TrainTargets(classes, 0.05).make(labels[:2], np.array([[0.2, 0.0], [0.2, 0.099]])).numpy()
+    assert at_class[1] > 0.95 and 0.4 < at_border[1] < 0.6 and 0.4 < at_border[2] < 0.6
+    hard = TrainTargets(classes, 0.0).make(labels, velocity)
+    assert hard.dtype == torch.int64 and hard.tolist() == labels.tolist()
+
+
+def test_soft_labels_train_and_are_recorded(learnable_dataset, tmp_path):
+    result = train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=20, label_softness=0.1))
+    assert result.final["train_accuracy"] >= 0.8  # chance is 0.5
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["train"]["label_softness"] == 0.1
+
+
+def test_a_moved_copy_keeps_its_fingerprint_and_split(learnable_dataset, tmp_path):
+    split = tmp_path / "s.json"
+    assert run("split", "--data", learnable_dataset, "--folds", "2", "--out", split).exit_code == 0
+    copy = tmp_path / "elsewhere" / "copy.h5"
+    copy.parent.mkdir()
+    shutil.copy(learnable_dataset, copy)
+    with h5py.File(copy, "r+") as f:  # a collection run from another folder records another `out`
+        config = json.loads(f.attrs["config"])
+        f.attrs["config"] = json.dumps({**config, "out": str(copy), "workers": 7})
+    result = run("train", "--data", copy, "--out", tmp_path / "run", "--split", split, "--epochs", "1", *FAST)
+    assert result.exit_code == 0, result.output

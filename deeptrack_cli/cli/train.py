@@ -19,6 +19,7 @@ from deeptrack_cli.errors import UserInputError
 
 T = TrainConfig()
 CV = CVConfig()
+SOFTNESS_HELP = "Soft labels from the commanded velocity, this wide in (v, w); 0: one-hot labels."
 
 
 def _positions(text: str) -> tuple[str, ...]:
@@ -43,11 +44,12 @@ def split_command(
 
 
 def _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision, threads,
-                  iterations, mirror, train_positions="", val_positions="") -> TrainConfig:
+                  iterations, mirror, label_softness, train_positions="", val_positions="") -> TrainConfig:
     return TrainConfig(data=str(data), out=str(out), preset=preset, epochs=epochs, batch_size=batch_size,
                        optimizer=optimizer, lr_start=lr_start, lr_end=lr_end, seed=seed, precision=precision,
                        threads=threads,
-                       iterations=iterations, mirror=mirror, train_positions=_positions(train_positions),
+                       iterations=iterations, mirror=mirror, label_softness=label_softness,
+                       train_positions=_positions(train_positions),
                        val_positions=_positions(val_positions))
 
 
@@ -102,6 +104,7 @@ def train_command(
     precision: str = typer.Option(T.precision, help="'auto', 'bf16' or 'fp32'."),
     threads: int = typer.Option(T.threads, help="CPU threads; 0 = one per core."),
     mirror: bool = typer.Option(T.mirror, help="Augment with mirrored pairs (w -> -w)."),
+    label_softness: float = typer.Option(T.label_softness, help=SOFTNESS_HELP),
     resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png."""
@@ -116,7 +119,8 @@ def train_command(
             val_positions = ",".join(folds[fold - 1])
             train_positions = ",".join(p for k, f in enumerate(folds) if k != fold - 1 for p in f)
         config = _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision,
-                               threads, iterations, mirror, train_positions, val_positions)
+                               threads, iterations, mirror, label_softness, train_positions,
+                               val_positions)
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
     last = result.final
@@ -142,6 +146,7 @@ def cv_command(
     precision: str = typer.Option(T.precision),
     threads: int = typer.Option(T.threads),
     mirror: bool = typer.Option(T.mirror),
+    label_softness: float = typer.Option(T.label_softness, help=SOFTNESS_HELP),
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
     """k-fold cross-validation over whole positions: the paper's Table 1 for this dataset."""
@@ -149,7 +154,7 @@ def cv_command(
 
     with user_errors():
         train = _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision,
-                              threads, iterations, mirror)
+                              threads, iterations, mirror, label_softness)
         config = CVConfig(folds=folds, split=str(split) if split else None, split_seed=split_seed, out=str(out),
                           train=train)
         with StageProgress() as bar:

@@ -41,6 +41,7 @@ class TrainConfig:
     momentum: float = 0.9  # SGD momentum
     weight_decay: float | None = None
     mirror: bool = True  # augment with the horizontal mirror of both images (w becomes -w)
+    label_softness: float = 0.0  # 0: one-hot labels; > 0: soft labels from the commanded velocity (width in m/s, rad/s)
     seed: int = 0
     precision: str = "auto"  # 'auto': bf16 autocast where the CPU or GPU supports it, else fp32
     threads: int = 0  # CPU threads for torch; 0: one per core
@@ -58,6 +59,8 @@ class TrainConfig:
             raise UserInputError(f"--batch-size must be at least 1, got {self.batch_size}")
         if not 0 < self.lr_end <= self.lr_start:
             raise UserInputError("learning rates must satisfy 0 < lr_end <= lr_start")
+        if self.label_softness < 0:
+            raise UserInputError(f"--label-softness must be 0 or more, got {self.label_softness}")
         if self.optimizer not in OPTIMIZERS:
             raise UserInputError(f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
         if self.precision not in PRECISIONS:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 
 import h5py
 import numpy as np
@@ -48,8 +49,16 @@ def create_pair_datasets(group: h5py.Group, count: int, height: int, width: int,
 
 
 def dataset_fingerprint(file: h5py.File) -> str:
-    """A short hash of what decides the data: the collect config and every label and velocity."""
-    digest = hashlib.sha256(str(file.attrs.get("config", "")).encode())
+    """A short hash of what decides the data: the collect config and every label and velocity.
+
+    Run-only fields (the output path, the worker count) are left out, so a copied or moved
+    file keeps its fingerprint and the split files made for it.
+    """
+    from deeptrack_cli.configs.collect import RUN_ONLY_FIELDS  # configs import data modules
+
+    config = json.loads(file.attrs.get("config", "{}"))
+    content = {key: value for key, value in config.items() if key not in RUN_ONLY_FIELDS}
+    digest = hashlib.sha256(json.dumps(content, sort_keys=True).encode())
     group = file[POSITIONS_GROUP]
     for name in sorted(group):
         digest.update(name.encode())

@@ -91,12 +91,13 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
         scheduler.load_state_dict(state["scheduler"])
         history = list(state["history"])
     mirror_label = nearest_class(dataset.classes, train_pairs.velocity * np.array([1.0, -1.0]))
+    targets = TrainTargets(dataset.classes, config.label_softness)
     loss_fn = nn.CrossEntropyLoss()
     step = len(history) * steps_per_epoch
     for epoch in range(len(history), epochs):
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
-            model, optimizer, scheduler, loss_fn, train_pairs, mirror_label, config, runtime, epoch, step,
+            model, optimizer, scheduler, loss_fn, train_pairs, mirror_label, targets, config, runtime, epoch, step,
             total_steps, on_progress)
         row = {"epoch": epoch + 1, "train_loss": train_loss, "train_accuracy": train_acc}
         row.update(_validate(model, val_pairs, runtime, len(dataset.classes)))
@@ -127,8 +128,29 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, loss_fn: n
     return loss, logits
 
 
+class TrainTargets:
+    """What the loss compares the logits with: class indices, or soft labels from the velocity.
+
+    Soft labels weigh each class by exp(-d^2 / 2s^2), d the distance of the commanded velocity
+    to the class in (v, w): a pair near a class border is told so, instead of being pushed
+    all the way to one side of a border it barely crossed. Their argmax is the paper's label.
+    """
+
+    def __init__(self, classes: np.ndarray, softness: float):
+        self.classes = np.asarray(classes, dtype=np.float64)
+        self.softness = softness
+
+    def make(self, labels: np.ndarray, velocity: np.ndarray) -> torch.Tensor:
+        if self.softness == 0:
+            return torch.from_numpy(labels)
+        distance2 = ((velocity[:, None, :] - self.classes[None]) ** 2).sum(axis=2)
+        logit = -distance2 / (2 * self.softness**2)
+        weights = np.exp(logit - logit.max(axis=1, keepdims=True))
+        return torch.from_numpy((weights / weights.sum(axis=1, keepdims=True)).astype(np.float32))
+
+
 def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_label: np.ndarray,
-                 config: TrainConfig, runtime: Runtime, epoch: int, step: int, total_steps: int,
+                 targets: TrainTargets, config: TrainConfig, runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None) -> tuple[float, float, int]:
     """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch."""
     rng = np.random.default_rng([config.seed, epoch])
@@ -144,12 +166,15 @@ def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_la
         idx = order[start:start + config.batch_size]
         image1, image2 = pairs.image1[idx], pairs.image2[idx]
         labels = pairs.label[idx].copy()
+        velocity = pairs.velocity[idx].copy()
         flip = flips[idx]
         if flip.any():
             image1[flip], image2[flip] = image1[flip, :, ::-1], image2[flip, :, ::-1]
             labels[flip] = mirror_label[idx][flip]
+            velocity[flip, 1] *= -1.0
         target = torch.from_numpy(labels).to(runtime.device)
-        loss, logits = train_step(model, optimizer, loss_fn, image1, image2, target, runtime)
+        loss, logits = train_step(model, optimizer, loss_fn, image1, image2,
+                                  targets.make(labels, velocity).to(runtime.device), runtime)
         scheduler.step()
         step += 1
         loss_sum += float(loss.detach()) * len(idx)
