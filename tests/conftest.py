@@ -32,7 +32,11 @@ TWO_CLASSES = ((0.2, 0.0), (0.5, 0.0))
 
 @pytest.fixture(scope="session")
 def learnable_dataset(tmp_path_factory) -> Path:
-    """4 positions x 12 pairs of two well-separated classes (slow and fast straight ahead)."""
+    """4 positions x 12 pairs of two well-separated classes (slow and fast straight ahead).
+
+    2 s steps: at the tiny test images a 4 s fast step takes the target too far to stay
+    more than a few pixels wide.
+    """
     out = tmp_path_factory.mktemp("learnable") / "two.h5"
-    collect(tiny_config(out, positions=4, pairs=48, sampling="classes", classes=TWO_CLASSES))
+    collect(tiny_config(out, positions=4, pairs=48, sampling="classes", classes=TWO_CLASSES, step_seconds=2.0))
     return out

@@ -13,6 +13,7 @@ import h5py
 import numpy as np
 import pytest
 
+from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
 from deeptrack_cli.data.collect import collect
@@ -46,7 +47,7 @@ def test_layout_and_attributes(tiny_dataset):
         np.testing.assert_allclose(f.attrs["classes"], PAPER_CLASSES)
         assert f.attrs["camera_intrinsics"].shape == (3, 3)
         assert json.loads(f.attrs["camera_pose"])["xyz_m"] == [-0.087, 0.0, 0.297]
-        assert f.attrs["step_seconds"] == 2.0 and "package_version" in f.attrs
+        assert f.attrs["step_seconds"] == CollectConfig().step_seconds and "package_version" in f.attrs
         assert "git_commit" in json.loads(f.attrs["provenance"])
         assert sorted(f["positions"]) == ["00", "01", "02"]
         for group in f["positions"].values():
@@ -79,12 +80,13 @@ def test_check_passes_and_summary_counts(tiny_dataset):
 
 def test_target_moves_by_v_t_and_turns_by_w_t(tiny_dataset):
     with h5py.File(tiny_dataset, "r") as f:
+        step = f.attrs["step_seconds"]
         for group in f["positions"].values():
             for before, after, (v, w) in zip(group["target_pose_before"], group["target_pose_after"],
                                              group["velocity"], strict=True):
                 moved = relative(before, after)
-                np.testing.assert_allclose(moved, arc_endpoint(v, w, 2.0), atol=0.01)
-                assert np.hypot(*moved[:2]) == pytest.approx(v * 2.0, abs=0.01)
+                np.testing.assert_allclose(moved, arc_endpoint(v, w, step), atol=0.01)
+                assert moved[2] == pytest.approx(w * step, abs=0.01)
 
 
 def test_target_placed_back_at_the_relative_placement(tiny_dataset):

@@ -115,7 +115,7 @@ def test_a_scripted_scenario_is_followed_step_by_step(tiny_dataset, tmp_path):
     np.testing.assert_allclose(episode.commands, [[0.2, 0.0], [0.5, 0.0], [0.2, 0.0]])
     path = np.asarray(episode.target_path)
     steps = np.hypot(*np.diff(path[:, :2], axis=0).T)
-    np.testing.assert_allclose(steps, [0.2 * 2.0, 0.5 * 2.0, 0.2 * 2.0], atol=0.01)
+    np.testing.assert_allclose(steps, np.array([0.2, 0.5, 0.2]) * collect.step_seconds, atol=0.01)
 
 
 def test_model_policy_runs_with_a_tiny_checkpoint(learnable_dataset, tmp_path):

@@ -19,7 +19,7 @@ from deeptrack_cli.errors import UserInputError
 
 T = TrainConfig()
 CV = CVConfig()
-SOFTNESS_HELP = "Soft labels from the commanded velocity, this wide in (v, w); 0: one-hot labels."
+SOFTNESS_HELP = "Soft labels from the commanded velocity, this wide in (v, w); 0: one-hot (default: the preset's)."
 
 
 def _positions(text: str) -> tuple[str, ...]:
@@ -104,7 +104,7 @@ def train_command(
     precision: str = typer.Option(T.precision, help="'auto', 'bf16' or 'fp32'."),
     threads: int = typer.Option(T.threads, help="CPU threads; 0 = one per core."),
     mirror: bool = typer.Option(T.mirror, help="Augment with mirrored pairs (w -> -w)."),
-    label_softness: float = typer.Option(T.label_softness, help=SOFTNESS_HELP),
+    label_softness: float | None = typer.Option(None, help=SOFTNESS_HELP),
     resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png."""
@@ -146,7 +146,7 @@ def cv_command(
     precision: str = typer.Option(T.precision),
     threads: int = typer.Option(T.threads),
     mirror: bool = typer.Option(T.mirror),
-    label_softness: float = typer.Option(T.label_softness, help=SOFTNESS_HELP),
+    label_softness: float | None = typer.Option(None, help=SOFTNESS_HELP),
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
     """k-fold cross-validation over whole positions: the paper's Table 1 for this dataset."""

@@ -30,7 +30,7 @@ class CollectConfig:
     out: str = "data/deeptrack.h5"  # the HDF5 file written
     seed: int = 0  # one seed for every random draw of the collection
     workers: int = 0  # worker processes; 0 means one per CPU core
-    step_seconds: float = 2.0  # how long each velocity is sent (the paper: 5 s; see README)
+    step_seconds: float = 4.0  # how long each velocity is sent (the paper: 5 s; see README)
     sampling: str = "uniform"  # 'uniform': velocities from the ranges; 'classes': exact classes
     classes: tuple[tuple[float, float], ...] = PAPER_CLASSES  # [v, w] rows, m/s and rad/s
     classes_file: str | None = None  # where the class table came from, if not the default

@@ -16,11 +16,11 @@ OPTIMIZERS = ("sgd", "adamw")
 # this project's 2-core machine (README, "Presets"); 'tiny' is for tests and quick runs.
 PRESET_SCHEDULES: dict[str, dict[str, Any]] = {
     "paper": {"optimizer": "sgd", "lr_start": 0.01, "lr_end": 0.0001, "epochs": 1, "iterations": 30000,
-              "weight_decay": 5e-4},
+              "weight_decay": 5e-4, "label_softness": 0.0},
     "cpu": {"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
-            "weight_decay": 0.01},
+            "weight_decay": 0.01, "label_softness": 0.1},
     "tiny": {"optimizer": "sgd", "lr_start": 0.05, "lr_end": 0.005, "epochs": 20, "iterations": 0,
-             "weight_decay": 5e-4},
+             "weight_decay": 5e-4, "label_softness": 0.0},
 }
 
 
@@ -41,7 +41,8 @@ class TrainConfig:
     momentum: float = 0.9  # SGD momentum
     weight_decay: float | None = None
     mirror: bool = True  # augment with the horizontal mirror of both images (w becomes -w)
-    label_softness: float = 0.0  # 0: one-hot labels; > 0: soft labels from the commanded velocity (width in m/s, rad/s)
+    # 0: one-hot labels; > 0: soft labels from the commanded velocity, this wide in (v, w) (None: the preset's)
+    label_softness: float | None = None
     seed: int = 0
     precision: str = "auto"  # 'auto': bf16 autocast where the CPU or GPU supports it, else fp32
     threads: int = 0  # CPU threads for torch; 0: one per core

@@ -1,7 +1,10 @@
 """One closed-loop episode: the collection protocol with the policy's answer in step 4.
 
 Capture I1; the target drives one step; capture I2; the policy answers a velocity; the
-follower drives it. Nothing is put back, so errors accumulate as on a real robot. When the
+follower drives it. The target is lost when I2 does not show it, or when the distance after
+the follower's answer leaves the band around the start distance (the distance at I2, before
+the follower has moved, says nothing about tracking: a 4 s step at 0.5 m/s opens it by 2 m).
+Nothing is put back, so errors accumulate as on a real robot. When the
 pair nears a wall both robots are moved together to a free spot by one rigid transform: their
 relative pose, the only thing the loop is about, is untouched.
 """
@@ -89,23 +92,21 @@ def run_episode(scene: Scene, config: CollectConfig, policy: Policy, commands: n
         image1, _ = scene.capture()
         scene.drive(scene.target, *command, config.step_seconds)
         image2, mask = scene.capture()
-        seen = relative(scene.follower.pose(), scene.target.pose())
         true_class = int(nearest_class(classes, command)[0])
-        lost = None
-        if not mask.any():
-            lost = "out of view"
-        elif abs(math.hypot(seen[0], seen[1]) - start_distance) > distance_band * start_distance:
-            lost = "distance"
+        lost = None if mask.any() else "out of view"
         action = None if lost else policy.act(Observation(image1, image2, np.asarray(command)))
         if on_frame:
             on_frame(image2, command, action, true_class)
         if action is not None:
             scene.drive(scene.follower, *action.velocity, config.step_seconds)
+        after = relative(scene.follower.pose(), scene.target.pose())
+        if not lost and abs(math.hypot(after[0], after[1]) - start_distance) > distance_band * start_distance:
+            lost = "distance"  # judged once the follower has answered, as at the end of a step
         episode.commands.append(np.asarray(command))
         episode.actions.append(action.velocity if action else np.zeros(2))
         episode.predicted.append(action.predicted_class if action else None)
         episode.true_class.append(true_class)
-        episode.relative.append(relative(scene.follower.pose(), scene.target.pose()))
+        episode.relative.append(after)
         episode.follower_path.append(frames.apply(unroll, scene.follower.pose()))
         episode.target_path.append(frames.apply(unroll, scene.target.pose()))
         if lost:
