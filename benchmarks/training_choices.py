@@ -1,0 +1,125 @@
+"""Held-out accuracy of training variants on one fold: how the `cpu` defaults were chosen.
+
+    python benchmarks/training_choices.py --data data/deeptrack.h5 --split data/splits.json
+    python benchmarks/training_choices.py --data data/deeptrack.h5 --split data/splits.json \
+        --variants soft0.1,hard --epochs 6 --per-position 100
+
+Each variant is `deeptrack train --split FILE --fold K` with a few options changed; the
+dataset is decoded once per input size and shared by the variants (the figures are the same
+as separate `deeptrack train` runs, minus the repeated decode). Variants:
+
+  hard        one-hot labels (`--label-softness 0`)
+  soft<s>     soft labels of width s (`--label-softness s`), e.g. soft0.05, soft0.1, soft0.2
+  soft<s>@<n> the same at an n x n input (the `cpu` preset otherwise), e.g. soft0.05@160
+  soft<s>/c16 the same with 16 channels in each branch's first conv instead of 32
+
+Prints one row per variant: held-out accuracy after the last epoch, train accuracy, seconds
+per epoch. `--json FILE` writes the rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import re
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from deeptrack_cli.configs import train as train_configs
+from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.data.split import load_split
+from deeptrack_cli.model import presets
+from deeptrack_cli.train.pairs import PairSet, load_pairs
+from deeptrack_cli.train.session import dataset_info
+from deeptrack_cli.train.trainer import fit
+
+VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(?P<c16>/c16)?$")
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    name: str
+    softness: float
+    input_size: int
+    first_channels: int
+
+    @classmethod
+    def parse(cls, text: str) -> Variant:
+        match = VARIANT.match(text)
+        if not match:
+            raise SystemExit(f"unknown variant {text!r}; see --help for the forms")
+        cpu = presets.PRESETS["cpu"]
+        return cls(text, float(match["soft"] or 0.0), int(match["size"] or cpu["input_size"]),
+                   16 if match["c16"] else cpu["branch_channels"][0])
+
+    def register_preset(self) -> str:
+        """A preset named after the variant: the `cpu` preset and schedule with its changes."""
+        name = f"bench-{self.name}"
+        base = dict(presets.PRESETS["cpu"])
+        base["input_size"] = self.input_size
+        base["branch_channels"] = (self.first_channels, *base["branch_channels"][1:])
+        presets.PRESETS[name] = base
+        train_configs.PRESET_SCHEDULES[name] = dict(train_configs.PRESET_SCHEDULES["cpu"])
+        return name
+
+
+def first_pairs(pairs: PairSet, per_position: int) -> PairSet:
+    if not per_position:
+        return pairs
+    keep = pairs.index < per_position
+    return PairSet(pairs.image1[keep], pairs.image2[keep], pairs.label[keep], pairs.velocity[keep],
+                   pairs.position[keep], pairs.index[keep])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", default="data/deeptrack.h5")
+    parser.add_argument("--split", required=True, help="split file made by `deeptrack split`")
+    parser.add_argument("--fold", type=int, default=1, help="held-out fold (1-based)")
+    parser.add_argument("--variants", default="hard,soft0.05,soft0.1,soft0.2,soft0.05@160,soft0.1/c16")
+    parser.add_argument("--epochs", type=int, default=6)
+    parser.add_argument("--per-position", type=int, default=0, help="first N pairs of each position (0: all)")
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    variants = [Variant.parse(v.strip()) for v in args.variants.split(",") if v.strip()]
+    with open_pairs(args.data) as handle:
+        folds = load_split(args.split, dataset_fingerprint(handle))["folds"]
+        info = dataset_info(handle)
+        names = sorted(handle[POSITIONS_GROUP])
+        caches = {size: first_pairs(load_pairs(handle, names, size), args.per_position)
+                  for size in sorted({v.input_size for v in variants})}
+    held_out = folds[args.fold - 1]
+    trained_on = [p for k, fold in enumerate(folds) if k != args.fold - 1 for p in fold]
+    rows = []
+    for variant in variants:
+        pairs = caches[variant.input_size]
+        config = TrainConfig(data=args.data, preset=variant.register_preset(), epochs=args.epochs,
+                             label_softness=variant.softness, train_positions=tuple(trained_on),
+                             val_positions=tuple(held_out))
+        with tempfile.TemporaryDirectory() as folder:
+            started = time.monotonic()
+            result = fit(config, pairs.subset(trained_on), pairs.subset(held_out), info, Path(folder))
+        seconds = [row["seconds"] for row in result.history]
+        rows.append({"variant": variant.name, "epochs": args.epochs, "fold": args.fold,
+                     "held_out_accuracy": round(result.final["val_accuracy"], 4),
+                     "train_accuracy": round(result.final["train_accuracy"], 4),
+                     "seconds_per_epoch": round(float(np.mean(seconds)), 1),
+                     "total_seconds": round(time.monotonic() - started, 1)})
+        print(json.dumps(rows[-1]), flush=True)
+    print(f"\nfold {args.fold} held out ({', '.join(held_out)}), {args.epochs} epochs")
+    print("| variant | held-out accuracy | train accuracy | s/epoch |\n|---|---|---|---|")
+    for row in rows:
+        print(f"| {row['variant']} | {row['held_out_accuracy']:.3f} | {row['train_accuracy']:.3f} | "
+              f"{row['seconds_per_epoch']} |")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
