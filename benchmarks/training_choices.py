@@ -70,11 +70,7 @@ class Variant:
 
 
 def first_pairs(pairs: PairSet, per_position: int) -> PairSet:
-    if not per_position:
-        return pairs
-    keep = pairs.index < per_position
-    return PairSet(pairs.image1[keep], pairs.image2[keep], pairs.label[keep], pairs.velocity[keep],
-                   pairs.position[keep], pairs.index[keep])
+    return pairs.where(pairs.index < per_position) if per_position else pairs
 
 
 def main() -> None:

@@ -82,10 +82,12 @@ class CollectConfig:
 
     def content_dict(self) -> dict[str, Any]:
         """The fields that decide what the file holds (compared when resuming)."""
-        data = self.to_dict()
-        for name in RUN_ONLY_FIELDS:
-            data.pop(name)
-        return json.loads(json.dumps(data))
+        return json.loads(json.dumps(content_fields(self.to_dict())))
+
+
+def content_fields(config: dict[str, Any]) -> dict[str, Any]:
+    """A collect config (a dict, as stored in a file) without its run-only fields."""
+    return {key: value for key, value in config.items() if key not in RUN_ONLY_FIELDS}
 
 
 def with_image_size(config: SimConfig, width: int, height: int) -> SimConfig:

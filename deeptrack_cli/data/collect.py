@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 
 from deeptrack_cli import __version__
-from deeptrack_cli.configs.collect import RUN_ONLY_FIELDS, CollectConfig
+from deeptrack_cli.configs.collect import CollectConfig, content_fields
 from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
 from deeptrack_cli.data.shards import (
     CONFIG_NAME,
@@ -67,7 +67,7 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
             stored = json.loads(handle.attrs["config"]) if handle.attrs.get("format") == FORMAT_NAME else None
     except (OSError, KeyError, ValueError):
         stored = None
-    if stored is not None and _content(stored) == config.content_dict():
+    if stored is not None and content_fields(stored) == config.content_dict():
         return True
     if config.overwrite:
         return False
@@ -75,14 +75,9 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
     raise UserInputError(f"{out} exists and is {what}; pass --overwrite to replace it or choose another --out")
 
 
-def _content(stored: dict) -> dict:
-    """A stored config without the fields that do not change the file (as content_dict)."""
-    return {k: v for k, v in stored.items() if k not in RUN_ONLY_FIELDS}
-
-
 def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
     stored = read_parts_config(parts)
-    if parts.exists() and (stored is None or _content(stored) != config.content_dict()):
+    if parts.exists() and (stored is None or content_fields(stored) != config.content_dict()):
         if not config.overwrite:
             raise UserInputError(
                 f"{parts} holds an unfinished collection with another config; "

@@ -54,10 +54,9 @@ def dataset_fingerprint(file: h5py.File) -> str:
     Run-only fields (the output path, the worker count) are left out, so a copied or moved
     file keeps its fingerprint and the split files made for it.
     """
-    from deeptrack_cli.configs.collect import RUN_ONLY_FIELDS  # configs import data modules
+    from deeptrack_cli.configs.collect import content_fields  # configs import data modules
 
-    config = json.loads(file.attrs.get("config", "{}"))
-    content = {key: value for key, value in config.items() if key not in RUN_ONLY_FIELDS}
+    content = content_fields(json.loads(file.attrs.get("config", "{}")))
     digest = hashlib.sha256(json.dumps(content, sort_keys=True).encode())
     group = file[POSITIONS_GROUP]
     for name in sorted(group):

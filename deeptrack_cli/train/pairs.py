@@ -32,7 +32,10 @@ class PairSet:
 
     def subset(self, positions: list[str]) -> PairSet:
         """The pairs of ``positions``, in file order."""
-        keep = np.isin(self.position, positions)
+        return self.where(np.isin(self.position, positions))
+
+    def where(self, keep: np.ndarray) -> PairSet:
+        """The pairs where the boolean mask ``keep`` is true, in order."""
         return PairSet(self.image1[keep], self.image2[keep], self.label[keep], self.velocity[keep],
                        self.position[keep], self.index[keep])
 
