@@ -21,7 +21,6 @@ from deeptrack_cli.data.dataset import check, open_pairs, summarize
 from deeptrack_cli.data.layout import FORMAT_NAME, PAIR_DATASETS
 from deeptrack_cli.data.shards import parts_folder
 from deeptrack_cli.sim.pose import arc_endpoint, relative
-from deeptrack_cli.sim.robot import speed_profile
 from deeptrack_cli.sim.scene import Scene
 from tests.conftest import TINY_H, TINY_W, tiny_config
 
@@ -95,13 +94,6 @@ def test_target_placed_back_at_the_relative_placement(tiny_dataset):
             placement = [group.attrs["forward_m"], group.attrs["lateral_m"], 0.0]
             for follower, target in zip(group["follower_pose"], group["target_pose_before"], strict=True):
                 np.testing.assert_allclose(relative(follower, target), placement, atol=2e-3)
-
-
-def test_speed_profile_covers_exactly_v_t():
-    dt = 1 / 120
-    profile = speed_profile(0.5, 1.0, 2.0, dt)
-    assert profile.sum() * dt * 0.5 == pytest.approx(1.0, rel=1e-3)
-    assert np.max(np.diff(profile)) * 0.5 / dt <= 1.0 + 1e-6  # never above 1 m/s^2
 
 
 def test_visibility_mask_follows_the_target():

@@ -1,4 +1,4 @@
-"""The simulated robots, camera and arena (design.md section 2)."""
+"""The simulated robots, camera and arena (docs/protocol.md, "Robot" and "Camera")."""
 
 from __future__ import annotations
 
@@ -21,9 +21,10 @@ class RobotConfig:
     max_wheel_accel: float = 1.0  # m/s^2, per wheel rim, Kobuki's acceleration limit
     motor_force: float = 6.0  # N m, velocity-motor torque limit per wheel
     rest_height: float = 0.0700  # m, height of the base's centre of mass when resting
+    footprint_radius: float = 0.18  # m, the Kobuki base with its bumper, for room checks
 
     def __post_init__(self) -> None:
-        for name in ("wheel_radius", "wheel_separation", "max_linear_speed", "max_wheel_accel"):
+        for name in ("wheel_radius", "wheel_separation", "max_linear_speed", "max_wheel_accel", "footprint_radius"):
             if getattr(self, name) <= 0:
                 raise UserInputError(f"robot {name} must be positive")
 

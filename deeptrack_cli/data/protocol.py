@@ -9,11 +9,9 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.classes import nearest_class
-from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.pose import compose
 from deeptrack_cli.sim.scene import Scene
-
-ROBOT_RADIUS = 0.18  # m, the Kobuki base and bumper
+from deeptrack_cli.sim.world import find_room, pair_has_room, protocol_step
 
 
 @dataclass
@@ -43,29 +41,25 @@ def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarr
     return np.array([v_hi - rng.uniform(0.0, v_hi - v_lo), rng.uniform(w_lo, w_hi)])
 
 
-def _inside(point: np.ndarray, limit: float) -> bool:
-    return bool(abs(point[0]) <= limit and abs(point[1]) <= limit)
+def target_travel(config: CollectConfig) -> float:
+    """The longest way the target can drive in one step."""
+    return config.v_range[1] * config.step_seconds
 
 
 def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[float, float]) -> bool:
-    """True when both robots and the target's longest step stay clear of the walls."""
-    half = config.sim.arena.size / 2 - config.sim.arena.margin
-    reach = config.v_range[1] * config.step_seconds + ROBOT_RADIUS
+    """True when the follower and the target, with its longest step, stay clear of the walls.
+
+    The follower captures both frames before it moves, so only its footprint needs room.
+    """
+    sim = config.sim
     target = compose(follower_pose, *placement)
-    return _inside(follower_pose, half - ROBOT_RADIUS) and _inside(target, half - reach)
+    return pair_has_room(sim.arena, sim.robot, follower_pose, target, 0.0, target_travel(config))
 
 
 def free_spot(config: CollectConfig, rng: np.random.Generator, placement: tuple[float, float]) -> np.ndarray:
-    """A random follower pose from which the pair has room (rejection sampling)."""
-    half = config.sim.arena.size / 2
-    for _ in range(10_000):
-        pose = np.array([rng.uniform(-half, half), rng.uniform(-half, half), rng.uniform(-np.pi, np.pi)])
-        if has_room(config, pose, placement):
-            return pose
-    raise UserInputError(
-        f"the arena ({config.sim.arena.size} m) has no room for placement {placement}; "
-        "use a larger arena or nearer placements"
-    )
+    """A random follower pose from which the pair at ``placement`` has room."""
+    rel = np.array([placement[0], placement[1], 0.0])
+    return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, target_travel(config))
 
 
 def collect_pairs(config: CollectConfig, position: int, placement: tuple[float, float]) -> Iterator[PairRecord]:
@@ -78,15 +72,12 @@ def collect_pairs(config: CollectConfig, position: int, placement: tuple[float, 
             if not has_room(config, scene.follower.pose(), placement):
                 scene.follower.place(free_spot(config, rng, placement))
             before = scene.place_target_relative(*placement)
-            follower_pose = scene.follower.pose()
-            image1, _ = scene.capture()  # step 1: the follower captures I1
             velocity = sample_velocity(config, rng)
-            scene.drive(scene.target, *velocity, config.step_seconds)  # step 2: the target moves
-            after = scene.target.pose()
-            image2, mask = scene.capture()  # step 3: the follower captures I2
-            scene.drive(scene.follower, *velocity, config.step_seconds)  # step 4: the follower follows
+            # I1, the target drives, I2, and the follower drives the same velocity (step 4)
+            step = protocol_step(scene, velocity, config.step_seconds, lambda *_, answer=velocity: answer)
             yield PairRecord(
-                image1=image1, image2=image2, label=int(nearest_class(table, velocity)[0]),
-                velocity=velocity, follower_pose=follower_pose,
-                target_pose_before=before, target_pose_after=after, target_visible=bool(mask.any()),
+                image1=step.image1, image2=step.image2, label=int(nearest_class(table, velocity)[0]),
+                velocity=velocity, follower_pose=step.follower_pose,
+                target_pose_before=before, target_pose_after=step.target_after,
+                target_visible=bool(step.target_mask.any()),
             )

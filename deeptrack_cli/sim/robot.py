@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
@@ -18,29 +19,41 @@ def urdf_path() -> str:
     return str(resources.files("deeptrack_cli.urdf") / "turtlebot2.urdf")
 
 
-def speed_profile(peak_wheel_speed: float, max_accel: float, seconds: float, dt: float) -> np.ndarray:
-    """Per-step fraction (0..1) of the command: ramp up, hold, ramp down at the limit.
+@dataclass(frozen=True)
+class WheelRamp:
+    """Both rim speeds moving linearly from ``start`` to ``target`` over ``duration`` seconds.
 
-    The ramp down mirrors the ramp up, so the distance covered is exactly the commanded
-    speed times ``seconds``, as if the command had been held for ``seconds`` with no
-    inertia. The profile lasts ``seconds`` plus one ramp.
+    Times are on the robot's motion clock (seconds since it last started from rest), so a
+    drive from rest and the stop after it use one time origin, as a profile planned whole
+    would. Both wheels change in proportion: a ramp keeps the commanded arc's curvature.
     """
-    ramp = min(peak_wheel_speed / max_accel, seconds) if peak_wheel_speed > 0 else 0.0
-    steps = int(round((seconds + ramp) / dt))
-    t = (np.arange(steps) + 0.5) * dt
-    if ramp <= 0:
-        return (t < seconds).astype(float)
-    up = np.clip(t / ramp, 0.0, 1.0)
-    down = np.clip((seconds + ramp - t) / ramp, 0.0, 1.0)
-    return np.minimum(up, down)
+
+    start: tuple[float, float]
+    target: tuple[float, float]
+    begin: float
+    duration: float
+
+    def speeds(self, t: float) -> tuple[float, float]:
+        if self.duration <= 0:
+            return self.target
+        up = min(max((t - self.begin) / self.duration, 0.0), 1.0)
+        down = min(max((self.begin + self.duration - t) / self.duration, 0.0), 1.0)
+        return (self.start[0] * down + self.target[0] * up, self.start[1] * down + self.target[1] * up)
+
+    def end(self) -> float:
+        return self.begin + self.duration
+
+
+REST = WheelRamp((0.0, 0.0), (0.0, 0.0), 0.0, 0.0)
 
 
 class Robot:
     """One TurtleBot-2 body in a PyBullet client."""
 
-    def __init__(self, client: int, config: RobotConfig, pose: np.ndarray, color: tuple | None = None):
+    def __init__(self, client: int, config: RobotConfig, pose: np.ndarray, dt: float, color: tuple | None = None):
         self.client = client
         self.config = config
+        self.dt = dt  # s, one physics step
         self.body = p.loadURDF(
             urdf_path(), basePosition=[float(pose[0]), float(pose[1]), config.rest_height],
             baseOrientation=p.getQuaternionFromEuler([0, 0, float(pose[2])], physicsClientId=client),
@@ -56,10 +69,12 @@ class Robot:
         self.com_offset = np.array(p.getDynamicsInfo(self.body, -1, physicsClientId=client)[3][:2])
         p.changeDynamics(self.body, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING,
                          physicsClientId=client)
+        self.ramp = REST
+        self.clock_steps = 0  # physics steps since the robot last started from rest
+        self.sent: tuple[float, float] | None = None
         self.place(pose)
         if color is not None:
             p.changeVisualShape(self.body, -1, rgbaColor=color, physicsClientId=client)
-        self.set_wheel_speeds(0.0, 0.0)
 
     def pose(self) -> np.ndarray:
         """[x, y, yaw] of the base in the world."""
@@ -84,6 +99,7 @@ class Robot:
         for joint in (self.left, self.right):
             angle = p.getJointState(self.body, joint, physicsClientId=self.client)[0]
             p.resetJointState(self.body, joint, angle, 0.0, physicsClientId=self.client)
+        self.ramp, self.clock_steps = REST, 0
         self.set_wheel_speeds(0.0, 0.0)
 
     def hold_asleep(self, asleep: bool) -> None:
@@ -92,18 +108,53 @@ class Robot:
         p.changeDynamics(self.body, -1, activationState=state, physicsClientId=self.client)
 
     def set_wheel_speeds(self, left: float, right: float) -> None:
-        """Wheel rim speeds in m/s, sent to the velocity motors."""
+        """Wheel rim speeds in m/s, sent to the velocity motors (only when they change)."""
+        if self.sent == (left, right):
+            return
         r = self.config.wheel_radius
         p.setJointMotorControlArray(
             self.body, [self.left, self.right], p.VELOCITY_CONTROL, targetVelocities=[left / r, right / r],
             forces=[self.config.motor_force] * 2, physicsClientId=self.client,
         )
+        self.sent = (left, right)
 
-    def drive_profile(self, v: float, w: float, seconds: float, dt: float) -> tuple[np.ndarray, float, float]:
-        """The per-step fraction of (v, w) this robot can follow, and the two rim speeds."""
+    def rim_speeds(self, v: float, w: float) -> tuple[float, float]:
         half = self.config.wheel_separation / 2
-        left, right = v - w * half, v + w * half
-        peak = max(abs(left), abs(right))
-        profile = speed_profile(peak, self.config.max_wheel_accel, seconds, dt)
-        return profile, left, right
+        return v - w * half, v + w * half
 
+    @property
+    def clock(self) -> float:
+        """Seconds on the motion clock at the start of the next physics step."""
+        return self.clock_steps * self.dt
+
+    def command(self, v: float, w: float) -> bool:
+        """Drive towards (v, w) from now on, within the wheel acceleration limit.
+
+        Returns True when the robot starts moving from rest (its motion clock restarts).
+        """
+        target = self.rim_speeds(v, w)
+        from_rest = self.at_rest()
+        if from_rest:
+            self.clock_steps = 0
+            current = (0.0, 0.0)
+        else:
+            current = self.ramp.speeds(self.clock)
+        change = max(abs(target[0] - current[0]), abs(target[1] - current[1]))
+        self.ramp = WheelRamp(current, target, self.clock, change / self.config.max_wheel_accel)
+        return from_rest and target != (0.0, 0.0)
+
+    def at_rest(self) -> bool:
+        """Commanded to stand still and no longer ramping down."""
+        return self.ramp.target == (0.0, 0.0) and (self.ramp.duration <= 0 or self.clock >= self.ramp.end())
+
+    def apply_step(self) -> None:
+        """Send the wheel speeds of the physics step about to run, and count it."""
+        if self.ramp is REST:
+            return
+        t = (self.clock_steps + 0.5) * self.dt
+        self.set_wheel_speeds(*self.ramp.speeds(t))
+        self.clock_steps += 1
+
+    def seconds_to_rest(self) -> float:
+        """How long the current ramp still runs (0 when it has ended)."""
+        return max(self.ramp.end() - self.clock, 0.0)

@@ -27,8 +27,9 @@ class Scene:
         p.setGravity(0, 0, -9.81, physicsClientId=self.client)
         p.setTimeStep(1.0 / config.physics_hz, physicsClientId=self.client)
         build_arena(self.client, config.arena)
-        self.follower = Robot(self.client, config.robot, np.array([0.0, 0.0, 0.0]))
-        self.target = Robot(self.client, config.robot, np.array([2.0, 0.0, 0.0]), color=TARGET_TINT)
+        self.follower = Robot(self.client, config.robot, np.array([0.0, 0.0, 0.0]), self.dt)
+        self.target = Robot(self.client, config.robot, np.array([2.0, 0.0, 0.0]), self.dt, color=TARGET_TINT)
+        self.steps = 0  # physics steps run since the scene was made
         self.camera = Camera(self.client, config.camera, config.arena)
 
     def __enter__(self) -> Scene:
@@ -46,29 +47,57 @@ class Scene:
     def dt(self) -> float:
         return 1.0 / self.config.physics_hz
 
-    def step(self, count: int = 1) -> None:
-        for _ in range(count):
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the scene was made."""
+        return self.steps * self.dt
+
+    @property
+    def robots(self) -> tuple[Robot, Robot]:
+        return (self.follower, self.target)
+
+    def command(self, robot: Robot, v: float, w: float) -> None:
+        """From now on ``robot`` drives towards (v, w) within its acceleration limit (non-blocking)."""
+        if robot.command(v, w):
+            robot.hold_asleep(False)
+
+    def advance(self, seconds: float) -> None:
+        """Run the world for ``seconds``: every commanded robot moves at once.
+
+        A robot standing still with nothing commanded sleeps meanwhile: it stays exactly where
+        it stands (an awake robot creeps by about a millimetre per step on its frictionless
+        caster) and costs the physics step nothing.
+        """
+        for robot in self.robots:
+            if robot.at_rest():
+                robot.hold_asleep(True)
+        self._run(int(round(seconds / self.dt)))
+
+    def _run(self, steps: int) -> None:
+        for _ in range(steps):
+            for robot in self.robots:
+                robot.apply_step()
             p.stepSimulation(physicsClientId=self.client)
+        self.steps += steps
 
     def drive(self, robot: Robot, v: float, w: float, seconds: float) -> None:
-        """Send (v, w) to ``robot`` for ``seconds`` within its acceleration limit, then stop.
+        """Send (v, w) to ``robot`` for ``seconds``, then stop it; returns once it stands still.
 
-        The other robot sleeps meanwhile: it stays exactly where it stands (an awake robot
-        creeps by about a millimetre per step on its frictionless caster) and costs the
-        physics step nothing. The robot comes to rest before
-        this returns, so the frame taken next shows it standing.
+        Built on the non-blocking interface: the command, ``seconds`` of world time, the stop,
+        the ramp down at the acceleration limit, and ``settle_seconds`` so the frame taken next
+        shows it standing. The ramp down mirrors the ramp up, so the distance covered is
+        exactly v times ``seconds``, as if the command had been held with no inertia. Only
+        ``robot`` is awake meanwhile (see ``advance``).
         """
-        for other in (self.follower, self.target):
+        for other in self.robots:
             other.hold_asleep(other is not robot)
-        profile, left, right = robot.drive_profile(v, w, seconds, self.dt)
-        sent = None
-        for fraction in profile:
-            if fraction != sent:  # the hold phase repeats one command: send it once
-                robot.set_wheel_speeds(fraction * left, fraction * right)
-                sent = fraction
-            p.stepSimulation(physicsClientId=self.client)
-        robot.set_wheel_speeds(0.0, 0.0)
-        self.step(int(round(self.config.settle_seconds * self.config.physics_hz)))
+        robot.command(v, w)
+        ramp = robot.seconds_to_rest()
+        moving = int(round(seconds / self.dt))
+        self._run(moving)
+        robot.command(0.0, 0.0)
+        total = int(round((seconds + ramp) / self.dt))
+        self._run(total - moving + int(round(self.config.settle_seconds * self.config.physics_hz)))
 
     def place_target_relative(self, forward: float, lateral: float) -> np.ndarray:
         """Put the target at (forward, lateral) from the follower, same heading; its pose."""

@@ -19,11 +19,11 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.classes import nearest_class
-from deeptrack_cli.data.protocol import ROBOT_RADIUS
 from deeptrack_cli.sim import frames
-from deeptrack_cli.sim.pose import compose, relative
+from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.scene import Scene
-from deeptrack_cli.track.policies.base import Observation, Policy
+from deeptrack_cli.sim.world import pair_has_room, protocol_step, relocate_pair
+from deeptrack_cli.track.policies.base import Action, Observation, Policy
 
 FrameCallback = Callable[[np.ndarray, np.ndarray, "object", int | None], None]
 
@@ -49,28 +49,14 @@ def bearing(rel: np.ndarray) -> float:
     return math.atan2(rel[1], rel[0])
 
 
-def _needs_room(config: CollectConfig, follower: np.ndarray, target: np.ndarray) -> bool:
-    half = config.sim.arena.size / 2 - config.sim.arena.margin
-    reach = config.v_range[1] * config.step_seconds + ROBOT_RADIUS
-    inside = lambda pose, limit: abs(pose[0]) <= limit and abs(pose[1]) <= limit  # noqa: E731
-    return not (inside(follower, half - reach) and inside(target, half - reach))
+def _travel(config: CollectConfig) -> float:
+    """The farthest either robot can drive in one step (the follower answers within the same ranges)."""
+    return config.v_range[1] * config.step_seconds
 
 
-def _relocate(scene: Scene, config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
-    """Move both robots by one rigid transform to where they have room; returns the transform."""
-    follower, target = scene.follower.pose(), scene.target.pose()
-    rel = relative(follower, target)
-    half = config.sim.arena.size / 2
-    for _ in range(10_000):
-        new = np.array([rng.uniform(-half, half), rng.uniform(-half, half), rng.uniform(-math.pi, math.pi)])
-        new_target = compose(new, rel[0], rel[1])
-        new_target[2] = new[2] + rel[2]
-        if not _needs_room(config, new, new_target):
-            transform = frames.matrix(new) @ np.linalg.inv(frames.matrix(follower))
-            scene.follower.place(new)
-            scene.target.place(new_target)
-            return transform
-    return np.eye(3)
+def _needs_room(scene: Scene, config: CollectConfig) -> bool:
+    sim, travel = config.sim, _travel(config)
+    return not pair_has_room(sim.arena, sim.robot, scene.follower.pose(), scene.target.pose(), travel, travel)
 
 
 def run_episode(scene: Scene, config: CollectConfig, policy: Policy, commands: np.ndarray,
@@ -87,18 +73,21 @@ def run_episode(scene: Scene, config: CollectConfig, policy: Policy, commands: n
     episode.target_path.append(scene.target.pose())
     policy.reset()
     for step, command in enumerate(commands, start=1):
-        if _needs_room(config, scene.follower.pose(), scene.target.pose()):
-            unroll = unroll @ np.linalg.inv(_relocate(scene, config, rng))
-        image1, _ = scene.capture()
-        scene.drive(scene.target, *command, config.step_seconds)
-        image2, mask = scene.capture()
+        if _needs_room(scene, config):
+            unroll = unroll @ np.linalg.inv(relocate_pair(scene, rng, _travel(config)))
         true_class = int(nearest_class(classes, command)[0])
-        lost = None if mask.any() else "out of view"
-        action = None if lost else policy.act(Observation(image1, image2, np.asarray(command)))
-        if on_frame:
-            on_frame(image2, command, action, true_class)
-        if action is not None:
-            scene.drive(scene.follower, *action.velocity, config.step_seconds)
+        action: Action | None = None
+
+        def answer(image1: np.ndarray, image2: np.ndarray, mask: np.ndarray,
+                   command=command, true_class=true_class) -> np.ndarray | None:
+            nonlocal action  # the policy answers only while it sees the target
+            action = policy.act(Observation(image1, image2, np.asarray(command))) if mask.any() else None
+            if on_frame:
+                on_frame(image2, command, action, true_class)
+            return None if action is None else action.velocity
+
+        seen = protocol_step(scene, command, config.step_seconds, answer)
+        lost = None if seen.target_mask.any() else "out of view"
         after = relative(scene.follower.pose(), scene.target.pose())
         if not lost and abs(math.hypot(after[0], after[1]) - start_distance) > distance_band * start_distance:
             lost = "distance"  # judged once the follower has answered, as at the end of a step

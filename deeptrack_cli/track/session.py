@@ -17,9 +17,9 @@ import numpy as np
 from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.dataset import open_pairs
-from deeptrack_cli.data.protocol import free_spot
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.world import find_room
 from deeptrack_cli.track.loop import Episode, run_episode
 from deeptrack_cli.track.metrics import METRICS, episode_metrics, summarize
 from deeptrack_cli.track.policies import check_policy_names, make_policy
@@ -56,7 +56,8 @@ def episode_plan(config: TrackConfig, collect: CollectConfig, episode: int, scri
     rng = np.random.default_rng([config.seed, episode])
     placements = collect.placements()
     placement = placements[int(rng.integers(len(placements)))]
-    start = free_spot(collect, rng, placement)
+    travel = collect.v_range[1] * collect.step_seconds
+    start = find_room(rng, collect.sim.arena, collect.sim.robot, np.array([*placement, 0.0]), 0.0, travel)
     hold = (config.hold_min, config.hold_max)
     if config.scenario == "classes":
         commands = class_commands(rng, config.steps, np.asarray(collect.classes), hold)

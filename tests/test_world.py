@@ -1,0 +1,138 @@
+"""The world layer: stop-and-go results unchanged, the non-blocking scene, room checks, relocation."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from deeptrack_cli.configs.collect import CollectConfig, with_image_size
+from deeptrack_cli.configs.sim import ArenaConfig, RobotConfig, SimConfig
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.data.collect import collect
+from deeptrack_cli.sim.pose import arc_endpoint, relative, wrap_angle
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.world import NoRoomError, find_room, pair_has_room, relocate_pair
+from deeptrack_cli.track.session import track
+
+FINGERPRINTS = json.loads((Path(__file__).parent / "data" / "stop_and_go_fingerprints.json").read_text())
+
+
+def content_hash(path: Path) -> str:
+    """Every dataset of every position, bytes as stored."""
+    digest = hashlib.sha256()
+    with h5py.File(path, "r") as handle:
+        group = handle["positions"]
+        for name in sorted(group):
+            for dataset in sorted(group[name]):
+                digest.update(f"{name}/{dataset}".encode())
+                digest.update(np.ascontiguousarray(group[name][dataset][()]).tobytes())
+    return digest.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def small_collection(tmp_path_factory) -> Path:
+    """12 pairs at each of 2 positions: long enough for the pair to be moved away from a wall."""
+    out = tmp_path_factory.mktemp("fingerprint") / "small.h5"
+    base = CollectConfig(positions=2, pairs=24, out=str(out), workers=1)
+    collect(dataclasses.replace(base, sim=with_image_size(base.sim, 64, 48)))
+    return out
+
+
+def test_collection_equals_the_one_made_before_the_world_layer(small_collection):
+    assert content_hash(small_collection) == FINGERPRINTS["collect"]
+
+
+@pytest.mark.parametrize("scenario", ["classes", "uniform"])
+def test_closed_loop_equals_the_one_made_before_the_world_layer(small_collection, tmp_path, scenario):
+    config = TrackConfig(policies=("oracle", "still", "visual-servo"), data=str(small_collection), episodes=3,
+                         steps=8, workers=1, scenario=scenario, out=str(tmp_path / scenario))
+    episodes = track(config).episodes
+    digest = hashlib.sha256(json.dumps(episodes, sort_keys=True).encode()).hexdigest()
+    assert digest == FINGERPRINTS[f"track_{scenario}"]
+
+
+def small_scene() -> Scene:
+    return Scene(dataclasses.replace(SimConfig(), camera=dataclasses.replace(SimConfig().camera, width=64, height=48)))
+
+
+def test_both_robots_move_at_once_each_by_its_own_command():
+    with small_scene() as scene:
+        scene.follower.place(np.array([0.0, 0.0, 0.0]))
+        scene.target.place(np.array([1.5, 0.0, 0.0]))
+        starts = [robot.pose() for robot in scene.robots]
+        commands = [(0.3, 0.2), (0.4, -0.25)]
+        for robot, (v, w) in zip(scene.robots, commands, strict=True):
+            scene.command(robot, v, w)
+        scene.advance(3.0)
+        for robot, (v, w) in zip(scene.robots, commands, strict=True):
+            scene.command(robot, 0.0, 0.0)
+        scene.advance(1.0)  # both ramp down and stand
+        for start, robot, (v, w) in zip(starts, scene.robots, commands, strict=True):
+            moved = relative(start, robot.pose())
+            np.testing.assert_allclose(moved, arc_endpoint(v, w, 3.0), atol=0.03)
+        assert scene.time == pytest.approx(4.0)
+
+
+def test_a_command_change_ramps_at_the_acceleration_limit():
+    with small_scene() as scene:
+        robot = scene.follower
+        scene.command(robot, 0.5, 0.0)
+        dt = scene.dt
+        speeds = []
+        for _ in range(100):
+            scene._run(1)
+            speeds.append(robot.sent[0])
+        assert speeds[-1] == pytest.approx(0.5)
+        assert np.max(np.abs(np.diff([0.0, *speeds]))) <= robot.config.max_wheel_accel * dt + 1e-9
+        scene.command(robot, 0.1, 0.0)  # slow down while moving: a ramp from 0.5, not from rest
+        scene._run(1)
+        assert 0.5 - robot.config.max_wheel_accel * dt - 1e-9 <= robot.sent[0] < 0.5
+
+
+def test_the_blocking_drive_covers_v_t_and_stops():
+    with small_scene() as scene:
+        scene.follower.place(np.array([0.0, 0.0, 0.3]))
+        start = scene.follower.pose()
+        scene.drive(scene.follower, 0.4, 0.3, 2.0)
+        np.testing.assert_allclose(relative(start, scene.follower.pose()), arc_endpoint(0.4, 0.3, 2.0), atol=0.02)
+        assert scene.follower.at_rest()
+
+
+def test_room_checks_count_footprint_and_travel():
+    arena, robot = ArenaConfig(), RobotConfig()
+    limit = arena.size / 2 - arena.margin
+    at_edge = np.array([limit - robot.footprint_radius, 0.0, 0.0])
+    centre = np.zeros(3)
+    assert pair_has_room(arena, robot, at_edge, centre, 0.0, 0.0)
+    assert not pair_has_room(arena, robot, at_edge, centre, 0.1, 0.0)  # the follower may still drive
+    assert not pair_has_room(arena, robot, centre, at_edge + [0.01, 0, 0], 0.0, 0.0)
+
+
+def test_a_pair_that_cannot_fit_is_an_error_naming_the_fix():
+    rng = np.random.default_rng(0)
+    with pytest.raises(NoRoomError, match="larger arena"):
+        find_room(rng, ArenaConfig(), RobotConfig(), np.array([15.0, 0.0, 0.0]), 0.0, 0.0)
+
+
+def test_relocation_moves_both_robots_rigidly_to_where_they_have_room():
+    with small_scene() as scene:
+        scene.follower.place(np.array([4.3, 4.3, 0.7]))
+        scene.target.place(np.array([4.0, 4.9, 1.2]))
+        before = relative(scene.follower.pose(), scene.target.pose())
+        old_follower = scene.follower.pose()
+        transform = relocate_pair(scene, np.random.default_rng(1), 2.0)
+        after = relative(scene.follower.pose(), scene.target.pose())
+        np.testing.assert_allclose(after, before, atol=1e-6)
+        assert pair_has_room(scene.config.arena, scene.config.robot, scene.follower.pose(), scene.target.pose(),
+                             2.0, 2.0)
+        moved = transform @ np.array([old_follower[0], old_follower[1], 1.0])
+        np.testing.assert_allclose(moved[:2], scene.follower.pose()[:2], atol=1e-6)
+        turned = math.atan2(transform[1, 0], transform[0, 0])
+        assert wrap_angle(scene.follower.pose()[2] - old_follower[2] - turned) == pytest.approx(0.0, abs=1e-6)
