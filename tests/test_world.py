@@ -71,7 +71,7 @@ def test_both_robots_move_at_once_each_by_its_own_command():
         for robot, (v, w) in zip(scene.robots, commands, strict=True):
             scene.command(robot, v, w)
         scene.advance(3.0)
-        for robot, (v, w) in zip(scene.robots, commands, strict=True):
+        for robot in scene.robots:
             scene.command(robot, 0.0, 0.0)
         scene.advance(1.0)  # both ramp down and stand
         for start, robot, (v, w) in zip(starts, scene.robots, commands, strict=True):
