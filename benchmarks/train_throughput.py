@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
 
-from deeptrack_cli.model.network import DeepTrackNet
+from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet
 from deeptrack_cli.model.presets import preset_config
-from deeptrack_cli.train.device import Runtime, bf16_supported, pick_runtime, to_input
+from deeptrack_cli.model.runtime import Runtime, bf16_supported, pick_runtime, to_input
+from deeptrack_cli.train.task import Batch, ClassTask
 from deeptrack_cli.train.trainer import train_step
 
 
@@ -31,13 +31,13 @@ def train_rate(preset: str, runtime: Runtime, batch: int, steps: int, warmup: in
     size = model.config.input_size
     rng = np.random.default_rng(0)
     images = rng.integers(0, 255, (batch, size, size, 3), dtype=np.uint8)
-    labels = torch.from_numpy(rng.integers(0, 8, batch)).to(runtime.device)
-    loss_fn = nn.CrossEntropyLoss()
+    batch_pairs = Batch(images, images, rng.integers(0, 8, batch), np.zeros((batch, 2), np.float32))
+    tasks = [ClassTask(np.zeros((8, 2)), 0.0)]
     model.train()
     for step in range(warmup + steps):
         if step == warmup:
             start = time.perf_counter()
-        train_step(model, optimizer, loss_fn, images, images, labels, runtime)
+        train_step(model, optimizer, tasks, batch_pairs, runtime)
     if runtime.device.type == "cuda":
         torch.cuda.synchronize()
     return steps * batch / (time.perf_counter() - start)
@@ -52,7 +52,7 @@ def inference_ms(preset: str, runtime: Runtime, repeats: int = 30) -> float:
     for _ in range(repeats + 3):
         start = time.perf_counter()
         with runtime.autocast():
-            model(to_input(image, runtime), to_input(image, runtime)).float().argmax()
+            model(to_input(image, runtime), to_input(image, runtime))[CLASS_LOGITS].float().argmax()
         times.append(time.perf_counter() - start)
     return 1000 * float(np.median(times[3:]))
 

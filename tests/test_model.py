@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.network import DeepTrackNet, branch_output_size
+from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet, branch_output_size
 from deeptrack_cli.model.presets import PRESETS, preset_config
 
 
@@ -22,7 +22,7 @@ def test_paper_preset_shapes_layer_by_layer():
     assert sizes == [(32, 236, 236), (64, 236, 236), (64, 79, 79), (64, 79, 79), (64, 27, 27)]
     f1, f2 = model.features(x, x)
     assert f1.shape == f2.shape == (1, 64, 27, 27)
-    assert model(x, x).shape == (1, 8)
+    assert model(x, x)[CLASS_LOGITS].shape == (1, 8)
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
@@ -30,7 +30,9 @@ def test_every_preset_gives_one_logit_per_class(name):
     config = preset_config(name, 5)
     model = DeepTrackNet(config).eval()
     x = torch.randint(0, 255, (2, 3, config.input_size, config.input_size), dtype=torch.uint8)
-    out = model(x, x)
+    outputs = model(x, x)
+    assert set(outputs) == set(model.output_names) == {CLASS_LOGITS}
+    out = outputs[CLASS_LOGITS]
     assert out.shape == (2, 5) and torch.isfinite(out).all()
 
 
@@ -39,9 +41,20 @@ def test_branch_arithmetic():
     assert branch_output_size(128) == 8
 
 
-def test_the_two_branches_do_not_share_weights():
-    model = DeepTrackNet(preset_config("tiny", 8))
-    assert model.branch1[0].weight.data_ptr() != model.branch2[0].weight.data_ptr()
+def test_each_image_goes_through_its_own_branch():
+    """Swapping I1 and I2 changes the answer: a network that mixed up or shared branches would not."""
+    torch.manual_seed(0)
+    model = DeepTrackNet(preset_config("tiny", 8)).eval()
+    a = torch.randint(0, 255, (1, 3, 48, 48), dtype=torch.uint8)
+    b = torch.randint(0, 255, (1, 3, 48, 48), dtype=torch.uint8)
+    with torch.no_grad():
+        f1, _ = model.features(a, b)
+        g1, _ = model.features(b, a)
+        swapped_f2, _ = model.features(b, b)
+        assert not torch.allclose(f1, g1)
+        assert not torch.allclose(model(a, b)[CLASS_LOGITS], model(b, a)[CLASS_LOGITS])
+        torch.testing.assert_close(model.features(a, b)[1], model.branch2(model.normalize(b)))
+        assert not torch.allclose(swapped_f2, model.branch2(model.normalize(b)))
 
 
 def test_unknown_preset():

@@ -17,7 +17,8 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.split import make_folds
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.train.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.network import CLASS_LOGITS
 from deeptrack_cli.train.session import train_model
 from tests.test_collect_cli import assert_one_line_error
 
@@ -79,7 +80,7 @@ def test_checkpoint_rebuilds_the_model_alone(learnable_dataset, tmp_path):
     x = torch.randint(0, 255, (2, 3, 48, 48), dtype=torch.uint8)
     result.model.eval()
     with torch.no_grad():
-        torch.testing.assert_close(rebuilt(x, x), result.model(x, x))
+        torch.testing.assert_close(rebuilt(x, x)[CLASS_LOGITS], result.model(x, x)[CLASS_LOGITS])
 
 
 class Exploit:
@@ -218,30 +219,43 @@ def test_evaluate_refuses_another_class_table(learnable_dataset, tiny_dataset, t
     assert_one_line_error(result, "class table", "differs")
 
 
-def test_labels_flip_with_the_mirror(learnable_dataset):
-    from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
+def test_the_trainers_mirror_flips_images_and_relabels_turning_pairs():
+    from deeptrack_cli.data.classes import PAPER_CLASSES
+    from deeptrack_cli.train.task import Batch, ClassTask, mirror_batch
 
-    velocity = np.array([[0.2, 0.2], [0.4, -0.3], [0.5, 0.0]])
-    mirrored = nearest_class(PAPER_CLASSES, velocity * [1, -1])
-    assert mirrored.tolist() == [0, 4, 6]
-    with h5py.File(learnable_dataset) as f:
-        assert f.attrs["classes"].shape == (2, 2)
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 255, (3, 8, 8, 3), dtype=np.uint8)
+    velocity = np.array([[0.2, 0.2], [0.4, -0.3], [0.5, 0.0]], dtype=np.float32)
+    batch = Batch(images, images[::-1].copy(), np.array([2, 3, 6]), velocity)
+    flip = np.array([True, True, False])
+    mirrored = mirror_batch(batch, flip, [ClassTask(np.asarray(PAPER_CLASSES), 0.0)])
+    assert mirrored.label.tolist() == [0, 4, 6]  # the nearest class of (v, -w); an unflipped pair keeps its label
+    np.testing.assert_array_equal(mirrored.velocity[:, 1], np.float32([-0.2, 0.3, 0.0]))
+    np.testing.assert_array_equal(mirrored.image1[0], images[0, :, ::-1])
+    np.testing.assert_array_equal(mirrored.image2[1], images[::-1][1, :, ::-1])
+    np.testing.assert_array_equal(mirrored.image1[2], images[2])
+    assert batch.label.tolist() == [2, 3, 6]  # the pairs in memory are untouched
 
 
 def test_soft_labels_peak_at_the_papers_label_and_widen_near_a_border():
     from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
-    from deeptrack_cli.train.trainer import TrainTargets
+    from deeptrack_cli.train.task import Batch, ClassTask
 
     classes = np.asarray(PAPER_CLASSES)
     rng = np.random.default_rng(0)
     velocity = np.c_[rng.uniform(0.0, 0.5, 200), rng.uniform(-0.3, 0.3, 200)]
     labels = nearest_class(classes, velocity)
-    soft = TrainTargets(classes, 0.05).make(labels, velocity).numpy()
+    cpu = torch.device("cpu")
+
+    def targets(softness, label, vel):
+        return ClassTask(classes, softness).targets(Batch(None, None, label, vel), cpu)
+
+    soft = targets(0.05, labels, velocity).numpy()
     assert soft.shape == (200, 8) and np.allclose(soft.sum(axis=1), 1.0, atol=1e-5)
     assert (soft.argmax(axis=1) == labels).all()
-    at_class, at_border = TrainTargets(classes, 0.05).make(labels[:2], np.array([[0.2, 0.0], [0.2, 0.099]])).numpy()
+    at_class, at_border = targets(0.05, labels[:2], np.array([[0.2, 0.0], [0.2, 0.099]])).numpy()
     assert at_class[1] > 0.95 and 0.4 < at_border[1] < 0.6 and 0.4 < at_border[2] < 0.6
-    hard = TrainTargets(classes, 0.0).make(labels, velocity)
+    hard = targets(0.0, labels, velocity)
     assert hard.dtype == torch.int64 and hard.tolist() == labels.tolist()
 
 

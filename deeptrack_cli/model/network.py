@@ -5,6 +5,9 @@ Stage one: one branch per image, conv 6x6 stride 2 -> conv 5x5 -> max-pool 3x3 -
 then conv 5x5 -> max-pool 3x3 -> conv 5x5 -> max-pool 3x3 -> conv 5x5, and three fully
 connected layers (the paper's text says three, its caption four; this follows the text),
 the last with one unit per velocity class. Softmax is left to the loss and the caller.
+
+The network answers named outputs (a dict of tensors), so a new head is a new entry here
+and a new task in training, and no caller indexes a bare tensor.
 """
 
 from __future__ import annotations
@@ -14,6 +17,10 @@ from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
+
+CLASS_LOGITS = "class_logits"  # (N, K): one logit per velocity class
+
+Outputs = dict[str, torch.Tensor]
 
 
 @dataclass(frozen=True)
@@ -74,7 +81,7 @@ class Branch(nn.Sequential):
 
 
 class DeepTrackNet(nn.Module):
-    """Two images in (uint8 or float in 0..255, NCHW), one logit per velocity class out."""
+    """Two images in (uint8 or float in 0..255, NCHW), named outputs out (``CLASS_LOGITS``)."""
 
     def __init__(self, config: ModelConfig):
         super().__init__()
@@ -101,6 +108,10 @@ class DeepTrackNet(nn.Module):
         """The two branch outputs (for a 472 input: N x 64 x 27 x 27 each)."""
         return self.branch1(self.normalize(image1)), self.branch2(self.normalize(image2))
 
-    def forward(self, image1: torch.Tensor, image2: torch.Tensor) -> torch.Tensor:
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return (CLASS_LOGITS,)
+
+    def forward(self, image1: torch.Tensor, image2: torch.Tensor) -> Outputs:
         f1, f2 = self.features(image1, image2)
-        return self.head(self.merge(torch.cat([f1, f2], dim=1)))
+        return {CLASS_LOGITS: self.head(self.merge(torch.cat([f1, f2], dim=1)))}

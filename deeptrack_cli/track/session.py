@@ -18,6 +18,7 @@ from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dic
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.checkpoint import load_checkpoint
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room
 from deeptrack_cli.track.loop import Episode, run_episode
@@ -26,7 +27,6 @@ from deeptrack_cli.track.policies import check_policy_names, make_policy
 from deeptrack_cli.track.policies.base import EpisodeContext
 from deeptrack_cli.track.scenarios import class_commands, load_scenario_file, uniform_commands
 from deeptrack_cli.track.video import EpisodeVideo
-from deeptrack_cli.train.checkpoint import load_checkpoint
 from deeptrack_cli.train.run_folder import open_run_folder, write_config
 from deeptrack_cli.viz.trajectories import plot_trajectories
 

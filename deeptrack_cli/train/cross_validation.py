@@ -16,9 +16,9 @@ from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.data.split import load_split, split_payload
-from deeptrack_cli.train.device import pick_runtime
+from deeptrack_cli.model.inference import class_probabilities, predict
+from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
-from deeptrack_cli.train.predict import predict
 from deeptrack_cli.train.run_folder import open_run_folder, write_config
 from deeptrack_cli.train.session import dataset_info, decode
 from deeptrack_cli.train.trainer import fit
@@ -80,7 +80,7 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
                           on_progress=on_progress)
             plot_curves(trained.history, fold_dir / "curves.png")
             model = trained.model.to(runtime.device, memory_format=torch.channels_last)
-            fold_pred = predict(model, test, runtime).argmax(1)
+            fold_pred = class_probabilities(predict(model, test.image1, test.image2, runtime)).argmax(1)
             result_file.write_text(json.dumps({"held_out": held_out, "predicted": fold_pred.tolist(),
                                                "accuracy": float((fold_pred == test.label).mean())}))
         fold_pred = np.asarray(json.loads(result_file.read_text())["predicted"])

@@ -11,11 +11,11 @@ import torch
 
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
-from deeptrack_cli.train.checkpoint import check_classes, load_checkpoint, model_from_checkpoint
-from deeptrack_cli.train.device import pick_runtime
+from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.inference import class_probabilities, predict
+from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
 from deeptrack_cli.train.pairs import PairSet, load_pairs
-from deeptrack_cli.train.predict import predict
 from deeptrack_cli.train.session import resolve_positions
 from deeptrack_cli.viz.curves import plot_confusion
 from deeptrack_cli.viz.gallery import pair_tile, save_rgb, tile_grid
@@ -63,13 +63,14 @@ def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_js
     """Run ``model_path`` on ``data`` (all positions unless given); write what is asked for."""
     checkpoint = load_checkpoint(model_path)
     model = model_from_checkpoint(checkpoint)
-    classes = np.asarray(checkpoint["classes"], dtype=np.float64)
+    classes = checkpoint_classes(checkpoint)
     runtime = pick_runtime()
     with open_pairs(data) as handle:
         check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
         names, _ = resolve_positions(handle, positions, ())
         pairs = load_pairs(handle, names, model.config.input_size)
-        probs = predict(model.to(runtime.device, memory_format=torch.channels_last), pairs, runtime)
+        model = model.to(runtime.device, memory_format=torch.channels_last)
+        probs = class_probabilities(predict(model, pairs.image1, pairs.image2, runtime))
         result = score(pairs.label, probs.argmax(1), classes, names)
         if gallery:
             misclassified_gallery(pairs, result.predicted, classes, Path(gallery), handle)

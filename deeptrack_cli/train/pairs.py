@@ -9,11 +9,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import cv2
 import h5py
 import numpy as np
 
 from deeptrack_cli.data.layout import POSITIONS_GROUP
+from deeptrack_cli.model.inference import resize_square
 
 
 @dataclass
@@ -42,11 +42,6 @@ class PairSet:
     @property
     def input_size(self) -> int:
         return self.image1.shape[1]
-
-
-def resize_square(image: np.ndarray, size: int) -> np.ndarray:
-    """The paper's resize: the whole frame to size x size (area filter, no crop)."""
-    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 
 def load_pairs(handle: h5py.File, positions: list[str], size: int,

@@ -13,16 +13,15 @@ import torch
 from torch import nn
 
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
+from deeptrack_cli.model.inference import predict
 from deeptrack_cli.model.network import DeepTrackNet
 from deeptrack_cli.model.presets import preset_config
-from deeptrack_cli.train.checkpoint import load_checkpoint, save_checkpoint
-from deeptrack_cli.train.device import Runtime, pick_runtime, to_input
-from deeptrack_cli.train.metrics import accuracy, confusion_matrix
+from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.train.pairs import PairSet
-from deeptrack_cli.train.predict import predict
 from deeptrack_cli.train.run_folder import WEIGHTS, write_results
+from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
 
 Progress = Callable[..., None]  # (done, total, **info)
 
@@ -90,17 +89,14 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         history = list(state["history"])
-    mirror_label = nearest_class(dataset.classes, train_pairs.velocity * np.array([1.0, -1.0]))
-    targets = TrainTargets(dataset.classes, config.label_softness)
-    loss_fn = nn.CrossEntropyLoss()
+    tasks = make_tasks(config, dataset.classes)
     step = len(history) * steps_per_epoch
     for epoch in range(len(history), epochs):
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
-            model, optimizer, scheduler, loss_fn, train_pairs, mirror_label, targets, config, runtime, epoch, step,
-            total_steps, on_progress)
+            model, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress)
         row = {"epoch": epoch + 1, "train_loss": train_loss, "train_accuracy": train_acc}
-        row.update(_validate(model, val_pairs, runtime, len(dataset.classes)))
+        row.update(validate(model, val_pairs, runtime, tasks))
         seconds = time.monotonic() - started
         row.update({"lr": optimizer.param_groups[0]["lr"], "seconds": round(seconds, 2),
                     "pairs_per_second": round(len(train_pairs) / seconds, 1)})
@@ -116,41 +112,26 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
     return TrainResult(folder, history, runtime.describe(), model)
 
 
-def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, loss_fn: nn.Module, image1: np.ndarray,
-               image2: np.ndarray, target: torch.Tensor, runtime: Runtime) -> tuple[torch.Tensor, torch.Tensor]:
+def make_tasks(config: TrainConfig, classes: np.ndarray) -> list[Task]:
+    """The heads this config trains (today the paper's class head)."""
+    return [ClassTask(classes, config.label_softness)]
+
+
+def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: list[Task], batch: Batch,
+               runtime: Runtime) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """One optimizer step on a batch of NHWC uint8 pairs: autocast forward, fp32 loss, backward."""
+    targets = [task.targets(batch, runtime.device) for task in tasks]
     with runtime.autocast():
-        logits = model(to_input(image1, runtime), to_input(image2, runtime))
-    loss = loss_fn(logits.float(), target)
+        outputs = model(to_input(batch.image1, runtime), to_input(batch.image2, runtime))
+    loss = sum(task.loss(outputs, target) for task, target in zip(tasks, targets, strict=True))
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
-    return loss, logits
+    return loss, outputs
 
 
-class TrainTargets:
-    """What the loss compares the logits with: class indices, or soft labels from the velocity.
-
-    Soft labels weigh each class by exp(-d^2 / 2s^2), d the distance of the commanded velocity
-    to the class in (v, w): a pair near a class border is told so, instead of being pushed
-    all the way to one side of a border it barely crossed. Their argmax is the paper's label.
-    """
-
-    def __init__(self, classes: np.ndarray, softness: float):
-        self.classes = np.asarray(classes, dtype=np.float64)
-        self.softness = softness
-
-    def make(self, labels: np.ndarray, velocity: np.ndarray) -> torch.Tensor:
-        if self.softness == 0:
-            return torch.from_numpy(labels)
-        distance2 = ((velocity[:, None, :] - self.classes[None]) ** 2).sum(axis=2)
-        logit = -distance2 / (2 * self.softness**2)
-        weights = np.exp(logit - logit.max(axis=1, keepdims=True))
-        return torch.from_numpy((weights / weights.sum(axis=1, keepdims=True)).astype(np.float32))
-
-
-def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_label: np.ndarray,
-                 targets: TrainTargets, config: TrainConfig, runtime: Runtime, epoch: int, step: int, total_steps: int,
+def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs: PairSet, config: TrainConfig,
+                 runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None) -> tuple[float, float, int]:
     """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch."""
     rng = np.random.default_rng([config.seed, epoch])
@@ -164,21 +145,13 @@ def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_la
         if step >= total_steps:
             break
         idx = order[start:start + config.batch_size]
-        image1, image2 = pairs.image1[idx], pairs.image2[idx]
-        labels = pairs.label[idx].copy()
-        velocity = pairs.velocity[idx].copy()
-        flip = flips[idx]
-        if flip.any():
-            image1[flip], image2[flip] = image1[flip, :, ::-1], image2[flip, :, ::-1]
-            labels[flip] = mirror_label[idx][flip]
-            velocity[flip, 1] *= -1.0
-        target = torch.from_numpy(labels).to(runtime.device)
-        loss, logits = train_step(model, optimizer, loss_fn, image1, image2,
-                                  targets.make(labels, velocity).to(runtime.device), runtime)
+        batch = Batch(pairs.image1[idx], pairs.image2[idx], pairs.label[idx].copy(), pairs.velocity[idx].copy())
+        batch = mirror_batch(batch, flips[idx], tasks)
+        loss, outputs = train_step(model, optimizer, tasks, batch, runtime)
         scheduler.step()
         step += 1
         loss_sum += float(loss.detach()) * len(idx)
-        correct += int((logits.argmax(1) == target).sum())
+        correct += tasks[0].correct(outputs, batch)
         seen += len(idx)
         if on_progress:
             rate = seen / max(time.monotonic() - started, 1e-9)
@@ -186,13 +159,14 @@ def _train_epoch(model, optimizer, scheduler, loss_fn, pairs: PairSet, mirror_la
     return loss_sum / max(seen, 1), correct / max(seen, 1), step
 
 
-def _validate(model, pairs: PairSet | None, runtime: Runtime, classes: int) -> dict:
+def validate(model, pairs: PairSet | None, runtime: Runtime, tasks: list[Task]) -> dict:
     if pairs is None or len(pairs) == 0:
         return {"val_loss": float("nan"), "val_accuracy": float("nan")}
-    probs = predict(model, pairs, runtime)
-    loss = float(-np.log(np.clip(probs[np.arange(len(pairs)), pairs.label], 1e-12, None)).mean())
-    matrix = confusion_matrix(pairs.label, probs.argmax(1), classes)
-    return {"val_loss": loss, "val_accuracy": accuracy(matrix)}
+    outputs = predict(model, pairs.image1, pairs.image2, runtime)
+    row: dict[str, float] = {}
+    for task in tasks:
+        row.update(task.evaluate(outputs, pairs.label))
+    return row
 
 
 def _is_best(history: list[dict]) -> bool:

@@ -1,0 +1,66 @@
+"""From camera frames to the network's answers: the preprocessing training used, and prediction.
+
+The closed loop and any deployment code need only this module and the checkpoint loader.
+"""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+import torch
+
+from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet
+from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
+
+
+def resize_square(image: np.ndarray, size: int) -> np.ndarray:
+    """The paper's resize: the whole frame to size x size (area filter, no crop)."""
+    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
+
+
+@torch.no_grad()
+def predict(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime: Runtime,
+            batch_size: int = 64) -> dict[str, np.ndarray]:
+    """Every named output for pairs already at the input size ((N, S, S, 3) uint8), in order, as float32."""
+    model.eval()
+    chunks: dict[str, list[np.ndarray]] = {name: [] for name in model.output_names}
+    for start in range(0, len(image1), batch_size):
+        sl = slice(start, start + batch_size)
+        with runtime.autocast():
+            outputs = model(to_input(image1[sl], runtime), to_input(image2[sl], runtime))
+        for name, value in outputs.items():
+            chunks[name].append(value.float().cpu().numpy())
+    return {name: np.concatenate(parts) if parts else np.zeros((0, model.config.num_classes), np.float32)
+            for name, parts in chunks.items()}
+
+
+def class_probabilities(outputs: dict[str, np.ndarray]) -> np.ndarray:
+    """Softmax of the class logits, (N, K)."""
+    return torch.softmax(torch.from_numpy(outputs[CLASS_LOGITS]), dim=1).numpy()
+
+
+class PairPredictor:
+    """One network answering one pair of full-size frames at a time (what a follower needs)."""
+
+    def __init__(self, model: DeepTrackNet, runtime: Runtime | None = None):
+        self.runtime = runtime or pick_runtime()
+        self.model = model.to(self.runtime.device, memory_format=torch.channels_last).eval()
+        self.seconds = 0.0  # time spent in the network, summed over calls
+
+    @property
+    def input_size(self) -> int:
+        return self.model.config.input_size
+
+    @torch.no_grad()
+    def __call__(self, frame1: np.ndarray, frame2: np.ndarray) -> dict[str, np.ndarray]:
+        """Named outputs for one pair of RGB frames of any size, each without the batch axis."""
+        started = time.perf_counter()
+        image1 = resize_square(frame1, self.input_size)[None]
+        image2 = resize_square(frame2, self.input_size)[None]
+        with self.runtime.autocast():
+            outputs = self.model(to_input(image1, self.runtime), to_input(image2, self.runtime))
+        answer = {name: value.float()[0].cpu().numpy() for name, value in outputs.items()}
+        self.seconds += time.perf_counter() - started
+        return answer

@@ -1,0 +1,111 @@
+"""What a training target needs, in one object per head: targets, loss, metrics, the mirror.
+
+The network answers named outputs; a task reads the one it trains. A new head (relative
+pose, continuous velocity) is a new output in ``model.network`` and a new task here; the
+trainer, cross-validation and evaluation loop over tasks and need no change.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.model.network import CLASS_LOGITS
+
+
+@dataclass
+class Batch:
+    """Pairs as the trainer feeds them: NHWC uint8 images and the ground truth beside them."""
+
+    image1: np.ndarray
+    image2: np.ndarray
+    label: np.ndarray  # (N,) the paper's class of the commanded velocity
+    velocity: np.ndarray  # (N, 2) the commanded [v, w]
+
+
+def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:
+    """The horizontal mirror of the pairs where ``flip`` is set: both images flipped, w -> -w.
+
+    Each task says what the mirror does to its own target; the velocity is negated in w once.
+    """
+    if not flip.any():
+        return batch
+    image1, image2 = batch.image1.copy(), batch.image2.copy()
+    image1[flip], image2[flip] = image1[flip, :, ::-1], image2[flip, :, ::-1]
+    velocity = batch.velocity.copy()
+    velocity[flip, 1] *= -1.0
+    mirrored = Batch(image1, image2, batch.label.copy(), velocity)
+    for task in tasks:
+        task.mirror(mirrored, flip)
+    return mirrored
+
+
+class Task:
+    """One head's training target."""
+
+    output: str  # the network output it reads
+
+    def targets(self, batch: Batch, device: torch.device) -> torch.Tensor:
+        raise NotImplementedError
+
+    def loss(self, outputs: dict[str, torch.Tensor], targets: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def mirror(self, batch: Batch, flip: np.ndarray) -> None:
+        """Change ``batch``'s targets in place for the mirrored pairs (the velocity is already mirrored)."""
+
+    def correct(self, outputs: dict[str, torch.Tensor], batch: Batch) -> int:
+        """Pairs answered right, for a running accuracy while training."""
+        raise NotImplementedError
+
+    def evaluate(self, outputs: dict[str, np.ndarray], label: np.ndarray) -> dict[str, float]:
+        """Held-out figures from predicted outputs (numpy, float32)."""
+        raise NotImplementedError
+
+
+class ClassTask(Task):
+    """The paper's head: cross-entropy on the velocity class.
+
+    Soft labels weigh each class by exp(-d^2 / 2s^2), d the distance of the commanded velocity
+    to the class in (v, w): a pair near a class border is told so, instead of being pushed
+    all the way to one side of a border it barely crossed. Their argmax is the paper's label.
+    """
+
+    output = CLASS_LOGITS
+
+    def __init__(self, classes: np.ndarray, softness: float):
+        self.classes = np.asarray(classes, dtype=np.float64)
+        self.softness = softness
+        self._loss = nn.CrossEntropyLoss()
+
+    def soft_labels(self, velocity: np.ndarray) -> np.ndarray:
+        distance2 = ((velocity[:, None, :] - self.classes[None]) ** 2).sum(axis=2)
+        logit = -distance2 / (2 * self.softness**2)
+        weights = np.exp(logit - logit.max(axis=1, keepdims=True))
+        return (weights / weights.sum(axis=1, keepdims=True)).astype(np.float32)
+
+    def targets(self, batch: Batch, device: torch.device) -> torch.Tensor:
+        if self.softness == 0:
+            return torch.from_numpy(batch.label).to(device)
+        return torch.from_numpy(self.soft_labels(batch.velocity)).to(device)
+
+    def loss(self, outputs: dict[str, torch.Tensor], targets: torch.Tensor) -> torch.Tensor:
+        return self._loss(outputs[self.output].float(), targets)
+
+    def mirror(self, batch: Batch, flip: np.ndarray) -> None:
+        batch.label[flip] = nearest_class(self.classes, batch.velocity[flip])
+
+    def correct(self, outputs: dict[str, torch.Tensor], batch: Batch) -> int:
+        predicted = outputs[self.output].argmax(1).cpu().numpy()
+        return int((predicted == batch.label).sum())
+
+    def evaluate(self, outputs: dict[str, np.ndarray], label: np.ndarray) -> dict[str, float]:
+        if len(label) == 0:
+            return {"val_loss": float("nan"), "val_accuracy": float("nan")}
+        probs = torch.softmax(torch.from_numpy(outputs[self.output]), dim=1).numpy()
+        loss = float(-np.log(np.clip(probs[np.arange(len(label)), label], 1e-12, None)).mean())
+        return {"val_loss": loss, "val_accuracy": float((probs.argmax(1) == label).mean())}
