@@ -18,8 +18,8 @@ import numpy as np
 import torch
 
 from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet
-from deeptrack_cli.model.presets import preset_config
 from deeptrack_cli.model.runtime import Runtime, bf16_supported, pick_runtime, to_input
+from deeptrack_cli.presets import preset_config
 from deeptrack_cli.train.task import Batch, ClassTask
 from deeptrack_cli.train.trainer import train_step
 

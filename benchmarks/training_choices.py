@@ -29,12 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.configs import train as train_configs
+from deeptrack_cli import presets
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split
-from deeptrack_cli.model import presets
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.session import dataset_info
 from deeptrack_cli.train.trainer import fit
@@ -54,18 +53,17 @@ class Variant:
         match = VARIANT.match(text)
         if not match:
             raise SystemExit(f"unknown variant {text!r}; see --help for the forms")
-        cpu = presets.PRESETS["cpu"]
+        cpu = presets.PRESETS["cpu"].network
         return cls(text, float(match["soft"] or 0.0), int(match["size"] or cpu["input_size"]),
                    16 if match["c16"] else cpu["branch_channels"][0])
 
     def register_preset(self) -> str:
         """A preset named after the variant: the `cpu` preset and schedule with its changes."""
         name = f"bench-{self.name}"
-        base = dict(presets.PRESETS["cpu"])
-        base["input_size"] = self.input_size
-        base["branch_channels"] = (self.first_channels, *base["branch_channels"][1:])
-        presets.PRESETS[name] = base
-        train_configs.PRESET_SCHEDULES[name] = dict(train_configs.PRESET_SCHEDULES["cpu"])
+        cpu = presets.PRESETS["cpu"]
+        network = {**cpu.network, "input_size": self.input_size,
+                   "branch_channels": (self.first_channels, *cpu.network["branch_channels"][1:])}
+        presets.PRESETS[name] = presets.Preset(network, dict(cpu.schedule))
         return name
 
 

@@ -2,41 +2,25 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
-from pathlib import Path
 
-
-def _rss_mb(pid: int) -> float:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return 0.0
-
-
-def _children(pid: int) -> list[int]:
-    kids = []
-    try:
-        for task in Path(f"/proc/{pid}/task").iterdir():
-            kids += [int(k) for k in (task / "children").read_text().split()]
-    except OSError:
-        pass
-    return kids
+import psutil
 
 
 def tree_rss_mb(pid: int) -> tuple[float, float]:
-    """(sum over the process tree, largest single process) resident memory in MB (Linux)."""
-    todo, seen, rss = [pid], set(), []
-    while todo:
-        current = todo.pop()
-        if current not in seen:
-            seen.add(current)
-            rss.append(_rss_mb(current))
-            todo += _children(current)
+    """(sum over the process tree, largest single process) resident memory in MB."""
+    try:
+        root = psutil.Process(pid)
+        processes = [root, *root.children(recursive=True)]
+    except psutil.Error:
+        return 0.0, 0.0
+    rss = []
+    for process in processes:
+        with contextlib.suppress(psutil.Error):  # it ended while we looked
+            rss.append(process.memory_info().rss / 2**20)
     return sum(rss), max(rss, default=0.0)
 
 

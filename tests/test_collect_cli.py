@@ -83,9 +83,17 @@ def test_class_file_is_used_and_stored(tmp_path):
         np.testing.assert_allclose(f.attrs["classes"], [[0.2, 0.0], [0.5, 0.0]])
 
 
-def test_missing_output_folder(tmp_path):
-    result = run("collect", "--out", tmp_path / "nowhere" / "d.h5", "--positions", "1", "--pairs", "1", *TINY)
-    assert_one_line_error(result, "does not exist")
+def test_the_default_output_path_works_from_an_empty_folder(tmp_path, monkeypatch):
+    """A newcomer's first command: `data/` does not exist yet, and the command makes it."""
+    monkeypatch.chdir(tmp_path)
+    result = run("collect", "--positions", "1", "--pairs", "1", *TINY)
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "data" / "deeptrack.h5").is_file()
+    result = run("split", "--data", "data/deeptrack.h5", "--folds", "2", "--out", "deep/er/splits.json")
+    assert result.exit_code == 2  # one position cannot make two folds ...
+    assert not (tmp_path / "deep").exists()  # ... and nothing was written for it
+    result = run("info", "data/deeptrack.h5", "--gallery", "pictures/new/gallery.png")
+    assert result.exit_code == 0 and (tmp_path / "pictures" / "new" / "gallery.png").is_file()
 
 
 def test_existing_file_with_other_config_is_kept(tiny_dataset, tmp_path):

@@ -81,11 +81,17 @@ def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path):
     assert figures(out) == figures(reference)
 
 
-def test_reproduce_cli_refuses_a_missing_parent_folder(tmp_path):
+def test_reproduce_cli_replays_a_config_file_into_new_folders(tmp_path, monkeypatch):
+    """`--config` replays a run's config.json; the run folder and its parents are created."""
     from typer.testing import CliRunner
 
     from deeptrack_cli.cli.main import app
-    from tests.test_collect_cli import assert_one_line_error
+    from deeptrack_cli.files import write_json
 
-    result = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path / "no" / "run")])
-    assert_one_line_error(result, "does not exist")
+    monkeypatch.chdir(tmp_path)
+    write_json(tmp_path / "tiny.json", tiny_reproduce(tmp_path / "ignored").to_dict())
+    result = CliRunner().invoke(app, ["reproduce", "--config", "tiny.json", "--out", "a/b/run"])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "a" / "b" / "run" / "report.md").is_file()
+    replayed = json.loads((tmp_path / "a" / "b" / "run" / "config.json").read_text())
+    assert replayed["train"]["preset"] == "tiny" and replayed["folds"] == 2 and replayed["out"] == "a/b/run"

@@ -9,40 +9,32 @@ from pathlib import Path
 import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
-from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
+from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
+from deeptrack_cli.configs.collect import CollectConfig, parse_image_size
 from deeptrack_cli.data.classes import load_class_file
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import check, open_pairs, summarize
 from deeptrack_cli.viz.gallery import class_gallery, save_rgb
 
-D = CollectConfig()
-_camera = D.sim.camera
+OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file"))
 
 
+@config_command(CollectConfig, "collect", OPTIONS)
 def collect_command(
-    positions: int = typer.Option(D.positions, help="Relative placements of the target (at most 20 by default)."),
-    pairs: int = typer.Option(D.pairs, help="Image pairs in all, split evenly over the positions."),
-    out: Path = typer.Option(Path(D.out), help="HDF5 file to write."),
-    seed: int = typer.Option(D.seed, help="Seed of every random draw."),
-    workers: int = typer.Option(D.workers, help="Worker processes; 0 = one per CPU core."),
-    step_seconds: float = typer.Option(D.step_seconds, help="Seconds each velocity is sent."),
-    image_size: str = typer.Option(f"{_camera.width}x{_camera.height}", help="Rendered WIDTHxHEIGHT."),
-    classes: Path | None = typer.Option(None, help="File of [v, w] classes (one 'v, w' a line, or JSON)."),
-    sampling: str = typer.Option(D.sampling, help="'uniform': velocities from the ranges, labelled by "
-                                 "the nearest class; 'classes': exact class velocities."),
-    overwrite: bool = typer.Option(False, help="Replace an existing file made with another config."),
+    source: ConfigSource,
+    image_size: str | None = typer.Option(None, help="Rendered WIDTHxHEIGHT [default: 640x480]."),
+    classes: Path | None = typer.Option(None, help="File of [v, w] classes (one 'v, w' a line, or JSON) "
+                                        "[default: the paper's 8]."),
 ) -> None:
     """Collect image pairs with the paper's 4-step protocol into one HDF5 file."""
     with user_errors():
-        width, height = parse_image_size(image_size)
-        extra = {}
+        changes: dict = {}
+        if image_size is not None:
+            width, height = parse_image_size(image_size)
+            changes["sim"] = {"camera": {"width": width, "height": height}}
         if classes is not None:
-            extra = {"classes": tuple(map(tuple, load_class_file(classes).tolist())), "classes_file": str(classes)}
-        config = CollectConfig(
-            positions=positions, pairs=pairs, out=str(out), seed=seed, workers=workers,
-            step_seconds=step_seconds, sampling=sampling, overwrite=overwrite,
-            sim=with_image_size(D.sim, width, height), **extra,
-        )
+            changes.update(classes=load_class_file(classes).tolist(), classes_file=str(classes))
+        config = source.build(**changes)
         with ProgressReporter("collect", "pairs") as progress:
             result = collect(config, on_progress=progress)
     if result.pairs_collected == 0:
@@ -63,9 +55,6 @@ def info_command(
         summary = summarize(handle)
         problems = check(handle) if check_file else []
         if gallery is not None:
-            if not gallery.parent.is_dir():
-                typer.echo(f"Error: folder {gallery.parent} does not exist; create it first", err=True)
-                raise typer.Exit(2)
             save_rgb(gallery, class_gallery(handle))
     if as_json:
         payload = dataclasses.asdict(summary)

@@ -2,32 +2,29 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
+from deeptrack_cli.cli.options import ConfigSource, config_command, field_options, merge
 from deeptrack_cli.configs.reproduce import ReproduceConfig, quick_config
 
+OPTIONS = field_options(ReproduceConfig)
 
+
+@config_command(ReproduceConfig, "reproduce", OPTIONS)
 def reproduce_command(
-    out: Path | None = typer.Option(None, help="Run folder (default: runs/paper, or runs/quick with --quick)."),
-    quick: bool = typer.Option(False, help="The same pipeline scaled down: minutes instead of an hour."),
-    data: Path | None = typer.Option(None, help="Use this dataset instead of collecting one."),
+    source: ConfigSource,
+    quick: bool = typer.Option(False, help="The same pipeline scaled down: minutes instead of an hour "
+                               "(run folder runs/quick)."),
 ) -> None:
     """The paper's experiment end to end: collect, split, cv (Table 1), train, track, report.md."""
     from deeptrack_cli.reproduce.pipeline import reproduce
     from deeptrack_cli.reproduce.report import write_report
 
     with user_errors():
-        config = quick_config() if quick else ReproduceConfig()
-        changes = {"out": str(out)} if out else {}
-        if data:
-            changes["data"] = str(data)
-        if changes:
-            import dataclasses
-
-            config = dataclasses.replace(config, **changes)
+        if quick:
+            source = ConfigSource(source.cls, merge(quick_config().to_dict(), source.from_file), source.given)
+        config = source.build()
         with ProgressReporter("reproduce", "items") as bar:
             def on_stage(name: str, skipped: bool) -> None:
                 bar.start = None

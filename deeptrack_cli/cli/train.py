@@ -2,24 +2,28 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
+from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import CVConfig, TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import write_json
 
 # torch is imported inside the commands that need it: `collect` workers re-import this
 # module when they start, and should not pay for torch.
 
 T = TrainConfig()
 CV = CVConfig()
-SOFTNESS_HELP = "Soft labels from the commanded velocity, this wide in (v, w); 0: one-hot (default: the preset's)."
+# Positions are chosen with --split/--fold (train) or by the folds (cv), the run folder by --out.
+TRAIN_OPTIONS = field_options(TrainConfig)
+CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train",),
+                                                     skip=("train.out", "train.train_positions", "train.val_positions"))
 
 
 def _positions(text: str) -> tuple[str, ...]:
@@ -30,27 +34,15 @@ def split_command(
     data: Path = typer.Option(Path(T.data), help="Dataset to split."),
     folds: int = typer.Option(CV.folds, help="Number of folds of whole positions."),
     seed: int = typer.Option(CV.split_seed, help="Seed of the shuffle."),
-    out: Path = typer.Option(Path("splits.json"), help="Split file to write."),
+    out: Path = typer.Option(Path("splits.json"), help="Split file to write (its folders are created)."),
 ) -> None:
     """Cut the dataset's positions into folds and write them to a split file."""
     with user_errors(), open_pairs(data) as handle:
         payload = split_payload(sorted(handle[POSITIONS_GROUP]), folds, seed, str(data), dataset_fingerprint(handle))
-        if not out.parent.is_dir():
-            raise UserInputError(f"folder {out.parent} does not exist; create it or choose another --out")
-    out.write_text(json.dumps(payload, indent=2))
+    write_json(out, payload)
     for k, fold in enumerate(payload["folds"], start=1):
         typer.echo(f"fold {k}: positions {', '.join(fold)}")
     typer.echo(f"wrote {out}")
-
-
-def _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision, threads,
-                  iterations, mirror, label_softness, train_positions="", val_positions="") -> TrainConfig:
-    return TrainConfig(data=str(data), out=str(out), preset=preset, epochs=epochs, batch_size=batch_size,
-                       optimizer=optimizer, lr_start=lr_start, lr_end=lr_end, seed=seed, precision=precision,
-                       threads=threads,
-                       iterations=iterations, mirror=mirror, label_softness=label_softness,
-                       train_positions=_positions(train_positions),
-                       val_positions=_positions(val_positions))
 
 
 class StageProgress:
@@ -86,41 +78,25 @@ class StageProgress:
         self.reporter.progress.update(self.reporter.task, rate=rate)
 
 
+@config_command(TrainConfig, "train", TRAIN_OPTIONS)
 def train_command(
-    data: Path = typer.Option(Path(T.data), help="Dataset made by `deeptrack collect`."),
-    out: Path = typer.Option(Path(T.out), help="Run folder (must not exist unless --resume)."),
-    preset: str = typer.Option(T.preset, help="Network preset: 'cpu' or 'paper'."),
-    train_positions: str = typer.Option("", help="Comma-separated positions to train on (default: all others)."),
-    val_positions: str = typer.Option("", help="Comma-separated held-out positions to validate on."),
+    source: ConfigSource,
     split: Path | None = typer.Option(None, help="Split file: validate on --fold of it, train on the rest."),
     fold: int = typer.Option(1, help="With --split: the fold held out (1-based)."),
-    epochs: int | None = typer.Option(None, help="Passes over the data (default: the preset's schedule)."),
-    batch_size: int = typer.Option(T.batch_size),
-    optimizer: str | None = typer.Option(None, help="'sgd' or 'adamw' (default: the preset's)."),
-    lr_start: float | None = typer.Option(None, help="Learning rate of the first step (default: the preset's)."),
-    lr_end: float | None = typer.Option(None, help="Learning rate of the last step, log-linear decay."),
-    iterations: int | None = typer.Option(None, help="Stop after this many steps (0: --epochs decides)."),
-    seed: int = typer.Option(T.seed),
-    precision: str = typer.Option(T.precision, help="'auto', 'bf16' or 'fp32'."),
-    threads: int = typer.Option(T.threads, help="CPU threads; 0 = one per core."),
-    mirror: bool = typer.Option(T.mirror, help="Augment with mirrored pairs (w -> -w)."),
-    label_softness: float | None = typer.Option(None, help=SOFTNESS_HELP),
     resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png."""
     from deeptrack_cli.train.session import train_model
 
     with user_errors():
+        config = source.build()
         if split is not None:
-            with open_pairs(data) as handle:
+            with open_pairs(config.data) as handle:
                 folds = load_split(split, dataset_fingerprint(handle))["folds"]
             if not 1 <= fold <= len(folds):
                 raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
-            val_positions = ",".join(folds[fold - 1])
-            train_positions = ",".join(p for k, f in enumerate(folds) if k != fold - 1 for p in f)
-        config = _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision,
-                               threads, iterations, mirror, label_softness, train_positions,
-                               val_positions)
+            config = source.build(val_positions=list(folds[fold - 1]),
+                                  train_positions=[p for k, f in enumerate(folds) if k != fold - 1 for p in f])
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
     last = result.final
@@ -129,34 +105,16 @@ def train_command(
     typer.echo(f"run folder {result.folder}")
 
 
+@config_command(CVConfig, "cv", CV_OPTIONS)
 def cv_command(
-    data: Path = typer.Option(Path(T.data), help="Dataset made by `deeptrack collect`."),
-    out: Path = typer.Option(Path(CV.out), help="Run folder of the cross-validation."),
-    folds: int = typer.Option(CV.folds),
-    split: Path | None = typer.Option(None, help="Split file (default: make one with --split-seed)."),
-    split_seed: int = typer.Option(CV.split_seed),
-    preset: str = typer.Option(T.preset, help="Network preset: 'cpu' or 'paper'."),
-    epochs: int | None = typer.Option(None, help="Passes over the data (default: the preset's schedule)."),
-    batch_size: int = typer.Option(T.batch_size),
-    optimizer: str | None = typer.Option(None, help="'sgd' or 'adamw' (default: the preset's)."),
-    lr_start: float | None = typer.Option(None, help="Learning rate of the first step (default: the preset's)."),
-    lr_end: float | None = typer.Option(None, help="Learning rate of the last step, log-linear decay."),
-    iterations: int | None = typer.Option(None, help="Steps per fold (0: --epochs decides)."),
-    seed: int = typer.Option(T.seed),
-    precision: str = typer.Option(T.precision),
-    threads: int = typer.Option(T.threads),
-    mirror: bool = typer.Option(T.mirror),
-    label_softness: float | None = typer.Option(None, help=SOFTNESS_HELP),
+    source: ConfigSource,
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
     """k-fold cross-validation over whole positions: the paper's Table 1 for this dataset."""
     from deeptrack_cli.train.cross_validation import cross_validate, format_table1
 
     with user_errors():
-        train = _train_config(data, out, preset, epochs, batch_size, optimizer, lr_start, lr_end, seed, precision,
-                              threads, iterations, mirror, label_softness)
-        config = CVConfig(folds=folds, split=str(split) if split else None, split_seed=split_seed, out=str(out),
-                          train=train)
+        config = source.build()
         with StageProgress() as bar:
             result = cross_validate(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
                                     on_progress=bar.train)
@@ -168,7 +126,7 @@ def evaluate_command(
     model: Path = typer.Option(..., help="Checkpoint (weights/best.pt or last.pt)."),
     data: Path = typer.Option(Path(T.data), help="Dataset to evaluate on."),
     positions: str = typer.Option("", help="Comma-separated positions (default: all)."),
-    json_out: Path | None = typer.Option(None, "--json", help="Write the figures as JSON here."),
+    json_out: Path | None = typer.Option(None, "--json", help="Write the figures as JSON here (folders created)."),
     gallery: Path | None = typer.Option(None, help="Write the misclassified pairs as a PNG here."),
     confusion: Path | None = typer.Option(None, help="Write the confusion matrix as a PNG here."),
 ) -> None:

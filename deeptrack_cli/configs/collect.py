@@ -104,20 +104,21 @@ def parse_image_size(text: str) -> tuple[int, int]:
     return width, height
 
 
-def collect_config_from_dict(data: dict) -> CollectConfig:
+def collect_config_from_dict(data: dict, source: str = "collect config") -> CollectConfig:
     """Rebuild a CollectConfig from its JSON form (a dataset's or a checkpoint's copy)."""
-    from deeptrack_cli.configs.sim import ArenaConfig, RobotConfig
+    from deeptrack_cli.configs.loader import config_from_dict
 
-    data = dict(data)
-    sim = dict(data.pop("sim", {}))
-    arena = dict(sim.pop("arena", {}))
-    if "light_direction" in arena:
-        arena["light_direction"] = tuple(arena["light_direction"])
-    sim_config = SimConfig(robot=RobotConfig(**sim.pop("robot", {})), camera=CameraConfig(**sim.pop("camera", {})),
-                           arena=ArenaConfig(**arena), **sim)
-    for key in ("v_range", "w_range", "forward_m", "lateral_m"):
-        if key in data:
-            data[key] = tuple(data[key])
-    if "classes" in data:
-        data["classes"] = tuple(tuple(row) for row in data["classes"])
-    return CollectConfig(sim=sim_config, **data)
+    return config_from_dict(CollectConfig, data, source)
+
+
+def same_content(stored: dict | None, config: CollectConfig) -> bool:
+    """True when a stored collect config describes the same data as ``config``.
+
+    The stored one is rebuilt first, so a field added since it was written compares at its default.
+    """
+    if stored is None:
+        return False
+    try:
+        return collect_config_from_dict(stored).content_dict() == config.content_dict()
+    except UserInputError:
+        return False

@@ -16,13 +16,13 @@ from deeptrack_cli.errors import UserInputError
 class ReproduceConfig:
     """The stages' configs; paths inside are filled in under ``out`` by ``stage_configs``."""
 
-    out: str = "runs/paper"
+    out: str = "runs/paper"  # run folder (created with its parents); an existing one is continued
     collect: CollectConfig = field(default_factory=CollectConfig)
-    folds: int = 5
-    split_seed: int = 0
+    folds: int = 5  # cross-validation folds of whole positions (the paper: 5)
+    split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
     train: TrainConfig = field(default_factory=TrainConfig)
     track: TrackConfig = field(default_factory=TrackConfig)
-    scenarios: tuple[str, ...] = ("classes", "uniform")
+    scenarios: tuple[str, ...] = ("classes", "uniform")  # closed-loop target scenarios, comma-separated
     data: str | None = None  # an existing dataset to use instead of collecting one under out
 
     def __post_init__(self) -> None:

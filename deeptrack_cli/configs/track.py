@@ -15,18 +15,18 @@ SCENARIOS = ("classes", "uniform", "file")
 class TrackConfig:
     """Everything `deeptrack track` needs."""
 
-    policies: tuple[str, ...] = ("oracle", "still", "visual-servo", "model")
+    policies: tuple[str, ...] = ("oracle", "still", "visual-servo", "model")  # comma-separated policies to run
     model: str | None = None  # checkpoint for the 'model' policy
     data: str | None = None  # dataset whose scene, step and classes the loop uses (else the checkpoint's)
     scenario: str = "classes"  # 'classes', 'uniform', or 'file' (with scenario_file)
     scenario_file: str | None = None  # per-step 'v, w' lines for a scripted path
-    episodes: int = 50
+    episodes: int = 50  # episodes per policy, the same seeded ones for every policy
     steps: int = 50  # steps per episode at most
-    seed: int = 0
+    seed: int = 0  # seed of the episodes' placements, starts and target commands
     hold_min: int = 1  # a scenario command is held for hold_min..hold_max steps
-    hold_max: int = 4
-    distance_band: float = 0.5  # lost when |distance - start| > band * start distance
-    out: str = "runs/track"
+    hold_max: int = 4  # see hold_min
+    distance_band: float = 0.5  # lost when the distance leaves start * (1 +- band)
+    out: str = "runs/track"  # run folder (must not exist unless --resume)
     video: bool = False  # an MP4 of the follower's view for the first episode of each policy
     trajectories: int = 4  # episodes drawn in the trajectory plot
     workers: int = 0  # processes running episodes; 0: one per core

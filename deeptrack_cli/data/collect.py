@@ -16,11 +16,10 @@ import h5py
 import numpy as np
 
 from deeptrack_cli import __version__
-from deeptrack_cli.configs.collect import CollectConfig, content_fields
+from deeptrack_cli.configs.collect import CollectConfig, same_content
 from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
 from deeptrack_cli.data.shards import (
     CONFIG_NAME,
-    atomic_write_text,
     finished_positions,
     parts_folder,
     read_parts_config,
@@ -28,6 +27,7 @@ from deeptrack_cli.data.shards import (
     write_shard,
 )
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import ensure_parent, write_json
 from deeptrack_cli.provenance import provenance
 
 ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
@@ -43,8 +43,7 @@ class CollectResult:
 def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
     """Collect the dataset ``config`` describes, continuing an interrupted run of it."""
     out = Path(config.out)
-    if not out.parent.is_dir():
-        raise UserInputError(f"output folder {out.parent} does not exist; create it or choose another --out")
+    ensure_parent(out)
     if out.exists() and _existing_matches(out, config):
         return CollectResult(out, 0, config.positions)
     parts = _prepare_parts(parts_folder(out), config)
@@ -67,7 +66,7 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
             stored = json.loads(handle.attrs["config"]) if handle.attrs.get("format") == FORMAT_NAME else None
     except (OSError, KeyError, ValueError):
         stored = None
-    if stored is not None and content_fields(stored) == config.content_dict():
+    if same_content(stored, config):
         return True
     if config.overwrite:
         return False
@@ -77,7 +76,7 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
 
 def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
     stored = read_parts_config(parts)
-    if parts.exists() and (stored is None or content_fields(stored) != config.content_dict()):
+    if parts.exists() and not same_content(stored, config):
         if not config.overwrite:
             raise UserInputError(
                 f"{parts} holds an unfinished collection with another config; "
@@ -87,7 +86,7 @@ def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
     parts.mkdir(exist_ok=True)
     for leftover in parts.glob("*.tmp"):
         leftover.unlink()
-    atomic_write_text(parts / CONFIG_NAME, json.dumps(config.to_dict(), indent=2))
+    write_json(parts / CONFIG_NAME, config.to_dict())
     return parts
 
 

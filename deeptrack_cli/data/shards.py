@@ -29,15 +29,6 @@ def shard_path(parts: Path, position: int) -> Path:
     return parts / f"position_{position:02d}.h5"
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
-
-
 def read_parts_config(parts: Path) -> dict | None:
     path = parts / CONFIG_NAME
     if not path.is_file():

@@ -40,10 +40,9 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> ModelConfig:
-        data = dict(data)
-        for key in ("branch_channels", "fc_hidden"):
-            data[key] = tuple(data[key])
-        return cls(**data)
+        from deeptrack_cli.configs.loader import config_from_dict
+
+        return config_from_dict(cls, data, "model_config")
 
 
 def pooled(size: int) -> int:

@@ -21,6 +21,7 @@ from deeptrack_cli.data.dataset import open_pairs, summarize
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import write_json
 from deeptrack_cli.monitor import StageMonitor
 from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
@@ -74,9 +75,7 @@ class StageBook:
             "peak_memory_mb": previous.get("peak_memory_mb", 0.0) if skipped else round(monitor.peak_mb),
             "git_commit": previous.get("git_commit") if skipped else git_commit(),
         }
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        tmp.write_text(json.dumps(self.stages, indent=2, default=str))
-        tmp.replace(self.path)
+        write_json(self.path, self.stages)
 
 
 def _json(obj) -> dict:
@@ -87,12 +86,12 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
               progress: Callable[[str], Callable] | None = None) -> Path:
     """Run every stage of ``config`` under ``config.out``; returns the folder."""
     root = Path(config.out)
-    if not root.parent.is_dir():
-        raise UserInputError(f"folder {root.parent} does not exist; create it or choose another --out")
+    if root.exists() and not root.is_dir():
+        raise UserInputError(f"{root} is a file, not a run folder; choose another --out")
     paths = Paths(root)
-    paths.data.parent.mkdir(parents=True, exist_ok=True)
+    paths.data.parent.mkdir(parents=True, exist_ok=True)  # with the run folder and its parents
     book = StageBook(root)
-    (root / "provenance.json").write_text(json.dumps(provenance(), indent=2))  # the code that runs now
+    write_json(root / "provenance.json", provenance())  # the code that runs now
     report = progress or (lambda _name: None)
     data = Path(config.data) if config.data else paths.data
 
@@ -116,11 +115,11 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
         positions = sorted(handle[POSITIONS_GROUP])
         if not (root / "gallery.png").is_file():
             save_rgb(root / "gallery.png", class_gallery(handle))
-        (root / "dataset.json").write_text(json.dumps(dataclasses.asdict(summarize(handle)), default=_list, indent=2))
+        write_json(root / "dataset.json", dataclasses.asdict(summarize(handle)))
 
     def write_split() -> None:
         payload = split_payload(positions, config.folds, config.split_seed, str(data), fingerprint)
-        paths.split.write_text(json.dumps(payload, indent=2))
+        write_json(paths.split, payload)
 
     stage("split", {"folds": config.folds, "seed": config.split_seed, "fingerprint": fingerprint}, write_split)
     train = dataclasses.replace(config.train, data=str(data))
@@ -140,9 +139,6 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
             track(track_config, on_progress=report(f"track {track_config.scenario}"))
 
         stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint}, run_track)
-    (root / "config.json").write_text(json.dumps(config.to_dict(), indent=2, default=str))
+    write_json(root / "config.json", config.to_dict())
     return root
 
-
-def _list(value):
-    return value.tolist()

@@ -7,12 +7,13 @@ folder cannot show.
 from __future__ import annotations
 
 import base64
-import html
 import json
 import math
-import re
 from pathlib import Path
 
+from markdown_it import MarkdownIt
+
+from deeptrack_cli.files import write_text
 from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
 from deeptrack_cli.train.cross_validation import PAPER_MEAN, PAPER_TABLE1
 
@@ -136,38 +137,25 @@ def write_report(root: Path) -> Path:
                     timing_section):
         lines += section(root)
     text = "\n".join(lines)
-    (root / "report.md").write_text(text)
-    (root / "report.html").write_text(markdown_to_html(text, root))
+    write_text(root / "report.md", text)
+    write_text(root / "report.html", markdown_to_html(text, root))
     return root / "report.md"
 
 
+STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
+         "td,th{border:1px solid #ccc;padding:2px 8px}img{max-width:100%}")
+
+
 def markdown_to_html(text: str, root: Path) -> str:
-    """Just enough Markdown for this report: headings, lists, tables, images inlined as data URIs."""
-    out, in_table = ["<!doctype html><meta charset='utf-8'><title>Deep-Track reproduction</title>",
-                     "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:"
-                     "collapse}td,th{border:1px solid #ccc;padding:2px 8px}img{max-width:100%}</style>"], False
-    for line in text.splitlines():
-        if line.startswith("|"):
-            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            if set("".join(cells)) <= {"-"}:
-                continue
-            if not in_table:
-                out.append("<table>")
-                in_table = True
-            out.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-            continue
-        if in_table:
-            out.append("</table>")
-            in_table = False
-        image = re.match(r"!\[(.*)\]\((.*)\)", line)
-        if image:
-            data = base64.b64encode((root / image.group(2)).read_bytes()).decode()
-            out.append(f"<p><img alt='{html.escape(image.group(1))}' src='data:image/png;base64,{data}'></p>")
-        elif line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            out.append(f"<h{level}>{html.escape(line.lstrip('#').strip())}</h{level}>")
-        elif line.startswith("- "):
-            out.append(f"<li>{html.escape(line[2:])}</li>")
-        elif line.strip():
-            out.append(f"<p>{html.escape(line)}</p>")
-    return "\n".join(out + (["</table>"] if in_table else []))
+    """The report as one HTML page (markdown-it-py, tables on), its pictures inlined as data URIs."""
+    renderer = MarkdownIt("commonmark").enable("table")
+    tokens = renderer.parse(text)
+    for token in tokens:
+        for child in token.children or []:
+            if child.type == "image":
+                source = root / child.attrGet("src")
+                if source.is_file():
+                    child.attrSet("src", "data:image/png;base64," + base64.b64encode(source.read_bytes()).decode())
+    body = renderer.renderer.render(tokens, renderer.options, {})
+    return (f"<!doctype html><meta charset='utf-8'><title>Deep-Track reproduction</title><style>{STYLE}</style>\n"
+            + body)

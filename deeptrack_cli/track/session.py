@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import multiprocessing as mp
@@ -18,7 +17,9 @@ from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dic
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.checkpoint import load_checkpoint
+from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room
 from deeptrack_cli.track.loop import Episode, run_episode
@@ -27,7 +28,6 @@ from deeptrack_cli.track.policies import check_policy_names, make_policy
 from deeptrack_cli.track.policies.base import EpisodeContext
 from deeptrack_cli.track.scenarios import class_commands, load_scenario_file, uniform_commands
 from deeptrack_cli.track.video import EpisodeVideo
-from deeptrack_cli.train.run_folder import open_run_folder, write_config
 from deeptrack_cli.viz.trajectories import plot_trajectories
 
 
@@ -153,13 +153,9 @@ def _write_outputs(config: TrackConfig, collect: CollectConfig, folder: Path, re
                         "network_ms_per_step": 1000 * sum(n for *_, n in items) / max(steps, 1)}
         drawn[name] = [ep for _, _, ep, _, _ in items[:config.trajectories]]
     payload = {"config": config.to_dict(), "summary": summary, "timing": timing, "episodes": rows}
-    (folder / "track.json").write_text(json.dumps(payload, indent=2))
-    with open(folder / "track.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=["policy", "episode", *METRICS, "lost_reason"])
-        writer.writeheader()
-        for name, policy_rows in rows.items():
-            for row in policy_rows:
-                writer.writerow({"policy": name, **row})
+    write_json(folder / "track.json", payload)
+    table = [{"policy": name, **row} for name, policy_rows in rows.items() for row in policy_rows]
+    write_csv(folder / "track.csv", table, fieldnames=["policy", "episode", *METRICS, "lost_reason"])
     plot_trajectories(drawn, folder / "trajectories.png")
     return TrackResult(folder, summary, rows, timing)
 

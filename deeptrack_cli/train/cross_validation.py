@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 from collections.abc import Callable
@@ -16,10 +15,11 @@ from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.data.split import load_split, split_payload
+from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.inference import class_probabilities, predict
 from deeptrack_cli.model.runtime import pick_runtime
+from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
-from deeptrack_cli.train.run_folder import open_run_folder, write_config
 from deeptrack_cli.train.session import dataset_info, decode
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
@@ -49,16 +49,17 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
                    on_fold: Callable[[int, int], None] | None = None,
                    on_progress: Callable | None = None) -> CVResult:
     """Train and test one model per fold; a resumed run skips finished folds."""
+    config = dataclasses.replace(config, train=config.train.resolved())
     with open_pairs(config.train.data) as handle:
         info = dataset_info(handle)
         positions = sorted(handle[POSITIONS_GROUP])
         if config.split:
-            split = load_split(config.split, info.fingerprint)
+            split = load_split(config.split, info.fingerprint, positions)
         else:
             split = split_payload(positions, config.folds, config.split_seed, config.train.data, info.fingerprint)
         folder = open_run_folder(config.out, resume)
         pairs = decode(handle, positions, config.train.preset, len(info.classes), on_decode)
-    (folder / "split.json").write_text(json.dumps(split, indent=2))
+    write_json(folder / "split.json", split)
     write_config(folder, {"cv": config.to_dict(), "dataset": {"path": str(Path(config.train.data).resolve()),
                                                                "fingerprint": info.fingerprint,
                                                                "classes": info.classes.tolist()}})
@@ -81,8 +82,8 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
             plot_curves(trained.history, fold_dir / "curves.png")
             model = trained.model.to(runtime.device, memory_format=torch.channels_last)
             fold_pred = class_probabilities(predict(model, test.image1, test.image2, runtime)).argmax(1)
-            result_file.write_text(json.dumps({"held_out": held_out, "predicted": fold_pred.tolist(),
-                                               "accuracy": float((fold_pred == test.label).mean())}))
+            write_json(result_file, {"held_out": held_out, "predicted": fold_pred.tolist(),
+                                     "accuracy": float((fold_pred == test.label).mean())})
         fold_pred = np.asarray(json.loads(result_file.read_text())["predicted"])
         truth.append(test.label)
         predicted.append(fold_pred)
@@ -105,19 +106,16 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
         "folds": result.folds, "paper": {"accuracy_per_fold": list(PAPER_TABLE1), "mean": PAPER_MEAN},
         "overall": result.overall.to_dict(),
     }
-    (folder / "cv.json").write_text(json.dumps(payload, indent=2))
-    with open(folder / "cv.csv", "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["row", *[f"fold_{k + 1}" for k in range(len(result.accuracies))], "mean", "std"])
-        writer.writerow(["this run", *[f"{a:.4f}" for a in result.accuracies], f"{result.mean:.4f}",
-                         f"{result.std:.4f}"])
-        if len(result.accuracies) == len(PAPER_TABLE1):
-            writer.writerow(["paper", *PAPER_TABLE1, PAPER_MEAN, f"{np.std(PAPER_TABLE1, ddof=1):.4f}"])
-    with open(folder / "per_class.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=["class", "v", "w", "support", "precision", "recall", "f1"])
-        writer.writeheader()
-        for row, (v, w) in zip(result.overall.per_class, classes, strict=True):
-            writer.writerow({**row, "v": v, "w": w})
+    write_json(folder / "cv.json", payload)
+    k = len(result.accuracies)
+    rows = [["row", *[f"fold_{i + 1}" for i in range(k)], "mean", "std"],
+            ["this run", *[f"{a:.4f}" for a in result.accuracies], f"{result.mean:.4f}", f"{result.std:.4f}"]]
+    rows.append(["paper", *(PAPER_TABLE1 if k == len(PAPER_TABLE1) else [""] * k), PAPER_MEAN,
+                 f"{np.std(PAPER_TABLE1, ddof=1):.4f}"])
+    write_csv(folder / "cv.csv", rows)
+    write_csv(folder / "per_class.csv", [{**row, "v": v, "w": w} for row, (v, w) in
+                                         zip(result.overall.per_class, classes, strict=True)],
+              fieldnames=["class", "v", "w", "support", "precision", "recall", "f1"])
     plot_confusion(result.overall.confusion, classes, folder / "confusion.png", "all folds, held-out pairs")
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,6 +10,7 @@ import torch
 
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
+from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import class_probabilities, predict
 from deeptrack_cli.model.runtime import pick_runtime
@@ -80,5 +80,5 @@ def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_js
     if out_json:
         payload = {**result.to_dict(), "model": str(model_path), "data": str(data), "dataset_fingerprint": fingerprint,
                    "trained_on_fingerprint": checkpoint.get("dataset_fingerprint")}
-        Path(out_json).write_text(json.dumps(payload, indent=2))
+        write_json(out_json, payload)
     return result

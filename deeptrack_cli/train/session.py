@@ -13,9 +13,9 @@ from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.presets import preset_config
+from deeptrack_cli.presets import preset_config
+from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.pairs import PairSet, load_pairs
-from deeptrack_cli.train.run_folder import open_run_folder, write_config
 from deeptrack_cli.train.trainer import DatasetInfo, TrainResult, fit
 from deeptrack_cli.viz.curves import plot_curves
 
@@ -54,6 +54,7 @@ def decode(handle: h5py.File, positions: list[str], preset: str, classes: int,
 def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
                 on_progress: Callable | None = None) -> TrainResult:
     """The whole `train` command as a library call."""
+    config = config.resolved()
     with open_pairs(config.data) as handle:
         info = dataset_info(handle)
         train_names, val_names = resolve_positions(handle, config.train_positions, config.val_positions)

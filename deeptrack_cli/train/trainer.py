@@ -17,10 +17,10 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import predict
 from deeptrack_cli.model.network import DeepTrackNet
-from deeptrack_cli.model.presets import preset_config
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
+from deeptrack_cli.presets import preset_config
+from deeptrack_cli.runs import WEIGHTS, write_results
 from deeptrack_cli.train.pairs import PairSet
-from deeptrack_cli.train.run_folder import WEIGHTS, write_results
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
 
 Progress = Callable[..., None]  # (done, total, **info)
@@ -63,6 +63,7 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
     """Train on ``train_pairs``, validate on ``val_pairs`` after each epoch, write the run folder."""
     if len(train_pairs) == 0:
         raise UserInputError("no training pairs: the chosen training positions are empty")
+    config = config.resolved()
     runtime = pick_runtime(config.precision, config.threads)
     torch.manual_seed(config.seed)
     model_config = preset_config(config.preset, len(dataset.classes))

@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from deeptrack_cli.files import atomic_path  # noqa: E402
+
 
 def plot_curves(history: list[dict], path: Path) -> None:
     epochs = [row["epoch"] for row in history]
@@ -26,7 +28,8 @@ def plot_curves(history: list[dict], path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
 
 
@@ -45,5 +48,6 @@ def plot_confusion(matrix: np.ndarray, classes: np.ndarray, path: Path, title: s
                         color="white" if share[i, j] > 0.6 else "black")
     ax.set(xlabel="predicted class", ylabel="true class", title=title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)

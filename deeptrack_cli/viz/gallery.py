@@ -9,6 +9,8 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.data.layout import POSITIONS_GROUP
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import atomic_path
 
 TILE_WIDTH = 320  # px of one image in a tile
 
@@ -38,8 +40,10 @@ def tile_grid(tiles: list[np.ndarray], columns: int) -> np.ndarray:
 
 
 def save_rgb(path: str | Path, image: np.ndarray) -> None:
-    if not cv2.imwrite(str(path), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
-        raise OSError(f"could not write {path}")
+    """A PNG (or any format OpenCV takes by the suffix), its folders created, written whole."""
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+            raise UserInputError(f"could not write the image {path}; use a .png or .jpg name in a writable folder")
 
 
 def class_gallery(handle: h5py.File, per_class: int = 2, seed: int = 0) -> np.ndarray:

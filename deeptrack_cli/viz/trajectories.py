@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from deeptrack_cli.files import atomic_path  # noqa: E402
+
 
 def plot_trajectories(episodes: dict[str, list], path: Path) -> None:
     names = list(episodes)
@@ -35,5 +37,6 @@ def plot_trajectories(episodes: dict[str, list], path: Path) -> None:
         ax.legend(fontsize=8, loc="lower right")
     fig.suptitle("paths from each episode's start (x marks where the target was lost)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)

@@ -1,0 +1,65 @@
+"""Writing result files: parents created, every file written whole or not at all.
+
+A file is written under a temporary name in its folder and renamed over the old one, so a
+kill mid-write leaves the previous version intact and a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import os
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+
+def ensure_parent(path: str | Path) -> Path:
+    """``path`` as a Path, its parent folders created (as a command's default output needs)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; renamed to ``path`` when the block ends well.
+
+    The temporary name keeps the suffix, so writers that choose a format by it (OpenCV, matplotlib) work.
+    """
+    path = ensure_parent(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    with atomic_path(path) as tmp, open(tmp, "w") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def write_json(path: str | Path, payload: Any) -> None:
+    """JSON with two-space indents; numpy arrays and other objects written as lists or text."""
+    write_text(path, json.dumps(payload, indent=2, default=_plain))
+
+
+def write_csv(path: str | Path, rows: Iterable[dict | list], fieldnames: list[str] | None = None) -> None:
+    """Dict rows under ``fieldnames`` (default: the first row's keys), or list rows as they are."""
+    rows = list(rows)
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
+        if rows and isinstance(rows[0], dict):
+            writer = csv.DictWriter(handle, fieldnames=fieldnames or list(rows[0]))
+            writer.writeheader()
+        else:
+            writer = csv.writer(handle)
+        writer.writerows(rows)
+
+
+def _plain(value: Any) -> Any:
+    return value.tolist() if hasattr(value, "tolist") else str(value)

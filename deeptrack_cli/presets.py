@@ -1,0 +1,56 @@
+"""Named presets, one registry: each is a network shape and the training schedule that goes with it.
+
+'paper' is the paper's network (3x472x472 inputs, 27x27x64 per branch) and schedule (SGD,
+0.01 -> 0.0001 over 30000 iterations); 'cpu' was chosen by measurement on this project's
+2-core machine (README, "Presets"); 'tiny' is for tests. The network package knows nothing
+of presets: a checkpoint carries the shape it was built with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.network import ModelConfig
+
+
+@dataclass(frozen=True)
+class Preset:
+    network: dict[str, Any]  # ModelConfig fields but num_classes
+    schedule: dict[str, Any] = field(default_factory=dict)  # TrainConfig fields left unset take these
+
+    def model_config(self, num_classes: int) -> ModelConfig:
+        return ModelConfig(num_classes=num_classes, **self.network)
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset(
+        network={"input_size": 472, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128)},
+        schedule={"optimizer": "sgd", "lr_start": 0.01, "lr_end": 0.0001, "epochs": 1, "iterations": 30000,
+                  "weight_decay": 5e-4, "label_softness": 0.0},
+    ),
+    "cpu": Preset(
+        network={"input_size": 128, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
+                 "merge_batchnorm": True, "dropout": 0.0},
+        schedule={"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
+                  "weight_decay": 0.01, "label_softness": 0.1},
+    ),
+    "tiny": Preset(
+        network={"input_size": 48, "branch_channels": (8, 16, 16), "merge_channels": 32, "fc_hidden": (64, 32),
+                 "merge_batchnorm": True, "dropout": 0.0},
+        schedule={"optimizer": "sgd", "lr_start": 0.05, "lr_end": 0.005, "epochs": 20, "iterations": 0,
+                  "weight_decay": 5e-4, "label_softness": 0.0},
+    ),
+}
+
+
+def get_preset(name: str) -> Preset:
+    if name not in PRESETS:
+        raise UserInputError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+    return PRESETS[name]
+
+
+def preset_config(name: str, num_classes: int) -> ModelConfig:
+    """The network of preset ``name`` for ``num_classes`` velocity classes."""
+    return get_preset(name).model_config(num_classes)
