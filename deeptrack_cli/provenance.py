@@ -11,7 +11,8 @@ from pathlib import Path
 
 from deeptrack_cli import __version__
 
-TRACKED_PACKAGES = ("deeptrack", "torch", "pybullet", "numpy", "h5py", "opencv-python-headless", "typer")
+DISTRIBUTION = "deeptrack-cli"  # this project on the package index (not "deeptrack", another project)
+TRACKED_PACKAGES = (DISTRIBUTION, "torch", "pybullet", "numpy", "h5py", "opencv-python-headless", "typer", "dacite")
 
 
 def package_versions() -> dict[str, str]:

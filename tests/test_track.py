@@ -66,7 +66,8 @@ def test_copying_a_turn_rotates_the_placement_as_geometry_says(tiny_dataset, tmp
 
     with open_pairs(tiny_dataset) as handle:
         collect = collect_config_from_dict(json.loads(handle.attrs["config"]))
-    placement = episode_plan(tiny_track(tiny_dataset, tmp_path / "x", episodes=1), collect, 0, np.zeros((1, 2)))[0]
+    plan = episode_plan(tiny_track(tiny_dataset, tmp_path / "x", episodes=1), collect, 0, np.zeros((1, 2)))
+    placement = plan.placement
     arc = frames.matrix(arc_endpoint(0.5, 0.2, collect.step_seconds))
     expected = frames.pose_of(np.linalg.inv(arc) @ frames.matrix(np.array([*placement, 0.0])) @ arc)
     rho = math.hypot(*expected[:2])
@@ -111,7 +112,7 @@ def test_a_scripted_scenario_is_followed_step_by_step(tiny_dataset, tmp_path):
     assert result.episodes["oracle"][0]["success"] == 1.0  # the episode is as long as the script
     collect = scene_config(config)
     scripted = load_scenario_file(script, collect.v_range, collect.w_range)
-    (_, _, episode, _, _), = run_policy_chunk(config, collect, "oracle", [0], scripted, tmp_path)
+    episode = run_policy_chunk(config, collect, "oracle", [0], scripted, tmp_path)[0].episode
     np.testing.assert_allclose(episode.commands, [[0.2, 0.0], [0.5, 0.0], [0.2, 0.0]])
     path = np.asarray(episode.target_path)
     steps = np.hypot(*np.diff(path[:, :2], axis=0).T)

@@ -92,7 +92,7 @@ def train_command(
         config = source.build()
         if split is not None:
             with open_pairs(config.data) as handle:
-                folds = load_split(split, dataset_fingerprint(handle))["folds"]
+                folds = load_split(split, dataset_fingerprint(handle), sorted(handle[POSITIONS_GROUP]))["folds"]
             if not 1 <= fold <= len(folds):
                 raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
             config = source.build(val_positions=list(folds[fold - 1]),

@@ -1,4 +1,4 @@
-"""The simulated robots, camera and arena (docs/protocol.md, "Robot" and "Camera")."""
+"""The simulated robots, camera and arena (docs/protocol.md §2 and §3)."""
 
 from __future__ import annotations
 

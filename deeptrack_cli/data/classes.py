@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from deeptrack_cli.data.vw_lines import parse_vw_lines, read_text_file
 from deeptrack_cli.errors import UserInputError
 
-# design.md section 2: every class the paper's text names, symmetric in w. Rows are [v, w].
+# docs/protocol.md §5: every class the paper's text names, symmetric in w. Rows are [v, w].
 PAPER_CLASSES: tuple[tuple[float, float], ...] = (
     (0.2, -0.2), (0.2, 0.0), (0.2, 0.2),
     (0.4, -0.3), (0.4, 0.3),
@@ -51,23 +52,11 @@ def load_class_file(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise UserInputError(f"class file {path} does not exist; pass a file with one 'v, w' per line")
-    text = path.read_text()
+    text = read_text_file(path, "class file")
     if text.lstrip().startswith("["):
         try:
             return np.asarray(json.loads(text), dtype=np.float64)
-        except (ValueError, TypeError) as err:
-            raise UserInputError(f"class file {path}: not a JSON list of [v, w] pairs ({err})") from None
-    rows = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        line = line.split("#", 1)[0].strip()
-        if not line or line.replace(" ", "").lower() in ("v,w", "vw"):
-            continue
-        parts = line.replace(",", " ").split()
-        try:
-            values = [float(x) for x in parts]
-        except ValueError:
-            values = []
-        if len(values) != 2:
-            raise UserInputError(f"class file {path}, line {number}: expected 'v, w', got {line!r}")
-        rows.append(values)
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 2)
+        except (ValueError, TypeError, RecursionError) as err:
+            first = str(err).splitlines()[0][:120] if str(err) else type(err).__name__
+            raise UserInputError(f"class file {path}: not a JSON list of [v, w] pairs ({first})") from None
+    return parse_vw_lines(path, "class file", text)

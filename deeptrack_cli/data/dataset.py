@@ -22,23 +22,184 @@ from deeptrack_cli.data.layout import (
 )
 from deeptrack_cli.errors import UserInputError
 
+REPAIR = "collect it again with `deeptrack collect`"
+READ_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError, AttributeError)
+
 
 def open_pairs(path: str | Path) -> h5py.File:
-    """Open a deeptrack dataset for reading, or raise a UserInputError saying why it is not one."""
+    """Open a deeptrack dataset for reading, or raise a UserInputError saying why it is not one.
+
+    Beyond the format, what every reader relies on is checked here (``structure_problems``):
+    a parseable config, the class table, the image size, and every position's datasets with
+    equal lengths, the right per-pair shapes and labels of the class table. What only
+    ``info --check`` judges (labels against velocities, missing positions) is left to ``check``.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise UserInputError(f"dataset {path} is a folder; pass the .h5 file made by `deeptrack collect`")
     if not path.is_file():
         raise UserInputError(f"dataset {path} does not exist; make one with `deeptrack collect --out {path}`")
     try:
         handle = h5py.File(path, "r")
-    except OSError:
-        raise UserInputError(f"{path} is not a readable HDF5 file (truncated or foreign); collect it again") from None
-    if handle.attrs.get("format") != FORMAT_NAME or POSITIONS_GROUP not in handle:
+    except (OSError, ValueError) as err:
+        raise UserInputError(f"{path} is not a readable HDF5 file (truncated or foreign: {_reason(err)}); "
+                             f"{REPAIR}") from None
+    try:
+        _check_opened(handle, path)
+    except READ_ERRORS as err:
         handle.close()
-        raise UserInputError(f"{path} is an HDF5 file but not a deeptrack dataset (no '{FORMAT_NAME}' format)")
-    if int(handle.attrs.get("format_version", -1)) > FORMAT_VERSION:
+        if isinstance(err, UserInputError):
+            raise
+        raise UserInputError(f"{path} is a damaged HDF5 file ({_reason(err)}); {REPAIR}") from None
+    except BaseException:
         handle.close()
-        raise UserInputError(f"{path} has a newer format version; upgrade deeptrack to read it")
+        raise
     return handle
+
+
+def _check_opened(handle: h5py.File, path: Path) -> None:
+    if handle.attrs.get("format") != FORMAT_NAME or not isinstance(handle.get(POSITIONS_GROUP), h5py.Group):
+        raise UserInputError(f"{path} is an HDF5 file but not a deeptrack dataset (no '{FORMAT_NAME}' format)")
+    version = handle.attrs.get("format_version", -1)
+    if not _is_integer(version):
+        raise UserInputError(f"{path}: its format_version attribute is {version!r}, not a number; {REPAIR}")
+    if int(version) > FORMAT_VERSION:
+        raise UserInputError(f"{path} has a newer format version; upgrade deeptrack to read it")
+    problems = structure_problems(handle)
+    if problems:
+        more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
+        raise UserInputError(f"{path} is a damaged deeptrack dataset: {problems[0]}{more}; {REPAIR}")
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0][:160] if text else type(err).__name__
+
+
+def _reason(err: BaseException) -> str:
+    """The short part of an h5py error: 'Unable to open file (file signature not found)' -> the parenthesis."""
+    text = _first_line(err)
+    if text.endswith(")") and "(" in text:
+        text = text[text.rindex("(") + 1:-1]
+    return text[:120]
+
+
+def root_config(handle: h5py.File) -> dict:
+    """The collect config stored in the root ``config`` attribute; ValueError when it is not one."""
+    if "config" not in handle.attrs:
+        raise ValueError("the config attribute is missing")
+    text = handle.attrs["config"]
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    if not isinstance(text, str):
+        raise ValueError("the config attribute is not a JSON text")
+    try:
+        config = json.loads(text)
+    except (ValueError, RecursionError):
+        raise ValueError("the config attribute is not valid JSON") from None
+    if not isinstance(config, dict):
+        raise ValueError("the config attribute is not a JSON object")
+    return config
+
+
+def structure_problems(handle: h5py.File) -> list[str]:
+    """What every reader relies on, as problems (empty when sound); never raises."""
+    try:
+        return _structure_problems(handle)
+    except READ_ERRORS as err:
+        return [f"it cannot be read ({_reason(err)})"]
+
+
+def _structure_problems(handle: h5py.File) -> list[str]:
+    from deeptrack_cli.configs.collect import collect_config_from_dict  # configs import data modules
+
+    problems, collect = [], None
+    try:
+        config = root_config(handle)
+    except ValueError as err:
+        problems.append(str(err))
+    else:
+        try:
+            collect = collect_config_from_dict(config)
+        except (ValueError, TypeError, KeyError, AttributeError) as err:  # UserInputError is a ValueError
+            problems.append(f"the config attribute does not describe a collection ({_first_line(err)})")
+    for key in ("classes", "image_size", "seed"):
+        if key not in handle.attrs:
+            problems.append(f"the {key} attribute is missing")
+    classes = _class_table(handle.attrs["classes"], problems) if "classes" in handle.attrs else None
+    if collect is not None and classes is not None:  # training reads the attribute, the closed loop the config
+        scene = np.asarray(collect.classes, dtype=np.float64)
+        if scene.shape != classes.shape or not np.allclose(scene, classes):
+            problems.append("the classes attribute differs from the class table of the config attribute")
+    size = _image_size(handle.attrs["image_size"], problems) if "image_size" in handle.attrs else None
+    if "seed" in handle.attrs and not _is_integer(handle.attrs["seed"]):
+        problems.append(f"the seed attribute is {handle.attrs['seed']!r}, not an integer")
+    group = handle.get(POSITIONS_GROUP)
+    if not isinstance(group, h5py.Group) or not len(group):
+        return problems + [f"the '{POSITIONS_GROUP}' group holds no positions"]
+    for name in sorted(group):
+        problems += _position_structure(name, group[name], classes, size)
+    return problems
+
+
+def _is_integer(value) -> bool:
+    return isinstance(value, (int, np.integer)) or (np.ndim(value) == 0 and np.asarray(value).dtype.kind in "iu")
+
+
+def _class_table(value, problems: list[str]) -> np.ndarray | None:
+    try:
+        classes = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        problems.append("the classes attribute is not a numeric table")
+        return None
+    if classes.ndim != 2 or classes.shape[1] != 2 or len(classes) < 2:
+        problems.append(f"the classes attribute has shape {classes.shape}, expected (K, 2) with K >= 2")
+        return None
+    if not np.all(np.isfinite(classes)):
+        problems.append("the classes attribute holds a value that is not a finite number")
+        return None
+    return classes
+
+
+def _image_size(value, problems: list[str]) -> tuple[int, int] | None:
+    size = np.asarray(value)
+    if size.shape != (2,) or size.dtype.kind not in "iu" or (size < 1).any():
+        problems.append(f"the image_size attribute is {value!r}, expected [width, height]")
+        return None
+    return int(size[0]), int(size[1])
+
+
+def _position_structure(name: str, group, classes: np.ndarray | None, size: tuple[int, int] | None) -> list[str]:
+    if not isinstance(group, h5py.Group):
+        return [f"position {name} is not a group"]
+    absent = [d for d in PAIR_DATASETS if not isinstance(group.get(d), h5py.Dataset)]
+    if absent:
+        return [f"position {name} lacks the datasets {', '.join(absent)}"]
+    problems = []
+    if any(group[d].ndim == 0 for d in PAIR_DATASETS):
+        return [f"position {name} has a scalar where a dataset per pair belongs"]
+    lengths = {d: group[d].shape[0] for d in PAIR_DATASETS}
+    if len(set(lengths.values())) != 1:
+        common = max(set(lengths.values()), key=list(lengths.values()).count)
+        odd = ", ".join(f"{d} has {n}" for d, n in lengths.items() if n != common)
+        problems.append(f"position {name} has datasets of unequal lengths: {odd} pairs, the others {common}")
+    for d in IMAGE_DATASETS:
+        expected = (size[1], size[0], 3) if size else (*group[d].shape[1:3], 3)
+        if group[d].ndim != 4 or group[d].shape[1:] != expected or group[d].dtype != np.uint8:
+            want = f"(N, {size[1]}, {size[0]}, 3)" if size else "(N, H, W, 3)"
+            problems.append(f"position {name}: {d} is {group[d].shape} {group[d].dtype}, expected {want} uint8")
+    for d, (shape, dtype) in TABLE_DATASETS.items():
+        kind = np.dtype(dtype).kind
+        kinds = "iu" if kind in "iu" else ("biu" if kind == "b" else "fiu")
+        if group[d].shape[1:] != shape or group[d].dtype.kind not in kinds:
+            want = "(N" + "".join(f", {n}" for n in shape) + ")"
+            problems.append(f"position {name}: {d} is {group[d].shape} {group[d].dtype}, expected {want} {dtype}")
+    if problems or classes is None:
+        return problems
+    labels = group["label"][()]
+    if len(labels) and (labels.min() < 0 or labels.max() >= len(classes)):
+        problems.append(f"position {name} has labels outside 0..{len(classes) - 1} (the class table's rows)")
+    return problems
 
 
 @dataclass
@@ -58,13 +219,15 @@ class DatasetSummary:
 
 
 def summarize(handle: h5py.File) -> DatasetSummary:
+    """The figures `deeptrack info` prints, of a file opened with ``open_pairs``."""
     classes = np.asarray(handle.attrs["classes"])
     group = handle[POSITIONS_GROUP]
     per_position, placements, visible, total = {}, {}, 0, 0
     for name in sorted(group):
         labels = group[name]["label"][()]
         per_position[name] = np.bincount(labels, minlength=len(classes))
-        placements[name] = (float(group[name].attrs["forward_m"]), float(group[name].attrs["lateral_m"]))
+        attrs = group[name].attrs  # a missing placement is for `info --check` to report, not to crash on
+        placements[name] = (float(attrs.get("forward_m", np.nan)), float(attrs.get("lateral_m", np.nan)))
         visible += int(group[name]["target_visible"][()].sum())
         total += len(labels)
     width, height = (int(v) for v in handle.attrs["image_size"])
@@ -72,18 +235,25 @@ def summarize(handle: h5py.File) -> DatasetSummary:
         path=handle.filename, positions=len(per_position), pairs=total, image_size=(width, height),
         classes=classes, histogram=sum(per_position.values()), per_position=per_position,
         placements=placements, visible_fraction=visible / max(total, 1), seed=int(handle.attrs["seed"]),
-        config=json.loads(handle.attrs["config"]), fingerprint=dataset_fingerprint(handle),
+        config=root_config(handle), fingerprint=dataset_fingerprint(handle),
     )
 
 
 def check(handle: h5py.File) -> list[str]:
-    """Every problem found in the layout and contents; empty when the file is sound."""
+    """Every problem found in the layout and contents; empty when the file is sound. Never raises."""
+    problems = structure_problems(handle)
+    if problems:
+        return problems
+    try:
+        return _content_problems(handle)
+    except READ_ERRORS as err:
+        return [f"it cannot be read ({_reason(err)})"]
+
+
+def _content_problems(handle: h5py.File) -> list[str]:
     problems = []
-    config = json.loads(handle.attrs.get("config", "{}"))
-    classes = np.asarray(handle.attrs.get("classes", np.zeros((0, 2))))
-    if classes.ndim != 2 or classes.shape[1:] != (2,) or len(classes) < 2:
-        return [f"class table has shape {classes.shape}, expected (K, 2) with K >= 2"]
-    width, height = (int(v) for v in handle.attrs.get("image_size", (0, 0)))
+    config = root_config(handle)
+    classes = np.asarray(handle.attrs["classes"], dtype=np.float64)
     group = handle[POSITIONS_GROUP]
     expected = [position_name(i) for i in range(int(config.get("positions", len(group))))]
     missing = sorted(set(expected) - set(group))
@@ -93,35 +263,19 @@ def check(handle: h5py.File) -> list[str]:
     if extra:
         problems.append(f"unexpected positions: {', '.join(extra)}")
     for name in sorted(set(group) & set(expected)):
-        problems += _check_position(name, group[name], classes, width, height, config)
+        problems += _check_position(name, group[name], classes, config)
     return problems
 
 
-def _check_position(name: str, group: h5py.Group, classes: np.ndarray, width: int, height: int,
-                    config: dict) -> list[str]:
-    absent = [d for d in PAIR_DATASETS if d not in group]
-    if absent:
-        return [f"position {name}: missing datasets {', '.join(absent)}"]
+def _check_position(name: str, group: h5py.Group, classes: np.ndarray, config: dict) -> list[str]:
+    """Content of a position whose layout ``structure_problems`` found sound."""
     problems = []
-    lengths = {d: group[d].shape[0] for d in PAIR_DATASETS}
-    if len(set(lengths.values())) != 1:
-        problems.append(f"position {name}: datasets of unequal length {lengths}")
+    count = group["label"].shape[0]
     per_position = config.get("pairs", 0) // max(config.get("positions", 1), 1)
-    if per_position and lengths["label"] != per_position:
-        problems.append(f"position {name}: {lengths['label']} pairs, the config says {per_position}")
-    for d in IMAGE_DATASETS:
-        if group[d].shape[1:] != (height, width, 3) or group[d].dtype != np.uint8:
-            problems.append(f"position {name}: {d} is {group[d].shape} {group[d].dtype}, "
-                            f"expected (N, {height}, {width}, 3) uint8")
-    for d, (shape, _dtype) in TABLE_DATASETS.items():
-        if group[d].shape[1:] != shape:
-            problems.append(f"position {name}: {d} has per-pair shape {group[d].shape[1:]}, expected {shape}")
-    if problems:
-        return problems
+    if per_position and count != per_position:
+        problems.append(f"position {name}: {count} pairs, the config says {per_position}")
     labels, velocity = group["label"][()], group["velocity"][()]
-    if labels.min(initial=0) < 0 or labels.max(initial=0) >= len(classes):
-        problems.append(f"position {name}: labels outside 0..{len(classes) - 1}")
-    elif len(labels) and not np.array_equal(labels, nearest_class(classes, velocity)):
+    if len(labels) and not np.array_equal(labels, nearest_class(classes, velocity)):
         wrong = int((labels != nearest_class(classes, velocity)).sum())
         problems.append(f"position {name}: {wrong} labels differ from the nearest class of their velocity")
     for key in ("forward_m", "lateral_m"):

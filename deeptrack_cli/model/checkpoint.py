@@ -8,9 +8,10 @@ file that is not what it claims becomes one ``UserInputError`` naming the file a
 
 from __future__ import annotations
 
-import os
 import pickle
+import warnings
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ import torch
 
 from deeptrack_cli import __version__
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import atomic_path
 from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
 
 CHECKPOINT_FORMAT = "deeptrack-checkpoint"
@@ -32,9 +34,8 @@ def save_checkpoint(path: Path, model: DeepTrackNet, **extra) -> None:
         "model_config": model.config.to_dict(), "input_size": model.config.input_size,
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()}, **extra,
     }
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
 
 
 def load_checkpoint(path: str | Path) -> dict:
@@ -43,7 +44,9 @@ def load_checkpoint(path: str | Path) -> dict:
     if not path.is_file():
         raise UserInputError(f"checkpoint {path} does not exist; train one with `deeptrack train`")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # a foreign pickle's protocol warning would be a second line
+            warnings.filterwarnings("ignore", message="Detected pickle protocol", category=UserWarning)
+            payload = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as err:
         if "Unsupported global" in str(err) or "GLOBAL" in str(err):
             raise UserInputError(f"{path} needs pickled code to load and is refused; only load checkpoints "
@@ -62,30 +65,109 @@ def load_checkpoint(path: str | Path) -> dict:
         raise UserInputError(f"checkpoint {path} lacks {', '.join(missing)}; it is damaged or from another "
                              "tool, train it again")
     payload["_path"] = str(path)
+    check_contents(payload)
     return payload
+
+
+def check_contents(payload: dict) -> ModelConfig:
+    """Refuse a checkpoint whose parts do not fit together, before any work is done with it.
+
+    The network is built on the meta device (no memory, no time) to compare the weights'
+    names and shapes; the class table must have a row per output, and a stored collect
+    config (the closed loop rebuilds its scene from it) must build and agree with the table.
+    """
+    where = payload.get("_path", "the checkpoint")
+    config = _model_config(payload)
+    problems = _weight_problems(payload["state_dict"], config)
+    if problems:
+        raise UserInputError(f"{where}: its weights do not fit its model_config ({problems}); train it again")
+    classes = checkpoint_classes(payload)
+    if len(classes) != config.num_classes:
+        raise UserInputError(f"{where}: its class table has {len(classes)} rows but the network {config.num_classes} "
+                             "outputs; train it again")
+    stored = payload.get("collect_config")
+    if stored is not None:
+        from deeptrack_cli.configs.collect import collect_config_from_dict  # configs import model modules
+
+        try:
+            collect = collect_config_from_dict(stored)
+        except (ValueError, TypeError, KeyError, AttributeError) as err:  # UserInputError is a ValueError
+            raise UserInputError(f"{where}: its collect_config does not describe a collection "
+                                 f"({_first_line(err)}); train it again") from None
+        scene = np.asarray(collect.classes, dtype=np.float64)
+        if scene.shape != classes.shape or not np.allclose(scene, classes):
+            raise UserInputError(f"{where}: its class table differs from that of its collect_config; train it again")
+    return config
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0][:160] if text else type(err).__name__
+
+
+def _model_config(payload: dict) -> ModelConfig:
+    """The checkpoint's ModelConfig, checked to build a network (on the meta device)."""
+    where = payload.get("_path", "the checkpoint")
+    try:
+        config = ModelConfig.from_dict(payload["model_config"])
+        with torch.device("meta"):
+            DeepTrackNet(config)
+    except (TypeError, KeyError, ValueError, RuntimeError, AttributeError) as err:
+        raise UserInputError(f"{where}: its model_config does not build a network ({_first_line(err)}); "
+                             "train it again") from None
+    return config
+
+
+def _weight_problems(state: object, config: ModelConfig) -> str:
+    """What keeps ``state`` from loading into the network of ``config``; empty when it fits."""
+    if not isinstance(state, Mapping):
+        return f"the state_dict is a {type(state).__name__}, not a table of weights"
+    with torch.device("meta"):
+        expected = DeepTrackNet(config).state_dict()
+    missing = [k for k in expected if k not in state]
+    unexpected = [str(k) for k in state if k not in expected]
+    reshaped = [k for k in expected if k in state and (not isinstance(state[k], torch.Tensor)
+                                                        or tuple(state[k].shape) != tuple(expected[k].shape))]
+    parts = []
+    if missing:
+        parts.append(f"{len(missing)} missing, e.g. {missing[0]}")
+    if unexpected:
+        parts.append(f"{len(unexpected)} unexpected, e.g. {unexpected[0]}")
+    if reshaped:
+        k = reshaped[0]
+        got = tuple(state[k].shape) if isinstance(state[k], torch.Tensor) else type(state[k]).__name__
+        parts.append(f"{len(reshaped)} of another shape, e.g. {k} {got} where the network has "
+                     f"{tuple(expected[k].shape)}")
+    return "; ".join(parts)
 
 
 def model_from_checkpoint(payload: dict) -> DeepTrackNet:
     """Rebuild the network from the checkpoint alone."""
     where = payload.get("_path", "the checkpoint")
-    try:
-        model = DeepTrackNet(ModelConfig.from_dict(payload["model_config"]))
-    except (TypeError, KeyError, ValueError) as err:
-        raise UserInputError(f"{where}: its model_config does not build a network ({err}); train it again") from None
+    config = _model_config(payload)
+    problems = _weight_problems(payload["state_dict"], config)
+    if problems:
+        raise UserInputError(f"{where}: its weights do not fit its model_config ({problems}); train it again")
+    model = DeepTrackNet(config)
     try:
         model.load_state_dict(payload["state_dict"])
-    except (RuntimeError, TypeError, AttributeError) as err:
-        first = str(err).splitlines()[0][:120]
-        raise UserInputError(f"{where}: its weights do not fit its model_config ({first}); train it again") from None
+    except (RuntimeError, TypeError, AttributeError, ValueError) as err:
+        raise UserInputError(f"{where}: its weights do not load ({_first_line(err)}); train it again") from None
     return model.eval()
 
 
 def checkpoint_classes(payload: dict) -> np.ndarray:
     """The class table the checkpoint was trained on, (K, 2)."""
-    classes = np.asarray(payload["classes"], dtype=np.float64)
-    if classes.ndim != 2 or classes.shape[1] != 2:
-        raise UserInputError(f"{payload.get('_path', 'the checkpoint')}: class table has shape {classes.shape}, "
-                             "expected (K, 2); train it again")
+    where = payload.get("_path", "the checkpoint")
+    try:
+        classes = np.asarray(payload["classes"], dtype=np.float64)
+    except (TypeError, ValueError, RuntimeError):
+        raise UserInputError(f"{where}: its class table is not a table of numbers; train it again") from None
+    if classes.ndim != 2 or classes.shape[1] != 2 or len(classes) < 2:
+        raise UserInputError(f"{where}: class table has shape {classes.shape}, expected (K, 2) with K >= 2; "
+                             "train it again")
+    if not np.all(np.isfinite(classes)):
+        raise UserInputError(f"{where}: its class table holds a value that is not a finite number; train it again")
     return classes
 
 

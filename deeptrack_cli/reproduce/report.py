@@ -14,6 +14,7 @@ from pathlib import Path
 from markdown_it import MarkdownIt
 
 from deeptrack_cli.files import write_text
+from deeptrack_cli.provenance import DISTRIBUTION
 from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
 from deeptrack_cli.train.cross_validation import PAPER_MEAN, PAPER_TABLE1
 
@@ -48,7 +49,7 @@ def setup_section(root: Path) -> list[str]:
              f"- Network preset '{config['train']['preset']}', {config['folds']} folds (split seed "
              f"{config['split_seed']}), training seed {config['train']['seed']}.",
              f"- deeptrack {prov['deeptrack_version']} at commit {prov['git_commit']}; "
-             + ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if k != "deeptrack") + ".",
+             + ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if k not in ("deeptrack", DISTRIBUTION)) + ".",
              f"- Machine: {prov['machine']['processor']}, {prov['machine']['cpu_count']} CPUs, "
              f"{prov['machine']['platform']}.", ""]
     lines += ["Velocity classes:", ""]
@@ -71,9 +72,9 @@ def cv_section(root: Path) -> list[str]:
     k = len(cv["accuracy_per_fold"])
     head = ["", *[str(i + 1) for i in range(k)], "mean", "std"]
     rows = [["this run", *[_fmt(a) for a in cv["accuracy_per_fold"]], _fmt(cv["mean"]), _fmt(cv["std"])]]
-    if k == len(PAPER_TABLE1):
-        std = (sum((a - PAPER_MEAN) ** 2 for a in PAPER_TABLE1) / (k - 1)) ** 0.5
-        rows.append(["paper", *PAPER_TABLE1, PAPER_MEAN, _fmt(std)])
+    std = (sum((a - PAPER_MEAN) ** 2 for a in PAPER_TABLE1) / (len(PAPER_TABLE1) - 1)) ** 0.5
+    paper_folds = PAPER_TABLE1 if k == len(PAPER_TABLE1) else [""] * k  # per fold only where both have 5
+    rows.append(["paper (5 folds)", *paper_folds, PAPER_MEAN, _fmt(std)])
     lines = ["## Table 1: cross-validation", "",
              "Accuracy of each fold's model (trained on the other folds, last epoch) on the positions of the "
              "held-out fold:", ""]

@@ -2,7 +2,7 @@
 
 Collection and the closed loop share these rules, so a pair of robots is judged to have room,
 is moved to a free spot, and goes through the paper's capture-drive-capture-answer step the
-same way in both (docs/protocol.md, "The collection protocol").
+same way in both (docs/protocol.md §7).
 """
 
 from __future__ import annotations

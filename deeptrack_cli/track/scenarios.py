@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from deeptrack_cli.data.vw_lines import parse_vw_lines
 from deeptrack_cli.errors import UserInputError
 
 
@@ -33,22 +34,14 @@ def load_scenario_file(path: str | Path, v_range, w_range) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise UserInputError(f"scenario file {path} does not exist; write one 'v, w' a line")
-    rows = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
-        line = line.split("#", 1)[0].strip()
-        if not line or line.replace(" ", "").lower() == "v,w":
-            continue
-        try:
-            values = [float(x) for x in line.replace(",", " ").split()]
-        except ValueError:
-            values = []
-        if len(values) != 2:
-            raise UserInputError(f"scenario file {path}, line {number}: expected 'v, w', got {line!r}")
-        v, w = values
-        if not (v_range[0] <= v <= v_range[1] and w_range[0] <= w <= w_range[1]):
-            raise UserInputError(f"scenario file {path}, line {number}: [{v}, {w}] is outside "
-                                 f"v in [{v_range[0]}, {v_range[1]}], w in [{w_range[0]}, {w_range[1]}]")
-        rows.append(values)
-    if not rows:
+
+    def within(v: float, w: float) -> str | None:
+        if v_range[0] <= v <= v_range[1] and w_range[0] <= w <= w_range[1]:
+            return None
+        return (f"[{v}, {w}] is outside v in [{v_range[0]}, {v_range[1]}], "
+                f"w in [{w_range[0]}, {w_range[1]}]")
+
+    rows = parse_vw_lines(path, "scenario file", check=within)
+    if not len(rows):
         raise UserInputError(f"scenario file {path} has no 'v, w' lines")
-    return np.asarray(rows, dtype=np.float64)
+    return rows

@@ -18,7 +18,7 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.model.checkpoint import load_checkpoint
+from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room
@@ -51,7 +51,18 @@ def scene_config(config: TrackConfig) -> CollectConfig:
     return CollectConfig()
 
 
-def episode_plan(config: TrackConfig, collect: CollectConfig, episode: int, scripted: np.ndarray | None):
+@dataclass
+class EpisodePlan:
+    """What an episode starts from: the same for every policy."""
+
+    placement: tuple[float, float]
+    start: np.ndarray  # the follower's start pose
+    commands: np.ndarray  # (steps, 2) the target's [v, w] per step
+    rng: np.random.Generator  # the episode's stream, for relocations
+
+
+def episode_plan(config: TrackConfig, collect: CollectConfig, episode: int, scripted: np.ndarray | None
+                 ) -> EpisodePlan:
     """The placement, start pose and target commands of one episode: the same for every policy."""
     rng = np.random.default_rng([config.seed, episode])
     placements = collect.placements()
@@ -65,7 +76,7 @@ def episode_plan(config: TrackConfig, collect: CollectConfig, episode: int, scri
         commands = uniform_commands(rng, config.steps, collect.v_range, collect.w_range, hold)
     else:
         commands = scripted[:config.steps]
-    return placement, start, commands, rng
+    return EpisodePlan(placement, start, commands, rng)
 
 
 def _context(config: TrackConfig, collect: CollectConfig, placement) -> EpisodeContext:
@@ -74,27 +85,39 @@ def _context(config: TrackConfig, collect: CollectConfig, placement) -> EpisodeC
                           v_range=collect.v_range, w_range=collect.w_range, model_path=config.model)
 
 
+@dataclass
+class EpisodeResult:
+    """One policy's episode: its index, its metrics row, what happened, and what it cost."""
+
+    index: int
+    row: dict
+    episode: Episode
+    seconds: float  # wall time of the episode
+    network_seconds: float  # of which in a network
+
+
 def run_policy_chunk(config: TrackConfig, collect: CollectConfig, policy_name: str, episodes: list[int],
-                     scripted: np.ndarray | None, folder: Path) -> list[tuple[int, dict, Episode, float, float]]:
+                     scripted: np.ndarray | None, folder: Path) -> list[EpisodeResult]:
     """Episodes of one policy (a worker's job), each in a fresh scene so none depends on another."""
     out = []
     policy = None
     for index in episodes:
-        placement, start, commands, rng = episode_plan(config, collect, index, scripted)
-        context = _context(config, collect, placement)
+        plan = episode_plan(config, collect, index, scripted)
+        context = _context(config, collect, plan.placement)
         if policy is None:
             policy = make_policy(policy_name, context)
         policy.context = context
         video = EpisodeVideo(folder / f"video_{policy_name}.mp4", collect) if config.video and index == 0 else None
         network_before, started = policy.network_seconds, time.perf_counter()
         with Scene(collect.sim) as scene:
-            episode = run_episode(scene, collect, policy, commands, placement, start, rng, config.distance_band,
+            episode = run_episode(scene, collect, policy, plan.commands, plan.placement, plan.start, plan.rng,
+                                  config.distance_band,
                                   on_frame=video.add if video else None)
         seconds = time.perf_counter() - started
         if video:
             video.close()
-        row = episode_metrics(episode, len(commands), collect.sim.camera.hfov_deg, policy.is_classifier)
-        out.append((index, row, episode, seconds, policy.network_seconds - network_before))
+        row = episode_metrics(episode, len(plan.commands), collect.sim.camera.hfov_deg, policy.is_classifier)
+        out.append(EpisodeResult(index, row, episode, seconds, policy.network_seconds - network_before))
     return out
 
 
@@ -102,11 +125,13 @@ def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int,
           ) -> TrackResult:
     """Run every policy of ``config`` on the same episodes and write the run folder."""
     check_policy_names(config.policies)
+    collect = scene_config(config)
     if "model" in config.policies:
         if not config.model:
             raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")
-        load_checkpoint(config.model)  # refuses a missing, foreign or unsafe file before any work
-    collect = scene_config(config)
+        # a missing, foreign or unsafe file, or one for other classes, is refused before any work
+        check_classes(checkpoint_classes(load_checkpoint(config.model)), np.asarray(collect.classes), config.model,
+                      config.data or "the checkpoint's scene")
     scripted = None
     if config.scenario == "file":
         scripted = load_scenario_file(config.scenario_file, collect.v_range, collect.w_range)
@@ -116,11 +141,11 @@ def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int,
     return _write_outputs(config, collect, folder, results)
 
 
-def _run_all(config, collect, scripted, folder, on_progress) -> dict[str, list]:
+def _run_all(config, collect, scripted, folder, on_progress) -> dict[str, list[EpisodeResult]]:
     workers = config.workers or mp.cpu_count()
     chunks = [(name, list(range(k, config.episodes, workers))) for name in config.policies for k in range(workers)]
     chunks = [(name, eps) for name, eps in chunks if eps]
-    results: dict[str, list] = {name: [] for name in config.policies}
+    results: dict[str, list[EpisodeResult]] = {name: [] for name in config.policies}
     done = 0
     if workers <= 1:
         for name, eps in chunks:
@@ -142,16 +167,17 @@ def _run_all(config, collect, scripted, folder, on_progress) -> dict[str, list]:
     return results
 
 
-def _write_outputs(config: TrackConfig, collect: CollectConfig, folder: Path, results: dict) -> TrackResult:
+def _write_outputs(config: TrackConfig, collect: CollectConfig, folder: Path,
+                   results: dict[str, list[EpisodeResult]]) -> TrackResult:
     summary, rows, timing, drawn = {}, {}, {}, {}
     for name, items in results.items():
-        items.sort(key=lambda item: item[0])
-        rows[name] = [{"episode": i, **row} for i, row, _, _, _ in items]
-        summary[name] = summarize([row for _, row, _, _, _ in items])
-        steps = sum(len(ep.relative) for _, _, ep, _, _ in items)
-        timing[name] = {"seconds_per_step": sum(s for *_, s, _ in items) / max(steps, 1),
-                        "network_ms_per_step": 1000 * sum(n for *_, n in items) / max(steps, 1)}
-        drawn[name] = [ep for _, _, ep, _, _ in items[:config.trajectories]]
+        items.sort(key=lambda item: item.index)
+        rows[name] = [{"episode": item.index, **item.row} for item in items]
+        summary[name] = summarize([item.row for item in items])
+        steps = sum(len(item.episode.relative) for item in items)
+        timing[name] = {"seconds_per_step": sum(item.seconds for item in items) / max(steps, 1),
+                        "network_ms_per_step": 1000 * sum(item.network_seconds for item in items) / max(steps, 1)}
+        drawn[name] = [item.episode for item in items[:config.trajectories]]
     payload = {"config": config.to_dict(), "summary": summary, "timing": timing, "episodes": rows}
     write_json(folder / "track.json", payload)
     table = [{"policy": name, **row} for name, policy_rows in rows.items() for row in policy_rows]

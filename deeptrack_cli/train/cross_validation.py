@@ -120,12 +120,11 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
 
 
 def format_table1(result: CVResult) -> str:
+    """This run's accuracy per fold beside the paper's; the paper's per-fold row only for 5 folds."""
     k = len(result.accuracies)
-    head = "              " + "".join(f"{i + 1:>8}" for i in range(k)) + "    mean     std"
-    ours = ("this run      " + "".join(f"{a:>8.3f}" for a in result.accuracies)
+    head = "                 " + "".join(f"{i + 1:>8}" for i in range(k)) + "    mean     std"
+    ours = ("this run         " + "".join(f"{a:>8.3f}" for a in result.accuracies)
             + f"{result.mean:>8.3f}{result.std:>8.3f}")
-    lines = ["Table 1: accuracy on the held-out fold", head, ours]
-    if k == len(PAPER_TABLE1):
-        lines.append("paper         " + "".join(f"{a:>8.3f}" for a in PAPER_TABLE1)
-                     + f"{PAPER_MEAN:>8.3f}{np.std(PAPER_TABLE1, ddof=1):>8.3f}")
-    return "\n".join(lines)
+    paper_folds = "".join(f"{a:>8.3f}" for a in PAPER_TABLE1) if k == len(PAPER_TABLE1) else " " * 8 * k
+    paper = f"paper (5 folds)  {paper_folds}{PAPER_MEAN:>8.3f}{np.std(PAPER_TABLE1, ddof=1):>8.3f}"
+    return "\n".join(["Table 1: accuracy on the held-out fold", head, ours, paper])

@@ -71,7 +71,7 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
         raise ValueError(f"pairs are {train_pairs.input_size} px, preset needs {model_config.input_size}")
     model = DeepTrackNet(model_config).to(runtime.device, memory_format=torch.channels_last)
     optimizer = make_optimizer(model, config)
-    steps_per_epoch = math.ceil(len(train_pairs) / config.batch_size)
+    steps_per_epoch = len(batch_starts(len(train_pairs), config.batch_size))
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
@@ -113,6 +113,17 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
     return TrainResult(folder, history, runtime.describe(), model)
 
 
+def batch_starts(count: int, batch_size: int) -> list[int]:
+    """Where each batch of an epoch starts; a last batch of one pair joins the one before it.
+
+    Batch norm cannot train on a single pair, and dropping it would leave a pair unseen.
+    """
+    starts = list(range(0, count, batch_size))
+    if len(starts) > 1 and count - starts[-1] == 1:
+        starts.pop()
+    return starts
+
+
 def make_tasks(config: TrainConfig, classes: np.ndarray) -> list[Task]:
     """The heads this config trains (today the paper's class head)."""
     return [ClassTask(classes, config.label_softness)]
@@ -142,10 +153,11 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs: PairSet,
     model.train()
     loss_sum = correct = seen = 0
     started = time.monotonic()
-    for start in range(0, len(order), config.batch_size):
+    starts = batch_starts(len(order), config.batch_size)
+    for start, end in zip(starts, [*starts[1:], len(order)], strict=True):
         if step >= total_steps:
             break
-        idx = order[start:start + config.batch_size]
+        idx = order[start:end]
         batch = Batch(pairs.image1[idx], pairs.image2[idx], pairs.label[idx].copy(), pairs.velocity[idx].copy())
         batch = mirror_batch(batch, flips[idx], tasks)
         loss, outputs = train_step(model, optimizer, tasks, batch, runtime)
