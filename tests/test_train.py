@@ -277,3 +277,15 @@ def test_a_moved_copy_keeps_its_fingerprint_and_split(learnable_dataset, tmp_pat
         f.attrs["config"] = json.dumps({**config, "out": str(copy), "workers": 7})
     result = run("train", "--data", copy, "--out", tmp_path / "run", "--split", split, "--epochs", "1", *FAST)
     assert result.exit_code == 0, result.output
+
+
+def test_cv_folds_in_parallel_equal_folds_one_after_another(learnable_dataset, tmp_path):
+    args = ["cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "2", *FAST]
+    assert run(*args, "--out", tmp_path / "serial").exit_code == 0
+    result = run(*args, "--out", tmp_path / "parallel", "--jobs", "2")
+    assert result.exit_code == 0, result.output
+    serial, parallel = (json.loads((tmp_path / name / "cv.json").read_text()) for name in ("serial", "parallel"))
+    assert parallel["accuracy_per_fold"] == serial["accuracy_per_fold"]
+    for k in (1, 2):
+        assert (json.loads((tmp_path / "parallel" / f"fold_{k}" / "fold_result.json").read_text())["predicted"]
+                == json.loads((tmp_path / "serial" / f"fold_{k}" / "fold_result.json").read_text())["predicted"])

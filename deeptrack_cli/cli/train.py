@@ -73,7 +73,7 @@ class StageProgress:
 
     def train(self, done: int, total: int, epoch: int = 0, loss: float = 0.0, rate: float = 0.0, **_) -> None:
         prefix = self.stage if self.stage.startswith("fold") else "train"
-        self._enter(prefix, f"{prefix} epoch {epoch} loss {loss:.3f}")
+        self._enter(prefix, f"{prefix} epoch {epoch} loss {loss:.3f}" if epoch else f"{prefix} (folds in parallel)")
         self.reporter(done, total)
         self.reporter.progress.update(self.reporter.task, rate=rate)
 

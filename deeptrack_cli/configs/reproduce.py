@@ -20,6 +20,7 @@ class ReproduceConfig:
     collect: CollectConfig = field(default_factory=CollectConfig)
     folds: int = 5  # cross-validation folds of whole positions (the paper: 5)
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
+    cv_jobs: int = 1  # folds trained at once in cross-validation, each in its own process
     train: TrainConfig = field(default_factory=TrainConfig)
     track: TrackConfig = field(default_factory=TrackConfig)
     scenarios: tuple[str, ...] = ("classes", "uniform")  # closed-loop target scenarios, comma-separated
@@ -36,8 +37,14 @@ class ReproduceConfig:
 
 
 def quick_config(out: str = "runs/quick") -> ReproduceConfig:
-    """The same pipeline scaled down to finish in minutes on two cores."""
-    base = CollectConfig(positions=8, pairs=800)
-    collect = dataclasses.replace(base, sim=with_image_size(base.sim, 320, 240))
-    return ReproduceConfig(out=out, collect=collect, folds=4, train=TrainConfig(epochs=8),
+    """The same pipeline scaled down to about 5 minutes on two cores, sized by measurement.
+
+    All 20 placements with 100 pairs each, rendered at 160x120 (the physics, not the renderer,
+    is then most of the collection), the `quick` preset's 64 px network for 28 epochs, 4 folds
+    trained two at a time, and short closed-loop runs. README, "The quick run", gives the
+    figures behind each choice.
+    """
+    base = CollectConfig(positions=20, pairs=2000)
+    collect = dataclasses.replace(base, sim=with_image_size(base.sim, 160, 120))
+    return ReproduceConfig(out=out, collect=collect, folds=4, cv_jobs=2, train=TrainConfig(preset="quick"),
                            track=TrackConfig(episodes=10, steps=20))

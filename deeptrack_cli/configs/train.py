@@ -84,7 +84,12 @@ class CVConfig:
     split: str | None = None  # a split file made by `deeptrack split`; None: make one from split_seed
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
     out: str = "runs/cv"  # run folder of the cross-validation
+    jobs: int = 1  # folds trained at once, each in its own process with its share of the CPU threads
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+
+    def __post_init__(self) -> None:
+        if self.jobs < 1:
+            raise UserInputError(f"--jobs must be at least 1, got {self.jobs}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -175,3 +175,20 @@ def check_classes(checkpoint_classes: np.ndarray, dataset_classes: np.ndarray, m
     if checkpoint_classes.shape != dataset_classes.shape or not np.allclose(checkpoint_classes, dataset_classes):
         raise UserInputError(f"the class table of {model} ({len(checkpoint_classes)} classes) differs from "
                              f"the dataset's {data} ({len(dataset_classes)} classes); use a model trained on it")
+
+
+TRAINING_STATE = ("optimizer", "scheduler")  # what only resuming needs
+
+
+def write_release(source: str | Path, destination: str | Path) -> Path:
+    """A checkpoint without its optimizer state: what rebuilds, evaluates and traces the model.
+
+    The history, configs, dataset fingerprint and package version stay, so the released file
+    still says what made it; the optimizer's moments (twice the weights for AdamW) go.
+    """
+    payload = {key: value for key, value in load_checkpoint(source).items()
+               if key not in TRAINING_STATE and not key.startswith("_")}
+    destination = Path(destination)
+    with atomic_path(destination) as tmp:
+        torch.save(payload, tmp)
+    return destination

@@ -123,7 +123,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
 
     stage("split", {"folds": config.folds, "seed": config.split_seed, "fingerprint": fingerprint}, write_split)
     train = dataclasses.replace(config.train, data=str(data))
-    cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), train=train)
+    cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), jobs=config.cv_jobs, train=train)
     stage("cv", {**cv.to_dict(), "fingerprint": fingerprint},
           lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")))
     final = dataclasses.replace(train, out=str(paths.final))

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import multiprocessing as mp
+import os
+import queue
 from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +24,7 @@ from deeptrack_cli.model.inference import class_probabilities, predict
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
+from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.session import dataset_info, decode
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
@@ -64,26 +69,17 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
                                                                "fingerprint": info.fingerprint,
                                                                "classes": info.classes.tolist()}})
     folds = split["folds"]
-    runtime = pick_runtime(config.train.precision, config.train.threads)
+    todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
+    if config.jobs > 1 and len(todo) > 1:
+        _train_folds_in_parallel(config, folder, folds, todo, on_fold, on_progress)
     truth, predicted, accuracies = [], [], []
     for k, held_out in enumerate(folds):
-        if on_fold:
-            on_fold(k + 1, len(folds))
-        fold_dir = folder / f"fold_{k + 1}"
-        result_file = fold_dir / FOLD_RESULT
+        result_file = folder / f"fold_{k + 1}" / FOLD_RESULT
         test = pairs.subset(held_out)
         if not result_file.is_file():
-            train_names = [p for fold in folds if fold is not held_out for p in fold]
-            fold_config = dataclasses.replace(config.train, out=str(fold_dir), train_positions=tuple(train_names),
-                                              val_positions=tuple(held_out))
-            fold_dir = open_run_folder(fold_dir, resume=True)
-            trained = fit(fold_config, pairs.subset(train_names), test, info, fold_dir, resume=True,
-                          on_progress=on_progress)
-            plot_curves(trained.history, fold_dir / "curves.png")
-            model = trained.model.to(runtime.device, memory_format=torch.channels_last)
-            fold_pred = class_probabilities(predict(model, test.image1, test.image2, runtime)).argmax(1)
-            write_json(result_file, {"held_out": held_out, "predicted": fold_pred.tolist(),
-                                     "accuracy": float((fold_pred == test.label).mean())})
+            if on_fold:
+                on_fold(k + 1, len(folds))
+            train_fold(config, info, folds, k, pairs.subset(folds_but(folds, k)), test, folder, on_progress)
         fold_pred = np.asarray(json.loads(result_file.read_text())["predicted"])
         truth.append(test.label)
         predicted.append(fold_pred)
@@ -97,6 +93,83 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     with open_pairs(config.train.data) as handle:
         misclassified_gallery(pairs, in_file_order, info.classes, folder / "misclassified.png", handle)
     return result
+
+
+def folds_but(folds: list[list[str]], k: int) -> list[str]:
+    """The training positions of fold ``k``: every other fold's."""
+    return [p for i, fold in enumerate(folds) if i != k for p in fold]
+
+
+def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: PairSet, test: PairSet, folder: Path,
+               on_progress: Callable | None = None) -> None:
+    """Train fold ``k``'s model on ``train``, score it on ``test``, write its folder and fold_result.json."""
+    fold_dir = open_run_folder(folder / f"fold_{k + 1}", resume=True)
+    fold_config = dataclasses.replace(config.train, out=str(fold_dir), train_positions=tuple(folds_but(folds, k)),
+                                      val_positions=tuple(folds[k]))
+    trained = fit(fold_config, train, test, info, fold_dir, resume=True, on_progress=on_progress)
+    plot_curves(trained.history, fold_dir / "curves.png")
+    runtime = pick_runtime(config.train.precision, config.train.threads)
+    model = trained.model.to(runtime.device, memory_format=torch.channels_last)
+    predicted = class_probabilities(predict(model, test.image1, test.image2, runtime)).argmax(1)
+    write_json(fold_dir / FOLD_RESULT, {"held_out": folds[k], "predicted": predicted.tolist(),
+                                        "accuracy": float((predicted == test.label).mean())})
+
+
+_progress_queue = None
+
+
+def _init_worker(progress_queue) -> None:
+    global _progress_queue
+    _progress_queue = progress_queue
+
+
+def _fold_worker(config: CVConfig, folder: Path, folds: list[list[str]], k: int) -> int:
+    """One fold in its own process: decode what it needs, train, score (see ``--jobs``)."""
+    with open_pairs(config.train.data) as handle:
+        info = dataset_info(handle)
+        pairs = decode(handle, sorted(handle[POSITIONS_GROUP]), config.train.preset, len(info.classes))
+
+    def report(step: int, total: int, **_: object) -> None:
+        _progress_queue.put((k, step, total))
+
+    train_fold(config, info, folds, k, pairs.subset(folds_but(folds, k)), pairs.subset(folds[k]), folder, report)
+    return k
+
+
+def _train_folds_in_parallel(config: CVConfig, folder: Path, folds: list[list[str]], todo: list[int],
+                             on_fold: Callable | None, on_progress: Callable | None) -> None:
+    """Folds ``todo`` in ``config.jobs`` processes at once, the CPU threads shared out between them.
+
+    A small network does not keep two cores busy from one process; two folds side by side do.
+    """
+    jobs = min(config.jobs, len(todo))
+    threads = config.train.threads or max(1, (os.cpu_count() or 1) // jobs)
+    config = dataclasses.replace(config, train=dataclasses.replace(config.train, threads=threads))
+    ctx = mp.get_context("spawn")
+    progress_queue = ctx.Queue()
+    steps: dict[int, tuple[int, int]] = {}
+
+    def drain() -> None:
+        while True:
+            try:
+                k, step, total = progress_queue.get_nowait()
+            except queue.Empty:
+                return
+            steps[k] = (step, total)
+            if on_progress:
+                done, total = (sum(v[i] for v in steps.values()) for i in (0, 1))
+                on_progress(done, total, epoch=0, loss=0.0, rate=0.0)
+
+    if on_fold:
+        on_fold(todo[0] + 1, len(folds))
+    with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker, initargs=(progress_queue,)) as pool:
+        pending = {pool.submit(_fold_worker, config, folder, folds, k) for k in todo}
+        while pending:
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            drain()
+            for future in finished:
+                future.result()
+        drain()
 
 
 def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
