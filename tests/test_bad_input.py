@@ -292,11 +292,7 @@ def test_split_files_with_bad_folds(learnable_dataset, good_split, tmp_path, nam
                        *FAST), split, *words)
     train = run("train", "--data", learnable_dataset, "--split", split, "--out", tmp_path / "run", "--epochs", "1",
                 *FAST)
-    if name == "not-in-dataset":  # `train --split` leaves the names to the position check, which names no file
-        assert train.exit_code == 2 and isinstance(train.exception, SystemExit), train.output
-        assert train.stderr.count("\n") == 1 and "position 07 is not in the dataset" in train.stderr, train.stderr
-    else:
-        assert_refused(train, split, *words)
+    assert_refused(train, split, *words)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["split.json"]
 
 

@@ -289,3 +289,22 @@ def test_cv_folds_in_parallel_equal_folds_one_after_another(learnable_dataset, t
     for k in (1, 2):
         assert (json.loads((tmp_path / "parallel" / f"fold_{k}" / "fold_result.json").read_text())["predicted"]
                 == json.loads((tmp_path / "serial" / f"fold_{k}" / "fold_result.json").read_text())["predicted"])
+
+
+def test_table1_shows_the_papers_mean_whatever_the_number_of_folds():
+    from deeptrack_cli.train.cross_validation import PAPER_MEAN, CVResult, format_table1
+
+    four = format_table1(CVResult(None, [0.8, 0.9, 0.85, 0.75], None, []))
+    paper = next(line for line in four.splitlines() if line.startswith("paper"))
+    assert f"{PAPER_MEAN:.3f}" in paper and "0.783" not in paper  # the mean, not the paper's per-fold row
+    five = format_table1(CVResult(None, [0.8, 0.9, 0.85, 0.75, 0.8], None, []))
+    assert "0.783" in next(line for line in five.splitlines() if line.startswith("paper"))
+
+
+def test_provenance_names_this_distribution():
+    from deeptrack_cli import __version__
+    from deeptrack_cli.provenance import DISTRIBUTION, package_versions
+
+    versions = package_versions()
+    assert DISTRIBUTION == "deeptrack-cli" and versions[DISTRIBUTION] == __version__
+    assert "deeptrack" not in versions  # the unrelated package of that name is never asked

@@ -136,3 +136,28 @@ def test_relocation_moves_both_robots_rigidly_to_where_they_have_room():
         np.testing.assert_allclose(moved[:2], scene.follower.pose()[:2], atol=1e-6)
         turned = math.atan2(transform[1, 0], transform[0, 0])
         assert wrap_angle(scene.follower.pose()[2] - old_follower[2] - turned) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_closed_loops_paths_are_unrolled_across_a_relocation():
+    """Driving straight at a wall: the pair is moved, and the stored paths go on straight as if it were not."""
+    from deeptrack_cli.track.loop import run_episode
+    from deeptrack_cli.track.policies import make_policy
+    from deeptrack_cli.track.policies.base import EpisodeContext
+    from tests.conftest import tiny_config
+
+    collect = tiny_config(Path("unused.h5"))
+    context = EpisodeContext(classes=np.asarray(collect.classes), step_seconds=collect.step_seconds,
+                             camera=collect.sim.camera, start_distance=1.5, v_range=collect.v_range,
+                             w_range=collect.w_range)
+    commands = np.array([[0.5, 0.0]] * 3)  # 2 m a step, straight on
+    with Scene(collect.sim) as scene:
+        episode = run_episode(scene, collect, make_policy("oracle", context), commands, (1.5, 0.0),
+                              np.array([1.0, 0.0, 0.0]), np.random.default_rng(0), distance_band=0.5)
+        actual = scene.follower.pose()
+    path = np.asarray(episode.follower_path)
+    assert episode.lost_reason is None and len(path) == 4
+    np.testing.assert_allclose(np.diff(path[:, 0]), 0.5 * collect.step_seconds, atol=0.03)
+    np.testing.assert_allclose(path[:, 1:], 0.0, atol=0.03)  # no jump sideways, no turn
+    assert abs(actual[0] - path[-1, 0]) > 0.5  # the robots really were moved: 7 m ahead is past the wall
+    target = np.asarray(episode.target_path)
+    np.testing.assert_allclose(target[:, 0] - path[:, 0], 1.5, atol=0.05)

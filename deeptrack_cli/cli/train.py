@@ -8,7 +8,7 @@ import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
-from deeptrack_cli.configs.train import CVConfig, TrainConfig
+from deeptrack_cli.configs.train import CVConfig, EvaluateConfig, SplitConfig, TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split, split_payload
@@ -26,23 +26,18 @@ CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train
                                                      skip=("train.out", "train.train_positions", "train.val_positions"))
 
 
-def _positions(text: str) -> tuple[str, ...]:
-    return tuple(p.strip() for p in text.split(",") if p.strip())
-
-
-def split_command(
-    data: Path = typer.Option(Path(T.data), help="Dataset to split."),
-    folds: int = typer.Option(CV.folds, help="Number of folds of whole positions."),
-    seed: int = typer.Option(CV.split_seed, help="Seed of the shuffle."),
-    out: Path = typer.Option(Path("splits.json"), help="Split file to write (its folders are created)."),
-) -> None:
+@config_command(SplitConfig, "split", field_options(SplitConfig))
+def split_command(source: ConfigSource) -> None:
     """Cut the dataset's positions into folds and write them to a split file."""
-    with user_errors(), open_pairs(data) as handle:
-        payload = split_payload(sorted(handle[POSITIONS_GROUP]), folds, seed, str(data), dataset_fingerprint(handle))
-    write_json(out, payload)
+    with user_errors():
+        config = source.build()
+        with open_pairs(config.data) as handle:
+            payload = split_payload(sorted(handle[POSITIONS_GROUP]), config.folds, config.seed, config.data,
+                                    dataset_fingerprint(handle))
+        write_json(config.out, payload)
     for k, fold in enumerate(payload["folds"], start=1):
         typer.echo(f"fold {k}: positions {', '.join(fold)}")
-    typer.echo(f"wrote {out}")
+    typer.echo(f"wrote {config.out}")
 
 
 class StageProgress:
@@ -122,20 +117,17 @@ def cv_command(
     typer.echo(f"wrote {result.folder}/cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png")
 
 
-def evaluate_command(
-    model: Path = typer.Option(..., help="Checkpoint (weights/best.pt or last.pt)."),
-    data: Path = typer.Option(Path(T.data), help="Dataset to evaluate on."),
-    positions: str = typer.Option("", help="Comma-separated positions (default: all)."),
-    json_out: Path | None = typer.Option(None, "--json", help="Write the figures as JSON here (folders created)."),
-    gallery: Path | None = typer.Option(None, help="Write the misclassified pairs as a PNG here."),
-    confusion: Path | None = typer.Option(None, help="Write the confusion matrix as a PNG here."),
-) -> None:
+@config_command(EvaluateConfig, "evaluate", field_options(EvaluateConfig))
+def evaluate_command(source: ConfigSource) -> None:
     """Accuracy, confusion matrix and per-class precision/recall of a checkpoint on a dataset."""
     from deeptrack_cli.train.evaluate import evaluate
 
     with user_errors():
-        result = evaluate(str(model), str(data), _positions(positions), str(json_out) if json_out else None,
-                          str(gallery) if gallery else None, str(confusion) if confusion else None)
+        config = source.build()
+        if not config.model:
+            raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/paper-cpu.pt")
+        result = evaluate(config.model, config.data, config.positions, config.json, config.gallery,
+                          config.confusion)
     typer.echo(f"accuracy {result.accuracy:.4f} on {len(result.truth)} pairs "
                f"at positions {', '.join(result.positions)}")
     typer.echo("class  v      w       support  precision  recall")

@@ -93,3 +93,31 @@ class CVConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """`deeptrack split`: the dataset's positions cut into folds, written to a split file."""
+
+    data: str = "data/deeptrack.h5"  # dataset to split
+    folds: int = 5  # folds of whole positions
+    seed: int = 0  # seed of the shuffle
+    out: str = "splits.json"  # split file to write (its folders are created)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    """`deeptrack evaluate`: a checkpoint's figures on a dataset's positions."""
+
+    model: str = ""  # checkpoint (weights/best.pt, weights/last.pt, or models/paper-cpu.pt)
+    data: str = "data/deeptrack.h5"  # dataset to evaluate on
+    positions: tuple[str, ...] = ()  # comma-separated positions; empty: all
+    json: str | None = None  # write the figures as JSON here
+    gallery: str | None = None  # write the misclassified pairs as a PNG here
+    confusion: str | None = None  # write the confusion matrix as a PNG here
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
