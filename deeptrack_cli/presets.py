@@ -41,7 +41,7 @@ PRESETS: dict[str, Preset] = {
     "quick": Preset(
         network={"input_size": 64, "branch_channels": (16, 32, 32), "merge_channels": 64, "fc_hidden": (256, 64),
                  "merge_batchnorm": True, "dropout": 0.0},
-        schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-5, "epochs": 28, "iterations": 0,
+        schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-5, "epochs": 24, "iterations": 0,
                   "weight_decay": 0.01, "label_softness": 0.1},
     ),
     "tiny": Preset(

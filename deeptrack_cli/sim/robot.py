@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from importlib import resources
 
@@ -99,7 +100,7 @@ class Robot:
         for joint in (self.left, self.right):
             angle = p.getJointState(self.body, joint, physicsClientId=self.client)[0]
             p.resetJointState(self.body, joint, angle, 0.0, physicsClientId=self.client)
-        self.ramp, self.clock_steps = REST, 0
+        self.ramp, self.clock_steps, self._ramp_end_steps = REST, 0, 0
         self.set_wheel_speeds(0.0, 0.0)
 
     def hold_asleep(self, asleep: bool) -> None:
@@ -141,6 +142,8 @@ class Robot:
             current = self.ramp.speeds(self.clock)
         change = max(abs(target[0] - current[0]), abs(target[1] - current[1]))
         self.ramp = WheelRamp(current, target, self.clock, change / self.config.max_wheel_accel)
+        # from this step on every midpoint lies past the ramp's end, so the speed is the target
+        self._ramp_end_steps = math.ceil(self.ramp.end() / self.dt)
         return from_rest and target != (0.0, 0.0)
 
     def at_rest(self) -> bool:
@@ -150,6 +153,9 @@ class Robot:
     def apply_step(self) -> None:
         """Send the wheel speeds of the physics step about to run, and count it."""
         if self.ramp is REST:
+            return
+        if self.clock_steps >= self._ramp_end_steps and self.sent == self.ramp.target:
+            self.clock_steps += 1  # holding a speed already sent: nothing to compute
             return
         t = (self.clock_steps + 0.5) * self.dt
         self.set_wheel_speeds(*self.ramp.speeds(t))
