@@ -50,8 +50,9 @@ def test_a_release_drops_the_training_state_and_keeps_the_trace(learnable_datase
     release = write_release(last, tmp_path / "release.pt")
     full, slim = load_checkpoint(last), load_checkpoint(release)
     assert "optimizer" in full and "optimizer" not in slim and "scheduler" not in slim
-    for key in ("train_config", "dataset_fingerprint", "collect_config", "history", "classes"):
-        assert slim[key] == full[key] if not torch.is_tensor(full[key]) else torch.equal(slim[key], full[key])
+    for key in ("train_config", "dataset_fingerprint", "collect_config", "history"):  # the history holds NaN
+        assert json.dumps(slim[key], sort_keys=True) == json.dumps(full[key], sort_keys=True), key
+    assert torch.equal(slim["classes"], full["classes"])
     x = torch.zeros(1, 3, 48, 48, dtype=torch.uint8)
     with torch.no_grad():
         torch.testing.assert_close(model_from_checkpoint(slim)(x, x)[CLASS_LOGITS],

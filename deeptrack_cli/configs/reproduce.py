@@ -48,4 +48,4 @@ def quick_config(out: str = "runs/quick") -> ReproduceConfig:
     sim = dataclasses.replace(with_image_size(base.sim, 160, 120), physics_hz=50)
     collect = dataclasses.replace(base, sim=sim)
     return ReproduceConfig(out=out, collect=collect, folds=4, cv_jobs=2, train=TrainConfig(preset="quick"),
-                           track=TrackConfig(episodes=10, steps=20))
+                           track=TrackConfig(episodes=6, steps=20))
