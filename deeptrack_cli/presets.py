@@ -37,9 +37,9 @@ PRESETS: dict[str, Preset] = {
                   "weight_decay": 0.01, "label_softness": 0.1},
     ),
     # For `deeptrack reproduce --quick`: sized by measurement so a 5-minute run on two cores
-    # learns the task (README, "The quick run"); 64 px inputs, half the cpu preset's widths.
+    # learns the task (README, "The quick run"); 64 px inputs, a quarter to half the cpu preset's widths.
     "quick": Preset(
-        network={"input_size": 64, "branch_channels": (16, 32, 32), "merge_channels": 64, "fc_hidden": (256, 64),
+        network={"input_size": 64, "branch_channels": (16, 16, 32), "merge_channels": 64, "fc_hidden": (256, 64),
                  "merge_batchnorm": True, "dropout": 0.0},
         schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-5, "epochs": 24, "iterations": 0,
                   "weight_decay": 0.01, "label_softness": 0.1},

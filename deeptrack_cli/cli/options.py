@@ -153,14 +153,6 @@ class ConfigSource:
         data = merge(merge(self.from_file, self.given), changes)
         return config_from_dict(self.cls, data, source="options")
 
-    def gave(self, *path: str) -> bool:
-        tree: Any = merge(self.from_file, self.given)
-        for key in path:
-            if not isinstance(tree, dict) or key not in tree:
-                return False
-            tree = tree[key]
-        return True
-
 
 def config_command(cls: type, section: str, options: list[FieldOption]) -> Callable[[Callable], Callable]:
     """Give ``command(source: ConfigSource, **own)`` the options of ``cls`` and ``--config``.

@@ -69,6 +69,15 @@ def load_checkpoint(path: str | Path) -> dict:
     return payload
 
 
+def _fitting_config(payload: dict, where: str) -> ModelConfig:
+    """The checkpoint's network config, once its weights' names and shapes are known to fit it."""
+    config = _model_config(payload)
+    problems = _weight_problems(payload["state_dict"], config)
+    if problems:
+        raise UserInputError(f"{where}: its weights do not fit its model_config ({problems}); train it again")
+    return config
+
+
 def check_contents(payload: dict) -> ModelConfig:
     """Refuse a checkpoint whose parts do not fit together, before any work is done with it.
 
@@ -77,10 +86,7 @@ def check_contents(payload: dict) -> ModelConfig:
     config (the closed loop rebuilds its scene from it) must build and agree with the table.
     """
     where = payload.get("_path", "the checkpoint")
-    config = _model_config(payload)
-    problems = _weight_problems(payload["state_dict"], config)
-    if problems:
-        raise UserInputError(f"{where}: its weights do not fit its model_config ({problems}); train it again")
+    config = _fitting_config(payload, where)
     classes = checkpoint_classes(payload)
     if len(classes) != config.num_classes:
         raise UserInputError(f"{where}: its class table has {len(classes)} rows but the network {config.num_classes} "
@@ -144,10 +150,7 @@ def _weight_problems(state: object, config: ModelConfig) -> str:
 def model_from_checkpoint(payload: dict) -> DeepTrackNet:
     """Rebuild the network from the checkpoint alone."""
     where = payload.get("_path", "the checkpoint")
-    config = _model_config(payload)
-    problems = _weight_problems(payload["state_dict"], config)
-    if problems:
-        raise UserInputError(f"{where}: its weights do not fit its model_config ({problems}); train it again")
+    config = _fitting_config(payload, where)
     model = DeepTrackNet(config)
     try:
         model.load_state_dict(payload["state_dict"])
