@@ -36,7 +36,6 @@ class FieldOption:
 
     path: tuple[str, ...]  # field names from the stage config down, e.g. ("train", "epochs")
     kind: Any  # the field's type
-    default: Any
     help: str
     flags: tuple[str, ...]
 
@@ -67,10 +66,6 @@ def field_comments(cls: type) -> dict[str, str]:
     return comments
 
 
-def _field_types(cls: type) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
-
-
 def _strip_none(kind: Any) -> Any:
     if isinstance(kind, types.UnionType) or typing.get_origin(kind) is typing.Union:
         args = [a for a in typing.get_args(kind) if a is not type(None)]
@@ -94,20 +89,20 @@ def field_options(cls: type, prefix: tuple[str, ...] = (), skip: tuple[str, ...]
                   flags: dict[str, tuple[str, ...]] | None = None) -> list[FieldOption]:
     """Options for the scalar and tuple fields of ``cls`` (nested dataclasses are left to --config)."""
     flags = flags or {}
-    comments, hints, defaults = field_comments(cls), _field_types(cls), cls()
+    comments, hints, defaults = field_comments(cls), typing.get_type_hints(cls), cls()
     options = []
     for f in dataclasses.fields(cls):
         dotted = ".".join((*prefix, f.name))
         kind = hints[f.name]
         if dotted in skip or dataclasses.is_dataclass(_strip_none(kind)):
             continue
-        default = getattr(defaults, f.name)
         name = "--" + f.name.replace("_", "-")
         flag = flags.get(dotted, (name,))
         if _strip_none(kind) is bool:
             flag = (f"{flag[0]}/--no-{flag[0][2:]}", *flag[1:])
-        help_text = (comments.get(f.name) or f.name.replace("_", " ")) + rf" \[default: {_show(default)}]"
-        options.append(FieldOption((*prefix, f.name), kind, default, help_text, flag))
+        shown = _show(getattr(defaults, f.name))
+        help_text = (comments.get(f.name) or f.name.replace("_", " ")) + rf" \[default: {shown}]"
+        options.append(FieldOption((*prefix, f.name), kind, help_text, flag))
     return options
 
 

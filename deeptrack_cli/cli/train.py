@@ -18,9 +18,7 @@ from deeptrack_cli.files import write_json
 # torch is imported inside the commands that need it: `collect` workers re-import this
 # module when they start, and should not pay for torch.
 
-T = TrainConfig()
-CV = CVConfig()
-# Positions are chosen with --split/--fold (train) or by the folds (cv), the run folder by --out.
+# cv chooses each fold's positions and run folder itself
 TRAIN_OPTIONS = field_options(TrainConfig)
 CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train",),
                                                      skip=("train.out", "train.train_positions", "train.val_positions"))

@@ -71,6 +71,11 @@ class CollectConfig:
         return self.pairs // self.positions
 
     @property
+    def longest_step_m(self) -> float:
+        """The farthest a robot drives in one step at the top of the velocity range."""
+        return self.v_range[1] * self.step_seconds
+
+    @property
     def resolved_workers(self) -> int:
         return self.workers or os.cpu_count() or 1
 

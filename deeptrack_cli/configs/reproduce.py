@@ -39,9 +39,9 @@ class ReproduceConfig:
 def quick_config(out: str = "runs/quick") -> ReproduceConfig:
     """The same pipeline scaled down to about 5 minutes on two cores, sized by measurement.
 
-    All 20 placements with 100 pairs each, rendered at 160x120 with the physics at 50 Hz (the
+    All 20 placements with 120 pairs each, rendered at 160x120 with the physics at 50 Hz (the
     physics, not the renderer, is then most of the collection; drives stay within 7 mm of the
-    commanded arc), the `quick` preset's 64 px network for 28 epochs, 4 folds trained two at a
+    commanded arc), the `quick` preset's 64 px network for 24 epochs, 4 folds trained two at a
     time, and short closed-loop runs. README, "The quick run", gives the figures behind each choice.
     """
     base = CollectConfig(positions=20, pairs=2400)

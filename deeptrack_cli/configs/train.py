@@ -19,7 +19,7 @@ class TrainConfig:
 
     data: str = "data/deeptrack.h5"  # dataset made by `deeptrack collect`
     out: str = "runs/train"  # run folder, never overwritten unless resuming
-    preset: str = "cpu"  # network and schedule preset: 'cpu' (default without a GPU), 'paper' or 'tiny'
+    preset: str = "cpu"  # network and schedule preset: 'cpu' (default without a GPU), 'paper', 'quick' or 'tiny'
     train_positions: tuple[str, ...] = ()  # positions to train on; empty: all but the validation ones
     val_positions: tuple[str, ...] = ()  # held-out positions to validate on after each epoch
     epochs: int | None = None  # passes over the training pairs (None: the preset's schedule)

@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
-import queue
 import shutil
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +26,7 @@ from deeptrack_cli.data.shards import (
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, write_json
 from deeptrack_cli.provenance import provenance
+from deeptrack_cli.workers import report, run_in_workers
 
 ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
 
@@ -90,20 +88,8 @@ def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
     return parts
 
 
-_progress_queue = None
-
-
-def _init_worker(progress_queue) -> None:
-    global _progress_queue
-    _progress_queue = progress_queue
-
-
-def _report_pair(position: int) -> None:
-    _progress_queue.put(1)
-
-
 def _worker(config: CollectConfig, position: int, parts: Path) -> int:
-    write_shard(config, position, parts, on_pair=_report_pair)
+    write_shard(config, position, parts, on_pair=report)
     return position
 
 
@@ -122,26 +108,7 @@ def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already:
         for position in todo:
             write_shard(config, position, parts, on_pair=tick)
         return
-    ctx = mp.get_context("spawn")
-    progress_queue = ctx.Queue()
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(progress_queue,)) as pool:
-        pending = {pool.submit(_worker, config, position, parts) for position in todo}
-        while pending:
-            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-            _drain(progress_queue, tick)
-            for future in finished:
-                future.result()
-        _drain(progress_queue, tick)
-
-
-def _drain(progress_queue, tick: Callable[[], None]) -> None:
-    while True:
-        try:
-            progress_queue.get_nowait()
-        except queue.Empty:
-            return
-        tick()
+    run_in_workers(_worker, [(config, position, parts) for position in todo], workers, tick)
 
 
 def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:

@@ -41,11 +41,6 @@ def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarr
     return np.array([v_hi - rng.uniform(0.0, v_hi - v_lo), rng.uniform(w_lo, w_hi)])
 
 
-def target_travel(config: CollectConfig) -> float:
-    """The longest way the target can drive in one step."""
-    return config.v_range[1] * config.step_seconds
-
-
 def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[float, float]) -> bool:
     """True when the follower and the target, with its longest step, stay clear of the walls.
 
@@ -53,13 +48,13 @@ def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[
     """
     sim = config.sim
     target = compose(follower_pose, *placement)
-    return pair_has_room(sim.arena, sim.robot, follower_pose, target, 0.0, target_travel(config))
+    return pair_has_room(sim.arena, sim.robot, follower_pose, target, 0.0, config.longest_step_m)
 
 
 def free_spot(config: CollectConfig, rng: np.random.Generator, placement: tuple[float, float]) -> np.ndarray:
     """A random follower pose from which the pair at ``placement`` has room."""
     rel = np.array([placement[0], placement[1], 0.0])
-    return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, target_travel(config))
+    return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, config.longest_step_m)
 
 
 def collect_pairs(config: CollectConfig, position: int, placement: tuple[float, float]) -> Iterator[PairRecord]:

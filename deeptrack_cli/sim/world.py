@@ -83,7 +83,6 @@ class ProtocolStep:
     target_mask: np.ndarray  # (H, W) bool, the target's pixels in image2
     follower_pose: np.ndarray  # where the follower stood for both frames
     target_after: np.ndarray  # the target's pose at image2
-    answer: np.ndarray | None  # what the follower drove in step 4 (None: it stood still)
 
 
 Answer = Callable[[np.ndarray, np.ndarray, np.ndarray], "np.ndarray | None"]  # (I1, I2, mask) -> (v, w)
@@ -99,4 +98,4 @@ def protocol_step(scene: Scene, command: np.ndarray, seconds: float, answer: Ans
     reply = answer(image1, image2, mask)
     if reply is not None:
         scene.drive(scene.follower, *reply, seconds)
-    return ProtocolStep(image1, image2, mask, follower_pose, target_after, reply)
+    return ProtocolStep(image1, image2, mask, follower_pose, target_after)

@@ -49,13 +49,9 @@ def bearing(rel: np.ndarray) -> float:
     return math.atan2(rel[1], rel[0])
 
 
-def _travel(config: CollectConfig) -> float:
-    """The farthest either robot can drive in one step (the follower answers within the same ranges)."""
-    return config.v_range[1] * config.step_seconds
-
-
 def _needs_room(scene: Scene, config: CollectConfig) -> bool:
-    sim, travel = config.sim, _travel(config)
+    """Either robot may drive a whole step next (the follower answers within the same ranges)."""
+    sim, travel = config.sim, config.longest_step_m
     return not pair_has_room(sim.arena, sim.robot, scene.follower.pose(), scene.target.pose(), travel, travel)
 
 
@@ -74,7 +70,7 @@ def run_episode(scene: Scene, config: CollectConfig, policy: Policy, commands: n
     policy.reset()
     for step, command in enumerate(commands, start=1):
         if _needs_room(scene, config):
-            unroll = unroll @ np.linalg.inv(relocate_pair(scene, rng, _travel(config)))
+            unroll = unroll @ np.linalg.inv(relocate_pair(scene, rng, config.longest_step_m))
         true_class = int(nearest_class(classes, command)[0])
         action: Action | None = None
 

@@ -67,8 +67,8 @@ def episode_plan(config: TrackConfig, collect: CollectConfig, episode: int, scri
     rng = np.random.default_rng([config.seed, episode])
     placements = collect.placements()
     placement = placements[int(rng.integers(len(placements)))]
-    travel = collect.v_range[1] * collect.step_seconds
-    start = find_room(rng, collect.sim.arena, collect.sim.robot, np.array([*placement, 0.0]), 0.0, travel)
+    start = find_room(rng, collect.sim.arena, collect.sim.robot, np.array([*placement, 0.0]), 0.0,
+                      collect.longest_step_m)
     hold = (config.hold_min, config.hold_max)
     if config.scenario == "classes":
         commands = class_commands(rng, config.steps, np.asarray(collect.classes), hold)

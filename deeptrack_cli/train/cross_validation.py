@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing as mp
 import os
-import queue
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +25,7 @@ from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.session import dataset_info, decode
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
+from deeptrack_cli.workers import report, run_in_workers
 
 PAPER_TABLE1 = (0.783, 0.813, 0.750, 0.807, 0.778)
 PAPER_MEAN = 0.786
@@ -115,24 +113,16 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: Pa
                                         "accuracy": float((predicted == test.label).mean())})
 
 
-_progress_queue = None
-
-
-def _init_worker(progress_queue) -> None:
-    global _progress_queue
-    _progress_queue = progress_queue
-
-
 def _fold_worker(config: CVConfig, folder: Path, folds: list[list[str]], k: int) -> int:
     """One fold in its own process: decode what it needs, train, score (see ``--jobs``)."""
     with open_pairs(config.train.data) as handle:
         info = dataset_info(handle)
         pairs = decode(handle, sorted(handle[POSITIONS_GROUP]), config.train.preset, len(info.classes))
 
-    def report(step: int, total: int, **_: object) -> None:
-        _progress_queue.put((k, step, total))
+    def progress(step: int, total: int, **_: object) -> None:
+        report((k, step, total))
 
-    train_fold(config, info, folds, k, pairs.subset(folds_but(folds, k)), pairs.subset(folds[k]), folder, report)
+    train_fold(config, info, folds, k, pairs.subset(folds_but(folds, k)), pairs.subset(folds[k]), folder, progress)
     return k
 
 
@@ -145,31 +135,18 @@ def _train_folds_in_parallel(config: CVConfig, folder: Path, folds: list[list[st
     jobs = min(config.jobs, len(todo))
     threads = config.train.threads or max(1, (os.cpu_count() or 1) // jobs)
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, threads=threads))
-    ctx = mp.get_context("spawn")
-    progress_queue = ctx.Queue()
-    steps: dict[int, tuple[int, int]] = {}
+    steps: dict[int, tuple[int, int]] = {}  # fold -> (step, total) as last reported
 
-    def drain() -> None:
-        while True:
-            try:
-                k, step, total = progress_queue.get_nowait()
-            except queue.Empty:
-                return
-            steps[k] = (step, total)
-            if on_progress:
-                done, total = (sum(v[i] for v in steps.values()) for i in (0, 1))
-                on_progress(done, total, epoch=0, loss=0.0, rate=0.0)
+    def on_message(message: tuple[int, int, int]) -> None:
+        k, step, total = message
+        steps[k] = (step, total)
+        if on_progress:
+            done, total = (sum(v[i] for v in steps.values()) for i in (0, 1))
+            on_progress(done, total, epoch=0, loss=0.0, rate=0.0)
 
     if on_fold:
         on_fold(todo[0] + 1, len(folds))
-    with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker, initargs=(progress_queue,)) as pool:
-        pending = {pool.submit(_fold_worker, config, folder, folds, k) for k in todo}
-        while pending:
-            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-            drain()
-            for future in finished:
-                future.result()
-        drain()
+    run_in_workers(_fold_worker, [(config, folder, folds, k) for k in todo], jobs, on_message)
 
 
 def _write_outputs(result: CVResult, classes: np.ndarray) -> None:

@@ -1,0 +1,52 @@
+"""Jobs in spawned worker processes that report progress to the parent through one queue.
+
+Collection (one position a job) and cross-validation (one fold a job) both run this way: the
+parent waits on the jobs and hands every message a worker ``report``s to ``on_message``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any
+
+_queue = None  # set in each worker by ``_init``
+
+
+def _init(progress_queue) -> None:
+    global _queue
+    _queue = progress_queue
+
+
+def report(message: Any) -> None:
+    """Send ``message`` to the parent (call it inside a job)."""
+    _queue.put(message)
+
+
+def run_in_workers(function: Callable, jobs: Iterable[tuple], workers: int,
+                   on_message: Callable[[Any], None]) -> None:
+    """``function(*args)`` for every ``args`` of ``jobs`` in ``workers`` spawned processes.
+
+    Returns when every job has finished; a job's exception is raised here.
+    """
+    ctx = mp.get_context("spawn")
+    progress_queue = ctx.Queue()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init, initargs=(progress_queue,)) as pool:
+        pending = {pool.submit(function, *args) for args in jobs}
+        while pending:
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            _drain(progress_queue, on_message)
+            for future in finished:
+                future.result()
+        _drain(progress_queue, on_message)
+
+
+def _drain(progress_queue, on_message: Callable[[Any], None]) -> None:
+    while True:
+        try:
+            message = progress_queue.get_nowait()
+        except queue.Empty:
+            return
+        on_message(message)
