@@ -16,12 +16,21 @@ def track_command(
     source: ConfigSource,
     resume: bool = typer.Option(False, help="Reuse an existing run folder."),
 ) -> None:
-    """Closed-loop following in the simulator: every policy on the same seeded episodes."""
+    """Closed-loop following in the simulator: every policy on the same seeded episodes.
+
+    --mode stop-and-go is the paper's protocol; --mode continuous moves both robots at once
+    and runs the follower at --camera-hz.
+    """
+    from deeptrack_cli.track.continuous.session import ServoResult, format_servo_table
     from deeptrack_cli.track.session import format_table, track  # torch: only when tracking
 
     with user_errors():
         config = source.build()
         with ProgressReporter("track", "episodes") as progress:
             result = track(config, resume=resume, on_progress=progress)
+    if isinstance(result, ServoResult):
+        typer.echo(format_servo_table(result))
+        typer.echo(f"wrote {result.folder}/track.json, track.csv, trajectories.png, errors.png")
+        return
     typer.echo(format_table(result))
     typer.echo(f"wrote {result.folder}/track.json, track.csv, trajectories.png")

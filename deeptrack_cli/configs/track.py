@@ -8,20 +8,33 @@ from typing import Any
 
 from deeptrack_cli.errors import UserInputError
 
-SCENARIOS = ("classes", "uniform", "file")
+MODES = ("stop-and-go", "continuous")
+SCENARIOS = ("classes", "uniform", "file")  # stop-and-go
+CONTINUOUS_SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go", "file")
+DEFAULT_POLICIES = {"stop-and-go": ("oracle", "still", "visual-servo", "model"),
+                    "continuous": ("expert", "pose-feedback", "copy", "visual-servo", "still")}
+DEFAULT_SCENARIO = {"stop-and-go": "classes", "continuous": "uniform"}
 
 
 @dataclass(frozen=True)
 class TrackConfig:
     """Everything `deeptrack track` needs."""
 
-    policies: tuple[str, ...] = ("oracle", "still", "visual-servo", "model")  # comma-separated policies to run
+    # 'stop-and-go' (the paper's protocol: one robot moves at a time) or 'continuous' (both
+    # move at once, the follower sees and acts at --camera-hz)
+    mode: str = "stop-and-go"
+    # comma-separated policies to run (default stop-and-go: oracle,still,visual-servo,model;
+    # continuous: expert,pose-feedback,copy,visual-servo,still)
+    policies: tuple[str, ...] | None = None
     model: str | None = None  # checkpoint for the 'model' policy
     data: str | None = None  # dataset whose scene, step and classes the loop uses (else the checkpoint's)
-    scenario: str = "classes"  # 'classes', 'uniform', or 'file' (with scenario_file)
-    scenario_file: str | None = None  # per-step 'v, w' lines for a scripted path
+    # what the target does (default stop-and-go: classes; continuous: uniform). Stop-and-go:
+    # classes, uniform, file ('v, w' per step); continuous: uniform, classes, circle, figure8,
+    # zigzag, stop-go, file ('t, v, w' lines)
+    scenario: str | None = None
+    scenario_file: str | None = None  # the scripted path of --scenario file
     episodes: int = 50  # episodes per policy, the same seeded ones for every policy
-    steps: int = 50  # steps per episode at most
+    steps: int = 50  # stop-and-go: steps per episode at most
     seed: int = 0  # seed of the episodes' placements, starts and target commands
     hold_min: int = 1  # a scenario command is held for hold_min..hold_max steps
     hold_max: int = 4  # see hold_min
@@ -30,14 +43,40 @@ class TrackConfig:
     video: bool = False  # an MP4 of the follower's view for the first episode of each policy
     trajectories: int = 4  # episodes drawn in the trajectory plot
     workers: int = 0  # processes running episodes; 0: one per core
+    seconds: float = 60.0  # continuous: length of an episode, s
+    camera_hz: int = 10  # continuous: camera and controller rate, Hz (must divide the physics rate)
+    lost_seconds: float = 2.0  # continuous: lost once the target has been out of view longer than this, s
+    standoff: float | None = None  # continuous: distance to keep, m (default: each episode's start distance)
+    start_distance: tuple[float, float] = (1.0, 3.0)  # continuous: start distance drawn from this range, m
+    start_bearing_deg: float = 15.0  # continuous: start bearing drawn from +-this, deg
+    start_heading_deg: float = 30.0  # continuous: the target's start heading, relative, drawn from +-this, deg
+    hold_seconds: tuple[float, float] = (1.0, 4.0)  # continuous: a random velocity is held this long, s
+    v_range: tuple[float, float] | None = None  # continuous: the target's v range, m/s (default: the dataset's)
+    w_range: tuple[float, float] | None = None  # continuous: the target's w range, rad/s (default: the dataset's)
+    # continuous: WIDTHxHEIGHT of the follower's camera (default: the dataset's or checkpoint's; 160x120 without)
+    image_size: str | None = None
+    physics_hz: int | None = None  # continuous: physics rate, Hz (default: the dataset's or checkpoint's; 50 without)
+    follower_v_range: tuple[float, float] = (-0.2, 0.7)  # continuous: what the follower may be sent, m/s
+    follower_w_max: float = 1.0  # continuous: the follower's turn rate limit either way, rad/s
 
     def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise UserInputError(f"--mode {self.mode!r} is unknown; use one of {', '.join(MODES)}")
+        # the mode's defaults, written into the config so a run folder shows what ran
+        if self.policies is None:
+            object.__setattr__(self, "policies", DEFAULT_POLICIES[self.mode])
+        if self.scenario is None:
+            object.__setattr__(self, "scenario", DEFAULT_SCENARIO[self.mode])
+        if self.mode == "continuous":
+            self._check_continuous()
+            return
         if self.steps < 1:
             raise UserInputError(f"--steps must be at least 1, got {self.steps}")
         if self.episodes < 1:
             raise UserInputError(f"--episodes must be at least 1, got {self.episodes}")
         if self.scenario not in SCENARIOS:
-            raise UserInputError(f"--scenario {self.scenario!r} is unknown; use one of {', '.join(SCENARIOS)}")
+            raise UserInputError(f"--scenario {self.scenario!r} is unknown in stop-and-go mode; "
+                                 f"use one of {', '.join(SCENARIOS)}")
         if self.scenario == "file" and not self.scenario_file:
             raise UserInputError("--scenario file needs --scenario-file with one 'v, w' a line")
         if not 1 <= self.hold_min <= self.hold_max:
@@ -46,6 +85,43 @@ class TrackConfig:
             raise UserInputError(f"--distance-band {self.distance_band} is outside (0, 1)")
         if self.workers < 0:
             raise UserInputError(f"--workers must be 0 (all cores) or more, got {self.workers}")
+
+    def _check_continuous(self) -> None:
+        if self.scenario not in CONTINUOUS_SCENARIOS:
+            raise UserInputError(f"--scenario {self.scenario!r} is unknown in continuous mode; "
+                                 f"use one of {', '.join(CONTINUOUS_SCENARIOS)}")
+        if self.scenario == "file" and not self.scenario_file:
+            raise UserInputError("--scenario file needs --scenario-file with one 't, v, w' a line")
+        checks = [
+            (self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}"),
+            (1.0 <= self.seconds <= 3600.0, f"--seconds {self.seconds} is outside 1..3600"),
+            (1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60"),
+            (0 < self.lost_seconds <= self.seconds, f"--lost-seconds {self.lost_seconds} is outside (0, --seconds]"),
+            (self.standoff is None or 0.5 <= self.standoff <= 5.0, f"--standoff {self.standoff} m is outside 0.5..5"),
+            (0.5 <= self.start_distance[0] <= self.start_distance[1] <= 5.0,
+             f"--start-distance {self.start_distance} must satisfy 0.5 <= low <= high <= 5"),
+            (0 <= self.start_bearing_deg <= 25, f"--start-bearing-deg {self.start_bearing_deg} is outside 0..25 "
+                                                "(the target must start in view)"),
+            (0 <= self.start_heading_deg <= 180, f"--start-heading-deg {self.start_heading_deg} is outside 0..180"),
+            (0 < self.hold_seconds[0] <= self.hold_seconds[1], "--hold-seconds must satisfy 0 < low <= high"),
+            (self.v_range is None or 0 <= self.v_range[0] < self.v_range[1],
+             f"--v-range {self.v_range} must satisfy 0 <= low < high"),
+            (self.w_range is None or self.w_range[0] < self.w_range[1], f"--w-range {self.w_range} must be low < high"),
+            (self.physics_hz is None or 20 <= self.physics_hz <= 1000,
+             f"--physics-hz {self.physics_hz} is outside 20..1000"),
+            (self.follower_v_range[0] <= 0 < self.follower_v_range[1],
+             f"--follower-v-range {self.follower_v_range} must satisfy low <= 0 < high"),
+            (self.follower_w_max > 0, f"--follower-w-max must be positive, got {self.follower_w_max}"),
+            (0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)"),
+            (self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise UserInputError(message)
+        if self.image_size is not None:
+            from deeptrack_cli.configs.collect import parse_image_size
+
+            parse_image_size(self.image_size)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -103,6 +103,28 @@ class Robot:
         self.ramp, self.clock_steps, self._ramp_end_steps = REST, 0, 0
         self.set_wheel_speeds(0.0, 0.0)
 
+    def move_by(self, transform: np.ndarray) -> None:
+        """Carry the robot, as it moves, by the planar rigid ``transform`` (3x3).
+
+        Unlike ``place`` it keeps everything about the motion: the base's velocity (turned
+        with the transform), tilt, wheel states and the ramp being driven, so a robot in
+        the middle of an arc goes on driving it from the new spot.
+        """
+        yaw = math.atan2(transform[1, 0], transform[0, 0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        linear, angular = p.getBaseVelocity(self.body, physicsClientId=self.client)
+        new_pos = [transform[0, 0] * pos[0] + transform[0, 1] * pos[1] + transform[0, 2],
+                   transform[1, 0] * pos[0] + transform[1, 1] * pos[1] + transform[1, 2], pos[2]]
+        turn = p.getQuaternionFromEuler([0, 0, yaw], physicsClientId=self.client)
+        _, new_orn = p.multiplyTransforms([0, 0, 0], turn, [0, 0, 0], orn, physicsClientId=self.client)
+
+        def rotate(vec):
+            return [c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2]]
+
+        p.resetBasePositionAndOrientation(self.body, new_pos, new_orn, physicsClientId=self.client)
+        p.resetBaseVelocity(self.body, rotate(linear), rotate(angular), physicsClientId=self.client)
+
     def hold_asleep(self, asleep: bool) -> None:
         """Put the body to sleep (it does not move until touched) or wake it to drive."""
         state = p.ACTIVATION_STATE_SLEEP if asleep else p.ACTIVATION_STATE_WAKE_UP

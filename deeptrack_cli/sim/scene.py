@@ -57,8 +57,13 @@ class Scene:
         return (self.follower, self.target)
 
     def command(self, robot: Robot, v: float, w: float) -> None:
-        """From now on ``robot`` drives towards (v, w) within its acceleration limit (non-blocking)."""
-        if robot.command(v, w):
+        """From now on ``robot`` drives towards (v, w) within its acceleration limit (non-blocking).
+
+        A moving command always wakes the body: Bullet puts a body that has crept slowly for a
+        while to sleep on its own, and a sleeping body ignores its motors.
+        """
+        starts = robot.command(v, w)
+        if starts or (v, w) != (0.0, 0.0):
             robot.hold_asleep(False)
 
     def advance(self, seconds: float) -> None:

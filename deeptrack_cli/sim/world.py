@@ -60,17 +60,23 @@ def find_room(rng: np.random.Generator, arena: ArenaConfig, robot: RobotConfig, 
     )
 
 
-def relocate_pair(scene: Scene, rng: np.random.Generator, travel: float) -> np.ndarray:
+def relocate_pair(scene: Scene, rng: np.random.Generator, travel: float, moving: bool = False) -> np.ndarray:
     """Move both robots by one rigid transform to where each can drive ``travel``; returns the transform.
 
-    Their relative pose, the only thing following is about, is untouched.
+    Their relative pose, the only thing following is about, is untouched. Robots at rest
+    (stop-and-go) are put down at rest; ``moving`` robots are carried along with their
+    velocities and the ramps they drive (continuous mode).
     """
     follower, target = scene.follower.pose(), scene.target.pose()
     rel = relative(follower, target)
     new = find_room(rng, scene.config.arena, scene.config.robot, rel, travel, travel)
     transform = frames.matrix(new) @ np.linalg.inv(frames.matrix(follower))
-    scene.follower.place(new)
-    scene.target.place(place_relative(new, rel))
+    if moving:
+        for robot in scene.robots:
+            robot.move_by(transform)
+    else:
+        scene.follower.place(new)
+        scene.target.place(place_relative(new, rel))
     return transform
 
 

@@ -22,6 +22,7 @@ from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, lo
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room
+from deeptrack_cli.track.continuous.session import ServoResult, track_continuous
 from deeptrack_cli.track.loop import Episode, run_episode
 from deeptrack_cli.track.metrics import METRICS, episode_metrics, summarize
 from deeptrack_cli.track.policies import check_policy_names, make_policy
@@ -122,10 +123,12 @@ def run_policy_chunk(config: TrackConfig, collect: CollectConfig, policy_name: s
 
 
 def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int, int], None] | None = None
-          ) -> TrackResult:
+          ) -> TrackResult | ServoResult:
     """Run every policy of ``config`` on the same episodes and write the run folder."""
-    check_policy_names(config.policies)
     collect = scene_config(config)
+    if config.mode == "continuous":
+        return track_continuous(config, collect, resume, on_progress)
+    check_policy_names(config.policies)
     if "model" in config.policies:
         if not config.model:
             raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")

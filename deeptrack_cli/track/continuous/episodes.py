@@ -1,0 +1,109 @@
+"""What starts an episode (the same for every policy) and how a finished one is stored.
+
+Every episode is drawn from its own stream ``(seed, episode)``: the start placement, the
+standoff and the target's motion do not depend on the policy, the worker count or the order
+episodes run in. A finished episode is one ``.npz`` file, written whole, so an interrupted
+run resumes from the episodes it has.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.files import atomic_path
+from deeptrack_cli.sim.world import find_room, place_relative
+from deeptrack_cli.track.continuous.loop import ServoEpisode
+from deeptrack_cli.track.continuous.motion import (
+    SCRIPTED,
+    TargetMotion,
+    class_draw,
+    random_motion,
+    scripted_motion,
+    uniform_draw,
+)
+
+START_ROOM = 2.0  # m, room either robot has to drive before the first relocation
+
+
+@dataclass(frozen=True)
+class TargetSetting:
+    """The scene-side inputs of a plan: velocity ranges, class table, a scripted file's motion."""
+
+    v_range: tuple[float, float]
+    w_range: tuple[float, float]
+    classes: np.ndarray
+    scripted: TargetMotion | None = None  # --scenario file
+
+
+@dataclass(frozen=True)
+class ServoPlan:
+    index: int
+    follower_start: np.ndarray
+    target_start: np.ndarray
+    start_relative: np.ndarray  # [forward, left, heading] of the target from the follower
+    standoff: float
+    motion: TargetMotion
+
+
+def servo_plan(config: TrackConfig, sim: SimConfig, setting: TargetSetting, index: int) -> ServoPlan:
+    rng = np.random.default_rng([config.seed, index])
+    distance = float(rng.uniform(*config.start_distance))
+    bearing = math.radians(rng.uniform(-config.start_bearing_deg, config.start_bearing_deg))
+    heading = math.radians(rng.uniform(-config.start_heading_deg, config.start_heading_deg))
+    rel = np.array([distance * math.cos(bearing), distance * math.sin(bearing), heading])
+    follower = find_room(rng, sim.arena, sim.robot, rel, START_ROOM, START_ROOM)
+    return ServoPlan(index, follower, place_relative(follower, rel), rel,
+                     config.standoff or distance, target_motion(config, setting, rng))
+
+
+def target_motion(config: TrackConfig, setting: TargetSetting, rng: np.random.Generator) -> TargetMotion:
+    if config.scenario == "uniform":
+        return random_motion(rng, config.seconds, config.hold_seconds, uniform_draw(setting.v_range, setting.w_range))
+    if config.scenario == "classes":
+        return random_motion(rng, config.seconds, config.hold_seconds, class_draw(setting.classes))
+    if config.scenario in SCRIPTED:
+        return scripted_motion(config.scenario, config.seconds, setting.v_range, setting.w_range)
+    return setting.scripted
+
+
+def relocation_rng(config: TrackConfig, index: int) -> np.random.Generator:
+    """The episode's stream for relocations (apart from the plan's, so a plan never shifts)."""
+    return np.random.default_rng([config.seed, index, 1])
+
+
+def episode_path(folder: Path, policy: str, index: int) -> Path:
+    return folder / "episodes" / policy / f"{index:04d}.npz"
+
+
+def save_episode(path: Path, episode: ServoEpisode, row: dict) -> None:
+    arrays = {
+        "time": np.asarray(episode.time), "distance": np.asarray(episode.distance),
+        "bearing": np.asarray(episode.bearing), "visible": np.asarray(episode.visible),
+        "target_command": np.asarray(episode.target_command).reshape(-1, 2),
+        "follower_command": np.asarray(episode.follower_command).reshape(-1, 2),
+        "follower_path": np.asarray(episode.follower_path).reshape(-1, 3),
+        "target_path": np.asarray(episode.target_path).reshape(-1, 3),
+    }
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        np.savez(handle, row=np.array(json.dumps(row)), **arrays)
+
+
+def load_episode(path: Path) -> tuple[ServoEpisode, dict]:
+    with np.load(path) as data:
+        row = json.loads(str(data["row"]))
+        episode = ServoEpisode(
+            standoff=row["standoff_m"], time=list(data["time"]), distance=list(data["distance"]),
+            bearing=list(data["bearing"]), visible=list(data["visible"]),
+            target_command=list(data["target_command"]), follower_command=list(data["follower_command"]),
+            follower_path=list(data["follower_path"]), target_path=list(data["target_path"]),
+            lost_reason=row["lost_reason"] or None, relocations=row["relocations"],
+        )
+    episode.lost_time = episode.time[-1] if episode.lost_reason else None
+    return episode, row

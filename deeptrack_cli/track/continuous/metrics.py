@@ -1,0 +1,60 @@
+"""Continuous-following figures, in the active-tracking benchmarks' conventions.
+
+Per episode: success (kept to the end), time tracked, the mean distance error |d - d*| and
+bearing error |b| over the ticks while tracked, the dense reward of AD-VAT / D-VAT summed
+over those ticks, r = 1 - |d - d*| / d_max - |b| / b_max clipped at -1 (d_max: the distance
+band, band * d*; b_max: half the camera's field of view, so r reaches 0 at the edge of the
+band or of the image and a loss ends the return), whether the robots touched, the frames in
+which the target was not visible, and the real-time factor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from deeptrack_cli.track.continuous.loop import ServoEpisode
+
+METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
+           "collision", "invisible_frames", "real_time_factor")
+
+
+def step_rewards(episode: ServoEpisode, distance_band: float, hfov_deg: float) -> np.ndarray:
+    d_max, b_max = distance_band * episode.standoff, math.radians(hfov_deg) / 2
+    d, b = np.asarray(episode.distance), np.asarray(episode.bearing)
+    return np.maximum(1.0 - np.abs(d - episode.standoff) / d_max - np.abs(b) / b_max, -1.0)
+
+
+def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float, wall_seconds: float) -> dict:
+    tracked = len(episode.time) - (1 if episode.lost_reason else 0)  # the losing tick is not tracked
+    tracked = max(tracked, 1)
+    d = np.asarray(episode.distance[:tracked])
+    b = np.asarray(episode.bearing[:tracked])
+    rewards = step_rewards(episode, distance_band, hfov_deg)[:tracked]
+    simulated = episode.time[-1]
+    return {
+        "success": float(episode.lost_reason is None),
+        "time_tracked_s": float(episode.lost_time if episode.lost_reason else simulated),
+        "distance_error_m": float(np.mean(np.abs(d - episode.standoff))),
+        "bearing_error_deg": float(np.degrees(np.mean(np.abs(b)))),
+        "reward": float(rewards.sum()),
+        "reward_per_step": float(rewards.mean()),
+        "collision": float(episode.lost_reason == "collision"),
+        "invisible_frames": int(np.sum(~np.asarray(episode.visible))),
+        "real_time_factor": float(simulated / wall_seconds) if wall_seconds > 0 else float("nan"),
+        "lost_reason": episode.lost_reason or "",
+        "standoff_m": float(episode.standoff),
+        "relocations": int(episode.relocations),
+    }
+
+
+def summarize(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation of every metric over episodes."""
+    out = {}
+    for name in METRICS:
+        values = np.array([r[name] for r in rows], dtype=float)
+        values = values[~np.isnan(values)]
+        out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),
+                     "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0}
+    return out

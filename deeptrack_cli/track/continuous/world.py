@@ -1,0 +1,96 @@
+"""Both robots driving at once, the follower's camera and controller ticking at camera rate.
+
+One tick is one camera period: the follower's frame is captured, the controller answers,
+both robots are commanded (each ramps towards its command within the wheel acceleration
+limit) and the physics runs ``physics_hz / camera_hz`` steps with both moving. When either
+robot nears a wall both are carried to free floor by one rigid transform, velocities and
+all, so the relative pose and the motion go on as if the room were endless.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.sim import frames
+from deeptrack_cli.sim.bullet import p
+from deeptrack_cli.sim.pose import relative
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.world import NoRoomError, pair_has_room, relocate_pair
+
+RELOCATE_TRAVEL = (2.0, 1.0, 0.5)  # m of room sought after a relocation, most first
+
+
+def camera_substeps(physics_hz: int, camera_hz: int) -> int:
+    """Physics steps per camera period; the camera rate must divide the physics rate."""
+    if camera_hz < 1 or physics_hz % camera_hz:
+        rates = [r for r in range(1, physics_hz + 1) if physics_hz % r == 0]
+        raise UserInputError(f"--camera-hz {camera_hz} does not divide the physics rate ({physics_hz} Hz); "
+                             f"use one of {', '.join(map(str, rates))}")
+    return physics_hz // camera_hz
+
+
+class ServoWorld:
+    """A scene run tick by tick; poses are also kept in an unrolled frame (relocations removed)."""
+
+    def __init__(self, scene: Scene, camera_hz: int, rng: np.random.Generator, reach: float):
+        self.scene = scene
+        self.camera_hz = camera_hz
+        self.substeps = camera_substeps(scene.config.physics_hz, camera_hz)
+        self.rng = rng
+        self.reach = reach  # m, room either robot must have before the next check
+        self.unroll = np.eye(3)  # actual world -> unrolled frame
+        self.relocations = 0
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.camera_hz
+
+    @property
+    def time(self) -> float:
+        return self.scene.time
+
+    def start(self, follower: np.ndarray, target: np.ndarray) -> None:
+        self.scene.follower.place(follower)
+        self.scene.target.place(target)
+        self.unroll = np.eye(3)
+
+    def capture(self) -> tuple[np.ndarray, np.ndarray]:
+        """The follower's view and the target's mask in it."""
+        return self.scene.capture()
+
+    def relative(self) -> np.ndarray:
+        """The target seen from the follower: [forward, left, heading difference]."""
+        return relative(self.scene.follower.pose(), self.scene.target.pose())
+
+    def touching(self) -> bool:
+        """True when the two robots are in contact."""
+        follower, target = self.scene.follower.body, self.scene.target.body
+        return bool(p.getContactPoints(bodyA=follower, bodyB=target, physicsClientId=self.scene.client))
+
+    def paths(self) -> tuple[np.ndarray, np.ndarray]:
+        """Follower and target poses in the unrolled frame."""
+        return (frames.apply(self.unroll, self.scene.follower.pose()),
+                frames.apply(self.unroll, self.scene.target.pose()))
+
+    def tick(self, follower_command: np.ndarray, target_command: np.ndarray) -> None:
+        """Command both robots and run one camera period."""
+        self._keep_room()
+        self.scene.command(self.scene.follower, float(follower_command[0]), float(follower_command[1]))
+        self.scene.command(self.scene.target, float(target_command[0]), float(target_command[1]))
+        self.scene.advance(self.substeps / self.scene.config.physics_hz)
+
+    def _keep_room(self) -> None:
+        sim = self.scene.config
+        follower, target = self.scene.follower.pose(), self.scene.target.pose()
+        if pair_has_room(sim.arena, sim.robot, follower, target, self.reach, self.reach):
+            return
+        for travel in RELOCATE_TRAVEL:
+            try:
+                transform = relocate_pair(self.scene, self.rng, travel, moving=True)
+            except NoRoomError:
+                continue
+            self.unroll = self.unroll @ np.linalg.inv(transform)
+            self.relocations += 1
+            return
+        raise NoRoomError("the arena has no room for the pair at this distance; use a larger arena")
