@@ -1,3 +1,12 @@
 """deeptrack: reproduce and extend Deep-Track, camera-only robot following with a two-stream CNN."""
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``from deeptrack_cli import Follower`` without importing torch for every command."""
+    if name == "Follower":
+        from deeptrack_cli.follower import Follower
+
+        return Follower
+    raise AttributeError(f"module 'deeptrack_cli' has no attribute {name!r}")

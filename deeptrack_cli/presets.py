@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.network import ModelConfig
+from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
+
+FOLLOWER_HEADS = (CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT)
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,20 @@ PRESETS: dict[str, Preset] = {
                  "merge_batchnorm": True, "dropout": 0.0},
         schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-5, "epochs": 24, "iterations": 0,
                   "weight_decay": 0.01, "label_softness": 0.1},
+    ),
+    # The learned follower (continuous data): the target's velocity (class and [v, w]), its pose
+    # in the second frame and whether it is there, with the follower's own velocity as an input.
+    "follower": Preset(
+        network={"input_size": 64, "branch_channels": (16, 32, 32), "merge_channels": 64, "fc_hidden": (256, 64),
+                 "merge_batchnorm": True, "dropout": 0.0, "heads": FOLLOWER_HEADS, "own_velocity_input": True},
+        schedule={"optimizer": "adamw", "lr_start": 2e-3, "lr_end": 2e-5, "epochs": 16, "iterations": 0,
+                  "weight_decay": 0.01, "label_softness": 0.1},
+    ),
+    "follower-tiny": Preset(
+        network={"input_size": 48, "branch_channels": (8, 16, 16), "merge_channels": 32, "fc_hidden": (64, 32),
+                 "merge_batchnorm": True, "dropout": 0.0, "heads": FOLLOWER_HEADS, "own_velocity_input": True},
+        schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-4, "epochs": 6, "iterations": 0,
+                  "weight_decay": 0.0, "label_softness": 0.1},
     ),
     "tiny": Preset(
         network={"input_size": 48, "branch_channels": (8, 16, 16), "merge_channels": 32, "fc_hidden": (64, 32),

@@ -40,3 +40,27 @@ def learnable_dataset(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("learnable") / "two.h5"
     collect(tiny_config(out, positions=4, pairs=48, sampling="classes", classes=TWO_CLASSES, step_seconds=2.0))
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_episodes(tmp_path_factory) -> Path:
+    """3 continuous episodes x 3 s at 64x48 and 10 Hz (31 frames each), recorded once."""
+    from deeptrack_cli.configs.episodes import EpisodeSettings
+
+    out = tmp_path_factory.mktemp("episodes") / "follow.h5"
+    base = CollectConfig(out=str(out), workers=1, mode="continuous",
+                         continuous=EpisodeSettings(episodes=3, seconds=3.0))
+    collect(dataclasses.replace(base, sim=with_image_size(base.sim, TINY_W, TINY_H)))
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_follower(tiny_episodes, tmp_path_factory) -> Path:
+    """A follower-tiny checkpoint trained 3 epochs on ``tiny_episodes`` (episode 2 held out)."""
+    from deeptrack_cli.configs.train import TrainConfig
+    from deeptrack_cli.train.session import train_model
+
+    out = tmp_path_factory.mktemp("follower") / "run"
+    train_model(TrainConfig(data=str(tiny_episodes), out=str(out), preset="follower-tiny", epochs=3,
+                            val_positions=("2",), batch_size=8))
+    return out / "weights" / "best.pt"

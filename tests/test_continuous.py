@@ -16,7 +16,7 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.sim.pose import arc_endpoint, relative
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import relocate_pair
-from deeptrack_cli.track.continuous.episodes import TargetSetting, episode_path, servo_plan
+from deeptrack_cli.track.continuous.episodes import EpisodeDraw, TargetSetting, episode_path, servo_plan
 from deeptrack_cli.track.continuous.frames import Frame, FrameBuffer
 from deeptrack_cli.track.continuous.loop import LossRules, ServoEpisode, loss
 from deeptrack_cli.track.continuous.motion import scripted_motion
@@ -132,9 +132,10 @@ def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
 
 def test_plans_are_the_same_for_a_seed_and_every_policy_and_differ_between_seeds():
     setting = TargetSetting((0.0, 0.5), (-0.3, 0.3), np.array([[0.2, 0.0], [0.5, 0.2]]))
-    config = servo("unused", scenario="uniform", seconds=20.0)
+    config = EpisodeDraw.of_track(servo("unused", scenario="uniform", seconds=20.0))
     a, b = (servo_plan(config, tiny_sim(), setting, 3) for _ in range(2))
-    other = servo_plan(servo("unused", scenario="uniform", seconds=20.0, seed=1), tiny_sim(), setting, 3)
+    other = servo_plan(EpisodeDraw.of_track(servo("unused", scenario="uniform", seconds=20.0, seed=1)),
+                       tiny_sim(), setting, 3)
     assert np.array_equal(a.follower_start, b.follower_start) and np.array_equal(a.motion.velocities,
                                                                                  b.motion.velocities)
     assert not np.array_equal(a.motion.velocities, other.motion.velocities)
@@ -143,7 +144,8 @@ def test_plans_are_the_same_for_a_seed_and_every_policy_and_differ_between_seeds
     assert np.all((v > 0) & (v <= 0.5) & (np.abs(w) <= 0.3))
     holds = np.diff(a.motion.starts)
     assert np.all((holds >= 1.0) & (holds <= 4.0))
-    classes = servo_plan(servo("unused", scenario="classes", seconds=20.0), tiny_sim(), setting, 3)
+    classes = servo_plan(EpisodeDraw.of_track(servo("unused", scenario="classes", seconds=20.0)), tiny_sim(),
+                         setting, 3)
     assert {tuple(r) for r in classes.motion.velocities} <= {(0.2, 0.0), (0.5, 0.2)}
 
 
@@ -243,3 +245,19 @@ def test_resuming_with_other_options_is_refused(tmp_path):
                  "--image-size", TINY, "--workers", 1, "--out", tmp_path / "t", "--resume")
     assert_one_line_error(result, "different continuous run")
     assert json.loads((tmp_path / "t" / "config.json").read_text())["track"]["seconds"] == 2.0
+
+
+@pytest.mark.parametrize("d, b, phi, speed", [(2.0, 0.2, 0.4, 0.3), (1.2, -0.3, -0.6, 0.5), (3.0, 0.0, 0.0, 0.1)])
+def test_the_follower_law_closes_distance_and_bearing_at_their_rates(d, b, phi, speed):
+    from deeptrack_cli.track.continuous.control import K_BEARING, K_DISTANCE, TargetEstimate, follow
+
+    standoff, dt = 1.5, 1e-5
+    v, w = follow(TargetEstimate(d, b, phi, speed), standoff)
+    target = np.array([d * math.cos(b), d * math.sin(b), phi])  # the follower at the origin, heading 0
+    follower = np.array([v * dt, 0.0, w * dt])  # its unicycle step (second order in dt ignored)
+    target = target + dt * np.array([speed * math.cos(phi), speed * math.sin(phi), 0.0])
+    rel = relative(follower, target)
+    assert (math.hypot(rel[0], rel[1]) - d) / dt == pytest.approx(-K_DISTANCE * (d - standoff), abs=1e-3)
+    assert (math.atan2(rel[1], rel[0]) - b) / dt == pytest.approx(-K_BEARING * b, abs=1e-3)
+    assert follow(TargetEstimate(d, b, phi, speed), standoff, feed_forward=False) == pytest.approx(
+        (K_DISTANCE * (d - standoff), K_BEARING * b))

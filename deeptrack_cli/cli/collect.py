@@ -11,12 +11,23 @@ import typer
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.collect import CollectConfig, parse_image_size
+from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.data.classes import load_class_file
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import check, open_pairs, summarize
+from deeptrack_cli.data.episodes.reader import (
+    check_episodes,
+    episode_gallery,
+    format_episode_summary,
+    is_episode_file,
+    open_episodes,
+    summarize_episodes,
+)
 from deeptrack_cli.viz.gallery import class_gallery, save_rgb
 
-OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file"))
+OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
+    EpisodeSettings, prefix=("continuous",))
+CONTINUOUS_IMAGE_SIZE = "160x120"  # the camera of --mode continuous unless --image-size says otherwise
 
 
 @config_command(CollectConfig, "collect", OPTIONS)
@@ -26,19 +37,29 @@ def collect_command(
     classes: Path | None = typer.Option(None, help="File of [v, w] classes (one 'v, w' a line, or JSON) "
                                         "[default: the paper's 8]."),
 ) -> None:
-    """Collect image pairs with the paper's 4-step protocol into one HDF5 file."""
+    """Collect image pairs with the paper's 4-step protocol into one HDF5 file.
+
+    With --mode continuous: episodes of the continuous world instead, the follower driven by
+    the perturbed expert, every frame with the target's relative pose and velocity.
+    """
     with user_errors():
         changes: dict = {}
+        continuous = (source.given.get("mode") or source.from_file.get("mode")) == "continuous"
+        if image_size is None and continuous and "sim" not in source.from_file:
+            image_size = CONTINUOUS_IMAGE_SIZE
         if image_size is not None:
             width, height = parse_image_size(image_size)
             changes["sim"] = {"camera": {"width": width, "height": height}}
         if classes is not None:
             changes.update(classes=load_class_file(classes).tolist(), classes_file=str(classes))
         config = source.build(**changes)
-        with ProgressReporter("collect", "pairs") as progress:
+        with ProgressReporter("collect", "episodes" if config.mode == "continuous" else "pairs") as progress:
             result = collect(config, on_progress=progress)
     if result.pairs_collected == 0:
         typer.echo(f"{result.path} is already complete for this config; nothing to do")
+    elif config.mode == "continuous":
+        resumed = f" (kept {result.positions_resumed} finished episodes)" if result.positions_resumed else ""
+        typer.echo(f"wrote {result.path}: {config.continuous.episodes} episodes{resumed}")
     else:
         resumed = f" (kept {result.positions_resumed} finished positions)" if result.positions_resumed else ""
         typer.echo(f"wrote {result.path}: {config.pairs} pairs at {config.positions} positions{resumed}")
@@ -50,7 +71,13 @@ def info_command(
     gallery: Path | None = typer.Option(None, help="Write a PNG of sample pairs per class here."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
-    """Summarise a dataset: positions, pairs, class histogram, visibility, config."""
+    """Summarise a dataset: positions, pairs, class histogram, visibility, config.
+
+    A continuous dataset (`collect --mode continuous`): episodes, frames, the spread of the
+    target's relative pose and velocity, scenarios, how episodes ended.
+    """
+    if is_episode_file(file):
+        return _episode_info(file, check_file, gallery, as_json)
     with user_errors(), open_pairs(file) as handle:
         summary = summarize(handle)
         problems = check(handle) if check_file else []
@@ -61,6 +88,23 @@ def info_command(
         typer.echo(json.dumps(payload, default=lambda a: a.tolist(), indent=2))
     else:
         typer.echo(format_summary(summary))
+    _report_check(check_file, problems)
+
+
+def _episode_info(file: Path, check_file: bool, gallery: Path | None, as_json: bool) -> None:
+    with user_errors(), open_episodes(file) as handle:
+        summary = summarize_episodes(handle)
+        problems = check_episodes(handle) if check_file else []
+        if gallery is not None:
+            save_rgb(gallery, episode_gallery(handle))
+    if as_json:
+        typer.echo(json.dumps(dataclasses.asdict(summary), indent=2))
+    else:
+        typer.echo(format_episode_summary(summary))
+    _report_check(check_file, problems)
+
+
+def _report_check(check_file: bool, problems: list[str]) -> None:
     if check_file:
         if problems:
             for problem in problems:

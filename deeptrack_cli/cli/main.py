@@ -6,6 +6,7 @@ import typer
 
 from deeptrack_cli import __version__
 from deeptrack_cli.cli.collect import collect_command, info_command
+from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
 from deeptrack_cli.cli.track import track_command
 from deeptrack_cli.cli.train import cv_command, evaluate_command, split_command, train_command
@@ -25,6 +26,7 @@ app.command("cv")(cv_command)
 app.command("evaluate")(evaluate_command)
 app.command("track")(track_command)
 app.command("reproduce")(reproduce_command)
+app.command("export")(export_command)
 
 
 def _version(value: bool) -> None:

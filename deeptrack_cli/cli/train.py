@@ -93,8 +93,16 @@ def train_command(
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
     last = result.final
-    typer.echo(f"trained {len(result.history)} epochs on {result.runtime}: train loss {last['train_loss']:.4f}, "
-               f"train accuracy {last['train_accuracy']:.4f}, held-out accuracy {last['val_accuracy']:.4f}")
+    if "train_accuracy" not in last:  # the follower, from a continuous dataset
+        typer.echo(f"trained the follower {len(result.history)} epochs on {result.runtime}: train loss "
+                   f"{last['train_loss']:.4f}, held out: loss {last['val_loss']:.4f}, distance "
+                   f"{last['val_distance_mae_m']:.3f} m, bearing {last['val_bearing_mae_deg']:.2f} deg, heading "
+                   f"{last['val_heading_mae_deg']:.2f} deg (mean absolute errors), v RMSE {last['val_v_rmse']:.3f} "
+                   f"m/s, w RMSE {last['val_w_rmse']:.3f} rad/s, class accuracy {last['val_accuracy']:.3f}")
+    else:
+        typer.echo(f"trained {len(result.history)} epochs on {result.runtime}: train loss "
+                   f"{last['train_loss']:.4f}, train accuracy {last['train_accuracy']:.4f}, "
+                   f"held-out accuracy {last['val_accuracy']:.4f}")
     typer.echo(f"run folder {result.folder}")
 
 

@@ -8,6 +8,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.data.classes import PAPER_CLASSES, validate_table
 from deeptrack_cli.data.placements import choose_placements, placement_grid
@@ -41,9 +42,15 @@ class CollectConfig:
     compression: str = "gzip"  # HDF5 filter for the images (see benchmarks/compression.py)
     compression_level: int = 1  # gzip level
     overwrite: bool = False  # replace an existing file made with another config
+    # 'pairs': the paper's protocol at every position; 'continuous': episodes of the continuous
+    # world, the follower driven by the perturbed expert (160x120 unless --image-size)
+    mode: str = "pairs"
+    continuous: EpisodeSettings = field(default_factory=EpisodeSettings)
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
+        if self.mode not in COLLECT_MODES:
+            raise UserInputError(f"--mode {self.mode!r} is unknown; use one of {', '.join(COLLECT_MODES)}")
         if self.pairs < 1:
             raise UserInputError(f"--pairs must be at least 1, got {self.pairs}")
         if self.positions < 1:
@@ -83,7 +90,12 @@ class CollectConfig:
         return choose_placements(placement_grid(self.forward_m, self.lateral_m), self.positions)
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The config as stored; a pair collection leaves the continuous fields out, so its
+        files and fingerprints are those of the collections made before continuous mode."""
+        data = dataclasses.asdict(self)
+        if self.mode == "pairs":
+            del data["mode"], data["continuous"]
+        return data
 
     def content_dict(self) -> dict[str, Any]:
         """The fields that decide what the file holds (compared when resuming)."""

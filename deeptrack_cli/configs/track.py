@@ -14,6 +14,8 @@ CONTINUOUS_SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "st
 DEFAULT_POLICIES = {"stop-and-go": ("oracle", "still", "visual-servo", "model"),
                     "continuous": ("expert", "pose-feedback", "copy", "visual-servo", "still")}
 DEFAULT_SCENARIO = {"stop-and-go": "classes", "continuous": "uniform"}
+FOLLOWER_V_RANGE = (-0.2, 0.7)  # m/s, what a continuous follower may be sent (it may back off)
+FOLLOWER_W_MAX = 1.0  # rad/s, either way
 
 
 @dataclass(frozen=True)
@@ -56,8 +58,8 @@ class TrackConfig:
     # continuous: WIDTHxHEIGHT of the follower's camera (default: the dataset's or checkpoint's; 160x120 without)
     image_size: str | None = None
     physics_hz: int | None = None  # continuous: physics rate, Hz (default: the dataset's or checkpoint's; 50 without)
-    follower_v_range: tuple[float, float] = (-0.2, 0.7)  # continuous: what the follower may be sent, m/s
-    follower_w_max: float = 1.0  # continuous: the follower's turn rate limit either way, rad/s
+    follower_v_range: tuple[float, float] = FOLLOWER_V_RANGE  # continuous: what the follower may be sent, m/s
+    follower_w_max: float = FOLLOWER_W_MAX  # continuous: the follower's turn rate limit either way, rad/s
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

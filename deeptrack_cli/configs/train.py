@@ -19,9 +19,12 @@ class TrainConfig:
 
     data: str = "data/deeptrack.h5"  # dataset made by `deeptrack collect`
     out: str = "runs/train"  # run folder, never overwritten unless resuming
-    preset: str = "cpu"  # network and schedule preset: 'cpu' (default without a GPU), 'paper', 'quick' or 'tiny'
-    train_positions: tuple[str, ...] = ()  # positions to train on; empty: all but the validation ones
-    val_positions: tuple[str, ...] = ()  # held-out positions to validate on after each epoch
+    # network and schedule preset: 'cpu', 'paper', 'quick', 'tiny', or for continuous data
+    # 'follower' and 'follower-tiny' (None: 'cpu' for a pair dataset, 'follower' for a continuous one)
+    preset: str | None = None
+    # positions (episodes, in a continuous dataset) to train on; empty: all but the validation ones
+    train_positions: tuple[str, ...] = ()
+    val_positions: tuple[str, ...] = ()  # held-out positions (episodes) to validate on after each epoch
     epochs: int | None = None  # passes over the training pairs (None: the preset's schedule)
     batch_size: int = 32  # pairs per optimizer step
     lr_start: float | None = None  # learning rate of the first step (None: the preset's)
@@ -36,9 +39,19 @@ class TrainConfig:
     precision: str = "auto"  # 'auto': bf16 autocast where the CPU or GPU supports it, else fp32
     threads: int = 0  # CPU threads for torch; 0: one per core
     iterations: int | None = None  # stop after this many optimizer steps in all; 0: epochs decide (None: the preset's)
+    gap_ticks: int = 5  # continuous data: a pair is two frames this many camera periods apart
+    pose_weight: float = 1.0  # continuous data: weight of the target-pose loss
+    velocity_weight: float = 1.0  # continuous data: weight of the target-velocity loss
+    visible_weight: float = 0.3  # continuous data: weight of the target-visible loss
+    class_weight: float = 0.3  # continuous data: weight of the velocity-class loss
 
     def __post_init__(self) -> None:
-        get_preset(self.preset)  # an unknown name is an error naming the known ones
+        if self.preset is not None:
+            get_preset(self.preset)  # an unknown name is an error naming the known ones
+        if not 1 <= self.gap_ticks <= 50:
+            raise UserInputError(f"--gap-ticks {self.gap_ticks} is outside 1..50")
+        if min(self.pose_weight, self.velocity_weight, self.visible_weight, self.class_weight) < 0:
+            raise UserInputError("loss weights must not be negative")
         if self.epochs is not None and self.epochs < 1:
             raise UserInputError(f"--epochs must be at least 1, got {self.epochs}")
         if self.batch_size < 1:
@@ -65,15 +78,23 @@ class TrainConfig:
         Presets are applied here, when the config is used, not when it is made, so
         ``dataclasses.replace(config, preset="paper")`` takes the paper's schedule.
         """
-        unset = {name: value for name, value in PRESETS[self.preset].schedule.items() if getattr(self, name) is None}
-        resolved = dataclasses.replace(self, **unset)
+        preset = self.preset or default_preset(self.data)
+        unset = {name: value for name, value in PRESETS[preset].schedule.items() if getattr(self, name) is None}
+        resolved = dataclasses.replace(self, preset=preset, **unset)
         if resolved.lr_end > resolved.lr_start:
-            raise UserInputError(f"learning rates must satisfy lr_end <= lr_start; the preset {self.preset!r} "
+            raise UserInputError(f"learning rates must satisfy lr_end <= lr_start; the preset {preset!r} "
                                  f"starts at {resolved.lr_start}, so set both --lr-start and --lr-end")
         return resolved
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def default_preset(data: str) -> str:
+    """'follower' for a continuous dataset, 'cpu' for anything else (a pair dataset, or no file yet)."""
+    from deeptrack_cli.data.episodes.reader import is_episode_file
+
+    return "follower" if is_episode_file(data) else "cpu"
 
 
 @dataclass(frozen=True)
@@ -118,6 +139,17 @@ class EvaluateConfig:
     json: str | None = None  # write the figures as JSON here
     gallery: str | None = None  # write the misclassified pairs as a PNG here
     confusion: str | None = None  # write the confusion matrix as a PNG here
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class ExportConfig:
+    """`deeptrack export`: a checkpoint as an ONNX graph in physical units."""
+
+    model: str = ""  # checkpoint to export (a follower's or the paper network's)
+    out: str = "follower.onnx"  # ONNX file to write (its folders are created)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

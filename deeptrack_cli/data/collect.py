@@ -14,6 +14,7 @@ import numpy as np
 
 from deeptrack_cli import __version__
 from deeptrack_cli.configs.collect import CollectConfig, same_content
+from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
 from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
 from deeptrack_cli.data.shards import (
     CONFIG_NAME,
@@ -34,8 +35,8 @@ ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
 @dataclass
 class CollectResult:
     path: Path
-    pairs_collected: int  # by this run; 0 when the file was already complete
-    positions_resumed: int  # finished positions kept from an earlier, interrupted run
+    pairs_collected: int  # by this run (episodes in continuous mode); 0 when the file was already complete
+    positions_resumed: int  # finished positions (episodes) kept from an earlier, interrupted run
 
 
 def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
@@ -43,8 +44,13 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
     out = Path(config.out)
     ensure_parent(out)
     if out.exists() and _existing_matches(out, config):
-        return CollectResult(out, 0, config.positions)
+        return CollectResult(out, 0, config.continuous.episodes if config.mode == "continuous" else config.positions)
     parts = _prepare_parts(parts_folder(out), config)
+    if config.mode == "continuous":
+        from deeptrack_cli.data.episodes.collect import collect_episodes  # the continuous world, on demand
+
+        recorded, resumed = collect_episodes(config, parts, out, on_progress)
+        return CollectResult(out, recorded, resumed)
     done = finished_positions(parts, config.positions)
     todo = [p for p in range(config.positions) if p not in done]
     total = config.pairs
@@ -61,7 +67,8 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
     """True when ``out`` already holds this collection; raise when it holds another one."""
     try:
         with h5py.File(out, "r") as handle:
-            stored = json.loads(handle.attrs["config"]) if handle.attrs.get("format") == FORMAT_NAME else None
+            known = handle.attrs.get("format") in (FORMAT_NAME, EPISODES_FORMAT)
+            stored = json.loads(handle.attrs["config"]) if known else None
     except (OSError, KeyError, ValueError):
         stored = None
     if same_content(stored, config):

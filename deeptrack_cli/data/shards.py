@@ -25,8 +25,9 @@ def parts_folder(out: str | Path) -> Path:
     return Path(str(out) + PARTS_SUFFIX)
 
 
-def shard_path(parts: Path, position: int) -> Path:
-    return parts / f"position_{position:02d}.h5"
+def shard_path(parts: Path, index: int, unit: str = "position") -> Path:
+    """The shard of position ``index`` (pair collection) or of episode ``index`` (unit 'episode')."""
+    return parts / (f"position_{index:02d}.h5" if unit == "position" else f"{unit}_{index:04d}.h5")
 
 
 def read_parts_config(parts: Path) -> dict | None:
@@ -39,11 +40,11 @@ def read_parts_config(parts: Path) -> dict | None:
         return None
 
 
-def finished_positions(parts: Path, count: int) -> set[int]:
-    """Positions whose shard is complete (it exists under its final name and opens)."""
+def finished_positions(parts: Path, count: int, unit: str = "position") -> set[int]:
+    """Positions (or episodes) whose shard is complete (it exists under its final name and opens)."""
     done = set()
     for position in range(count):
-        path = shard_path(parts, position)
+        path = shard_path(parts, position, unit)
         if path.is_file():
             try:
                 with h5py.File(path, "r") as handle:

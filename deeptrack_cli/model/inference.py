@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import torch
 
-from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet
+from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 
 
@@ -20,16 +20,26 @@ def resize_square(image: np.ndarray, size: int) -> np.ndarray:
     return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 
+def own_velocity_input(velocity: np.ndarray, runtime: Runtime) -> torch.Tensor:
+    """The follower's own [v, w] (N, 2) as the network takes it: in units of VELOCITY_SCALE."""
+    scaled = np.asarray(velocity, dtype=np.float32) / np.asarray(VELOCITY_SCALE, dtype=np.float32)
+    return torch.from_numpy(np.ascontiguousarray(scaled)).to(runtime.device)
+
+
 @torch.no_grad()
 def predict(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime: Runtime,
-            batch_size: int = 64) -> dict[str, np.ndarray]:
-    """Every named output for pairs already at the input size ((N, S, S, 3) uint8), in order, as float32."""
+            batch_size: int = 64, own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Every named output for pairs already at the input size ((N, S, S, 3) uint8), in order, as float32.
+
+    ``own_velocity`` (N, 2): the follower's [v, w] between the frames, for a network that takes it.
+    """
     model.eval()
     chunks: dict[str, list[np.ndarray]] = {name: [] for name in model.output_names}
     for start in range(0, len(image1), batch_size):
         sl = slice(start, start + batch_size)
+        own = None if own_velocity is None else own_velocity_input(own_velocity[sl], runtime)
         with runtime.autocast():
-            outputs = model(to_input(image1[sl], runtime), to_input(image2[sl], runtime))
+            outputs = model(to_input(image1[sl], runtime), to_input(image2[sl], runtime), own)
         for name, value in outputs.items():
             chunks[name].append(value.float().cpu().numpy())
     return {name: np.concatenate(parts) if parts else np.zeros((0, model.config.num_classes), np.float32)
@@ -54,13 +64,15 @@ class PairPredictor:
         return self.model.config.input_size
 
     @torch.no_grad()
-    def __call__(self, frame1: np.ndarray, frame2: np.ndarray) -> dict[str, np.ndarray]:
+    def __call__(self, frame1: np.ndarray, frame2: np.ndarray,
+                 own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Named outputs for one pair of RGB frames of any size, each without the batch axis."""
         started = time.perf_counter()
         image1 = resize_square(frame1, self.input_size)[None]
         image2 = resize_square(frame2, self.input_size)[None]
+        own = None if own_velocity is None else own_velocity_input(np.asarray(own_velocity)[None], self.runtime)
         with self.runtime.autocast():
-            outputs = self.model(to_input(image1, self.runtime), to_input(image2, self.runtime))
+            outputs = self.model(to_input(image1, self.runtime), to_input(image2, self.runtime), own)
         answer = {name: value.float()[0].cpu().numpy() for name, value in outputs.items()}
         self.seconds += time.perf_counter() - started
         return answer

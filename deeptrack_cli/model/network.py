@@ -19,6 +19,13 @@ import torch
 from torch import nn
 
 CLASS_LOGITS = "class_logits"  # (N, K): one logit per velocity class
+VELOCITY = "velocity"  # (N, 2): the target's [v, w], scaled by VELOCITY_SCALE
+POSE = "pose"  # (N, 3): the target's [distance, bearing, heading] in the second frame, scaled by POSE_SCALE
+VISIBLE_LOGIT = "visible_logit"  # (N,): the target is in the second frame
+HEAD_SIZES = {VELOCITY: 2, POSE: 3, VISIBLE_LOGIT: 1}  # besides the class head, whose size is num_classes
+# The regression heads answer in these units (m/s, rad/s; m, rad, rad), so every target is of order 1.
+VELOCITY_SCALE = (0.25, 0.15)
+POSE_SCALE = (1.0, 0.25, 0.5)
 
 Outputs = dict[str, torch.Tensor]
 
@@ -34,6 +41,9 @@ class ModelConfig:
     fc_hidden: tuple[int, int] = (512, 128)  # the first two fully connected layers
     merge_batchnorm: bool = False  # the paper puts batch norm in stage one only
     dropout: float = 0.5  # before each hidden fully connected layer
+    # The outputs: the paper's class head alone, or any of CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT
+    heads: tuple[str, ...] = (CLASS_LOGITS,)
+    own_velocity_input: bool = False  # the follower's own [v, w] between the frames joins the first FC layer
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -94,10 +104,27 @@ class DeepTrackNet(nn.Module):
                                    _pool(), *_conv(cm, cm, 5, batchnorm=bn))
         side = merge_output_size(config.input_size)
         h1, h2 = config.fc_hidden
-        self.head = nn.Sequential(
-            nn.Flatten(), nn.Dropout(config.dropout), nn.Linear(cm * side * side, h1), nn.ReLU(inplace=True),
-            nn.Dropout(config.dropout), nn.Linear(h1, h2), nn.ReLU(inplace=True), nn.Linear(h2, config.num_classes),
-        )
+        unknown = set(config.heads) - {CLASS_LOGITS, *HEAD_SIZES}
+        if unknown or not config.heads:
+            raise ValueError(f"unknown heads {sorted(unknown)}; use some of {[CLASS_LOGITS, *HEAD_SIZES]}")
+        if self.paper_head:
+            self.head = nn.Sequential(
+                nn.Flatten(), nn.Dropout(config.dropout), nn.Linear(cm * side * side, h1), nn.ReLU(inplace=True),
+                nn.Dropout(config.dropout), nn.Linear(h1, h2), nn.ReLU(inplace=True),
+                nn.Linear(h2, config.num_classes),
+            )
+            return
+        own = 2 if config.own_velocity_input else 0
+        self.trunk = nn.Sequential(nn.Flatten(), nn.Dropout(config.dropout), nn.Linear(cm * side * side, h1),
+                                   nn.ReLU(inplace=True))
+        self.hidden = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(h1 + own, h2), nn.ReLU(inplace=True))
+        sizes = {CLASS_LOGITS: config.num_classes, **HEAD_SIZES}
+        self.outputs = nn.ModuleDict({name: nn.Linear(h2, sizes[name]) for name in config.heads})
+
+    @property
+    def paper_head(self) -> bool:
+        """The paper's three fully connected layers (the layout of every class-only checkpoint)."""
+        return tuple(self.config.heads) == (CLASS_LOGITS,) and not self.config.own_velocity_input
 
     @staticmethod
     def normalize(images: torch.Tensor) -> torch.Tensor:
@@ -109,8 +136,22 @@ class DeepTrackNet(nn.Module):
 
     @property
     def output_names(self) -> tuple[str, ...]:
-        return (CLASS_LOGITS,)
+        return tuple(self.config.heads)
 
-    def forward(self, image1: torch.Tensor, image2: torch.Tensor) -> Outputs:
+    def forward(self, image1: torch.Tensor, image2: torch.Tensor, own_velocity: torch.Tensor | None = None
+                ) -> Outputs:
+        """Named outputs; ``own_velocity`` (N, 2) [v, w] is required when the config takes it."""
         f1, f2 = self.features(image1, image2)
-        return {CLASS_LOGITS: self.head(self.merge(torch.cat([f1, f2], dim=1)))}
+        merged = self.merge(torch.cat([f1, f2], dim=1))
+        if self.paper_head:
+            return {CLASS_LOGITS: self.head(merged)}
+        features = self.trunk(merged)
+        if self.config.own_velocity_input:
+            if own_velocity is None:
+                raise ValueError("this network takes the follower's own velocity: pass own_velocity (N, 2)")
+            features = torch.cat([features, own_velocity.to(features.dtype)], dim=1)
+        hidden = self.hidden(features)
+        outputs = {name: layer(hidden) for name, layer in self.outputs.items()}
+        if VISIBLE_LOGIT in outputs:
+            outputs[VISIBLE_LOGIT] = outputs[VISIBLE_LOGIT][:, 0]
+        return outputs

@@ -11,13 +11,17 @@ import numpy as np
 
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, episodes_fingerprint
+from deeptrack_cli.data.episodes.reader import is_episode_file, open_episodes
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import open_run_folder, write_config
+from deeptrack_cli.train.episode_pairs import load_episode_pairs
+from deeptrack_cli.train.follower import fit_follower
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.trainer import DatasetInfo, TrainResult, fit
-from deeptrack_cli.viz.curves import plot_curves
+from deeptrack_cli.viz.curves import plot_curves, plot_follower_curves
 
 
 def dataset_info(handle: h5py.File) -> DatasetInfo:
@@ -53,8 +57,10 @@ def decode(handle: h5py.File, positions: list[str], preset: str, classes: int,
 
 def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
                 on_progress: Callable | None = None) -> TrainResult:
-    """The whole `train` command as a library call."""
+    """The whole `train` command as a library call (a continuous dataset trains the follower)."""
     config = config.resolved()
+    if is_episode_file(config.data):
+        return train_follower(config, resume, on_decode, on_progress)
     with open_pairs(config.data) as handle:
         info = dataset_info(handle)
         train_names, val_names = resolve_positions(handle, config.train_positions, config.val_positions)
@@ -66,4 +72,43 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
     result = fit(config, pairs.subset(train_names), pairs.subset(val_names) if val_names else None, info,
                  folder, resume=resume, on_progress=on_progress)
     plot_curves(result.history, folder / "curves.png")
+    return result
+
+
+def resolve_episodes(handle: h5py.File, train: tuple[str, ...], val: tuple[str, ...]) -> tuple[list, list]:
+    """Training and validation episodes, checked against the file ('3' means '0003')."""
+    available = sorted(handle[EPISODES_GROUP])
+
+    def normalize(names: tuple[str, ...]) -> list[str]:
+        out = []
+        for name in names:
+            key = f"{int(name):04d}" if str(name).isdigit() else str(name)
+            if key not in available:
+                raise UserInputError(f"episode {name} is not in the dataset; it has {available[0]}..{available[-1]}")
+            out.append(key)
+        return out
+
+    val_names = normalize(val)
+    train_names = normalize(train) or [e for e in available if e not in val_names]
+    if set(train_names) & set(val_names):
+        raise UserInputError("an episode is in both the training and the validation set")
+    return train_names, val_names
+
+
+def train_follower(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
+                   on_progress: Callable | None = None) -> TrainResult:
+    """`deeptrack train` on a continuous dataset: the follower's heads on pairs of whole episodes."""
+    with open_episodes(config.data) as handle:
+        info = DatasetInfo(handle.filename, episodes_fingerprint(handle), np.asarray(handle.attrs["classes"]),
+                           json.loads(handle.attrs["config"]))
+        train_names, val_names = resolve_episodes(handle, config.train_positions, config.val_positions)
+        folder = open_run_folder(config.out, resume)
+        size = preset_config(config.preset, len(info.classes)).input_size
+        pairs = load_episode_pairs(handle, train_names + val_names, size, config.gap_ticks, info.classes, on_decode)
+    write_config(folder, {"train": config.to_dict(), "dataset": {
+        "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint, "kind": "continuous",
+        "classes": info.classes.tolist(), "train_episodes": train_names, "val_episodes": val_names}})
+    result = fit_follower(config, pairs.subset(train_names), pairs.subset(val_names) if val_names else None,
+                          info, folder, resume=resume, on_progress=on_progress)
+    plot_follower_curves(result.history, folder / "curves.png")
     return result

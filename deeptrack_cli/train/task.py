@@ -7,6 +7,7 @@ trainer, cross-validation and evaluation loop over tasks and need no change.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,12 +26,19 @@ class Batch:
     image2: np.ndarray
     label: np.ndarray  # (N,) the paper's class of the commanded velocity
     velocity: np.ndarray  # (N, 2) the commanded [v, w]
+    # continuous datasets only (train/episode_pairs.py)
+    pose: np.ndarray | None = None  # (N, 3) [distance, bearing, heading] in the second frame
+    own_velocity: np.ndarray | None = None  # (N, 2) the follower's [v, w] between the frames (a network input)
+    visible: np.ndarray | None = None  # (N,) the target is in the second frame
+    visible_first: np.ndarray | None = None  # (N,) ... and in the first
 
 
 def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:
     """The horizontal mirror of the pairs where ``flip`` is set: both images flipped, w -> -w.
 
-    Each task says what the mirror does to its own target; the velocity is negated in w once.
+    The velocity is negated in w once, as are the follower's own w and the target's bearing
+    and heading (the lateral position) where a batch has them; each task says what the mirror
+    does to any other target of its own.
     """
     if not flip.any():
         return batch
@@ -38,7 +46,13 @@ def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:
     image1[flip], image2[flip] = image1[flip, :, ::-1], image2[flip, :, ::-1]
     velocity = batch.velocity.copy()
     velocity[flip, 1] *= -1.0
-    mirrored = Batch(image1, image2, batch.label.copy(), velocity)
+    mirrored = dataclasses.replace(batch, image1=image1, image2=image2, label=batch.label.copy(), velocity=velocity)
+    if batch.own_velocity is not None:
+        mirrored.own_velocity = batch.own_velocity.copy()
+        mirrored.own_velocity[flip, 1] *= -1.0  # the follower's turn is mirrored too
+    if batch.pose is not None:
+        mirrored.pose = batch.pose.copy()
+        mirrored.pose[flip, 1:] *= -1.0  # bearing and heading change sign; the distance does not
     for task in tasks:
         task.mirror(mirrored, flip)
     return mirrored
@@ -77,9 +91,10 @@ class ClassTask(Task):
 
     output = CLASS_LOGITS
 
-    def __init__(self, classes: np.ndarray, softness: float):
+    def __init__(self, classes: np.ndarray, softness: float, weight: float = 1.0):
         self.classes = np.asarray(classes, dtype=np.float64)
         self.softness = softness
+        self.weight = weight  # of this loss among several heads (the paper's network has only this one)
         self._loss = nn.CrossEntropyLoss()
 
     def soft_labels(self, velocity: np.ndarray) -> np.ndarray:
@@ -94,7 +109,8 @@ class ClassTask(Task):
         return torch.from_numpy(self.soft_labels(batch.velocity)).to(device)
 
     def loss(self, outputs: dict[str, torch.Tensor], targets: torch.Tensor) -> torch.Tensor:
-        return self._loss(outputs[self.output].float(), targets)
+        loss = self._loss(outputs[self.output].float(), targets)
+        return loss if self.weight == 1.0 else self.weight * loss
 
     def mirror(self, batch: Batch, flip: np.ndarray) -> None:
         batch.label[flip] = nearest_class(self.classes, batch.velocity[flip])

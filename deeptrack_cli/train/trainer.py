@@ -15,7 +15,7 @@ from torch import nn
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
-from deeptrack_cli.model.inference import predict
+from deeptrack_cli.model.inference import own_velocity_input, predict
 from deeptrack_cli.model.network import DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.presets import preset_config
@@ -133,8 +133,9 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: lis
                runtime: Runtime) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """One optimizer step on a batch of NHWC uint8 pairs: autocast forward, fp32 loss, backward."""
     targets = [task.targets(batch, runtime.device) for task in tasks]
+    own = None if batch.own_velocity is None else own_velocity_input(batch.own_velocity, runtime)
     with runtime.autocast():
-        outputs = model(to_input(batch.image1, runtime), to_input(batch.image2, runtime))
+        outputs = model(to_input(batch.image1, runtime), to_input(batch.image2, runtime), own)
     loss = sum(task.loss(outputs, target) for task, target in zip(tasks, targets, strict=True))
     optimizer.zero_grad(set_to_none=True)
     loss.backward()

@@ -33,6 +33,29 @@ def plot_curves(history: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def plot_follower_curves(history: list[dict], path: Path) -> None:
+    """The follower's training: the loss of all heads, then each head's held-out error."""
+    epochs = [row["epoch"] for row in history]
+    panels = [("loss (all heads)", [("train_loss", "train"), ("val_loss", "held out")]),
+              ("pose error", [("val_distance_mae_m", "distance (m)"), ("val_bearing_mae_deg", "bearing (deg / 10)"),
+                              ("val_heading_mae_deg", "heading (deg / 10)")]),
+              ("velocity RMSE", [("val_v_rmse", "v (m/s)"), ("val_w_rmse", "w (rad/s)")])]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for ax, (title, series) in zip(axes, panels, strict=True):
+        for key, label in series:
+            values = [r[key] / (10 if "deg" in key else 1) for r in history]
+            if not all(math.isnan(v) for v in values):
+                ax.plot(epochs, values, "o-", label=label)
+        ax.set(xlabel="epoch", title=title)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+
+
 def plot_confusion(matrix: np.ndarray, classes: np.ndarray, path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     rows = matrix.sum(axis=1, keepdims=True)

@@ -52,30 +52,55 @@ class ServoPlan:
     motion: TargetMotion
 
 
-def servo_plan(config: TrackConfig, sim: SimConfig, setting: TargetSetting, index: int) -> ServoPlan:
-    rng = np.random.default_rng([config.seed, index])
-    distance = float(rng.uniform(*config.start_distance))
-    bearing = math.radians(rng.uniform(-config.start_bearing_deg, config.start_bearing_deg))
-    heading = math.radians(rng.uniform(-config.start_heading_deg, config.start_heading_deg))
+@dataclass(frozen=True)
+class EpisodeDraw:
+    """What an episode's start and target motion are drawn from.
+
+    ``stream`` keeps apart the episodes of different uses: `track` draws episode k of seed s
+    from the stream (s, k), a continuous collection from (s, k, 100), so no recorded training
+    episode is ever one that `track` reports, whatever the seeds.
+    """
+
+    seed: int
+    scenario: str
+    seconds: float
+    hold_seconds: tuple[float, float]
+    start_distance: tuple[float, float]
+    start_bearing_deg: float
+    start_heading_deg: float
+    standoff: float | None = None  # None: the start distance
+    stream: tuple[int, ...] = ()
+
+    @classmethod
+    def of_track(cls, config: TrackConfig) -> EpisodeDraw:
+        return cls(config.seed, config.scenario, config.seconds, config.hold_seconds, config.start_distance,
+                   config.start_bearing_deg, config.start_heading_deg, config.standoff)
+
+
+def servo_plan(draw: EpisodeDraw, sim: SimConfig, setting: TargetSetting, index: int) -> ServoPlan:
+    rng = np.random.default_rng([draw.seed, index, *draw.stream])
+    distance = float(rng.uniform(*draw.start_distance))
+    bearing = math.radians(rng.uniform(-draw.start_bearing_deg, draw.start_bearing_deg))
+    heading = math.radians(rng.uniform(-draw.start_heading_deg, draw.start_heading_deg))
     rel = np.array([distance * math.cos(bearing), distance * math.sin(bearing), heading])
     follower = find_room(rng, sim.arena, sim.robot, rel, START_ROOM, START_ROOM)
     return ServoPlan(index, follower, place_relative(follower, rel), rel,
-                     config.standoff or distance, target_motion(config, setting, rng))
+                     draw.standoff or distance, target_motion(draw, setting, rng))
 
 
-def target_motion(config: TrackConfig, setting: TargetSetting, rng: np.random.Generator) -> TargetMotion:
-    if config.scenario == "uniform":
-        return random_motion(rng, config.seconds, config.hold_seconds, uniform_draw(setting.v_range, setting.w_range))
-    if config.scenario == "classes":
-        return random_motion(rng, config.seconds, config.hold_seconds, class_draw(setting.classes))
-    if config.scenario in SCRIPTED:
-        return scripted_motion(config.scenario, config.seconds, setting.v_range, setting.w_range)
+def target_motion(draw: EpisodeDraw, setting: TargetSetting, rng: np.random.Generator) -> TargetMotion:
+    if draw.scenario == "uniform":
+        return random_motion(rng, draw.seconds, draw.hold_seconds, uniform_draw(setting.v_range, setting.w_range))
+    if draw.scenario == "classes":
+        return random_motion(rng, draw.seconds, draw.hold_seconds, class_draw(setting.classes))
+    if draw.scenario in SCRIPTED:
+        return scripted_motion(draw.scenario, draw.seconds, setting.v_range, setting.w_range)
     return setting.scripted
 
 
-def relocation_rng(config: TrackConfig, index: int) -> np.random.Generator:
+def relocation_rng(draw: EpisodeDraw, index: int) -> np.random.Generator:
     """The episode's stream for relocations (apart from the plan's, so a plan never shifts)."""
-    return np.random.default_rng([config.seed, index, 1])
+    return np.random.default_rng([draw.seed, index, *draw.stream, 1])
 
 
 def episode_path(folder: Path, policy: str, index: int) -> Path:

@@ -24,10 +24,10 @@ from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.track.continuous.episodes import (
+    EpisodeDraw,
     ServoPlan,
     TargetSetting,
     episode_path,
@@ -39,7 +39,7 @@ from deeptrack_cli.track.continuous.episodes import (
 from deeptrack_cli.track.continuous.loop import LossRules, ServoEpisode, run_servo_episode
 from deeptrack_cli.track.continuous.metrics import METRICS, episode_metrics, summarize
 from deeptrack_cli.track.continuous.motion import load_motion_file
-from deeptrack_cli.track.continuous.policies import check_policy_names, make_policy
+from deeptrack_cli.track.continuous.policies import REGISTRY, check_policy_names, make_policy
 from deeptrack_cli.track.continuous.policies.base import FollowerLimits, ServoContext
 from deeptrack_cli.track.continuous.video import ServoVideo
 from deeptrack_cli.track.continuous.world import ServoWorld, camera_substeps
@@ -106,11 +106,8 @@ def track_continuous(config: TrackConfig, collect: CollectConfig, resume: bool =
     """Run every policy of ``config`` on the same continuous episodes and write the run folder."""
     check_policy_names(config.policies)
     setup = servo_setup(config, collect)
-    if "model" in config.policies:
-        if not config.model:
-            raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")
-        check_classes(checkpoint_classes(load_checkpoint(config.model)), setup.setting.classes, config.model,
-                      config.data or "the checkpoint's scene")
+    for name in config.policies:  # a missing or unfit checkpoint is refused before any work
+        REGISTRY[name].check_setup(config.model, setup.setting.classes)
     sections = {"track": config.to_dict(), "collect": collect.to_dict(), "sim": dataclasses.asdict(setup.sim),
                 "start_ranges": start_ranges(config)}
     folder = _open_folder(config, sections, resume)
@@ -174,7 +171,7 @@ def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], fol
     on_episode = on_episode or report
     policy = None
     for index in indices:
-        plan = servo_plan(setup.config, setup.sim, setup.setting, index)
+        plan = servo_plan(EpisodeDraw.of_track(setup.config), setup.sim, setup.setting, index)
         context = _context(setup, plan)
         if policy is None:
             policy = make_policy(policy_name, context)
@@ -202,7 +199,8 @@ def _run_one(setup: ServoSetup, policy, plan: ServoPlan, video_folder: Path | No
         if config.video and video_folder else None
     started = time.perf_counter()
     with Scene(setup.sim) as scene:
-        world = ServoWorld(scene, config.camera_hz, relocation_rng(config, plan.index), ROOM_REACH)
+        world = ServoWorld(scene, config.camera_hz, relocation_rng(EpisodeDraw.of_track(config), plan.index),
+                           ROOM_REACH)
         episode = run_servo_episode(world, policy, plan.motion, config.seconds, rules, plan.follower_start,
                                     plan.target_start, on_frame=video.add if video else None)
     seconds = time.perf_counter() - started

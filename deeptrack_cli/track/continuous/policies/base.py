@@ -76,6 +76,10 @@ class ServoPolicy:
     frames_back = 0  # the oldest frame (in periods) it asks for
     network_seconds = 0.0
 
+    @classmethod
+    def check_setup(cls, model_path: str | None, classes: np.ndarray) -> None:
+        """Raise a UserInputError when the run cannot make this policy (before any work is done)."""
+
     def __init__(self, context: ServoContext):
         self.context = context
 

@@ -27,12 +27,23 @@ from deeptrack_cli.track.continuous.policies.base import (
 class ContinuousModelPolicy(ServoPolicy):
     def __init__(self, context: ServoContext):
         super().__init__(context)
-        if not context.model_path:
-            raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")
-        checkpoint = load_checkpoint(context.model_path)
-        check_classes(checkpoint_classes(checkpoint), context.classes, context.model_path, "the loop's scene")
+        checkpoint = self.checked(context.model_path, context.classes)
         self.predictor = PairPredictor(model_from_checkpoint(checkpoint))
         self.frames_back = max(1, round(context.step_seconds * context.camera_hz))
+
+    @staticmethod
+    def checked(model_path: str | None, classes: np.ndarray) -> dict:
+        if not model_path:
+            raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")
+        checkpoint = load_checkpoint(model_path)
+        check_classes(checkpoint_classes(checkpoint), classes, model_path, "the loop's scene")
+        if checkpoint.get("kind") == "follower":
+            raise UserInputError(f"{model_path} is a follower checkpoint; run it with --policy follower")
+        return checkpoint
+
+    @classmethod
+    def check_setup(cls, model_path: str | None, classes: np.ndarray) -> None:
+        cls.checked(model_path, classes)
 
     @property
     def network_seconds(self) -> float:

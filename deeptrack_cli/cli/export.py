@@ -1,0 +1,28 @@
+"""`deeptrack export`: a thin wrapper over deeptrack_cli.model.export."""
+
+from __future__ import annotations
+
+import typer
+
+from deeptrack_cli.cli.common import user_errors
+from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
+from deeptrack_cli.configs.train import ExportConfig
+from deeptrack_cli.errors import UserInputError
+
+
+@config_command(ExportConfig, "export", field_options(ExportConfig))
+def export_command(source: ConfigSource) -> None:
+    """Write a checkpoint as ONNX: uint8 images (and the own velocity) in, outputs in m, rad, m/s."""
+    from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
+    from deeptrack_cli.model.export import PhysicalUnits, export_onnx
+
+    with user_errors():
+        config = source.build()
+        if not config.model:
+            raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/follower.pt")
+        model = model_from_checkpoint(load_checkpoint(config.model))
+        path = export_onnx(model, config.out)
+    wrapped = PhysicalUnits(model)
+    typer.echo(f"wrote {path}: inputs {', '.join(wrapped.input_names)} "
+               f"({model.config.input_size}x{model.config.input_size} uint8 RGB, NCHW); "
+               f"outputs {', '.join(wrapped.names)}")

@@ -1,0 +1,1 @@
+"""Continuous datasets: episodes of the continuous world, one frame per camera tick."""

@@ -1,0 +1,56 @@
+"""The follower's driver while a continuous dataset is recorded: the expert, perturbed.
+
+A follower that only ever saw the expert's perfect standoff would meet relative poses it
+never saw as soon as it errs (the covariate shift DAgger is about). So the recording driver
+acts on the truth of a few frames ago (a delay drawn per episode), adds Gaussian noise to
+every command, and now and then drives a random excursion for a second or so, which swings
+the target towards the edges of the view and the distance off the standoff.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from deeptrack_cli.configs.episodes import EpisodeSettings
+from deeptrack_cli.track.continuous.control import follow
+from deeptrack_cli.track.continuous.policies.base import ServoAction, ServoContext, ServoObservation, ServoPolicy
+from deeptrack_cli.track.continuous.policies.expert import estimate_of
+
+EXCURSION_V = (0.0, 0.5)  # m/s, an excursion's speed range
+EXCURSION_W = 0.8  # rad/s, an excursion's turn rate range, either way
+
+
+class PerturbedExpert(ServoPolicy):
+    name = "perturbed-expert"
+    privileged = True
+
+    def __init__(self, context: ServoContext, settings: EpisodeSettings, rng: np.random.Generator):
+        super().__init__(context)
+        self.settings = settings
+        self.rng = rng
+        self.delay_ticks = int(rng.integers(0, settings.max_delay_ticks + 1))
+        self.truths: deque = deque(maxlen=self.delay_ticks + 1)
+        self.excursion: tuple[np.ndarray, int] | None = None  # (velocity, ticks left)
+
+    def act(self, observation: ServoObservation) -> ServoAction:
+        self.truths.append(observation.truth)
+        velocity = self._excursion()
+        if velocity is None:
+            velocity = np.array(follow(estimate_of(self.truths[0]), self.context.standoff))
+            velocity += self.rng.normal(0.0, [self.settings.noise_v, self.settings.noise_w])
+        return ServoAction(self.context.limits.clip(*velocity), note="excursion" if self.excursion else "")
+
+    def _excursion(self) -> np.ndarray | None:
+        """The excursion's velocity while one runs; a new one starts at the settings' rate."""
+        hz = self.context.camera_hz
+        if self.excursion is None and self.rng.random() < self.settings.excursion_rate / hz:
+            ticks = int(round(self.rng.uniform(*self.settings.excursion_seconds) * hz))
+            velocity = np.array([self.rng.uniform(*EXCURSION_V), self.rng.uniform(-EXCURSION_W, EXCURSION_W)])
+            self.excursion = (velocity, max(ticks, 1))
+        if self.excursion is None:
+            return None
+        velocity, left = self.excursion
+        self.excursion = (velocity, left - 1) if left > 1 else None
+        return velocity.copy()

@@ -1,0 +1,77 @@
+"""A checkpoint as an ONNX graph in physical units, for robots that run onnxruntime, not torch.
+
+Inputs: ``image1`` and ``image2`` (N, 3, S, S) uint8 RGB at the network's input size (resize
+the whole frame, as ``model.inference.resize_square`` does), and for a follower
+``own_velocity`` (N, 2) float32 [v m/s, w rad/s]. Outputs: the network's named outputs with
+the scales undone: ``pose`` [m, rad, rad], ``velocity`` [m/s, rad/s], ``visible`` a
+probability, ``class_logits`` as they are.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.files import atomic_path
+from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT, DeepTrackNet
+
+VISIBLE = "visible"
+
+
+class PhysicalUnits(nn.Module):
+    """The network with its input and output scales folded in; returns a tuple in ``names`` order."""
+
+    def __init__(self, model: DeepTrackNet):
+        super().__init__()
+        self.model = model.eval()
+        self.register_buffer("velocity_scale", torch.tensor(VELOCITY_SCALE, dtype=torch.float32))
+        self.register_buffer("pose_scale", torch.tensor(POSE_SCALE, dtype=torch.float32))
+        self.names = tuple(VISIBLE if name == VISIBLE_LOGIT else name for name in model.output_names)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        base = ("image1", "image2")
+        return (*base, "own_velocity") if self.model.config.own_velocity_input else base
+
+    def forward(self, image1: torch.Tensor, image2: torch.Tensor, own_velocity: torch.Tensor | None = None):
+        own = None if own_velocity is None else own_velocity / self.velocity_scale
+        outputs = self.model(image1, image2, own)
+        physical = []
+        for name, value in outputs.items():
+            if name == POSE:
+                value = value * self.pose_scale
+            elif name == VELOCITY:
+                value = value * self.velocity_scale
+            elif name == VISIBLE_LOGIT:
+                value = torch.sigmoid(value)
+            physical.append(value)
+        return tuple(physical)
+
+
+def example_inputs(model: DeepTrackNet, batch: int = 1) -> tuple[torch.Tensor, ...]:
+    size = model.config.input_size
+    images = torch.zeros((batch, 3, size, size), dtype=torch.uint8)
+    own = (torch.zeros((batch, 2)),) if model.config.own_velocity_input else ()
+    return (images, images.clone(), *own)
+
+
+def export_onnx(model: DeepTrackNet, path: str | Path) -> Path:
+    """Write ``model`` as ONNX (batch size free) to ``path``, atomically."""
+    try:
+        import onnx  # noqa: F401  (torch's exporter needs it; say so before it fails deep inside)
+        import onnxscript  # noqa: F401
+    except ImportError:
+        raise UserInputError("ONNX export needs onnx and onnxscript: pip install -e '.[export]'") from None
+    wrapped = PhysicalUnits(model).eval()
+    inputs = example_inputs(model)
+    batch = torch.export.Dim("batch")
+    shapes = {name: {0: batch} for name in wrapped.input_names}
+    with atomic_path(path) as tmp:
+        program = torch.onnx.export(wrapped, inputs, input_names=list(wrapped.input_names),
+                                    output_names=list(wrapped.names), dynamic_shapes=shapes, dynamo=True,
+                                    verbose=False)
+        program.save(str(tmp))
+    return Path(path)

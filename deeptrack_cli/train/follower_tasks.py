@@ -1,0 +1,100 @@
+"""The learned follower's heads as training tasks: target pose, target velocity, visibility.
+
+Regression targets are divided by the network's scales (model/network.py), so each loss is
+of order one; the pose is learned only where the target is in the second frame, the
+velocity only where it is in both. Each task's weight comes from the train config.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
+from deeptrack_cli.train.task import Batch, Task
+
+
+def _masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    if not bool(mask.any()):
+        return prediction.sum() * 0.0
+    return nn.functional.smooth_l1_loss(prediction[mask], target[mask], beta=0.1)
+
+
+class VisibleTask(Task):
+    output = VISIBLE_LOGIT
+
+    def __init__(self, weight: float):
+        self.weight = weight
+
+    def targets(self, batch: Batch, device: torch.device) -> torch.Tensor:
+        return torch.from_numpy(batch.visible.astype(np.float32)).to(device)
+
+    def loss(self, outputs, targets):
+        return self.weight * nn.functional.binary_cross_entropy_with_logits(outputs[self.output].float(), targets)
+
+    def correct(self, outputs, batch: Batch) -> int:
+        return int(((outputs[self.output] > 0).cpu().numpy() == batch.visible).sum())
+
+    def evaluate(self, outputs: dict[str, np.ndarray], truth: dict[str, np.ndarray]) -> dict[str, float]:
+        return {"val_visible_accuracy": float(((outputs[self.output] > 0) == truth["visible"]).mean())}
+
+
+class _Regression(Task):
+    scale: tuple[float, ...]
+    field: str
+
+    def __init__(self, weight: float):
+        self.weight = weight
+
+    def mask(self, batch: Batch) -> np.ndarray:
+        raise NotImplementedError
+
+    def targets(self, batch: Batch, device: torch.device) -> torch.Tensor:
+        scaled = getattr(batch, self.field) / np.asarray(self.scale, dtype=np.float32)
+        return torch.from_numpy(np.concatenate([scaled, self.mask(batch)[:, None]], axis=1).astype(np.float32)
+                                ).to(device)
+
+    def loss(self, outputs, targets):
+        mask = targets[:, -1] > 0.5
+        return self.weight * _masked_smooth_l1(outputs[self.output].float(), targets[:, :-1], mask)
+
+    def correct(self, outputs, batch: Batch) -> int:
+        return 0
+
+    def answer(self, outputs: dict[str, np.ndarray]) -> np.ndarray:
+        """The head's answer in physical units."""
+        return outputs[self.output] * np.asarray(self.scale, dtype=np.float32)
+
+
+class PoseTask(_Regression):
+    output, field, scale = POSE, "pose", POSE_SCALE
+
+    def mask(self, batch: Batch) -> np.ndarray:
+        return batch.visible
+
+    def evaluate(self, outputs, truth) -> dict[str, float]:
+        keep = truth["visible"]
+        if not keep.any():
+            return {"val_distance_mae_m": math.nan, "val_bearing_mae_deg": math.nan, "val_heading_mae_deg": math.nan}
+        error = np.abs(self.answer(outputs)[keep] - truth["pose"][keep])
+        return {"val_distance_mae_m": float(error[:, 0].mean()),
+                "val_bearing_mae_deg": float(np.degrees(error[:, 1].mean())),
+                "val_heading_mae_deg": float(np.degrees(error[:, 2].mean()))}
+
+
+class VelocityTask(_Regression):
+    output, field, scale = VELOCITY, "velocity", VELOCITY_SCALE
+
+    def mask(self, batch: Batch) -> np.ndarray:
+        return batch.visible & batch.visible_first
+
+    def evaluate(self, outputs, truth) -> dict[str, float]:
+        keep = truth["visible"] & truth["visible_first"]
+        if not keep.any():
+            return {"val_v_rmse": math.nan, "val_w_rmse": math.nan}
+        error = self.answer(outputs)[keep] - truth["velocity"][keep]
+        return {"val_v_rmse": float(np.sqrt((error[:, 0] ** 2).mean())),
+                "val_w_rmse": float(np.sqrt((error[:, 1] ** 2).mean()))}

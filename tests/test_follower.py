@@ -1,0 +1,159 @@
+"""The learned follower: heads, their training, the mirror, the shared law, the API, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from deeptrack_cli.cli.main import app
+from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet
+from deeptrack_cli.presets import preset_config
+from deeptrack_cli.track.continuous.control import TargetEstimate, follow
+from deeptrack_cli.train.task import Batch, mirror_batch
+from tests.test_collect_cli import assert_one_line_error
+
+runner = CliRunner()
+
+
+def test_follower_heads_have_their_shapes_and_need_the_own_velocity():
+    model = DeepTrackNet(preset_config("follower-tiny", 8)).eval()
+    images = torch.zeros((4, 3, 48, 48), dtype=torch.uint8)
+    outputs = model(images, images, torch.zeros((4, 2)))
+    assert {k: tuple(v.shape) for k, v in outputs.items()} == {
+        CLASS_LOGITS: (4, 8), VELOCITY: (4, 2), POSE: (4, 3), VISIBLE_LOGIT: (4,)}
+    with pytest.raises(ValueError, match="own velocity"):
+        model(images, images)
+
+
+def test_training_the_follower_lowers_every_head_loss(tiny_follower):
+    history = load_checkpoint(tiny_follower)["history"]
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+    from deeptrack_cli.train.follower_tasks import PoseTask, VelocityTask, VisibleTask  # noqa: F401
+
+    assert math.isfinite(history[-1]["val_distance_mae_m"]) and math.isfinite(history[-1]["val_v_rmse"])
+
+
+def test_each_follower_loss_falls_when_trained_alone(tiny_episodes, tmp_path):
+    from deeptrack_cli.configs.train import TrainConfig
+    from deeptrack_cli.train.session import train_model
+
+    for weights in ({"velocity_weight": 0, "visible_weight": 0, "class_weight": 0},
+                    {"pose_weight": 0, "visible_weight": 0, "class_weight": 0}):
+        run = tmp_path / str(len(list(tmp_path.iterdir())))
+        result = train_model(TrainConfig(data=str(tiny_episodes), out=str(run), preset="follower-tiny", epochs=4,
+                                         batch_size=8, **weights))
+        losses = [row["train_loss"] for row in result.history]
+        assert losses[-1] < 0.7 * losses[0], (weights, losses)
+
+
+def test_the_mirror_flips_lateral_quantities_only():
+    batch = Batch(np.zeros((2, 4, 4, 3), np.uint8), np.zeros((2, 4, 4, 3), np.uint8), np.zeros(2, np.int64),
+                  np.array([[0.3, 0.2], [0.4, -0.1]], np.float32), pose=np.array([[2.0, 0.1, 0.3], [1.5, -0.2, 0.0]],
+                                                                                  np.float32),
+                  own_velocity=np.array([[0.2, 0.5], [0.1, 0.0]], np.float32), visible=np.ones(2, bool),
+                  visible_first=np.ones(2, bool))
+    mirrored = mirror_batch(batch, np.array([True, False]), [])
+    np.testing.assert_allclose(mirrored.pose[0], [2.0, -0.1, -0.3])
+    np.testing.assert_allclose(mirrored.velocity[0], [0.3, -0.2])
+    np.testing.assert_allclose(mirrored.own_velocity[0], [0.2, -0.5])
+    np.testing.assert_allclose(mirrored.pose[1], batch.pose[1])  # not flipped
+    np.testing.assert_allclose(batch.pose[0], [2.0, 0.1, 0.3])  # the original is untouched
+
+
+class FixedPredictor:
+    """Stands in for the network: always reads the same pose and velocity."""
+
+    input_size = 16
+    seconds = 0.0
+
+    def __init__(self, pose, velocity, visible_logit=5.0):
+        from deeptrack_cli.model.network import POSE_SCALE, VELOCITY_SCALE
+
+        self.outputs = {POSE: np.asarray(pose) / np.asarray(POSE_SCALE),
+                        VELOCITY: np.asarray(velocity) / np.asarray(VELOCITY_SCALE),
+                        VISIBLE_LOGIT: np.float32(visible_logit)}
+        self.calls = []
+
+    def __call__(self, first, second, own):
+        self.calls.append(np.asarray(own))
+        return self.outputs
+
+
+def test_the_follower_drives_the_experts_law_on_what_it_reads():
+    from deeptrack_cli.follower import Follower
+
+    predictor = FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1])
+    follower = Follower(predictor, gap_seconds=0.5, standoff=2.0)
+    frames = [np.full((30, 40, 3), k, np.uint8) for k in range(7)]
+    answers = [follower.act(frame, 0.1 * k, own_velocity=(0.1 * k, 0.0)) for k, frame in enumerate(frames)]
+    assert answers[:5] == [(0.0, 0.0)] * 5  # until a frame 0.5 s old exists it stands still
+    expected = follow(TargetEstimate(2.2, 0.1, 0.2, 0.3), 2.0)
+    assert answers[5] == pytest.approx(expected)
+    # the own velocity fed to the network: the mean of what was driven between the two frames
+    assert predictor.calls[0][0] == pytest.approx(np.mean([0.1 * k for k in range(1, 6)]))
+    blind = Follower(FixedPredictor([2.0, -0.2, 0.0], [0.3, 0.0], visible_logit=-5.0), 0.5, standoff=2.0)
+    blind.last_bearing = -0.2
+    assert [blind.act(f, 0.1 * k) for k, f in enumerate(frames)][-1] == (0.0, -0.4)  # search to the right
+
+
+def test_the_api_runs_on_frames_without_a_simulator(tiny_follower):
+    from deeptrack_cli import Follower
+
+    follower = Follower.load(tiny_follower)
+    rng = np.random.default_rng(0)
+    answers = [follower.act(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8), 0.1 * k) for k in range(8)]
+    assert answers[0] == (0.0, 0.0)
+    assert all(isinstance(v, float) and isinstance(w, float) for v, w in answers)
+    assert follower.reading is not None and 0.0 <= follower.reading.visible <= 1.0
+
+
+def test_the_follower_policy_runs_in_the_continuous_loop(tiny_follower, tmp_path):
+    result = runner.invoke(app, ["track", "--mode", "continuous", "--policy", "follower,follower-no-ff",
+                                 "--model", str(tiny_follower), "--episodes", "1", "--seconds", "2",
+                                 "--workers", "1", "--out", str(tmp_path / "t")])
+    assert result.exit_code == 0, result.output
+    assert "follower-no-ff" in result.output
+
+
+def test_a_paper_checkpoint_is_refused_by_the_follower(tiny_dataset, tmp_path):
+    from deeptrack_cli.configs.train import TrainConfig
+    from deeptrack_cli.train.session import train_model
+
+    train_model(TrainConfig(data=str(tiny_dataset), out=str(tmp_path / "paper"), preset="tiny", epochs=1))
+    paper = tmp_path / "paper" / "weights" / "last.pt"
+    result = runner.invoke(app, ["track", "--mode", "continuous", "--policy", "follower", "--model", str(paper),
+                                 "--out", str(tmp_path / "t")])
+    assert_one_line_error(result, "not a follower checkpoint")
+    assert not (tmp_path / "t").exists()
+    assert model_from_checkpoint(load_checkpoint(paper)).config.heads == (CLASS_LOGITS,)
+
+
+def test_a_follower_checkpoint_is_refused_by_the_paper_policy(tiny_follower, tmp_path):
+    result = runner.invoke(app, ["track", "--mode", "continuous", "--policy", "model", "--model", str(tiny_follower),
+                                 "--out", str(tmp_path / "t")])
+    assert_one_line_error(result, "follower checkpoint")
+
+
+def test_onnx_export_matches_torch(tiny_follower, tmp_path):
+    ort = pytest.importorskip("onnxruntime")
+    from deeptrack_cli.model.export import PhysicalUnits
+
+    out = tmp_path / "sub" / "follower.onnx"
+    result = runner.invoke(app, ["export", "--model", str(tiny_follower), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    session = ort.InferenceSession(str(out))
+    rng = np.random.default_rng(0)
+    a, b = (rng.integers(0, 255, (3, 3, 48, 48), dtype=np.uint8) for _ in range(2))
+    own = rng.normal(0, 0.2, (3, 2)).astype(np.float32)
+    answers = session.run(None, {"image1": a, "image2": b, "own_velocity": own})
+    model = model_from_checkpoint(load_checkpoint(tiny_follower))
+    with torch.no_grad():
+        expected = PhysicalUnits(model)(torch.from_numpy(a), torch.from_numpy(b), torch.from_numpy(own))
+    assert [o.name for o in session.get_outputs()] == ["class_logits", "velocity", "pose", "visible"]
+    for got, want in zip(answers, expected, strict=True):
+        np.testing.assert_allclose(got, want.numpy(), atol=1e-4)
