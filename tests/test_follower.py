@@ -157,3 +157,22 @@ def test_onnx_export_matches_torch(tiny_follower, tmp_path):
     assert [o.name for o in session.get_outputs()] == ["class_logits", "velocity", "pose", "visible"]
     for got, want in zip(answers, expected, strict=True):
         np.testing.assert_allclose(got, want.numpy(), atol=1e-4)
+
+
+def test_dagger_records_with_the_follower_aggregates_and_keeps_the_best_round(tiny_episodes, tmp_path):
+    import h5py
+
+    from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
+    from deeptrack_cli.train.dagger import dagger
+
+    config = DaggerConfig(data=str(tiny_episodes), out=str(tmp_path / "d"), rounds=1, episodes=2, seconds=2.0,
+                          expert_share=0.0, round_epochs=1, eval_episodes=1, eval_seconds=2.0, workers=1,
+                          train=TrainConfig(preset="follower-tiny", epochs=1, batch_size=8))
+    result = dagger(config)
+    assert [row["round"] for row in result.rounds] == [0, 1]
+    assert result.rounds[1]["episodes"] == result.rounds[0]["episodes"] + 2
+    with h5py.File(tmp_path / "d" / "round_1" / "episodes.h5", "r") as handle:
+        assert {str(g.attrs["driver"]) for g in handle["episodes"].values()} == {"learned-driver"}
+    assert (tmp_path / "d" / "follower.pt").is_file() and (tmp_path / "d" / "rounds.csv").is_file()
+    again = dagger(config, resume=True)  # every stage is found done
+    assert again.rounds == result.rounds

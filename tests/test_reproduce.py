@@ -26,7 +26,7 @@ def tiny_reproduce(out: Path) -> ReproduceConfig:
         out=str(out), collect=tiny_config(out / "unused.h5", positions=4, pairs=16), folds=2,
         train=TrainConfig(preset="tiny", epochs=3, batch_size=8, threads=1),
         track=TrackConfig(episodes=1, steps=3, workers=1, policies=("oracle", "still", "model")),
-        scenarios=("classes",),
+        scenarios=("classes",), follow=False,
     )
 
 
@@ -95,3 +95,32 @@ def test_reproduce_cli_replays_a_config_file_into_new_folders(tmp_path, monkeypa
     assert (tmp_path / "a" / "b" / "run" / "report.md").is_file()
     replayed = json.loads((tmp_path / "a" / "b" / "run" / "config.json").read_text())
     assert replayed["train"]["preset"] == "tiny" and replayed["folds"] == 2 and replayed["out"] == "a/b/run"
+
+
+def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
+    import dataclasses
+
+    from deeptrack_cli.configs.episodes import EpisodeSettings
+    from deeptrack_cli.configs.reproduce import follow_collect_config
+    from deeptrack_cli.configs.train import DaggerConfig
+    from deeptrack_cli.reproduce.report import FOLLOW_SECTION
+
+    out = tmp_path / "run"
+    base = follow_collect_config(3, 3.0)
+    follow_collect = dataclasses.replace(base, workers=1, continuous=EpisodeSettings(episodes=3, seconds=3.0),
+                                         sim=dataclasses.replace(base.sim, camera=dataclasses.replace(
+                                             base.sim.camera, width=64, height=48)))
+    config = dataclasses.replace(
+        tiny_reproduce(out), follow=True, follow_collect=follow_collect, follow_scenarios=("circle",),
+        dagger=DaggerConfig(rounds=1, episodes=1, seconds=2.0, round_epochs=1, eval_episodes=1, eval_seconds=2.0,
+                            workers=1, train=TrainConfig(preset="follower-tiny", epochs=2, batch_size=8)),
+        follow_track=TrackConfig(mode="continuous", policies=("follower", "expert"), episodes=1, seconds=2.0,
+                                 workers=1))
+    seen = []
+    reproduce(config, on_stage=lambda name, skipped: seen.append(name))
+    assert seen[-3:] == ["follow_collect", "follow_dagger", "follow_circle"]
+    report = write_report(out).read_text()
+    section = report.split(f"## {FOLLOW_SECTION}")[1]
+    assert "| follower |" in section and "| expert |" in section and "DAgger rounds" in section
+    for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", section):
+        assert (out / image).is_file(), image

@@ -9,7 +9,7 @@ from deeptrack_cli.cli.collect import collect_command, info_command
 from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
 from deeptrack_cli.cli.track import track_command
-from deeptrack_cli.cli.train import cv_command, evaluate_command, split_command, train_command
+from deeptrack_cli.cli.train import cv_command, dagger_command, evaluate_command, split_command, train_command
 
 app = typer.Typer(
     name="deeptrack",
@@ -26,6 +26,7 @@ app.command("cv")(cv_command)
 app.command("evaluate")(evaluate_command)
 app.command("track")(track_command)
 app.command("reproduce")(reproduce_command)
+app.command("dagger")(dagger_command)
 app.command("export")(export_command)
 
 

@@ -8,7 +8,7 @@ import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
-from deeptrack_cli.configs.train import CVConfig, EvaluateConfig, SplitConfig, TrainConfig
+from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split, split_payload
@@ -22,6 +22,10 @@ from deeptrack_cli.files import write_json
 TRAIN_OPTIONS = field_options(TrainConfig)
 CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train",),
                                                      skip=("train.out", "train.train_positions", "train.val_positions"))
+
+DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(
+    TrainConfig, prefix=("train",), skip=("train.data", "train.out", "train.train_positions", "train.val_positions",
+                                          "train.init", "train.epochs"))
 
 
 @config_command(SplitConfig, "split", field_options(SplitConfig))
@@ -143,3 +147,21 @@ def evaluate_command(source: ConfigSource) -> None:
     typer.echo("confusion (rows true, columns predicted)")
     for line in result.confusion:
         typer.echo("  " + " ".join(f"{n:>5}" for n in line))
+
+
+@config_command(DaggerConfig, "dagger", DAGGER_OPTIONS)
+def dagger_command(
+    source: ConfigSource,
+    resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the stage it stopped in."),
+) -> None:
+    """DAgger for the learned follower: it drives, the truth labels its states, it retrains; per round figures."""
+    from deeptrack_cli.train.dagger import dagger
+
+    with user_errors():
+        config = source.build()
+        result = dagger(config, resume=resume, on_stage=lambda text: typer.echo(text, err=True))
+    typer.echo("round  episodes  success  tracked s  dist err m  bearing deg")
+    for row in result.rounds:
+        typer.echo(f"{row['round']:>5}  {row['episodes']:>8}  {row['success']:>7.2f}  {row['time_tracked_s']:>9.1f}  "
+                   f"{row['distance_error_m']:>10.3f}  {row['bearing_error_deg']:>11.2f}")
+    typer.echo(f"best round {result.best}: wrote {result.folder}/follower.pt, rounds.csv, dagger.json")

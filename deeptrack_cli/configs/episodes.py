@@ -36,6 +36,9 @@ class EpisodeSettings:
     excursion_rate: float = 0.15  # continuous: random excursions started per second
     excursion_seconds: tuple[float, float] = (0.5, 1.5)  # continuous: how long an excursion drives, s
     max_delay_ticks: int = 3  # continuous: the expert acts on the truth of 0..this many frames ago (per episode)
+    # continuous: a follower checkpoint that drives instead of the perturbed expert (DAgger rounds)
+    driver_model: str | None = None
+    expert_share: float = 0.0  # continuous: with --driver-model, the share of episodes the perturbed expert drives
     distance_band: float = 0.75  # continuous: an episode ends when |d - d*| > band * d*
     lost_seconds: float = 2.0  # continuous: ... or when the target has been out of view this long
 
@@ -60,6 +63,7 @@ class EpisodeSettings:
             (0 <= self.max_delay_ticks <= 20, f"--max-delay-ticks {self.max_delay_ticks} is outside 0..20"),
             (0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)"),
             (self.lost_seconds > 0, "--lost-seconds must be positive"),
+            (0.0 <= self.expert_share <= 1.0, f"--expert-share {self.expert_share} is outside 0..1"),
         ]
         for ok, message in checks:
             if not ok:

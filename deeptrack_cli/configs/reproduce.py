@@ -7,9 +7,18 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from deeptrack_cli.configs.collect import CollectConfig, with_image_size
+from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
 from deeptrack_cli.errors import UserInputError
+
+FOLLOW_POLICIES = ("follower", "follower-no-ff", "expert", "pose-feedback", "copy", "visual-servo", "still")
+
+
+def follow_collect_config(episodes: int = 160, seconds: float = 30.0) -> CollectConfig:
+    """The continuous dataset of the following part: 160x120 at 10 Hz, physics at 50 Hz."""
+    base = CollectConfig(mode="continuous", continuous=EpisodeSettings(episodes=episodes, seconds=seconds))
+    return dataclasses.replace(base, sim=with_image_size(base.sim, 160, 120))
 
 
 @dataclass(frozen=True)
@@ -25,6 +34,12 @@ class ReproduceConfig:
     track: TrackConfig = field(default_factory=TrackConfig)
     scenarios: tuple[str, ...] = ("classes", "uniform")  # closed-loop target scenarios, comma-separated
     data: str | None = None  # an existing dataset to use instead of collecting one under out
+    # after the paper's part: continuous following (episodes, the follower and its DAgger rounds, every policy)
+    follow: bool = True
+    follow_collect: CollectConfig = field(default_factory=follow_collect_config)
+    dagger: DaggerConfig = field(default_factory=DaggerConfig)
+    follow_track: TrackConfig = field(default_factory=lambda: TrackConfig(mode="continuous", policies=FOLLOW_POLICIES))
+    follow_scenarios: tuple[str, ...] = ("uniform", "circle", "figure8", "zigzag", "stop-go")  # comma-separated
 
     def __post_init__(self) -> None:
         if self.folds < 2:
@@ -47,5 +62,10 @@ def quick_config(out: str = "runs/quick") -> ReproduceConfig:
     base = CollectConfig(positions=20, pairs=2400)
     sim = dataclasses.replace(with_image_size(base.sim, 160, 120), physics_hz=50)
     collect = dataclasses.replace(base, sim=sim)
+    dagger = DaggerConfig(rounds=1, episodes=8, seconds=20.0, round_epochs=3, eval_episodes=4, eval_seconds=30.0,
+                          train=TrainConfig(preset="follower", epochs=8))
     return ReproduceConfig(out=out, collect=collect, folds=4, cv_jobs=2, train=TrainConfig(preset="quick"),
-                           track=TrackConfig(episodes=6, steps=20))
+                           track=TrackConfig(episodes=6, steps=20), follow_collect=follow_collect_config(24, 20.0),
+                           dagger=dagger, follow_track=TrackConfig(mode="continuous", policies=FOLLOW_POLICIES,
+                                                                   episodes=4, seconds=30.0),
+                           follow_scenarios=("uniform", "figure8"))

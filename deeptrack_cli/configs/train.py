@@ -39,6 +39,7 @@ class TrainConfig:
     precision: str = "auto"  # 'auto': bf16 autocast where the CPU or GPU supports it, else fp32
     threads: int = 0  # CPU threads for torch; 0: one per core
     iterations: int | None = None  # stop after this many optimizer steps in all; 0: epochs decide (None: the preset's)
+    init: str | None = None  # start from this checkpoint's weights (same preset): fine-tuning, DAgger rounds
     gap_ticks: int = 5  # continuous data: a pair is two frames this many camera periods apart
     pose_weight: float = 1.0  # continuous data: weight of the target-pose loss
     velocity_weight: float = 1.0  # continuous data: weight of the target-velocity loss
@@ -150,6 +151,34 @@ class ExportConfig:
 
     model: str = ""  # checkpoint to export (a follower's or the paper network's)
     out: str = "follower.onnx"  # ONNX file to write (its folders are created)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class DaggerConfig:
+    """`deeptrack dagger`: rounds in which the learned follower drives and the truth labels its states."""
+
+    data: str = "data/follow.h5"  # the first continuous dataset (the perturbed expert's)
+    out: str = "runs/dagger"  # run folder: every round's data, model and evaluation
+    rounds: int = 3  # rounds after the first model
+    episodes: int = 40  # episodes recorded per round, driven by the previous round's follower
+    seconds: float = 30.0  # length of a recorded episode, s
+    expert_share: float = 0.2  # share of a round's episodes the perturbed expert drives instead
+    round_epochs: int = 6  # epochs of a round's training, from the previous round's weights
+    eval_episodes: int = 20  # episodes that judge each round (seed eval_seed, never a reported one)
+    eval_seconds: float = 60.0  # length of an evaluation episode, s
+    eval_seed: int = 1  # the reported figures use seed 0
+    eval_scenario: str = "uniform"  # the target's motion in the evaluation
+    workers: int = 0  # processes for recording and evaluation; 0: one per core
+    train: TrainConfig = dataclasses.field(default_factory=lambda: TrainConfig(preset="follower"))
+
+    def __post_init__(self) -> None:
+        if self.rounds < 0 or self.episodes < 1 or self.round_epochs < 1 or self.eval_episodes < 1:
+            raise UserInputError("--rounds must be 0 or more; --episodes, --round-epochs, --eval-episodes at least 1")
+        if not 0 <= self.expert_share <= 1:
+            raise UserInputError(f"--expert-share {self.expert_share} is outside 0..1")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -14,6 +14,7 @@ import numpy as np
 
 from deeptrack_cli import __version__
 from deeptrack_cli.configs.collect import CollectConfig, same_content
+from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
 from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
 from deeptrack_cli.data.shards import (
@@ -137,14 +138,9 @@ def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:
     os.replace(tmp, out)
 
 
-def write_root_attrs(handle: h5py.File, config: CollectConfig) -> None:
-    camera = config.sim.camera
-    handle.attrs.update({
-        "format": FORMAT_NAME,
-        "format_version": FORMAT_VERSION,
-        "config": json.dumps(config.to_dict()),
-        "seed": config.seed,
-        "classes": np.asarray(config.classes, dtype=np.float64),
+def camera_attrs(camera: CameraConfig) -> dict:
+    """The camera's intrinsics, mount and image size, as every dataset file stores them."""
+    return {
         "camera_intrinsics": np.asarray(camera.intrinsics(), dtype=np.float64),
         "camera_pose": json.dumps({
             "frame": "follower base, REP-103 (x forward, y left, z up)",
@@ -153,6 +149,18 @@ def write_root_attrs(handle: h5py.File, config: CollectConfig) -> None:
             "clip_m": [camera.near, camera.far],
         }),
         "image_size": np.array([camera.width, camera.height]),
+    }
+
+
+def write_root_attrs(handle: h5py.File, config: CollectConfig) -> None:
+    camera = config.sim.camera
+    handle.attrs.update({
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "config": json.dumps(config.to_dict()),
+        "seed": config.seed,
+        "classes": np.asarray(config.classes, dtype=np.float64),
+        **camera_attrs(camera),
         "step_seconds": config.step_seconds,
         "package_version": __version__,
         "provenance": json.dumps(provenance()),

@@ -55,6 +55,17 @@ class Paths:
     def track(self, scenario: str) -> Path:
         return self.root / f"track_{scenario}"
 
+    @property
+    def follow_data(self) -> Path:
+        return self.root / "data" / "follow.h5"
+
+    @property
+    def dagger(self) -> Path:
+        return self.root / "dagger"
+
+    def follow(self, scenario: str) -> Path:
+        return self.root / f"follow_{scenario}"
+
 
 class StageBook:
     """stages.json: per stage its config, seconds, peak memory and whether it finished."""
@@ -139,6 +150,28 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
             track(track_config, on_progress=report(f"track {track_config.scenario}"))
 
         stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint}, run_track)
+    if config.follow:
+        follow_part(config, paths, stage, report)
     write_json(root / "config.json", config.to_dict())
     return root
+
+
+def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: Callable) -> None:
+    """Continuous following: the perturbed expert's episodes, the follower's DAgger rounds, every policy."""
+    from deeptrack_cli.data.episodes.reader import open_episodes, summarize_episodes
+    from deeptrack_cli.train.dagger import dagger
+
+    collect_config = dataclasses.replace(config.follow_collect, out=str(paths.follow_data))
+    stage("follow_collect", collect_config.content_dict(), lambda: collect(collect_config, report("follow collect")))
+    with open_episodes(paths.follow_data) as handle:
+        write_json(paths.root / "follow_dataset.json", dataclasses.asdict(summarize_episodes(handle)))
+    dagger_config = dataclasses.replace(config.dagger, data=str(paths.follow_data), out=str(paths.dagger))
+    stage("follow_dagger", dagger_config.to_dict(), lambda: dagger(dagger_config, resume=paths.dagger.exists()))
+    model = paths.dagger / "follower.pt"
+    for scenario in config.follow_scenarios:
+        track_config = dataclasses.replace(config.follow_track, model=str(model), scenario=scenario, video=True,
+                                           out=str(paths.follow(scenario)))
+        stage(f"follow_{scenario}", track_config.to_dict(),
+              lambda track_config=track_config: track(track_config, resume=Path(track_config.out).exists(),
+                                                      on_progress=report(f"follow {track_config.scenario}")))
 

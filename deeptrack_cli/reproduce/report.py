@@ -20,6 +20,7 @@ from deeptrack_cli.train.cross_validation import PAPER_MEAN, PAPER_TABLE1
 
 SECTIONS = ("Setup", "Dataset", "Table 1: cross-validation", "Errors", "Training curves", "Closed loop",
             "Time and memory")
+FOLLOW_SECTION = "Continuous following"
 
 
 def _table(head: list[str], rows: list[list]) -> list[str]:
@@ -122,6 +123,66 @@ def track_section(root: Path) -> list[str]:
     return lines
 
 
+def follow_section(root: Path) -> list[str]:
+    """The learned follower: its data, its DAgger rounds, every policy per scenario, a strip of its view."""
+    if not (root / "follow_dataset.json").is_file():
+        return []
+    data = json.loads((root / "follow_dataset.json").read_text())
+    lines = [f"## {FOLLOW_SECTION}", "",
+             f"Both robots move at once; the follower sees and acts at {data['camera_hz']} Hz. Dataset: "
+             f"{data['episodes']} episodes, {data['frames']} frames ({data['seconds']:.0f} s), "
+             f"{data['image_size'][0]}x{data['image_size'][1]}, the follower driven by the perturbed expert; "
+             f"fingerprint `{data['fingerprint']}`.", ""]
+    dagger = json.loads((root / "dagger" / "dagger.json").read_text())
+    lines += ["DAgger rounds (each round's follower on the evaluation seed, never a reported one):", ""]
+    lines += _table(["round", "episodes", "success", "time tracked s", "distance error m", "bearing error deg"],
+                    [[r["round"], r["episodes"], _fmt(r["success"], 2), _fmt(r["time_tracked_s"], 1),
+                      _fmt(r["distance_error_m"]), _fmt(r["bearing_error_deg"], 2)] for r in dagger["rounds"]])
+    lines += [f"Round {dagger['best']} is the follower below.", ""]
+    for folder in sorted(root.glob("follow_*")):
+        if not (folder / "track.json").is_file():
+            continue
+        payload = json.loads((folder / "track.json").read_text())
+        cfg = payload["config"]
+        lines += [f"### Scenario '{cfg['scenario']}': {cfg['episodes']} episodes of {cfg['seconds']:g} s", ""]
+        rows = [[name, _fmt(s["success"]["mean"], 2), f"{_fmt(s['time_tracked_s']['mean'], 1)}",
+                 f"{_fmt(s['distance_error_m']['mean'])} +- {_fmt(s['distance_error_m']['std'])}",
+                 f"{_fmt(s['bearing_error_deg']['mean'], 2)} +- {_fmt(s['bearing_error_deg']['std'], 2)}",
+                 _fmt(s["reward"]["mean"], 1), _fmt(s["collision"]["mean"], 2), _fmt(s["invisible_frames"]["mean"], 1)]
+                for name, s in payload["summary"].items()]
+        lines += _table(["policy", "success", "time tracked s", "distance error m", "bearing error deg", "reward",
+                         "collisions", "frames unseen"], rows)
+        lines += [f"![trajectories]({folder.name}/trajectories.png)", "", f"![errors]({folder.name}/errors.png)", ""]
+        strip = video_strip(folder / "video_follower.mp4", folder / "follower_strip.png")
+        if strip:
+            lines += ["The follower's view in episode 0, what it read and what it sent:", "",
+                      f"![strip]({folder.name}/{strip.name})", ""]
+    return lines
+
+
+def video_strip(video: Path, out: Path, frames: int = 4) -> Path | None:
+    """``frames`` evenly spaced frames of ``video`` side by side as one PNG (None without the video)."""
+    import cv2
+    import numpy as np
+
+    if not video.is_file():
+        return None
+    capture = cv2.VideoCapture(str(video))
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    picks, images = set(np.linspace(0, max(count - 1, 0), frames).astype(int).tolist()), []
+    for k in range(count):
+        ok, image = capture.read()
+        if not ok:
+            break
+        if k in picks:
+            images.append(image)
+    capture.release()
+    if not images:
+        return None
+    cv2.imwrite(str(out), np.hstack(images))
+    return out
+
+
 def timing_section(root: Path) -> list[str]:
     stages = json.loads((root / STAGES_FILE).read_text())
     rows = [[name, f"{entry['seconds']:.0f}", f"{entry['peak_memory_mb']:.0f}"] for name, entry in stages.items()]
@@ -135,7 +196,7 @@ def write_report(root: Path) -> Path:
     lines = ["# Deep-Track reproduction report", "",
              f"Run folder `{root}`. Every figure below is read from the files beside this report.", ""]
     for section in (setup_section, dataset_section, cv_section, errors_section, curves_section, track_section,
-                    timing_section):
+                    follow_section, timing_section):
         lines += section(root)
     text = "\n".join(lines)
     write_text(root / "report.md", text)

@@ -48,10 +48,10 @@ def episode_metrics(episode: Episode, steps: int, hfov_deg: float, is_classifier
     return row
 
 
-def summarize(rows: list[dict]) -> dict[str, dict[str, float]]:
+def summarize(rows: list[dict], metrics: tuple[str, ...] = METRICS) -> dict[str, dict[str, float]]:
     """Mean and standard deviation of every metric over episodes (NaN entries left out)."""
     out = {}
-    for name in METRICS:
+    for name in metrics:
         values = np.array([r[name] for r in rows], dtype=float)
         values = values[~np.isnan(values)]
         out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),

@@ -19,7 +19,7 @@ from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import predict
-from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet
+from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import WEIGHTS, write_results
@@ -32,6 +32,7 @@ from deeptrack_cli.train.trainer import (
     batch_starts,
     lr_factor,
     make_optimizer,
+    resume_from,
     train_step,
 )
 
@@ -58,7 +59,14 @@ def fit_follower(config: TrainConfig, train: EpisodePairs, val: EpisodePairs | N
     if missing or not model_config.own_velocity_input:
         raise UserInputError(f"preset {config.preset!r} has no follower heads; a continuous dataset trains "
                              "the follower: use --preset follower")
-    model = DeepTrackNet(model_config).to(runtime.device, memory_format=torch.channels_last)
+    model = DeepTrackNet(model_config)
+    if config.init:
+        start = load_checkpoint(config.init)
+        if ModelConfig.from_dict(dict(start.get("model_config", {}))) != model_config:
+            raise UserInputError(f"--init {config.init} is another network than preset {config.preset!r}; "
+                                 "start from a checkpoint of the same preset")
+        model.load_state_dict(start["state_dict"])
+    model = model.to(runtime.device, memory_format=torch.channels_last)
     optimizer = make_optimizer(model, config)
     steps_per_epoch = len(batch_starts(len(train), config.batch_size))
     total_steps = config.iterations or config.epochs * steps_per_epoch
@@ -70,15 +78,7 @@ def fit_follower(config: TrainConfig, train: EpisodePairs, val: EpisodePairs | N
     extra = {"preset": config.preset, "classes": torch.as_tensor(dataset.classes, dtype=torch.float64),
              "train_config": config.to_dict(), "dataset_fingerprint": dataset.fingerprint,
              "collect_config": dataset.collect_config, "kind": "follower", "gap_ticks": config.gap_ticks}
-    history: list[dict] = []
-    if resume and last.is_file():
-        state = load_checkpoint(last)
-        if state.get("train_config") != config.to_dict():
-            raise UserInputError(f"{last} was trained with another config; resume with the same options")
-        model.load_state_dict(state["state_dict"])
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        history = list(state["history"])
+    history = resume_from(last, config, model, optimizer, scheduler) if resume and last.is_file() else []
     tasks = follower_tasks(config, model_config.heads, dataset.classes)
     step = len(history) * steps_per_epoch
     for epoch in range(len(history), epochs):

@@ -31,22 +31,31 @@ def dataset_info(handle: h5py.File) -> DatasetInfo:
 
 def resolve_positions(handle: h5py.File, train: tuple[str, ...], val: tuple[str, ...]) -> tuple[list, list]:
     """Training and validation positions, checked against the file ('3' means '03')."""
-    available = sorted(handle[POSITIONS_GROUP])
+    return resolve_groups(sorted(handle[POSITIONS_GROUP]), train, val, "position", 2)
+
+
+def resolve_groups(available: list[str], train: tuple[str, ...], val: tuple[str, ...], unit: str,
+                   digits: int) -> tuple[list, list]:
+    """Training and validation groups (positions, or episodes) named as in the file or by number."""
 
     def normalize(names: tuple[str, ...]) -> list[str]:
         out = []
         for name in names:
-            key = f"{int(name):02d}" if str(name).isdigit() else str(name)
+            key = f"{int(name):0{digits}d}" if str(name).isdigit() else str(name)
             if key not in available:
-                raise UserInputError(f"position {name} is not in the dataset; it has {', '.join(available)}")
+                raise UserInputError(f"{unit} {name} is not in the dataset; it has {_listing(available)}")
             out.append(key)
         return out
 
     val_names = normalize(val)
     train_names = normalize(train) or [p for p in available if p not in val_names]
     if set(train_names) & set(val_names):
-        raise UserInputError("a position is in both the training and the validation set")
+        raise UserInputError(f"a {unit} is in both the training and the validation set")
     return train_names, val_names
+
+
+def _listing(names: list[str]) -> str:
+    return ", ".join(names) if len(names) <= 24 else f"{names[0]}..{names[-1]}"
 
 
 def decode(handle: h5py.File, positions: list[str], preset: str, classes: int,
@@ -75,33 +84,14 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
     return result
 
 
-def resolve_episodes(handle: h5py.File, train: tuple[str, ...], val: tuple[str, ...]) -> tuple[list, list]:
-    """Training and validation episodes, checked against the file ('3' means '0003')."""
-    available = sorted(handle[EPISODES_GROUP])
-
-    def normalize(names: tuple[str, ...]) -> list[str]:
-        out = []
-        for name in names:
-            key = f"{int(name):04d}" if str(name).isdigit() else str(name)
-            if key not in available:
-                raise UserInputError(f"episode {name} is not in the dataset; it has {available[0]}..{available[-1]}")
-            out.append(key)
-        return out
-
-    val_names = normalize(val)
-    train_names = normalize(train) or [e for e in available if e not in val_names]
-    if set(train_names) & set(val_names):
-        raise UserInputError("an episode is in both the training and the validation set")
-    return train_names, val_names
-
-
 def train_follower(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
                    on_progress: Callable | None = None) -> TrainResult:
     """`deeptrack train` on a continuous dataset: the follower's heads on pairs of whole episodes."""
     with open_episodes(config.data) as handle:
         info = DatasetInfo(handle.filename, episodes_fingerprint(handle), np.asarray(handle.attrs["classes"]),
                            json.loads(handle.attrs["config"]))
-        train_names, val_names = resolve_episodes(handle, config.train_positions, config.val_positions)
+        train_names, val_names = resolve_groups(sorted(handle[EPISODES_GROUP]), config.train_positions,
+                                                config.val_positions, "episode", 4)
         folder = open_run_folder(config.out, resume)
         size = preset_config(config.preset, len(info.classes)).input_size
         pairs = load_episode_pairs(handle, train_names + val_names, size, config.gap_ticks, info.classes, on_decode)

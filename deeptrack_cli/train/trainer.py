@@ -83,13 +83,7 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
              "train_config": config.to_dict(), "dataset_fingerprint": dataset.fingerprint,
              "collect_config": dataset.collect_config}
     if resume and last.is_file():
-        state = load_checkpoint(last)
-        if state.get("train_config") != config.to_dict():
-            raise UserInputError(f"{last} was trained with another config; resume with the same options")
-        model.load_state_dict(state["state_dict"])
-        optimizer.load_state_dict(state["optimizer"])
-        scheduler.load_state_dict(state["scheduler"])
-        history = list(state["history"])
+        history = resume_from(last, config, model, optimizer, scheduler)
     tasks = make_tasks(config, dataset.classes)
     step = len(history) * steps_per_epoch
     for epoch in range(len(history), epochs):
@@ -111,6 +105,17 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
         if step >= total_steps:
             break
     return TrainResult(folder, history, runtime.describe(), model)
+
+
+def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, scheduler) -> list[dict]:
+    """Load ``last``'s weights, optimizer and schedule into the run; its history so far."""
+    state = load_checkpoint(last)
+    if state.get("train_config") != config.to_dict():
+        raise UserInputError(f"{last} was trained with another config; resume with the same options")
+    model.load_state_dict(state["state_dict"])
+    optimizer.load_state_dict(state["optimizer"])
+    scheduler.load_state_dict(state["scheduler"])
+    return list(state["history"])
 
 
 def batch_starts(count: int, batch_size: int) -> list[int]:

@@ -17,6 +17,7 @@ import numpy as np
 
 from deeptrack_cli import __version__
 from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.data.collect import camera_attrs
 from deeptrack_cli.data.episodes.layout import EPISODE_ATTRS, EPISODES_GROUP, FORMAT_NAME, FORMAT_VERSION, episode_name
 from deeptrack_cli.data.episodes.record import episode_sim, write_episode_shard
 from deeptrack_cli.data.shards import finished_positions, shard_path
@@ -53,6 +54,10 @@ def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=
 
 
 def _worker(config: CollectConfig, index: int, parts: Path) -> int:
+    if config.continuous.driver_model:
+        import torch
+
+        torch.set_num_threads(1)  # one core a worker for the learned driver's network
     write_episode_shard(config, index, parts)
     report(index)
     return index
@@ -85,13 +90,7 @@ def write_episode_root_attrs(handle: h5py.File, config: CollectConfig) -> None:
         "config": json.dumps(config.to_dict()),
         "seed": config.seed,
         "classes": np.asarray(config.classes, dtype=np.float64),
-        "camera_intrinsics": np.asarray(camera.intrinsics(), dtype=np.float64),
-        "camera_pose": json.dumps({
-            "frame": "follower base, REP-103 (x forward, y left, z up)",
-            "xyz_m": [camera.mount_x, 0.0, camera.mount_z], "rpy_rad": [0.0, 0.0, 0.0],
-            "hfov_deg": camera.hfov_deg, "vfov_deg": camera.vfov_deg, "clip_m": [camera.near, camera.far],
-        }),
-        "image_size": np.array([camera.width, camera.height]),
+        **camera_attrs(camera),
         "camera_hz": config.continuous.camera_hz,
         "package_version": __version__,
         "provenance": json.dumps(provenance()),

@@ -54,3 +54,29 @@ class PerturbedExpert(ServoPolicy):
         velocity, left = self.excursion
         self.excursion = (velocity, left - 1) if left > 1 else None
         return velocity.copy()
+
+
+class LearnedDriver(ServoPolicy):
+    """A learned follower driving while its episode is recorded: DAgger's states are its own.
+
+    What is recorded is the simulator's truth at every frame, so the labels are what the
+    expert knows there; the follower's commands only decide which states are visited.
+    """
+
+    name = "learned-driver"
+    privileged = False
+
+    def __init__(self, context: ServoContext, model_path: str):
+        super().__init__(context)
+        from deeptrack_cli.follower import Follower  # torch, only for DAgger rounds
+
+        self.follower = Follower.load(model_path, context.standoff)
+
+    def reset(self) -> None:
+        self.follower.standoff = self.context.standoff
+        self.follower.reset()
+
+    def act(self, observation: ServoObservation) -> ServoAction:
+        frame = observation.frames.back(0)
+        v, w = self.follower.act(frame.image, frame.time, observation.own_velocity)
+        return ServoAction(self.context.limits.clip(v, w))

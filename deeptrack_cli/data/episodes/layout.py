@@ -29,7 +29,7 @@ TICK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
     "target_pose": ((3,), "float32"),
     "visible": ((), "bool"),  # the target's mask in the frame is not empty
 }
-EPISODE_ATTRS = ("scenario", "standoff_m", "end_reason", "delay_ticks")
+EPISODE_ATTRS = ("scenario", "standoff_m", "end_reason", "driver", "delay_ticks")
 
 
 def episode_name(index: int) -> str:

@@ -12,7 +12,7 @@ import numpy as np
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
-from deeptrack_cli.data.episodes.driver import PerturbedExpert
+from deeptrack_cli.data.episodes.driver import LearnedDriver, PerturbedExpert
 from deeptrack_cli.data.episodes.layout import FRAMES, append_row, create_episode_datasets
 from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.sim.pose import relative
@@ -37,6 +37,15 @@ def episode_draw(config: CollectConfig, index: int) -> EpisodeDraw:
                        s.start_distance, s.start_bearing_deg, s.start_heading_deg, stream=COLLECT_STREAM)
 
 
+def make_driver(config: CollectConfig, index: int, context: ServoContext):
+    """The perturbed expert, or with ``driver_model`` the learned follower on all but a share of episodes."""
+    settings = config.continuous
+    rng = np.random.default_rng([config.seed, index, *COLLECT_STREAM, DRIVER_STREAM])
+    if settings.driver_model and rng.random() >= settings.expert_share:
+        return LearnedDriver(context, settings.driver_model)
+    return PerturbedExpert(context, settings, rng)
+
+
 def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
     """Record episode ``index`` into its shard (a fresh scene: it depends on nothing else)."""
     settings, sim = config.continuous, episode_sim(config)
@@ -46,8 +55,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
     context = ServoContext(camera=sim.camera, camera_hz=settings.camera_hz, standoff=plan.standoff,
                            limits=FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX),
                            classes=np.asarray(config.classes), step_seconds=1.0 / settings.camera_hz)
-    driver = PerturbedExpert(context, settings, np.random.default_rng([config.seed, index, *COLLECT_STREAM,
-                                                                       DRIVER_STREAM]))
+    driver = make_driver(config, index, context)
     final = shard_path(parts, index, "episode")
     tmp = final.with_name(final.name + ".tmp")
     camera = sim.camera
@@ -76,7 +84,8 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
             handle[name].resize(len(values), axis=0)
             handle[name][...] = values
         handle.attrs.update({"episode": index, "scenario": draw.scenario, "standoff_m": plan.standoff,
-                             "end_reason": episode.lost_reason or "end", "delay_ticks": driver.delay_ticks,
+                             "end_reason": episode.lost_reason or "end", "driver": driver.name,
+                             "delay_ticks": getattr(driver, "delay_ticks", 0),
                              "complete": True})
     os.replace(tmp, final)
     return final

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from deeptrack_cli.track.continuous.loop import ServoEpisode
+from deeptrack_cli.track.metrics import summarize as summarize_metrics
 
 METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
            "collision", "invisible_frames", "real_time_factor")
@@ -51,10 +52,4 @@ def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float
 
 def summarize(rows: list[dict]) -> dict[str, dict[str, float]]:
     """Mean and standard deviation of every metric over episodes."""
-    out = {}
-    for name in METRICS:
-        values = np.array([r[name] for r in rows], dtype=float)
-        values = values[~np.isnan(values)]
-        out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),
-                     "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0}
-    return out
+    return summarize_metrics(rows, METRICS)

@@ -1,0 +1,101 @@
+"""`deeptrack dagger`: the learned follower drives, the simulator's truth labels where it went.
+
+Round 0 trains on the first dataset (the perturbed expert's). Round r records ``episodes``
+new episodes with round r-1's follower driving (a share of them by the perturbed expert, as
+DAgger's mixture), aggregates them with every earlier episode, and trains from round r-1's
+weights for ``round_epochs``. Every round's follower is judged on ``eval_episodes`` episodes
+of seed ``eval_seed``, which no reported figure uses; the best round (success, then distance
+error) is copied to ``follower.pt``. Every stage leaves its files in the run folder, so an
+interrupted run resumes at the stage it stopped in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from deeptrack_cli.configs.collect import collect_config_from_dict
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.train import DaggerConfig
+from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.episodes.aggregate import aggregate_episodes
+from deeptrack_cli.data.episodes.reader import open_episodes
+from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.model.checkpoint import write_release
+from deeptrack_cli.runs import open_run_folder, write_config
+from deeptrack_cli.train.session import train_model
+
+ROUND_SEED = 1000  # round r records with collect seed ROUND_SEED + r: episodes no other round has
+
+
+@dataclass
+class DaggerResult:
+    folder: Path
+    rounds: list[dict]  # per round: episodes trained on, evaluation figures
+    best: int
+
+
+def dagger(config: DaggerConfig, resume: bool = False, on_stage: Callable[[str], None] | None = None) -> DaggerResult:
+    with open_episodes(config.data) as handle:
+        first = collect_config_from_dict(json.loads(handle.attrs["config"]))
+    folder = open_run_folder(config.out, resume)
+    write_config(folder, {"dagger": config.to_dict()})
+    data, model, rows = config.data, None, []
+    for r in range(config.rounds + 1):
+        stage = folder / f"round_{r}"
+        if r > 0:
+            _say(on_stage, f"round {r}: recording {config.episodes} episodes driven by round {r - 1}'s follower")
+            recorded = _record(config, first, model, r, stage / "episodes.h5")
+            data = str(aggregate_episodes([data, recorded], stage / "aggregate.h5"))
+        _say(on_stage, f"round {r}: training on {data}")
+        model = _train(config, data, stage / "train", model)
+        _say(on_stage, f"round {r}: evaluating")
+        rows.append({"round": r, "episodes": _count(data), **_evaluate(config, model, stage / "eval")})
+        write_csv(folder / "rounds.csv", rows)
+    best = max(rows, key=lambda row: (row["success"], -row["distance_error_m"]))["round"]
+    write_release(folder / f"round_{best}" / "train" / "weights" / "last.pt", folder / "follower.pt")
+    write_json(folder / "dagger.json", {"rounds": rows, "best": best})
+    return DaggerResult(folder, rows, best)
+
+
+def _say(on_stage, text: str) -> None:
+    if on_stage:
+        on_stage(text)
+
+
+def _record(config: DaggerConfig, first, model: str, r: int, out: Path) -> str:
+    settings = dataclasses.replace(first.continuous, episodes=config.episodes, seconds=config.seconds,
+                                   driver_model=model, expert_share=config.expert_share)
+    record = dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r, out=str(out),
+                                 workers=config.workers, overwrite=False)
+    collect(record)
+    return str(out)
+
+
+def _train(config: DaggerConfig, data: str, out: Path, previous: str | None) -> str:
+    epochs = {"epochs": config.round_epochs} if previous else {}
+    train = dataclasses.replace(config.train, data=data, out=str(out), init=previous, **epochs)
+    last = out / "weights" / "last.pt"
+    if not (last.is_file() and (out / "curves.png").is_file()):
+        train_model(train, resume=out.exists())
+    return str(last)
+
+
+def _evaluate(config: DaggerConfig, model: str, out: Path) -> dict:
+    from deeptrack_cli.track.session import track  # the continuous loop and its policies
+
+    result = track(TrackConfig(mode="continuous", policies=("follower",), model=model, episodes=config.eval_episodes,
+                               seconds=config.eval_seconds, seed=config.eval_seed, scenario=config.eval_scenario,
+                               workers=config.workers, out=str(out)), resume=out.exists())
+    s = result.summary["follower"]
+    return {name: s[name]["mean"] for name in ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg")}
+
+
+def _count(data: str) -> int:
+    with open_episodes(data) as handle:
+        return len(handle["episodes"])
+
+
