@@ -35,13 +35,20 @@ def main() -> None:
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--out", type=Path, default=Path("runs/bench-continuous"))
     parser.add_argument("--json", type=Path, default=RESULTS)
+    parser.add_argument("--policies", default="", help="comma-separated policies (default: track's)")
+    parser.add_argument("--model", default=None, help="checkpoint for the follower and model policies")
+    parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
     args = parser.parse_args()
+    if args.markdown:
+        print(markdown_tables(json.loads(args.json.read_text())))
+        return
     figures = {"machine": f"{platform.processor() or platform.machine()}, {_cores()} cores",
                "provenance": provenance(), "episodes": args.episodes, "seconds": args.seconds, "scenarios": {}}
     for scenario in args.scenarios.split(","):
         folder = args.out / scenario
+        chosen = {"policies": tuple(args.policies.split(","))} if args.policies else {}
         config = TrackConfig(mode="continuous", scenario=scenario, episodes=args.episodes, seconds=args.seconds,
-                             out=str(folder))
+                             out=str(folder), model=args.model, **chosen)
         result = track_continuous(config, CollectConfig(), resume=folder.exists())
         print(f"\n== {scenario}: {args.episodes} episodes x {args.seconds:g} s ==")
         print(format_servo_table(result), flush=True)
@@ -49,6 +56,28 @@ def main() -> None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=1))
     print(f"\nwrote {args.json}")
+
+
+def markdown_tables(figures: dict) -> str:
+    """One Markdown table per scenario, as the README shows them."""
+    lines = []
+    for scenario, entry in figures["scenarios"].items():
+        timing = entry["timing"]
+        rtf = timing.get("real_time_factor_all_cores")
+        lines += [f"Scenario `{scenario}` ({figures['episodes']} episodes x {figures['seconds']:g} s; wall "
+                  f"{timing['wall_seconds']:.0f} s" + (f", real-time factor {rtf:.1f} on all cores)" if rtf else ")"),
+                  "", "| policy | success | time tracked (s) | distance error (m) | bearing error (deg) | reward "
+                  "| collisions | frames unseen | RTF per worker |", "|---|---|---|---|---|---|---|---|---|"]
+        for name, s in entry["summary"].items():
+            lines.append(
+                f"| {name} | {s['success']['mean']:.2f} | {s['time_tracked_s']['mean']:.1f} ± "
+                f"{s['time_tracked_s']['std']:.1f} | {s['distance_error_m']['mean']:.3f} ± "
+                f"{s['distance_error_m']['std']:.3f} | {s['bearing_error_deg']['mean']:.1f} ± "
+                f"{s['bearing_error_deg']['std']:.1f} | {s['reward']['mean']:.0f} ± {s['reward']['std']:.0f} | "
+                f"{s['collision']['mean']:.2f} | {s['invisible_frames']['mean']:.1f} | "
+                f"{s['real_time_factor']['mean']:.1f} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _cores() -> int:

@@ -176,3 +176,16 @@ def test_dagger_records_with_the_follower_aggregates_and_keeps_the_best_round(ti
     assert (tmp_path / "d" / "follower.pt").is_file() and (tmp_path / "d" / "rounds.csv").is_file()
     again = dagger(config, resume=True)  # every stage is found done
     assert again.rounds == result.rounds
+
+
+def test_evaluate_reports_the_heads_on_a_continuous_dataset(tiny_follower, tiny_episodes, tmp_path):
+    import json
+
+    result = runner.invoke(app, ["evaluate", "--model", str(tiny_follower), "--data", str(tiny_episodes),
+                                 "--positions", "2", "--json", str(tmp_path / "e.json"),
+                                 "--scatter", str(tmp_path / "s.png")])
+    assert result.exit_code == 0, result.output
+    figures = json.loads((tmp_path / "e.json").read_text())
+    assert figures["episodes"] == ["0002"] and figures["pairs"] == 31 - 5
+    assert 0 <= figures["distance_mae_m"] < 5 and 0 <= figures["visible_accuracy"] <= 1
+    assert (tmp_path / "s.png").stat().st_size > 1000

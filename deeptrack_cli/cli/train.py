@@ -130,12 +130,15 @@ def cv_command(
 @config_command(EvaluateConfig, "evaluate", field_options(EvaluateConfig))
 def evaluate_command(source: ConfigSource) -> None:
     """Accuracy, confusion matrix and per-class precision/recall of a checkpoint on a dataset."""
+    from deeptrack_cli.data.episodes.reader import is_episode_file
     from deeptrack_cli.train.evaluate import evaluate
 
     with user_errors():
         config = source.build()
         if not config.model:
             raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/paper-cpu.pt")
+        if is_episode_file(config.data):
+            return _evaluate_follower(config)
         result = evaluate(config.model, config.data, config.positions, config.json, config.gallery,
                           config.confusion)
     typer.echo(f"accuracy {result.accuracy:.4f} on {len(result.truth)} pairs "
@@ -165,3 +168,15 @@ def dagger_command(
         typer.echo(f"{row['round']:>5}  {row['episodes']:>8}  {row['success']:>7.2f}  {row['time_tracked_s']:>9.1f}  "
                    f"{row['distance_error_m']:>10.3f}  {row['bearing_error_deg']:>11.2f}")
     typer.echo(f"best round {result.best}: wrote {result.folder}/follower.pt, rounds.csv, dagger.json")
+
+
+def _evaluate_follower(config: EvaluateConfig) -> None:
+    from deeptrack_cli.train.evaluate_follower import evaluate_follower
+
+    result = evaluate_follower(config.model, config.data, config.positions, config.json, config.scatter)
+    f = result.figures
+    typer.echo(f"{result.pairs} pairs of {len(result.episodes)} episodes: distance error "
+               f"{f['val_distance_mae_m']:.3f} m, bearing {f['val_bearing_mae_deg']:.2f} deg, heading "
+               f"{f['val_heading_mae_deg']:.2f} deg (mean absolute); "
+               f"v RMSE {f['val_v_rmse']:.3f} m/s, w RMSE {f['val_w_rmse']:.3f} rad/s; visibility accuracy "
+               f"{f['val_visible_accuracy']:.3f}, class accuracy {f['val_accuracy']:.3f}")

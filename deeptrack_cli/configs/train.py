@@ -136,10 +136,11 @@ class EvaluateConfig:
 
     model: str = ""  # checkpoint (weights/best.pt, weights/last.pt, or models/paper-cpu.pt)
     data: str = "data/deeptrack.h5"  # dataset to evaluate on
-    positions: tuple[str, ...] = ()  # comma-separated positions; empty: all
+    positions: tuple[str, ...] = ()  # comma-separated positions (episodes, in a continuous dataset); empty: all
     json: str | None = None  # write the figures as JSON here
     gallery: str | None = None  # write the misclassified pairs as a PNG here
     confusion: str | None = None  # write the confusion matrix as a PNG here
+    scatter: str | None = None  # continuous data: write the heads' answers against the truth as a PNG here
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
