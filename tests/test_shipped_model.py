@@ -57,3 +57,23 @@ def test_a_release_drops_the_training_state_and_keeps_the_trace(learnable_datase
     with torch.no_grad():
         torch.testing.assert_close(model_from_checkpoint(slim)(x, x)[CLASS_LOGITS],
                                    model_from_checkpoint(full)(x, x)[CLASS_LOGITS])
+
+
+FOLLOWER = SHIPPED.parent / "follower.pt"
+
+
+def test_the_shipped_follower_loads_safely_and_follows(tmp_path):
+    from deeptrack_cli import Follower
+    from deeptrack_cli.model.network import POSE, VELOCITY, VISIBLE_LOGIT
+
+    payload = load_checkpoint(FOLLOWER)
+    assert payload["kind"] == "follower" and "optimizer" not in payload and payload["dataset_fingerprint"]
+    model = model_from_checkpoint(payload)
+    assert {POSE, VELOCITY, VISIBLE_LOGIT} <= set(model.config.heads)
+    follower = Follower.load(FOLLOWER)
+    frames = [np.zeros((120, 160, 3), np.uint8)] * 7
+    assert [follower.act(f, 0.1 * k) for k, f in enumerate(frames)][0] == (0.0, 0.0)
+    result = CliRunner().invoke(app, ["track", "--mode", "continuous", "--policy", "follower", "--model",
+                                      str(FOLLOWER), "--episodes", "1", "--seconds", "3", "--workers", "1",
+                                      "--out", str(tmp_path / "t")])
+    assert result.exit_code == 0, result.output

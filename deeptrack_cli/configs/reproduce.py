@@ -37,8 +37,11 @@ class ReproduceConfig:
     # after the paper's part: continuous following (episodes, the follower and its DAgger rounds, every policy)
     follow: bool = True
     follow_collect: CollectConfig = field(default_factory=follow_collect_config)
-    dagger: DaggerConfig = field(default_factory=DaggerConfig)
-    follow_track: TrackConfig = field(default_factory=lambda: TrackConfig(mode="continuous", policies=FOLLOW_POLICIES))
+    dagger: DaggerConfig = field(default_factory=lambda: DaggerConfig(rounds=2))
+    # 20 episodes of 60 s per scenario: sized so both parts fit 3 hours on two cores (the
+    # benchmark, benchmarks/continuous.py, runs 50)
+    follow_track: TrackConfig = field(default_factory=lambda: TrackConfig(mode="continuous", policies=FOLLOW_POLICIES,
+                                                                          episodes=20))
     follow_scenarios: tuple[str, ...] = ("uniform", "circle", "figure8", "zigzag", "stop-go")  # comma-separated
 
     def __post_init__(self) -> None:
@@ -58,14 +61,10 @@ def quick_config(out: str = "runs/quick") -> ReproduceConfig:
     physics, not the renderer, is then most of the collection; drives stay within 7 mm of the
     commanded arc), the `quick` preset's 64 px network for 24 epochs, 4 folds trained two at a
     time, and short closed-loop runs. README, "The quick run", gives the figures behind each choice.
+    The continuous-following part is left out: the quick run is the paper's experiment.
     """
     base = CollectConfig(positions=20, pairs=2400)
     sim = dataclasses.replace(with_image_size(base.sim, 160, 120), physics_hz=50)
     collect = dataclasses.replace(base, sim=sim)
-    dagger = DaggerConfig(rounds=1, episodes=8, seconds=20.0, round_epochs=3, eval_episodes=4, eval_seconds=30.0,
-                          train=TrainConfig(preset="follower", epochs=8))
     return ReproduceConfig(out=out, collect=collect, folds=4, cv_jobs=2, train=TrainConfig(preset="quick"),
-                           track=TrackConfig(episodes=6, steps=20), follow_collect=follow_collect_config(24, 20.0),
-                           dagger=dagger, follow_track=TrackConfig(mode="continuous", policies=FOLLOW_POLICIES,
-                                                                   episodes=4, seconds=30.0),
-                           follow_scenarios=("uniform", "figure8"))
+                           track=TrackConfig(episodes=6, steps=20), follow=False)
