@@ -19,10 +19,10 @@ import json
 import platform
 from pathlib import Path
 
-from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.provenance import provenance
-from deeptrack_cli.track.continuous.session import format_servo_table, track_continuous
+from deeptrack_cli.track.continuous.session import format_servo_table
+from deeptrack_cli.track.session import track
 
 SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go")
 RESULTS = Path(__file__).resolve().parent / "results" / "continuous.json"
@@ -49,7 +49,7 @@ def main() -> None:
         chosen = {"policies": tuple(args.policies.split(","))} if args.policies else {}
         config = TrackConfig(mode="continuous", scenario=scenario, episodes=args.episodes, seconds=args.seconds,
                              out=str(folder), model=args.model, **chosen)
-        result = track_continuous(config, CollectConfig(), resume=folder.exists())
+        result = track(config, resume=folder.exists())  # the scene of --model's data, or the default
         print(f"\n== {scenario}: {args.episodes} episodes x {args.seconds:g} s ==")
         print(format_servo_table(result), flush=True)
         figures["scenarios"][scenario] = {"summary": result.summary, "timing": result.timing}

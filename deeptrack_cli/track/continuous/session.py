@@ -76,8 +76,14 @@ class ServoSetup:
 
 
 def servo_setup(config: TrackConfig, collect: CollectConfig) -> ServoSetup:
-    """The scene (with --image-size/--physics-hz), the target's ranges and a scripted file, checked."""
+    """The scene (with --image-size/--physics-hz), the target's ranges and a scripted file, checked.
+
+    A continuous dataset's scene (or a follower checkpoint's) runs its physics at the rate
+    its episodes were recorded at.
+    """
     sim = collect.sim
+    if collect.mode == "continuous":
+        sim = dataclasses.replace(sim, physics_hz=collect.continuous.physics_hz)
     own_scene = not (config.data or config.model)
     image_size = config.image_size or (DEFAULT_IMAGE_SIZE if own_scene else None)
     physics_hz = config.physics_hz or (DEFAULT_PHYSICS_HZ if own_scene else None)
