@@ -37,6 +37,21 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
 
 
+@contextlib.contextmanager
+def atomic_hdf5(path: str | Path) -> Iterator[Path]:
+    """A temporary path for an HDF5 file that replaces ``path`` once synced to disk.
+
+    h5py writes the file itself, so it is synced here before the rename: a crash never
+    leaves a renamed but unwritten file.
+    """
+    path = ensure_parent(path)
+    tmp = path.with_name(path.name + ".tmp")
+    yield tmp
+    with open(tmp, "rb+") as handle:
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
 def write_text(path: str | Path, text: str) -> None:
     with atomic_path(path) as tmp, open(tmp, "w") as handle:
         handle.write(text)

@@ -87,6 +87,8 @@ class Follower:
         if frame.ndim != 3 or frame.shape[2] != 3:
             raise ValueError(f"expected an RGB frame (H, W, 3), got shape {frame.shape}")
         small = resize_square(np.ascontiguousarray(frame, dtype=np.uint8), self.predictor.input_size)
+        if small is frame:
+            small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
         self.frames.append((float(t), small, np.asarray(own_velocity, dtype=np.float64)))
         while len(self.frames) > 2 and self.frames[1][0] <= t - self.gap_seconds + 1e-9:
             self.frames.popleft()  # keep the newest frame at least gap seconds old, and all after it
@@ -100,7 +102,7 @@ class Follower:
         return self._command(self.reading)
 
     def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray) -> FollowerReading:
-        outputs = self.predictor(first, second, own)  # resized already: resize_square is then a copy
+        outputs = self.predictor(first, second, own)  # both resized already, when they came
         d, b, phi = (outputs[POSE] * np.asarray(POSE_SCALE)).tolist()
         v, w = (outputs[VELOCITY] * np.asarray(VELOCITY_SCALE)).tolist()
         visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))

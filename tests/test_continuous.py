@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
-from deeptrack_cli.configs.collect import CollectConfig, with_image_size
+from deeptrack_cli.configs.collect import continuous_collect_config, with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.sim.pose import arc_endpoint, relative
@@ -114,7 +114,7 @@ def test_the_lost_rule_counts_consecutive_invisible_frames():
 
 def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
     result = track_continuous(servo(tmp_path / "t", scenario="circle", seconds=12.0,
-                                    policies=("expert", "copy", "still")), CollectConfig())
+                                    policies=("expert", "copy", "still")), continuous_collect_config())
     expert, copy, still = (result.summary[name] for name in ("expert", "copy", "still"))
     assert expert["success"]["mean"] == 1.0 and expert["time_tracked_s"]["mean"] == pytest.approx(12.0)
     assert expert["distance_error_m"]["mean"] < 0.15 and expert["bearing_error_deg"]["mean"] < 8
@@ -168,13 +168,13 @@ def test_zigzag_runs_along_its_start_heading_and_stop_go_stops():
 
 def test_results_do_not_depend_on_workers_and_a_resumed_run_equals_a_whole_one(tmp_path):
     whole = track_continuous(servo(tmp_path / "one", policies=("expert", "visual-servo"), seconds=4.0),
-                             CollectConfig())
+                             continuous_collect_config())
     split = track_continuous(servo(tmp_path / "two", policies=("expert", "visual-servo"), seconds=4.0, workers=2),
-                             CollectConfig())
+                             continuous_collect_config())
     assert whole.episodes == split.episodes or _same_but_timing(whole.episodes, split.episodes)
     episode_path(tmp_path / "one", "visual-servo", 1).unlink()
     resumed = track_continuous(servo(tmp_path / "one", policies=("expert", "visual-servo"), seconds=4.0),
-                               CollectConfig(), resume=True)
+                               continuous_collect_config(), resume=True)
     assert resumed.timing["episodes_run"] == 1
     assert _same_but_timing(whole.episodes, resumed.episodes)
 
@@ -240,7 +240,8 @@ def test_bad_timed_scenario_files(tmp_path, lines, words):
 
 
 def test_resuming_with_other_options_is_refused(tmp_path):
-    track_continuous(servo(tmp_path / "t", policies=("still",), seconds=2.0, episodes=1), CollectConfig())
+    track_continuous(servo(tmp_path / "t", policies=("still",), seconds=2.0, episodes=1),
+                     continuous_collect_config())
     result = run("track", "--mode", "continuous", "--policy", "still", "--seconds", 3, "--episodes", 1,
                  "--image-size", TINY, "--workers", 1, "--out", tmp_path / "t", "--resume")
     assert_one_line_error(result, "different continuous run")

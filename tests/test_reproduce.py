@@ -100,13 +100,13 @@ def test_reproduce_cli_replays_a_config_file_into_new_folders(tmp_path, monkeypa
 def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
     import dataclasses
 
+    from deeptrack_cli.configs.collect import continuous_collect_config
     from deeptrack_cli.configs.episodes import EpisodeSettings
-    from deeptrack_cli.configs.reproduce import follow_collect_config
     from deeptrack_cli.configs.train import DaggerConfig
     from deeptrack_cli.reproduce.report import FOLLOW_SECTION
 
     out = tmp_path / "run"
-    base = follow_collect_config(3, 3.0)
+    base = continuous_collect_config(episodes=3, seconds=3.0)
     follow_collect = dataclasses.replace(base, workers=1, continuous=EpisodeSettings(episodes=3, seconds=3.0),
                                          sim=dataclasses.replace(base.sim, camera=dataclasses.replace(
                                              base.sim.camera, width=64, height=48)))

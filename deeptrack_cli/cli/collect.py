@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
-from deeptrack_cli.configs.collect import CollectConfig, parse_image_size
+from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.data.classes import load_class_file
 from deeptrack_cli.data.collect import collect
@@ -27,7 +29,6 @@ from deeptrack_cli.viz.gallery import class_gallery, save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
     EpisodeSettings, prefix=("continuous",))
-CONTINUOUS_IMAGE_SIZE = "160x120"  # the camera of --mode continuous unless --image-size says otherwise
 
 
 @config_command(CollectConfig, "collect", OPTIONS)
@@ -45,11 +46,11 @@ def collect_command(
     with user_errors():
         changes: dict = {}
         continuous = (source.given.get("mode") or source.from_file.get("mode")) == "continuous"
-        if image_size is None and continuous and "sim" not in source.from_file:
-            image_size = CONTINUOUS_IMAGE_SIZE
-        if image_size is not None:
-            width, height = parse_image_size(image_size)
-            changes["sim"] = {"camera": {"width": width, "height": height}}
+        size = parse_image_size(image_size) if image_size is not None else None
+        if size is None and continuous and "sim" not in source.from_file:
+            size = CONTINUOUS_IMAGE_SIZE
+        if size is not None:
+            changes["sim"] = {"camera": {"width": size[0], "height": size[1]}}
         if classes is not None:
             changes.update(classes=load_class_file(classes).tolist(), classes_file=str(classes))
         config = source.build(**changes)
@@ -76,32 +77,28 @@ def info_command(
     A continuous dataset (`collect --mode continuous`): episodes, frames, the spread of the
     target's relative pose and velocity, scenarios, how episodes ended.
     """
-    if is_episode_file(file):
-        return _episode_info(file, check_file, gallery, as_json)
-    with user_errors(), open_pairs(file) as handle:
-        summary = summarize(handle)
-        problems = check(handle) if check_file else []
+    kind = EPISODE_READERS if is_episode_file(file) else PAIR_READERS
+    with user_errors(), kind.open(file) as handle:
+        summary = kind.summarize(handle)
+        problems = kind.check(handle) if check_file else []
         if gallery is not None:
-            save_rgb(gallery, class_gallery(handle))
+            save_rgb(gallery, kind.gallery(handle))
     if as_json:
-        payload = dataclasses.asdict(summary)
-        typer.echo(json.dumps(payload, default=lambda a: a.tolist(), indent=2))
+        typer.echo(json.dumps(dataclasses.asdict(summary), default=lambda a: a.tolist(), indent=2))
     else:
-        typer.echo(format_summary(summary))
+        typer.echo(kind.format(summary))
     _report_check(check_file, problems)
 
 
-def _episode_info(file: Path, check_file: bool, gallery: Path | None, as_json: bool) -> None:
-    with user_errors(), open_episodes(file) as handle:
-        summary = summarize_episodes(handle)
-        problems = check_episodes(handle) if check_file else []
-        if gallery is not None:
-            save_rgb(gallery, episode_gallery(handle))
-    if as_json:
-        typer.echo(json.dumps(dataclasses.asdict(summary), indent=2))
-    else:
-        typer.echo(format_episode_summary(summary))
-    _report_check(check_file, problems)
+@dataclass(frozen=True)
+class Readers:
+    """How `info` opens, summarises, checks, draws and prints one kind of dataset."""
+
+    open: Callable
+    summarize: Callable
+    check: Callable
+    gallery: Callable
+    format: Callable
 
 
 def _report_check(check_file: bool, problems: list[str]) -> None:
@@ -135,3 +132,7 @@ def format_summary(s) -> str:
         lines.append(f"{name:>8}  {f:>7.2f}  {lat:>7.2f}  " + " ".join(f"{n:>4}" for n in hist))
     lines += ["", "config", json.dumps(s.config, indent=2)]
     return "\n".join(lines)
+
+
+PAIR_READERS = Readers(open_pairs, summarize, check, class_gallery, format_summary)
+EPISODE_READERS = Readers(open_episodes, summarize_episodes, check_episodes, episode_gallery, format_episode_summary)

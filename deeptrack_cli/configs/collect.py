@@ -83,6 +83,13 @@ class CollectConfig:
         return self.v_range[1] * self.step_seconds
 
     @property
+    def world_sim(self) -> SimConfig:
+        """The scene as it runs: a continuous collection runs its physics at ``continuous.physics_hz``."""
+        if self.mode == "continuous":
+            return dataclasses.replace(self.sim, physics_hz=self.continuous.physics_hz)
+        return self.sim
+
+    @property
     def resolved_workers(self) -> int:
         return self.workers or os.cpu_count() or 1
 
@@ -109,6 +116,17 @@ def content_fields(config: dict[str, Any]) -> dict[str, Any]:
 
 def with_image_size(config: SimConfig, width: int, height: int) -> SimConfig:
     return dataclasses.replace(config, camera=dataclasses.replace(config.camera, width=width, height=height))
+
+
+# The camera of the continuous world unless an image size is given: chosen by measurement
+# (docs/protocol.md §12): 160x120 renders in 5 ms, the learned follower reads it.
+CONTINUOUS_IMAGE_SIZE = (160, 120)
+
+
+def continuous_collect_config(**settings: Any) -> CollectConfig:
+    """A continuous collection (``EpisodeSettings`` fields as keywords) with the continuous camera."""
+    base = CollectConfig(mode="continuous", continuous=EpisodeSettings(**settings))
+    return dataclasses.replace(base, sim=with_image_size(base.sim, *CONTINUOUS_IMAGE_SIZE))
 
 
 def parse_image_size(text: str) -> tuple[int, int]:

@@ -6,19 +6,12 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from deeptrack_cli.configs.collect import CollectConfig, with_image_size
-from deeptrack_cli.configs.episodes import EpisodeSettings
+from deeptrack_cli.configs.collect import CollectConfig, continuous_collect_config, with_image_size
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
 from deeptrack_cli.errors import UserInputError
 
 FOLLOW_POLICIES = ("follower", "follower-no-ff", "expert", "pose-feedback", "copy", "visual-servo", "still")
-
-
-def follow_collect_config(episodes: int = 160, seconds: float = 30.0) -> CollectConfig:
-    """The continuous dataset of the following part: 160x120 at 10 Hz, physics at 50 Hz."""
-    base = CollectConfig(mode="continuous", continuous=EpisodeSettings(episodes=episodes, seconds=seconds))
-    return dataclasses.replace(base, sim=with_image_size(base.sim, 160, 120))
 
 
 @dataclass(frozen=True)
@@ -36,7 +29,7 @@ class ReproduceConfig:
     data: str | None = None  # an existing dataset to use instead of collecting one under out
     # after the paper's part: continuous following (episodes, the follower and its DAgger rounds, every policy)
     follow: bool = True
-    follow_collect: CollectConfig = field(default_factory=follow_collect_config)
+    follow_collect: CollectConfig = field(default_factory=lambda: continuous_collect_config(episodes=160))
     dagger: DaggerConfig = field(default_factory=lambda: DaggerConfig(rounds=2))
     # 20 episodes of 60 s per scenario: sized so both parts fit 3 hours on two cores (the
     # benchmark, benchmarks/continuous.py, runs 50)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,7 +25,7 @@ from deeptrack_cli.data.shards import (
     write_shard,
 )
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.files import ensure_parent, write_json
+from deeptrack_cli.files import atomic_hdf5, ensure_parent, write_json
 from deeptrack_cli.provenance import provenance
 from deeptrack_cli.workers import report, run_in_workers
 
@@ -112,30 +111,35 @@ def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already:
         if on_progress:
             on_progress(done, config.pairs)
 
-    if workers <= 1:
-        for position in todo:
-            write_shard(config, position, parts, on_pair=tick)
-        return
     run_in_workers(_worker, [(config, position, parts) for position in todo], workers, tick)
 
 
 def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:
-    """Copy every shard's datasets (compressed chunks as they are) into ``out``, atomically."""
-    tmp = out.with_name(out.name + ".tmp")
-    with h5py.File(tmp, "w") as dst:
-        write_root_attrs(dst, config)
-        group = dst.create_group(POSITIONS_GROUP)
-        for position in range(config.positions):
-            with h5py.File(shard_path(parts, position), "r") as src:
-                target = group.create_group(position_name(position))
-                for name in src:
-                    src.copy(src[name], target, name=name)
-                for key in ("forward_m", "lateral_m"):
+    """Copy every position's shard into ``out``, atomically."""
+    shards = [(shard_path(parts, position), position_name(position)) for position in range(config.positions)]
+    merge_shard_files(out, root_attrs(config, config.sim.camera, FORMAT_NAME, FORMAT_VERSION,
+                                      step_seconds=config.step_seconds),
+                      POSITIONS_GROUP, shards, keep=("forward_m", "lateral_m"), count=("pairs", "label"))
+
+
+def merge_shard_files(out: Path, attrs: dict, group_name: str, shards: list[tuple[Path, str]],
+                      keep: tuple[str, ...], count: tuple[str, str]) -> None:
+    """Every shard's datasets (compressed chunks as they are) as one group each of ``out``, atomically.
+
+    ``keep``: the shard attributes each group takes over; ``count``: (attribute, dataset) the
+    group records its length in.
+    """
+    with atomic_hdf5(out) as tmp, h5py.File(tmp, "w") as dst:
+        dst.attrs.update(attrs)
+        group = dst.create_group(group_name)
+        for path, name in shards:
+            with h5py.File(path, "r") as src:
+                target = group.create_group(name)
+                for dataset in src:
+                    src.copy(src[dataset], target, name=dataset)
+                for key in keep:
                     target.attrs[key] = src.attrs[key]
-                target.attrs["pairs"] = src["label"].shape[0]
-    with open(tmp, "rb+") as handle:
-        os.fsync(handle.fileno())
-    os.replace(tmp, out)
+                target.attrs[count[0]] = src[count[1]].shape[0]
 
 
 def camera_attrs(camera: CameraConfig) -> dict:
@@ -152,16 +156,17 @@ def camera_attrs(camera: CameraConfig) -> dict:
     }
 
 
-def write_root_attrs(handle: h5py.File, config: CollectConfig) -> None:
-    camera = config.sim.camera
-    handle.attrs.update({
-        "format": FORMAT_NAME,
-        "format_version": FORMAT_VERSION,
+def root_attrs(config: CollectConfig, camera: CameraConfig, format_name: str, format_version: int,
+               **extra) -> dict:
+    """What the root of every dataset file says: format, config, seed, classes, camera, provenance."""
+    return {
+        "format": format_name,
+        "format_version": format_version,
         "config": json.dumps(config.to_dict()),
         "seed": config.seed,
         "classes": np.asarray(config.classes, dtype=np.float64),
         **camera_attrs(camera),
-        "step_seconds": config.step_seconds,
+        **extra,
         "package_version": __version__,
         "provenance": json.dumps(provenance()),
-    })
+    }

@@ -17,6 +17,8 @@ from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 
 def resize_square(image: np.ndarray, size: int) -> np.ndarray:
     """The paper's resize: the whole frame to size x size (area filter, no crop)."""
+    if image.shape[:2] == (size, size):
+        return image  # already the input size (the follower resizes each frame once, when it comes)
     return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict
+from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict, continuous_collect_config
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.episodes.reader import is_episode_file, open_episodes
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint
@@ -41,15 +42,20 @@ class TrackResult:
 
 
 def scene_config(config: TrackConfig) -> CollectConfig:
-    """The collection config whose scene, step and classes the loop reuses."""
+    """The collection config whose scene, step and classes the loop reuses.
+
+    A dataset's (pairs or continuous), else the checkpoint's, else the default of the mode:
+    the paper's scene for stop-and-go, the continuous camera and physics rate for continuous.
+    """
     if config.data:
-        with open_pairs(config.data) as handle:
+        opener = open_episodes if is_episode_file(config.data) else open_pairs
+        with opener(config.data) as handle:
             return collect_config_from_dict(json.loads(handle.attrs["config"]))
     if config.model:
         stored = load_checkpoint(config.model).get("collect_config")
         if stored:
             return collect_config_from_dict(stored)
-    return CollectConfig()
+    return continuous_collect_config() if config.mode == "continuous" else CollectConfig()
 
 
 @dataclass

@@ -14,6 +14,7 @@ import numpy as np
 
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.model.inference import resize_square
+from deeptrack_cli.train.task import Batch
 
 
 @dataclass
@@ -42,6 +43,10 @@ class PairSet:
     @property
     def input_size(self) -> int:
         return self.image1.shape[1]
+
+    def batch(self, idx: np.ndarray) -> Batch:
+        """The pairs ``idx`` as a training batch (labels and velocities copied: the mirror edits them)."""
+        return Batch(self.image1[idx], self.image2[idx], self.label[idx].copy(), self.velocity[idx].copy())
 
 
 def load_pairs(handle: h5py.File, positions: list[str], size: int,

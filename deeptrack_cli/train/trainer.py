@@ -16,7 +16,7 @@ from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import own_velocity_input, predict
-from deeptrack_cli.model.network import DeepTrackNet
+from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import WEIGHTS, write_results
@@ -58,40 +58,68 @@ def make_optimizer(model: nn.Module, config: TrainConfig) -> torch.optim.Optimiz
                            weight_decay=config.weight_decay)
 
 
-def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, dataset: DatasetInfo,
-        folder: Path, resume: bool = False, on_progress: Progress | None = None) -> TrainResult:
-    """Train on ``train_pairs``, validate on ``val_pairs`` after each epoch, write the run folder."""
+@dataclass(frozen=True)
+class Recipe:
+    """What one kind of training differs in; the loop in ``fit`` is the same for all.
+
+    The paper's network trains its class head with a running accuracy and keeps the epoch of
+    the best held-out accuracy; the follower (train/follower.py) trains four heads and keeps
+    the epoch of the lowest held-out loss.
+    """
+
+    tasks: Callable[[TrainConfig, ModelConfig, np.ndarray], list[Task]]
+    validate: Callable[..., dict]  # (model, pairs or None, runtime, tasks) -> the epoch's held-out figures
+    is_best: Callable[[list[dict]], bool]  # is the last epoch of the history the best so far
+    empty: str = "no training pairs: the chosen training positions are empty"
+    check: Callable[[TrainConfig, ModelConfig], None] = lambda config, model: None  # refuse a wrong preset
+    extra: Callable[[TrainConfig], dict] = lambda config: {}  # what the checkpoints carry besides
+    accuracy: bool = True  # the first task's running accuracy is the epoch's train_accuracy
+
+
+def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folder: Path, resume: bool = False,
+        on_progress: Progress | None = None, recipe: Recipe | None = None) -> TrainResult:
+    """Train on ``train_pairs``, validate on ``val_pairs`` after each epoch, write the run folder.
+
+    The pairs are a PairSet (the paper's dataset) or EpisodePairs (a continuous one): both give
+    a ``Batch`` for a set of indices.
+    """
+    recipe = recipe or PAPER
     if len(train_pairs) == 0:
-        raise UserInputError("no training pairs: the chosen training positions are empty")
+        raise UserInputError(recipe.empty)
     config = config.resolved()
     runtime = pick_runtime(config.precision, config.threads)
     torch.manual_seed(config.seed)
     model_config = preset_config(config.preset, len(dataset.classes))
+    recipe.check(config, model_config)
     if train_pairs.input_size != model_config.input_size:
         raise ValueError(f"pairs are {train_pairs.input_size} px, preset needs {model_config.input_size}")
-    model = DeepTrackNet(model_config).to(runtime.device, memory_format=torch.channels_last)
+    model = DeepTrackNet(model_config)
+    if config.init:
+        _start_from(config, model_config, model)
+    model = model.to(runtime.device, memory_format=torch.channels_last)
     optimizer = make_optimizer(model, config)
     steps_per_epoch = len(batch_starts(len(train_pairs), config.batch_size))
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
         optimizer, lambda s: lr_factor(s, total_steps, config.lr_start, config.lr_end))
-    history: list[dict] = []
     (folder / WEIGHTS).mkdir(exist_ok=True)
     last, best = folder / WEIGHTS / "last.pt", folder / WEIGHTS / "best.pt"
     extra = {"preset": config.preset, "classes": torch.as_tensor(dataset.classes, dtype=torch.float64),
              "train_config": config.to_dict(), "dataset_fingerprint": dataset.fingerprint,
-             "collect_config": dataset.collect_config}
-    if resume and last.is_file():
-        history = resume_from(last, config, model, optimizer, scheduler)
-    tasks = make_tasks(config, dataset.classes)
+             "collect_config": dataset.collect_config, **recipe.extra(config)}
+    history = resume_from(last, config, model, optimizer, scheduler) if resume and last.is_file() else []
+    tasks = recipe.tasks(config, model_config, dataset.classes)
     step = len(history) * steps_per_epoch
     for epoch in range(len(history), epochs):
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
-            model, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress)
-        row = {"epoch": epoch + 1, "train_loss": train_loss, "train_accuracy": train_acc}
-        row.update(validate(model, val_pairs, runtime, tasks))
+            model, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress,
+            recipe.accuracy)
+        row = {"epoch": epoch + 1, "train_loss": train_loss}
+        if recipe.accuracy:
+            row["train_accuracy"] = train_acc
+        row.update(recipe.validate(model, val_pairs, runtime, tasks))
         seconds = time.monotonic() - started
         row.update({"lr": optimizer.param_groups[0]["lr"], "seconds": round(seconds, 2),
                     "pairs_per_second": round(len(train_pairs) / seconds, 1)})
@@ -100,11 +128,20 @@ def fit(config: TrainConfig, train_pairs: PairSet, val_pairs: PairSet | None, da
         state = {**extra, "epoch": epoch + 1, "history": history, "optimizer": optimizer.state_dict(),
                  "scheduler": scheduler.state_dict()}
         save_checkpoint(last, model, **state)
-        if _is_best(history):
+        if recipe.is_best(history):
             save_checkpoint(best, model, **{**extra, "epoch": epoch + 1, "history": history})
         if step >= total_steps:
             break
     return TrainResult(folder, history, runtime.describe(), model)
+
+
+def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrackNet) -> None:
+    """``--init``: the weights of a checkpoint of the same network (fine-tuning, DAgger rounds)."""
+    start = load_checkpoint(config.init)
+    if ModelConfig.from_dict(dict(start.get("model_config", {}))) != model_config:
+        raise UserInputError(f"--init {config.init} is another network than preset {config.preset!r}; "
+                             "start from a checkpoint of the same preset")
+    model.load_state_dict(start["state_dict"])
 
 
 def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, scheduler) -> list[dict]:
@@ -148,9 +185,9 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: lis
     return loss, outputs
 
 
-def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs: PairSet, config: TrainConfig,
+def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: TrainConfig,
                  runtime: Runtime, epoch: int, step: int, total_steps: int,
-                 on_progress: Progress | None) -> tuple[float, float, int]:
+                 on_progress: Progress | None, accuracy: bool = True) -> tuple[float, float, int]:
     """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch."""
     rng = np.random.default_rng([config.seed, epoch])
     torch.manual_seed(config.seed * 100_003 + epoch)
@@ -164,13 +201,13 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs: PairSet,
         if step >= total_steps:
             break
         idx = order[start:end]
-        batch = Batch(pairs.image1[idx], pairs.image2[idx], pairs.label[idx].copy(), pairs.velocity[idx].copy())
-        batch = mirror_batch(batch, flips[idx], tasks)
+        batch = mirror_batch(pairs.batch(idx), flips[idx], tasks)
         loss, outputs = train_step(model, optimizer, tasks, batch, runtime)
         scheduler.step()
         step += 1
         loss_sum += float(loss.detach()) * len(idx)
-        correct += tasks[0].correct(outputs, batch)
+        if accuracy:
+            correct += tasks[0].correct(outputs, batch)
         seen += len(idx)
         if on_progress:
             rate = seen / max(time.monotonic() - started, 1e-9)
@@ -193,3 +230,8 @@ def _is_best(history: list[dict]) -> bool:
     key = "val_accuracy" if not math.isnan(history[-1]["val_accuracy"]) else "train_loss"
     values = [row[key] for row in history]
     return values[-1] == (max(values) if key == "val_accuracy" else min(values))
+
+
+# the module's functions are looked up when called, so tests can script them
+PAPER = Recipe(tasks=lambda config, model_config, classes: make_tasks(config, classes),
+               validate=lambda *args: validate(*args), is_best=lambda history: _is_best(history))

@@ -8,7 +8,6 @@ source with its fingerprint in ``aggregated_from``.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import h5py
@@ -17,14 +16,12 @@ import numpy as np
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, episode_name, episodes_fingerprint
 from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.files import ensure_parent
+from deeptrack_cli.files import atomic_hdf5
 
 
 def aggregate_episodes(sources: list[str | Path], out: str | Path) -> Path:
-    out = ensure_parent(out)
-    tmp = out.with_name(out.name + ".tmp")
     names = []
-    with h5py.File(tmp, "w") as dst:
+    with atomic_hdf5(out) as tmp, h5py.File(tmp, "w") as dst:
         group = dst.create_group(EPISODES_GROUP)
         for k, source in enumerate(sources):
             with open_episodes(source) as src:
@@ -43,7 +40,4 @@ def aggregate_episodes(sources: list[str | Path], out: str | Path) -> Path:
         config["continuous"]["episodes"] = len(group)
         dst.attrs["config"] = json.dumps(config)
         dst.attrs["aggregated_from"] = json.dumps(names)
-    with open(tmp, "rb+") as handle:
-        os.fsync(handle.fileno())
-    os.replace(tmp, out)
-    return out
+    return Path(out)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
 
@@ -10,7 +9,6 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
 from deeptrack_cli.data.episodes.driver import LearnedDriver, PerturbedExpert
 from deeptrack_cli.data.episodes.layout import FRAMES, append_row, create_episode_datasets
@@ -25,10 +23,6 @@ from deeptrack_cli.track.continuous.world import ServoWorld
 COLLECT_STREAM = (100,)  # recorded episodes never coincide with `track`'s (seed, episode) streams
 DRIVER_STREAM = 2
 ROOM_REACH = 0.3
-
-
-def episode_sim(config: CollectConfig) -> SimConfig:
-    return dataclasses.replace(config.sim, physics_hz=config.continuous.physics_hz)
 
 
 def episode_draw(config: CollectConfig, index: int) -> EpisodeDraw:
@@ -48,7 +42,7 @@ def make_driver(config: CollectConfig, index: int, context: ServoContext):
 
 def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
     """Record episode ``index`` into its shard (a fresh scene: it depends on nothing else)."""
-    settings, sim = config.continuous, episode_sim(config)
+    settings, sim = config.continuous, config.world_sim
     draw = episode_draw(config, index)
     setting = TargetSetting(tuple(config.v_range), tuple(config.w_range), np.asarray(config.classes))
     plan = servo_plan(draw, sim, setting, index)

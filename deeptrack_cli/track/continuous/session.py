@@ -45,15 +45,11 @@ from deeptrack_cli.track.continuous.video import ServoVideo
 from deeptrack_cli.track.continuous.world import ServoWorld, camera_substeps
 from deeptrack_cli.viz.servo_errors import plot_errors
 from deeptrack_cli.viz.trajectories import plot_trajectories
-from deeptrack_cli.workers import report, run_in_workers
+from deeptrack_cli.workers import in_worker, report, run_in_workers
 
 CHUNK = 5  # episodes a worker job runs
 ROOM_REACH = 0.3  # m, room either robot must keep before the pair is relocated
 RUN_ONLY = ("workers", "out", "video", "trajectories")  # may change on --resume
-# Without a dataset or checkpoint to take the scene from: the camera and physics rate chosen by
-# measurement (docs/protocol.md §12): 160x120 renders in 5 ms, 50 Hz physics drives within 7 mm.
-DEFAULT_IMAGE_SIZE = "160x120"
-DEFAULT_PHYSICS_HZ = 50
 
 
 @dataclass
@@ -78,19 +74,14 @@ class ServoSetup:
 def servo_setup(config: TrackConfig, collect: CollectConfig) -> ServoSetup:
     """The scene (with --image-size/--physics-hz), the target's ranges and a scripted file, checked.
 
-    A continuous dataset's scene (or a follower checkpoint's) runs its physics at the rate
-    its episodes were recorded at.
+    The scene is the one its episodes were recorded in (a continuous dataset's or a follower
+    checkpoint's, physics rate included), or the continuous default (track.session.scene_config).
     """
-    sim = collect.sim
-    if collect.mode == "continuous":
-        sim = dataclasses.replace(sim, physics_hz=collect.continuous.physics_hz)
-    own_scene = not (config.data or config.model)
-    image_size = config.image_size or (DEFAULT_IMAGE_SIZE if own_scene else None)
-    physics_hz = config.physics_hz or (DEFAULT_PHYSICS_HZ if own_scene else None)
-    if image_size:
-        sim = with_image_size(sim, *parse_image_size(image_size))
-    if physics_hz:
-        sim = dataclasses.replace(sim, physics_hz=physics_hz)
+    sim = collect.world_sim
+    if config.image_size:
+        sim = with_image_size(sim, *parse_image_size(config.image_size))
+    if config.physics_hz:
+        sim = dataclasses.replace(sim, physics_hz=config.physics_hz)
     camera_substeps(sim.physics_hz, config.camera_hz)
     v_range = config.v_range or collect.v_range
     w_range = config.w_range or collect.w_range
@@ -164,30 +155,25 @@ def _run_missing(setup: ServoSetup, folder: Path, todo: list[tuple[str, int]],
         if on_progress:
             on_progress(done, total)
 
-    if workers <= 1:
-        for job in jobs:
-            run_servo_chunk(*job, on_episode=count)
-        return
     run_in_workers(run_servo_chunk, jobs, workers, count)
 
 
-def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], folder: Path,
-                    on_episode: Callable[[int], None] | None = None) -> None:
-    """Episodes of one policy (a worker's job), each in a fresh scene and saved when done."""
-    on_episode = on_episode or report
+def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], folder: Path) -> None:
+    """Episodes of one policy (a job), each in a fresh scene, saved and ``report``ed when done."""
+    draw = EpisodeDraw.of_track(setup.config)
     policy = None
     for index in indices:
-        plan = servo_plan(EpisodeDraw.of_track(setup.config), setup.sim, setup.setting, index)
+        plan = servo_plan(draw, setup.sim, setup.setting, index)
         context = _context(setup, plan)
         if policy is None:
             policy = make_policy(policy_name, context)
-            if "torch" in sys.modules and on_episode is report:
+            if "torch" in sys.modules and in_worker():
                 sys.modules["torch"].set_num_threads(1)  # one core a worker
         policy.context = context
-        episode, seconds = _run_one(setup, policy, plan, folder if index == 0 else None)
+        episode, seconds = _run_one(setup, policy, plan, draw, folder if index == 0 else None)
         row = episode_metrics(episode, setup.config.distance_band, setup.sim.camera.hfov_deg, seconds)
         save_episode(episode_path(folder, policy_name, index), episode, row)
-        on_episode(index)
+        report(index)
 
 
 def _context(setup: ServoSetup, plan: ServoPlan) -> ServoContext:
@@ -198,15 +184,15 @@ def _context(setup: ServoSetup, plan: ServoPlan) -> ServoContext:
                         model_path=config.model)
 
 
-def _run_one(setup: ServoSetup, policy, plan: ServoPlan, video_folder: Path | None) -> tuple[ServoEpisode, float]:
+def _run_one(setup: ServoSetup, policy, plan: ServoPlan, draw: EpisodeDraw,
+             video_folder: Path | None) -> tuple[ServoEpisode, float]:
     config = setup.config
     rules = LossRules(plan.standoff, config.distance_band, config.lost_seconds)
     video = ServoVideo(video_folder / f"video_{policy.name}.mp4", config.camera_hz) \
         if config.video and video_folder else None
     started = time.perf_counter()
     with Scene(setup.sim) as scene:
-        world = ServoWorld(scene, config.camera_hz, relocation_rng(EpisodeDraw.of_track(config), plan.index),
-                           ROOM_REACH)
+        world = ServoWorld(scene, config.camera_hz, relocation_rng(draw, plan.index), ROOM_REACH)
         episode = run_servo_episode(world, policy, plan.motion, config.seconds, rules, plan.follower_start,
                                     plan.target_start, on_frame=video.add if video else None)
     seconds = time.perf_counter() - started

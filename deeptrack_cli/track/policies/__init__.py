@@ -2,27 +2,11 @@
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
+from deeptrack_cli.track.policies.base import REGISTRY
+from deeptrack_cli.track.registry import import_policies
 
-from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.track.policies.base import REGISTRY, EpisodeContext, Policy
+import_policies(__name__, __path__)
 
-for _module in pkgutil.iter_modules(__path__):
-    if _module.name != "base":
-        importlib.import_module(f"{__name__}.{_module.name}")
-
-
-def known_policies() -> list[str]:
-    return sorted(REGISTRY)
-
-
-def check_policy_names(names: tuple[str, ...]) -> None:
-    for name in names:
-        if name not in REGISTRY:
-            raise UserInputError(f"unknown policy {name!r}; known policies: {', '.join(known_policies())}")
-
-
-def make_policy(name: str, context: EpisodeContext) -> Policy:
-    check_policy_names((name,))
-    return REGISTRY[name](context)
+known_policies = REGISTRY.known
+check_policy_names = REGISTRY.check
+make_policy = REGISTRY.make

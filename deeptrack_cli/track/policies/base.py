@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.track.registry import Registry
 
 
 @dataclass(frozen=True)
@@ -59,12 +59,5 @@ class Policy:
         return Action(np.asarray(self.context.classes[k], dtype=np.float64), k)
 
 
-REGISTRY: dict[str, type[Policy]] = {}
-
-
-def register(name: str) -> Callable[[type[Policy]], type[Policy]]:
-    def decorate(cls: type[Policy]) -> type[Policy]:
-        cls.name = name
-        REGISTRY[name] = cls
-        return cls
-    return decorate
+REGISTRY = Registry("policy")
+register = REGISTRY.register

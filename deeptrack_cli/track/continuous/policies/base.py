@@ -9,13 +9,13 @@ folder with ``@register``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.track.continuous.frames import FrameBuffer
+from deeptrack_cli.track.registry import Registry
 
 
 @dataclass(frozen=True)
@@ -90,12 +90,5 @@ class ServoPolicy:
         raise NotImplementedError
 
 
-REGISTRY: dict[str, type[ServoPolicy]] = {}
-
-
-def register(name: str) -> Callable[[type[ServoPolicy]], type[ServoPolicy]]:
-    def decorate(cls: type[ServoPolicy]) -> type[ServoPolicy]:
-        cls.name = name
-        REGISTRY[name] = cls
-        return cls
-    return decorate
+REGISTRY = Registry("continuous policy")
+register = REGISTRY.register
