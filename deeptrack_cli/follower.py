@@ -6,9 +6,10 @@
 
 No simulator is involved: the follower keeps its own frame buffer, forms the pair its network
 was trained on (the newest frame and the one ``gap`` seconds before it), reads the target's
-pose and velocity, and drives the same law as the simulator's expert (track/continuous/control.py).
-Until it has the frames it needs it answers a stop; when it cannot see the target it turns on
-the spot towards the side it saw it last.
+pose and velocity, filters the readings over time (track/continuous/target_filter.py: a
+constant-velocity Kalman filter in the robot's odometry frame) and drives the same law as the
+simulator's expert (track/continuous/control.py). Until it has the frames it needs it answers a
+stop; when it cannot see the target it turns on the spot towards the side the filter puts it.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoin
 from deeptrack_cli.model.inference import PairPredictor, resize_square
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
 from deeptrack_cli.track.continuous.control import TargetEstimate, follow
+from deeptrack_cli.track.continuous.target_filter import FilterNoise, TargetFilter
 
 SEARCH_TURN = 0.4  # rad/s, towards the side the target was last seen on
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
@@ -46,16 +48,18 @@ class Follower:
 
     def __init__(self, predictor: PairPredictor, gap_seconds: float, standoff: float | None = None,
                  feed_forward: bool = True, v_range: tuple[float, float] = FOLLOWER_V_RANGE,
-                 w_max: float = FOLLOWER_W_MAX):
+                 w_max: float = FOLLOWER_W_MAX, filtered: bool = True, noise: FilterNoise = FilterNoise()):
         self.predictor = predictor
         self.gap_seconds = gap_seconds
         self.standoff = standoff  # None: keep the distance the target is first seen at
         self.feed_forward = feed_forward
+        self.filter = TargetFilter(noise) if filtered else None
         self.v_range, self.w_max = v_range, w_max
         self.reset()
 
     @classmethod
-    def load(cls, path: str | Path, standoff: float | None = None, feed_forward: bool = True) -> Follower:
+    def load(cls, path: str | Path, standoff: float | None = None, feed_forward: bool = True,
+             filtered: bool = True) -> Follower:
         """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset)."""
         checkpoint = load_checkpoint(path)
         heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
@@ -65,14 +69,18 @@ class Follower:
                                  "head); train one with `deeptrack train --data <continuous dataset>`")
         camera_hz = float(checkpoint["collect_config"]["continuous"]["camera_hz"])
         predictor = PairPredictor(model_from_checkpoint(checkpoint))
-        return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward)
+        return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward, filtered=filtered)
 
     def reset(self) -> None:
         """Forget the frames and the target (a new episode)."""
         self.frames: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (t, resized frame, own velocity)
         self.goal = self.standoff
         self.last_bearing = 0.0
+        self.last_time: float | None = None
         self.reading: FollowerReading | None = None
+        self.estimate: TargetEstimate | None = None  # what the law was last given
+        if self.filter:
+            self.filter.reset()
 
     @property
     def network_seconds(self) -> float:
@@ -89,7 +97,11 @@ class Follower:
         small = resize_square(np.ascontiguousarray(frame, dtype=np.uint8), self.predictor.input_size)
         if small is frame:
             small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
-        self.frames.append((float(t), small, np.asarray(own_velocity, dtype=np.float64)))
+        own_now = np.asarray(own_velocity, dtype=np.float64)
+        if self.filter and self.last_time is not None:
+            self.filter.predict(own_now, float(t) - self.last_time)
+        self.last_time = float(t)
+        self.frames.append((float(t), small, own_now))
         while len(self.frames) > 2 and self.frames[1][0] <= t - self.gap_seconds + 1e-9:
             self.frames.popleft()  # keep the newest frame at least gap seconds old, and all after it
         first_t, first, _ = self.frames[0]
@@ -110,8 +122,14 @@ class Follower:
 
     def _command(self, reading: FollowerReading) -> tuple[float, float]:
         if reading.visible < 0.5:
+            if self.filter and self.filter.started:
+                self.last_bearing = self.filter.estimate().bearing  # where the target should be now
             return 0.0, math.copysign(SEARCH_TURN, self.last_bearing)
         target = reading.target
+        if self.filter:
+            self.filter.update(target, reading.turn_rate)
+            target = self.filter.estimate()
+        self.estimate = target
         self.last_bearing = target.bearing
         if self.goal is None:
             self.goal = target.distance

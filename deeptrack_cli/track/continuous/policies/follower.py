@@ -3,7 +3,8 @@
 ``follower`` reads the target's pose and velocity from the camera alone and drives the
 expert's law on them; ``follower-no-ff`` is the same network with the velocity feed-forward
 switched off, which says what Deep-Track's idea (the target's velocity from two frames) is
-worth to a follower.
+worth to a follower; ``follower-unfiltered`` drives the law on each reading as it comes,
+without the Kalman filter over time, which says what the filter is worth.
 """
 
 from __future__ import annotations
@@ -26,18 +27,19 @@ from deeptrack_cli.track.continuous.policies.base import (
 @register("follower")
 class FollowerPolicy(ServoPolicy):
     feed_forward = True
+    filtered = True
     needs_model = True
 
     def __init__(self, context: ServoContext):
         super().__init__(context)
-        self.follower = self.load(context.model_path, context.standoff, self.feed_forward)
+        self.follower = self.load(context.model_path, context.standoff)
 
     @classmethod
-    def load(cls, path: str | None, standoff: float | None = None, feed_forward: bool = True) -> Follower:
+    def load(cls, path: str | None, standoff: float | None = None) -> Follower:
         if not path:
             raise UserInputError(f"policy {cls.name!r} needs --model with a follower checkpoint "
                                  "(`deeptrack train --data <continuous dataset>`, or models/follower.pt)")
-        return Follower.load(path, standoff, feed_forward)
+        return Follower.load(path, standoff, cls.feed_forward, cls.filtered)
 
     @classmethod
     def check_setup(cls, model_path: str | None, classes: np.ndarray) -> None:
@@ -64,3 +66,8 @@ class FollowerPolicy(ServoPolicy):
 @register("follower-no-ff")
 class FollowerFeedbackOnly(FollowerPolicy):
     feed_forward = False
+
+
+@register("follower-unfiltered")
+class FollowerUnfiltered(FollowerPolicy):
+    filtered = False

@@ -1,0 +1,157 @@
+"""A Kalman filter of the target on a turn, in the follower's own odometry frame.
+
+The network reads the target's pose from every pair, but each reading stands alone: its
+relative heading in particular is poor (the TurtleBot is nearly round, so heading shows only
+in how the target moves), and a heading error goes straight into the feed-forward term.
+Placed in a fixed frame (the follower's odometry, integrated from its own velocity), a
+sequence of position readings shows the target's velocity vector directly. The filter keeps
+the target's position, velocity and turn rate there, [x, y, vx, vy, w], moving on a
+coordinated turn (the velocity vector rotates at w; a constant-velocity model lags a turning
+target by several degrees), with white-noise acceleration and angular acceleration, and takes
+three measurements per reading (an extended Kalman filter: the prediction is non-linear in w):
+
+- position, from distance and bearing (range noise along the line of sight, bearing noise
+  across it);
+- velocity, from the network's speed and relative heading (speed noise along the heading,
+  heading noise times the speed across it; weak by design, it mostly settles the start);
+- turn rate, the network's w.
+
+The estimate handed to the law is the filtered state in the follower's current frame: its
+distance, bearing, the heading of its velocity vector and its speed. Between readings (or
+while the target is out of view) the state is only predicted.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deeptrack_cli.track.continuous.control import TargetEstimate
+
+
+@dataclass(frozen=True)
+class FilterNoise:
+    """Standard deviations of the filter's models (chosen on tuning seeds: docs/benchmarks.md)."""
+
+    range_m: float = 0.07  # of a distance reading
+    bearing_deg: float = 1.0  # of a bearing reading
+    speed: float = 0.08  # m/s, of a speed reading
+    heading_deg: float = 180.0  # of a relative-heading reading: all but ignored, the track says more
+    turn_rate: float = 0.3  # rad/s, of a turn-rate reading
+    accel: float = 0.3  # m/s^2, the target's acceleration (process noise)
+    turn_accel: float = 0.5  # rad/s^2, the target's angular acceleration (process noise)
+    min_speed: float = 0.05  # m/s, floor of the speed that scales heading noise
+
+
+def _rotation(theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+class TargetFilter:
+    """The target's [x, y, vx, vy, w] in the follower's odometry frame, and the follower's pose there."""
+
+    def __init__(self, noise: FilterNoise = FilterNoise()):
+        self.noise = noise
+        self.reset()
+
+    def reset(self) -> None:
+        self.pose = np.zeros(3)  # the follower's [x, y, heading] in its odometry frame
+        self.state: np.ndarray | None = None
+        self.covariance = np.eye(5)
+
+    @property
+    def started(self) -> bool:
+        return self.state is not None
+
+    def predict(self, own_velocity: np.ndarray, dt: float) -> None:
+        """Move the follower by its own (v, w) for ``dt`` seconds and the target along its turn."""
+        if dt <= 0:
+            return
+        self.pose = _drive(self.pose, float(own_velocity[0]), float(own_velocity[1]), dt)
+        if self.state is None:
+            return
+        jacobian = _turn_jacobian(self.state, dt)
+        self.state = _turn(self.state, dt)
+        self.covariance = jacobian @ self.covariance @ jacobian.T + self._process(dt)
+
+    def update(self, reading: TargetEstimate, turn_rate: float) -> None:
+        """Take one reading: distance, bearing, relative heading and speed in the follower's frame,
+        and the target's turn rate."""
+        position, position_cov = self._position_measurement(reading)
+        velocity, velocity_cov = self._velocity_measurement(reading)
+        measured = np.concatenate([position, velocity, [turn_rate]])
+        noise = np.zeros((5, 5))
+        noise[:2, :2], noise[2:4, 2:4], noise[4, 4] = position_cov, velocity_cov, self.noise.turn_rate ** 2
+        if self.state is None:
+            self.state, self.covariance = measured, noise
+            return
+        gain = self.covariance @ np.linalg.inv(self.covariance + noise)
+        self.state = self.state + gain @ (measured - self.state)
+        self.covariance = (np.eye(5) - gain) @ self.covariance
+
+    def _process(self, dt: float) -> np.ndarray:
+        block = self.noise.accel ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+        process = np.zeros((5, 5))
+        process[np.ix_([0, 2], [0, 2])] = block
+        process[np.ix_([1, 3], [1, 3])] = block
+        process[4, 4] = (self.noise.turn_accel * dt) ** 2
+        return process
+
+    def estimate(self) -> TargetEstimate:
+        """The filtered target in the follower's current frame."""
+        assert self.state is not None, "no reading yet"
+        back = _rotation(-self.pose[2])
+        forward, left = back @ (self.state[:2] - self.pose[:2])
+        vx, vy = back @ self.state[2:4]
+        return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), math.atan2(vy, vx),
+                              math.hypot(vx, vy))
+
+    def _position_measurement(self, reading: TargetEstimate) -> tuple[np.ndarray, np.ndarray]:
+        d, b = reading.distance, reading.bearing
+        world = _rotation(self.pose[2] + b)  # line of sight, then across it
+        spread = np.diag([self.noise.range_m ** 2, (d * math.radians(self.noise.bearing_deg)) ** 2])
+        return self.pose[:2] + world @ np.array([d, 0.0]), world @ spread @ world.T
+
+    def _velocity_measurement(self, reading: TargetEstimate) -> tuple[np.ndarray, np.ndarray]:
+        speed = max(reading.speed, 0.0)
+        along = _rotation(self.pose[2] + reading.heading)
+        across = max(speed, self.noise.min_speed) * math.radians(self.noise.heading_deg)
+        spread = np.diag([self.noise.speed ** 2, across ** 2])
+        return along @ np.array([speed, 0.0]), along @ spread @ along.T
+
+
+def _drive(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
+    """A unicycle's pose after driving (v, w) for dt (the exact arc)."""
+    x, y, theta = pose
+    if abs(w) < 1e-9:
+        return np.array([x + v * dt * math.cos(theta), y + v * dt * math.sin(theta), theta])
+    radius = v / w
+    new_theta = theta + w * dt
+    return np.array([x + radius * (math.sin(new_theta) - math.sin(theta)),
+                     y - radius * (math.cos(new_theta) - math.cos(theta)), new_theta])
+
+
+def _turn(state: np.ndarray, dt: float) -> np.ndarray:
+    """The target's state after ``dt`` on its current turn (a straight line when w is 0)."""
+    x, y, vx, vy, w = state
+    angle = w * dt
+    if abs(angle) < 1e-6:
+        sin_term, cos_term = dt, 0.0  # sin(w dt)/w and (1 - cos(w dt))/w as w -> 0
+    else:
+        sin_term, cos_term = math.sin(angle) / w, (1 - math.cos(angle)) / w
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([x + sin_term * vx - cos_term * vy, y + cos_term * vx + sin_term * vy,
+                     c * vx - s * vy, s * vx + c * vy, w])
+
+
+def _turn_jacobian(state: np.ndarray, dt: float, step: float = 1e-5) -> np.ndarray:
+    """d _turn / d state by central differences (five states: cheap, and exact enough)."""
+    columns = []
+    for i in range(5):
+        delta = np.zeros(5)
+        delta[i] = step
+        columns.append((_turn(state + delta, dt) - _turn(state - delta, dt)) / (2 * step))
+    return np.stack(columns, axis=1)
