@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -189,3 +190,67 @@ def test_evaluate_reports_the_heads_on_a_continuous_dataset(tiny_follower, tiny_
     assert figures["episodes"] == ["0002"] and figures["pairs"] == 31 - 5
     assert 0 <= figures["distance_mae_m"] < 5 and 0 <= figures["visible_accuracy"] <= 1
     assert (tmp_path / "s.png").stat().st_size > 1000
+
+
+def _relative(follower_pose, target_pose):
+    dx, dy = target_pose[0] - follower_pose[0], target_pose[1] - follower_pose[1]
+    c, s = math.cos(follower_pose[2]), math.sin(follower_pose[2])
+    forward, left = c * dx + s * dy, -s * dx + c * dy
+    heading = (target_pose[2] - follower_pose[2] + math.pi) % (2 * math.pi) - math.pi
+    return math.hypot(forward, left), math.atan2(left, forward), heading
+
+
+def test_the_filter_finds_a_turning_targets_heading_from_its_positions():
+    """Readings with the right position but a wrong (zero) heading: the track of positions in the
+    odometry frame, on a coordinated turn, gives the true heading and speed back."""
+    from deeptrack_cli.track.continuous.target_filter import TargetFilter, _drive
+
+    dt, own = 0.1, np.array([0.2, -0.05])
+    follower, target = np.zeros(3), np.array([2.0, 0.3, 0.4])
+    kalman = TargetFilter()
+    errors = []
+    for tick in range(150):
+        if tick:
+            follower = _drive(follower, *own, dt)
+            target = _drive(target, 0.3, 0.3, dt)
+            kalman.predict(own, dt)
+        d, b, heading = _relative(follower, target)
+        kalman.update(TargetEstimate(d, b, 0.0, 0.3), turn_rate=0.3)
+        estimate = kalman.estimate()
+        errors.append((estimate.distance - d, estimate.bearing - b, estimate.heading - heading, estimate.speed - 0.3))
+    late = np.abs(np.array(errors[-50:]))
+    assert late[:, 0].max() < 0.01 and late[:, 1].max() < math.radians(0.5)
+    assert late[:, 2].max() < math.radians(2.0)  # the readings said 0; the truth sweeps through tens of degrees
+    assert late[:, 3].max() < 0.02
+    assert abs(errors[0][2]) > math.radians(10)  # at the start it only had the wrong reading
+
+
+def test_the_unfiltered_follower_drives_each_reading_as_it_comes():
+    from deeptrack_cli.follower import Follower
+
+    frames = [np.full((30, 40, 3), k, np.uint8) for k in range(8)]
+    raw = Follower(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), 0.5, standoff=2.0, filtered=False)
+    answers = [raw.act(frame, 0.1 * k, own_velocity=(0.2, 0.0)) for k, frame in enumerate(frames)]
+    assert answers[5] == answers[6] == answers[7] == pytest.approx(follow(TargetEstimate(2.2, 0.1, 0.2, 0.3), 2.0))
+    kalman = Follower(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), 0.5, standoff=2.0)
+    answers = [kalman.act(frame, 0.1 * k, own_velocity=(0.2, 0.0)) for k, frame in enumerate(frames)]
+    assert answers[7] != pytest.approx(answers[5])  # the same reading while driving: the filter moves its estimate
+
+
+def test_cv_on_a_continuous_dataset_scores_whole_held_out_episodes(tiny_episodes, tmp_path):
+    out = tmp_path / "cv"
+    args = ["cv", "--data", str(tiny_episodes), "--folds", "3", "--preset", "follower-tiny", "--epochs", "1",
+            "--batch-size", "8", "--out", str(out)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "distance MAE m" in result.output and "class accuracy" in result.output
+    payload = json.loads((out / "cv.json").read_text())
+    held_out = payload["folds"]
+    assert sorted(name for fold in held_out for name in fold) == ["0000", "0001", "0002"]
+    for k, fold in enumerate(held_out, start=1):
+        stored = json.loads((out / f"fold_{k}" / "config.json").read_text())["train"]
+        assert not set(stored["train_positions"]) & set(fold)  # trained without its held-out episode
+    assert len(payload["per_fold"]) == 3 and 0.0 <= payload["summary"]["visible_accuracy"]["mean"] <= 1.0
+    again = runner.invoke(app, [*args, "--resume"])  # every fold is done: nothing is trained again
+    assert again.exit_code == 0, again.output
+    assert json.loads((out / "cv.json").read_text())["per_fold"] == payload["per_fold"]

@@ -115,11 +115,14 @@ def cv_command(
     source: ConfigSource,
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
-    """k-fold cross-validation over whole positions: the paper's Table 1 for this dataset."""
+    """k-fold cross-validation over whole positions (the paper's Table 1), or whole episodes of a continuous file."""
+    from deeptrack_cli.data.episodes.reader import is_episode_file
     from deeptrack_cli.train.cross_validation import cross_validate, format_table1
 
     with user_errors():
         config = source.build()
+        if is_episode_file(config.train.data):
+            return _cv_follower(config, resume)
         with StageProgress() as bar:
             result = cross_validate(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
                                     on_progress=bar.train)
@@ -168,6 +171,16 @@ def dagger_command(
         typer.echo(f"{row['round']:>5}  {row['episodes']:>8}  {row['success']:>7.2f}  {row['time_tracked_s']:>9.1f}  "
                    f"{row['distance_error_m']:>10.3f}  {row['bearing_error_deg']:>11.2f}")
     typer.echo(f"best round {result.best}: wrote {result.folder}/follower.pt, rounds.csv, dagger.json")
+
+
+def _cv_follower(config, resume: bool) -> None:
+    from deeptrack_cli.train.cross_validation_follower import cross_validate_follower, format_follower_table
+
+    with StageProgress() as bar:
+        result = cross_validate_follower(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
+                                         on_progress=bar.train)
+    typer.echo(format_follower_table(result))
+    typer.echo(f"wrote {result.folder}/cv.json, cv.csv")
 
 
 def _evaluate_follower(config: EvaluateConfig) -> None:

@@ -29,6 +29,11 @@ def dataset_info(handle: h5py.File) -> DatasetInfo:
                        json.loads(handle.attrs["config"]))
 
 
+def episode_dataset_info(handle: h5py.File) -> DatasetInfo:
+    return DatasetInfo(handle.filename, episodes_fingerprint(handle), np.asarray(handle.attrs["classes"]),
+                       json.loads(handle.attrs["config"]))
+
+
 def resolve_positions(handle: h5py.File, train: tuple[str, ...], val: tuple[str, ...]) -> tuple[list, list]:
     """Training and validation positions, checked against the file ('3' means '03')."""
     return resolve_groups(sorted(handle[POSITIONS_GROUP]), train, val, "position", 2)
@@ -88,8 +93,7 @@ def train_follower(config: TrainConfig, resume: bool = False, on_decode: Callabl
                    on_progress: Callable | None = None) -> TrainResult:
     """`deeptrack train` on a continuous dataset: the follower's heads on pairs of whole episodes."""
     with open_episodes(config.data) as handle:
-        info = DatasetInfo(handle.filename, episodes_fingerprint(handle), np.asarray(handle.attrs["classes"]),
-                           json.loads(handle.attrs["config"]))
+        info = episode_dataset_info(handle)
         train_names, val_names = resolve_groups(sorted(handle[EPISODES_GROUP]), config.train_positions,
                                                 config.val_positions, "episode", 4)
         folder = open_run_folder(config.out, resume)

@@ -8,13 +8,17 @@ sequence of position readings shows the target's velocity vector directly. The f
 the target's position, velocity and turn rate there, [x, y, vx, vy, w], moving on a
 coordinated turn (the velocity vector rotates at w; a constant-velocity model lags a turning
 target by several degrees), with white-noise acceleration and angular acceleration, and takes
-three measurements per reading (an extended Kalman filter: the prediction is non-linear in w):
+three measurements per reading (an extended Kalman filter: the prediction is non-linear in w,
+and so is the speed):
 
 - position, from distance and bearing (range noise along the line of sight, bearing noise
   across it);
-- velocity, from the network's speed and relative heading (speed noise along the heading,
-  heading noise times the speed across it; weak by design, it mostly settles the start);
+- speed, the length of the velocity vector (a direction-free measurement: the network's
+  heading would pin the vector to a wrong direction);
 - turn rate, the network's w.
+
+The network's relative heading only starts the filter, with a wide spread; from then on the
+track of positions gives the direction of motion.
 
 The estimate handed to the law is the filtered state in the follower's current frame: its
 distance, bearing, the heading of its velocity vector and its speed. Between readings (or
@@ -38,11 +42,11 @@ class FilterNoise:
     range_m: float = 0.07  # of a distance reading
     bearing_deg: float = 1.0  # of a bearing reading
     speed: float = 0.08  # m/s, of a speed reading
-    heading_deg: float = 180.0  # of a relative-heading reading: all but ignored, the track says more
+    heading_deg: float = 45.0  # of the relative-heading reading that starts the filter
     turn_rate: float = 0.3  # rad/s, of a turn-rate reading
     accel: float = 0.3  # m/s^2, the target's acceleration (process noise)
     turn_accel: float = 0.5  # rad/s^2, the target's angular acceleration (process noise)
-    min_speed: float = 0.05  # m/s, floor of the speed that scales heading noise
+    min_speed: float = 0.05  # m/s: below it the speed reading is not used (its direction is undefined)
 
 
 def _rotation(theta: float) -> np.ndarray:
@@ -79,18 +83,36 @@ class TargetFilter:
 
     def update(self, reading: TargetEstimate, turn_rate: float) -> None:
         """Take one reading: distance, bearing, relative heading and speed in the follower's frame,
-        and the target's turn rate."""
+        and the target's turn rate. The heading only starts the filter (see the module's text)."""
         position, position_cov = self._position_measurement(reading)
-        velocity, velocity_cov = self._velocity_measurement(reading)
-        measured = np.concatenate([position, velocity, [turn_rate]])
-        noise = np.zeros((5, 5))
-        noise[:2, :2], noise[2:4, 2:4], noise[4, 4] = position_cov, velocity_cov, self.noise.turn_rate ** 2
         if self.state is None:
-            self.state, self.covariance = measured, noise
+            self._start(position, position_cov, reading, turn_rate)
             return
-        gain = self.covariance @ np.linalg.inv(self.covariance + noise)
-        self.state = self.state + gain @ (measured - self.state)
-        self.covariance = (np.eye(5) - gain) @ self.covariance
+        self._correct(np.eye(5)[:2], position, position_cov)
+        speed = math.hypot(self.state[2], self.state[3])
+        if speed > self.noise.min_speed:  # |v| is a direction-free measurement of the velocity
+            jacobian = np.array([[0.0, 0.0, self.state[2] / speed, self.state[3] / speed, 0.0]])
+            self._correct(jacobian, np.array([max(reading.speed, 0.0) - speed]) + jacobian @ self.state,
+                          np.array([[self.noise.speed ** 2]]))
+        self._correct(np.eye(5)[4:], np.array([turn_rate]), np.array([[self.noise.turn_rate ** 2]]))
+
+    def _start(self, position: np.ndarray, position_cov: np.ndarray, reading: TargetEstimate,
+               turn_rate: float) -> None:
+        speed = max(reading.speed, 0.0)
+        along = _rotation(self.pose[2] + reading.heading)
+        across = max(speed, self.noise.min_speed) * math.radians(self.noise.heading_deg)
+        self.state = np.concatenate([position, along @ np.array([speed, 0.0]), [turn_rate]])
+        self.covariance = np.zeros((5, 5))
+        self.covariance[:2, :2] = position_cov
+        self.covariance[2:4, 2:4] = along @ np.diag([self.noise.speed ** 2, across ** 2]) @ along.T
+        self.covariance[4, 4] = self.noise.turn_rate ** 2
+
+    def _correct(self, observe: np.ndarray, measured: np.ndarray, noise: np.ndarray) -> None:
+        """The Kalman update for a measurement ``observe @ state`` (linearised where it is not linear)."""
+        innovation_cov = observe @ self.covariance @ observe.T + noise
+        gain = self.covariance @ observe.T @ np.linalg.inv(innovation_cov)
+        self.state = self.state + gain @ (measured - observe @ self.state)
+        self.covariance = (np.eye(5) - gain @ observe) @ self.covariance
 
     def _process(self, dt: float) -> np.ndarray:
         block = self.noise.accel ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
@@ -114,13 +136,6 @@ class TargetFilter:
         world = _rotation(self.pose[2] + b)  # line of sight, then across it
         spread = np.diag([self.noise.range_m ** 2, (d * math.radians(self.noise.bearing_deg)) ** 2])
         return self.pose[:2] + world @ np.array([d, 0.0]), world @ spread @ world.T
-
-    def _velocity_measurement(self, reading: TargetEstimate) -> tuple[np.ndarray, np.ndarray]:
-        speed = max(reading.speed, 0.0)
-        along = _rotation(self.pose[2] + reading.heading)
-        across = max(speed, self.noise.min_speed) * math.radians(self.noise.heading_deg)
-        spread = np.diag([self.noise.speed ** 2, across ** 2])
-        return along @ np.array([speed, 0.0]), along @ spread @ along.T
 
 
 def _drive(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
