@@ -8,6 +8,7 @@ of presets: a checkpoint carries the shape it was built with.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,6 +16,8 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
 
 FOLLOWER_HEADS = (CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT)
+# short names of the network's outputs, for --heads
+HEAD_NAMES = {"class": CLASS_LOGITS, "velocity": VELOCITY, "pose": POSE, "visible": VISIBLE_LOGIT}
 
 
 @dataclass(frozen=True)
@@ -28,7 +31,8 @@ class Preset:
 
 PRESETS: dict[str, Preset] = {
     "paper": Preset(
-        network={"input_size": 472, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128)},
+        network={"input_size": 472, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
+                 "activation": "scaled_tanh"},
         schedule={"optimizer": "sgd", "lr_start": 0.01, "lr_end": 0.0001, "epochs": 1, "iterations": 30000,
                   "weight_decay": 5e-4, "label_softness": 0.0},
     ),
@@ -75,6 +79,10 @@ def get_preset(name: str) -> Preset:
     return PRESETS[name]
 
 
-def preset_config(name: str, num_classes: int) -> ModelConfig:
-    """The network of preset ``name`` for ``num_classes`` velocity classes."""
-    return get_preset(name).model_config(num_classes)
+def preset_config(name: str, num_classes: int, heads: tuple[str, ...] = ()) -> ModelConfig:
+    """The network of preset ``name`` for ``num_classes`` velocity classes; ``heads`` (short
+    names of HEAD_NAMES) replaces the preset's outputs."""
+    config = get_preset(name).model_config(num_classes)
+    if heads:
+        config = dataclasses.replace(config, heads=tuple(HEAD_NAMES[name] for name in heads))
+    return config

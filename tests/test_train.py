@@ -294,10 +294,10 @@ def test_cv_folds_in_parallel_equal_folds_one_after_another(learnable_dataset, t
 def test_table1_shows_the_papers_mean_whatever_the_number_of_folds():
     from deeptrack_cli.train.cross_validation import PAPER_MEAN, CVResult, format_table1
 
-    four = format_table1(CVResult(None, [0.8, 0.9, 0.85, 0.75], None, []))
+    four = format_table1(CVResult(None, [0.8, 0.9, 0.85, 0.75], None, [], [(0.05, 0.04)] * 4))
     paper = next(line for line in four.splitlines() if line.startswith("paper"))
     assert f"{PAPER_MEAN:.3f}" in paper and "0.783" not in paper  # the mean, not the paper's per-fold row
-    five = format_table1(CVResult(None, [0.8, 0.9, 0.85, 0.75, 0.8], None, []))
+    five = format_table1(CVResult(None, [0.8, 0.9, 0.85, 0.75, 0.8], None, [], [(0.05, 0.04)] * 5))
     assert "0.783" in next(line for line in five.splitlines() if line.startswith("paper"))
 
 

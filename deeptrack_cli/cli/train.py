@@ -106,7 +106,8 @@ def train_command(
     else:
         typer.echo(f"trained {len(result.history)} epochs on {result.runtime}: train loss "
                    f"{last['train_loss']:.4f}, train accuracy {last['train_accuracy']:.4f}, "
-                   f"held-out accuracy {last['val_accuracy']:.4f}")
+                   f"held-out accuracy {last['val_accuracy']:.4f}, v RMSE {last['val_v_rmse']:.3f} m/s, "
+                   f"w RMSE {last['val_w_rmse']:.3f} rad/s")
     typer.echo(f"run folder {result.folder}")
 
 
@@ -127,7 +128,8 @@ def cv_command(
             result = cross_validate(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
                                     on_progress=bar.train)
     typer.echo(format_table1(result))
-    typer.echo(f"wrote {result.folder}/cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png")
+    typer.echo(f"wrote {result.folder}/cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png, "
+               "velocity_scatter.png")
 
 
 @config_command(EvaluateConfig, "evaluate", field_options(EvaluateConfig))
@@ -143,9 +145,11 @@ def evaluate_command(source: ConfigSource) -> None:
         if is_episode_file(config.data):
             return _evaluate_follower(config)
         result = evaluate(config.model, config.data, config.positions, config.json, config.gallery,
-                          config.confusion)
+                          config.confusion, config.scatter)
+    v_rmse, w_rmse = result.rmse
     typer.echo(f"accuracy {result.accuracy:.4f} on {len(result.truth)} pairs "
-               f"at positions {', '.join(result.positions)}")
+               f"at positions {', '.join(result.positions)}; answered velocity RMSE v {v_rmse:.3f} m/s, "
+               f"w {w_rmse:.3f} rad/s")
     typer.echo("class  v      w       support  precision  recall")
     for row, (v, w) in zip(result.per_class, result.classes, strict=True):
         typer.echo(f"{row['class']:>5}  {v:.2f}  {w:+.2f}  {row['support']:>7}  {row['precision']:>9.3f}  "

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.presets import PRESETS, get_preset
+from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")
@@ -42,15 +42,21 @@ class TrainConfig:
     init: str | None = None  # start from this checkpoint's weights (same preset): fine-tuning, DAgger rounds
     gap_ticks: int = 5  # continuous data: a pair is two frames this many camera periods apart
     pose_weight: float = 1.0  # continuous data: weight of the target-pose loss
-    velocity_weight: float = 1.0  # continuous data: weight of the target-velocity loss
+    velocity_weight: float = 1.0  # weight of the target-velocity loss (a velocity head on either kind of data)
     visible_weight: float = 0.3  # continuous data: weight of the target-visible loss
     class_weight: float = 0.3  # continuous data: weight of the velocity-class loss
+    # the network's outputs instead of the preset's: on a pair dataset 'class' (the paper), 'velocity'
+    # (regression; its class is the nearest one) or both; on a continuous one also 'pose', 'visible'
+    heads: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.preset is not None:
             get_preset(self.preset)  # an unknown name is an error naming the known ones
         if not 1 <= self.gap_ticks <= 50:
             raise UserInputError(f"--gap-ticks {self.gap_ticks} is outside 1..50")
+        unknown = [name for name in self.heads if name not in HEAD_NAMES]
+        if unknown:
+            raise UserInputError(f"--heads {','.join(unknown)} is unknown; use some of {', '.join(HEAD_NAMES)}")
         if min(self.pose_weight, self.velocity_weight, self.visible_weight, self.class_weight) < 0:
             raise UserInputError("loss weights must not be negative")
         if self.epochs is not None and self.epochs < 1:
@@ -140,7 +146,7 @@ class EvaluateConfig:
     json: str | None = None  # write the figures as JSON here
     gallery: str | None = None  # write the misclassified pairs as a PNG here
     confusion: str | None = None  # write the confusion matrix as a PNG here
-    scatter: str | None = None  # continuous data: write the heads' answers against the truth as a PNG here
+    scatter: str | None = None  # write the answers against the truth (the commanded velocity; the heads) as a PNG here
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

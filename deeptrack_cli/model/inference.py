@@ -11,7 +11,8 @@ import cv2
 import numpy as np
 import torch
 
-from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY_SCALE, DeepTrackNet
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 
 
@@ -51,6 +52,25 @@ def predict(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime
 def class_probabilities(outputs: dict[str, np.ndarray]) -> np.ndarray:
     """Softmax of the class logits, (N, K)."""
     return torch.softmax(torch.from_numpy(outputs[CLASS_LOGITS]), dim=1).numpy()
+
+
+def velocity_answer(outputs: dict[str, np.ndarray]) -> np.ndarray:
+    """The velocity head's [v, w] (N, 2) in m/s and rad/s."""
+    return np.atleast_2d(outputs[VELOCITY]) * np.asarray(VELOCITY_SCALE, dtype=np.float32)
+
+
+def answer_classes(outputs: dict[str, np.ndarray], classes: np.ndarray) -> np.ndarray:
+    """The network's class of each pair: the class head's, or the class nearest the velocity head's answer."""
+    if CLASS_LOGITS in outputs:
+        return np.atleast_2d(outputs[CLASS_LOGITS]).argmax(1)
+    return nearest_class(classes, velocity_answer(outputs))
+
+
+def answer_velocities(outputs: dict[str, np.ndarray], classes: np.ndarray) -> np.ndarray:
+    """The [v, w] the network answers (N, 2): the velocity head's, or its class's velocity."""
+    if VELOCITY in outputs:
+        return velocity_answer(outputs)
+    return np.asarray(classes, dtype=np.float32)[answer_classes(outputs, classes)]
 
 
 class PairPredictor:

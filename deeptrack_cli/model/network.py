@@ -1,7 +1,8 @@
 """The two-stream Deep-Track CNN (the paper's Figure 8 and section 2.2).
 
 Stage one: one branch per image, conv 6x6 stride 2 -> conv 5x5 -> max-pool 3x3 -> conv 5x5
--> max-pool 3x3, each conv with batch norm. Stage two: the two branch outputs concatenated,
+-> max-pool 3x3, each conv with batch norm and an activation (ReLU, or the paper's scaled
+tanh). Stage two: the two branch outputs concatenated,
 then conv 5x5 -> max-pool 3x3 -> conv 5x5 -> max-pool 3x3 -> conv 5x5, and three fully
 connected layers (the paper's text says three, its caption four; this follows the text),
 the last with one unit per velocity class. Softmax is left to the loss and the caller.
@@ -44,6 +45,8 @@ class ModelConfig:
     # The outputs: the paper's class head alone, or any of CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT
     heads: tuple[str, ...] = (CLASS_LOGITS,)
     own_velocity_input: bool = False  # the follower's own [v, w] between the frames joins the first FC layer
+    # of every convolution: 'relu', or 'scaled_tanh', the paper's 1.7159 tanh(2x/3) (its section 2.2)
+    activation: str = "relu"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -69,11 +72,22 @@ def merge_output_size(input_size: int) -> int:
     return pooled(pooled(branch_output_size(input_size)))
 
 
-def _conv(cin: int, cout: int, kernel: int, stride: int = 1, batchnorm: bool = True) -> list[nn.Module]:
+class ScaledTanh(nn.Module):
+    """LeCun's scaled hyperbolic tangent, 1.7159 tanh(2x/3): about 1 at 1, and unit gain near 0."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return 1.7159 * torch.tanh(x * (2.0 / 3.0))
+
+
+ACTIVATIONS = {"relu": lambda: nn.ReLU(inplace=True), "scaled_tanh": ScaledTanh}
+
+
+def _conv(cin: int, cout: int, kernel: int, stride: int = 1, batchnorm: bool = True,
+          activation: str = "relu") -> list[nn.Module]:
     layers: list[nn.Module] = [nn.Conv2d(cin, cout, kernel, stride=stride, padding=2, bias=not batchnorm)]
     if batchnorm:
         layers.append(nn.BatchNorm2d(cout))
-    layers.append(nn.ReLU(inplace=True))
+    layers.append(ACTIVATIONS[activation]())
     return layers
 
 
@@ -84,9 +98,11 @@ def _pool() -> nn.MaxPool2d:
 class Branch(nn.Sequential):
     """Stage one for one image."""
 
-    def __init__(self, channels: tuple[int, int, int]):
+    def __init__(self, channels: tuple[int, int, int], activation: str = "relu"):
         c1, c2, c3 = channels
-        super().__init__(*_conv(3, c1, 6, stride=2), *_conv(c1, c2, 5), _pool(), *_conv(c2, c3, 5), _pool())
+        act = {"activation": activation}
+        super().__init__(*_conv(3, c1, 6, stride=2, **act), *_conv(c1, c2, 5, **act), _pool(),
+                         *_conv(c2, c3, 5, **act), _pool())
 
 
 class DeepTrackNet(nn.Module):
@@ -97,11 +113,14 @@ class DeepTrackNet(nn.Module):
         self.config = config
         if branch_output_size(config.input_size) < 3:
             raise ValueError(f"input size {config.input_size} is too small for the network; use at least 24")
-        self.branch1 = Branch(config.branch_channels)
-        self.branch2 = Branch(config.branch_channels)
-        cin, cm, bn = 2 * config.branch_channels[2], config.merge_channels, config.merge_batchnorm
-        self.merge = nn.Sequential(*_conv(cin, cm, 5, batchnorm=bn), _pool(), *_conv(cm, cm, 5, batchnorm=bn),
-                                   _pool(), *_conv(cm, cm, 5, batchnorm=bn))
+        if config.activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {config.activation!r}; use one of {', '.join(ACTIVATIONS)}")
+        self.branch1 = Branch(config.branch_channels, config.activation)
+        self.branch2 = Branch(config.branch_channels, config.activation)
+        cin, cm = 2 * config.branch_channels[2], config.merge_channels
+        conv = {"batchnorm": config.merge_batchnorm, "activation": config.activation}
+        self.merge = nn.Sequential(*_conv(cin, cm, 5, **conv), _pool(), *_conv(cm, cm, 5, **conv),
+                                   _pool(), *_conv(cm, cm, 5, **conv))
         side = merge_output_size(config.input_size)
         h1, h2 = config.fc_hidden
         unknown = set(config.heads) - {CLASS_LOGITS, *HEAD_SIZES}

@@ -17,7 +17,7 @@ from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.model.inference import class_probabilities, predict
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
@@ -25,6 +25,7 @@ from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.session import dataset_info, decode
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
+from deeptrack_cli.viz.scatter import plot_velocity_scatter
 from deeptrack_cli.workers import report, run_in_workers
 
 PAPER_TABLE1 = (0.783, 0.813, 0.750, 0.807, 0.778)
@@ -38,6 +39,7 @@ class CVResult:
     accuracies: list[float]
     overall: Evaluation
     folds: list[list[str]]
+    rmse: list[tuple[float, float]]  # per fold, of the answered v and w against the commanded ones
 
     @property
     def mean(self) -> float:
@@ -70,7 +72,7 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
     if config.jobs > 1 and len(todo) > 1:
         _train_folds_in_parallel(config, folder, folds, todo, on_fold, on_progress)
-    truth, predicted, accuracies = [], [], []
+    truth, predicted, answered, accuracies, rmse = [], [], [], [], []
     for k, held_out in enumerate(folds):
         result_file = folder / f"fold_{k + 1}" / FOLD_RESULT
         test = pairs.subset(held_out)
@@ -78,12 +80,17 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
             if on_fold:
                 on_fold(k + 1, len(folds))
             train_fold(config, info, folds, k, pairs.subset(folds_but(folds, k)), test, folder, on_progress)
-        fold_pred = np.asarray(json.loads(result_file.read_text())["predicted"])
+        stored = json.loads(result_file.read_text())
+        fold_pred = np.asarray(stored["predicted"])
+        fold_velocity = np.asarray(stored["velocity"]) if "velocity" in stored else info.classes[fold_pred]
         truth.append(test.label)
         predicted.append(fold_pred)
+        answered.append(fold_velocity)
         accuracies.append(float((fold_pred == test.label).mean()))
-    overall = score(np.concatenate(truth), np.concatenate(predicted), info.classes, positions)
-    result = CVResult(folder, accuracies, overall, folds)
+        rmse.append(score(test.label, fold_pred, info.classes, held_out, fold_velocity, test.velocity).rmse)
+    overall = score(np.concatenate(truth), np.concatenate(predicted), info.classes, positions,
+                    np.concatenate(answered), np.concatenate([pairs.subset(fold).velocity for fold in folds]))
+    result = CVResult(folder, accuracies, overall, folds, rmse)
     _write_outputs(result, info.classes)
     in_file_order = np.empty(len(pairs), dtype=np.int64)
     for held_out, fold_pred in zip(folds, predicted, strict=True):
@@ -108,8 +115,10 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: Pa
     plot_curves(trained.history, fold_dir / "curves.png")
     runtime = pick_runtime(config.train.precision, config.train.threads)
     model = trained.model.to(runtime.device, memory_format=torch.channels_last)
-    predicted = class_probabilities(predict(model, test.image1, test.image2, runtime)).argmax(1)
+    outputs = predict(model, test.image1, test.image2, runtime)
+    predicted = answer_classes(outputs, info.classes)
     write_json(fold_dir / FOLD_RESULT, {"held_out": folds[k], "predicted": predicted.tolist(),
+                                        "velocity": answer_velocities(outputs, info.classes).round(5).tolist(),
                                         "accuracy": float((predicted == test.label).mean())})
 
 
@@ -153,6 +162,7 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
     folder = result.folder
     payload = {
         "accuracy_per_fold": result.accuracies, "mean": result.mean, "std": result.std,
+        "v_rmse_per_fold": [v for v, _ in result.rmse], "w_rmse_per_fold": [w for _, w in result.rmse],
         "folds": result.folds, "paper": {"accuracy_per_fold": list(PAPER_TABLE1), "mean": PAPER_MEAN},
         "overall": result.overall.to_dict(),
     }
@@ -162,7 +172,12 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
             ["this run", *[f"{a:.4f}" for a in result.accuracies], f"{result.mean:.4f}", f"{result.std:.4f}"]]
     rows.append(["paper", *(PAPER_TABLE1 if k == len(PAPER_TABLE1) else [""] * k), PAPER_MEAN,
                  f"{np.std(PAPER_TABLE1, ddof=1):.4f}"])
+    for index, name in enumerate(("v RMSE m/s", "w RMSE rad/s")):
+        values = [pair[index] for pair in result.rmse]
+        rows.append([name, *[f"{value:.4f}" for value in values], f"{np.mean(values):.4f}",
+                     f"{np.std(values, ddof=1) if len(values) > 1 else 0.0:.4f}"])
     write_csv(folder / "cv.csv", rows)
+    plot_velocity_scatter(result.overall.commanded, result.overall.answered, folder / "velocity_scatter.png")
     write_csv(folder / "per_class.csv", [{**row, "v": v, "w": w} for row, (v, w) in
                                          zip(result.overall.per_class, classes, strict=True)],
               fieldnames=["class", "v", "w", "support", "precision", "recall", "f1"])
@@ -177,4 +192,10 @@ def format_table1(result: CVResult) -> str:
             + f"{result.mean:>8.3f}{result.std:>8.3f}")
     paper_folds = "".join(f"{a:>8.3f}" for a in PAPER_TABLE1) if k == len(PAPER_TABLE1) else " " * 8 * k
     paper = f"paper (5 folds)  {paper_folds}{PAPER_MEAN:>8.3f}{np.std(PAPER_TABLE1, ddof=1):>8.3f}"
-    return "\n".join(["Table 1: accuracy on the held-out fold", head, ours, paper])
+    lines = ["Table 1: accuracy on the held-out fold", head, ours, paper, "",
+             "answered velocity against the commanded one (RMSE)"]
+    for index, name in enumerate(("v m/s          ", "w rad/s        ")):
+        values = [pair[index] for pair in result.rmse]
+        lines.append(f"{name}  " + "".join(f"{value:>8.3f}" for value in values) + f"{np.mean(values):>8.3f}"
+                     + f"{np.std(values, ddof=1) if len(values) > 1 else 0.0:>8.3f}")
+    return "\n".join(lines)

@@ -12,13 +12,14 @@ from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.inference import class_probabilities, predict
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.session import resolve_positions
 from deeptrack_cli.viz.curves import plot_confusion
 from deeptrack_cli.viz.gallery import pair_tile, save_rgb, tile_grid
+from deeptrack_cli.viz.scatter import plot_velocity_scatter
 
 
 @dataclass
@@ -30,15 +31,29 @@ class Evaluation:
     truth: np.ndarray
     positions: list[str]
     classes: np.ndarray
+    answered: np.ndarray  # (N, 2) the [v, w] answered: the velocity head's, or the predicted class's
+    commanded: np.ndarray  # (N, 2) the [v, w] the target was sent
+
+    @property
+    def rmse(self) -> tuple[float, float]:
+        """RMSE of the answered v (m/s) and w (rad/s) against the commanded ones."""
+        if len(self.commanded) == 0:
+            return float("nan"), float("nan")
+        error = self.answered - self.commanded
+        return float(np.sqrt((error[:, 0] ** 2).mean())), float(np.sqrt((error[:, 1] ** 2).mean()))
 
     def to_dict(self) -> dict:
-        return {"accuracy": self.accuracy, "pairs": int(len(self.truth)), "positions": self.positions,
-                "classes": self.classes.tolist(), "confusion": self.confusion.tolist(), "per_class": self.per_class}
+        v_rmse, w_rmse = self.rmse
+        return {"accuracy": self.accuracy, "v_rmse": v_rmse, "w_rmse": w_rmse, "pairs": int(len(self.truth)),
+                "positions": self.positions, "classes": self.classes.tolist(), "confusion": self.confusion.tolist(),
+                "per_class": self.per_class}
 
 
-def score(truth: np.ndarray, predicted: np.ndarray, classes: np.ndarray, positions: list[str]) -> Evaluation:
+def score(truth: np.ndarray, predicted: np.ndarray, classes: np.ndarray, positions: list[str],
+          answered: np.ndarray, commanded: np.ndarray) -> Evaluation:
     matrix = confusion_matrix(truth, predicted, len(classes))
-    return Evaluation(accuracy(matrix), matrix, per_class(matrix), predicted, truth, positions, classes)
+    return Evaluation(accuracy(matrix), matrix, per_class(matrix), predicted, truth, positions, classes,
+                      np.asarray(answered, dtype=np.float64), np.asarray(commanded, dtype=np.float64))
 
 
 def misclassified_gallery(pairs: PairSet, predicted: np.ndarray, classes: np.ndarray, path: Path,
@@ -59,7 +74,7 @@ def misclassified_gallery(pairs: PairSet, predicted: np.ndarray, classes: np.nda
 
 
 def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_json: str | None = None,
-             gallery: str | None = None, confusion_png: str | None = None) -> Evaluation:
+             gallery: str | None = None, confusion_png: str | None = None, scatter: str | None = None) -> Evaluation:
     """Run ``model_path`` on ``data`` (all positions unless given); write what is asked for."""
     checkpoint = load_checkpoint(model_path)
     model = model_from_checkpoint(checkpoint)
@@ -70,11 +85,14 @@ def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_js
         names, _ = resolve_positions(handle, positions, ())
         pairs = load_pairs(handle, names, model.config.input_size)
         model = model.to(runtime.device, memory_format=torch.channels_last)
-        probs = class_probabilities(predict(model, pairs.image1, pairs.image2, runtime))
-        result = score(pairs.label, probs.argmax(1), classes, names)
+        outputs = predict(model, pairs.image1, pairs.image2, runtime)
+        result = score(pairs.label, answer_classes(outputs, classes), classes, names,
+                       answer_velocities(outputs, classes), pairs.velocity)
         if gallery:
             misclassified_gallery(pairs, result.predicted, classes, Path(gallery), handle)
         fingerprint = dataset_fingerprint(handle)
+    if scatter:
+        plot_velocity_scatter(result.commanded, result.answered, Path(scatter))
     if confusion_png:
         plot_confusion(result.confusion, classes, Path(confusion_png), f"{Path(model_path).name} on {Path(data).name}")
     if out_json:

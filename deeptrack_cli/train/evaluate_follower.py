@@ -21,7 +21,7 @@ from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.episode_pairs import load_episode_pairs
 from deeptrack_cli.train.follower import follower_outputs, follower_tasks, validate_follower
 from deeptrack_cli.train.session import resolve_groups
-from deeptrack_cli.viz.follower_scatter import plot_follower_scatter
+from deeptrack_cli.viz.scatter import plot_follower_scatter
 
 
 @dataclass

@@ -1,4 +1,7 @@
-"""The learned follower's heads as training tasks: target pose, target velocity, visibility.
+"""The regression heads as training tasks: target pose, target velocity, visibility.
+
+The follower trains all three on a continuous dataset; a pair dataset can train the velocity
+head alone or beside the paper's class head (``--heads``).
 
 Regression targets are divided by the network's scales (model/network.py), so each loss is
 of order one; the pose is learned only where the target is in the second frame, the
@@ -13,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
 from deeptrack_cli.train.task import Batch, Task
 
@@ -86,10 +90,27 @@ class PoseTask(_Regression):
 
 
 class VelocityTask(_Regression):
+    """The target's [v, w]; on a pair dataset (no visibility per frame) every pair counts.
+
+    The mirror needs nothing of its own: ``mirror_batch`` has negated w in the velocity already.
+    """
+
     output, field, scale = VELOCITY, "velocity", VELOCITY_SCALE
 
+    def __init__(self, weight: float, classes: np.ndarray | None = None):
+        super().__init__(weight)
+        self.classes = classes  # with a class table, the running accuracy is that of the nearest class
+
     def mask(self, batch: Batch) -> np.ndarray:
+        if batch.visible is None:
+            return np.ones(len(batch.velocity), dtype=bool)
         return batch.visible & batch.visible_first
+
+    def correct(self, outputs, batch: Batch) -> int:
+        if self.classes is None:
+            return 0
+        answer = outputs[self.output].float().detach().cpu().numpy() * np.asarray(self.scale, dtype=np.float32)
+        return int((nearest_class(self.classes, answer) == batch.label).sum())
 
     def evaluate(self, outputs, truth) -> dict[str, float]:
         keep = truth["visible"] & truth["visible_first"]

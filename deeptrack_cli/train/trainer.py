@@ -13,13 +13,21 @@ import torch
 from torch import nn
 
 from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
-from deeptrack_cli.model.inference import own_velocity_input, predict
-from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
+from deeptrack_cli.model.inference import (
+    answer_classes,
+    answer_velocities,
+    own_velocity_input,
+    predict,
+    velocity_answer,
+)
+from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import WEIGHTS, write_results
+from deeptrack_cli.train.follower_tasks import VelocityTask
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
 
@@ -89,7 +97,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     config = config.resolved()
     runtime = pick_runtime(config.precision, config.threads)
     torch.manual_seed(config.seed)
-    model_config = preset_config(config.preset, len(dataset.classes))
+    model_config = preset_config(config.preset, len(dataset.classes), config.heads)
     recipe.check(config, model_config)
     if train_pairs.input_size != model_config.input_size:
         raise ValueError(f"pairs are {train_pairs.input_size} px, preset needs {model_config.input_size}")
@@ -166,9 +174,21 @@ def batch_starts(count: int, batch_size: int) -> list[int]:
     return starts
 
 
-def make_tasks(config: TrainConfig, classes: np.ndarray) -> list[Task]:
-    """The heads this config trains (today the paper's class head)."""
-    return [ClassTask(classes, config.label_softness)]
+def make_tasks(config: TrainConfig, model_config: ModelConfig, classes: np.ndarray) -> list[Task]:
+    """The heads a pair dataset trains: the paper's class head, the velocity regression, or both."""
+    tasks: list[Task] = []
+    if CLASS_LOGITS in model_config.heads:
+        tasks.append(ClassTask(classes, config.label_softness))
+    if VELOCITY in model_config.heads:
+        tasks.append(VelocityTask(config.velocity_weight, classes))
+    return tasks
+
+
+def _check_pair_heads(config: TrainConfig, model_config: ModelConfig) -> None:
+    other = [name for name in model_config.heads if name not in (CLASS_LOGITS, VELOCITY)]
+    if other or model_config.own_velocity_input:
+        raise UserInputError(f"a pair dataset trains the class and velocity heads only (preset {config.preset!r}, "
+                             f"heads {', '.join(model_config.heads)}); use --heads class, velocity or class,velocity")
 
 
 def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: list[Task], batch: Batch,
@@ -215,13 +235,37 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: 
     return loss_sum / max(seen, 1), correct / max(seen, 1), step
 
 
+PAIR_FIGURES = ("val_loss", "val_accuracy", "val_v_rmse", "val_w_rmse")
+
+
 def validate(model, pairs: PairSet | None, runtime: Runtime, tasks: list[Task]) -> dict:
     if pairs is None or len(pairs) == 0:
-        return {"val_loss": float("nan"), "val_accuracy": float("nan")}
+        return dict.fromkeys(PAIR_FIGURES, float("nan"))
     outputs = predict(model, pairs.image1, pairs.image2, runtime)
-    row: dict[str, float] = {}
+    return pair_figures(outputs, pairs.label, pairs.velocity, tasks)
+
+
+def pair_figures(outputs: dict[str, np.ndarray], label: np.ndarray, velocity: np.ndarray,
+                 tasks: list[Task]) -> dict[str, float]:
+    """Held-out loss, accuracy of the network's class, RMSE of its answered [v, w] against the command.
+
+    A network with both heads answers its class head's class and its velocity head's [v, w];
+    ``val_nearest_accuracy`` is then the accuracy of the class nearest that [v, w].
+    """
+    classes = tasks[0].classes
+    loss = 0.0
     for task in tasks:
-        row.update(task.evaluate(outputs, pairs.label))
+        if isinstance(task, ClassTask):
+            loss += task.evaluate(outputs, label)["val_loss"]
+        else:
+            targets = task.targets(Batch(label[:0], label[:0], label, velocity), torch.device("cpu"))
+            loss += float(task.loss({name: torch.from_numpy(value) for name, value in outputs.items()}, targets))
+    error = answer_velocities(outputs, classes) - velocity
+    row = {"val_loss": loss, "val_accuracy": float((answer_classes(outputs, classes) == label).mean()),
+           "val_v_rmse": float(np.sqrt((error[:, 0] ** 2).mean())),
+           "val_w_rmse": float(np.sqrt((error[:, 1] ** 2).mean()))}
+    if CLASS_LOGITS in outputs and VELOCITY in outputs:
+        row["val_nearest_accuracy"] = float((nearest_class(classes, velocity_answer(outputs)) == label).mean())
     return row
 
 
@@ -233,5 +277,6 @@ def _is_best(history: list[dict]) -> bool:
 
 
 # the module's functions are looked up when called, so tests can script them
-PAPER = Recipe(tasks=lambda config, model_config, classes: make_tasks(config, classes),
-               validate=lambda *args: validate(*args), is_best=lambda history: _is_best(history))
+PAPER = Recipe(tasks=lambda config, model_config, classes: make_tasks(config, model_config, classes),
+               validate=lambda *args: validate(*args), is_best=lambda history: _is_best(history),
+               check=lambda config, model_config: _check_pair_heads(config, model_config))

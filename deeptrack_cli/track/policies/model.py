@@ -1,4 +1,8 @@
-"""The Deep-Track network from a checkpoint: its class becomes the follower's velocity."""
+"""The Deep-Track network from a checkpoint: its answer becomes the follower's velocity.
+
+A class head's answer is its class's velocity; a velocity head's is its [v, w] as it is (the
+class reported beside it is the nearest one).
+"""
 
 from __future__ import annotations
 
@@ -6,8 +10,7 @@ import numpy as np
 
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.inference import PairPredictor
-from deeptrack_cli.model.network import CLASS_LOGITS
+from deeptrack_cli.model.inference import PairPredictor, answer_classes, answer_velocities
 from deeptrack_cli.track.policies.base import Action, EpisodeContext, Observation, Policy, register
 
 
@@ -28,5 +31,6 @@ class ModelPolicy(Policy):
         return self.predictor.seconds
 
     def act(self, observation: Observation) -> Action:
-        k = int(self.predictor(observation.image1, observation.image2)[CLASS_LOGITS].argmax())
-        return Action(np.asarray(self.context.classes[k], dtype=np.float64), k)
+        outputs = self.predictor(observation.image1, observation.image2)
+        k = int(answer_classes(outputs, self.context.classes)[0])
+        return Action(np.asarray(answer_velocities(outputs, self.context.classes)[0], dtype=np.float64), k)

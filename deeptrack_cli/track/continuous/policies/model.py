@@ -12,8 +12,7 @@ import numpy as np
 
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.inference import PairPredictor
-from deeptrack_cli.model.network import CLASS_LOGITS
+from deeptrack_cli.model.inference import PairPredictor, answer_classes, answer_velocities
 from deeptrack_cli.track.continuous.policies.base import (
     ServoAction,
     ServoContext,
@@ -51,7 +50,7 @@ class ContinuousModelPolicy(ServoPolicy):
 
     def act(self, observation: ServoObservation) -> ServoAction:
         frames = observation.frames
-        k = int(self.predictor(frames.oldest_within(self.frames_back).image, frames.back(0).image)
-                [CLASS_LOGITS].argmax())
-        velocity = np.asarray(self.context.classes[k], dtype=np.float64)
+        outputs = self.predictor(frames.oldest_within(self.frames_back).image, frames.back(0).image)
+        k = int(answer_classes(outputs, self.context.classes)[0])
+        velocity = np.asarray(answer_velocities(outputs, self.context.classes)[0], dtype=np.float64)
         return ServoAction(self.context.limits.clip(*velocity), note=f"class {k}")
