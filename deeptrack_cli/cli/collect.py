@@ -14,7 +14,7 @@ from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
-from deeptrack_cli.data.classes import load_class_file
+from deeptrack_cli.data.classes import load_class_file, shipped_tables
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import check, open_pairs, summarize
 from deeptrack_cli.data.episodes.reader import (
@@ -35,8 +35,8 @@ OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field
 def collect_command(
     source: ConfigSource,
     image_size: str | None = typer.Option(None, help="Rendered WIDTHxHEIGHT [default: 640x480]."),
-    classes: Path | None = typer.Option(None, help="File of [v, w] classes (one 'v, w' a line, or JSON) "
-                                        "[default: the paper's 8]."),
+    classes: str | None = typer.Option(None, help=f"A shipped class table ({', '.join(shipped_tables())}) or a "
+                                       "file of [v, w] classes (one 'v, w' a line, or JSON) [default: the paper's 8]."),
 ) -> None:
     """Collect image pairs with the paper's 4-step protocol into one HDF5 file.
 
@@ -52,7 +52,7 @@ def collect_command(
         if size is not None:
             changes["sim"] = {"camera": {"width": size[0], "height": size[1]}}
         if classes is not None:
-            changes.update(classes=load_class_file(classes).tolist(), classes_file=str(classes))
+            changes.update(classes=load_class_file(classes).tolist(), classes_file=classes)
         config = source.build(**changes)
         with ProgressReporter("collect", "episodes" if config.mode == "continuous" else "pairs") as progress:
             result = collect(config, on_progress=progress)

@@ -1,8 +1,10 @@
-"""Velocity class tables: the paper's 8 classes by default, any set from a file."""
+"""Velocity class tables: the paper's 8 classes by default, a shipped table by name, any set from a file."""
 
 from __future__ import annotations
 
 import json
+import re
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +20,37 @@ PAPER_CLASSES: tuple[tuple[float, float], ...] = (
 )
 
 
+# The tables that ship with deeptrack: class_tables/NAME.txt, a '#' header saying what each is.
+TABLES_PACKAGE = "deeptrack_cli.class_tables"
+
+# A stored velocity is float32, the command it was labelled from float64: the rounding moves it by
+# under 2e-8 per component, enough to carry a velocity that close to the border of two classes
+# across it. A label whose class is this much farther than the nearest still counts as nearest.
+LABEL_TOLERANCE = 1e-6
+
+
+def class_distances(table: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """(N, K) Euclidean distances in (v, w) from each velocity to each class."""
+    velocity = np.atleast_2d(np.asarray(velocity, dtype=np.float64))
+    return np.linalg.norm(velocity[:, None, :] - np.asarray(table, dtype=np.float64)[None, :, :], axis=2)
+
+
 def nearest_class(table: np.ndarray, velocity: np.ndarray) -> np.ndarray:
     """Index of the class nearest to each velocity (Euclidean in (v, w)), as the paper labels."""
-    velocity = np.atleast_2d(np.asarray(velocity, dtype=np.float64))
-    distances = np.linalg.norm(velocity[:, None, :] - np.asarray(table)[None, :, :], axis=2)
-    return distances.argmin(axis=1)
+    return class_distances(table, velocity).argmin(axis=1)
+
+
+def mislabelled(table: np.ndarray, velocity: np.ndarray, labels: np.ndarray,
+                tolerance: float = LABEL_TOLERANCE) -> np.ndarray:
+    """Indices of the pairs whose label is not a nearest class of their velocity.
+
+    A tie, or a velocity within ``tolerance`` of one, has two right labels: the collector's
+    (from the float64 command) and ``nearest_class`` of the stored float32 velocity may differ.
+    """
+    distances = class_distances(table, velocity)
+    labels = np.asarray(labels, dtype=np.int64)
+    own = distances[np.arange(len(labels)), labels]
+    return np.flatnonzero(own > distances.min(axis=1, initial=np.inf) + tolerance)
 
 
 def validate_table(table: np.ndarray, v_range: tuple[float, float], w_range: tuple[float, float],
@@ -44,14 +72,34 @@ def validate_table(table: np.ndarray, v_range: tuple[float, float], w_range: tup
     return table
 
 
-def load_class_file(path: str | Path) -> np.ndarray:
-    """Read a class table: JSON ``[[v, w], ...]`` or text with one ``v, w`` (or ``v w``) a line.
+def shipped_tables() -> tuple[str, ...]:
+    """The names of the shipped class tables, fewest classes first: paper8, grid16, ..."""
+    names = [entry.name.removesuffix(".txt") for entry in resources.files(TABLES_PACKAGE).iterdir()
+             if entry.name.endswith(".txt")]
+    return tuple(sorted(names, key=lambda name: (int(re.sub(r"\D", "", name) or 0), name)))
 
-    Blank lines and lines starting with ``#`` are skipped, as is a ``v,w`` header.
+
+def load_shipped_table(name: str) -> np.ndarray:
+    """The rows of the shipped table ``name`` (one of ``shipped_tables()``)."""
+    if name not in shipped_tables():
+        raise UserInputError(f"class table {name!r} is not shipped; use one of {', '.join(shipped_tables())}")
+    text = resources.files(TABLES_PACKAGE).joinpath(f"{name}.txt").read_text(encoding="utf-8")
+    return parse_vw_lines(name, "class table", text)
+
+
+def load_class_file(source: str | Path) -> np.ndarray:
+    """Read a class table: a shipped table's name, JSON ``[[v, w], ...]``, or text with one ``v, w`` a line.
+
+    A text ``source`` that is a shipped table's name (``paper8``, ``grid16``, ...) is that table,
+    even beside a file of that name (write ``./grid16`` for the file); a Path is always a file.
+    In a text file, blank lines and lines starting with ``#`` are skipped, as is a ``v,w`` header.
     """
-    path = Path(path)
+    if isinstance(source, str) and source in shipped_tables():
+        return load_shipped_table(source)
+    path = Path(source)
     if not path.is_file():
-        raise UserInputError(f"class file {path} does not exist; pass a file with one 'v, w' per line")
+        raise UserInputError(f"class file {path} does not exist; pass a shipped table "
+                             f"({', '.join(shipped_tables())}) or a file with one 'v, w' per line")
     text = read_text_file(path, "class file")
     if text.lstrip().startswith("["):
         try:

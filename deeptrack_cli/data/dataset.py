@@ -9,7 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.data.classes import mislabelled, nearest_class
 from deeptrack_cli.data.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -275,9 +275,12 @@ def _check_position(name: str, group: h5py.Group, classes: np.ndarray, config: d
     if per_position and count != per_position:
         problems.append(f"position {name}: {count} pairs, the config says {per_position}")
     labels, velocity = group["label"][()], group["velocity"][()]
-    if len(labels) and not np.array_equal(labels, nearest_class(classes, velocity)):
-        wrong = int((labels != nearest_class(classes, velocity)).sum())
-        problems.append(f"position {name}: {wrong} labels differ from the nearest class of their velocity")
+    wrong = mislabelled(classes, velocity, labels)
+    if len(wrong):
+        first = int(wrong[0])
+        nearest = int(nearest_class(classes, velocity[first])[0])
+        problems.append(f"position {name}: {len(wrong)} of {len(labels)} labels differ from the nearest class of "
+                        f"their velocity (pair {first}: label {int(labels[first])}, nearest {nearest})")
     for key in ("forward_m", "lateral_m"):
         if key not in group.attrs:
             problems.append(f"position {name}: attribute {key} missing")
