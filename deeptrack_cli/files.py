@@ -42,14 +42,17 @@ def atomic_hdf5(path: str | Path) -> Iterator[Path]:
     """A temporary path for an HDF5 file that replaces ``path`` once synced to disk.
 
     h5py writes the file itself, so it is synced here before the rename: a crash never
-    leaves a renamed but unwritten file.
+    leaves a renamed but unwritten file. A block that raises leaves no temporary file behind.
     """
     path = ensure_parent(path)
     tmp = path.with_name(path.name + ".tmp")
-    yield tmp
-    with open(tmp, "rb+") as handle:
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def write_text(path: str | Path, text: str) -> None:

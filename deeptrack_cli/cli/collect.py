@@ -1,4 +1,4 @@
-"""`deeptrack collect` and `deeptrack info`: thin wrappers over deeptrack_cli.data."""
+"""`deeptrack collect`, `info` and `relabel`: thin wrappers over deeptrack_cli.data."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
+from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.data.classes import load_class_file, shipped_tables
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import check, open_pairs, summarize
@@ -25,6 +26,7 @@ from deeptrack_cli.data.episodes.reader import (
     open_episodes,
     summarize_episodes,
 )
+from deeptrack_cli.data.relabel import relabel
 from deeptrack_cli.viz.gallery import class_gallery, save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
@@ -64,6 +66,24 @@ def collect_command(
     else:
         resumed = f" (kept {result.positions_resumed} finished positions)" if result.positions_resumed else ""
         typer.echo(f"wrote {result.path}: {config.pairs} pairs at {config.positions} positions{resumed}")
+
+
+@config_command(RelabelConfig, "relabel", field_options(RelabelConfig))
+def relabel_command(source: ConfigSource) -> None:
+    """Write a copy of a pair dataset labelled for another class table.
+
+    Every label becomes the nearest class of the pair's stored velocity; the images are copied
+    as they are. The copy's class table and collect config name the new table, so its
+    fingerprint differs and training, cv and info read the new classes.
+    """
+    with user_errors():
+        config = source.build()
+        with ProgressReporter("relabel", "positions") as progress:
+            result = relabel(config, on_progress=progress)
+    empty = int((result.histogram == 0).sum())
+    unused = f", {empty} of them without pairs" if empty else ""
+    typer.echo(f"wrote {result.path}: {result.pairs} pairs in the {len(result.histogram)} classes of "
+               f"{config.classes}{unused}; fingerprint {result.fingerprint}")
 
 
 def info_command(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from deeptrack_cli import __version__
-from deeptrack_cli.cli.collect import collect_command, info_command
+from deeptrack_cli.cli.collect import collect_command, info_command, relabel_command
 from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
 from deeptrack_cli.cli.track import track_command
@@ -20,6 +20,7 @@ app = typer.Typer(
 )
 app.command("collect")(collect_command)
 app.command("info")(info_command)
+app.command("relabel")(relabel_command)
 app.command("split")(split_command)
 app.command("train")(train_command)
 app.command("cv")(cv_command)
