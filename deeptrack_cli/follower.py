@@ -6,9 +6,10 @@
 
 No simulator is involved: the follower keeps its own frame buffer, forms the pair its network
 was trained on (the newest frame and the one ``gap`` seconds before it), reads the target's
-pose and velocity, filters the readings over time (track/continuous/target_filter.py: a
-constant-velocity Kalman filter in the robot's odometry frame) and drives the same law as the
-simulator's expert (track/continuous/control.py). Until it has the frames it needs it answers a
+pose and velocity, tracks the target's motion over time (track/continuous/target_filter.py: a
+Kalman filter in the robot's odometry frame) and drives the same law as the simulator's expert
+(track/continuous/control.py): feedback on the newest reading's distance and bearing,
+feed-forward from the filter's velocity of the target. Until it has the frames it needs it answers a
 stop; when it cannot see the target it turns on the spot towards the side the filter puts it.
 """
 
@@ -126,9 +127,10 @@ class Follower:
                 self.last_bearing = self.filter.estimate().bearing  # where the target should be now
             return 0.0, math.copysign(SEARCH_TURN, self.last_bearing)
         target = reading.target
-        if self.filter:
+        if self.filter:  # feedback on the newest reading, feed-forward from the filter's velocity
             self.filter.update(target, reading.turn_rate)
-            target = self.filter.estimate()
+            moving = self.filter.estimate()
+            target = TargetEstimate(target.distance, target.bearing, moving.heading, moving.speed)
         self.estimate = target
         self.last_bearing = target.bearing
         if self.goal is None:

@@ -20,8 +20,10 @@ and so is the speed):
 The network's relative heading only starts the filter, with a wide spread; from then on the
 track of positions gives the direction of motion.
 
-The estimate handed to the law is the filtered state in the follower's current frame: its
-distance, bearing, the heading of its velocity vector and its speed. Between readings (or
+``estimate`` gives the filtered state in the follower's current frame: distance, bearing,
+the heading of the velocity vector and the speed. The follower takes the velocity from it and
+the distance and bearing from the newest reading, which lag nothing (filtered positions lag a
+target that changes speed, and the readings' own errors are small). Between readings (or
 while the target is out of view) the state is only predicted.
 """
 
