@@ -19,31 +19,12 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.track.continuous.policies.base import ServoAction, ServoObservation, ServoPolicy, register
-from deeptrack_cli.track.policies.visual_servo import ROBOT_HEIGHT, dark_mask, deck_row, find_boxes, most_like
+from deeptrack_cli.track.detection import MIN_ASPECT, MIN_FILL, dark_mask, find_boxes, most_like, range_and_bearing
 
 K_Z = 1.6  # 1/s, speed per metre of range error (turtlebot_follower's z_scale)
 K_X = 2.5  # 1/s, turn rate per radian of bearing
 SEARCH_TURN = 0.4  # rad/s, turn towards the last side seen while the target is not detected
-MIN_ASPECT = 0.4  # a blob narrower than this fraction of its height is wall trim, not a robot
-MIN_FILL = 0.25  # a blob covering less of its box is a door frame's outline
-
-
-def range_and_bearing(mask: np.ndarray, box: tuple[int, int, int, int], camera: CameraConfig) -> tuple[float, float]:
-    """(range m, bearing rad, positive left) of the robot in ``box`` of the dark-pixel ``mask``."""
-    x, y, w, h = box
-    bottom = y + h
-    base = mask[max(bottom - max(h // 4, 2), y):bottom, x:x + w]
-    columns = np.nonzero(base.any(axis=0))[0]
-    centre = x + (columns.mean() + 0.5 if len(columns) else w / 2)
-    bearing = -math.atan((centre - camera.width / 2) / camera.focal_px)
-    below_horizon = bottom - camera.height / 2
-    if bottom < deck_row(camera.height) - 1 and below_horizon >= 2:
-        return camera.focal_px * camera.mount_z / below_horizon, bearing
-    return camera.focal_px * ROBOT_HEIGHT / max(h, 1), bearing
 
 
 @register("visual-servo")
