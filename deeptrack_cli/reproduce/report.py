@@ -16,7 +16,7 @@ from markdown_it import MarkdownIt
 from deeptrack_cli.files import write_text
 from deeptrack_cli.provenance import DISTRIBUTION
 from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
-from deeptrack_cli.train.cross_validation import PAPER_MEAN, PAPER_TABLE1
+from deeptrack_cli.train.table1 import PAPER_MEAN, PAPER_TABLE1
 
 SECTIONS = ("Setup", "Dataset", "Table 1: cross-validation", "Errors", "Training curves", "Closed loop",
             "Time and memory")

@@ -23,12 +23,11 @@ from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.session import dataset_info, decode
+from deeptrack_cli.train.table1 import PAPER_MEAN, PAPER_TABLE1, csv_header, csv_row, paper_csv_row, table1_text
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
 from deeptrack_cli.workers import report, run_in_workers
 
-PAPER_TABLE1 = (0.783, 0.813, 0.750, 0.807, 0.778)
-PAPER_MEAN = 0.786
 FOLD_RESULT = "fold_result.json"
 
 
@@ -158,11 +157,7 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
     }
     write_json(folder / "cv.json", payload)
     k = len(result.accuracies)
-    rows = [["row", *[f"fold_{i + 1}" for i in range(k)], "mean", "std"],
-            ["this run", *[f"{a:.4f}" for a in result.accuracies], f"{result.mean:.4f}", f"{result.std:.4f}"]]
-    rows.append(["paper", *(PAPER_TABLE1 if k == len(PAPER_TABLE1) else [""] * k), PAPER_MEAN,
-                 f"{np.std(PAPER_TABLE1, ddof=1):.4f}"])
-    write_csv(folder / "cv.csv", rows)
+    write_csv(folder / "cv.csv", [csv_header(k), csv_row("this run", result.accuracies), paper_csv_row(k)])
     write_csv(folder / "per_class.csv", [{**row, "v": v, "w": w} for row, (v, w) in
                                          zip(result.overall.per_class, classes, strict=True)],
               fieldnames=["class", "v", "w", "support", "precision", "recall", "f1"])
@@ -171,10 +166,4 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
 
 def format_table1(result: CVResult) -> str:
     """This run's accuracy per fold beside the paper's; the paper's per-fold row only for 5 folds."""
-    k = len(result.accuracies)
-    head = "                 " + "".join(f"{i + 1:>8}" for i in range(k)) + "    mean     std"
-    ours = ("this run         " + "".join(f"{a:>8.3f}" for a in result.accuracies)
-            + f"{result.mean:>8.3f}{result.std:>8.3f}")
-    paper_folds = "".join(f"{a:>8.3f}" for a in PAPER_TABLE1) if k == len(PAPER_TABLE1) else " " * 8 * k
-    paper = f"paper (5 folds)  {paper_folds}{PAPER_MEAN:>8.3f}{np.std(PAPER_TABLE1, ddof=1):>8.3f}"
-    return "\n".join(["Table 1: accuracy on the held-out fold", head, ours, paper])
+    return table1_text(result.accuracies)
