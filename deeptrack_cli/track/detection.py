@@ -21,6 +21,7 @@ DARK_SATURATION = 40  # ... and saturation below: the robot is grey, the floor's
 OWN_DECK_FRACTION = 0.12  # the bottom of the frame shows the follower's own plate
 MIN_ASPECT = 0.4  # a blob narrower than this fraction of its height is wall trim, not a robot
 MIN_FILL = 0.25  # a blob covering less of its box is a door frame's outline
+FLOOR_ROWS = 2  # px, the least a box's bottom must lie below the horizon to be read as standing on the floor
 
 Box = tuple[int, int, int, int]  # (x, y, width, height) px
 
@@ -63,10 +64,14 @@ def most_like(boxes: list[Box], width: int, previous: tuple[float, float] | None
     return min(boxes, key=lambda b: abs(b[0] + b[2] / 2 - px) / width + abs(np.log(b[3] / max(ph, 1.0))))
 
 
+def stands_on_floor(box: Box, camera: CameraConfig) -> bool:
+    """True when the box's bottom lies below the horizon, as a robot's does on the floor before a level camera."""
+    return box[1] + box[3] - camera.height / 2 >= FLOOR_ROWS
+
+
 def ground_contact_visible(box: Box, camera: CameraConfig) -> bool:
     """True when the box's bottom is the robot's contact with the floor: above the own deck, below the horizon."""
-    bottom = box[1] + box[3]
-    return bottom < deck_row(camera.height) - 1 and bottom - camera.height / 2 >= 2
+    return box[1] + box[3] < deck_row(camera.height) - 1 and stands_on_floor(box, camera)
 
 
 def range_and_bearing(mask: np.ndarray, box: Box, camera: CameraConfig) -> tuple[float, float]:
