@@ -33,3 +33,20 @@ def arc_endpoint(v: float, w: float, seconds: float) -> np.ndarray:
         return np.array([v * seconds, 0.0, 0.0])
     radius = v / w
     return np.array([radius * math.sin(theta), radius * (1 - math.cos(theta)), theta])
+
+
+def arc_velocity(start: np.ndarray, end: np.ndarray, seconds: float) -> np.ndarray:
+    """[v, w] of the unicycle arc from ``start`` [x, y, heading] to the point ``end`` [x, y] in ``seconds``.
+
+    ``arc_endpoint``'s inverse: an arc turning phi leaves along a chord at phi / 2 from the
+    start heading, so phi = 2 atan2(left, forward) of the chord in the start frame, and the arc
+    is the chord times (phi / 2) / sin(phi / 2) long. A chord pointing backwards reads as an arc
+    of more than half a turn.
+    """
+    dx, dy = float(end[0] - start[0]), float(end[1] - start[1])
+    c, s = math.cos(start[2]), math.sin(start[2])
+    forward, left = c * dx + s * dy, -s * dx + c * dy
+    half = math.atan2(left, forward)
+    chord = math.hypot(forward, left)
+    length = chord if half == 0.0 else chord * half / math.sin(half)
+    return np.array([length / seconds, 2 * half / seconds])
