@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 from deeptrack_cli import __version__
+from deeptrack_cli.cli.baseline import baseline_command
 from deeptrack_cli.cli.collect import collect_command, info_command
 from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
@@ -24,6 +25,7 @@ app.command("split")(split_command)
 app.command("train")(train_command)
 app.command("cv")(cv_command)
 app.command("evaluate")(evaluate_command)
+app.command("baseline")(baseline_command)
 app.command("track")(track_command)
 app.command("reproduce")(reproduce_command)
 app.command("dagger")(dagger_command)
