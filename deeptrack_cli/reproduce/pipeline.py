@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from deeptrack_cli.baseline.evaluate import run_baseline
+from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.collect import collect
@@ -51,6 +53,10 @@ class Paths:
     @property
     def final(self) -> Path:
         return self.root / "final"
+
+    @property
+    def baseline(self) -> Path:
+        return self.root / "baseline"
 
     def track(self, scenario: str) -> Path:
         return self.root / f"track_{scenario}"
@@ -133,6 +139,13 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
         write_json(paths.split, payload)
 
     stage("split", {"folds": config.folds, "seed": config.split_seed, "fingerprint": fingerprint}, write_split)
+    baseline = BaselineConfig(data=str(data), folds=config.folds, split=str(paths.split), out=str(paths.baseline))
+
+    def run_baseline_stage() -> None:
+        shutil.rmtree(paths.baseline, ignore_errors=True)  # nothing to resume: it takes a minute or two
+        run_baseline(baseline, on_progress=report("baseline"))
+
+    stage("baseline", {**baseline.to_dict(), "fingerprint": fingerprint}, run_baseline_stage)
     train = dataclasses.replace(config.train, data=str(data))
     cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), jobs=config.cv_jobs, train=train)
     stage("cv", {**cv.to_dict(), "fingerprint": fingerprint},

@@ -16,7 +16,7 @@ from markdown_it import MarkdownIt
 from deeptrack_cli.files import write_text
 from deeptrack_cli.provenance import DISTRIBUTION
 from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
-from deeptrack_cli.train.cross_validation import PAPER_MEAN, PAPER_TABLE1
+from deeptrack_cli.train.table1 import PAPER_MEAN, PAPER_TABLE1, mean_and_std
 
 SECTIONS = ("Setup", "Dataset", "Table 1: cross-validation", "Errors", "Training curves", "Closed loop",
             "Time and memory")
@@ -69,21 +69,41 @@ def dataset_section(root: Path) -> list[str]:
 
 
 def cv_section(root: Path) -> list[str]:
-    cv = json.loads((Paths(root).cv / "cv.json").read_text())
+    paths = Paths(root)
+    cv = json.loads((paths.cv / "cv.json").read_text())
     k = len(cv["accuracy_per_fold"])
     head = ["", *[str(i + 1) for i in range(k)], "mean", "std"]
-    rows = [["this run", *[_fmt(a) for a in cv["accuracy_per_fold"]], _fmt(cv["mean"]), _fmt(cv["std"])]]
+    rows = [_fold_row("this run", cv["accuracy_per_fold"])]
+    baseline_file = paths.baseline / "baseline.json"
+    baseline = json.loads(baseline_file.read_text()) if baseline_file.is_file() else None
+    if baseline:
+        rows.append(_fold_row("baseline (no learning)", baseline["accuracy_per_fold"]))
     std = (sum((a - PAPER_MEAN) ** 2 for a in PAPER_TABLE1) / (len(PAPER_TABLE1) - 1)) ** 0.5
     paper_folds = PAPER_TABLE1 if k == len(PAPER_TABLE1) else [""] * k  # per fold only where both have 5
     rows.append(["paper (5 folds)", *paper_folds, PAPER_MEAN, _fmt(std)])
     lines = ["## Table 1: cross-validation", "",
              "Accuracy of each fold's model (trained on the other folds, last epoch) on the positions of the "
-             "held-out fold:", ""]
+             "held-out fold; the baseline reads the target's velocity from its detections in both frames, "
+             "nothing learned, on the same folds:", ""]
     lines += _table(head, rows)
+    if "v_rmse_per_fold" in cv:
+        rmse = [_fold_row("this run, v (m/s)", cv["v_rmse_per_fold"]), _fold_row("this run, w (rad/s)",
+                                                                                  cv["w_rmse_per_fold"])]
+        if baseline:
+            rmse += [_fold_row("baseline, v (m/s)", [f["v_rmse"] for f in baseline["per_fold"]]),
+                     _fold_row("baseline, w (rad/s)", [f["w_rmse"] for f in baseline["per_fold"]])]
+        lines += ["RMSE of the answered velocity against the commanded one:", "", *_table(head, rmse)]
+    lines += ["![answered against commanded velocity](cv/velocity_scatter.png)", ""] \
+        if (paths.cv / "velocity_scatter.png").is_file() else []
     lines += _table(["class", "support", "precision", "recall", "F1"],
                     [[r["class"], r["support"], _fmt(r["precision"]), _fmt(r["recall"]), _fmt(r["f1"])]
                      for r in cv["overall"]["per_class"]])
     return lines
+
+
+def _fold_row(label: str, values: list[float]) -> list:
+    mean, std = mean_and_std(values)
+    return [label, *[_fmt(a) for a in values], _fmt(mean), _fmt(std)]
 
 
 def errors_section(root: Path) -> list[str]:
