@@ -40,7 +40,7 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
     out = tmp_path / "run"
     seen = []
     reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: seen.append((name, skipped)))
-    assert [name for name, _ in seen] == ["collect", "split", "cv", "train", "track_classes"]
+    assert [name for name, _ in seen] == ["collect", "split", "baseline", "cv", "train", "track_classes"]
     assert not any(skipped for _, skipped in seen)
     report = write_report(out).read_text()
     for section in SECTIONS:
@@ -51,6 +51,7 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
         assert (out / image).is_file(), image
     table1 = report.split("## Table 1")[1].split("\n## ")[0]
     assert "| this run |" in table1 and "| paper |" not in table1  # the paper's row needs its 5 folds
+    assert "| baseline (no learning) |" in table1 and "| baseline, v (m/s) |" in table1  # on the same folds
     assert (out / "report.html").read_text().count("data:image/png;base64,") == len(images)
     first = figures(out)
     again = []
