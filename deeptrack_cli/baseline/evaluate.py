@@ -21,7 +21,7 @@ from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.data.dataset import open_pairs, root_config
 from deeptrack_cli.data.episodes.reader import is_episode_file
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
-from deeptrack_cli.data.split import load_split, split_payload
+from deeptrack_cli.data.split import split_for
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.runs import open_run_folder, write_config
@@ -92,10 +92,7 @@ def run_baseline(config: BaselineConfig, on_progress: Callable[[int, int], None]
     with open_pairs(config.data) as handle:
         fingerprint = dataset_fingerprint(handle)
         positions = sorted(handle[POSITIONS_GROUP])
-        if config.split:
-            split = load_split(config.split, fingerprint, positions)
-        else:
-            split = split_payload(positions, config.folds, config.split_seed, config.data, fingerprint)
+        split = split_for(positions, fingerprint, config.data, config.split, config.folds, config.split_seed)
         classes = np.asarray(handle.attrs["classes"], dtype=np.float64)
         reader = PairReader.for_collection(collect_config_from_dict(root_config(handle)), classes)
         readings = read_pairs(handle, positions, reader, on_progress)

@@ -30,6 +30,15 @@ def split_payload(positions: list[str], folds: int, seed: int, dataset: str, fin
     }
 
 
+def split_for(names: list[str], fingerprint: str, dataset: str, split: str | None, folds: int,
+              seed: int) -> dict:
+    """The folds a run uses: those of the split file ``split``, checked against the dataset, or
+    ``folds`` folds cut from ``names`` by ``seed`` (what `deeptrack split` would write)."""
+    if split:
+        return load_split(split, fingerprint, names)
+    return split_payload(names, folds, seed, dataset, fingerprint)
+
+
 def load_split(path: str | Path, fingerprint: str, positions: list[str] | None = None) -> dict:
     """Read a split file and make sure it was made for the dataset with ``fingerprint``.
 

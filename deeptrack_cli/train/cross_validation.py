@@ -15,7 +15,7 @@ import torch
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
-from deeptrack_cli.data.split import load_split, split_payload
+from deeptrack_cli.data.split import split_for
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict
 from deeptrack_cli.model.runtime import pick_runtime
@@ -65,10 +65,7 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     with open_pairs(config.train.data) as handle:
         info = dataset_info(handle)
         positions = sorted(handle[POSITIONS_GROUP])
-        if config.split:
-            split = load_split(config.split, info.fingerprint, positions)
-        else:
-            split = split_payload(positions, config.folds, config.split_seed, config.train.data, info.fingerprint)
+        split = split_for(positions, info.fingerprint, config.train.data, config.split, config.folds, config.split_seed)
         folder = open_run_folder(config.out, resume)
         pairs = decode(handle, positions, config.train.preset, len(info.classes), on_decode)
     write_json(folder / "split.json", split)

@@ -20,7 +20,7 @@ import numpy as np
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP
 from deeptrack_cli.data.episodes.reader import open_episodes
-from deeptrack_cli.data.split import load_split, split_payload
+from deeptrack_cli.data.split import split_for
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
@@ -64,10 +64,7 @@ def cross_validate_follower(config: CVConfig, resume: bool = False, on_decode: C
     with open_episodes(config.train.data) as handle:
         info = episode_dataset_info(handle)
         names = sorted(handle[EPISODES_GROUP])
-        if config.split:
-            split = load_split(config.split, info.fingerprint, names)
-        else:
-            split = split_payload(names, config.folds, config.split_seed, config.train.data, info.fingerprint)
+        split = split_for(names, info.fingerprint, config.train.data, config.split, config.folds, config.split_seed)
         folder = open_run_folder(config.out, resume)
     write_json(folder / "split.json", split)
     write_config(folder, {"cv": config.to_dict(), "dataset": {
