@@ -12,9 +12,13 @@ as separate `deeptrack train` runs, minus the repeated decode). Variants:
   soft<s>     soft labels of width s (`--label-softness s`), e.g. soft0.05, soft0.1, soft0.2
   soft<s>@<n> the same at an n x n input (the `cpu` preset otherwise), e.g. soft0.05@160
   soft<s>/c16 the same with 16 channels in each branch's first conv instead of 32
+  .../tanh    the paper's scaled tanh after every conv instead of ReLU, e.g. soft0.1/tanh
+  .../reg     a velocity regression head beside the class head (`--heads class,velocity`)
+  .../vel     the velocity regression head alone (`--heads velocity`; its class is the nearest)
 
-Prints one row per variant: held-out accuracy after the last epoch, train accuracy, seconds
-per epoch. `--json FILE` writes the rows.
+Prints one row per variant: held-out accuracy after the last epoch, the same with each pair's
+answer averaged with its mirrored pair's (test-time augmentation), RMSE of the answered v and
+w, train accuracy, seconds per epoch. `--json FILE` writes the rows.
 """
 
 from __future__ import annotations
@@ -34,11 +38,15 @@ from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split
+from deeptrack_cli.model.inference import answer_classes, predict_mirror_averaged
+from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.session import dataset_info
 from deeptrack_cli.train.trainer import fit
 
-VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(?P<c16>/c16)?$")
+VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(?P<c16>/c16)?(?P<tanh>/tanh)?"
+                     r"(?P<heads>/reg|/vel)?$")
+HEADS = {None: (), "/reg": ("class", "velocity"), "/vel": ("velocity",)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +55,8 @@ class Variant:
     softness: float
     input_size: int
     first_channels: int
+    activation: str = "relu"
+    heads: tuple[str, ...] = ()
 
     @classmethod
     def parse(cls, text: str) -> Variant:
@@ -55,13 +65,14 @@ class Variant:
             raise SystemExit(f"unknown variant {text!r}; see --help for the forms")
         cpu = presets.PRESETS["cpu"].network
         return cls(text, float(match["soft"] or 0.0), int(match["size"] or cpu["input_size"]),
-                   16 if match["c16"] else cpu["branch_channels"][0])
+                   16 if match["c16"] else cpu["branch_channels"][0], "scaled_tanh" if match["tanh"] else "relu",
+                   HEADS[match["heads"]])
 
     def register_preset(self) -> str:
         """A preset named after the variant: the `cpu` preset and schedule with its changes."""
         name = f"bench-{self.name}"
         cpu = presets.PRESETS["cpu"]
-        network = {**cpu.network, "input_size": self.input_size,
+        network = {**cpu.network, "input_size": self.input_size, "activation": self.activation,
                    "branch_channels": (self.first_channels, *cpu.network["branch_channels"][1:])}
         presets.PRESETS[name] = presets.Preset(network, dict(cpu.schedule))
         return name
@@ -95,22 +106,30 @@ def main() -> None:
         pairs = caches[variant.input_size]
         config = TrainConfig(data=args.data, preset=variant.register_preset(), epochs=args.epochs,
                              label_softness=variant.softness, train_positions=tuple(trained_on),
-                             val_positions=tuple(held_out))
+                             val_positions=tuple(held_out), heads=variant.heads)
         with tempfile.TemporaryDirectory() as folder:
             started = time.monotonic()
             result = fit(config, pairs.subset(trained_on), pairs.subset(held_out), info, Path(folder))
         seconds = [row["seconds"] for row in result.history]
+        test = pairs.subset(held_out)
+        runtime = pick_runtime(config.precision, config.threads)
+        averaged = predict_mirror_averaged(result.model.to(runtime.device), test.image1, test.image2, runtime,
+                                           info.classes)
         rows.append({"variant": variant.name, "epochs": args.epochs, "fold": args.fold,
                      "held_out_accuracy": round(result.final["val_accuracy"], 4),
+                     "held_out_accuracy_mirror_averaged": round(float(
+                         (answer_classes(averaged, info.classes) == test.label).mean()), 4),
+                     "v_rmse": round(result.final["val_v_rmse"], 4), "w_rmse": round(result.final["val_w_rmse"], 4),
                      "train_accuracy": round(result.final["train_accuracy"], 4),
                      "seconds_per_epoch": round(float(np.mean(seconds)), 1),
                      "total_seconds": round(time.monotonic() - started, 1)})
         print(json.dumps(rows[-1]), flush=True)
     print(f"\nfold {args.fold} held out ({', '.join(held_out)}), {args.epochs} epochs")
-    print("| variant | held-out accuracy | train accuracy | s/epoch |\n|---|---|---|---|")
+    print("| variant | held-out accuracy | mirror-averaged | v RMSE | w RMSE | train accuracy | s/epoch |\n"
+          "|---|---|---|---|---|---|---|")
     for row in rows:
-        print(f"| {row['variant']} | {row['held_out_accuracy']:.3f} | {row['train_accuracy']:.3f} | "
-              f"{row['seconds_per_epoch']} |")
+        print(f"| {row['variant']} | {row['held_out_accuracy']:.3f} | {row['held_out_accuracy_mirror_averaged']:.3f} | "
+              f"{row['v_rmse']:.3f} | {row['w_rmse']:.3f} | {row['train_accuracy']:.3f} | {row['seconds_per_epoch']} |")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2))
 

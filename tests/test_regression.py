@@ -114,3 +114,25 @@ def test_the_paper_preset_uses_the_scaled_tanh_of_its_text():
     assert preset_config("cpu", 8).activation == "relu"
     with pytest.raises(ValueError, match="activation"):
         DeepTrackNet(ModelConfig(input_size=64, num_classes=8, activation="sigmoid"))
+
+
+def test_test_time_mirror_averaging_answers_a_mirrored_pair_with_the_mirrored_answer():
+    """Averaging with the mirror makes the network exactly equivariant: the mirrored pair gets
+    the mirror of the pair's answer (w negated, each class moved to its mirror class)."""
+    from deeptrack_cli.model.inference import mirror_class_index, predict_mirror_averaged, unmirror
+    from deeptrack_cli.model.runtime import pick_runtime
+
+    torch.manual_seed(0)
+    model = DeepTrackNet(ModelConfig(input_size=48, num_classes=8, branch_channels=(8, 8, 8), merge_channels=16,
+                                     fc_hidden=(16, 16), heads=(CLASS_LOGITS, VELOCITY)))
+    rng = np.random.default_rng(0)
+    image1, image2 = (rng.integers(0, 255, (3, 48, 48, 3), dtype=np.uint8) for _ in range(2))
+    runtime = pick_runtime("fp32", 1)
+    answer = predict_mirror_averaged(model, image1, image2, runtime, CLASSES)
+    mirrored = predict_mirror_averaged(model, np.ascontiguousarray(image1[:, :, ::-1]),
+                                       np.ascontiguousarray(image2[:, :, ::-1]), runtime, CLASSES)
+    expected = unmirror(answer, CLASSES)
+    np.testing.assert_allclose(mirrored[VELOCITY], expected[VELOCITY], atol=1e-5)
+    np.testing.assert_allclose(np.exp(mirrored[CLASS_LOGITS]), np.exp(expected[CLASS_LOGITS]), atol=1e-5)
+    # the paper's table is symmetric in w: class [0.2, -0.2] and [0.2, 0.2] swap, [0.2, 0] stays
+    assert mirror_class_index(CLASSES).tolist() == [2, 1, 0, 4, 3, 7, 6, 5]

@@ -145,7 +145,7 @@ def evaluate_command(source: ConfigSource) -> None:
         if is_episode_file(config.data):
             return _evaluate_follower(config)
         result = evaluate(config.model, config.data, config.positions, config.json, config.gallery,
-                          config.confusion, config.scatter)
+                          config.confusion, config.scatter, config.test_mirror)
     v_rmse, w_rmse = result.rmse
     typer.echo(f"accuracy {result.accuracy:.4f} on {len(result.truth)} pairs "
                f"at positions {', '.join(result.positions)}; answered velocity RMSE v {v_rmse:.3f} m/s, "

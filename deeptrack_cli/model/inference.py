@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from deeptrack_cli.data.classes import nearest_class
-from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, VELOCITY_SCALE, DeepTrackNet
+from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 
 
@@ -52,6 +52,49 @@ def predict(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime
 def class_probabilities(outputs: dict[str, np.ndarray]) -> np.ndarray:
     """Softmax of the class logits, (N, K)."""
     return torch.softmax(torch.from_numpy(outputs[CLASS_LOGITS]), dim=1).numpy()
+
+
+def mirror_class_index(classes: np.ndarray) -> np.ndarray:
+    """For each class, the class its mirror image (w -> -w) falls in (itself mirrored, for a symmetric table)."""
+    table = np.asarray(classes, dtype=np.float64)
+    return nearest_class(table, table * np.array([1.0, -1.0]))
+
+
+def unmirror(outputs: dict[str, np.ndarray], classes: np.ndarray) -> dict[str, np.ndarray]:
+    """Outputs for mirrored pairs, read back as answers for the pairs themselves."""
+    back = dict(outputs)
+    if CLASS_LOGITS in outputs:
+        probabilities = class_probabilities(outputs)
+        moved = np.zeros_like(probabilities)
+        for k, target in enumerate(mirror_class_index(classes)):
+            moved[:, target] += probabilities[:, k]  # the mirrored pair's class k is the pair's class target
+        back[CLASS_LOGITS] = np.log(np.clip(moved, 1e-12, None))
+    if VELOCITY in outputs:
+        back[VELOCITY] = outputs[VELOCITY] * np.array([1.0, -1.0], dtype=np.float32)
+    if POSE in outputs:
+        back[POSE] = outputs[POSE] * np.array([1.0, -1.0, -1.0], dtype=np.float32)
+    return back
+
+
+def predict_mirror_averaged(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime: Runtime,
+                            classes: np.ndarray, batch_size: int = 64) -> dict[str, np.ndarray]:
+    """Test-time augmentation: each pair's answer averaged with its mirrored pair's, mirrored back.
+
+    Class probabilities are averaged (the logits returned are their logarithm); regression
+    answers are averaged as they are. Twice the inference time of ``predict``.
+    """
+    plain = predict(model, image1, image2, runtime, batch_size)
+    flipped = predict(model, np.ascontiguousarray(image1[:, :, ::-1]), np.ascontiguousarray(image2[:, :, ::-1]),
+                      runtime, batch_size)
+    mirrored = unmirror(flipped, classes)
+    averaged = {}
+    for name, value in plain.items():
+        if name == CLASS_LOGITS:
+            mean = (class_probabilities(plain) + np.exp(mirrored[name])) / 2
+            averaged[name] = np.log(np.clip(mean, 1e-12, None)).astype(np.float32)
+        else:
+            averaged[name] = ((value + mirrored[name]) / 2).astype(np.float32)
+    return averaged
 
 
 def velocity_answer(outputs: dict[str, np.ndarray]) -> np.ndarray:
