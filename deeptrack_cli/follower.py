@@ -61,7 +61,11 @@ class Follower:
     @classmethod
     def load(cls, path: str | Path, standoff: float | None = None, feed_forward: bool = True,
              filtered: bool = True) -> Follower:
-        """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset)."""
+        """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset).
+
+        ``feed_forward=False`` drops the target's velocity from the law; ``filtered=False`` drives
+        each reading as it comes, without the Kalman filter over time.
+        """
         checkpoint = load_checkpoint(path)
         heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
         missing = [head for head in NEEDED if head not in heads]
