@@ -29,6 +29,7 @@ from deeptrack_cli.train.cross_validation import FOLD_RESULT, folds_but
 from deeptrack_cli.train.episode_pairs import EpisodePairs, load_episode_pairs
 from deeptrack_cli.train.follower import fit_follower, follower_tasks, validate_follower
 from deeptrack_cli.train.session import episode_dataset_info
+from deeptrack_cli.train.table1 import csv_row, mean_and_std, table_header, table_row
 from deeptrack_cli.train.trainer import DatasetInfo
 from deeptrack_cli.viz.curves import plot_follower_curves
 from deeptrack_cli.workers import report, run_in_workers
@@ -50,10 +51,13 @@ class FollowerCVResult:
         """Mean and (sample) standard deviation of every figure over the folds."""
         out = {}
         for name in FIGURES:
-            values = np.array([fold[name] for fold in self.per_fold], dtype=np.float64)
-            out[name.removeprefix("val_")] = {"mean": float(np.mean(values)),
-                                              "std": float(np.std(values, ddof=1)) if len(values) > 1 else 0.0}
+            mean, std = mean_and_std(self.values(name))
+            out[name.removeprefix("val_")] = {"mean": mean, "std": std}
         return out
+
+    def values(self, name: str) -> list[float]:
+        """Figure ``name`` of every fold, in fold order."""
+        return [fold[name] for fold in self.per_fold]
 
 
 def cross_validate_follower(config: CVConfig, resume: bool = False, on_decode: Callable | None = None,
@@ -141,21 +145,12 @@ def _write_outputs(result: FollowerCVResult) -> None:
     write_json(result.folder / "cv.json", {"kind": "continuous", "folds": result.folds,
                                            "per_fold": result.per_fold, "summary": summary})
     rows = [["figure", *[f"fold_{i + 1}" for i in range(len(result.folds))], "mean", "std"]]
-    for name in FIGURES:
-        key = name.removeprefix("val_")
-        rows.append([key, *[f"{fold[name]:.4f}" for fold in result.per_fold],
-                     f"{summary[key]['mean']:.4f}", f"{summary[key]['std']:.4f}"])
+    rows += [csv_row(name.removeprefix("val_"), result.values(name)) for name in FIGURES]
     write_csv(result.folder / "cv.csv", rows)
 
 
 def format_follower_table(result: FollowerCVResult) -> str:
     """Each head's held-out figure per fold, with mean and std."""
-    k = len(result.folds)
-    summary = result.summary()
-    lines = ["Follower heads on the held-out fold (whole episodes)",
-             f"{'':<17}" + "".join(f"{i + 1:>8}" for i in range(k)) + "    mean     std"]
-    for name, label in FIGURES.items():
-        figure = summary[name.removeprefix("val_")]
-        lines.append(f"{label:<17}" + "".join(f"{fold[name]:>8.3f}" for fold in result.per_fold)
-                     + f"{figure['mean']:>8.3f}{figure['std']:>8.3f}")
+    lines = ["Follower heads on the held-out fold (whole episodes)", table_header(len(result.folds))]
+    lines += [table_row(label, result.values(name)) for name, label in FIGURES.items()]
     return "\n".join(lines)

@@ -258,7 +258,8 @@ def pair_figures(outputs: dict[str, np.ndarray], label: np.ndarray, velocity: np
         if isinstance(task, ClassTask):
             loss += task.evaluate(outputs, label)["val_loss"]
         else:
-            targets = task.targets(Batch(label[:0], label[:0], label, velocity), torch.device("cpu"))
+            no_images = np.zeros((len(label), 0), np.uint8)  # the targets only, as EpisodePairs.batch(images=False)
+            targets = task.targets(Batch(no_images, no_images, label, velocity), torch.device("cpu"))
             loss += float(task.loss({name: torch.from_numpy(value) for name, value in outputs.items()}, targets))
     error = answer_velocities(outputs, classes) - velocity
     row = {"val_loss": loss, "val_accuracy": float((answer_classes(outputs, classes) == label).mean()),

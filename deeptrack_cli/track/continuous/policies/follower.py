@@ -56,10 +56,14 @@ class FollowerPolicy(ServoPolicy):
     def act(self, observation: ServoObservation) -> ServoAction:
         frame = observation.frames.back(0)
         v, w = self.follower.act(frame.image, frame.time, observation.own_velocity)
-        reading = self.follower.reading
-        note = "waiting for frames" if reading is None else (
-            f"seen {reading.visible:.2f} d {reading.target.distance:.2f} b {math.degrees(reading.target.bearing):+.0f}"
-            f" h {math.degrees(reading.target.heading):+.0f} v {reading.target.speed:.2f} w {reading.turn_rate:+.2f}")
+        reading, target = self.follower.reading, self.follower.estimate  # what it read, what the law drove on
+        if reading is None:
+            note = "waiting for frames"
+        elif target is None:
+            note = f"seen {reading.visible:.2f}: not found yet"
+        else:
+            note = (f"seen {reading.visible:.2f} d {target.distance:.2f} b {math.degrees(target.bearing):+.0f}"
+                    f" h {math.degrees(target.heading):+.0f} v {target.speed:.2f} w {reading.turn_rate:+.2f}")
         return ServoAction(self.context.limits.clip(v, w), note=note)
 
 
