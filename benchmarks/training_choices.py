@@ -15,6 +15,7 @@ as separate `deeptrack train` runs, minus the repeated decode). Variants:
   .../tanh    the paper's scaled tanh after every conv instead of ReLU, e.g. soft0.1/tanh
   .../reg     a velocity regression head beside the class head (`--heads class,velocity`)
   .../vel     the velocity regression head alone (`--heads velocity`; its class is the nearest)
+  .../lr<x>   AdamW from x down to x/100 instead of 1e-3 -> 1e-5, e.g. soft0.1/lr3e-3
 
 Prints one row per variant: held-out accuracy after the last epoch, the same with each pair's
 answer averaged with its mirrored pair's (test-time augmentation), RMSE of the answered v and
@@ -45,7 +46,7 @@ from deeptrack_cli.train.session import dataset_info
 from deeptrack_cli.train.trainer import fit
 
 VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(?P<c16>/c16)?(?P<tanh>/tanh)?"
-                     r"(?P<heads>/reg|/vel)?$")
+                     r"(?P<heads>/reg|/vel)?(/lr(?P<lr>[0-9.e-]+))?$")
 HEADS = {None: (), "/reg": ("class", "velocity"), "/vel": ("velocity",)}
 
 
@@ -57,6 +58,7 @@ class Variant:
     first_channels: int
     activation: str = "relu"
     heads: tuple[str, ...] = ()
+    lr_start: float | None = None  # None: the preset's schedule
 
     @classmethod
     def parse(cls, text: str) -> Variant:
@@ -66,7 +68,7 @@ class Variant:
         cpu = presets.PRESETS["cpu"].network
         return cls(text, float(match["soft"] or 0.0), int(match["size"] or cpu["input_size"]),
                    16 if match["c16"] else cpu["branch_channels"][0], "scaled_tanh" if match["tanh"] else "relu",
-                   HEADS[match["heads"]])
+                   HEADS[match["heads"]], float(match["lr"]) if match["lr"] else None)
 
     def register_preset(self) -> str:
         """A preset named after the variant: the `cpu` preset and schedule with its changes."""
@@ -74,7 +76,10 @@ class Variant:
         cpu = presets.PRESETS["cpu"]
         network = {**cpu.network, "input_size": self.input_size, "activation": self.activation,
                    "branch_channels": (self.first_channels, *cpu.network["branch_channels"][1:])}
-        presets.PRESETS[name] = presets.Preset(network, dict(cpu.schedule))
+        schedule = dict(cpu.schedule)
+        if self.lr_start is not None:
+            schedule.update(lr_start=self.lr_start, lr_end=self.lr_start / 100)
+        presets.PRESETS[name] = presets.Preset(network, schedule)
         return name
 
 
@@ -119,6 +124,7 @@ def main() -> None:
                      "held_out_accuracy": round(result.final["val_accuracy"], 4),
                      "held_out_accuracy_mirror_averaged": round(float(
                          (answer_classes(averaged, info.classes) == test.label).mean()), 4),
+                     "held_out_nearest_accuracy": round(result.final.get("val_nearest_accuracy", float("nan")), 4),
                      "v_rmse": round(result.final["val_v_rmse"], 4), "w_rmse": round(result.final["val_w_rmse"], 4),
                      "train_accuracy": round(result.final["train_accuracy"], 4),
                      "seconds_per_epoch": round(float(np.mean(seconds)), 1),
