@@ -13,6 +13,7 @@ from pathlib import Path
 
 from markdown_it import MarkdownIt
 
+from deeptrack_cli.configs.train import default_preset
 from deeptrack_cli.files import write_text
 from deeptrack_cli.provenance import DISTRIBUTION
 from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
@@ -38,6 +39,7 @@ def setup_section(root: Path) -> list[str]:
     prov = json.loads((root / "provenance.json").read_text())
     collect, sim = config["collect"], config["collect"]["sim"]
     cam = sim["camera"]
+    preset = config["train"]["preset"] or default_preset(config["train"]["data"])
     lines = ["## Setup", "",
              f"- Robots: two TurtleBot-2 (Kobuki base, wheel radius {sim['robot']['wheel_radius']} m, "
              f"separation {sim['robot']['wheel_separation']} m, acceleration limit {sim['robot']['max_wheel_accel']} "
@@ -47,7 +49,7 @@ def setup_section(root: Path) -> list[str]:
              f"- Positions: {collect['positions']} placements from forward {collect['forward_m']} m x lateral "
              f"{collect['lateral_m']} m; {collect['pairs']} pairs; step {collect['step_seconds']} s; "
              f"sampling '{collect['sampling']}'; seed {collect['seed']}.",
-             f"- Network preset '{config['train']['preset']}', {config['folds']} folds (split seed "
+             f"- Network preset '{preset}', {config['folds']} folds (split seed "
              f"{config['split_seed']}), training seed {config['train']['seed']}.",
              f"- deeptrack {prov['deeptrack_version']} at commit {prov['git_commit']}; "
              + ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if k not in ("deeptrack", DISTRIBUTION)) + ".",
