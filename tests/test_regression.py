@@ -48,6 +48,9 @@ def test_the_mirror_negates_w_in_the_regression_target():
     before, after = (task.targets(b, torch.device("cpu"))[:, :2].numpy() for b in (batch, mirrored))
     np.testing.assert_allclose(after[0], [before[0, 0], -before[0, 1]])
     np.testing.assert_allclose(after[1], before[1])
+    # the mirrored pair's class is that of (v, -w): a velocity-only network's running accuracy
+    assert mirrored.label.tolist() == [nearest_class(CLASSES, np.array([[0.3, -0.2]]))[0], batch.label[1]]
+    assert batch.label.tolist() == nearest_class(CLASSES, batch.velocity).tolist()  # the original is untouched
 
 
 def test_the_regression_heads_class_is_the_nearest_class_of_its_answer():

@@ -92,7 +92,9 @@ class PoseTask(_Regression):
 class VelocityTask(_Regression):
     """The target's [v, w]; on a pair dataset (no visibility per frame) every pair counts.
 
-    The mirror needs nothing of its own: ``mirror_batch`` has negated w in the velocity already.
+    ``mirror_batch`` has negated w in the velocity already; with a class table the mirrored
+    pairs' labels become the nearest class of that velocity, as the class head's do, so the
+    running accuracy of a velocity-only network is scored against the mirrored pair's class.
     """
 
     output, field, scale = VELOCITY, "velocity", VELOCITY_SCALE
@@ -105,6 +107,10 @@ class VelocityTask(_Regression):
         if batch.visible is None:
             return np.ones(len(batch.velocity), dtype=bool)
         return batch.visible & batch.visible_first
+
+    def mirror(self, batch: Batch, flip: np.ndarray) -> None:
+        if self.classes is not None:
+            batch.label[flip] = nearest_class(self.classes, batch.velocity[flip])
 
     def correct(self, outputs, batch: Batch) -> int:
         if self.classes is None:
