@@ -11,6 +11,8 @@ as separate `deeptrack train` runs, minus the repeated decode). Variants:
   hard        one-hot labels (`--label-softness 0`)
   soft<s>     soft labels of width s (`--label-softness s`), e.g. soft0.05, soft0.1, soft0.2
   soft<s>@<n> the same at an n x n input (the `cpu` preset otherwise), e.g. soft0.05@160
+  .../rows<a>-<b>  the network sees the band of rows a..b of each frame (fractions of the
+              height from the top) instead of the whole frame, e.g. soft0.1/rows0.2-0.9
   soft<s>/c16 the same with 16 channels in each branch's first conv instead of 32
   .../tanh    the paper's scaled tanh after every conv instead of ReLU, e.g. soft0.1/tanh
   .../reg     a velocity regression head beside the class head (`--heads class,velocity`)
@@ -40,12 +42,14 @@ from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split
 from deeptrack_cli.model.inference import answer_classes, predict_mirror_averaged
+from deeptrack_cli.model.network import FULL_ROWS
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.session import dataset_info
 from deeptrack_cli.train.trainer import fit
 
-VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(?P<c16>/c16)?(?P<tanh>/tanh)?"
+VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(/rows(?P<top>[0-9.]+)-(?P<bottom>[0-9.]+))?"
+                     r"(?P<c16>/c16)?(?P<tanh>/tanh)?"
                      r"(?P<heads>/reg|/vel)?(/lr(?P<lr>[0-9.e-]+))?$")
 HEADS = {None: (), "/reg": ("class", "velocity"), "/vel": ("velocity",)}
 
@@ -59,6 +63,7 @@ class Variant:
     activation: str = "relu"
     heads: tuple[str, ...] = ()
     lr_start: float | None = None  # None: the preset's schedule
+    rows: tuple[float, float] = FULL_ROWS
 
     @classmethod
     def parse(cls, text: str) -> Variant:
@@ -68,13 +73,14 @@ class Variant:
         cpu = presets.PRESETS["cpu"].network
         return cls(text, float(match["soft"] or 0.0), int(match["size"] or cpu["input_size"]),
                    16 if match["c16"] else cpu["branch_channels"][0], "scaled_tanh" if match["tanh"] else "relu",
-                   HEADS[match["heads"]], float(match["lr"]) if match["lr"] else None)
+                   HEADS[match["heads"]], float(match["lr"]) if match["lr"] else None,
+                   (float(match["top"]), float(match["bottom"])) if match["top"] else FULL_ROWS)
 
     def register_preset(self) -> str:
         """A preset named after the variant: the `cpu` preset and schedule with its changes."""
         name = f"bench-{self.name}"
         cpu = presets.PRESETS["cpu"]
-        network = {**cpu.network, "input_size": self.input_size, "activation": self.activation,
+        network = {**cpu.network, "input_size": self.input_size, "activation": self.activation, "input_rows": self.rows,
                    "branch_channels": (self.first_channels, *cpu.network["branch_channels"][1:])}
         schedule = dict(cpu.schedule)
         if self.lr_start is not None:
@@ -102,13 +108,13 @@ def main() -> None:
         folds = load_split(args.split, dataset_fingerprint(handle))["folds"]
         info = dataset_info(handle)
         names = sorted(handle[POSITIONS_GROUP])
-        caches = {size: first_pairs(load_pairs(handle, names, size), args.per_position)
-                  for size in sorted({v.input_size for v in variants})}
+        caches = {view: first_pairs(load_pairs(handle, names, view[0], rows=view[1]), args.per_position)
+                  for view in sorted({(v.input_size, v.rows) for v in variants})}
     held_out = folds[args.fold - 1]
     trained_on = [p for k, fold in enumerate(folds) if k != args.fold - 1 for p in fold]
     rows = []
     for variant in variants:
-        pairs = caches[variant.input_size]
+        pairs = caches[(variant.input_size, variant.rows)]
         config = TrainConfig(data=args.data, preset=variant.register_preset(), epochs=args.epochs,
                              label_softness=variant.softness, train_positions=tuple(trained_on),
                              val_positions=tuple(held_out), heads=variant.heads)

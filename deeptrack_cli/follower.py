@@ -25,7 +25,7 @@ import numpy as np
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.inference import PairPredictor, resize_square
+from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
 from deeptrack_cli.track.continuous.control import TargetEstimate, follow
 from deeptrack_cli.track.continuous.target_filter import FilterNoise, TargetFilter
@@ -99,7 +99,7 @@ class Follower:
         """
         if frame.ndim != 3 or frame.shape[2] != 3:
             raise ValueError(f"expected an RGB frame (H, W, 3), got shape {frame.shape}")
-        small = resize_square(np.ascontiguousarray(frame, dtype=np.uint8), self.predictor.input_size)
+        small = self.predictor.prepare(np.ascontiguousarray(frame, dtype=np.uint8))
         if small is frame:
             small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
         own_now = np.asarray(own_velocity, dtype=np.float64)
@@ -119,7 +119,7 @@ class Follower:
         return self._command(self.reading)
 
     def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray) -> FollowerReading:
-        outputs = self.predictor(first, second, own)  # both resized already, when they came
+        outputs = self.predictor.answer_prepared(first, second, own)  # both prepared when they came
         d, b, phi = (outputs[POSE] * np.asarray(POSE_SCALE)).tolist()
         v, w = (outputs[VELOCITY] * np.asarray(VELOCITY_SCALE)).tolist()
         visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))

@@ -80,7 +80,13 @@ class FixedPredictor:
                         VISIBLE_LOGIT: np.float32(visible_logit)}
         self.calls = []
 
-    def __call__(self, first, second, own):
+    def prepare(self, frame):
+        from deeptrack_cli.model.inference import resize_square
+
+        return resize_square(frame, self.input_size)
+
+    def answer_prepared(self, first, second, own):
+        assert first.shape[:2] == second.shape[:2] == (self.input_size, self.input_size)
         self.calls.append(np.asarray(own))
         return self.outputs
 

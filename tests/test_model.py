@@ -62,3 +62,30 @@ def test_each_image_goes_through_its_own_branch():
 def test_unknown_preset():
     with pytest.raises(UserInputError, match="unknown preset 'huge'"):
         preset_config("huge", 8)
+
+
+def test_the_network_sees_its_band_of_rows_and_its_config_carries_it():
+    """``input_rows`` crops the frame before the resize, in training's decode and in a robot's
+    predictor alike; a stored config without the field loads as the whole frame."""
+    import dataclasses
+    import json
+
+    import numpy as np
+
+    from deeptrack_cli.model.inference import PairPredictor, resize_square
+    from deeptrack_cli.model.network import FULL_ROWS, ModelConfig
+
+    frame = np.zeros((40, 30, 3), np.uint8)
+    frame[:10] = 255  # the top quarter white
+    assert resize_square(frame, 16).mean() > 0  # the whole frame keeps the white band
+    assert resize_square(frame, 16, (0.25, 1.0)).max() == 0  # the band below it has none
+    assert resize_square(frame, 16, (0.0, 0.25)).min() == 255
+    config = dataclasses.replace(preset_config("tiny", 8), input_rows=(0.25, 1.0))
+    stored = json.loads(json.dumps(config.to_dict()))  # as a checkpoint or config.json keeps it
+    assert ModelConfig.from_dict(stored) == config
+    predictor = PairPredictor(DeepTrackNet(config))
+    np.testing.assert_array_equal(predictor.prepare(frame), resize_square(frame, config.input_size, (0.25, 1.0)))
+    del stored["input_rows"]
+    assert ModelConfig.from_dict(stored).input_rows == FULL_ROWS
+    with pytest.raises(ValueError, match="input rows"):
+        DeepTrackNet(dataclasses.replace(config, input_rows=(0.6, 0.4)))

@@ -1,7 +1,8 @@
 """A checkpoint as an ONNX graph in physical units, for robots that run onnxruntime, not torch.
 
-Inputs: ``image1`` and ``image2`` (N, 3, S, S) uint8 RGB at the network's input size (resize
-the whole frame, as ``model.inference.resize_square`` does), and for a follower
+Inputs: ``image1`` and ``image2`` (N, 3, S, S) uint8 RGB at the network's input size (the
+band of rows in the model config's ``input_rows``, the whole frame by default, resized as
+``model.inference.resize_square`` does), and for a follower
 ``own_velocity`` (N, 2) float32 [v m/s, w rad/s]. Outputs: the network's named outputs with
 the scales undone: ``pose`` [m, rad, rad], ``velocity`` [m/s, rad/s], ``visible`` a
 probability, ``class_logits`` as they are.

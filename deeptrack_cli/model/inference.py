@@ -12,14 +12,18 @@ import numpy as np
 import torch
 
 from deeptrack_cli.data.classes import nearest_class
-from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
+from deeptrack_cli.model.network import CLASS_LOGITS, FULL_ROWS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 
 
-def resize_square(image: np.ndarray, size: int) -> np.ndarray:
-    """The paper's resize: the whole frame to size x size (area filter, no crop)."""
-    if image.shape[:2] == (size, size):
-        return image  # already the input size (the follower resizes each frame once, when it comes)
+def resize_square(image: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS) -> np.ndarray:
+    """A frame as the network sees it: the band ``rows`` of it (the paper: the whole frame)
+    resized to size x size with an area filter."""
+    if tuple(rows) != FULL_ROWS:
+        height = image.shape[0]
+        image = image[round(rows[0] * height):round(rows[1] * height)]
+    elif image.shape[:2] == (size, size):
+        return image
     return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 
@@ -128,16 +132,29 @@ class PairPredictor:
     def input_size(self) -> int:
         return self.model.config.input_size
 
-    @torch.no_grad()
+    def prepare(self, frame: np.ndarray) -> np.ndarray:
+        """One RGB frame of any size as the network takes it (its band of rows, resized)."""
+        return resize_square(frame, self.input_size, self.model.config.input_rows)
+
     def __call__(self, frame1: np.ndarray, frame2: np.ndarray,
                  own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Named outputs for one pair of RGB frames of any size, each without the batch axis."""
         started = time.perf_counter()
-        image1 = resize_square(frame1, self.input_size)[None]
-        image2 = resize_square(frame2, self.input_size)[None]
-        own = None if own_velocity is None else own_velocity_input(np.asarray(own_velocity)[None], self.runtime)
-        with self.runtime.autocast():
-            outputs = self.model(to_input(image1, self.runtime), to_input(image2, self.runtime), own)
-        answer = {name: value.float()[0].cpu().numpy() for name, value in outputs.items()}
+        answer = self._answer(self.prepare(frame1), self.prepare(frame2), own_velocity)
         self.seconds += time.perf_counter() - started
         return answer
+
+    def answer_prepared(self, image1: np.ndarray, image2: np.ndarray,
+                        own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The same for a pair already ``prepare``d (what a frame buffer keeps)."""
+        started = time.perf_counter()
+        answer = self._answer(image1, image2, own_velocity)
+        self.seconds += time.perf_counter() - started
+        return answer
+
+    @torch.no_grad()
+    def _answer(self, image1: np.ndarray, image2: np.ndarray, own_velocity: np.ndarray | None) -> dict[str, np.ndarray]:
+        own = None if own_velocity is None else own_velocity_input(np.asarray(own_velocity)[None], self.runtime)
+        with self.runtime.autocast():
+            outputs = self.model(to_input(image1[None], self.runtime), to_input(image2[None], self.runtime), own)
+        return {name: value.float()[0].cpu().numpy() for name, value in outputs.items()}

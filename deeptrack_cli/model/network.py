@@ -29,6 +29,7 @@ VELOCITY_SCALE = (0.25, 0.15)
 POSE_SCALE = (1.0, 0.25, 0.5)
 
 Outputs = dict[str, torch.Tensor]
+FULL_ROWS = (0.0, 1.0)  # the whole frame
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,9 @@ class ModelConfig:
     own_velocity_input: bool = False  # the follower's own [v, w] between the frames joins the first FC layer
     # of every convolution: 'relu', or 'scaled_tanh', the paper's 1.7159 tanh(2x/3) (its section 2.2)
     activation: str = "relu"
+    # the band of frame rows the network sees, as fractions of the height from the top; the band
+    # is resized to input_size x input_size (the paper: the whole frame)
+    input_rows: tuple[float, float] = FULL_ROWS
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -113,6 +117,9 @@ class DeepTrackNet(nn.Module):
         self.config = config
         if branch_output_size(config.input_size) < 3:
             raise ValueError(f"input size {config.input_size} is too small for the network; use at least 24")
+        top, bottom = config.input_rows
+        if not 0.0 <= top < bottom <= 1.0:
+            raise ValueError(f"input rows {config.input_rows} are not a band of the frame; use 0 <= top < bottom <= 1")
         if config.activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {config.activation!r}; use one of {', '.join(ACTIVATIONS)}")
         self.branch1 = Branch(config.branch_channels, config.activation)

@@ -104,9 +104,9 @@ def _train_missing(config: CVConfig, info: DatasetInfo, folds: list[list[str]], 
 def _load_pairs(config: CVConfig, on_decode: Callable | None = None) -> EpisodePairs:
     with open_episodes(config.train.data) as handle:
         classes = np.asarray(handle.attrs["classes"])
-        size = preset_config(config.train.preset, len(classes)).input_size
-        return load_episode_pairs(handle, sorted(handle[EPISODES_GROUP]), size, config.train.gap_ticks, classes,
-                                  on_decode)
+        network = preset_config(config.train.preset, len(classes))
+        return load_episode_pairs(handle, sorted(handle[EPISODES_GROUP]), network.input_size, config.train.gap_ticks,
+                                  classes, on_decode, rows=network.input_rows)
 
 
 def train_follower_fold(config: CVConfig, info: DatasetInfo, folds: list[list[str]], k: int, pairs: EpisodePairs,

@@ -18,6 +18,7 @@ import numpy as np
 from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES
 from deeptrack_cli.model.inference import resize_square
+from deeptrack_cli.model.network import FULL_ROWS
 from deeptrack_cli.train.task import Batch
 
 
@@ -35,6 +36,7 @@ class EpisodePairs:
     visible_first: np.ndarray  # (N,) ... and in the first
     label: np.ndarray  # (N,) nearest class of ``velocity``
     episode: np.ndarray  # (N,) episode name of each pair
+    rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
 
     def __len__(self) -> int:
         return len(self.first)
@@ -45,7 +47,8 @@ class EpisodePairs:
 
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (
-            "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "label", "episode")))
+            "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "label", "episode")),
+                            self.rows)
 
     def subset(self, episodes: list[str]) -> EpisodePairs:
         return self.where(np.isin(self.episode, episodes))
@@ -62,7 +65,8 @@ class EpisodePairs:
 
 
 def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ticks: int, classes: np.ndarray,
-                       on_progress: Callable[[int, int], None] | None = None) -> EpisodePairs:
+                       on_progress: Callable[[int, int], None] | None = None, *,
+                       rows: tuple[float, float] = FULL_ROWS) -> EpisodePairs:
     group = handle[EPISODES_GROUP]
     total = sum(group[name][FRAMES].shape[0] for name in episodes)
     frames = np.empty((total, size, size, 3), np.uint8)
@@ -73,7 +77,7 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
         episode = group[name]
         n = episode[FRAMES].shape[0]
         for i in range(n):
-            frames[row + i] = resize_square(episode[FRAMES][i], size)
+            frames[row + i] = resize_square(episode[FRAMES][i], size, rows)
         if on_progress:
             on_progress(row + n, total)
         second = np.arange(gap_ticks, n)
@@ -96,7 +100,7 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
     return EpisodePairs(frames, joined["first"].astype(np.int64), joined["second"].astype(np.int64),
                         joined["pose"].reshape(-1, 3).astype(np.float32), velocity,
                         joined["own_velocity"].reshape(-1, 2).astype(np.float32), joined["visible"].astype(bool),
-                        joined["visible_first"].astype(bool), label, joined["episode"].astype(str))
+                        joined["visible_first"].astype(bool), label, joined["episode"].astype(str), tuple(rows))
 
 
 def _interval_means(values: np.ndarray, first: np.ndarray, gap: int) -> np.ndarray:

@@ -84,7 +84,7 @@ def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_js
     with open_pairs(data) as handle:
         check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
         names, _ = resolve_positions(handle, positions, ())
-        pairs = load_pairs(handle, names, model.config.input_size)
+        pairs = load_pairs(handle, names, model.config.input_size, rows=model.config.input_rows)
         model = model.to(runtime.device, memory_format=torch.channels_last)
         if test_mirror:
             outputs = predict_mirror_averaged(model, pairs.image1, pairs.image2, runtime, classes)

@@ -14,6 +14,7 @@ import numpy as np
 
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.model.inference import resize_square
+from deeptrack_cli.model.network import FULL_ROWS
 from deeptrack_cli.train.task import Batch
 
 
@@ -27,6 +28,7 @@ class PairSet:
     velocity: np.ndarray
     position: np.ndarray  # (N,) position name of each pair
     index: np.ndarray  # (N,) row of each pair within its position in the file
+    rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
 
     def __len__(self) -> int:
         return len(self.label)
@@ -38,7 +40,7 @@ class PairSet:
     def where(self, keep: np.ndarray) -> PairSet:
         """The pairs where the boolean mask ``keep`` is true, in order."""
         return PairSet(self.image1[keep], self.image2[keep], self.label[keep], self.velocity[keep],
-                       self.position[keep], self.index[keep])
+                       self.position[keep], self.index[keep], self.rows)
 
     @property
     def input_size(self) -> int:
@@ -50,24 +52,26 @@ class PairSet:
 
 
 def load_pairs(handle: h5py.File, positions: list[str], size: int,
-               on_progress: Callable[[int, int], None] | None = None) -> PairSet:
+               on_progress: Callable[[int, int], None] | None = None, *,
+               rows: tuple[float, float] = FULL_ROWS) -> PairSet:
     group = handle[POSITIONS_GROUP]
     total = sum(group[name]["label"].shape[0] for name in positions)
     image1 = np.empty((total, size, size, 3), np.uint8)
     image2 = np.empty_like(image1)
-    labels, velocity, names, rows = [], [], [], []
+    labels, velocity, names, indices = [], [], [], []
     row = 0
     for name in positions:
         pos = group[name]
         for i in range(pos["label"].shape[0]):
-            image1[row] = resize_square(pos["image1"][i], size)
-            image2[row] = resize_square(pos["image2"][i], size)
+            image1[row] = resize_square(pos["image1"][i], size, rows)
+            image2[row] = resize_square(pos["image2"][i], size, rows)
             row += 1
             if on_progress and (row % 50 == 0 or row == total):
                 on_progress(row, total)
         labels.append(pos["label"][()])
         velocity.append(pos["velocity"][()])
         names += [name] * pos["label"].shape[0]
-        rows.append(np.arange(pos["label"].shape[0]))
+        indices.append(np.arange(pos["label"].shape[0]))
     return PairSet(image1, image2, np.concatenate(labels).astype(np.int64),
-                   np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(rows))
+                   np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(indices),
+                   tuple(rows))

@@ -65,8 +65,8 @@ def _listing(names: list[str]) -> str:
 
 def decode(handle: h5py.File, positions: list[str], preset: str, classes: int,
            on_progress: Callable | None = None) -> PairSet:
-    size = preset_config(preset, classes).input_size
-    return load_pairs(handle, positions, size, on_progress)
+    network = preset_config(preset, classes)
+    return load_pairs(handle, positions, network.input_size, on_progress, rows=network.input_rows)
 
 
 def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
@@ -97,8 +97,9 @@ def train_follower(config: TrainConfig, resume: bool = False, on_decode: Callabl
         train_names, val_names = resolve_groups(sorted(handle[EPISODES_GROUP]), config.train_positions,
                                                 config.val_positions, "episode", 4)
         folder = open_run_folder(config.out, resume)
-        size = preset_config(config.preset, len(info.classes)).input_size
-        pairs = load_episode_pairs(handle, train_names + val_names, size, config.gap_ticks, info.classes, on_decode)
+        network = preset_config(config.preset, len(info.classes))
+        pairs = load_episode_pairs(handle, train_names + val_names, network.input_size, config.gap_ticks, info.classes,
+                                   on_decode, rows=network.input_rows)
     write_config(folder, {"train": config.to_dict(), "dataset": {
         "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint, "kind": "continuous",
         "classes": info.classes.tolist(), "train_episodes": train_names, "val_episodes": val_names}})

@@ -99,8 +99,9 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     torch.manual_seed(config.seed)
     model_config = preset_config(config.preset, len(dataset.classes), config.heads)
     recipe.check(config, model_config)
-    if train_pairs.input_size != model_config.input_size:
-        raise ValueError(f"pairs are {train_pairs.input_size} px, preset needs {model_config.input_size}")
+    if (train_pairs.input_size, train_pairs.rows) != (model_config.input_size, model_config.input_rows):
+        raise ValueError(f"pairs are {train_pairs.input_size} px of rows {train_pairs.rows}, preset needs "
+                         f"{model_config.input_size} px of rows {model_config.input_rows}")
     model = DeepTrackNet(model_config)
     if config.init:
         _start_from(config, model_config, model)
