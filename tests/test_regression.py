@@ -84,6 +84,24 @@ def test_training_the_velocity_head_lowers_its_loss_and_reports_rmse(learnable_d
     assert "RMSE v" in evaluated.output and scatter.is_file()
     payload = json.loads((tmp_path / "e.json").read_text())
     assert payload["v_rmse"] >= 0 and payload["w_rmse"] >= 0
+    # --test-mirror scores the answers averaged with the mirrored pairs' (the flag reaches the prediction)
+    from deeptrack_cli.data.dataset import open_pairs
+    from deeptrack_cli.model.inference import predict_mirror_averaged
+    from deeptrack_cli.model.runtime import pick_runtime
+    from deeptrack_cli.train.pairs import load_pairs
+
+    mirrored = runner.invoke(app, ["evaluate", "--model", str(tmp_path / "run" / "weights" / "last.pt"),
+                                   "--data", str(learnable_dataset), "--test-mirror",
+                                   "--json", str(tmp_path / "m.json")])
+    assert mirrored.exit_code == 0, mirrored.output
+    with open_pairs(learnable_dataset) as handle:
+        pairs = load_pairs(handle, sorted(handle["positions"]), result.model.config.input_size)
+    model = result.model.eval()
+    answer = answer_velocities(predict_mirror_averaged(model, pairs.image1, pairs.image2, pick_runtime(), CLASSES),
+                               CLASSES)
+    expected = float(np.sqrt(((answer[:, 1] - pairs.velocity[:, 1]) ** 2).mean()))
+    assert json.loads((tmp_path / "m.json").read_text())["w_rmse"] == pytest.approx(expected, rel=1e-3)
+    assert expected != pytest.approx(payload["w_rmse"], rel=1e-3)  # and they differ from the plain answers'
 
 
 def test_cv_with_both_heads_reports_rmse_per_fold(tiny_dataset, tmp_path):

@@ -101,6 +101,14 @@ def predict_mirror_averaged(model: DeepTrackNet, image1: np.ndarray, image2: np.
     return averaged
 
 
+def predict_pairs(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime: Runtime,
+                  classes: np.ndarray, test_mirror: bool = False) -> dict[str, np.ndarray]:
+    """Named outputs for held-out pairs: ``predict``, or with ``test_mirror`` its mirror-averaged answer."""
+    if test_mirror:
+        return predict_mirror_averaged(model, image1, image2, runtime, classes)
+    return predict(model, image1, image2, runtime)
+
+
 def velocity_answer(outputs: dict[str, np.ndarray]) -> np.ndarray:
     """The velocity head's [v, w] (N, 2) in m/s and rad/s."""
     return np.atleast_2d(outputs[VELOCITY]) * np.asarray(VELOCITY_SCALE, dtype=np.float32)

@@ -17,7 +17,7 @@ from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict, predict_mirror_averaged
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
@@ -119,10 +119,7 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: Pa
     plot_curves(trained.history, fold_dir / "curves.png")
     runtime = pick_runtime(config.train.precision, config.train.threads)
     model = trained.model.to(runtime.device, memory_format=torch.channels_last)
-    if config.test_mirror:
-        outputs = predict_mirror_averaged(model, test.image1, test.image2, runtime, info.classes)
-    else:
-        outputs = predict(model, test.image1, test.image2, runtime)
+    outputs = predict_pairs(model, test.image1, test.image2, runtime, info.classes, config.test_mirror)
     predicted = answer_classes(outputs, info.classes)
     write_json(fold_dir / FOLD_RESULT, {"held_out": folds[k], "predicted": predicted.tolist(),
                                         "velocity": answer_velocities(outputs, info.classes).round(5).tolist(),

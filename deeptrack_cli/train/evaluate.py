@@ -12,7 +12,7 @@ from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict, predict_mirror_averaged
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
 from deeptrack_cli.train.pairs import PairSet, load_pairs
@@ -86,10 +86,7 @@ def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_js
         names, _ = resolve_positions(handle, positions, ())
         pairs = load_pairs(handle, names, model.config.input_size, rows=model.config.input_rows)
         model = model.to(runtime.device, memory_format=torch.channels_last)
-        if test_mirror:
-            outputs = predict_mirror_averaged(model, pairs.image1, pairs.image2, runtime, classes)
-        else:
-            outputs = predict(model, pairs.image1, pairs.image2, runtime)
+        outputs = predict_pairs(model, pairs.image1, pairs.image2, runtime, classes, test_mirror)
         result = score(pairs.label, answer_classes(outputs, classes), classes, names,
                        answer_velocities(outputs, classes), pairs.velocity)
         if gallery:
