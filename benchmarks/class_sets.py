@@ -61,13 +61,14 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     tables = args.tables.split(",")
     base = TrainConfig(data=args.data, preset=args.preset, epochs=args.epochs)
+    classified = {}
+    for name in tables:
+        table = load_class_file(name)
+        classified[name] = run_cv(args, dataclasses.replace(base, data=labelled_with(args, name, table)),
+                                  f"class-{name}")
     regression, regression_seconds = run_cv(args, base, "regression", heads=("velocity",))
     rows = []
-    for name in tables:
-        relabelled = args.out / f"data-{name}.h5"
-        if not relabelled.is_file():
-            relabel(RelabelConfig(data=args.data, classes=name, out=str(relabelled)))
-        classification, seconds = run_cv(args, dataclasses.replace(base, data=str(relabelled)), f"class-{name}")
+    for name, (classification, seconds) in classified.items():
         table = load_class_file(name)
         rows.append({"table": name, "classes": len(table),
                      "classification": {**scored(classification), "seconds": seconds},
@@ -79,6 +80,18 @@ def main() -> None:
     args.json.write_text(json.dumps(payload, indent=1))
     plot(rows, args.json.with_suffix(".png"))
     print(markdown(payload))
+
+
+def labelled_with(args, name: str, table: np.ndarray) -> str:
+    """The dataset labelled with ``table``: --data itself if it already is, else a relabelled copy in --out."""
+    with open_pairs(args.data) as handle:
+        own = np.asarray(handle.attrs["classes"])
+    if own.shape == table.shape and np.allclose(own, table):
+        return args.data
+    relabelled = args.out / f"data-{name}.h5"
+    if not relabelled.is_file():
+        relabel(RelabelConfig(data=args.data, classes=name, out=str(relabelled)))
+    return str(relabelled)
 
 
 def run_cv(args, train: TrainConfig, name: str, heads: tuple[str, ...] = ()) -> tuple[Path, float]:
@@ -96,7 +109,10 @@ def run_cv(args, train: TrainConfig, name: str, heads: tuple[str, ...] = ()) -> 
 
 def scored(folder: Path) -> dict:
     cv = json.loads((folder / "cv.json").read_text())
-    return _summary(cv["accuracy_per_fold"], cv["v_rmse_per_fold"], cv["w_rmse_per_fold"])
+    summary = _summary(cv["accuracy_per_fold"], cv["v_rmse_per_fold"], cv["w_rmse_per_fold"])
+    if cv.get("single_view_accuracy_per_fold"):
+        summary["single_view_accuracy_per_fold"] = cv["single_view_accuracy_per_fold"]
+    return summary
 
 
 def scored_against(folder: Path, table: np.ndarray) -> dict:

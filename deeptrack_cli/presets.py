@@ -38,7 +38,7 @@ PRESETS: dict[str, Preset] = {
     ),
     "cpu": Preset(
         network={"input_size": 128, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
-                 "merge_batchnorm": True, "dropout": 0.0},
+                 "merge_batchnorm": True, "dropout": 0.0, "input_rows": (0.2, 0.9)},
         schedule={"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
                   "weight_decay": 0.01, "label_softness": 0.1},
     ),

@@ -177,13 +177,15 @@ def test_cv_with_two_folds_writes_its_table_and_files(learnable_dataset, tmp_pat
     out = tmp_path / "cv"
     result = run("cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "2", "--out", out, *FAST)
     assert result.exit_code == 0, result.output
-    assert "Table 1" in result.output and "this run" in result.output
+    # by default each held-out pair is scored mirror-averaged, with the single view's row beside it
+    assert "Table 1" in result.output and "mirror-averaged" in result.output and "single view" in result.output
     for name in ("cv.json", "cv.csv", "per_class.csv", "confusion.png", "misclassified.png", "split.json",
                  "config.json", "fold_1/weights/last.pt", "fold_2/results.csv"):
         assert (out / name).is_file(), name
     payload = json.loads((out / "cv.json").read_text())
     assert len(payload["accuracy_per_fold"]) == 2
     assert payload["mean"] == pytest.approx(np.mean(payload["accuracy_per_fold"]))
+    assert payload["test_mirror"] and len(payload["single_view_accuracy_per_fold"]) == 2
     assert np.sum(payload["overall"]["confusion"]) == 48
     assert_one_line_error(run("cv", "--data", learnable_dataset, "--folds", "5", "--out", tmp_path / "cv5", *FAST),
                           "more than the 4 positions")

@@ -113,8 +113,9 @@ class CVConfig:
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
     out: str = "runs/cv"  # run folder of the cross-validation
     jobs: int = 1  # folds trained at once, each in its own process with its share of the CPU threads
-    # score each held-out pair by its answer averaged with its mirrored pair's (test-time augmentation)
-    test_mirror: bool = False
+    # score each held-out pair by its answer averaged with its mirrored pair's (test-time augmentation);
+    # the single-view accuracy is kept beside it
+    test_mirror: bool = True
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
 
     def __post_init__(self) -> None:
@@ -149,7 +150,7 @@ class EvaluateConfig:
     gallery: str | None = None  # write the misclassified pairs as a PNG here
     confusion: str | None = None  # write the confusion matrix as a PNG here
     scatter: str | None = None  # write the answers against the truth (the commanded velocity; the heads) as a PNG here
-    test_mirror: bool = False  # pair data: average each pair's answer with its mirrored pair's (test-time augmentation)
+    test_mirror: bool = True  # pair data: average each pair's answer with its mirrored pair's (test-time augmentation)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

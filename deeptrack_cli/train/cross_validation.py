@@ -47,6 +47,8 @@ class CVResult:
     overall: Evaluation
     folds: list[list[str]]
     rmse: list[tuple[float, float]]  # per fold, of the answered v and w against the commanded ones
+    # per fold, without test-time mirror averaging (None: the accuracies are single-view already)
+    single_view: list[float] | None = None
 
     @property
     def mean(self) -> float:
@@ -76,7 +78,7 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
     if config.jobs > 1 and len(todo) > 1:
         _train_folds_in_parallel(config, folder, folds, todo, on_fold, on_progress)
-    truth, predicted, answered, accuracies, rmse = [], [], [], [], []
+    truth, predicted, answered, accuracies, rmse, single_view = [], [], [], [], [], []
     for k, held_out in enumerate(folds):
         result_file = folder / f"fold_{k + 1}" / FOLD_RESULT
         test = pairs.subset(held_out)
@@ -91,10 +93,12 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
         predicted.append(fold_pred)
         answered.append(fold_velocity)
         accuracies.append(float((fold_pred == test.label).mean()))
+        single_view.append(stored.get("single_view_accuracy"))
         rmse.append(score(test.label, fold_pred, info.classes, held_out, fold_velocity, test.velocity).rmse)
     overall = score(np.concatenate(truth), np.concatenate(predicted), info.classes, positions,
                     np.concatenate(answered), np.concatenate([pairs.subset(fold).velocity for fold in folds]))
-    result = CVResult(folder, accuracies, overall, folds, rmse)
+    result = CVResult(folder, accuracies, overall, folds, rmse,
+                      single_view if None not in single_view else None)
     _write_outputs(result, info.classes)
     in_file_order = np.empty(len(pairs), dtype=np.int64)
     for held_out, fold_pred in zip(folds, predicted, strict=True):
@@ -121,9 +125,13 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: Pa
     model = trained.model.to(runtime.device, memory_format=torch.channels_last)
     outputs = predict_pairs(model, test.image1, test.image2, runtime, info.classes, config.test_mirror)
     predicted = answer_classes(outputs, info.classes)
-    write_json(fold_dir / FOLD_RESULT, {"held_out": folds[k], "predicted": predicted.tolist(),
-                                        "velocity": answer_velocities(outputs, info.classes).round(5).tolist(),
-                                        "accuracy": float((predicted == test.label).mean())})
+    result = {"held_out": folds[k], "predicted": predicted.tolist(),
+              "velocity": answer_velocities(outputs, info.classes).round(5).tolist(),
+              "accuracy": float((predicted == test.label).mean())}
+    if config.test_mirror:  # the single view's answer too, so the averaging's worth is on record
+        single = answer_classes(predict_pairs(model, test.image1, test.image2, runtime, info.classes), info.classes)
+        result["single_view_accuracy"] = float((single == test.label).mean())
+    write_json(fold_dir / FOLD_RESULT, result)
 
 
 def _fold_worker(config: CVConfig, folder: Path, folds: list[list[str]], k: int) -> int:
@@ -167,12 +175,15 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
     payload = {
         "accuracy_per_fold": result.accuracies, "mean": result.mean, "std": result.std,
         "v_rmse_per_fold": [v for v, _ in result.rmse], "w_rmse_per_fold": [w for _, w in result.rmse],
+        "test_mirror": result.single_view is not None, "single_view_accuracy_per_fold": result.single_view,
         "folds": result.folds, "paper": {"accuracy_per_fold": list(PAPER_TABLE1), "mean": PAPER_MEAN},
         "overall": result.overall.to_dict(),
     }
     write_json(folder / "cv.json", payload)
     k = len(result.accuracies)
     rows = [csv_header(k), csv_row("this run", result.accuracies), paper_csv_row(k)]
+    if result.single_view is not None:
+        rows.insert(2, csv_row("this run, single view", result.single_view))
     rows += [csv_row(name, [pair[index] for pair in result.rmse])
              for index, name in enumerate(("v RMSE m/s", "w RMSE rad/s"))]
     write_csv(folder / "cv.csv", rows)
@@ -185,7 +196,12 @@ def _write_outputs(result: CVResult, classes: np.ndarray) -> None:
 
 def format_table1(result: CVResult) -> str:
     """This run's accuracy per fold beside the paper's; the paper's per-fold row only for 5 folds."""
-    lines = [table1_text(result.accuracies), "", "answered velocity against the commanded one (RMSE)"]
+    if result.single_view is None:
+        lines = table1_text(result.accuracies).split("\n")
+    else:  # the answer averaged with the mirrored pair's is the row; the single view's below it
+        lines = table1_text(result.accuracies, "mirror-averaged").split("\n")
+        lines.insert(3, table_row("single view", result.single_view))
+    lines += ["", "answered velocity against the commanded one (RMSE)"]
     lines += [table_row(name, [pair[index] for pair in result.rmse])
               for index, name in enumerate(("v m/s", "w rad/s"))]
     return "\n".join(lines)
