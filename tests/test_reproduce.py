@@ -50,7 +50,9 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
     for image in images:
         assert (out / image).is_file(), image
     table1 = report.split("## Table 1")[1].split("\n## ")[0]
-    assert "| this run |" in table1 and "| paper |" not in table1  # the paper's row needs its 5 folds
+    # scored mirror-averaged by default, with the single view's row beside it
+    assert "| this run, mirror-averaged |" in table1 and "| this run, single view |" in table1
+    assert "| paper |" not in table1  # the paper's row needs its 5 folds
     assert "| baseline (no learning) |" in table1 and "| baseline, v (m/s) |" in table1  # on the same folds
     assert (out / "report.html").read_text().count("data:image/png;base64,") == len(images)
     first = figures(out)

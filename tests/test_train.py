@@ -191,6 +191,16 @@ def test_cv_with_two_folds_writes_its_table_and_files(learnable_dataset, tmp_pat
                           "more than the 4 positions")
 
 
+def test_cv_without_test_mirror_scores_the_single_view(learnable_dataset, tmp_path):
+    out = tmp_path / "cv"
+    result = run("cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "1", "--no-test-mirror",
+                 "--out", out, *FAST)
+    assert result.exit_code == 0, result.output
+    assert "this run" in result.output and "single view" not in result.output
+    payload = json.loads((out / "cv.json").read_text())
+    assert payload["test_mirror"] is False and payload["single_view_accuracy_per_fold"] is None
+
+
 def test_cv_resumes_at_the_fold_it_stopped_in(learnable_dataset, tmp_path):
     out = tmp_path / "cv"
     args = ["cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "2", "--out", out, *FAST]

@@ -147,7 +147,8 @@ def evaluate_command(source: ConfigSource) -> None:
         result = evaluate(config.model, config.data, config.positions, config.json, config.gallery,
                           config.confusion, config.scatter, config.test_mirror)
     v_rmse, w_rmse = result.rmse
-    typer.echo(f"accuracy {result.accuracy:.4f} on {len(result.truth)} pairs "
+    averaged = " (each pair's answer averaged with its mirrored pair's)" if config.test_mirror else ""
+    typer.echo(f"accuracy {result.accuracy:.4f}{averaged} on {len(result.truth)} pairs "
                f"at positions {', '.join(result.positions)}; answered velocity RMSE v {v_rmse:.3f} m/s, "
                f"w {w_rmse:.3f} rad/s")
     typer.echo("class  v      w       support  precision  recall")

@@ -22,7 +22,9 @@ class ReproduceConfig:
     collect: CollectConfig = field(default_factory=CollectConfig)
     folds: int = 5  # cross-validation folds of whole positions (the paper: 5)
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
-    cv_jobs: int = 1  # folds trained at once in cross-validation, each in its own process
+    # folds trained at once in cross-validation, each in its own process with its share of the threads
+    # (two at a time train 1.15 times as fast as one on two cores: docs/benchmarks.md)
+    cv_jobs: int = 2
     train: TrainConfig = field(default_factory=TrainConfig)
     track: TrackConfig = field(default_factory=TrackConfig)
     scenarios: tuple[str, ...] = ("classes", "uniform")  # closed-loop target scenarios, comma-separated

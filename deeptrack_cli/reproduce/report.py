@@ -75,7 +75,12 @@ def cv_section(root: Path) -> list[str]:
     cv = json.loads((paths.cv / "cv.json").read_text())
     k = len(cv["accuracy_per_fold"])
     head = ["", *[str(i + 1) for i in range(k)], "mean", "std"]
-    rows = [_fold_row("this run", cv["accuracy_per_fold"])]
+    single_view = cv.get("single_view_accuracy_per_fold")
+    if single_view:  # scored with test-time mirror averaging; the single view's row below it
+        rows = [_fold_row("this run, mirror-averaged", cv["accuracy_per_fold"]),
+                _fold_row("this run, single view", single_view)]
+    else:
+        rows = [_fold_row("this run", cv["accuracy_per_fold"])]
     baseline_file = paths.baseline / "baseline.json"
     baseline = json.loads(baseline_file.read_text()) if baseline_file.is_file() else None
     if baseline:
@@ -83,10 +88,12 @@ def cv_section(root: Path) -> list[str]:
     std = (sum((a - PAPER_MEAN) ** 2 for a in PAPER_TABLE1) / (len(PAPER_TABLE1) - 1)) ** 0.5
     paper_folds = PAPER_TABLE1 if k == len(PAPER_TABLE1) else [""] * k  # per fold only where both have 5
     rows.append(["paper (5 folds)", *paper_folds, PAPER_MEAN, _fmt(std)])
+    averaged = ("; mirror-averaged: each pair's answer averaged with the answer to its mirrored pair, "
+                "mirrored back" if single_view else "")
     lines = ["## Table 1: cross-validation", "",
              "Accuracy of each fold's model (trained on the other folds, last epoch) on the positions of the "
-             "held-out fold; the baseline reads the target's velocity from its detections in both frames, "
-             "nothing learned, on the same folds:", ""]
+             f"held-out fold{averaged}; the baseline reads the target's velocity from its detections in both "
+             "frames, nothing learned, on the same folds:", ""]
     lines += _table(head, rows)
     if "v_rmse_per_fold" in cv:
         rmse = [_fold_row("this run, v (m/s)", cv["v_rmse_per_fold"]), _fold_row("this run, w (rad/s)",
