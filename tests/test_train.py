@@ -303,6 +303,19 @@ def test_cv_folds_in_parallel_equal_folds_one_after_another(learnable_dataset, t
                 == json.loads((tmp_path / "serial" / f"fold_{k}" / "fold_result.json").read_text())["predicted"])
 
 
+@pytest.mark.parametrize(("todo", "jobs", "together"), [
+    ([0, 1, 2, 3, 4], 2, [0, 1, 2, 3]),  # the fifth fold trains alone on every thread
+    ([0, 1, 2, 3, 4], 5, [0, 1, 2, 3, 4]),
+    ([2, 3, 4], 4, [2, 3, 4]),
+    ([0, 1, 2, 3, 4], 1, []),
+    ([4], 2, []),
+])
+def test_cv_trains_folds_together_only_in_full_groups(todo, jobs, together):
+    from deeptrack_cli.train.cross_validation import _folds_together
+
+    assert _folds_together(todo, jobs) == together
+
+
 def test_table1_shows_the_papers_mean_whatever_the_number_of_folds():
     from deeptrack_cli.train.cross_validation import PAPER_MEAN, CVResult, format_table1
 

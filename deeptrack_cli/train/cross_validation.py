@@ -76,8 +76,9 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
                                                                "classes": info.classes.tolist()}})
     folds = split["folds"]
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
-    if config.jobs > 1 and len(todo) > 1:
-        _train_folds_in_parallel(config, folder, folds, todo, on_fold, on_progress)
+    together = _folds_together(todo, config.jobs)
+    if len(together) > 1:
+        _train_folds_in_parallel(config, folder, folds, together, on_fold, on_progress)
     truth, predicted, answered, accuracies, rmse, single_view = [], [], [], [], [], []
     for k, held_out in enumerate(folds):
         result_file = folder / f"fold_{k + 1}" / FOLD_RESULT
@@ -132,6 +133,19 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: Pa
         single = answer_classes(predict_pairs(model, test.image1, test.image2, runtime, info.classes), info.classes)
         result["single_view_accuracy"] = float((single == test.label).mean())
     write_json(fold_dir / FOLD_RESULT, result)
+
+
+def _folds_together(todo: list[int], jobs: int) -> list[int]:
+    """The folds to train ``jobs`` at a time; the rest (fewer than ``jobs``) train one by one after.
+
+    A fold left to run alone in a worker would keep its share of the threads and leave the
+    other cores idle; in this process it gets them all.
+    """
+    if jobs < 2 or len(todo) < 2:
+        return []
+    if len(todo) <= jobs:
+        return todo
+    return todo[:len(todo) - len(todo) % jobs]
 
 
 def _fold_worker(config: CVConfig, folder: Path, folds: list[list[str]], k: int) -> int:
