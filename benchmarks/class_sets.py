@@ -1,6 +1,6 @@
 """Classification against regression for 8, 16, 24 and 48 velocity classes: one comparison.
 
-    python benchmarks/class_sets.py --data data/deeptrack.h5 --out runs/class-sets
+    python benchmarks/class_sets.py --data runs/paper/data/deeptrack.h5 --out runs/paper/class_sets --jobs 2
     python benchmarks/class_sets.py --data data/deeptrack.h5 --preset quick --jobs 2   # a shorter run
     python benchmarks/class_sets.py --markdown                                       # the stored tables
 
@@ -11,8 +11,9 @@ positions, split seed 0, the held-out fold choosing nothing). The regression hea
 answered [v, w] per held-out pair is scored against each table's labels by its nearest
 class. Per table and method: 5-fold accuracy (mean +- std), RMSE of the answered velocity
 against the commanded one, and the time of the 5 folds. Writes
-benchmarks/results/class_sets.json and a plot of accuracy and RMSE against the number of
-classes (benchmarks/results/class_sets.png).
+class_sets.json and a plot of accuracy and RMSE against the number of classes (class_sets.png)
+into --out and to --json (benchmarks/results/class_sets.json). With --out inside a reproduce
+run folder (RUN/class_sets), `deeptrack reproduce --out RUN` puts the comparison in its report.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from deeptrack_cli.data.dataset import open_pairs  # noqa: E402
 from deeptrack_cli.data.layout import POSITIONS_GROUP  # noqa: E402
 from deeptrack_cli.data.relabel import relabel  # noqa: E402
 from deeptrack_cli.provenance import provenance  # noqa: E402
+from deeptrack_cli.reproduce.report import class_set_table  # noqa: E402
 from deeptrack_cli.train.cross_validation import cross_validate  # noqa: E402
 from deeptrack_cli.train.table1 import mean_and_std  # noqa: E402
 
@@ -75,10 +77,11 @@ def main() -> None:
                      "regression": {**scored_against(regression, table), "seconds": regression_seconds}})
         print(json.dumps(rows[-1]), flush=True)
     payload = {"provenance": provenance(), "data": args.data, "preset": args.preset, "epochs": args.epochs,
-               "folds": args.folds, "rows": rows}
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(payload, indent=1))
-    plot(rows, args.json.with_suffix(".png"))
+               "folds": args.folds, "split_seed": 0, "rows": rows}
+    for path in {args.out / "class_sets.json", args.json}:  # beside the runs (the report reads it) and here
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(payload, indent=1))
+        plot(rows, path.with_suffix(".png"))
     print(markdown(payload))
 
 
@@ -153,16 +156,7 @@ def plot(rows: list[dict], path: Path) -> None:
 
 
 def markdown(payload: dict) -> str:
-    lines = ["| classes | method | accuracy (mean +- std) | v RMSE (m/s) | w RMSE (rad/s) | "
-             f"{payload['folds']} folds (min) |",
-             "|---|---|---|---|---|---|"]
-    for row in payload["rows"]:
-        for method in ("classification", "regression"):
-            figures = row[method]
-            lines.append(f"| {row['classes']} ({row['table']}) | {method} | {figures['accuracy_mean']:.3f} +- "
-                         f"{figures['accuracy_std']:.3f} | {figures['v_rmse']:.3f} | {figures['w_rmse']:.3f} | "
-                         f"{figures['seconds'] / 60:.1f} |")
-    return "\n".join(lines)
+    return "\n".join(class_set_table(payload))
 
 
 if __name__ == "__main__":

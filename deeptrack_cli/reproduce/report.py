@@ -22,6 +22,8 @@ from deeptrack_cli.train.table1 import PAPER_MEAN, PAPER_TABLE1, mean_and_std
 SECTIONS = ("Setup", "Dataset", "Table 1: cross-validation", "Errors", "Training curves", "Closed loop",
             "Time and memory")
 FOLLOW_SECTION = "Continuous following"
+CLASS_SETS_SECTION = "Velocity class sets"
+CLASS_SETS_DIR = "class_sets"  # where `benchmarks/class_sets.py --out RUN/class_sets` leaves its figures
 
 
 def _table(head: list[str], rows: list[list]) -> list[str]:
@@ -113,6 +115,42 @@ def cv_section(root: Path) -> list[str]:
 def _fold_row(label: str, values: list[float]) -> list:
     mean, std = mean_and_std(values)
     return [label, *[_fmt(a) for a in values], _fmt(mean), _fmt(std)]
+
+
+def class_set_table(payload: dict) -> list[str]:
+    """The comparison of class tables, classification against regression, one row per table and method."""
+    head = ["classes", "method", "accuracy (mean +- std)", "single view", "v RMSE (m/s)", "w RMSE (rad/s)",
+            f"{payload['folds']} folds (min)"]
+    rows = []
+    for row in payload["rows"]:
+        for method in ("classification", "regression"):
+            figures = row[method]
+            single = figures.get("single_view_accuracy_per_fold")
+            rows.append([f"{row['classes']} (`{row['table']}`)", method,
+                         f"{_fmt(figures['accuracy_mean'])} +- {_fmt(figures['accuracy_std'])}",
+                         _fmt(mean_and_std(single)[0]) if single else "", _fmt(figures["v_rmse"]),
+                         _fmt(figures["w_rmse"]), f"{figures['seconds'] / 60:.1f}"])
+    return _table(head, rows)
+
+
+def class_sets_section(root: Path) -> list[str]:
+    """The class-set comparison, where `benchmarks/class_sets.py` was run into the run folder."""
+    folder = root / CLASS_SETS_DIR
+    if not (folder / "class_sets.json").is_file():
+        return []
+    payload = json.loads((folder / "class_sets.json").read_text())
+    lines = [f"## {CLASS_SETS_SECTION}", "",
+             f"The dataset relabelled for each class table from its stored velocities; {payload['folds']}-fold "
+             f"cross-validation of the class head, preset '{payload['preset']}', split seed "
+             f"{payload.get('split_seed', 0)}. The "
+             "regression (the velocity head alone) never sees a label, so one cross-validation serves every table: "
+             "its answer is scored by its nearest class. Accuracy is mirror-averaged where a single-view figure "
+             "stands beside it; RMSE is of the answered velocity (a class's, or the regression's) against the "
+             f"commanded one. `benchmarks/class_sets.py`, commit {payload['provenance']['git_commit']}.", ""]
+    lines += class_set_table(payload)
+    if (folder / "class_sets.png").is_file():
+        lines += [f"![accuracy and RMSE against the number of classes]({CLASS_SETS_DIR}/class_sets.png)", ""]
+    return lines
 
 
 def errors_section(root: Path) -> list[str]:
@@ -224,8 +262,8 @@ def write_report(root: Path) -> Path:
     root = Path(root)
     lines = ["# Deep-Track reproduction report", "",
              f"Run folder `{root}`. Every figure below is read from the files beside this report.", ""]
-    for section in (setup_section, dataset_section, cv_section, errors_section, curves_section, track_section,
-                    follow_section, timing_section):
+    for section in (setup_section, dataset_section, cv_section, errors_section, curves_section, class_sets_section,
+                    track_section, follow_section, timing_section):
         lines += section(root)
     text = "\n".join(lines)
     write_text(root / "report.md", text)
