@@ -214,6 +214,34 @@ def test_cv_resumes_at_the_fold_it_stopped_in(learnable_dataset, tmp_path):
     assert json.loads((out / "cv.json").read_text())["accuracy_per_fold"] == reference["accuracy_per_fold"]
 
 
+def test_cv_resumed_with_other_settings_is_refused(learnable_dataset, tmp_path, monkeypatch):
+    """Folds finished under other settings must not be mixed into a new table."""
+    from deeptrack_cli import presets
+
+    out = tmp_path / "cv"
+    args = ["cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "1", "--out", out, *FAST]
+    assert run(*args).exit_code == 0
+    shutil.rmtree(out / "fold_2")  # as if killed before the second fold
+    before = (out / "fold_1" / "fold_result.json").read_text()
+    assert_one_line_error(run(*args, "--resume", "--no-test-mirror"), "other settings", "test_mirror")
+    tiny = presets.PRESETS["tiny"]  # the same preset name building another network (a preset changed)
+    monkeypatch.setitem(presets.PRESETS, "tiny", presets.Preset({**tiny.network, "input_rows": (0.2, 0.9)},
+                                                               tiny.schedule))
+    assert_one_line_error(run(*args, "--resume"), "other settings", "network of fold_1")
+    assert (out / "fold_1" / "fold_result.json").read_text() == before and not (out / "fold_2").exists()
+
+
+def test_train_resumed_with_another_network_is_refused(learnable_dataset, tmp_path, monkeypatch):
+    from deeptrack_cli import presets
+
+    args = ["train", "--data", learnable_dataset, "--epochs", "2", "--out", tmp_path / "run", *FAST]
+    assert run(*args).exit_code == 0
+    tiny = presets.PRESETS["tiny"]
+    monkeypatch.setitem(presets.PRESETS, "tiny", presets.Preset({**tiny.network, "input_rows": (0.2, 0.9)},
+                                                               tiny.schedule))
+    assert_one_line_error(run(*args, "--resume"), "another network")
+
+
 def test_evaluate_gives_figures_json_and_gallery(learnable_dataset, tmp_path):
     train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=2))
     model = tmp_path / "run" / "weights" / "last.pt"

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from deeptrack_cli.baseline.evaluate import run_baseline
 from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.reproduce import ReproduceConfig
@@ -25,6 +27,7 @@ from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.monitor import StageMonitor
+from deeptrack_cli.presets import preset_config
 from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.cross_validation import cross_validate
@@ -130,6 +133,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     with open_pairs(data) as handle:
         fingerprint = dataset_fingerprint(handle)
         positions = sorted(handle[POSITIONS_GROUP])
+        classes = np.asarray(handle.attrs["classes"])
         if not (root / "gallery.png").is_file():
             save_rgb(root / "gallery.png", class_gallery(handle))
         write_json(root / "dataset.json", dataclasses.asdict(summarize(handle)))
@@ -148,10 +152,11 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     stage("baseline", {**baseline.to_dict(), "fingerprint": fingerprint}, run_baseline_stage)
     train = dataclasses.replace(config.train, data=str(data))
     cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), jobs=config.cv_jobs, train=train)
-    stage("cv", {**cv.to_dict(), "fingerprint": fingerprint},
+    network = preset_config(train.resolved().preset, len(classes), train.heads).to_dict()  # a preset's may change
+    stage("cv", {**cv.to_dict(), "network": network, "fingerprint": fingerprint},
           lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")))
     final = dataclasses.replace(train, out=str(paths.final))
-    stage("train", {**final.to_dict(), "fingerprint": fingerprint},
+    stage("train", {**final.to_dict(), "network": network, "fingerprint": fingerprint},
           lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")))
     model = paths.final / "weights" / "last.pt"
     for scenario in config.scenarios:
@@ -178,8 +183,12 @@ def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: 
     stage("follow_collect", collect_config.content_dict(), lambda: collect(collect_config, report("follow collect")))
     with open_episodes(paths.follow_data) as handle:
         write_json(paths.root / "follow_dataset.json", dataclasses.asdict(summarize_episodes(handle)))
+        classes = np.asarray(handle.attrs["classes"])
     dagger_config = dataclasses.replace(config.dagger, data=str(paths.follow_data), out=str(paths.dagger))
-    stage("follow_dagger", dagger_config.to_dict(), lambda: dagger(dagger_config, resume=paths.dagger.exists()))
+    train = dagger_config.train
+    network = preset_config(train.preset or "follower", len(classes), train.heads).to_dict()
+    stage("follow_dagger", {**dagger_config.to_dict(), "network": network},
+          lambda: dagger(dagger_config, resume=paths.dagger.exists()))
     model = paths.dagger / "follower.pt"
     for scenario in config.follow_scenarios:
         track_config = dataclasses.replace(config.follow_track, model=str(model), scenario=scenario, video=True,

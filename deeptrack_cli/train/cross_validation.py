@@ -16,10 +16,14 @@ from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.data.split import split_for
+from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.model.checkpoint import load_checkpoint
 from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
+from deeptrack_cli.model.network import ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime
-from deeptrack_cli.runs import open_run_folder, write_config
+from deeptrack_cli.presets import preset_config
+from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.session import dataset_info, decode
@@ -69,11 +73,13 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
         positions = sorted(handle[POSITIONS_GROUP])
         split = split_for(positions, info.fingerprint, config.train.data, config.split, config.folds, config.split_seed)
         folder = open_run_folder(config.out, resume)
+        network = preset_config(config.train.preset, len(info.classes), config.train.heads)
+        check_resumable(folder, config, network, info.fingerprint)
         pairs = decode(handle, positions, config.train.preset, len(info.classes), on_decode)
     write_json(folder / "split.json", split)
-    write_config(folder, {"cv": config.to_dict(), "dataset": {"path": str(Path(config.train.data).resolve()),
-                                                               "fingerprint": info.fingerprint,
-                                                               "classes": info.classes.tolist()}})
+    write_config(folder, {"cv": config.to_dict(), "network": network.to_dict(),
+                          "dataset": {"path": str(Path(config.train.data).resolve()),
+                                      "fingerprint": info.fingerprint, "classes": info.classes.tolist()}})
     folds = split["folds"]
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
     together = _folds_together(todo, config.jobs)
@@ -107,6 +113,44 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     with open_pairs(config.train.data) as handle:
         misclassified_gallery(pairs, in_file_order, info.classes, folder / "misclassified.png", handle)
     return result
+
+
+# settings that change how a cross-validation runs, not what it finds
+RUN_ONLY_FIELDS = ("jobs", "out", "train.out", "train.threads")
+
+
+def check_resumable(folder: Path, config: CVConfig, network: ModelConfig, fingerprint: str) -> None:
+    """A resumed cross-validation continues only the run it was: the same settings, network and data.
+
+    Without this, folds finished under other settings (another preset, test-time mirror off)
+    would be mixed silently into the new table.
+    """
+    stored_file = folder / CONFIG_FILE
+    if not stored_file.is_file():
+        return
+    stored = json.loads(stored_file.read_text())
+    before, now = _flat(stored.get("cv", {})), _flat(json.loads(json.dumps(config.to_dict())))
+    changed = sorted(key for key in before.keys() | now.keys()
+                     if key not in RUN_ONLY_FIELDS and before.get(key) != now.get(key))
+    if stored.get("dataset", {}).get("fingerprint") not in (None, fingerprint):
+        changed.append("the dataset")
+    for last in sorted(folder.glob("fold_*/weights/last.pt")):
+        if ModelConfig.from_dict(dict(load_checkpoint(last).get("model_config", {}))) != network:
+            changed.append(f"the network of {last.parent.parent.name}")
+            break
+    if changed:
+        raise UserInputError(f"{folder} holds a cross-validation made with other settings ({', '.join(changed)}); "
+                             "resume it with the same ones, or remove it or choose another --out to start afresh")
+
+
+def _flat(section: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
 
 
 def folds_but(folds: list[list[str]], k: int) -> list[str]:

@@ -158,6 +158,9 @@ def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, sc
     state = load_checkpoint(last)
     if state.get("train_config") != config.to_dict():
         raise UserInputError(f"{last} was trained with another config; resume with the same options")
+    if ModelConfig.from_dict(dict(state.get("model_config", {}))) != model.config:
+        raise UserInputError(f"{last} is another network than preset {config.preset!r} builds now; "
+                             "remove the run folder or choose another --out to train afresh")
     model.load_state_dict(state["state_dict"])
     optimizer.load_state_dict(state["optimizer"])
     scheduler.load_state_dict(state["scheduler"])
