@@ -78,13 +78,13 @@ def test_training_the_velocity_head_lowers_its_loss_and_reports_rmse(learnable_d
     assert result.model.config.heads == (VELOCITY,)
     scatter = tmp_path / "scatter.png"
     evaluated = runner.invoke(app, ["evaluate", "--model", str(tmp_path / "run" / "weights" / "last.pt"),
-                                    "--data", str(learnable_dataset), "--scatter", str(scatter),
+                                    "--data", str(learnable_dataset), "--scatter", str(scatter), "--no-test-mirror",
                                     "--json", str(tmp_path / "e.json")])
     assert evaluated.exit_code == 0, evaluated.output
     assert "RMSE v" in evaluated.output and scatter.is_file()
     payload = json.loads((tmp_path / "e.json").read_text())
     assert payload["v_rmse"] >= 0 and payload["w_rmse"] >= 0
-    # --test-mirror scores the answers averaged with the mirrored pairs' (the flag reaches the prediction)
+    # the default, --test-mirror, scores the answers averaged with the mirrored pairs' (it reaches the prediction)
     from deeptrack_cli.data.dataset import open_pairs
     from deeptrack_cli.model.inference import predict_mirror_averaged
     from deeptrack_cli.model.runtime import pick_runtime
