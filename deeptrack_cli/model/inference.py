@@ -87,7 +87,13 @@ def predict_mirror_averaged(model: DeepTrackNet, image1: np.ndarray, image2: np.
     Class probabilities are averaged (the logits returned are their logarithm); regression
     answers are averaged as they are. Twice the inference time of ``predict``.
     """
-    plain = predict(model, image1, image2, runtime, batch_size)
+    return with_mirror_average(model, predict(model, image1, image2, runtime, batch_size), image1, image2, runtime,
+                               classes, batch_size)
+
+
+def with_mirror_average(model: DeepTrackNet, plain: dict[str, np.ndarray], image1: np.ndarray, image2: np.ndarray,
+                        runtime: Runtime, classes: np.ndarray, batch_size: int = 64) -> dict[str, np.ndarray]:
+    """``plain`` (``predict``'s outputs for these pairs) averaged with the mirrored pairs' answers."""
     flipped = predict(model, np.ascontiguousarray(image1[:, :, ::-1]), np.ascontiguousarray(image2[:, :, ::-1]),
                       runtime, batch_size)
     mirrored = unmirror(flipped, classes)

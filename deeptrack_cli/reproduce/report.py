@@ -142,11 +142,11 @@ def class_sets_section(root: Path) -> list[str]:
     lines = [f"## {CLASS_SETS_SECTION}", "",
              f"The dataset relabelled for each class table from its stored velocities; {payload['folds']}-fold "
              f"cross-validation of the class head, preset '{payload['preset']}', split seed "
-             f"{payload.get('split_seed', 0)}. The "
-             "regression (the velocity head alone) never sees a label, so one cross-validation serves every table: "
-             "its answer is scored by its nearest class. Accuracy is mirror-averaged where a single-view figure "
-             "stands beside it; RMSE is of the answered velocity (a class's, or the regression's) against the "
-             f"commanded one. `benchmarks/class_sets.py`, commit {payload['provenance']['git_commit']}.", ""]
+             f"{payload.get('split_seed', 0)}. The regression (the velocity head alone) never sees a label, so one "
+             "cross-validation serves every table: its answer is scored by its nearest class. Accuracy is "
+             "mirror-averaged where a single-view figure stands beside it; RMSE is of the answered velocity (a "
+             "class's, or the regression's) against the commanded one. "
+             f"`benchmarks/class_sets.py`, commit {payload['provenance']['git_commit']}.", ""]
     lines += class_set_table(payload)
     if (folder / "class_sets.png").is_file():
         lines += [f"![accuracy and RMSE against the number of classes]({CLASS_SETS_DIR}/class_sets.png)", ""]

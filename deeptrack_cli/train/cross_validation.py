@@ -19,7 +19,7 @@ from deeptrack_cli.data.split import split_for
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.checkpoint import load_checkpoint
-from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict, with_mirror_average
 from deeptrack_cli.model.network import ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
@@ -168,14 +168,15 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train: Pa
     plot_curves(trained.history, fold_dir / "curves.png")
     runtime = pick_runtime(config.train.precision, config.train.threads)
     model = trained.model.to(runtime.device, memory_format=torch.channels_last)
-    outputs = predict_pairs(model, test.image1, test.image2, runtime, info.classes, config.test_mirror)
+    single = predict(model, test.image1, test.image2, runtime)
+    outputs = (with_mirror_average(model, single, test.image1, test.image2, runtime, info.classes)
+               if config.test_mirror else single)
     predicted = answer_classes(outputs, info.classes)
     result = {"held_out": folds[k], "predicted": predicted.tolist(),
               "velocity": answer_velocities(outputs, info.classes).round(5).tolist(),
               "accuracy": float((predicted == test.label).mean())}
-    if config.test_mirror:  # the single view's answer too, so the averaging's worth is on record
-        single = answer_classes(predict_pairs(model, test.image1, test.image2, runtime, info.classes), info.classes)
-        result["single_view_accuracy"] = float((single == test.label).mean())
+    if config.test_mirror:  # the single view's accuracy too, so the averaging's worth is on record
+        result["single_view_accuracy"] = float((answer_classes(single, info.classes) == test.label).mean())
     write_json(fold_dir / FOLD_RESULT, result)
 
 
