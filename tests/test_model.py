@@ -89,3 +89,23 @@ def test_the_network_sees_its_band_of_rows_and_its_config_carries_it():
     assert ModelConfig.from_dict(stored).input_rows == FULL_ROWS
     with pytest.raises(ValueError, match="input rows"):
         DeepTrackNet(dataclasses.replace(config, input_rows=(0.6, 0.4)))
+
+
+def test_the_model_digest_follows_the_answers_not_the_bookkeeping(tmp_path):
+    """A tracking stage reruns when its model's digest changes: new weights change it, a new
+    history, version or optimizer state saved beside the same weights does not."""
+    from deeptrack_cli.model.checkpoint import model_digest, save_checkpoint
+
+    torch.manual_seed(0)
+    model = DeepTrackNet(preset_config("tiny", 8))
+    classes = torch.rand(8, 2, dtype=torch.float64)
+    save_checkpoint(tmp_path / "a.pt", model, classes=classes, history=[{"epoch": 1}])
+    save_checkpoint(tmp_path / "b.pt", model, classes=classes, history=[{"epoch": 2}], package_version="9",
+                    optimizer={"state": {}})
+    assert model_digest(tmp_path / "a.pt") == model_digest(tmp_path / "b.pt")
+    with torch.no_grad():
+        next(model.parameters())[0] += 1e-3
+    save_checkpoint(tmp_path / "c.pt", model, classes=classes, history=[{"epoch": 1}])
+    assert model_digest(tmp_path / "c.pt") != model_digest(tmp_path / "a.pt")
+    save_checkpoint(tmp_path / "d.pt", model, classes=classes + 0.01, history=[{"epoch": 1}])
+    assert model_digest(tmp_path / "d.pt") != model_digest(tmp_path / "c.pt")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -14,6 +15,7 @@ from pathlib import Path
 from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.model.checkpoint import model_digest
 from deeptrack_cli.reproduce.pipeline import reproduce
 from deeptrack_cli.reproduce.report import SECTIONS, write_report
 from tests.conftest import tiny_config
@@ -60,6 +62,18 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
     reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: again.append((name, skipped)))
     assert all(skipped for _, skipped in again)
     assert figures(out) == first
+    # another training schedule: cv and train start again from nothing, and the new model is tracked
+    changed = tiny_reproduce(out)
+    changed = dataclasses.replace(changed, train=dataclasses.replace(changed.train, epochs=2))
+    rerun = []
+    reproduce(changed, on_stage=lambda name, skipped: rerun.append((name, skipped)))
+    assert dict(rerun) == {"collect": True, "split": True, "baseline": True, "cv": False, "train": False,
+                           "track_classes": False}
+    history = (out / "final" / "results.csv").read_text().strip().splitlines()
+    assert len(history) == 1 + 2  # the header and the 2 epochs, none left from the 3-epoch run
+    stages = json.loads((out / "stages.json").read_text())
+    assert all(entry["finished"] for entry in stages.values())
+    assert stages["track_classes"]["config"]["model_digest"] == model_digest(out / "final" / "weights" / "last.pt")
 
 
 def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path):

@@ -8,6 +8,8 @@ file that is not what it claims becomes one ``UserInputError`` naming the file a
 
 from __future__ import annotations
 
+import hashlib
+import json
 import pickle
 import warnings
 import zipfile
@@ -181,6 +183,39 @@ def check_classes(checkpoint_classes: np.ndarray, dataset_classes: np.ndarray, m
 
 
 TRAINING_STATE = ("optimizer", "scheduler")  # what only resuming needs
+ANSWER_KEYS = ("model_config", "state_dict", "classes", "collect_config", "kind", "gap_ticks")  # what sets answers
+
+
+def model_digest(path: str | Path) -> str:
+    """A sha256 of what decides the model's answers: network config, weights, classes, scene.
+
+    History, paths, versions and optimizer state are left out, so a stage that uses the model
+    (tracking in `deeptrack reproduce`) reruns when the model changed, not when it was saved again.
+    """
+    payload = load_checkpoint(path)
+    digest = hashlib.sha256()
+    for key in ANSWER_KEYS:
+        digest.update(key.encode())
+        _feed(digest, payload.get(key))
+    return digest.hexdigest()
+
+
+def _feed(digest, value) -> None:
+    """Hash a checkpoint value: tensors by dtype, shape and bytes, containers in key order."""
+    if isinstance(value, torch.Tensor):
+        tensor = value.detach().cpu().contiguous()
+        digest.update(f"{tensor.dtype}{tuple(tensor.shape)}".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+    elif isinstance(value, Mapping):
+        for key in sorted(value, key=str):
+            digest.update(str(key).encode())
+            _feed(digest, value[key])
+    elif isinstance(value, (list, tuple)):
+        digest.update(f"[{len(value)}".encode())
+        for item in value:
+            _feed(digest, item)
+    else:
+        digest.update(json.dumps(value, sort_keys=True, default=str).encode())
 
 
 def write_release(source: str | Path, destination: str | Path) -> Path:

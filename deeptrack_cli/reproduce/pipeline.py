@@ -1,8 +1,10 @@
 """The stages of `deeptrack reproduce`, each the library call of its own subcommand.
 
-A stage whose output exists and was made with the same config is skipped; one that was
-interrupted resumes (collection and training keep what they finished, tracking starts its
-scenario again), so running the command again after a kill continues where it stopped.
+A stage whose output exists and was made with the same config is skipped; a tracking stage's
+config includes the digest of the model it drives, so a retrained model is tracked again. A
+stage that was interrupted resumes (collection and training keep what they finished, tracking
+starts its scenario again), so running the command again after a kill continues where it
+stopped. A stage whose config changed since its output was made starts again from nothing.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
+from deeptrack_cli.model.checkpoint import model_digest
 from deeptrack_cli.monitor import StageMonitor
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.provenance import git_commit, provenance
@@ -87,6 +90,15 @@ class StageBook:
         entry = self.stages.get(name)
         return bool(entry and entry.get("finished") and entry.get("config") == config)
 
+    def made_with_another(self, name: str, config: dict) -> bool:
+        """Whether the stage's output, if any, was made (or begun) with another config."""
+        entry = self.stages.get(name)
+        return bool(entry) and entry.get("config") != config
+
+    def start(self, name: str, config: dict) -> None:
+        self.stages[name] = {"config": config, "finished": False}
+        write_json(self.path, self.stages)
+
     def record(self, name: str, config: dict, monitor: StageMonitor | None, skipped: bool) -> None:
         previous = self.stages.get(name, {})
         self.stages[name] = {
@@ -96,6 +108,13 @@ class StageBook:
             "git_commit": previous.get("git_commit") if skipped else git_commit(),
         }
         write_json(self.path, self.stages)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir():
+        shutil.rmtree(path)
+    else:
+        path.unlink(missing_ok=True)
 
 
 def _json(obj) -> dict:
@@ -115,7 +134,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     report = progress or (lambda _name: None)
     data = Path(config.data) if config.data else paths.data
 
-    def stage(name: str, stage_config: dict, run: Callable[[], None]) -> None:
+    def stage(name: str, stage_config: dict, run: Callable[[], None], output: Path | None = None) -> None:
         stage_config = _json(stage_config)
         done = book.finished(name, stage_config)
         if on_stage:
@@ -123,6 +142,9 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
         if done:
             book.record(name, stage_config, None, skipped=True)
             return
+        if output is not None and book.made_with_another(name, stage_config):
+            _remove(output)  # resuming it would be refused (cv, train) or mix two configs (tracking)
+        book.start(name, stage_config)
         with StageMonitor() as monitor:
             run()
         book.record(name, stage_config, monitor, skipped=False)
@@ -154,10 +176,10 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), jobs=config.cv_jobs, train=train)
     network = preset_config(train.resolved().preset, len(classes), train.heads).to_dict()  # a preset's may change
     stage("cv", {**cv.to_dict(), "network": network, "fingerprint": fingerprint},
-          lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")))
+          lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")), paths.cv)
     final = dataclasses.replace(train, out=str(paths.final))
     stage("train", {**final.to_dict(), "network": network, "fingerprint": fingerprint},
-          lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")))
+          lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")), paths.final)
     model = paths.final / "weights" / "last.pt"
     for scenario in config.scenarios:
         track_config = dataclasses.replace(config.track, model=str(model), data=str(data), scenario=scenario,
@@ -167,7 +189,8 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
             shutil.rmtree(track_config.out, ignore_errors=True)  # an interrupted scenario starts again
             track(track_config, on_progress=report(f"track {track_config.scenario}"))
 
-        stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint}, run_track)
+        stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint,
+                                    "model_digest": model_digest(model)}, run_track)
     if config.follow:
         follow_part(config, paths, stage, report)
     write_json(root / "config.json", config.to_dict())
@@ -188,12 +211,13 @@ def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: 
     train = dagger_config.train
     network = preset_config(train.preset or "follower", len(classes), train.heads).to_dict()
     stage("follow_dagger", {**dagger_config.to_dict(), "network": network},
-          lambda: dagger(dagger_config, resume=paths.dagger.exists()))
+          lambda: dagger(dagger_config, resume=paths.dagger.exists()), paths.dagger)
     model = paths.dagger / "follower.pt"
     for scenario in config.follow_scenarios:
         track_config = dataclasses.replace(config.follow_track, model=str(model), scenario=scenario, video=True,
                                            out=str(paths.follow(scenario)))
-        stage(f"follow_{scenario}", track_config.to_dict(),
+        stage(f"follow_{scenario}", {**track_config.to_dict(), "model_digest": model_digest(model)},
               lambda track_config=track_config: track(track_config, resume=Path(track_config.out).exists(),
-                                                      on_progress=report(f"follow {track_config.scenario}")))
+                                                      on_progress=report(f"follow {track_config.scenario}")),
+              paths.follow(scenario))
 
