@@ -260,3 +260,7 @@ def test_cv_on_a_continuous_dataset_scores_whole_held_out_episodes(tiny_episodes
     again = runner.invoke(app, [*args, "--resume"])  # every fold is done: nothing is trained again
     assert again.exit_code == 0, again.output
     assert json.loads((out / "cv.json").read_text())["per_fold"] == payload["per_fold"]
+    before = (out / "cv.json").read_text()
+    longer = runner.invoke(app, [*args, "--resume", "--epochs", "2"])  # its folds would mix two schedules
+    assert longer.exit_code == 2 and "other settings (train.epochs)" in longer.stderr, longer.output
+    assert (out / "cv.json").read_text() == before

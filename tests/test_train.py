@@ -138,8 +138,13 @@ def test_resume_equals_uninterrupted(learnable_dataset, tmp_path):
 
 def test_resume_with_another_config_is_refused(learnable_dataset, tmp_path):
     train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1))
-    with pytest.raises(UserInputError, match="another config"):
+    with pytest.raises(UserInputError, match=r"other settings \(seed\)"):
         train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1, seed=5), resume=True)
+    # the thread count changes how it runs, not what it learns: a longer schedule goes on under 2
+    with pytest.raises(UserInputError, match=r"other settings \(epochs\)"):
+        train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=2, threads=2), resume=True)
+    again = train_model(tiny_train(learnable_dataset, tmp_path / "run", epochs=1, threads=2), resume=True)
+    assert len(again.history) == 1
 
 
 def test_train_cli_refuses_an_existing_folder_and_resumes(learnable_dataset, tmp_path):

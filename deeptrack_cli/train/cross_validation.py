@@ -116,7 +116,7 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
 
 
 # settings that change how a cross-validation runs, not what it finds
-RUN_ONLY_FIELDS = ("jobs", "out", "train.out", "train.threads")
+RUN_ONLY_FIELDS = ("jobs", "out", "train.out", "train.threads", "train.data")  # the data by its fingerprint
 
 
 def check_resumable(folder: Path, config: CVConfig, network: ModelConfig, fingerprint: str) -> None:

@@ -25,7 +25,7 @@ from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import open_run_folder, write_config
-from deeptrack_cli.train.cross_validation import FOLD_RESULT, folds_but
+from deeptrack_cli.train.cross_validation import FOLD_RESULT, check_resumable, folds_but
 from deeptrack_cli.train.episode_pairs import EpisodePairs, load_episode_pairs
 from deeptrack_cli.train.follower import fit_follower, follower_tasks, validate_follower
 from deeptrack_cli.train.session import episode_dataset_info
@@ -70,6 +70,8 @@ def cross_validate_follower(config: CVConfig, resume: bool = False, on_decode: C
         names = sorted(handle[EPISODES_GROUP])
         split = split_for(names, info.fingerprint, config.train.data, config.split, config.folds, config.split_seed)
         folder = open_run_folder(config.out, resume)
+    check_resumable(folder, config, preset_config(config.train.preset, len(info.classes), config.train.heads),
+                    info.fingerprint)
     write_json(folder / "split.json", split)
     write_config(folder, {"cv": config.to_dict(), "dataset": {
         "path": str(Path(config.train.data).resolve()), "fingerprint": info.fingerprint, "kind": "continuous",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -117,7 +118,8 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     extra = {"preset": config.preset, "classes": torch.as_tensor(dataset.classes, dtype=torch.float64),
              "train_config": config.to_dict(), "dataset_fingerprint": dataset.fingerprint,
              "collect_config": dataset.collect_config, **recipe.extra(config)}
-    history = resume_from(last, config, model, optimizer, scheduler) if resume and last.is_file() else []
+    history = (resume_from(last, config, model, optimizer, scheduler, dataset.fingerprint)
+               if resume and last.is_file() else [])
     tasks = recipe.tasks(config, model_config, dataset.classes)
     step = len(history) * steps_per_epoch
     for epoch in range(len(history), epochs):
@@ -153,11 +155,26 @@ def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrack
     model.load_state_dict(start["state_dict"])
 
 
-def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, scheduler) -> list[dict]:
-    """Load ``last``'s weights, optimizer and schedule into the run; its history so far."""
+# options that change how a training runs or where its files lie, not what it learns
+RUN_ONLY_FIELDS = ("threads", "out", "data")
+
+
+def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, scheduler,
+                fingerprint: str | None = None) -> list[dict]:
+    """Load ``last``'s weights, optimizer and schedule into the run; its history so far.
+
+    Only the same training continues: every option but the run-only ones must match, and the
+    dataset (moved or not) must be the one it started on.
+    """
     state = load_checkpoint(last)
-    if state.get("train_config") != config.to_dict():
-        raise UserInputError(f"{last} was trained with another config; resume with the same options")
+    before, now = dict(state.get("train_config") or {}), json.loads(json.dumps(config.to_dict()))
+    changed = sorted(key for key in before.keys() | now.keys()
+                     if key not in RUN_ONLY_FIELDS and before.get(key) != now.get(key))
+    if fingerprint is not None and state.get("dataset_fingerprint") not in (None, fingerprint):
+        changed.append("the dataset")
+    if changed:
+        raise UserInputError(f"{last} was trained with other settings ({', '.join(changed)}); resume with "
+                             "the same ones, or remove the run folder or choose another --out to train afresh")
     if ModelConfig.from_dict(dict(state.get("model_config", {}))) != model.config:
         raise UserInputError(f"{last} is another network than preset {config.preset!r} builds now; "
                              "remove the run folder or choose another --out to train afresh")

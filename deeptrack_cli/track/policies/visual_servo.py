@@ -16,11 +16,6 @@ from deeptrack_cli.track.detection import ROBOT_HEIGHT, find_boxes, most_like
 from deeptrack_cli.track.policies.base import Action, EpisodeContext, Observation, Policy, register
 
 
-def find_blobs(image: np.ndarray) -> list[tuple[float, float]]:
-    """(horizontal centre in px, height in px) of every dark grey blob above the own deck."""
-    return [(x + w / 2.0, float(h)) for x, _y, w, h in find_boxes(image)]
-
-
 def find_target(image: np.ndarray, previous: tuple[float, float] | None = None) -> tuple[float, float] | None:
     """(centre x, height) px of the blob most like the previous detection (the largest at first), or None."""
     box = most_like(find_boxes(image), image.shape[1], previous)
