@@ -13,15 +13,11 @@ RESULTS_FILE = "results.csv"
 WEIGHTS = "weights"
 
 
-def open_run_folder(out: str | Path, resume: bool, resumable: bool = True) -> Path:
-    """The run folder, created with its parents; an existing one only when resuming.
-
-    ``resumable`` says whether the command has a ``--resume`` to suggest.
-    """
+def open_run_folder(out: str | Path, resume: bool) -> Path:
+    """The run folder, created with its parents; an existing one only when resuming."""
     out = Path(out)
     if out.exists() and not resume:
-        fix = "pass --resume to continue it" if resumable else "remove it"
-        raise UserInputError(f"run folder {out} exists; {fix} or choose another --out")
+        raise UserInputError(f"run folder {out} exists; pass --resume to continue it or choose another --out")
     if out.exists() and not out.is_dir():
         raise UserInputError(f"{out} is a file, not a run folder; choose another --out")
     out.mkdir(parents=True, exist_ok=True)

@@ -144,5 +144,5 @@ def test_bad_input_is_one_line_and_exit_2(tiny_dataset, tiny_episodes, tmp_path)
                    "another dataset")
     assert not out.exists()  # refused before anything was written
     out.mkdir()
-    line = assert_refused(run("baseline", "--data", tiny_dataset, "--out", out), out, "exists", "remove it")
+    line = assert_refused(run("baseline", "--data", tiny_dataset, "--out", out), out, "exists")
     assert "--resume" not in line  # baseline has none to suggest

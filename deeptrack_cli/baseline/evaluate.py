@@ -96,7 +96,7 @@ def run_baseline(config: BaselineConfig, on_progress: Callable[[int, int], None]
         classes = np.asarray(handle.attrs["classes"], dtype=np.float64)
         reader = PairReader.for_collection(collect_config_from_dict(root_config(handle)), classes)
         readings = read_pairs(handle, positions, reader, on_progress)
-    folder = open_run_folder(config.out, resume=False, resumable=False)  # a minute or two: no --resume
+    folder = open_run_folder(config.out, resume=False)
     folds = split["folds"]
     result = BaselineResult(
         folder, folds, [figures(readings, np.isin(readings.position, fold)) for fold in folds],

@@ -167,7 +167,7 @@ def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, sc
     dataset (moved or not) must be the one it started on.
     """
     state = load_checkpoint(last)
-    before, now = dict(state.get("train_config") or {}), json.loads(json.dumps(config.to_dict()))
+    before, now = (json.loads(json.dumps(c, default=str)) for c in (state.get("train_config") or {}, config.to_dict()))
     changed = sorted(key for key in before.keys() | now.keys()
                      if key not in RUN_ONLY_FIELDS and before.get(key) != now.get(key))
     if fingerprint is not None and state.get("dataset_fingerprint") not in (None, fingerprint):
