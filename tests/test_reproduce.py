@@ -45,6 +45,9 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
     assert [name for name, _ in seen] == ["collect", "split", "baseline", "cv", "train", "track_classes"]
     assert not any(skipped for _, skipped in seen)
     report = write_report(out).read_text()
+    commit = json.loads((out / "stages.json").read_text())["cv"]["git_commit"][:7]
+    timing = report.split("## Time and memory")[1]
+    assert "| stage | seconds | peak memory MB (all processes) | commit |" in timing and f"| {commit} |" in timing
     for section in SECTIONS:
         assert f"## {section}" in report, section
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)

@@ -251,11 +251,13 @@ def video_strip(video: Path, out: Path, frames: int = 4) -> Path | None:
 
 
 def timing_section(root: Path) -> list[str]:
+    """Seconds and memory per stage, with the commit that ran it: a resumed run may span several."""
     stages = json.loads((root / STAGES_FILE).read_text())
-    rows = [[name, f"{entry['seconds']:.0f}", f"{entry['peak_memory_mb']:.0f}"] for name, entry in stages.items()]
+    rows = [[name, f"{entry['seconds']:.0f}", f"{entry['peak_memory_mb']:.0f}", (entry.get("git_commit") or "")[:7]]
+            for name, entry in stages.items()]
     total = sum(entry["seconds"] for entry in stages.values())
-    return ["## Time and memory", ""] + _table(["stage", "seconds", "peak memory MB (all processes)"],
-                                               rows + [["total", f"{total:.0f}", ""]])
+    return ["## Time and memory", ""] + _table(["stage", "seconds", "peak memory MB (all processes)", "commit"],
+                                               rows + [["total", f"{total:.0f}", "", ""]])
 
 
 def write_report(root: Path) -> Path:
