@@ -93,6 +93,11 @@ def first_pairs(pairs: PairSet, per_position: int) -> PairSet:
     return pairs.where(pairs.index < per_position) if per_position else pairs
 
 
+def _rounded(value: float | None) -> float | None:
+    """A figure a variant may lack (the regression's nearest class) as JSON null, not NaN."""
+    return None if value is None or value != value else round(float(value), 4)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", default="data/deeptrack.h5")
@@ -130,7 +135,7 @@ def main() -> None:
                      "held_out_accuracy": round(result.final["val_accuracy"], 4),
                      "held_out_accuracy_mirror_averaged": round(float(
                          (answer_classes(averaged, info.classes) == test.label).mean()), 4),
-                     "held_out_nearest_accuracy": round(result.final.get("val_nearest_accuracy", float("nan")), 4),
+                     "held_out_nearest_accuracy": _rounded(result.final.get("val_nearest_accuracy")),  # JSON null
                      "v_rmse": round(result.final["val_v_rmse"], 4), "w_rmse": round(result.final["val_w_rmse"], 4),
                      "train_accuracy": round(result.final["train_accuracy"], 4),
                      "seconds_per_epoch": round(float(np.mean(seconds)), 1),
@@ -143,7 +148,7 @@ def main() -> None:
         print(f"| {row['variant']} | {row['held_out_accuracy']:.3f} | {row['held_out_accuracy_mirror_averaged']:.3f} | "
               f"{row['v_rmse']:.3f} | {row['w_rmse']:.3f} | {row['train_accuracy']:.3f} | {row['seconds_per_epoch']} |")
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=2))
+        args.json.write_text(json.dumps(rows, indent=2, allow_nan=False))
 
 
 if __name__ == "__main__":
