@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from deeptrack_cli.errors import UserInputError
@@ -32,3 +33,23 @@ def write_config(folder: Path, sections: dict) -> None:
 def write_results(folder: Path, rows: list[dict]) -> None:
     if rows:
         write_csv(folder / RESULTS_FILE, rows)
+
+
+def changed_settings(before: dict, now: dict, run_only: tuple[str, ...] = ()) -> list[str]:
+    """The settings (dotted where nested) in which a stored config and the current one differ.
+
+    Both are compared in their JSON form, so a tuple equals the list it was stored as;
+    ``run_only`` names the settings that change how a run goes, not what it finds.
+    """
+    before, now = (_flat(json.loads(json.dumps(config, default=str))) for config in (before, now))
+    return sorted(key for key in before.keys() | now.keys() if key not in run_only and before.get(key) != now.get(key))
+
+
+def _flat(section: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat

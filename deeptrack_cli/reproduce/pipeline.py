@@ -181,6 +181,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     stage("train", {**final.to_dict(), "network": network, "fingerprint": fingerprint},
           lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")), paths.final)
     model = paths.final / "weights" / "last.pt"
+    digest = model_digest(model)  # what the tracking stages drive: they rerun when it changes
     for scenario in config.scenarios:
         track_config = dataclasses.replace(config.track, model=str(model), data=str(data), scenario=scenario,
                                            out=str(paths.track(scenario)))
@@ -190,7 +191,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
             track(track_config, on_progress=report(f"track {track_config.scenario}"))
 
         stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint,
-                                    "model_digest": model_digest(model)}, run_track)
+                                    "model_digest": digest}, run_track)
     if config.follow:
         follow_part(config, paths, stage, report)
     write_json(root / "config.json", config.to_dict())
@@ -213,10 +214,11 @@ def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: 
     stage("follow_dagger", {**dagger_config.to_dict(), "network": network},
           lambda: dagger(dagger_config, resume=paths.dagger.exists()), paths.dagger)
     model = paths.dagger / "follower.pt"
+    digest = model_digest(model)
     for scenario in config.follow_scenarios:
         track_config = dataclasses.replace(config.follow_track, model=str(model), scenario=scenario, video=True,
                                            out=str(paths.follow(scenario)))
-        stage(f"follow_{scenario}", {**track_config.to_dict(), "model_digest": model_digest(model)},
+        stage(f"follow_{scenario}", {**track_config.to_dict(), "model_digest": digest},
               lambda track_config=track_config: track(track_config, resume=Path(track_config.out).exists(),
                                                       on_progress=report(f"follow {track_config.scenario}")),
               paths.follow(scenario))

@@ -23,7 +23,7 @@ from deeptrack_cli.model.inference import answer_classes, answer_velocities, pre
 from deeptrack_cli.model.network import ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
-from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
+from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
 from deeptrack_cli.train.evaluate import Evaluation, misclassified_gallery, score
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.session import dataset_info, decode
@@ -36,6 +36,7 @@ from deeptrack_cli.train.table1 import (
     table1_text,
     table_row,
 )
+from deeptrack_cli.train.trainer import RUN_ONLY_FIELDS as TRAIN_RUN_ONLY
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
 from deeptrack_cli.viz.scatter import plot_velocity_scatter
@@ -116,7 +117,7 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
 
 
 # settings that change how a cross-validation runs, not what it finds
-RUN_ONLY_FIELDS = ("jobs", "out", "train.out", "train.threads", "train.data")  # the data by its fingerprint
+RUN_ONLY_FIELDS = ("jobs", "out", *(f"train.{name}" for name in TRAIN_RUN_ONLY))  # the data by its fingerprint
 
 
 def check_resumable(folder: Path, config: CVConfig, network: ModelConfig, fingerprint: str) -> None:
@@ -129,9 +130,7 @@ def check_resumable(folder: Path, config: CVConfig, network: ModelConfig, finger
     if not stored_file.is_file():
         return
     stored = json.loads(stored_file.read_text())
-    before, now = _flat(stored.get("cv", {})), _flat(json.loads(json.dumps(config.to_dict())))
-    changed = sorted(key for key in before.keys() | now.keys()
-                     if key not in RUN_ONLY_FIELDS and before.get(key) != now.get(key))
+    changed = changed_settings(stored.get("cv", {}), config.to_dict(), RUN_ONLY_FIELDS)
     if stored.get("dataset", {}).get("fingerprint") not in (None, fingerprint):
         changed.append("the dataset")
     for last in sorted(folder.glob("fold_*/weights/last.pt")):
@@ -141,16 +140,6 @@ def check_resumable(folder: Path, config: CVConfig, network: ModelConfig, finger
     if changed:
         raise UserInputError(f"{folder} holds a cross-validation made with other settings ({', '.join(changed)}); "
                              "resume it with the same ones, or remove it or choose another --out to start afresh")
-
-
-def _flat(section: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in section.items():
-        if isinstance(value, dict):
-            flat.update(_flat(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
 
 
 def folds_but(folds: list[list[str]], k: int) -> list[str]:

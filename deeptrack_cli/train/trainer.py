@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -27,7 +26,7 @@ from deeptrack_cli.model.inference import (
 from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.presets import preset_config
-from deeptrack_cli.runs import WEIGHTS, write_results
+from deeptrack_cli.runs import WEIGHTS, changed_settings, write_results
 from deeptrack_cli.train.follower_tasks import VelocityTask
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
@@ -167,9 +166,7 @@ def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, sc
     dataset (moved or not) must be the one it started on.
     """
     state = load_checkpoint(last)
-    before, now = (json.loads(json.dumps(c, default=str)) for c in (state.get("train_config") or {}, config.to_dict()))
-    changed = sorted(key for key in before.keys() | now.keys()
-                     if key not in RUN_ONLY_FIELDS and before.get(key) != now.get(key))
+    changed = changed_settings(state.get("train_config") or {}, config.to_dict(), RUN_ONLY_FIELDS)
     if fingerprint is not None and state.get("dataset_fingerprint") not in (None, fingerprint):
         changed.append("the dataset")
     if changed:
