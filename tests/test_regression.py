@@ -76,6 +76,7 @@ def test_training_the_velocity_head_lowers_its_loss_and_reports_rmse(learnable_d
     last = result.final
     assert math.isfinite(last["val_v_rmse"]) and math.isfinite(last["val_w_rmse"]) and 0 <= last["val_accuracy"] <= 1
     assert result.model.config.heads == (VELOCITY,)
+    assert (tmp_path / "run" / "velocity_scatter.png").is_file()  # train plots its held-out positions' answers
     scatter = tmp_path / "scatter.png"
     evaluated = runner.invoke(app, ["evaluate", "--model", str(tmp_path / "run" / "weights" / "last.pt"),
                                     "--data", str(learnable_dataset), "--scatter", str(scatter), "--no-test-mirror",

@@ -63,6 +63,7 @@ def test_a_tiny_model_learns_a_tiny_dataset(learnable_dataset, tmp_path):
     folder = tmp_path / "run"
     for name in ("config.json", "results.csv", "curves.png", "weights/best.pt", "weights/last.pt"):
         assert (folder / name).is_file(), name
+    assert not (folder / "velocity_scatter.png").exists()  # no held-out positions, nothing to plot
     config = json.loads((folder / "config.json").read_text())
     assert config["train"]["seed"] == 0 and "git_commit" in config["provenance"]
     assert "torch" in config["provenance"]["packages"]

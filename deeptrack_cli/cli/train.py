@@ -82,7 +82,8 @@ def train_command(
     fold: int = typer.Option(1, help="With --split: the fold held out (1-based)."),
     resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
 ) -> None:
-    """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png."""
+    """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png (and
+    velocity_scatter.png, answered against commanded velocity, where positions are held out)."""
     from deeptrack_cli.train.session import train_model
 
     with user_errors():

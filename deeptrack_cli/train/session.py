@@ -15,6 +15,8 @@ from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, episodes_fingerpr
 from deeptrack_cli.data.episodes.reader import is_episode_file, open_episodes
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.inference import answer_velocities, predict
+from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.episode_pairs import load_episode_pairs
@@ -22,6 +24,9 @@ from deeptrack_cli.train.follower import fit_follower
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.trainer import DatasetInfo, TrainResult, fit
 from deeptrack_cli.viz.curves import plot_curves, plot_follower_curves
+from deeptrack_cli.viz.scatter import plot_velocity_scatter
+
+VELOCITY_SCATTER = "velocity_scatter.png"  # written by `train` when it has validation positions
 
 
 def dataset_info(handle: h5py.File) -> DatasetInfo:
@@ -86,7 +91,20 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
     result = fit(config, pairs.subset(train_names), pairs.subset(val_names) if val_names else None, info,
                  folder, resume=resume, on_progress=on_progress)
     plot_curves(result.history, folder / "curves.png")
+    if val_names:
+        plot_held_out_velocity(result, pairs.subset(val_names), info.classes, config, folder / VELOCITY_SCATTER)
     return result
+
+
+def plot_held_out_velocity(result: TrainResult, held_out: PairSet, classes: np.ndarray, config: TrainConfig,
+                           path: Path) -> None:
+    """Answered against commanded velocity of the last epoch's model on the validation positions.
+
+    The same single-view answers as the last row of results.csv, so the plot and the printed RMSE agree.
+    """
+    runtime = pick_runtime(config.precision, config.threads)
+    outputs = predict(result.model, held_out.image1, held_out.image2, runtime)
+    plot_velocity_scatter(held_out.velocity, answer_velocities(outputs, classes), path)
 
 
 def train_follower(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
