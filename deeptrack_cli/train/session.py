@@ -88,11 +88,11 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
     write_config(folder, {"train": config.to_dict(), "dataset": {
         "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint,
         "classes": info.classes.tolist(), "train_positions": train_names, "val_positions": val_names}})
-    result = fit(config, pairs.subset(train_names), pairs.subset(val_names) if val_names else None, info,
-                 folder, resume=resume, on_progress=on_progress)
+    held_out = pairs.subset(val_names) if val_names else None
+    result = fit(config, pairs.subset(train_names), held_out, info, folder, resume=resume, on_progress=on_progress)
     plot_curves(result.history, folder / "curves.png")
-    if val_names:
-        plot_held_out_velocity(result, pairs.subset(val_names), info.classes, config, folder / VELOCITY_SCATTER)
+    if held_out is not None:
+        plot_held_out_velocity(result, held_out, info.classes, config, folder / VELOCITY_SCATTER)
     return result
 
 
