@@ -1,0 +1,88 @@
+"""Continuous results pinned bit for bit: a continuous collection and every continuous policy's run.
+
+The pins were made before the follow world became a gymnasium environment (see
+tests/data/continuous_fingerprints.json); moving code must not move a single byte or figure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from deeptrack_cli.configs.collect import CollectConfig, with_image_size
+from deeptrack_cli.configs.episodes import EpisodeSettings
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.data.collect import collect
+from deeptrack_cli.track.continuous.episodes import episode_path, load_episode
+from deeptrack_cli.track.session import track
+
+PINS_FILE = Path(__file__).parent / "data" / "continuous_fingerprints.json"
+PINS = json.loads(PINS_FILE.read_text()) if PINS_FILE.is_file() else {}
+MODELS = Path(__file__).parents[1] / "models"
+WALL_CLOCK = ("real_time_factor",)  # figures that depend on the machine, not the run
+
+
+def episodes_hash(path: Path) -> str:
+    """Every dataset and attribute of every recorded episode, bytes as stored."""
+    digest = hashlib.sha256()
+    with h5py.File(path, "r") as handle:
+        group = handle["episodes"]
+        for name in sorted(group):
+            for dataset in sorted(group[name]):
+                digest.update(f"{name}/{dataset}".encode())
+                digest.update(np.ascontiguousarray(group[name][dataset][()]).tobytes())
+            for key in sorted(group[name].attrs):
+                digest.update(f"{name}@{key}={group[name].attrs[key]!r}".encode())
+    return digest.hexdigest()
+
+
+def run_hash(folder: Path, policies: tuple[str, ...], episodes: int) -> str:
+    """Every stored tick of every episode and its figures (wall-clock ones aside)."""
+    digest = hashlib.sha256()
+    for name in policies:
+        for k in range(episodes):
+            episode, row = load_episode(episode_path(folder, name, k))
+            for field in dataclasses.fields(episode):
+                value = getattr(episode, field.name)
+                digest.update(field.name.encode())
+                digest.update(np.ascontiguousarray(np.asarray(value, dtype=object if value is None else None))
+                              .tobytes() if value is not None else b"None")
+            figures = {key: value for key, value in row.items() if key not in WALL_CLOCK}
+            digest.update(json.dumps(figures, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def continuous_collection(out: Path) -> Path:
+    base = CollectConfig(out=str(out), workers=1, mode="continuous",
+                         continuous=EpisodeSettings(episodes=2, seconds=4.0))
+    collect(dataclasses.replace(base, sim=with_image_size(base.sim, 64, 48)))
+    return out
+
+
+def follower_run(out: Path, policies: tuple[str, ...], model: str | None) -> Path:
+    config = TrackConfig(mode="continuous", policies=policies, model=model, episodes=2, seconds=6.0, workers=1,
+                         out=str(out))
+    return track(config).folder
+
+
+RUNS = {
+    "track_follower": (("follower", "expert", "visual-servo", "still"), "follower.pt"),
+    "track_model": (("model", "pose-feedback", "copy"), "paper-cpu.pt"),
+}
+
+
+def test_a_continuous_collection_equals_the_pinned_one(tmp_path):
+    assert episodes_hash(continuous_collection(tmp_path / "follow.h5")) == PINS["collect_continuous"]
+
+
+@pytest.mark.parametrize("run", sorted(RUNS))
+def test_a_continuous_run_equals_the_pinned_one(tmp_path, run):
+    policies, model = RUNS[run]
+    folder = follower_run(tmp_path / run, policies, str(MODELS / model))
+    assert run_hash(folder, policies, 2) == PINS[run]
