@@ -1,7 +1,7 @@
 """Continuous results pinned bit for bit: a continuous collection and every continuous policy's run.
 
-The pins were made before the follow world became a gymnasium environment (see
-tests/data/continuous_fingerprints.json); moving code must not move a single byte or figure.
+The pins were made before the follow world became a gymnasium environment (per numeric
+platform, tests/pins.py); moving code must not move a single byte or figure.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.track.continuous.episodes import episode_path, load_episode
 from deeptrack_cli.track.session import track
+from tests.pins import pins
 
-PINS_FILE = Path(__file__).parent / "data" / "continuous_fingerprints.json"
-PINS = json.loads(PINS_FILE.read_text()) if PINS_FILE.is_file() else {}
+PIN_FILE = "continuous_fingerprints.json"
 MODELS = Path(__file__).parents[1] / "models"
 WALL_CLOCK = ("real_time_factor",)  # figures that depend on the machine, not the run
 
@@ -78,11 +78,11 @@ RUNS = {
 
 
 def test_a_continuous_collection_equals_the_pinned_one(tmp_path):
-    assert episodes_hash(continuous_collection(tmp_path / "follow.h5")) == PINS["collect_continuous"]
+    assert episodes_hash(continuous_collection(tmp_path / "follow.h5")) == pins(PIN_FILE)["collect_continuous"]
 
 
 @pytest.mark.parametrize("run", sorted(RUNS))
 def test_a_continuous_run_equals_the_pinned_one(tmp_path, run):
     policies, model = RUNS[run]
     folder = follower_run(tmp_path / run, policies, str(MODELS / model))
-    assert run_hash(folder, policies, 2) == PINS[run]
+    assert run_hash(folder, policies, 2) == pins(PIN_FILE)[run]

@@ -20,8 +20,7 @@ from deeptrack_cli.sim.pose import arc_endpoint, relative, wrap_angle
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import NoRoomError, find_room, pair_has_room, relocate_pair
 from deeptrack_cli.track.session import track
-
-FINGERPRINTS = json.loads((Path(__file__).parent / "data" / "stop_and_go_fingerprints.json").read_text())
+from tests.pins import pins
 
 
 def content_hash(path: Path) -> str:
@@ -46,7 +45,7 @@ def small_collection(tmp_path_factory) -> Path:
 
 
 def test_collection_equals_the_one_made_before_the_world_layer(small_collection):
-    assert content_hash(small_collection) == FINGERPRINTS["collect"]
+    assert content_hash(small_collection) == pins("stop_and_go_fingerprints.json")["collect"]
 
 
 @pytest.mark.parametrize("scenario", ["classes", "uniform"])
@@ -55,7 +54,7 @@ def test_closed_loop_equals_the_one_made_before_the_world_layer(small_collection
                          steps=8, workers=1, scenario=scenario, out=str(tmp_path / scenario))
     episodes = track(config).episodes
     digest = hashlib.sha256(json.dumps(episodes, sort_keys=True).encode()).hexdigest()
-    assert digest == FINGERPRINTS[f"track_{scenario}"]
+    assert digest == pins("stop_and_go_fingerprints.json")[f"track_{scenario}"]
 
 
 def small_scene() -> Scene:

@@ -1,0 +1,34 @@
+"""Stored fingerprints of results, one set per numeric platform.
+
+numpy picks its vector kernels by the processor (AVX-512 or AVX2 on x86-64), and their
+last-bit differences change closed-loop figures, so a result is pinned bit for bit per
+platform. A platform without pins skips the check; the pin files say how to add them.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from pathlib import Path
+
+import pytest
+
+PIN_FOLDER = Path(__file__).parent / "data"
+
+
+def numeric_platform() -> str:
+    """The machine's architecture and the widest vector kernels numpy dispatches to."""
+    from numpy._core._multiarray_umath import __cpu_features__ as features
+
+    widest = next((name for name in ("AVX512_SKX", "AVX512F", "AVX2") if features.get(name)), "baseline")
+    return f"{platform.machine()}-{widest.lower()}"
+
+
+def pins(file_name: str) -> dict[str, str]:
+    """This platform's pins in ``tests/data/<file_name>``; skips when it has none."""
+    stored = json.loads((PIN_FOLDER / file_name).read_text())
+    mine = stored["platforms"].get(numeric_platform())
+    if mine is None:
+        pytest.skip(f"no pins for {numeric_platform()} in tests/data/{file_name} "
+                    f"(known: {', '.join(stored['platforms'])})")
+    return mine
