@@ -10,3 +10,12 @@ def __getattr__(name: str):
 
         return Follower
     raise AttributeError(f"module 'deeptrack_cli' has no attribute {name!r}")
+
+
+def _register_environments() -> None:
+    from deeptrack_cli.envs.registration import register_envs
+
+    register_envs()
+
+
+_register_environments()

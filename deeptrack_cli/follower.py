@@ -23,14 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
+from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
+from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
-from deeptrack_cli.track.continuous.control import TargetEstimate, follow
-from deeptrack_cli.track.continuous.target_filter import FilterNoise, TargetFilter
 
-SEARCH_TURN = 0.4  # rad/s, towards the side the target was last seen on
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
 GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the trained gap apart
 

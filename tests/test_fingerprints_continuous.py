@@ -19,7 +19,7 @@ from deeptrack_cli.configs.collect import CollectConfig, with_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.collect import collect
-from deeptrack_cli.track.continuous.episodes import episode_path, load_episode
+from deeptrack_cli.track.continuous.store import episode_path, load_episode
 from deeptrack_cli.track.session import track
 from tests.pins import pins
 

@@ -20,7 +20,7 @@ from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.sim.pose import arc_velocity
-from deeptrack_cli.track.detection import (
+from deeptrack_cli.vision.detection import (
     MIN_ASPECT,
     MIN_FILL,
     dark_mask,

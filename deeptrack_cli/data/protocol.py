@@ -9,6 +9,7 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.sim.pose import compose
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room, pair_has_room, protocol_step
@@ -36,9 +37,8 @@ def position_rng(seed: int, position: int) -> np.random.Generator:
 def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
     """A target command: uniform over the ranges (v low end excluded), or an exact class."""
     if config.sampling == "classes":
-        return np.asarray(config.classes[int(rng.integers(len(config.classes)))], dtype=np.float64)
-    (v_lo, v_hi), (w_lo, w_hi) = config.v_range, config.w_range
-    return np.array([v_hi - rng.uniform(0.0, v_hi - v_lo), rng.uniform(w_lo, w_hi)])
+        return class_velocity(rng, config.classes)
+    return uniform_velocity(rng, config.v_range, config.w_range)
 
 
 def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[float, float]) -> bool:

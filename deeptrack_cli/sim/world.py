@@ -94,14 +94,24 @@ class ProtocolStep:
 Answer = Callable[[np.ndarray, np.ndarray, np.ndarray], "np.ndarray | None"]  # (I1, I2, mask) -> (v, w)
 
 
-def protocol_step(scene: Scene, command: np.ndarray, seconds: float, answer: Answer) -> ProtocolStep:
-    """Capture I1; the target drives ``command``; capture I2; the follower drives ``answer(...)``."""
+def target_half(scene: Scene, command: np.ndarray, seconds: float) -> ProtocolStep:
+    """Steps 1-3 of the protocol: capture I1; the target drives ``command``; capture I2."""
     follower_pose = scene.follower.pose()
     image1, _ = scene.capture()
     scene.drive(scene.target, *command, seconds)
     target_after = scene.target.pose()
     image2, mask = scene.capture()
-    reply = answer(image1, image2, mask)
+    return ProtocolStep(image1, image2, mask, follower_pose, target_after)
+
+
+def follower_half(scene: Scene, reply: np.ndarray | None, seconds: float) -> None:
+    """Step 4: the follower drives ``reply`` (None: it is not sent anything)."""
     if reply is not None:
         scene.drive(scene.follower, *reply, seconds)
-    return ProtocolStep(image1, image2, mask, follower_pose, target_after)
+
+
+def protocol_step(scene: Scene, command: np.ndarray, seconds: float, answer: Answer) -> ProtocolStep:
+    """Capture I1; the target drives ``command``; capture I2; the follower drives ``answer(...)``."""
+    step = target_half(scene, command, seconds)
+    follower_half(scene, answer(step.image1, step.image2, step.target_mask), seconds)
+    return step

@@ -6,20 +6,9 @@ import math
 
 import numpy as np
 
-from deeptrack_cli.track.loop import Episode, bearing
+from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
 
 METRICS = ("steps_tracked", "success", "distance_error_m", "bearing_error_deg", "reward", "step_accuracy")
-
-
-def step_reward(rel: np.ndarray, start_distance: float, start_bearing: float, hfov_rad: float) -> float:
-    """AD-VAT's reward, max(1 - |rho - rho*|/rho* - |theta - theta*|/(theta_max/2), -1).
-
-    theta is measured from the start bearing, so a follower that keeps the start placement
-    exactly scores 1 at every placement, including the lateral ones.
-    """
-    rho, theta = math.hypot(rel[0], rel[1]), bearing(rel)
-    penalty = abs(rho - start_distance) / start_distance + abs(theta - start_bearing) / (hfov_rad / 2)
-    return max(1.0 - penalty, -1.0)
 
 
 def episode_metrics(episode: Episode, steps: int, hfov_deg: float, is_classifier: bool) -> dict:

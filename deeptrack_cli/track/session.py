@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import multiprocessing as mp
 import time
@@ -13,24 +12,22 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict, continuous_collect_config
+from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.data.dataset import open_pairs
-from deeptrack_cli.data.episodes.reader import is_episode_file, open_episodes
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.envs.rollout import rollout
+from deeptrack_cli.envs.scene import scene_config
+from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec, stop_and_go_spec
+from deeptrack_cli.envs.stop_and_go_episode import Episode
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint
+from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
+from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
 from deeptrack_cli.runs import open_run_folder, write_config
-from deeptrack_cli.sim.scene import Scene
-from deeptrack_cli.sim.world import find_room
 from deeptrack_cli.track.continuous.session import ServoResult, track_continuous
-from deeptrack_cli.track.loop import Episode, run_episode
 from deeptrack_cli.track.metrics import METRICS, episode_metrics, summarize
-from deeptrack_cli.track.policies import check_policy_names, make_policy
-from deeptrack_cli.track.policies.base import EpisodeContext
-from deeptrack_cli.track.scenarios import class_commands, load_scenario_file, uniform_commands
-from deeptrack_cli.track.video import EpisodeVideo
+from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.trajectories import plot_trajectories
+
+VIDEO_FPS = 2.0  # stop-and-go frames a second of video: one a protocol step, slow enough to read
 
 
 @dataclass
@@ -41,55 +38,12 @@ class TrackResult:
     timing: dict[str, dict[str, float]]  # policy -> seconds per step, network ms per step
 
 
-def scene_config(config: TrackConfig) -> CollectConfig:
-    """The collection config whose scene, step and classes the loop reuses.
-
-    A dataset's (pairs or continuous), else the checkpoint's, else the default of the mode:
-    the paper's scene for stop-and-go, the continuous camera and physics rate for continuous.
-    """
-    if config.data:
-        opener = open_episodes if is_episode_file(config.data) else open_pairs
-        with opener(config.data) as handle:
-            return collect_config_from_dict(json.loads(handle.attrs["config"]))
-    if config.model:
-        stored = load_checkpoint(config.model).get("collect_config")
-        if stored:
-            return collect_config_from_dict(stored)
-    return continuous_collect_config() if config.mode == "continuous" else CollectConfig()
-
-
-@dataclass
-class EpisodePlan:
-    """What an episode starts from: the same for every policy."""
-
-    placement: tuple[float, float]
-    start: np.ndarray  # the follower's start pose
-    commands: np.ndarray  # (steps, 2) the target's [v, w] per step
-    rng: np.random.Generator  # the episode's stream, for relocations
-
-
-def episode_plan(config: TrackConfig, collect: CollectConfig, episode: int, scripted: np.ndarray | None
-                 ) -> EpisodePlan:
-    """The placement, start pose and target commands of one episode: the same for every policy."""
-    rng = np.random.default_rng([config.seed, episode])
-    placements = collect.placements()
-    placement = placements[int(rng.integers(len(placements)))]
-    start = find_room(rng, collect.sim.arena, collect.sim.robot, np.array([*placement, 0.0]), 0.0,
-                      collect.longest_step_m)
-    hold = (config.hold_min, config.hold_max)
-    if config.scenario == "classes":
-        commands = class_commands(rng, config.steps, np.asarray(collect.classes), hold)
-    elif config.scenario == "uniform":
-        commands = uniform_commands(rng, config.steps, collect.v_range, collect.w_range, hold)
-    else:
-        commands = scripted[:config.steps]
-    return EpisodePlan(placement, start, commands, rng)
-
-
-def _context(config: TrackConfig, collect: CollectConfig, placement) -> EpisodeContext:
-    return EpisodeContext(classes=np.asarray(collect.classes), step_seconds=collect.step_seconds,
-                          camera=collect.sim.camera, start_distance=math.hypot(*placement),
-                          v_range=collect.v_range, w_range=collect.w_range, model_path=config.model)
+def policy_context(spec: StopAndGoSpec, model_path: str | None) -> PolicyContext:
+    """What a stop-and-go policy is made with; ``rollout`` sets each episode's start distance."""
+    collect = spec.collect
+    return PolicyContext(mode=STOP_AND_GO, camera=collect.sim.camera, classes=np.asarray(collect.classes),
+                         step_seconds=collect.step_seconds, model_path=model_path, v_range=collect.v_range,
+                         w_range=collect.w_range)
 
 
 @dataclass
@@ -103,54 +57,48 @@ class EpisodeResult:
     network_seconds: float  # of which in a network
 
 
-def run_policy_chunk(config: TrackConfig, collect: CollectConfig, policy_name: str, episodes: list[int],
-                     scripted: np.ndarray | None, folder: Path) -> list[EpisodeResult]:
+def run_policy_chunk(config: TrackConfig, spec: StopAndGoSpec, policy_name: str, episodes: list[int],
+                     folder: Path) -> list[EpisodeResult]:
     """Episodes of one policy (a worker's job), each in a fresh scene so none depends on another."""
     out = []
-    policy = None
-    for index in episodes:
-        plan = episode_plan(config, collect, index, scripted)
-        context = _context(config, collect, plan.placement)
-        if policy is None:
-            policy = make_policy(policy_name, context)
-        policy.context = context
-        video = EpisodeVideo(folder / f"video_{policy_name}.mp4", collect) if config.video and index == 0 else None
-        network_before, started = policy.network_seconds, time.perf_counter()
-        with Scene(collect.sim) as scene:
-            episode = run_episode(scene, collect, policy, plan.commands, plan.placement, plan.start, plan.rng,
-                                  config.distance_band,
-                                  on_frame=video.add if video else None)
-        seconds = time.perf_counter() - started
-        if video:
-            video.close()
-        row = episode_metrics(episode, len(plan.commands), collect.sim.camera.hfov_deg, policy.is_classifier)
-        out.append(EpisodeResult(index, row, episode, seconds, policy.network_seconds - network_before))
+    policy = make_policy(policy_name, policy_context(spec, config.model))
+    env = StopAndGoEnv(spec, render_mode="rgb_array" if config.video else None)
+    try:
+        for index in episodes:
+            video = FrameVideo(folder / f"video_{policy_name}.mp4", VIDEO_FPS) if config.video and index == 0 else None
+            network_before, started = policy.network_seconds, time.perf_counter()
+            episode = rollout(env, policy, seed=config.seed, episode=index,
+                              on_step=(lambda world, _action, video=video: video.add(world.render())) if video
+                              else None)
+            seconds = time.perf_counter() - started
+            if video:
+                video.close()
+            row = episode_metrics(episode, len(env.unwrapped.plan.commands), spec.collect.sim.camera.hfov_deg,
+                                  policy.is_classifier)
+            out.append(EpisodeResult(index, row, episode, seconds, policy.network_seconds - network_before))
+    finally:
+        env.close()
     return out
 
 
 def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int, int], None] | None = None
           ) -> TrackResult | ServoResult:
     """Run every policy of ``config`` on the same episodes and write the run folder."""
-    collect = scene_config(config)
+    collect = scene_config(config.data, config.model, config.mode)
     if config.mode == "continuous":
         return track_continuous(config, collect, resume, on_progress)
-    check_policy_names(config.policies)
-    if "model" in config.policies:
-        if not config.model:
-            raise UserInputError("policy 'model' needs --model with a checkpoint made by `deeptrack train`")
-        # a missing, foreign or unsafe file, or one for other classes, is refused before any work
-        check_classes(checkpoint_classes(load_checkpoint(config.model)), np.asarray(collect.classes), config.model,
-                      config.data or "the checkpoint's scene")
-    scripted = None
-    if config.scenario == "file":
-        scripted = load_scenario_file(config.scenario_file, collect.v_range, collect.w_range)
+    check_policy_names(config.policies, STOP_AND_GO)
+    spec = stop_and_go_spec(config, collect)
+    for name in config.policies:  # a missing, foreign or unsafe checkpoint is refused before any work
+        REGISTRY[name].check_setup(policy_context(spec, config.model))
     folder = open_run_folder(config.out, resume)
     write_config(folder, {"track": config.to_dict(), "collect": collect.to_dict()})
-    results = _run_all(config, collect, scripted, folder, on_progress)
+    results = _run_all(config, spec, folder, on_progress)
     return _write_outputs(config, collect, folder, results)
 
 
-def _run_all(config, collect, scripted, folder, on_progress) -> dict[str, list[EpisodeResult]]:
+def _run_all(config: TrackConfig, spec: StopAndGoSpec, folder: Path, on_progress
+             ) -> dict[str, list[EpisodeResult]]:
     workers = config.workers or mp.cpu_count()
     chunks = [(name, list(range(k, config.episodes, workers))) for name in config.policies for k in range(workers)]
     chunks = [(name, eps) for name, eps in chunks if eps]
@@ -158,14 +106,14 @@ def _run_all(config, collect, scripted, folder, on_progress) -> dict[str, list[E
     done = 0
     if workers <= 1:
         for name, eps in chunks:
-            for item in run_policy_chunk(config, collect, name, eps, scripted, folder):
+            for item in run_policy_chunk(config, spec, name, eps, folder):
                 results[name].append(item)
                 done += 1
                 if on_progress:
                     on_progress(done, len(config.policies) * config.episodes)
         return results
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        futures = {pool.submit(run_policy_chunk, config, collect, name, eps, scripted, folder): name
+        futures = {pool.submit(run_policy_chunk, config, spec, name, eps, folder): name
                    for name, eps in chunks}
         for future in as_completed(futures):
             items = future.result()

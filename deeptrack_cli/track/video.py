@@ -1,4 +1,4 @@
-"""An MP4 of the follower's view with the true and answered velocity on every frame."""
+"""An MP4 of what an environment renders: the follower's view with its overlay, frame after frame."""
 
 from __future__ import annotations
 
@@ -7,28 +7,19 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from deeptrack_cli.configs.collect import CollectConfig
 
+class FrameVideo:
+    def __init__(self, path: Path, fps: float):
+        self.path, self.fps = path, fps
+        self.writer: cv2.VideoWriter | None = None
 
-class EpisodeVideo:
-    def __init__(self, path: Path, collect: CollectConfig, fps: float = 2.0):
-        camera = collect.sim.camera
-        self.writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (camera.width, camera.height))
-        self.step = 0
-
-    def add(self, image: np.ndarray, command: np.ndarray, action, true_class: int | None) -> None:
-        self.step += 1
-        frame = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
-        answered = "lost" if action is None else f"[{action.velocity[0]:.2f}, {action.velocity[1]:+.2f}]"
-        lines = [f"step {self.step}", f"true  [{command[0]:.2f}, {command[1]:+.2f}] class {true_class}",
-                 f"sent  {answered}" + ("" if action is None or action.predicted_class is None
-                                        else f" class {action.predicted_class}")]
-        scale = max(frame.shape[1] / 640, 0.35)
-        for k, text in enumerate(lines):
-            y = int((22 + 22 * k) * scale)
-            cv2.putText(frame, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.6 * scale, (0, 0, 0), 3, cv2.LINE_AA)
-            cv2.putText(frame, text, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.6 * scale, (255, 255, 255), 1, cv2.LINE_AA)
-        self.writer.write(frame)
+    def add(self, image: np.ndarray) -> None:
+        """Append one RGB frame (the first one fixes the video's size)."""
+        if self.writer is None:
+            size = (image.shape[1], image.shape[0])
+            self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, size)
+        self.writer.write(cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
 
     def close(self) -> None:
-        self.writer.release()
+        if self.writer is not None:
+            self.writer.release()

@@ -1,4 +1,8 @@
-"""One recorded episode: the perturbed expert follows in the continuous world, every frame kept."""
+"""One recorded episode: the perturbed expert follows in the continuous environment, every frame kept.
+
+The driver is a policy run by ``envs.rollout``; the recorder is its step hook, which keeps
+each frame as it is rendered to the follower, and the truth the environment recorded.
+"""
 
 from __future__ import annotations
 
@@ -9,29 +13,25 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
-from deeptrack_cli.data.episodes.driver import LearnedDriver, PerturbedExpert
 from deeptrack_cli.data.episodes.layout import FRAMES, append_row, create_episode_datasets
 from deeptrack_cli.data.shards import shard_path
+from deeptrack_cli.envs.follow import FollowEnv
+from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
+from deeptrack_cli.envs.rollout import rollout
+from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
+from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
-from deeptrack_cli.sim.scene import Scene
-from deeptrack_cli.track.continuous.episodes import EpisodeDraw, TargetSetting, relocation_rng, servo_plan
-from deeptrack_cli.track.continuous.loop import LossRules, run_servo_episode
-from deeptrack_cli.track.continuous.policies.base import FollowerLimits, ServoContext
-from deeptrack_cli.track.continuous.world import ServoWorld
 
-COLLECT_STREAM = (100,)  # recorded episodes never coincide with `track`'s (seed, episode) streams
 DRIVER_STREAM = 2
-ROOM_REACH = 0.3
 
 
-def episode_draw(config: CollectConfig, index: int) -> EpisodeDraw:
-    s = config.continuous
-    return EpisodeDraw(config.seed, s.scenarios[index % len(s.scenarios)], s.seconds, s.hold_seconds,
-                       s.start_distance, s.start_bearing_deg, s.start_heading_deg, stream=COLLECT_STREAM)
+def driver_context(spec: FollowSpec, standoff: float) -> PolicyContext:
+    return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
+                         step_seconds=spec.step_seconds, camera_hz=spec.camera_hz, standoff=standoff,
+                         limits=spec.limits)
 
 
-def make_driver(config: CollectConfig, index: int, context: ServoContext):
+def make_driver(config: CollectConfig, index: int, context: PolicyContext):
     """The perturbed expert, or with ``driver_model`` the learned follower on all but a share of episodes."""
     settings = config.continuous
     rng = np.random.default_rng([config.seed, index, *COLLECT_STREAM, DRIVER_STREAM])
@@ -42,30 +42,25 @@ def make_driver(config: CollectConfig, index: int, context: ServoContext):
 
 def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
     """Record episode ``index`` into its shard (a fresh scene: it depends on nothing else)."""
-    settings, sim = config.continuous, config.world_sim
-    draw = episode_draw(config, index)
-    setting = TargetSetting(tuple(config.v_range), tuple(config.w_range), np.asarray(config.classes))
-    plan = servo_plan(draw, sim, setting, index)
-    context = ServoContext(camera=sim.camera, camera_hz=settings.camera_hz, standoff=plan.standoff,
-                           limits=FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX),
-                           classes=np.asarray(config.classes), step_seconds=1.0 / settings.camera_hz)
-    driver = make_driver(config, index, context)
+    spec = recording_spec(config)
+    plan = spec.plan(index)
+    driver = make_driver(config, index, driver_context(spec, plan.standoff))
     final = shard_path(parts, index, "episode")
     tmp = final.with_name(final.name + ".tmp")
-    camera = sim.camera
+    camera = spec.sim.camera
     with h5py.File(tmp, "w") as handle:
         create_episode_datasets(handle, camera.height, camera.width, config.compression, config.compression_level)
 
-        def keep(frame, _action, _command, _episode) -> None:
-            append_row(handle[FRAMES], frame.image)
+        def keep(world: FollowEnv, _action) -> None:
+            append_row(handle[FRAMES], world.image)
             if on_frame is not None:
                 on_frame(index)
 
-        with Scene(sim) as scene:
-            world = ServoWorld(scene, settings.camera_hz, relocation_rng(draw, index), ROOM_REACH)
-            rules = LossRules(plan.standoff, settings.distance_band, settings.lost_seconds)
-            episode = run_servo_episode(world, driver, plan.motion, settings.seconds, rules, plan.follower_start,
-                                        plan.target_start, on_frame=keep)
+        env = FollowEnv(spec)
+        try:
+            episode = rollout(env, driver, episode=index, on_step=keep)
+        finally:
+            env.close()
         follower, target = np.asarray(episode.follower_path), np.asarray(episode.target_path)
         columns = {
             "time": np.asarray(episode.time),
@@ -77,7 +72,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
         for name, values in columns.items():
             handle[name].resize(len(values), axis=0)
             handle[name][...] = values
-        handle.attrs.update({"episode": index, "scenario": draw.scenario, "standoff_m": plan.standoff,
+        handle.attrs.update({"episode": index, "scenario": spec.draw_of(index).scenario, "standoff_m": plan.standoff,
                              "end_reason": episode.lost_reason or "end", "driver": driver.name,
                              "delay_ticks": getattr(driver, "delay_ticks", 0),
                              "complete": True})

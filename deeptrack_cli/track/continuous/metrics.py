@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from deeptrack_cli.track.continuous.loop import ServoEpisode
+from deeptrack_cli.envs.episode import ServoEpisode
 from deeptrack_cli.track.metrics import summarize as summarize_metrics
 
 METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",

@@ -19,36 +19,25 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
-from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.envs.episode import ServoEpisode
+from deeptrack_cli.envs.follow import FollowEnv
+from deeptrack_cli.envs.follow_spec import FollowSpec, track_spec
+from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
+from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
-from deeptrack_cli.sim.scene import Scene
-from deeptrack_cli.track.continuous.episodes import (
-    EpisodeDraw,
-    ServoPlan,
-    TargetSetting,
-    episode_path,
-    load_episode,
-    relocation_rng,
-    save_episode,
-    servo_plan,
-)
-from deeptrack_cli.track.continuous.loop import LossRules, ServoEpisode, run_servo_episode
 from deeptrack_cli.track.continuous.metrics import METRICS, episode_metrics, summarize
-from deeptrack_cli.track.continuous.motion import load_motion_file
-from deeptrack_cli.track.continuous.policies import REGISTRY, check_policy_names, make_policy
-from deeptrack_cli.track.continuous.policies.base import FollowerLimits, ServoContext
-from deeptrack_cli.track.continuous.video import ServoVideo
-from deeptrack_cli.track.continuous.world import ServoWorld, camera_substeps
+from deeptrack_cli.track.continuous.store import episode_path, load_episode, save_episode
+from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.servo_errors import plot_errors
 from deeptrack_cli.viz.trajectories import plot_trajectories
 from deeptrack_cli.workers import in_worker, report, run_in_workers
 
 CHUNK = 5  # episodes a worker job runs
-ROOM_REACH = 0.3  # m, room either robot must keep before the pair is relocated
 RUN_ONLY = ("workers", "out", "video", "trajectories")  # may change on --resume
 
 
@@ -66,30 +55,14 @@ class ServoSetup:
     """Everything a worker needs, resolved once in the parent."""
 
     config: TrackConfig
-    sim: SimConfig
-    setting: TargetSetting
-    step_seconds: float
+    spec: FollowSpec
 
 
-def servo_setup(config: TrackConfig, collect: CollectConfig) -> ServoSetup:
-    """The scene (with --image-size/--physics-hz), the target's ranges and a scripted file, checked.
-
-    The scene is the one its episodes were recorded in (a continuous dataset's or a follower
-    checkpoint's, physics rate included), or the continuous default (track.session.scene_config).
-    """
-    sim = collect.world_sim
-    if config.image_size:
-        sim = with_image_size(sim, *parse_image_size(config.image_size))
-    if config.physics_hz:
-        sim = dataclasses.replace(sim, physics_hz=config.physics_hz)
-    camera_substeps(sim.physics_hz, config.camera_hz)
-    v_range = config.v_range or collect.v_range
-    w_range = config.w_range or collect.w_range
-    if v_range[1] > sim.robot.max_linear_speed:
-        raise UserInputError(f"--v-range {v_range} exceeds the robot's top speed {sim.robot.max_linear_speed} m/s")
-    scripted = load_motion_file(config.scenario_file, v_range, w_range) if config.scenario == "file" else None
-    setting = TargetSetting(tuple(v_range), tuple(w_range), np.asarray(collect.classes), scripted)
-    return ServoSetup(config, sim, setting, collect.step_seconds)
+def policy_context(spec: FollowSpec, model_path: str | None) -> PolicyContext:
+    """What a continuous policy is made with; ``rollout`` sets each episode's standoff."""
+    return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
+                         step_seconds=spec.step_seconds, model_path=model_path, camera_hz=spec.camera_hz,
+                         limits=spec.limits)
 
 
 def start_ranges(config: TrackConfig) -> dict[str, list[float]]:
@@ -101,11 +74,11 @@ def start_ranges(config: TrackConfig) -> dict[str, list[float]]:
 def track_continuous(config: TrackConfig, collect: CollectConfig, resume: bool = False,
                      on_progress: Callable[[int, int], None] | None = None) -> ServoResult:
     """Run every policy of ``config`` on the same continuous episodes and write the run folder."""
-    check_policy_names(config.policies)
-    setup = servo_setup(config, collect)
+    check_policy_names(config.policies, CONTINUOUS)
+    setup = ServoSetup(config, track_spec(config, collect))
     for name in config.policies:  # a missing or unfit checkpoint is refused before any work
-        REGISTRY[name].check_setup(config.model, setup.setting.classes)
-    sections = {"track": config.to_dict(), "collect": collect.to_dict(), "sim": dataclasses.asdict(setup.sim),
+        REGISTRY[name].check_setup(policy_context(setup.spec, config.model))
+    sections = {"track": config.to_dict(), "collect": collect.to_dict(), "sim": dataclasses.asdict(setup.spec.sim),
                 "start_ranges": start_ranges(config)}
     folder = _open_folder(config, sections, resume)
     todo = [(name, k) for name in config.policies for k in range(config.episodes)
@@ -160,41 +133,27 @@ def _run_missing(setup: ServoSetup, folder: Path, todo: list[tuple[str, int]],
 
 def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], folder: Path) -> None:
     """Episodes of one policy (a job), each in a fresh scene, saved and ``report``ed when done."""
-    draw = EpisodeDraw.of_track(setup.config)
-    policy = None
-    for index in indices:
-        plan = servo_plan(draw, setup.sim, setup.setting, index)
-        context = _context(setup, plan)
-        if policy is None:
-            policy = make_policy(policy_name, context)
-            if "torch" in sys.modules and in_worker():
-                sys.modules["torch"].set_num_threads(1)  # one core a worker
-        policy.context = context
-        episode, seconds = _run_one(setup, policy, plan, draw, folder if index == 0 else None)
-        row = episode_metrics(episode, setup.config.distance_band, setup.sim.camera.hfov_deg, seconds)
-        save_episode(episode_path(folder, policy_name, index), episode, row)
-        report(index)
+    policy = make_policy(policy_name, policy_context(setup.spec, setup.config.model))
+    if "torch" in sys.modules and in_worker():
+        sys.modules["torch"].set_num_threads(1)  # one core a worker
+    env = FollowEnv(setup.spec, render_mode="rgb_array" if setup.config.video else None)
+    try:
+        for index in indices:
+            episode, seconds = _run_one(setup, env, policy, index, folder if index == 0 else None)
+            row = episode_metrics(episode, setup.config.distance_band, setup.spec.sim.camera.hfov_deg, seconds)
+            save_episode(episode_path(folder, policy_name, index), episode, row)
+            report(index)
+    finally:
+        env.close()
 
 
-def _context(setup: ServoSetup, plan: ServoPlan) -> ServoContext:
-    config = setup.config
-    limits = FollowerLimits(config.follower_v_range[0], config.follower_v_range[1], config.follower_w_max)
-    return ServoContext(camera=setup.sim.camera, camera_hz=config.camera_hz, standoff=plan.standoff,
-                        limits=limits, classes=setup.setting.classes, step_seconds=setup.step_seconds,
-                        model_path=config.model)
-
-
-def _run_one(setup: ServoSetup, policy, plan: ServoPlan, draw: EpisodeDraw,
-             video_folder: Path | None) -> tuple[ServoEpisode, float]:
-    config = setup.config
-    rules = LossRules(plan.standoff, config.distance_band, config.lost_seconds)
-    video = ServoVideo(video_folder / f"video_{policy.name}.mp4", config.camera_hz) \
-        if config.video and video_folder else None
+def _run_one(setup: ServoSetup, env: FollowEnv, policy, index: int, video_folder: Path | None
+             ) -> tuple[ServoEpisode, float]:
+    video = FrameVideo(video_folder / f"video_{policy.name}.mp4", setup.config.camera_hz) \
+        if setup.config.video and video_folder else None
     started = time.perf_counter()
-    with Scene(setup.sim) as scene:
-        world = ServoWorld(scene, config.camera_hz, relocation_rng(draw, plan.index), ROOM_REACH)
-        episode = run_servo_episode(world, policy, plan.motion, config.seconds, rules, plan.follower_start,
-                                    plan.target_start, on_frame=video.add if video else None)
+    episode = rollout(env, policy, seed=setup.config.seed, episode=index,
+                      on_step=(lambda world, _action: video.add(world.render())) if video else None)
     seconds = time.perf_counter() - started
     if video:
         video.close()

@@ -1,26 +1,20 @@
-"""What starts an episode (the same for every policy) and how a finished one is stored.
+"""What starts a continuous episode: the same for every policy.
 
 Every episode is drawn from its own stream ``(seed, episode)``: the start placement, the
 standoff and the target's motion do not depend on the policy, the worker count or the order
-episodes run in. A finished episode is one ``.npz`` file, written whole, so an interrupted
-run resumes from the episodes it has.
+episodes run in.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.files import atomic_path
-from deeptrack_cli.sim.world import find_room, place_relative
-from deeptrack_cli.track.continuous.loop import ServoEpisode
-from deeptrack_cli.track.continuous.motion import (
+from deeptrack_cli.envs.motion import (
     SCRIPTED,
     TargetMotion,
     class_draw,
@@ -28,6 +22,7 @@ from deeptrack_cli.track.continuous.motion import (
     scripted_motion,
     uniform_draw,
 )
+from deeptrack_cli.sim.world import find_room, place_relative
 
 START_ROOM = 2.0  # m, room either robot has to drive before the first relocation
 
@@ -101,34 +96,3 @@ def target_motion(draw: EpisodeDraw, setting: TargetSetting, rng: np.random.Gene
 def relocation_rng(draw: EpisodeDraw, index: int) -> np.random.Generator:
     """The episode's stream for relocations (apart from the plan's, so a plan never shifts)."""
     return np.random.default_rng([draw.seed, index, *draw.stream, 1])
-
-
-def episode_path(folder: Path, policy: str, index: int) -> Path:
-    return folder / "episodes" / policy / f"{index:04d}.npz"
-
-
-def save_episode(path: Path, episode: ServoEpisode, row: dict) -> None:
-    arrays = {
-        "time": np.asarray(episode.time), "distance": np.asarray(episode.distance),
-        "bearing": np.asarray(episode.bearing), "visible": np.asarray(episode.visible),
-        "target_command": np.asarray(episode.target_command).reshape(-1, 2),
-        "follower_command": np.asarray(episode.follower_command).reshape(-1, 2),
-        "follower_path": np.asarray(episode.follower_path).reshape(-1, 3),
-        "target_path": np.asarray(episode.target_path).reshape(-1, 3),
-    }
-    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
-        np.savez(handle, row=np.array(json.dumps(row)), **arrays)
-
-
-def load_episode(path: Path) -> tuple[ServoEpisode, dict]:
-    with np.load(path) as data:
-        row = json.loads(str(data["row"]))
-        episode = ServoEpisode(
-            standoff=row["standoff_m"], time=list(data["time"]), distance=list(data["distance"]),
-            bearing=list(data["bearing"]), visible=list(data["visible"]),
-            target_command=list(data["target_command"]), follower_command=list(data["follower_command"]),
-            follower_path=list(data["follower_path"]), target_path=list(data["target_path"]),
-            lost_reason=row["lost_reason"] or None, relocations=row["relocations"],
-        )
-    episode.lost_time = episode.time[-1] if episode.lost_reason else None
-    return episode, row

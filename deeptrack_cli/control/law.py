@@ -25,6 +25,7 @@ K_BEARING = 1.5  # 1/s, rate at which the bearing error is closed
 K_DISTANCE = 0.8  # 1/s, rate at which the distance error is closed
 MIN_COS = 0.3  # cos b is floored here, so a target far to the side does not ask for huge speeds
 MIN_DISTANCE = 0.1  # m, floor of d in the turn-rate term
+SEARCH_TURN = 0.4  # rad/s, a follower that lost the target turns towards the side it was last seen on
 
 
 @dataclass(frozen=True)

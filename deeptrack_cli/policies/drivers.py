@@ -1,4 +1,7 @@
-"""The follower's driver while a continuous dataset is recorded: the expert, perturbed.
+"""The follower's drivers while a continuous dataset is recorded: the expert perturbed, or a learned follower.
+
+They implement the policy contract but are not in the registry: each is made per recorded
+episode from the collection's settings and the episode's own random stream.
 
 A follower that only ever saw the expert's perfect standoff would meet relative poses it
 never saw as soon as it errs (the covariate shift DAgger is about). So the recording driver
@@ -14,19 +17,20 @@ from collections import deque
 import numpy as np
 
 from deeptrack_cli.configs.episodes import EpisodeSettings
-from deeptrack_cli.track.continuous.control import follow
-from deeptrack_cli.track.continuous.policies.base import ServoAction, ServoContext, ServoObservation, ServoPolicy
-from deeptrack_cli.track.continuous.policies.expert import estimate_of
+from deeptrack_cli.control.law import follow
+from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, Truth
+from deeptrack_cli.policies.expert import estimate_of
 
 EXCURSION_V = (0.0, 0.5)  # m/s, an excursion's speed range
 EXCURSION_W = 0.8  # rad/s, an excursion's turn rate range, either way
 
 
-class PerturbedExpert(ServoPolicy):
+class PerturbedExpert(Policy):
     name = "perturbed-expert"
+    modes = frozenset({CONTINUOUS})
     privileged = True
 
-    def __init__(self, context: ServoContext, settings: EpisodeSettings, rng: np.random.Generator):
+    def __init__(self, context: PolicyContext, settings: EpisodeSettings, rng: np.random.Generator):
         super().__init__(context)
         self.settings = settings
         self.rng = rng
@@ -34,13 +38,13 @@ class PerturbedExpert(ServoPolicy):
         self.truths: deque = deque(maxlen=self.delay_ticks + 1)
         self.excursion: tuple[np.ndarray, int] | None = None  # (velocity, ticks left)
 
-    def act(self, observation: ServoObservation) -> ServoAction:
-        self.truths.append(observation.truth)
+    def act(self, observation, info) -> Action:
+        self.truths.append(Truth.of(info))
         velocity = self._excursion()
         if velocity is None:
             velocity = np.array(follow(estimate_of(self.truths[0]), self.context.standoff))
             velocity += self.rng.normal(0.0, [self.settings.noise_v, self.settings.noise_w])
-        return ServoAction(self.context.limits.clip(*velocity), note="excursion" if self.excursion else "")
+        return Action(self.limited(*velocity), note="excursion" if self.excursion else "")
 
     def _excursion(self) -> np.ndarray | None:
         """The excursion's velocity while one runs; a new one starts at the settings' rate."""
@@ -56,7 +60,7 @@ class PerturbedExpert(ServoPolicy):
         return velocity.copy()
 
 
-class LearnedDriver(ServoPolicy):
+class LearnedDriver(Policy):
     """A learned follower driving while its episode is recorded: DAgger's states are its own.
 
     What is recorded is the simulator's truth at every frame, so the labels are what the
@@ -64,9 +68,9 @@ class LearnedDriver(ServoPolicy):
     """
 
     name = "learned-driver"
-    privileged = False
+    modes = frozenset({CONTINUOUS})
 
-    def __init__(self, context: ServoContext, model_path: str):
+    def __init__(self, context: PolicyContext, model_path: str):
         super().__init__(context)
         from deeptrack_cli.follower import Follower  # torch, only for DAgger rounds
 
@@ -76,7 +80,6 @@ class LearnedDriver(ServoPolicy):
         self.follower.standoff = self.context.standoff
         self.follower.reset()
 
-    def act(self, observation: ServoObservation) -> ServoAction:
-        frame = observation.frames.back(0)
-        v, w = self.follower.act(frame.image, frame.time, observation.own_velocity)
-        return ServoAction(self.context.limits.clip(v, w))
+    def act(self, observation, info) -> Action:
+        v, w = self.follower.act(observation["image"], float(observation["time"][0]), observation["own_velocity"])
+        return Action(self.limited(v, w))

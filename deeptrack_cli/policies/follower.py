@@ -11,26 +11,19 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
-from deeptrack_cli.track.continuous.policies.base import (
-    ServoAction,
-    ServoContext,
-    ServoObservation,
-    ServoPolicy,
-    register,
-)
+from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, register
 
 
 @register("follower")
-class FollowerPolicy(ServoPolicy):
+class FollowerPolicy(Policy):
+    modes = frozenset({CONTINUOUS})
     feed_forward = True
     filtered = True
     needs_model = True
 
-    def __init__(self, context: ServoContext):
+    def __init__(self, context: PolicyContext):
         super().__init__(context)
         self.follower = self.load(context.model_path, context.standoff)
 
@@ -42,8 +35,8 @@ class FollowerPolicy(ServoPolicy):
         return Follower.load(path, standoff, cls.feed_forward, cls.filtered)
 
     @classmethod
-    def check_setup(cls, model_path: str | None, classes: np.ndarray) -> None:
-        cls.load(model_path)
+    def check_setup(cls, context: PolicyContext) -> None:
+        cls.load(context.model_path)
 
     @property
     def network_seconds(self) -> float:
@@ -53,9 +46,8 @@ class FollowerPolicy(ServoPolicy):
         self.follower.standoff = self.context.standoff  # each episode's set-point
         self.follower.reset()
 
-    def act(self, observation: ServoObservation) -> ServoAction:
-        frame = observation.frames.back(0)
-        v, w = self.follower.act(frame.image, frame.time, observation.own_velocity)
+    def act(self, observation, info) -> Action:
+        v, w = self.follower.act(observation["image"], float(observation["time"][0]), observation["own_velocity"])
         reading, target = self.follower.reading, self.follower.estimate  # what it read, what the law drove on
         if reading is None:
             note = "waiting for frames"
@@ -64,7 +56,7 @@ class FollowerPolicy(ServoPolicy):
         else:
             note = (f"seen {reading.visible:.2f} d {target.distance:.2f} b {math.degrees(target.bearing):+.0f}"
                     f" h {math.degrees(target.heading):+.0f} v {target.speed:.2f} w {reading.turn_rate:+.2f}")
-        return ServoAction(self.context.limits.clip(v, w), note=note)
+        return Action(self.limited(v, w), note=note)
 
 
 @register("follower-no-ff")

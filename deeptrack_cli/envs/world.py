@@ -19,6 +19,7 @@ from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import NoRoomError, pair_has_room, relocate_pair
 
 RELOCATE_TRAVEL = (2.0, 1.0, 0.5)  # m of room sought after a relocation, most first
+ROOM_REACH = 0.3  # m, room either robot must keep before the pair is relocated
 
 
 def camera_substeps(physics_hz: int, camera_hz: int) -> int:

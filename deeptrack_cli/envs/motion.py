@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from deeptrack_cli.data.vw_lines import parse_number_lines
+from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.errors import UserInputError
 
 RANDOM = ("uniform", "classes")
@@ -80,12 +81,11 @@ def random_motion(rng: np.random.Generator, seconds: float, hold: tuple[float, f
 
 def uniform_draw(v_range, w_range):
     """v in (v_lo, v_hi] (the low end excluded, as in collection), w in [w_lo, w_hi]."""
-    (v_lo, v_hi), (w_lo, w_hi) = v_range, w_range
-    return lambda r: (v_hi - r.uniform(0, v_hi - v_lo), r.uniform(w_lo, w_hi))
+    return lambda r: uniform_velocity(r, v_range, w_range)
 
 
 def class_draw(classes: np.ndarray):
-    return lambda r: tuple(classes[int(r.integers(len(classes)))])
+    return lambda r: class_velocity(r, classes)
 
 
 def load_motion_file(path: str | Path, v_range, w_range) -> TargetMotion:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from deeptrack_cli.track.policies.base import Action, Observation, Policy, register
+from deeptrack_cli.policies.base import Action, Policy, register
 
 
 @register("still")
 class StillPolicy(Policy):
-    def act(self, observation: Observation) -> Action:
+    def act(self, observation, info) -> Action:
         return Action(np.zeros(2))

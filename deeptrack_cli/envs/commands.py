@@ -1,4 +1,4 @@
-"""What the target does in an episode: seeded class or uniform commands, or a scripted file."""
+"""What the target does in a stop-and-go episode: seeded class or uniform commands, or a scripted file."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from deeptrack_cli.data.vw_lines import parse_vw_lines
+from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.errors import UserInputError
 
 
@@ -20,13 +21,11 @@ def held_commands(rng: np.random.Generator, steps: int, hold: tuple[int, int], d
 
 
 def class_commands(rng, steps: int, classes: np.ndarray, hold: tuple[int, int]) -> np.ndarray:
-    return held_commands(rng, steps, hold, lambda r: classes[int(r.integers(len(classes)))])
+    return held_commands(rng, steps, hold, lambda r: class_velocity(r, classes))
 
 
 def uniform_commands(rng, steps: int, v_range, w_range, hold: tuple[int, int]) -> np.ndarray:
-    (v_lo, v_hi), (w_lo, w_hi) = v_range, w_range
-    return held_commands(rng, steps, hold,
-                         lambda r: np.array([v_hi - r.uniform(0, v_hi - v_lo), r.uniform(w_lo, w_hi)]))
+    return held_commands(rng, steps, hold, lambda r: uniform_velocity(r, v_range, w_range))
 
 
 def load_scenario_file(path: str | Path, v_range, w_range) -> np.ndarray:

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deeptrack_cli.track.continuous.control import TargetEstimate
+from deeptrack_cli.control.law import TargetEstimate
 
 
 @dataclass(frozen=True)

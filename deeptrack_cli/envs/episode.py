@@ -1,0 +1,67 @@
+"""What a continuous episode keeps, tick by tick, and when its target counts as lost.
+
+The target is lost when it has been out of view for longer than ``lost_seconds``, when the
+distance leaves the band around the standoff, or when the robots touch. Nothing is put back.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deeptrack_cli.envs.world import ServoWorld
+
+
+@dataclass(frozen=True)
+class LossRules:
+    standoff: float  # m
+    distance_band: float  # lost when |d - standoff| > band * standoff
+    lost_seconds: float  # lost when out of view for longer than this
+
+
+@dataclass
+class ServoEpisode:
+    """One row per camera tick until the end or the loss; paths in the unrolled world frame."""
+
+    standoff: float
+    time: list[float] = field(default_factory=list)
+    distance: list[float] = field(default_factory=list)
+    bearing: list[float] = field(default_factory=list)  # rad, positive left
+    visible: list[bool] = field(default_factory=list)
+    target_command: list[np.ndarray] = field(default_factory=list)
+    follower_command: list[np.ndarray] = field(default_factory=list)  # answered at the tick (zeros at the end)
+    follower_path: list[np.ndarray] = field(default_factory=list)
+    target_path: list[np.ndarray] = field(default_factory=list)
+    lost_reason: str | None = None  # 'out of view', 'distance', 'collision', or None
+    lost_time: float | None = None  # s
+    relocations: int = 0
+
+    @property
+    def lost_at(self) -> int | None:
+        """The tick at which the target was lost (None when kept to the end)."""
+        return None if self.lost_reason is None else len(self.time) - 1
+
+
+def loss(episode: ServoEpisode, rules: LossRules, touching: bool, last_seen: float) -> str | None:
+    """Why the target counts as lost at the newest tick, or None."""
+    if touching:
+        return "collision"
+    if abs(episode.distance[-1] - rules.standoff) > rules.distance_band * rules.standoff:
+        return "distance"
+    if episode.time[-1] - last_seen > rules.lost_seconds + 1e-9:
+        return "out of view"
+    return None
+
+
+def record_tick(episode: ServoEpisode, world: ServoWorld, t: float, rel: np.ndarray, visible: bool,
+            target_command: np.ndarray) -> None:
+    episode.time.append(t)
+    episode.distance.append(math.hypot(rel[0], rel[1]))
+    episode.bearing.append(math.atan2(rel[1], rel[0]))
+    episode.visible.append(visible)
+    episode.target_command.append(np.asarray(target_command))
+    follower, target = world.paths()
+    episode.follower_path.append(follower)
+    episode.target_path.append(target)

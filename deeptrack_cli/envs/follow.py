@@ -1,0 +1,164 @@
+"""`deeptrack/Follow-v0`: continuous following as a gymnasium environment.
+
+One step is one camera period: the follower's command is applied, both robots move at once
+for ``physics_hz / camera_hz`` physics steps (each ramps towards its command within the wheel
+acceleration limit), and the follower's next frame is captured. The observation is what the
+follower's own sensors give: ``image`` (uint8 H x W x 3, its camera), ``own_velocity`` (its
+last commanded [v, w], the odometry a real robot has) and ``time`` (the frame's timestamp, s
+since the episode began). The action is (v, w) within the follower's limits (a command
+outside is clipped). The truth (distance, bearing, relative heading, the target's velocity,
+whether its pixels are in view) is in ``info``, never in the observation.
+
+``reset(seed=s, options={"episode": k})`` starts episode k of seed s — the start placement,
+standoff and target motion that `deeptrack track --seed s` draws for its episode k; without
+``episode`` it starts episode 0 of a new seed, and the next episode of the same seed when no
+seed is given. The reward is the active-tracking reward of AD-VAT / D-VAT,
+r = max(1 - |d - d*| / d_max - |b| / b_max, -1) (d_max: the distance band, band * d*; b_max:
+half the camera's field of view), 0 once the target is lost. ``terminated``: the target is
+lost (``info["lost_reason"]``: 'out of view', 'distance' or 'collision'); ``truncated``: the
+episode's time is over. Every episode is run in a fresh scene, so it depends on nothing that
+ran before it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from deeptrack_cli.envs.episode import LossRules, ServoEpisode, loss, record_tick
+from deeptrack_cli.envs.follow_spec import FollowSpec
+from deeptrack_cli.envs.overlay import draw_overlay
+from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
+from deeptrack_cli.envs.world import ServoWorld
+from deeptrack_cli.sim.scene import Scene
+
+
+class FollowEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, spec: FollowSpec, render_mode: str | None = None):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
+        self.follow_spec, self.render_mode = spec, render_mode
+        self.metadata = {**self.metadata, "render_fps": spec.camera_hz}
+        limits, camera = spec.limits, spec.sim.camera
+        low, high = np.array([limits.v_min, -limits.w_max]), np.array([limits.v_max, limits.w_max])
+        self.action_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self.observation_space = gym.spaces.Dict({
+            "image": gym.spaces.Box(0, 255, (camera.height, camera.width, 3), np.uint8),
+            "own_velocity": gym.spaces.Box(low, high, dtype=np.float64),
+            "time": gym.spaces.Box(0.0, np.inf, (1,), np.float64),
+        })
+        self.scene: Scene | None = None
+        self.seed_value, self.index = spec.draw.seed, -1
+        self.episode: ServoEpisode | None = None
+        self.plan: ServoPlan | None = None
+        self.answer = None  # what the policy answered to the current frame (``annotate``)
+
+    @property
+    def task(self) -> dict[str, float]:
+        """The episode's set-point every follower is given: the standoff to keep."""
+        return {"standoff": self.plan.standoff}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if seed is not None:
+            self.seed_value, self.index = int(seed), -1
+        self.index = int(options.get("episode", self.index + 1))
+        spec = self.follow_spec
+        self.plan = spec.plan(self.index, self.seed_value)
+        self._close_scene()
+        self.scene = Scene(spec.sim)
+        draw = spec.draw_of(self.index, self.seed_value)
+        self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach)
+        self.world.start(self.plan.follower_start, self.plan.target_start)
+        self.rules = LossRules(self.plan.standoff, spec.distance_band, spec.lost_seconds)
+        self.episode = ServoEpisode(standoff=self.plan.standoff)
+        self.ticks = int(round(draw.seconds * spec.camera_hz))
+        self.tick, self.t0, self.last_seen = 0, self.world.time, 0.0
+        self.own = np.zeros(2)
+        self.answer = None
+        self._observe()
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self.episode is None or self.done:
+            raise RuntimeError("the episode is over (or never began): call reset() first")
+        velocity = np.asarray(action, dtype=np.float64).reshape(-1)
+        if velocity.shape != (2,) or not np.all(np.isfinite(velocity)):
+            raise ValueError(f"an action is a finite (v, w), got {action!r}")
+        self.own = np.asarray(self.follow_spec.limits.clip(velocity[0], velocity[1]), dtype=np.float64)
+        self.episode.follower_command.append(self.own)
+        self.answer = None
+        self.world.tick(self.own, self.target_command)
+        self.tick += 1
+        self._observe()
+        terminated = self.episode.lost_reason is not None
+        truncated = not terminated and self.tick == self.ticks
+        reward = 0.0 if terminated else self._reward()
+        return self._observation(), reward, terminated, truncated, self._info()
+
+    @property
+    def done(self) -> bool:
+        return self.episode.lost_reason is not None or self.tick == self.ticks
+
+    def _observe(self) -> None:
+        """Capture the frame, record the tick's truth and judge the loss rules."""
+        self.time = self.world.time - self.t0
+        self.image, mask = self.world.capture()
+        self.rel = self.world.relative()
+        self.visible = bool(mask.any())
+        self.target_command = self.plan.motion.at(self.time)
+        record_tick(self.episode, self.world, self.time, self.rel, self.visible, self.target_command)
+        if self.visible:
+            self.last_seen = self.time
+        self.episode.lost_reason = loss(self.episode, self.rules, self.world.touching(), self.last_seen)
+        if self.done:
+            self.episode.follower_command.append(np.zeros(2))
+            self.episode.lost_time = self.episode.time[-1] if self.episode.lost_reason else None
+            self.episode.relocations = self.world.relocations
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return {"image": self.image, "own_velocity": self.own.copy(), "time": np.array([self.time])}
+
+    def _info(self) -> dict[str, Any]:
+        rel = self.rel
+        return {"episode": self.index, "time_s": self.time, "distance_m": math.hypot(rel[0], rel[1]),
+                "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
+                "target_velocity": self.target_command, "visible": self.visible,
+                "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason}
+
+    def _reward(self) -> float:
+        d_max = self.follow_spec.distance_band * self.plan.standoff
+        b_max = math.radians(self.follow_spec.sim.camera.hfov_deg) / 2
+        d, b = self.episode.distance[-1], self.episode.bearing[-1]
+        return float(max(1.0 - abs(d - self.plan.standoff) / d_max - abs(b) / b_max, -1.0))
+
+    def annotate(self, answer) -> None:
+        """The policy's answer to this frame (``velocity``, ``note``, ``detection``), drawn by ``render()``."""
+        self.answer = answer
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array" or self.episode is None:
+            return None
+        episode, command = self.episode, self.target_command
+        answer = self.answer
+        note, box = getattr(answer, "note", ""), getattr(answer, "detection", None)
+        sent = "-" if answer is None else f"[{answer.velocity[0]:+.2f}, {answer.velocity[1]:+.2f}]"
+        last = note if not self.done else f"lost: {episode.lost_reason}" if episode.lost_reason else "end"
+        lines = [f"t {self.time:5.1f} s  d {episode.distance[-1]:.2f} m  (keep {episode.standoff:.2f})",
+                 f"target [{command[0]:+.2f}, {command[1]:+.2f}]  sent {sent}", last]
+        return draw_overlay(self.image, lines, box)
+
+    def _close_scene(self) -> None:
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+
+    def close(self) -> None:
+        self._close_scene()
+        super().close()

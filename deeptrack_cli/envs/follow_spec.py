@@ -1,0 +1,80 @@
+"""Everything one continuous world needs, resolved and checked once: from `track`'s options or a collection's.
+
+A spec is plain data (it travels to worker processes); ``plan(k)`` draws episode k's start
+and target motion from its own stream, so an episode is the same whatever runs it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
+from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX, TrackConfig
+from deeptrack_cli.envs.limits import FollowerLimits
+from deeptrack_cli.envs.motion import load_motion_file
+from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, servo_plan
+from deeptrack_cli.envs.world import ROOM_REACH, camera_substeps
+from deeptrack_cli.errors import UserInputError
+
+COLLECT_STREAM = (100,)  # recorded episodes never coincide with `track`'s (seed, episode) streams
+
+
+@dataclass(frozen=True)
+class FollowSpec:
+    sim: SimConfig
+    camera_hz: int
+    setting: TargetSetting
+    draw: EpisodeDraw
+    distance_band: float  # lost when |d - standoff| > band * standoff
+    lost_seconds: float  # lost when out of view for longer than this
+    limits: FollowerLimits
+    step_seconds: float  # s, the dataset's step (how far apart the paper network's frames were)
+    scenarios: tuple[str, ...] = ()  # a collection's: episode k's target does scenarios[k % n]
+    room_reach: float = ROOM_REACH
+
+    def draw_of(self, index: int, seed: int | None = None) -> EpisodeDraw:
+        draw = self.draw if seed is None else dataclasses.replace(self.draw, seed=seed)
+        if self.scenarios:
+            draw = dataclasses.replace(draw, scenario=self.scenarios[index % len(self.scenarios)])
+        return draw
+
+    def plan(self, index: int, seed: int | None = None) -> ServoPlan:
+        return servo_plan(self.draw_of(index, seed), self.sim, self.setting, index)
+
+
+def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
+    """`track --mode continuous`'s world: the scene (with --image-size/--physics-hz), ranges and a scripted file.
+
+    The scene is the one its episodes were recorded in (a continuous dataset's or a follower
+    checkpoint's, physics rate included), or the continuous default (envs.scene.scene_config).
+    """
+    sim = collect.world_sim
+    if config.image_size:
+        sim = with_image_size(sim, *parse_image_size(config.image_size))
+    if config.physics_hz:
+        sim = dataclasses.replace(sim, physics_hz=config.physics_hz)
+    camera_substeps(sim.physics_hz, config.camera_hz)
+    v_range = config.v_range or collect.v_range
+    w_range = config.w_range or collect.w_range
+    if v_range[1] > sim.robot.max_linear_speed:
+        raise UserInputError(f"--v-range {v_range} exceeds the robot's top speed {sim.robot.max_linear_speed} m/s")
+    scripted = load_motion_file(config.scenario_file, v_range, w_range) if config.scenario == "file" else None
+    setting = TargetSetting(tuple(v_range), tuple(w_range), np.asarray(collect.classes), scripted)
+    limits = FollowerLimits(config.follower_v_range[0], config.follower_v_range[1], config.follower_w_max)
+    return FollowSpec(sim, config.camera_hz, setting, EpisodeDraw.of_track(config), config.distance_band,
+                      config.lost_seconds, limits, collect.step_seconds)
+
+
+def recording_spec(config: CollectConfig) -> FollowSpec:
+    """`collect --mode continuous`'s world: its own stream, a scenario per episode, the follower's full limits."""
+    s = config.continuous
+    draw = EpisodeDraw(config.seed, s.scenarios[0], s.seconds, s.hold_seconds, s.start_distance,
+                       s.start_bearing_deg, s.start_heading_deg, stream=COLLECT_STREAM)
+    setting = TargetSetting(tuple(config.v_range), tuple(config.w_range), np.asarray(config.classes))
+    return FollowSpec(config.world_sim, s.camera_hz, setting, draw, s.distance_band, s.lost_seconds,
+                      FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX), 1.0 / s.camera_hz,
+                      scenarios=tuple(s.scenarios))

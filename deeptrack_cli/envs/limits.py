@@ -1,0 +1,17 @@
+"""What the follower may be commanded: the continuous environment's action box."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FollowerLimits:
+    v_min: float  # m/s (negative: it may back off)
+    v_max: float  # m/s
+    w_max: float  # rad/s, either way
+
+    def clip(self, v: float, w: float) -> np.ndarray:
+        return np.array([min(max(v, self.v_min), self.v_max), min(max(w, -self.w_max), self.w_max)])

@@ -1,0 +1,58 @@
+"""`deeptrack/Follow-v0` and `deeptrack/StopAndGo-v0`: made from `deeptrack track`'s own options.
+
+Every option of `track` that shapes the world is a keyword of ``gymnasium.make``, checked by
+the same config (``TrackConfig``) with the same one-line errors; ``data`` or ``model`` take
+the scene a dataset was recorded in or a checkpoint was trained on, as `track` does.
+gymnasium 1.x has no plugin entry point any more: import ``deeptrack_cli`` first, or name the
+module in the id, ``gymnasium.make("deeptrack_cli:deeptrack/Follow-v0")``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.errors import UserInputError
+
+FOLLOW_ID, STOP_AND_GO_ID = "deeptrack/Follow-v0", "deeptrack/StopAndGo-v0"
+FOLLOW_OPTIONS = ("seed", "scenario", "scenario_file", "seconds", "camera_hz", "lost_seconds", "standoff",
+                  "start_distance", "start_bearing_deg", "start_heading_deg", "hold_seconds", "v_range", "w_range",
+                  "image_size", "physics_hz", "follower_v_range", "follower_w_max", "distance_band", "data", "model")
+STOP_AND_GO_OPTIONS = ("seed", "steps", "scenario", "scenario_file", "hold_min", "hold_max", "distance_band",
+                       "data", "model")
+
+
+def world_config(mode: str, known: tuple[str, ...], options: dict[str, Any]) -> TrackConfig:
+    """`track`'s config of ``mode`` from keywords, every one checked as the command line checks it."""
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise UserInputError(f"unknown keyword {unknown[0]!r} for the {mode} environment; known: {', '.join(known)}")
+    values = {key: tuple(value) if isinstance(value, list) else value for key, value in options.items()}
+    return TrackConfig(mode=mode, **values)
+
+
+def make_follow_env(render_mode: str | None = None, **options: Any):
+    from deeptrack_cli.envs.follow import FollowEnv
+    from deeptrack_cli.envs.follow_spec import track_spec
+    from deeptrack_cli.envs.scene import scene_config
+
+    config = world_config("continuous", FOLLOW_OPTIONS, options)
+    return FollowEnv(track_spec(config, scene_config(config.data, config.model, config.mode)), render_mode)
+
+
+def make_stop_and_go_env(render_mode: str | None = None, **options: Any):
+    from deeptrack_cli.envs.scene import scene_config
+    from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, stop_and_go_spec
+
+    config = world_config("stop-and-go", STOP_AND_GO_OPTIONS, options)
+    return StopAndGoEnv(stop_and_go_spec(config, scene_config(config.data, config.model, config.mode)), render_mode)
+
+
+def register_envs() -> None:
+    """Register both ids once (importing ``deeptrack_cli`` calls this)."""
+    if FOLLOW_ID not in gym.registry:
+        gym.register(FOLLOW_ID, entry_point="deeptrack_cli.envs.registration:make_follow_env")
+    if STOP_AND_GO_ID not in gym.registry:
+        gym.register(STOP_AND_GO_ID, entry_point="deeptrack_cli.envs.registration:make_stop_and_go_env")

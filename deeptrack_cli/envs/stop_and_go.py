@@ -1,0 +1,229 @@
+"""`deeptrack/StopAndGo-v0`: the paper's protocol (its Figure 6) as a gymnasium environment.
+
+One step is one protocol step. The observation holds the pair: ``image`` is [I1, I2]
+(2 x H x W x 3 uint8), the follower's frame before and after the target drove one step while
+the follower stood still, beside ``own_velocity`` (the follower's last command) and ``time``.
+The action is the follower's (v, w) for step 4 — a class policy sends its class's velocity —
+within the robot's top speeds (a command outside is clipped). Then the next step's target
+half runs and its pair is observed.
+
+``reset(seed=s, options={"episode": k})`` draws episode k of seed s exactly as `deeptrack
+track --mode stop-and-go --seed s` does: the placement, the follower's start and the target's
+commands. The reward is AD-VAT's, as `track`'s table sums it: max(1 - |rho - rho*| / rho* -
+|theta - theta*| / (fov / 2), -1) at the end of each step, theta measured from the start
+bearing; 0 once lost (the table counts a lost step as -1).
+``terminated``: the target is lost ('out of view' in I2, whereupon the follower is sent
+nothing, or 'distance' once the follower answered); ``truncated``: the commands are used up.
+When the pair nears a wall both robots are moved together to a free spot by one rigid
+transform: their relative pose is untouched, and the stored paths are unrolled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
+from deeptrack_cli.envs.overlay import draw_overlay
+from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
+from deeptrack_cli.sim import frames
+from deeptrack_cli.sim.pose import relative
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, relocate_pair, target_half
+
+
+@dataclass(frozen=True)
+class StopAndGoSpec:
+    """The scene and protocol (a collection config), and how `track` draws its episodes."""
+
+    collect: CollectConfig
+    seed: int
+    steps: int
+    scenario: str  # 'classes', 'uniform' or 'file'
+    hold: tuple[int, int]  # a command is held for hold[0]..hold[1] steps
+    distance_band: float
+    scripted: np.ndarray | None = None  # --scenario file: (steps, 2)
+
+
+def stop_and_go_spec(config: TrackConfig, collect: CollectConfig) -> StopAndGoSpec:
+    scripted = None
+    if config.scenario == "file":
+        scripted = load_scenario_file(config.scenario_file, collect.v_range, collect.w_range)
+    return StopAndGoSpec(collect, config.seed, config.steps, config.scenario, (config.hold_min, config.hold_max),
+                         config.distance_band, scripted)
+
+
+@dataclass
+class EpisodePlan:
+    """What an episode starts from: the same for every policy."""
+
+    placement: tuple[float, float]
+    start: np.ndarray  # the follower's start pose
+    commands: np.ndarray  # (steps, 2) the target's [v, w] per step
+    rng: np.random.Generator  # the episode's stream, for relocations
+
+
+def episode_plan(spec: StopAndGoSpec, seed: int, episode: int) -> EpisodePlan:
+    """The placement, start pose and target commands of one episode."""
+    collect = spec.collect
+    rng = np.random.default_rng([seed, episode])
+    placements = collect.placements()
+    placement = placements[int(rng.integers(len(placements)))]
+    start = find_room(rng, collect.sim.arena, collect.sim.robot, np.array([*placement, 0.0]), 0.0,
+                      collect.longest_step_m)
+    if spec.scenario == "classes":
+        commands = class_commands(rng, spec.steps, np.asarray(collect.classes), spec.hold)
+    elif spec.scenario == "uniform":
+        commands = uniform_commands(rng, spec.steps, collect.v_range, collect.w_range, spec.hold)
+    else:
+        commands = spec.scripted[:spec.steps]
+    return EpisodePlan(placement, start, commands, rng)
+
+
+class StopAndGoEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(self, spec: StopAndGoSpec, render_mode: str | None = None):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
+        self.stop_and_go_spec, self.render_mode = spec, render_mode
+        robot, camera = spec.collect.sim.robot, spec.collect.sim.camera
+        top_w = 2 * robot.max_linear_speed / robot.wheel_separation
+        self.top = np.array([robot.max_linear_speed, top_w])
+        self.action_space = gym.spaces.Box(-self.top.astype(np.float32), self.top.astype(np.float32),
+                                           dtype=np.float32)
+        self.observation_space = gym.spaces.Dict({
+            "image": gym.spaces.Box(0, 255, (2, camera.height, camera.width, 3), np.uint8),
+            "own_velocity": gym.spaces.Box(-self.top, self.top, dtype=np.float64),
+            "time": gym.spaces.Box(0.0, np.inf, (1,), np.float64),
+        })
+        self.scene: Scene | None = None
+        self.seed_value, self.index = spec.seed, -1
+        self.episode: Episode | None = None
+        self.answer = None  # what the policy answered to the current pair (``annotate``)
+
+    @property
+    def task(self) -> dict[str, float]:
+        """The episode's set-point: the start distance, the distance to keep."""
+        return {"start_distance": self.start_distance}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if seed is not None:
+            self.seed_value, self.index = int(seed), -1
+        self.index = int(options.get("episode", self.index + 1))
+        self.plan = episode_plan(self.stop_and_go_spec, self.seed_value, self.index)
+        self._close_scene()
+        self.scene = Scene(self.stop_and_go_spec.collect.sim)
+        self.scene.follower.place(self.plan.start)
+        self.scene.place_target_relative(*self.plan.placement)
+        self.start_distance = math.hypot(*self.plan.placement)
+        self.unroll = np.eye(3)  # actual world -> unrolled frame
+        self.episode = Episode(placement=self.plan.placement)
+        self.episode.follower_path.append(self.scene.follower.pose())
+        self.episode.target_path.append(self.scene.target.pose())
+        self.step_index, self.own, self.done = 0, np.zeros(2), False
+        self._target_half()
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self.episode is None or self.done:
+            raise RuntimeError("the episode is over (or never began): call reset() first")
+        velocity = np.asarray(action, dtype=np.float64).reshape(-1)
+        if velocity.shape != (2,) or not np.all(np.isfinite(velocity)):
+            raise ValueError(f"an action is a finite (v, w), got {action!r}")
+        self.own = np.minimum(np.maximum(velocity, -self.top), self.top)
+        follower_half(self.scene, self.own, self.stop_and_go_spec.collect.step_seconds)
+        self._finish_step(self.own, getattr(self.answer, "predicted_class", None))
+        reward = 0.0 if self.episode.lost_reason else self._reward()
+        if self.episode.lost_reason is None and self.step_index < len(self.plan.commands):
+            self._target_half()  # the next pair, or the loss of a target gone from it
+        terminated = self.episode.lost_reason is not None
+        truncated = not terminated and len(self.episode.relative) == len(self.plan.commands)
+        self.done = terminated or truncated
+        return self._observation(), reward, terminated, truncated, self._info()
+
+    def _target_half(self) -> None:
+        """The next step up to I2; a target not in I2 is lost before the follower is asked."""
+        collect = self.stop_and_go_spec.collect
+        sim, travel = collect.sim, collect.longest_step_m
+        if not pair_has_room(sim.arena, sim.robot, self.scene.follower.pose(), self.scene.target.pose(),
+                             travel, travel):
+            self.unroll = self.unroll @ np.linalg.inv(relocate_pair(self.scene, self.plan.rng, travel))
+        self.command = self.plan.commands[self.step_index]
+        self.true_class = int(nearest_class(np.asarray(collect.classes), self.command)[0])
+        self.step_index += 1
+        self.pair = target_half(self.scene, self.command, collect.step_seconds)
+        self.answer = None
+        if not self.pair.target_mask.any():
+            self._finish_step(None, None)
+            self.done = True
+
+    def _finish_step(self, velocity: np.ndarray | None, predicted: int | None) -> None:
+        """Judge the step once the follower answered (or was sent nothing) and record it."""
+        episode, scene = self.episode, self.scene
+        lost = None if self.pair.target_mask.any() else "out of view"
+        after = relative(scene.follower.pose(), scene.target.pose())
+        band = self.stop_and_go_spec.distance_band
+        if not lost and abs(math.hypot(after[0], after[1]) - self.start_distance) > band * self.start_distance:
+            lost = "distance"  # judged once the follower has answered, as at the end of a step
+        episode.commands.append(np.asarray(self.command))
+        episode.actions.append(velocity if velocity is not None else np.zeros(2))
+        episode.predicted.append(predicted)
+        episode.true_class.append(self.true_class)
+        episode.relative.append(after)
+        episode.follower_path.append(frames.apply(self.unroll, scene.follower.pose()))
+        episode.target_path.append(frames.apply(self.unroll, scene.target.pose()))
+        if lost:
+            episode.lost_reason, episode.lost_at = lost, self.step_index
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        pair = np.stack([self.pair.image1, self.pair.image2])
+        return {"image": pair, "own_velocity": self.own.copy(),
+                "time": np.array([self.step_index * self.stop_and_go_spec.collect.step_seconds])}
+
+    def _info(self) -> dict[str, Any]:
+        rel = relative(self.scene.follower.pose(), self.scene.target.pose())
+        return {"episode": self.index, "step": self.step_index, "target_velocity": np.asarray(self.command),
+                "true_class": self.true_class, "distance_m": math.hypot(rel[0], rel[1]),
+                "bearing_rad": bearing(rel), "relative_heading_rad": float(rel[2]),
+                "visible": bool(self.pair.target_mask.any()), "start_distance_m": self.start_distance,
+                "lost_reason": self.episode.lost_reason}
+
+    def _reward(self) -> float:
+        placement = np.array([*self.plan.placement, 0.0])
+        hfov = math.radians(self.stop_and_go_spec.collect.sim.camera.hfov_deg)
+        return float(step_reward(self.episode.relative[-1], self.start_distance, bearing(placement), hfov))
+
+    def annotate(self, answer) -> None:
+        """The policy's answer to this pair (``velocity``, ``predicted_class``, ``note``): kept in the
+        episode's record (the class it answered) and drawn by ``render()``."""
+        self.answer = answer
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array" or self.episode is None:
+            return None
+        answer = self.answer
+        predicted, note = getattr(answer, "predicted_class", None), getattr(answer, "note", "")
+        answered = "lost" if answer is None else f"[{answer.velocity[0]:.2f}, {answer.velocity[1]:+.2f}]"
+        lines = [f"step {self.step_index}",
+                 f"true  [{self.command[0]:.2f}, {self.command[1]:+.2f}] class {self.true_class}",
+                 f"sent  {answered}" + ("" if predicted is None else f" class {predicted}"), note]
+        return draw_overlay(self.pair.image2, lines)
+
+    def _close_scene(self) -> None:
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+
+    def close(self) -> None:
+        self._close_scene()
+        super().close()

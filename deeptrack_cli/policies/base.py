@@ -1,0 +1,104 @@
+"""The one policy contract: every policy, in either mode, answers the environment's observation.
+
+A policy is made once per run with a ``PolicyContext`` (fixed for an episode: the camera, the
+class table, the rates, the standoff asked for) and then, episode after episode, ``reset()``
+and ``act(observation, info)`` once per environment step. ``observation`` is what the
+follower's own sensors give (``deeptrack_cli.envs``: the camera image, or the pair [I1, I2] in
+stop-and-go, the last commanded velocity, the frame's time); ``info`` is the simulator's
+truth, which only a policy marked ``privileged`` may read (the experts and the oracle:
+ceilings, never vision baselines). A policy names the modes it runs in. A new policy is a new
+module in this folder that registers itself with ``@register(name)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from deeptrack_cli.configs.sim import CameraConfig
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.envs.limits import FollowerLimits
+from deeptrack_cli.policies.registry import Registry
+
+STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
+
+
+@dataclass(frozen=True)
+class PolicyContext:
+    """Fixed for an episode; ``standoff`` and ``start_distance`` change from one episode to the next."""
+
+    mode: str  # 'stop-and-go' or 'continuous'
+    camera: CameraConfig
+    classes: np.ndarray  # (K, 2) the dataset's velocity classes
+    step_seconds: float  # s, the dataset's step: how far apart its two frames were
+    model_path: str | None = None
+    camera_hz: int = 0  # continuous: camera and controller rate
+    standoff: float | None = None  # continuous: m, the distance to keep (a set-point every follower is given)
+    limits: FollowerLimits | None = None  # continuous: what the follower may be sent
+    start_distance: float = 0.0  # stop-and-go: m, target from follower at the start
+    v_range: tuple[float, float] = (0.0, 0.0)  # stop-and-go: the class ranges that bound an answer
+    w_range: tuple[float, float] = (0.0, 0.0)
+
+    def replace(self, **changes) -> PolicyContext:
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Truth:
+    """The simulator's ground truth of one step, read from the environment's ``info``."""
+
+    distance: float  # m, base centre to base centre
+    bearing: float  # rad, of the target in the follower's frame, positive to the left
+    heading: float  # rad, the target's heading relative to the follower's
+    target_velocity: np.ndarray  # (2,) the target's commanded [v, w]
+
+    @classmethod
+    def of(cls, info: dict[str, Any]) -> Truth:
+        return cls(info["distance_m"], info["bearing_rad"], info["relative_heading_rad"], info["target_velocity"])
+
+
+@dataclass(frozen=True)
+class Action:
+    velocity: np.ndarray  # (2,) [v, w] for the follower
+    predicted_class: int | None = None  # classifier policies: the class answered
+    detection: tuple[float, float, float, float] | None = None  # (x, y, w, h) px of what it saw, for video
+    note: str = ""  # what it read (a class, an estimate), drawn on the video
+
+
+class Policy:
+    """Base class: ``reset`` at each episode start, ``act`` once per environment step."""
+
+    name = "policy"
+    modes: frozenset[str] = frozenset({STOP_AND_GO, CONTINUOUS})
+    privileged = False  # reads the simulator's truth from ``info``
+    is_classifier = False  # its answers are classes, so a per-step accuracy exists
+    network_seconds = 0.0  # time spent in a network, summed over calls
+
+    @classmethod
+    def check_setup(cls, context: PolicyContext) -> None:
+        """Raise a UserInputError when the run cannot make this policy (before any work is done)."""
+
+    def __init__(self, context: PolicyContext):
+        self.context = context
+
+    def reset(self) -> None:
+        """Forget the previous episode."""
+
+    def act(self, observation: dict[str, np.ndarray], info: dict[str, Any]) -> Action:
+        raise NotImplementedError
+
+    def class_action(self, velocity: np.ndarray) -> Action:
+        """The nearest class of ``velocity``, as the follower would be sent it."""
+        k = int(nearest_class(self.context.classes, velocity)[0])
+        return Action(np.asarray(self.context.classes[k], dtype=np.float64), k)
+
+    def limited(self, v: float, w: float) -> np.ndarray:
+        """(v, w) within the follower's limits (continuous mode)."""
+        return self.context.limits.clip(v, w)
+
+
+REGISTRY = Registry()
+register = REGISTRY.register

@@ -1,0 +1,1 @@
+"""Finding the robot in an image with no learning: what the visual servo and the baseline read."""
