@@ -64,3 +64,11 @@ def tiny_follower(tiny_episodes, tmp_path_factory) -> Path:
     train_model(TrainConfig(data=str(tiny_episodes), out=str(out), preset="follower-tiny", epochs=3,
                             val_positions=("2",), batch_size=8))
     return out / "weights" / "best.pt"
+
+
+def stop_and_go_spec_of(config):
+    """The stop-and-go world `track` builds for ``config``."""
+    from deeptrack_cli.envs.scene import scene_config
+    from deeptrack_cli.envs.stop_and_go import stop_and_go_spec
+
+    return stop_and_go_spec(config, scene_config(config.data, config.model, config.mode))

@@ -24,9 +24,9 @@ from deeptrack_cli.data.dataset import check, open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
 from deeptrack_cli.data.split import load_split
 from deeptrack_cli.data.vw_lines import parse_vw_lines
+from deeptrack_cli.envs.commands import load_scenario_file
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
-from deeptrack_cli.track.scenarios import load_scenario_file
 from deeptrack_cli.train.session import train_model
 from tests.conftest import TINY_H, TINY_W
 from tests.test_train import tiny_train

@@ -13,15 +13,16 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.collect import continuous_collect_config, with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.envs.episode import LossRules, ServoEpisode, loss
+from deeptrack_cli.envs.motion import scripted_motion
+from deeptrack_cli.envs.plans import EpisodeDraw, TargetSetting, servo_plan
+from deeptrack_cli.envs.world import ServoWorld
+from deeptrack_cli.policies.history import Frame, FrameBuffer
 from deeptrack_cli.sim.pose import arc_endpoint, relative
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import relocate_pair
-from deeptrack_cli.track.continuous.episodes import EpisodeDraw, TargetSetting, episode_path, servo_plan
-from deeptrack_cli.track.continuous.frames import Frame, FrameBuffer
-from deeptrack_cli.track.continuous.loop import LossRules, ServoEpisode, loss
-from deeptrack_cli.track.continuous.motion import scripted_motion
 from deeptrack_cli.track.continuous.session import track_continuous
-from deeptrack_cli.track.continuous.world import ServoWorld
+from deeptrack_cli.track.continuous.store import episode_path
 from tests.test_collect_cli import assert_one_line_error
 
 runner = CliRunner()
@@ -120,7 +121,7 @@ def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
     assert expert["distance_error_m"]["mean"] < 0.15 and expert["bearing_error_deg"]["mean"] < 8
     assert still["success"]["mean"] == 0.0
     for k in range(2):  # copying the circle turns the placement: the bearing error grows
-        from deeptrack_cli.track.continuous.episodes import load_episode
+        from deeptrack_cli.track.continuous.store import load_episode
 
         episode, _ = load_episode(episode_path(tmp_path / "t", "copy", k))
         bearing = np.abs(np.degrees(episode.bearing))
@@ -196,7 +197,7 @@ def test_a_timed_scenario_file_drives_the_target_and_video_is_written(tmp_path):
     assert "expert" in result.output and "real-time factor" in result.output
     payload = json.loads((tmp_path / "t" / "track.json").read_text())
     assert payload["mode"] == "continuous" and payload["start_ranges"]["distance_m"] == [1.0, 3.0]
-    from deeptrack_cli.track.continuous.episodes import load_episode
+    from deeptrack_cli.track.continuous.store import load_episode
 
     episode, _ = load_episode(episode_path(tmp_path / "t", "expert", 0))
     commands = np.asarray(episode.target_command)
@@ -250,7 +251,7 @@ def test_resuming_with_other_options_is_refused(tmp_path):
 
 @pytest.mark.parametrize("d, b, phi, speed", [(2.0, 0.2, 0.4, 0.3), (1.2, -0.3, -0.6, 0.5), (3.0, 0.0, 0.0, 0.1)])
 def test_the_follower_law_closes_distance_and_bearing_at_their_rates(d, b, phi, speed):
-    from deeptrack_cli.track.continuous.control import K_BEARING, K_DISTANCE, TargetEstimate, follow
+    from deeptrack_cli.control.law import K_BEARING, K_DISTANCE, TargetEstimate, follow
 
     standoff, dt = 1.5, 1e-5
     v, w = follow(TargetEstimate(d, b, phi, speed), standoff)

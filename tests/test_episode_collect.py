@@ -73,15 +73,13 @@ def test_layout_every_frame_with_its_truth(episodes_file):
 
 
 def test_recorded_episodes_never_repeat_tracked_ones(episodes_file):
-    from deeptrack_cli.data.episodes.record import episode_draw
-    from deeptrack_cli.track.continuous.episodes import EpisodeDraw, TargetSetting, servo_plan
+    from deeptrack_cli.envs.follow_spec import recording_spec
+    from deeptrack_cli.envs.plans import servo_plan
 
-    config = episode_config("unused")
-    setting = TargetSetting((0.0, 0.5), (-0.3, 0.3), np.asarray(config.classes))
-    recorded = servo_plan(episode_draw(config, 0), config.world_sim, setting, 0)
-    tracked = servo_plan(dataclasses.replace(episode_draw(config, 0), stream=()), config.world_sim, setting, 0)
+    spec = recording_spec(episode_config("unused"))
+    recorded = spec.plan(0)
+    tracked = servo_plan(dataclasses.replace(spec.draw_of(0), stream=()), spec.sim, spec.setting, 0)
     assert not np.allclose(recorded.start_relative, tracked.start_relative)
-    assert isinstance(episode_draw(config, 0), EpisodeDraw)
 
 
 def test_same_data_whatever_the_worker_count(episodes_file, tmp_path):

@@ -11,10 +11,10 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet
 from deeptrack_cli.presets import preset_config
-from deeptrack_cli.track.continuous.control import TargetEstimate, follow
 from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error
 
@@ -209,7 +209,7 @@ def _relative(follower_pose, target_pose):
 def test_the_filter_finds_a_turning_targets_heading_from_its_positions():
     """Readings with the right position but a wrong (zero) heading: the track of positions in the
     odometry frame, on a coordinated turn, gives the true heading and speed back."""
-    from deeptrack_cli.track.continuous.target_filter import TargetFilter, _drive
+    from deeptrack_cli.control.target_filter import TargetFilter, _drive
 
     dt, own = 0.1, np.array([0.2, -0.05])
     follower, target = np.zeros(3), np.array([2.0, 0.3, 0.4])

@@ -12,11 +12,11 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.track.loop import Episode
+from deeptrack_cli.envs.stop_and_go_episode import Episode
 from deeptrack_cli.track.metrics import episode_metrics, step_reward
-from deeptrack_cli.track.scenarios import load_scenario_file
-from deeptrack_cli.track.session import run_policy_chunk, scene_config, track
+from deeptrack_cli.track.session import run_policy_chunk, track
 from deeptrack_cli.train.session import train_model
+from tests.conftest import stop_and_go_spec_of
 from tests.test_collect_cli import assert_one_line_error
 from tests.test_train import tiny_train
 
@@ -60,13 +60,13 @@ def test_copying_a_turn_rotates_the_placement_as_geometry_says(tiny_dataset, tmp
     assert episode["steps_tracked"] == 1
     from deeptrack_cli.configs.collect import collect_config_from_dict
     from deeptrack_cli.data.dataset import open_pairs
+    from deeptrack_cli.envs.stop_and_go import episode_plan
     from deeptrack_cli.sim import frames
     from deeptrack_cli.sim.pose import arc_endpoint
-    from deeptrack_cli.track.session import episode_plan
 
     with open_pairs(tiny_dataset) as handle:
         collect = collect_config_from_dict(json.loads(handle.attrs["config"]))
-    plan = episode_plan(tiny_track(tiny_dataset, tmp_path / "x", episodes=1), collect, 0, np.zeros((1, 2)))
+    plan = episode_plan(stop_and_go_spec_of(tiny_track(tiny_dataset, tmp_path / "x", episodes=1)), 0, 0)
     placement = plan.placement
     arc = frames.matrix(arc_endpoint(0.5, 0.2, collect.step_seconds))
     expected = frames.pose_of(np.linalg.inv(arc) @ frames.matrix(np.array([*placement, 0.0])) @ arc)
@@ -110,9 +110,9 @@ def test_a_scripted_scenario_is_followed_step_by_step(tiny_dataset, tmp_path):
     result = track(config)
     assert result.summary["oracle"]["steps_tracked"]["mean"] == 3  # the file has three steps
     assert result.episodes["oracle"][0]["success"] == 1.0  # the episode is as long as the script
-    collect = scene_config(config)
-    scripted = load_scenario_file(script, collect.v_range, collect.w_range)
-    episode = run_policy_chunk(config, collect, "oracle", [0], scripted, tmp_path)[0].episode
+    spec = stop_and_go_spec_of(config)
+    collect = spec.collect
+    episode = run_policy_chunk(config, spec, "oracle", [0], tmp_path)[0].episode
     np.testing.assert_allclose(episode.commands, [[0.2, 0.0], [0.5, 0.0], [0.2, 0.0]])
     path = np.asarray(episode.target_path)
     steps = np.hypot(*np.diff(path[:, :2], axis=0).T)

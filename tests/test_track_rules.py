@@ -8,9 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from deeptrack_cli.track.policies.base import REGISTRY, Action, Observation, Policy, register
-from deeptrack_cli.track.scenarios import load_scenario_file, uniform_commands
-from deeptrack_cli.track.session import episode_plan, run_policy_chunk, scene_config, track
+from deeptrack_cli.envs.commands import uniform_commands
+from deeptrack_cli.envs.stop_and_go import episode_plan
+from deeptrack_cli.policies.base import REGISTRY, Action, Policy, register
+from deeptrack_cli.track.session import run_policy_chunk, track
+from tests.conftest import stop_and_go_spec_of
 from tests.test_track import tiny_track
 
 BAND = 0.2
@@ -22,7 +24,7 @@ def backwards():
 
     @register("test-backwards")
     class Backwards(Policy):
-        def act(self, observation: Observation) -> Action:
+        def act(self, observation, info) -> Action:
             return Action(np.array([-0.2, 0.0]))
 
     yield "test-backwards"
@@ -45,15 +47,14 @@ def test_opening_the_distance_beyond_the_band_loses_the_target(learnable_dataset
     assert {reasons[("oracle", str(i))] for i in range(3)} == {""}
     assert result.summary["oracle"]["success"]["mean"] == 1.0
 
-    collect = scene_config(config)
-    scripted = load_scenario_file(script, collect.v_range, collect.w_range)
-    for item in run_policy_chunk(config, collect, backwards, [0, 1, 2], scripted, tmp_path):
+    spec = stop_and_go_spec_of(config)
+    for item in run_policy_chunk(config, spec, backwards, [0, 1, 2], tmp_path):
         episode = item.episode
         assert episode.lost_reason == "distance" and episode.lost_at == 1
         start = math.hypot(*episode.placement)
         assert math.hypot(*episode.relative[-1][:2]) - start > BAND * start
         assert episode.predicted == [None] and len(episode.relative) == 1  # stopped at the step it was lost
-    for item in run_policy_chunk(config, collect, "oracle", [0, 1, 2], scripted, tmp_path):
+    for item in run_policy_chunk(config, spec, "oracle", [0, 1, 2], tmp_path):
         episode = item.episode
         start = math.hypot(*episode.placement)
         assert episode.lost_reason is None and len(episode.relative) == 4
@@ -112,12 +113,12 @@ def test_uniform_commands_are_the_same_for_a_seed_and_differ_between_seeds():
 
 def test_uniform_episodes_are_seeded_by_seed_and_episode(tiny_dataset, tmp_path):
     config = tiny_track(tiny_dataset, tmp_path / "t", scenario="uniform", steps=40, hold_min=2, hold_max=3)
-    collect = scene_config(config)
-    first = episode_plan(config, collect, 0, None).commands
-    again = episode_plan(config, collect, 0, None).commands
-    other = episode_plan(config, collect, 1, None).commands
-    reseeded = episode_plan(tiny_track(tiny_dataset, tmp_path / "t", scenario="uniform", steps=40, hold_min=2,
-                                       hold_max=3, seed=1), collect, 0, None).commands
+    spec = stop_and_go_spec_of(config)
+    collect = spec.collect
+    first = episode_plan(spec, config.seed, 0).commands
+    again = episode_plan(spec, config.seed, 0).commands
+    other = episode_plan(spec, config.seed, 1).commands
+    reseeded = episode_plan(spec, 1, 0).commands
     np.testing.assert_array_equal(first, again)
     assert not np.array_equal(first, other) and not np.array_equal(first, reseeded)
     assert first.shape == (40, 2)

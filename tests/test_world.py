@@ -139,20 +139,22 @@ def test_relocation_moves_both_robots_rigidly_to_where_they_have_room():
 
 def test_the_closed_loops_paths_are_unrolled_across_a_relocation():
     """Driving straight at a wall: the pair is moved, and the stored paths go on straight as if it were not."""
-    from deeptrack_cli.track.loop import run_episode
-    from deeptrack_cli.track.policies import make_policy
-    from deeptrack_cli.track.policies.base import EpisodeContext
+    from deeptrack_cli.envs.rollout import rollout
+    from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec
+    from deeptrack_cli.policies import make_policy
+    from deeptrack_cli.track.session import policy_context
     from tests.conftest import tiny_config
 
     collect = tiny_config(Path("unused.h5"))
-    context = EpisodeContext(classes=np.asarray(collect.classes), step_seconds=collect.step_seconds,
-                             camera=collect.sim.camera, start_distance=1.5, v_range=collect.v_range,
-                             w_range=collect.w_range)
+    spec = StopAndGoSpec(collect, seed=0, steps=3, scenario="classes", hold=(1, 1), distance_band=0.5)
     commands = np.array([[0.5, 0.0]] * 3)  # 2 m a step, straight on
-    with Scene(collect.sim) as scene:
-        episode = run_episode(scene, collect, make_policy("oracle", context), commands, (1.5, 0.0),
-                              np.array([1.0, 0.0, 0.0]), np.random.default_rng(0), distance_band=0.5)
-        actual = scene.follower.pose()
+    env = StopAndGoEnv(spec)
+    try:
+        episode = rollout(env, make_policy("oracle", policy_context(spec, None)),
+                          options={"placement": (1.5, 0.0), "start": [1.0, 0.0, 0.0], "commands": commands})
+        actual = env.scene.follower.pose()
+    finally:
+        env.close()
     path = np.asarray(episode.follower_path)
     assert episode.lost_reason is None and len(path) == 4
     np.testing.assert_allclose(np.diff(path[:, 0]), 0.5 * collect.step_seconds, atol=0.03)

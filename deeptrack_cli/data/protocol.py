@@ -1,4 +1,8 @@
-"""The paper's 4-step collection protocol (its Figure 6) at one position."""
+"""The paper's 4-step collection protocol (its Figure 6) at one position: what a pair keeps.
+
+The protocol itself is an environment (``envs.pair_protocol``); collecting is running the
+``copy`` policy through it and keeping every pair.
+"""
 
 from __future__ import annotations
 
@@ -8,11 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.classes import nearest_class
-from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
-from deeptrack_cli.sim.pose import compose
-from deeptrack_cli.sim.scene import Scene
-from deeptrack_cli.sim.world import find_room, pair_has_room, protocol_step
+from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
+from deeptrack_cli.envs.rollout import episode_steps
+from deeptrack_cli.policies import make_policy
+from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
 
 
 @dataclass
@@ -29,50 +32,23 @@ class PairRecord:
     target_visible: bool  # the target's mask in I2 is not empty
 
 
-def position_rng(seed: int, position: int) -> np.random.Generator:
-    """The random stream of one position: independent of which worker runs it, or when."""
-    return np.random.default_rng([seed, position])
+def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
+    """The pairs of one position, in order: the ``copy`` policy in the pair protocol's environment.
 
-
-def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
-    """A target command: uniform over the ranges (v low end excluded), or an exact class."""
-    if config.sampling == "classes":
-        return class_velocity(rng, config.classes)
-    return uniform_velocity(rng, config.v_range, config.w_range)
-
-
-def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[float, float]) -> bool:
-    """True when the follower and the target, with its longest step, stay clear of the walls.
-
-    The follower captures both frames before it moves, so only its footprint needs room.
+    A fresh scene, so the result depends on nothing else.
     """
-    sim = config.sim
-    target = compose(follower_pose, *placement)
-    return pair_has_room(sim.arena, sim.robot, follower_pose, target, 0.0, config.longest_step_m)
-
-
-def free_spot(config: CollectConfig, rng: np.random.Generator, placement: tuple[float, float]) -> np.ndarray:
-    """A random follower pose from which the pair at ``placement`` has room."""
-    rel = np.array([placement[0], placement[1], 0.0])
-    return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, config.longest_step_m)
-
-
-def collect_pairs(config: CollectConfig, position: int, placement: tuple[float, float]) -> Iterator[PairRecord]:
-    """The pairs of one position, in order; a fresh scene, so the result depends on nothing else."""
-    rng = position_rng(config.seed, position)
-    table = np.asarray(config.classes)
-    with Scene(config.sim) as scene:
-        scene.follower.place(free_spot(config, rng, placement))
-        for _ in range(config.pairs_per_position):
-            if not has_room(config, scene.follower.pose(), placement):
-                scene.follower.place(free_spot(config, rng, placement))
-            before = scene.place_target_relative(*placement)
-            velocity = sample_velocity(config, rng)
-            # I1, the target drives, I2, and the follower drives the same velocity (step 4)
-            step = protocol_step(scene, velocity, config.step_seconds, lambda *_, answer=velocity: answer)
+    env = PairProtocolEnv(config)
+    context = PolicyContext(mode=STOP_AND_GO, camera=config.sim.camera, classes=np.asarray(config.classes),
+                            step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range)
+    try:
+        for world, answer in episode_steps(env, make_policy("copy", context), seed=config.seed, episode=position):
+            if answer is None:
+                break
+            step = world.pair
             yield PairRecord(
-                image1=step.image1, image2=step.image2, label=int(nearest_class(table, velocity)[0]),
-                velocity=velocity, follower_pose=step.follower_pose,
-                target_pose_before=before, target_pose_after=step.target_after,
-                target_visible=bool(step.target_mask.any()),
+                image1=step.image1, image2=step.image2, label=world.true_class, velocity=world.command,
+                follower_pose=step.follower_pose, target_pose_before=world.target_before,
+                target_pose_after=step.target_after, target_visible=bool(step.target_mask.any()),
             )
+    finally:
+        env.close()

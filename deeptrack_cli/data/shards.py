@@ -66,7 +66,7 @@ def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None)
         create_pair_datasets(handle, count, camera.height, camera.width,
                              config.compression, config.compression_level)
         handle.attrs.update({"position": position, "forward_m": forward, "lateral_m": lateral})
-        for i, record in enumerate(collect_pairs(config, position, (forward, lateral))):
+        for i, record in enumerate(collect_pairs(config, position)):
             handle["image1"][i] = record.image1
             handle["image2"][i] = record.image2
             for name in TABLE_DATASETS:

@@ -50,7 +50,7 @@ class FollowEnv(gym.Env):
         self.observation_space = gym.spaces.Dict({
             "image": gym.spaces.Box(0, 255, (camera.height, camera.width, 3), np.uint8),
             "own_velocity": gym.spaces.Box(low, high, dtype=np.float64),
-            "time": gym.spaces.Box(0.0, np.inf, (1,), np.float64),
+            "time": gym.spaces.Box(0.0, spec.draw.seconds + 1.0, (1,), np.float64),
         })
         self.scene: Scene | None = None
         self.seed_value, self.index = spec.draw.seed, -1
@@ -127,9 +127,9 @@ class FollowEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         rel = self.rel
-        return {"episode": self.index, "time_s": self.time, "distance_m": math.hypot(rel[0], rel[1]),
+        return {"episode_index": self.index, "time_s": self.time, "distance_m": math.hypot(rel[0], rel[1]),
                 "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
-                "target_velocity": self.target_command, "visible": self.visible,
+                "target_velocity": np.array(self.target_command), "visible": self.visible,
                 "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason}
 
     def _reward(self) -> float:

@@ -9,17 +9,20 @@ half runs and its pair is observed.
 
 ``reset(seed=s, options={"episode": k})`` draws episode k of seed s exactly as `deeptrack
 track --mode stop-and-go --seed s` does: the placement, the follower's start and the target's
-commands. The reward is AD-VAT's, as `track`'s table sums it: max(1 - |rho - rho*| / rho* -
+commands; ``options`` may also set any of them (``placement``, ``start``, ``commands``).
+
+The reward is AD-VAT's, as `track`'s table sums it: max(1 - |rho - rho*| / rho* -
 |theta - theta*| / (fov / 2), -1) at the end of each step, theta measured from the start
-bearing; 0 once lost (the table counts a lost step as -1).
-``terminated``: the target is lost ('out of view' in I2, whereupon the follower is sent
-nothing, or 'distance' once the follower answered); ``truncated``: the commands are used up.
+bearing; 0 once lost (the table counts a lost step as -1). ``terminated``: the target is
+lost ('out of view' in I2, whereupon the follower is sent nothing, or 'distance' once the
+follower answered); ``truncated``: the commands are used up.
 When the pair nears a wall both robots are moved together to a free spot by one rigid
 transform: their relative pose is untouched, and the stored paths are unrolled.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -87,6 +90,30 @@ def episode_plan(spec: StopAndGoSpec, seed: int, episode: int) -> EpisodePlan:
     return EpisodePlan(placement, start, commands, rng)
 
 
+def pair_spaces(collect: CollectConfig, steps: int) -> tuple[gym.spaces.Box, gym.spaces.Dict, np.ndarray]:
+    """The action box (the robot's top speeds either way), the pair observation, and the top speeds."""
+    robot, camera = collect.sim.robot, collect.sim.camera
+    top = np.array([robot.max_linear_speed, 2 * robot.max_linear_speed / robot.wheel_separation])
+    action = gym.spaces.Box(-top.astype(np.float32), top.astype(np.float32), dtype=np.float32)
+    observation = gym.spaces.Dict({
+        "image": gym.spaces.Box(0, 255, (2, camera.height, camera.width, 3), np.uint8),
+        "own_velocity": gym.spaces.Box(-top, top, dtype=np.float64),
+        "time": gym.spaces.Box(0.0, (steps + 1) * collect.step_seconds, (1,), np.float64),
+    })
+    return action, observation, top
+
+
+def with_overrides(plan: EpisodePlan, options: dict[str, Any]) -> EpisodePlan:
+    """The plan with a chosen ``placement`` (forward, left m), follower ``start`` pose or target ``commands``."""
+    if "placement" in options:
+        plan = dataclasses.replace(plan, placement=tuple(float(x) for x in options["placement"]))
+    if "start" in options:
+        plan = dataclasses.replace(plan, start=np.asarray(options["start"], dtype=np.float64))
+    if "commands" in options:
+        plan = dataclasses.replace(plan, commands=np.asarray(options["commands"], dtype=np.float64).reshape(-1, 2))
+    return plan
+
+
 class StopAndGoEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
@@ -94,16 +121,7 @@ class StopAndGoEnv(gym.Env):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
         self.stop_and_go_spec, self.render_mode = spec, render_mode
-        robot, camera = spec.collect.sim.robot, spec.collect.sim.camera
-        top_w = 2 * robot.max_linear_speed / robot.wheel_separation
-        self.top = np.array([robot.max_linear_speed, top_w])
-        self.action_space = gym.spaces.Box(-self.top.astype(np.float32), self.top.astype(np.float32),
-                                           dtype=np.float32)
-        self.observation_space = gym.spaces.Dict({
-            "image": gym.spaces.Box(0, 255, (2, camera.height, camera.width, 3), np.uint8),
-            "own_velocity": gym.spaces.Box(-self.top, self.top, dtype=np.float64),
-            "time": gym.spaces.Box(0.0, np.inf, (1,), np.float64),
-        })
+        self.action_space, self.observation_space, self.top = pair_spaces(spec.collect, spec.steps)
         self.scene: Scene | None = None
         self.seed_value, self.index = spec.seed, -1
         self.episode: Episode | None = None
@@ -120,7 +138,7 @@ class StopAndGoEnv(gym.Env):
         if seed is not None:
             self.seed_value, self.index = int(seed), -1
         self.index = int(options.get("episode", self.index + 1))
-        self.plan = episode_plan(self.stop_and_go_spec, self.seed_value, self.index)
+        self.plan = with_overrides(episode_plan(self.stop_and_go_spec, self.seed_value, self.index), options)
         self._close_scene()
         self.scene = Scene(self.stop_and_go_spec.collect.sim)
         self.scene.follower.place(self.plan.start)
@@ -192,7 +210,7 @@ class StopAndGoEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         rel = relative(self.scene.follower.pose(), self.scene.target.pose())
-        return {"episode": self.index, "step": self.step_index, "target_velocity": np.asarray(self.command),
+        return {"episode_index": self.index, "step": self.step_index, "target_velocity": np.array(self.command),
                 "true_class": self.true_class, "distance_m": math.hypot(rel[0], rel[1]),
                 "bearing_rad": bearing(rel), "relative_heading_rad": float(rel[2]),
                 "visible": bool(self.pair.target_mask.any()), "start_distance_m": self.start_distance,

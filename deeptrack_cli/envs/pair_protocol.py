@@ -1,0 +1,127 @@
+"""The collection's protocol at one position (the paper's Figure 6), as an environment.
+
+The same stop-and-go step as `deeptrack/StopAndGo-v0` — capture I1, the target drives one
+step while the follower stands, capture I2, the follower drives its answer — with what a
+collection needs instead of a closed loop: before every pair the target is put back at the
+position's exact placement, a follower near a wall starts the pair from a free spot of the
+room, and the target's command is drawn per pair (uniform over the ranges, or an exact class)
+from the position's own stream. Nothing is lost or judged: the episode is the position's
+pairs. `collect` runs it with the ``copy`` policy (step 4: the follower drives what the
+target drove) and keeps each pair.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
+from deeptrack_cli.envs.stop_and_go import pair_spaces
+from deeptrack_cli.sim.pose import compose, relative
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, target_half
+
+
+def position_rng(seed: int, position: int) -> np.random.Generator:
+    """The random stream of one position: independent of which worker runs it, or when."""
+    return np.random.default_rng([seed, position])
+
+
+def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
+    """A target command: uniform over the ranges (v low end excluded), or an exact class."""
+    if config.sampling == "classes":
+        return class_velocity(rng, config.classes)
+    return uniform_velocity(rng, config.v_range, config.w_range)
+
+
+def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[float, float]) -> bool:
+    """True when the follower and the target, with its longest step, stay clear of the walls.
+
+    The follower captures both frames before it moves, so only its footprint needs room.
+    """
+    sim = config.sim
+    target = compose(follower_pose, *placement)
+    return pair_has_room(sim.arena, sim.robot, follower_pose, target, 0.0, config.longest_step_m)
+
+
+def free_spot(config: CollectConfig, rng: np.random.Generator, placement: tuple[float, float]) -> np.ndarray:
+    """A random follower pose from which the pair at ``placement`` has room."""
+    rel = np.array([placement[0], placement[1], 0.0])
+    return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, config.longest_step_m)
+
+
+class PairProtocolEnv(gym.Env):
+    """``reset(seed=s, options={"episode": position})`` starts a position's pairs; one step is one pair."""
+
+    metadata = {"render_modes": [], "render_fps": 2}
+
+    def __init__(self, config: CollectConfig):
+        self.config = config
+        self.action_space, self.observation_space, self.top = pair_spaces(config, config.pairs_per_position)
+        self.scene: Scene | None = None
+        self.episode = None  # a collection keeps its pairs, not an episode record
+        self.done = True
+
+    @property
+    def task(self) -> dict[str, float]:
+        return {"start_distance": math.hypot(*self.placement)}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.position = int((options or {}).get("episode", 0))
+        self.placement = self.config.placements()[self.position]
+        self.rng = position_rng(self.config.seed if seed is None else seed, self.position)
+        if self.scene is not None:
+            self.scene.close()
+        self.scene = Scene(self.config.sim)
+        self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
+        self.pairs, self.own, self.done = 0, np.zeros(2), False
+        self._target_half()
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self.done:
+            raise RuntimeError("the position's pairs are done (or never began): call reset() first")
+        velocity = np.asarray(action, dtype=np.float64).reshape(-1)
+        if velocity.shape != (2,) or not np.all(np.isfinite(velocity)):
+            raise ValueError(f"an action is a finite (v, w), got {action!r}")
+        self.own = np.minimum(np.maximum(velocity, -self.top), self.top)
+        follower_half(self.scene, self.own, self.config.step_seconds)
+        self.pairs += 1
+        self.done = self.pairs == self.config.pairs_per_position
+        if not self.done:
+            self._target_half()
+        return self._observation(), 0.0, False, self.done, self._info()
+
+    def _target_half(self) -> None:
+        if not has_room(self.config, self.scene.follower.pose(), self.placement):
+            self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
+        self.target_before = self.scene.place_target_relative(*self.placement)
+        self.command = sample_velocity(self.config, self.rng)
+        self.true_class = int(nearest_class(np.asarray(self.config.classes), self.command)[0])
+        self.pair = target_half(self.scene, self.command, self.config.step_seconds)
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        return {"image": np.stack([self.pair.image1, self.pair.image2]), "own_velocity": self.own.copy(),
+                "time": np.array([self.pairs * self.config.step_seconds])}
+
+    def _info(self) -> dict[str, Any]:
+        rel = relative(self.scene.follower.pose(), self.scene.target.pose())
+        return {"episode_index": self.position, "pair": self.pairs, "target_velocity": np.array(self.command),
+                "true_class": self.true_class, "distance_m": math.hypot(rel[0], rel[1]),
+                "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
+                "visible": bool(self.pair.target_mask.any())}
+
+    def annotate(self, answer) -> None:
+        """A collection draws nothing: the answer is the copied command."""
+
+    def close(self) -> None:
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+        super().close()
