@@ -17,8 +17,8 @@ from pathlib import Path
 
 from deeptrack_cli.configs.collect import continuous_collect_config
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.track.continuous import session
 from deeptrack_cli.policies import visual_servo
+from deeptrack_cli.track.continuous import session
 
 GRID_K_Z = (0.8, 1.2, 1.6)
 GRID_K_X = (1.5, 2.5)
