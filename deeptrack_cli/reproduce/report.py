@@ -260,10 +260,17 @@ def timing_section(root: Path) -> list[str]:
                                                rows + [["total", f"{total:.0f}", "", ""]])
 
 
+def header_section(root: Path) -> list[str]:
+    """The title and the run folder, named by its own name: the report lives in it, and an absolute
+    path would name the machine that made it rather than the folder a reader has."""
+    return ["# Deep-Track reproduction report", "",
+            f"Run folder `{Path(root).resolve().name}` (the folder of this report). Every figure below is read "
+            "from the files beside this report.", ""]
+
+
 def write_report(root: Path) -> Path:
     root = Path(root)
-    lines = ["# Deep-Track reproduction report", "",
-             f"Run folder `{root}`. Every figure below is read from the files beside this report.", ""]
+    lines = header_section(root)
     for section in (setup_section, dataset_section, cv_section, errors_section, curves_section, class_sets_section,
                     track_section, follow_section, timing_section):
         lines += section(root)
