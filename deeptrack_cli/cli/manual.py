@@ -8,9 +8,12 @@ generated options' help is the stage config field's comment, see ``options.py``)
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any
 
 import typer
+
+from deeptrack_cli.cli.main import app
 
 REGENERATE = "python -m deeptrack_cli.cli.manual > docs/cli.md"
 
@@ -49,6 +52,17 @@ def _help_and_default(param: Any) -> tuple[str, str]:
     return help_text, default
 
 
+_TYPE_NAMES = {int: "int", float: "float", str: "str", bool: "bool", Path: "path",
+               "integer": "int", "text": "str", "boolean": "bool"}
+
+
+def _type_name(param: Any) -> str:
+    """What the option takes, named the same whether Typer carries its own click or uses click's."""
+    descriptor = getattr(param, "type_descriptor", None)
+    kind = descriptor.annotation if descriptor is not None else param.type.name
+    return f"<{_TYPE_NAMES.get(kind, getattr(kind, '__name__', str(kind)))}>"
+
+
 def _flags(param: Any) -> str:
     names = [*param.opts, *param.secondary_opts]
     return " / ".join(f"`{name}`" for name in names)
@@ -61,7 +75,7 @@ def _option_rows(command: Any) -> list[str]:
             continue
         help_text, default = _help_and_default(param)
         shown = f"`{_cell(default)}`" if default else "empty"
-        rows.append(f"| {_flags(param)} | `{param.display_type(None)}` | {shown} | {_cell(help_text)} |")
+        rows.append(f"| {_flags(param)} | `{_type_name(param)}` | {shown} | {_cell(help_text)} |")
     return rows
 
 
@@ -78,15 +92,13 @@ def render_command(name: str, command: Any) -> str:
     for param in command.params:
         if param.param_type_name == "argument":
             help_text = getattr(param, "help", None) or "required"
-            parts.append(f"`{param.name.upper()}` (`{param.display_type(None)}`): {_one_line(help_text)}")
+            parts.append(f"`{param.name.upper()}` (`{_type_name(param)}`): {_one_line(help_text)}")
     parts.append("\n".join(_option_rows(command)))
     return "\n\n".join(parts)
 
 
 def render_manual() -> str:
     """docs/cli.md: the intro, the top-level options, then every command in the order `--help` lists them."""
-    from deeptrack_cli.cli.main import app
-
     group = typer.main.get_command(app)
     top = ["## `deeptrack`", (group.help or "").strip(), "\n".join(_option_rows(group))]
     sections = [INTRO, "\n\n".join(top)]
