@@ -44,6 +44,14 @@ class ServoEpisode:
         return None if self.lost_reason is None else len(self.time) - 1
 
 
+@dataclass
+class WorldEpisode(ServoEpisode):
+    """A drawn world's episode: also the distractors' relative poses at every tick and what was hit."""
+
+    distractors: list[np.ndarray] = field(default_factory=list)  # (K, 3) per tick, [forward, left, heading]
+    collided_with: str | None = None  # 'target', 'distractor', 'obstacle', 'wall'
+
+
 def loss(episode: ServoEpisode, rules: LossRules, touching: bool, last_seen: float) -> str | None:
     """Why the target counts as lost at the newest tick, or None."""
     if touching:

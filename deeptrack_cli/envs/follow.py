@@ -28,11 +28,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from deeptrack_cli.envs.episode import LossRules, ServoEpisode, loss, record_tick
+from deeptrack_cli.envs.episode import LossRules, ServoEpisode, WorldEpisode, loss, record_tick
 from deeptrack_cli.envs.follow_spec import FollowSpec
 from deeptrack_cli.envs.overlay import draw_overlay
 from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
 from deeptrack_cli.envs.world import ServoWorld
+from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.sim.scene import Scene
 
 
@@ -72,12 +73,17 @@ class FollowEnv(gym.Env):
         spec = self.follow_spec
         self.plan = spec.plan(self.index, self.seed_value)
         self._close_scene()
-        self.scene = Scene(spec.sim)
         draw = spec.draw_of(self.index, self.seed_value)
-        self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach)
-        self.world.start(self.plan.follower_start, self.plan.target_start)
+        drawn = None if spec.world.is_empty else draw_world(spec.world, spec.sim, self.seed_value, self.index,
+                                                            draw.stream, self.plan.start_relative)
+        self.scene = Scene(spec.sim, drawn.layout if drawn else None)
+        self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach, drawn)
+        if drawn:
+            self.world.start(drawn.follower_start, drawn.target_start)
+        else:
+            self.world.start(self.plan.follower_start, self.plan.target_start)
         self.rules = LossRules(self.plan.standoff, spec.distance_band, spec.lost_seconds)
-        self.episode = ServoEpisode(standoff=self.plan.standoff)
+        self.episode = WorldEpisode(standoff=self.plan.standoff) if drawn else ServoEpisode(standoff=self.plan.standoff)
         self.ticks = int(round(draw.seconds * spec.camera_hz))
         self.tick, self.t0, self.last_seen = 0, self.world.time, 0.0
         self.own = np.zeros(2)
@@ -116,6 +122,10 @@ class FollowEnv(gym.Env):
         record_tick(self.episode, self.world, self.time, self.rel, self.visible, self.target_command)
         if self.visible:
             self.last_seen = self.time
+        self.hit = self.world.collided_with() if self.world.drawn else None
+        if isinstance(self.episode, WorldEpisode):
+            self.episode.distractors.append(self.world.distractors_relative())
+            self.episode.collided_with = self.episode.collided_with or self.hit
         self.episode.lost_reason = loss(self.episode, self.rules, self.world.touching(), self.last_seen)
         if self.done:
             self.episode.follower_command.append(np.zeros(2))
@@ -130,7 +140,8 @@ class FollowEnv(gym.Env):
         return {"episode_index": self.index, "time_s": self.time, "distance_m": math.hypot(rel[0], rel[1]),
                 "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
                 "target_velocity": np.array(self.target_command), "visible": self.visible,
-                "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason}
+                "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason,
+                "collided_with": self.hit, "distractors_relative": self.world.distractors_relative()}
 
     def _reward(self) -> float:
         d_max = self.follow_spec.distance_band * self.plan.standoff

@@ -14,6 +14,7 @@ import numpy as np
 from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX, TrackConfig
+from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.envs.motion import load_motion_file
 from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, servo_plan
@@ -35,6 +36,7 @@ class FollowSpec:
     step_seconds: float  # s, the dataset's step (how far apart the paper network's frames were)
     scenarios: tuple[str, ...] = ()  # a collection's: episode k's target does scenarios[k % n]
     room_reach: float = ROOM_REACH
+    world: WorldConfig = WorldConfig()  # the empty room, or a room drawn per episode with objects
 
     def draw_of(self, index: int, seed: int | None = None) -> EpisodeDraw:
         draw = self.draw if seed is None else dataclasses.replace(self.draw, seed=seed)

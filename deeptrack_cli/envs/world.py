@@ -4,13 +4,18 @@ One tick is one camera period: the follower's frame is captured, the controller 
 both robots are commanded (each ramps towards its command within the wheel acceleration
 limit) and the physics runs ``physics_hz / camera_hz`` steps with both moving. When either
 robot nears a wall both are carried to free floor by one rigid transform, velocities and
-all, so the relative pose and the motion go on as if the room were endless.
+all, so the relative pose and the motion go on as if the room were endless. In a drawn world
+(``drawn``) nothing is relocated: the target steers around walls, obstacles and robots, the
+distractors drive their own paths, and the follower touching anything is a collision.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from deeptrack_cli.envs.distractors import DistractorPilot
+from deeptrack_cli.envs.steering import steer
+from deeptrack_cli.envs.worlds import DrawnWorld
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.bullet import p
@@ -34,8 +39,11 @@ def camera_substeps(physics_hz: int, camera_hz: int) -> int:
 class ServoWorld:
     """A scene run tick by tick; poses are also kept in an unrolled frame (relocations removed)."""
 
-    def __init__(self, scene: Scene, camera_hz: int, rng: np.random.Generator, reach: float):
-        self.scene = scene
+    def __init__(self, scene: Scene, camera_hz: int, rng: np.random.Generator, reach: float,
+                 drawn: DrawnWorld | None = None):
+        self.scene, self.drawn = scene, drawn
+        seeds = drawn.pilot_seeds if drawn else ()
+        self.pilots = [DistractorPilot(np.random.default_rng(seed), drawn.room) for seed in seeds]
         self.camera_hz = camera_hz
         self.substeps = camera_substeps(scene.config.physics_hz, camera_hz)
         self.rng = rng
@@ -65,9 +73,25 @@ class ServoWorld:
         return relative(self.scene.follower.pose(), self.scene.target.pose())
 
     def touching(self) -> bool:
-        """True when the two robots are in contact."""
+        """True when the follower is in contact: with the target (or, in a drawn world, with anything)."""
+        if self.drawn is not None:
+            return self.collided_with() is not None
         follower, target = self.scene.follower.body, self.scene.target.body
         return bool(p.getContactPoints(bodyA=follower, bodyB=target, physicsClientId=self.scene.client))
+
+    def collided_with(self) -> str | None:
+        """What the follower touches: 'target', 'distractor', 'obstacle', 'wall' or None."""
+        what = self.scene.touching_anything(self.scene.follower)
+        if what == "robot":
+            target = self.scene.target.body
+            hit = p.getContactPoints(bodyA=self.scene.follower.body, bodyB=target, physicsClientId=self.scene.client)
+            return "target" if hit else "distractor"
+        return what
+
+    def distractors_relative(self) -> np.ndarray:
+        """(K, 3) each distractor seen from the follower: [forward, left, heading difference]."""
+        follower = self.scene.follower.pose()
+        return np.array([relative(follower, robot.pose()) for robot in self.scene.distractors]).reshape(-1, 3)
 
     def paths(self) -> tuple[np.ndarray, np.ndarray]:
         """Follower and target poses in the unrolled frame."""
@@ -75,11 +99,30 @@ class ServoWorld:
                 frames.apply(self.unroll, self.scene.target.pose()))
 
     def tick(self, follower_command: np.ndarray, target_command: np.ndarray) -> None:
-        """Command both robots and run one camera period."""
-        self._keep_room()
+        """Command both robots (and any distractors) and run one camera period."""
+        if self.drawn is None:
+            self._keep_room()
+            v, w = float(target_command[0]), float(target_command[1])
+        else:
+            v, w = self._steered_target(target_command)
+            self._command_distractors()
         self.scene.command(self.scene.follower, float(follower_command[0]), float(follower_command[1]))
-        self.scene.command(self.scene.target, float(target_command[0]), float(target_command[1]))
+        self.scene.command(self.scene.target, v, w)
         self.scene.advance(self.substeps / self.scene.config.physics_hz)
+
+    def _steered_target(self, command: np.ndarray) -> tuple[float, float]:
+        """The scenario's command, turned away from walls, obstacles and robots (a drawn world has no relocation)."""
+        scene = self.scene
+        others = [robot.pose()[:2] for robot in scene.robots if robot is not scene.target]
+        return steer(scene.target.pose(), float(command[0]), float(command[1]), self.drawn.room, others)
+
+    def _command_distractors(self) -> None:
+        scene = self.scene
+        follower, target = scene.follower.pose(), scene.target.pose()
+        poses = [robot.pose() for robot in scene.distractors]
+        for k, (robot, pilot) in enumerate(zip(scene.distractors, self.pilots, strict=True)):
+            others = [pose[:2] for j, pose in enumerate(poses) if j != k]
+            scene.command(robot, *pilot.command(poses[k], follower, target, others, self.period))
 
     def _keep_room(self) -> None:
         sim = self.scene.config

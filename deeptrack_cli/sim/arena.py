@@ -1,4 +1,4 @@
-"""The indoor room: a textured floor and four textured walls, no obstacles."""
+"""The indoor room: a textured floor and four textured walls (obstacles: obstacles.py)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,12 @@ from deeptrack_cli.sim import textures
 from deeptrack_cli.sim.bullet import p
 
 
-def build_arena(client: int, config: ArenaConfig) -> list[int]:
-    """Create the room in ``client``; returns the body ids (floor first)."""
+def build_arena(client: int, config: ArenaConfig, solid_walls: bool = False) -> list[int]:
+    """Create the room in ``client``; returns the body ids (floor first).
+
+    ``solid_walls``: the walls get collision shapes (worlds without relocation, where a robot
+    can drive into one); otherwise they are visual only.
+    """
     rng = np.random.default_rng(config.texture_seed)
     folder = textures.texture_folder()
     try:
@@ -32,7 +36,7 @@ def build_arena(client: int, config: ArenaConfig) -> list[int]:
                 else:
                     center, extents = (along, -half - thickness / 2), (seg / 2, thickness / 2)
                 png = textures.write_png(textures.wall_texture(rng), folder, f"wall_{side}_{k}.png")
-                bodies.append(_wall(client, center, extents, config.wall_height, png))
+                bodies.append(_wall(client, center, extents, config.wall_height, png, solid_walls))
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return bodies
@@ -58,12 +62,13 @@ def _floor(client: int, config: ArenaConfig, texture_png: str, tile_m: float = 2
     return body
 
 
-def _wall(client: int, center: tuple, extents: tuple, height: float, texture_png: str) -> int:
+def _wall(client: int, center: tuple, extents: tuple, height: float, texture_png: str, solid: bool) -> int:
     half_extents = [extents[0], extents[1], height / 2]
-    # Visual only: the collector keeps the robots clear of the walls, and bodies without a
-    # collision shape cost the physics step nothing.
+    # Visual only unless solid: in the empty world the pair is relocated before it nears a
+    # wall, and bodies without a collision shape cost the physics step nothing.
     visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half_extents, physicsClientId=client)
-    body = p.createMultiBody(0, -1, visual, [center[0], center[1], height / 2], physicsClientId=client)
+    collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half_extents, physicsClientId=client) if solid else -1
+    body = p.createMultiBody(0, collision, visual, [center[0], center[1], height / 2], physicsClientId=client)
     p.changeVisualShape(body, -1, textureUniqueId=p.loadTexture(texture_png, physicsClientId=client),
                         rgbaColor=[1, 1, 1, 1], physicsClientId=client)
     return body

@@ -1,6 +1,9 @@
-"""A PyBullet client holding the arena, the target and the follower with its camera."""
+"""A PyBullet client holding the arena, the target and the follower with its camera; in a drawn world,
+obstacles and other robots too."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -8,10 +11,25 @@ from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.sim.arena import build_arena
 from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.camera import Camera
+from deeptrack_cli.sim.obstacles import Obstacle, build_obstacles
 from deeptrack_cli.sim.pose import compose
 from deeptrack_cli.sim.robot import Robot
+from deeptrack_cli.sim.room import RoomLook
 
 TARGET_TINT = (0.30, 0.30, 0.33, 1.0)
+OTHER_TINTS = ((0.75, 0.25, 0.2, 1.0), (0.2, 0.4, 0.8, 1.0), (0.85, 0.85, 0.82, 1.0), (0.3, 0.65, 0.35, 1.0),
+               (0.85, 0.65, 0.15, 1.0), (0.55, 0.3, 0.6, 1.0))  # distractors that do not look like the target
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What a drawn world adds to the room: its look, its obstacles, its other robots."""
+
+    look: RoomLook
+    obstacles: tuple[Obstacle, ...] = ()
+    distractors: tuple[np.ndarray, ...] = ()  # start poses
+    same_look: bool = False  # distractors look like the target
+    noise_seed: int = 0  # the camera's noise stream
 
 
 class Scene:
@@ -21,16 +39,23 @@ class Scene:
     several scenes can live in one process.
     """
 
-    def __init__(self, config: SimConfig):
-        self.config = config
+    def __init__(self, config: SimConfig, layout: Layout | None = None):
+        self.config, self.layout = config, layout
         self.client = p.connect(p.DIRECT)
         p.setGravity(0, 0, -9.81, physicsClientId=self.client)
         p.setTimeStep(1.0 / config.physics_hz, physicsClientId=self.client)
-        build_arena(self.client, config.arena)
+        arena = config.arena if layout is None else layout.look.arena(config.arena)
+        self.walls = build_arena(self.client, arena, solid_walls=layout is not None)[1:]
+        self.obstacles = build_obstacles(self.client, list(layout.obstacles)) if layout else []
         self.follower = Robot(self.client, config.robot, np.array([0.0, 0.0, 0.0]), self.dt)
         self.target = Robot(self.client, config.robot, np.array([2.0, 0.0, 0.0]), self.dt, color=TARGET_TINT)
+        self.distractors = [
+            Robot(self.client, config.robot, pose, self.dt,
+                  color=TARGET_TINT if layout.same_look else OTHER_TINTS[k % len(OTHER_TINTS)])
+            for k, pose in enumerate(layout.distractors if layout else ())]
         self.steps = 0  # physics steps run since the scene was made
-        self.camera = Camera(self.client, config.camera, config.arena)
+        self.camera = Camera(self.client, config.camera, arena)
+        self.noise = np.random.default_rng(layout.noise_seed) if layout else None
 
     def __enter__(self) -> Scene:
         return self
@@ -53,8 +78,9 @@ class Scene:
         return self.steps * self.dt
 
     @property
-    def robots(self) -> tuple[Robot, Robot]:
-        return (self.follower, self.target)
+    def robots(self) -> tuple[Robot, ...]:
+        """The follower, the target, then any distractors."""
+        return (self.follower, self.target, *self.distractors)
 
     def command(self, robot: Robot, v: float, w: float) -> None:
         """From now on ``robot`` drives towards (v, w) within its acceleration limit (non-blocking).
@@ -111,6 +137,26 @@ class Scene:
         return pose
 
     def capture(self) -> tuple[np.ndarray, np.ndarray]:
-        """The follower's frame and the target's mask in it."""
-        rgb, ids = self.camera.capture(self.follower.pose())
+        """The follower's frame and the target's own visible pixels in it (what occludes it hides them)."""
+        rgb, ids = self.capture_ids()
         return rgb, ids == self.target.body
+
+    def capture_ids(self) -> tuple[np.ndarray, np.ndarray]:
+        """The follower's frame (exposed as a drawn room's camera does) and the body id of every pixel."""
+        rgb, ids = self.camera.capture(self.follower.pose())
+        if self.layout is not None:
+            rgb = self.layout.look.expose(rgb, self.noise)
+        self.last_ids = ids
+        return rgb, ids
+
+    def touching_anything(self, robot: Robot) -> str | None:
+        """What ``robot`` is in contact with: 'robot', 'obstacle', 'wall', or None (the floor aside)."""
+        for other in self.robots:
+            if other is not robot and p.getContactPoints(bodyA=robot.body, bodyB=other.body,
+                                                         physicsClientId=self.client):
+                return "robot"
+        for kind, bodies in (("obstacle", self.obstacles), ("wall", self.walls)):
+            for body in bodies:
+                if p.getContactPoints(bodyA=robot.body, bodyB=body, physicsClientId=self.client):
+                    return kind
+        return None

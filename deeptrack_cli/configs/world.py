@@ -1,0 +1,70 @@
+"""Which world an episode runs in: the empty room, or a room drawn per episode with obstacles and other robots.
+
+``empty`` is today's world (one fixed room, the pair relocated near a wall) and stays the
+default, so every figure made in it stands. The other worlds are drawn per episode from the
+episode's own room stream: wall and floor textures and palettes, the light, the camera's noise
+and exposure, the obstacles' layout and the distractors' paths; nothing is relocated there,
+so the follower meets walls, corners and occlusions as a real room gives them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from deeptrack_cli.errors import UserInputError
+
+LOOKS = ("same", "other")  # a distractor looks like the target, or has another colour or top
+
+
+@dataclass(frozen=True)
+class WorldKind:
+    obstacles: int
+    distractors: int
+    look: str
+    drawn_room: bool
+
+
+WORLDS = {
+    "empty": WorldKind(0, 0, "other", False),
+    "single": WorldKind(6, 0, "other", True),
+    "distracted": WorldKind(6, 2, "other", True),
+    "ambiguous": WorldKind(6, 2, "same", True),
+}
+MAX_DISTRACTORS = 6
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """A named world; the object options override the world's counts."""
+
+    # empty (one fixed room), single (a room drawn per episode, with obstacles), distracted (and two
+    # robots that look different), ambiguous (and two look-alikes of the target)
+    world: str = "empty"
+    obstacles: int | None = None  # static boxes and pillars in the room (default: the world's)
+    distractors: int | None = None  # other robots driving their own paths (default: the world's)
+    distractor_look: str | None = None  # 'same' (the target's model and colour) or 'other' (default: the world's)
+
+    def __post_init__(self) -> None:
+        if self.world not in WORLDS:
+            raise UserInputError(f"--world {self.world!r} is unknown; use one of {', '.join(WORLDS)}")
+        if self.obstacles is not None and self.obstacles < 0:
+            raise UserInputError(f"--obstacles must be 0 or more, got {self.obstacles}")
+        if self.distractors is not None and not 0 <= self.distractors <= MAX_DISTRACTORS:
+            raise UserInputError(f"--distractors must be 0..{MAX_DISTRACTORS}, got {self.distractors}")
+        if self.distractor_look is not None and self.distractor_look not in LOOKS:
+            raise UserInputError(f"--distractor-look {self.distractor_look!r} is unknown; "
+                                 f"use one of {', '.join(LOOKS)}")
+
+    @property
+    def kind(self) -> WorldKind:
+        base = WORLDS[self.world]
+        return WorldKind(base.obstacles if self.obstacles is None else self.obstacles,
+                         base.distractors if self.distractors is None else self.distractors,
+                         base.look if self.distractor_look is None else self.distractor_look,
+                         base.drawn_room or bool(self.obstacles) or bool(self.distractors))
+
+    @property
+    def is_empty(self) -> bool:
+        """Today's world exactly: no objects, the fixed room, relocation near walls."""
+        kind = self.kind
+        return not kind.drawn_room and kind.obstacles == 0 and kind.distractors == 0

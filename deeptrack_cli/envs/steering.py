@@ -1,0 +1,78 @@
+"""Keeping clear of walls, obstacles and other robots: how the target and the distractors drive in a drawn world.
+
+Nothing is relocated in a drawn world, so the robots that are not the follower steer for
+themselves, as people and robots with their own obstacle avoidance do: each tick the arc of
+the commanded (v, w) is predicted ``HORIZON`` seconds ahead, and if it comes closer than
+``CLEARANCE`` to a wall, an obstacle or another robot the turn rate nearest the commanded one
+whose arc keeps clear is driven instead; with none clear the robot stops and turns towards the
+most open side. The target keeps its scenario's speed wherever it can, so a drawn world
+changes where it goes, not how fast.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+HORIZON = 1.5  # s of the arc that must keep clear
+CLEARANCE = 0.45  # m, base centre to a wall or an obstacle's edge (the base is 0.18 m in radius)
+ROBOT_CLEARANCE = 0.6  # m, base centre to another robot's base centre
+TURN_CANDIDATES = np.linspace(-1.0, 1.0, 21)  # rad/s
+ARC_STEP = 0.1  # s between the predicted points of an arc
+
+
+@dataclass(frozen=True)
+class Room:
+    """What a robot must keep clear of: the walls (a square of side 2 * half) and round obstacles."""
+
+    half: float  # m
+    obstacles: tuple[tuple[float, float, float], ...] = ()  # (x, y, radius)
+
+    def clearance(self, x: float, y: float) -> float:
+        """Free distance from (x, y) to the nearest wall or obstacle edge."""
+        free = self.half - max(abs(x), abs(y))
+        for ox, oy, radius in self.obstacles:
+            free = min(free, math.hypot(x - ox, y - oy) - radius)
+        return free
+
+
+def arc(pose: np.ndarray, v: float, w: float, horizon: float = HORIZON) -> np.ndarray:
+    """Points (N, 2) a unicycle at ``pose`` passes driving (v, w) for ``horizon`` seconds."""
+    t = np.arange(ARC_STEP, horizon + 1e-9, ARC_STEP)
+    yaw = pose[2] + w * t
+    if abs(w) < 1e-6:
+        xs, ys = pose[0] + v * t * math.cos(pose[2]), pose[1] + v * t * math.sin(pose[2])
+    else:
+        xs = pose[0] + v / w * (np.sin(yaw) - math.sin(pose[2]))
+        ys = pose[1] - v / w * (np.cos(yaw) - math.cos(pose[2]))
+    return np.stack([xs, ys], axis=1)
+
+
+def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray]) -> bool:
+    for x, y in arc(pose, v, w):
+        if room.clearance(x, y) < CLEARANCE:
+            return False
+        if any(math.hypot(x - o[0], y - o[1]) < ROBOT_CLEARANCE for o in others):
+            return False
+    return True
+
+
+def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray]) -> tuple[float, float]:
+    """(v, w) if its arc keeps clear, else the clear turn rate nearest ``w``, else a turn on the spot."""
+    if v <= 0 or arc_is_clear(pose, v, w, room, others):
+        return v, w
+    for candidate in sorted(TURN_CANDIDATES, key=lambda c: abs(c - w)):
+        if arc_is_clear(pose, v, float(candidate), room, others):
+            return v, float(candidate)
+    return 0.0, math.copysign(1.0, _open_side(pose, room, others))
+
+
+def _open_side(pose: np.ndarray, room: Room, others: list[np.ndarray]) -> float:
+    """+1 when the room is more open to the left of ``pose`` than to its right."""
+    def free(angle: float) -> float:
+        x, y = pose[0] + math.cos(pose[2] + angle), pose[1] + math.sin(pose[2] + angle)
+        robots = min((math.hypot(x - o[0], y - o[1]) for o in others), default=math.inf)
+        return min(room.clearance(x, y), robots)
+    return 1.0 if free(math.pi / 2) >= free(-math.pi / 2) else -1.0

@@ -1,0 +1,96 @@
+"""A drawn world for one episode: its room, obstacles, other robots and a start where everyone has room.
+
+Everything is drawn from the episode's room stream ``(seed, episode, *stream, ROOM_STREAM)``,
+apart from the plan's and the relocation's streams, so the start distance, standoff and the
+target's motion stay those of the same episode in the empty world, and a collection's rooms
+(stream 100) are never a benchmark's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.envs.steering import Room
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.sim.obstacles import lay_out
+from deeptrack_cli.sim.room import draw_room
+from deeptrack_cli.sim.scene import Layout
+from deeptrack_cli.sim.world import place_relative
+
+ROOM_STREAM = 3
+START_TRIES = 2000  # draws of a start before the room is said to have none
+START_CLEARANCE = 0.6  # m, from a wall or an obstacle's edge, for every robot at the start
+DISTRACTOR_SPACING = 1.5  # m, a distractor starts at least this far from every other robot
+
+
+@dataclass(frozen=True)
+class DrawnWorld:
+    layout: Layout
+    room: Room
+    follower_start: np.ndarray
+    target_start: np.ndarray
+    pilot_seeds: tuple[int, ...]
+
+
+def room_rng(seed: int, index: int, stream: tuple[int, ...]) -> np.random.Generator:
+    return np.random.default_rng([seed, index, *stream, ROOM_STREAM])
+
+
+def draw_world(world: WorldConfig, sim: SimConfig, seed: int, index: int, stream: tuple[int, ...],
+               start_relative: np.ndarray) -> DrawnWorld:
+    """The room of episode ``index``; the pair starts at ``start_relative`` (the plan's) with the target in view."""
+    kind = world.kind
+    rng = room_rng(seed, index, stream)
+    look = draw_room(rng)
+    obstacles = tuple(lay_out(rng, sim.arena, kind.obstacles))
+    room = Room(sim.arena.size / 2, tuple((o.x, o.y, o.radius) for o in obstacles))
+    follower, target = _pair_start(rng, room, start_relative, index)
+    distractors = _distractor_starts(rng, room, [follower, target], kind.distractors, index)
+    layout = Layout(look, obstacles, tuple(distractors), kind.look == "same", int(rng.integers(2**31 - 1)))
+    seeds = tuple(int(s) for s in rng.integers(0, 2**31 - 1, kind.distractors))
+    return DrawnWorld(layout, room, follower, target, seeds)
+
+
+def line_is_clear(room: Room, a: np.ndarray, b: np.ndarray) -> bool:
+    """No obstacle stands between the points a and b."""
+    segment = b[:2] - a[:2]
+    length = float(np.hypot(*segment))
+    for ox, oy, radius in room.obstacles:
+        u = 0.0 if length == 0 else float(np.clip(np.dot([ox - a[0], oy - a[1]], segment) / length**2, 0, 1))
+        if math.hypot(a[0] + u * segment[0] - ox, a[1] + u * segment[1] - oy) < radius + 0.1:
+            return False
+    return True
+
+
+def _pair_start(rng: np.random.Generator, room: Room, rel: np.ndarray, index: int) -> tuple[np.ndarray, np.ndarray]:
+    for _ in range(START_TRIES):
+        follower = np.array([rng.uniform(-room.half, room.half), rng.uniform(-room.half, room.half),
+                             rng.uniform(-math.pi, math.pi)])
+        target = place_relative(follower, rel)
+        if (room.clearance(*follower[:2]) >= START_CLEARANCE and room.clearance(*target[:2]) >= START_CLEARANCE
+                and line_is_clear(room, follower, target)):
+            return follower, target
+    raise UserInputError(f"the drawn room of episode {index} has no start for the pair after {START_TRIES} draws; "
+                         "use fewer --obstacles or a nearer --start-distance")
+
+
+def _distractor_starts(rng: np.random.Generator, room: Room, robots: list[np.ndarray], count: int,
+                       index: int) -> list[np.ndarray]:
+    placed: list[np.ndarray] = []
+    for _ in range(count):
+        for _ in range(START_TRIES):
+            pose = np.array([rng.uniform(-room.half, room.half), rng.uniform(-room.half, room.half),
+                             rng.uniform(-math.pi, math.pi)])
+            if room.clearance(*pose[:2]) >= START_CLEARANCE and all(
+                    math.hypot(*(pose[:2] - other[:2])) >= DISTRACTOR_SPACING for other in robots + placed):
+                placed.append(pose)
+                break
+        else:
+            raise UserInputError(f"the drawn room of episode {index} has no free start for distractor "
+                                 f"{len(placed) + 1} after {START_TRIES} draws; use fewer --distractors or --obstacles")
+    return placed
