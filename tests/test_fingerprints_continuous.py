@@ -25,7 +25,9 @@ from tests.pins import pins
 
 PIN_FILE = "continuous_fingerprints.json"
 MODELS = Path(__file__).parents[1] / "models"
-WALL_CLOCK = ("real_time_factor",)  # figures that depend on the machine, not the run
+# the figures the pins were made with (wall-clock ones aside); figures added later are not pinned
+PINNED_FIGURES = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
+                  "collision", "invisible_frames", "lost_reason", "standoff_m", "relocations")
 
 
 def episodes_hash(path: Path) -> str:
@@ -53,7 +55,7 @@ def run_hash(folder: Path, policies: tuple[str, ...], episodes: int) -> str:
                 digest.update(field.name.encode())
                 digest.update(np.ascontiguousarray(np.asarray(value, dtype=object if value is None else None))
                               .tobytes() if value is not None else b"None")
-            figures = {key: value for key, value in row.items() if key not in WALL_CLOCK}
+            figures = {key: row[key] for key in PINNED_FIGURES}
             digest.update(json.dumps(figures, sort_keys=True).encode())
     return digest.hexdigest()
 

@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.errors import UserInputError
 
 MODES = ("stop-and-go", "continuous")
@@ -60,6 +61,12 @@ class TrackConfig:
     physics_hz: int | None = None  # continuous: physics rate, Hz (default: the dataset's or checkpoint's; 50 without)
     follower_v_range: tuple[float, float] = FOLLOWER_V_RANGE  # continuous: what the follower may be sent, m/s
     follower_w_max: float = FOLLOWER_W_MAX  # continuous: the follower's turn rate limit either way, rad/s
+    # continuous: empty (one fixed room, today's), single (a room drawn per episode, with obstacles),
+    # distracted (and two robots that look different), ambiguous (and two look-alikes of the target)
+    world: str = "empty"
+    obstacles: int | None = None  # continuous: boxes and pillars in the room (default: the world's)
+    distractors: int | None = None  # continuous: other robots driving their own paths (default: the world's)
+    distractor_look: str | None = None  # continuous: 'same' (look-alikes) or 'other' (default: the world's)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -72,6 +79,8 @@ class TrackConfig:
         if self.mode == "continuous":
             self._check_continuous()
             return
+        if not self.world_config.is_empty:
+            raise UserInputError(f"--world {self.world} and the object options run in --mode continuous only")
         if self.steps < 1:
             raise UserInputError(f"--steps must be at least 1, got {self.steps}")
         if self.episodes < 1:
@@ -120,10 +129,16 @@ class TrackConfig:
         for ok, message in checks:
             if not ok:
                 raise UserInputError(message)
+        self.world_config  # noqa: B018  (checks the world's options)
         if self.image_size is not None:
             from deeptrack_cli.configs.collect import parse_image_size
 
             parse_image_size(self.image_size)
+
+    @property
+    def world_config(self) -> WorldConfig:
+        """The world by name with the object options' overrides (checked)."""
+        return WorldConfig(self.world, self.obstacles, self.distractors, self.distractor_look)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

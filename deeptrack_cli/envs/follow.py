@@ -141,7 +141,8 @@ class FollowEnv(gym.Env):
                 "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
                 "target_velocity": np.array(self.target_command), "visible": self.visible,
                 "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason,
-                "collided_with": self.hit, "distractors_relative": self.world.distractors_relative()}
+                "collided_with": self.hit, "distractors_relative": self.world.distractors_relative(),
+                **self.world.surroundings()}
 
     def _reward(self) -> float:
         d_max = self.follow_spec.distance_band * self.plan.standoff

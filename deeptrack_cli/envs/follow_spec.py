@@ -20,6 +20,7 @@ from deeptrack_cli.envs.motion import load_motion_file
 from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, servo_plan
 from deeptrack_cli.envs.world import ROOM_REACH, camera_substeps
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.sim.obstacles import check_obstacle_count
 
 COLLECT_STREAM = (100,)  # recorded episodes never coincide with `track`'s (seed, episode) streams
 
@@ -67,8 +68,10 @@ def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
     scripted = load_motion_file(config.scenario_file, v_range, w_range) if config.scenario == "file" else None
     setting = TargetSetting(tuple(v_range), tuple(w_range), np.asarray(collect.classes), scripted)
     limits = FollowerLimits(config.follower_v_range[0], config.follower_v_range[1], config.follower_w_max)
+    world = config.world_config
+    check_obstacle_count(sim.arena, world.kind.obstacles)
     return FollowSpec(sim, config.camera_hz, setting, EpisodeDraw.of_track(config), config.distance_band,
-                      config.lost_seconds, limits, collect.step_seconds)
+                      config.lost_seconds, limits, collect.step_seconds, world=world)
 
 
 def recording_spec(config: CollectConfig) -> FollowSpec:

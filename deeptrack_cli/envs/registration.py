@@ -19,7 +19,8 @@ from deeptrack_cli.errors import UserInputError
 FOLLOW_ID, STOP_AND_GO_ID = "deeptrack/Follow-v0", "deeptrack/StopAndGo-v0"
 FOLLOW_OPTIONS = ("seed", "scenario", "scenario_file", "seconds", "camera_hz", "lost_seconds", "standoff",
                   "start_distance", "start_bearing_deg", "start_heading_deg", "hold_seconds", "v_range", "w_range",
-                  "image_size", "physics_hz", "follower_v_range", "follower_w_max", "distance_band", "data", "model")
+                  "image_size", "physics_hz", "follower_v_range", "follower_w_max", "distance_band", "data", "model",
+                  "world", "obstacles", "distractors", "distractor_look")
 STOP_AND_GO_OPTIONS = ("seed", "steps", "scenario", "scenario_file", "hold_min", "hold_max", "distance_band",
                        "data", "model")
 

@@ -88,6 +88,14 @@ class ServoWorld:
             return "target" if hit else "distractor"
         return what
 
+    def surroundings(self) -> dict:
+        """A drawn world's truth for a privileged driver that keeps clear: its pose, the room, the other robots."""
+        if self.drawn is None:
+            return {}
+        scene = self.scene
+        return {"follower_pose": scene.follower.pose(), "room": self.drawn.room,
+                "robots_xy": [robot.pose()[:2] for robot in scene.robots if robot is not scene.follower]}
+
     def distractors_relative(self) -> np.ndarray:
         """(K, 3) each distractor seen from the follower: [forward, left, heading difference]."""
         follower = self.scene.follower.pose()

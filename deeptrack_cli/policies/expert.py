@@ -9,6 +9,7 @@ adds (``copy``, in copy.py, sends the target's velocity alone).
 from __future__ import annotations
 
 from deeptrack_cli.control.law import TargetEstimate, follow
+from deeptrack_cli.envs.steering import steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, register
 
 
@@ -24,6 +25,9 @@ class ExpertPolicy(Policy):
 
     def act(self, observation, info) -> Action:
         v, w = follow(estimate_of(Truth.of(info)), self.context.standoff, feed_forward=self.feed_forward)
+        if "room" in info:  # a drawn world: keep clear of walls, obstacles and robots, as it knows them
+            limited = self.limited(v, w)
+            v, w = steer(info["follower_pose"], float(limited[0]), float(limited[1]), info["room"], info["robots_xy"])
         return Action(self.limited(v, w))
 
 

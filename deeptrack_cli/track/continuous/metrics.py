@@ -41,7 +41,7 @@ def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float
         "bearing_error_deg": float(np.degrees(np.mean(np.abs(b)))),
         "reward": float(rewards.sum()),
         "reward_per_step": float(rewards.mean()),
-        "collision": float(episode.lost_reason == "collision"),
+        "collision": float(episode.lost_reason == "collision"),  # the follower touched the target, or anything
         "invisible_frames": int(np.sum(~np.asarray(episode.visible))),
         "real_time_factor": float(simulated / wall_seconds) if wall_seconds > 0 else float("nan"),
         "lost_reason": episode.lost_reason or "",

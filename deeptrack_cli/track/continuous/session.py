@@ -30,8 +30,10 @@ from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
-from deeptrack_cli.track.continuous.metrics import METRICS, episode_metrics, summarize
+from deeptrack_cli.track.continuous.field_metrics import FIELD_METRICS, field_metrics
+from deeptrack_cli.track.continuous.metrics import METRICS, episode_metrics
 from deeptrack_cli.track.continuous.store import episode_path, load_episode, save_episode
+from deeptrack_cli.track.metrics import summarize as summarize_metrics
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.servo_errors import plot_errors
 from deeptrack_cli.viz.trajectories import plot_trajectories
@@ -140,11 +142,21 @@ def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], fol
     try:
         for index in indices:
             episode, seconds = _run_one(setup, env, policy, index, folder if index == 0 else None)
-            row = episode_metrics(episode, setup.config.distance_band, setup.spec.sim.camera.hfov_deg, seconds)
+            row = _row(setup, episode, seconds)
             save_episode(episode_path(folder, policy_name, index), episode, row)
             report(index)
     finally:
         env.close()
+
+
+def _row(setup: ServoSetup, episode: ServoEpisode, seconds: float) -> dict:
+    """The episode's figures: the active-tracking ones and the field's (tracking rate, mislead, what was hit)."""
+    config, hfov = setup.config, setup.spec.sim.camera.hfov_deg
+    row = episode_metrics(episode, config.distance_band, hfov, seconds)
+    planned = int(round(config.seconds * config.camera_hz)) + 1
+    row.update(field_metrics(episode, config.distance_band, hfov, config.lost_seconds, 1.0 / config.camera_hz,
+                             planned))
+    return row
 
 
 def _run_one(setup: ServoSetup, env: FollowEnv, policy, index: int, video_folder: Path | None
@@ -166,7 +178,7 @@ def _write_outputs(setup: ServoSetup, folder: Path, wall: float, ran: int) -> Se
     for name in config.policies:
         loaded = [load_episode(episode_path(folder, name, k)) for k in range(config.episodes)]
         rows[name] = [{"episode": k, **row} for k, (_, row) in enumerate(loaded)]
-        summary[name] = summarize([row for _, row in loaded])
+        summary[name] = summarize_metrics([row for _, row in loaded], (*METRICS, *FIELD_METRICS))
         drawn[name] = [episode for episode, _ in loaded]
     simulated = sum(r["time_tracked_s"] if not r["success"] else config.seconds for policy_rows in rows.values()
                     for r in policy_rows)
@@ -180,7 +192,8 @@ def _write_outputs(setup: ServoSetup, folder: Path, wall: float, ran: int) -> Se
     write_json(folder / "track.json", payload)
     table = [{"policy": name, **row} for name, policy_rows in rows.items() for row in policy_rows]
     write_csv(folder / "track.csv", table,
-              fieldnames=["policy", "episode", *METRICS, "lost_reason", "standoff_m", "relocations"])
+              fieldnames=["policy", "episode", *METRICS, *FIELD_METRICS, "lost_reason", "collided_with",
+                          "mislead_time_s", "standoff_m", "relocations"])
     plot_trajectories({name: eps[:config.trajectories] for name, eps in drawn.items()}, folder / "trajectories.png")
     plot_errors(drawn, config.seconds, folder / "errors.png")
     return ServoResult(folder, summary, rows, timing, start_ranges(config))
@@ -188,7 +201,7 @@ def _write_outputs(setup: ServoSetup, folder: Path, wall: float, ran: int) -> Se
 
 def format_servo_table(result: ServoResult) -> str:
     head = (f"{'policy':<15}{'success':>8}{'tracked s':>14}{'dist err m':>14}{'bearing deg':>14}"
-            f"{'reward':>15}{'collide':>8}{'unseen':>8}{'RTF':>7}")
+            f"{'reward':>15}{'collide':>8}{'unseen':>8}{'track':>7}{'mislead':>8}{'RTF':>7}")
     lines = [head]
     for name, s in result.summary.items():
         lines.append(
@@ -198,11 +211,13 @@ def format_servo_table(result: ServoResult) -> str:
             f"{s['bearing_error_deg']['mean']:>8.1f}±{s['bearing_error_deg']['std']:<5.1f}"
             f"{s['reward']['mean']:>9.1f}±{s['reward']['std']:<5.1f}"
             f"{s['collision']['mean']:>8.2f}{s['invisible_frames']['mean']:>8.1f}"
+            f"{s['tracking_rate']['mean']:>7.2f}{s['mislead']['mean']:>8.2f}"
             f"{s['real_time_factor']['mean']:>7.1f}")
     ranges = result.start_ranges
     lines += ["", f"starts: distance {ranges['distance_m'][0]:g}-{ranges['distance_m'][1]:g} m, "
                   f"bearing +-{ranges['bearing_deg'][1]:g} deg, "
-                  f"relative heading +-{ranges['heading_deg'][1]:g} deg; RTF per worker (simulated s per wall s)"]
+                  f"relative heading +-{ranges['heading_deg'][1]:g} deg; track: tracking rate; "
+                  "RTF per worker (simulated s per wall s)"]
     timing = result.timing
     if "real_time_factor_all_cores" in timing:
         lines.append(f"wall {timing['wall_seconds']:.0f} s, real-time factor on all cores "

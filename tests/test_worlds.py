@@ -1,0 +1,152 @@
+"""Drawn worlds: seeded rooms, obstacles and distractors that never start overlapping, no teleports,
+and the field's figures (tracking rate, mislead) computed right on constructed episodes."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import deeptrack_cli  # noqa: F401
+from deeptrack_cli.configs.sim import ArenaConfig, SimConfig
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.envs.episode import WorldEpisode
+from deeptrack_cli.envs.steering import Room, steer
+from deeptrack_cli.envs.worlds import draw_world
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.sim.obstacles import most_obstacles
+from deeptrack_cli.track.continuous.field_metrics import field_metrics
+
+TINY = dict(image_size="64x48", seconds=6.0)
+REL = np.array([2.0, 0.2, 0.1])
+
+
+def env_of(world: str, **options):
+    return gym.make("deeptrack/Follow-v0", world=world, **{**TINY, **options})
+
+
+def test_a_world_is_drawn_from_its_seed_and_episode():
+    sim = SimConfig()
+    a, b = (draw_world(WorldConfig("ambiguous"), sim, 3, 5, (), REL) for _ in range(2))
+    assert a.layout.look == b.layout.look and a.layout.obstacles == b.layout.obstacles
+    assert all(np.array_equal(x, y) for x, y in zip(a.layout.distractors, b.layout.distractors, strict=True))
+    assert np.array_equal(a.follower_start, b.follower_start) and a.pilot_seeds == b.pilot_seeds
+    other = draw_world(WorldConfig("ambiguous"), sim, 3, 6, (), REL)
+    assert other.layout.look != a.layout.look and other.layout.obstacles != a.layout.obstacles
+    collected = draw_world(WorldConfig("ambiguous"), sim, 3, 5, (100,), REL)  # a collection's stream
+    assert collected.layout.look != a.layout.look
+
+
+@pytest.mark.parametrize("episode", range(12))
+def test_objects_never_start_overlapping_and_the_target_starts_in_view(episode):
+    drawn = draw_world(WorldConfig("ambiguous", obstacles=8, distractors=3), SimConfig(), 0, episode, (), REL)
+    obstacles = drawn.layout.obstacles
+    for i, a in enumerate(obstacles):
+        for b in obstacles[i + 1:]:
+            assert math.hypot(a.x - b.x, a.y - b.y) - a.radius - b.radius >= 0.8  # a robot passes between
+    robots = [drawn.follower_start, drawn.target_start, *drawn.layout.distractors]
+    for k, pose in enumerate(robots):
+        assert drawn.room.clearance(pose[0], pose[1]) >= 0.6
+        for other in robots[k + 1:]:
+            assert math.hypot(*(pose[:2] - other[:2])) >= 0.5
+
+
+def test_the_same_seed_gives_the_same_frames_in_a_drawn_world():
+    env = env_of("ambiguous")
+    frames = []
+    for _ in range(2):
+        observation, _ = env.reset(seed=2)
+        run = [observation["image"]]
+        for _ in range(8):
+            run.append(env.step(np.array([0.2, 0.0]))[0]["image"])
+        frames.append(run)
+    for left, right in zip(*frames, strict=True):
+        np.testing.assert_array_equal(left, right)
+    env.close()
+
+
+def test_the_target_stays_in_the_room_and_out_of_obstacles_without_teleports():
+    from deeptrack_cli.envs.rollout import rollout
+    from deeptrack_cli.policies.base import Action, Policy
+    from deeptrack_cli.track.continuous.session import policy_context
+
+    class Still(Policy):
+        def act(self, observation, info):
+            return Action(np.zeros(2))
+
+    env = env_of("single", seconds=40.0, lost_seconds=40.0, distance_band=0.99, obstacles=10)
+    world = env.unwrapped
+    for episode in range(3):
+        record = rollout(env, Still(policy_context(world.follow_spec, None)), seed=1, episode=episode)
+        room = world.world.drawn.room
+        path = np.asarray(record.target_path)
+        assert world.world.relocations == 0
+        assert all(room.clearance(x, y) > 0.15 for x, y, _ in path)  # the base (0.18 m) never inside a wall or box
+        assert np.max(np.hypot(*np.diff(path[:, :2], axis=0).T)) < 0.1  # no jump: at most 0.7 m/s for 0.1 s
+    env.close()
+
+
+def test_steering_keeps_a_clear_command_and_turns_away_from_a_wall():
+    room = Room(5.0, ((2.0, 0.0, 0.3),))
+    assert steer(np.array([0.0, 0.0, math.pi / 2]), 0.4, 0.0, room, []) == (0.4, 0.0)
+    v, w = steer(np.array([4.0, 0.0, 0.0]), 0.4, 0.0, room, [])  # facing the wall 1 m ahead
+    assert w != 0.0
+    v, w = steer(np.array([1.0, 0.0, 0.0]), 0.4, 0.0, room, [])  # an obstacle straight ahead
+    assert w != 0.0
+
+
+def episode_with(distance, bearing, visible, others=None, lost=None) -> WorldEpisode:
+    n = len(distance)
+    episode = WorldEpisode(standoff=2.0, time=[0.1 * k for k in range(n)], distance=list(distance),
+                           bearing=list(bearing), visible=list(visible), lost_reason=lost)
+    episode.distractors = [np.asarray(o, dtype=float).reshape(-1, 3) for o in (others or [[]] * n)]
+    return episode
+
+
+def test_tracking_rate_counts_ticks_in_view_and_in_the_band_over_the_planned_episode():
+    episode = episode_with([2.0, 2.5, 3.5, 2.0], [0.0] * 4, [True, True, True, False])
+    row = field_metrics(episode, 0.5, 60.0, 2.0, 0.1, planned_ticks=8)
+    assert row["tracking_rate"] == pytest.approx(2 / 8)  # 3.5 m is out of the band, the last tick unseen
+
+
+def test_mislead_is_a_distractor_followed_longer_than_the_lost_seconds():
+    ahead = [[2.0, 0.0, 0.0]]  # a distractor exactly where the target should be
+    aside = [[2.0, 1.8, 0.0]]  # ... and one well to the side
+    n = 30
+    target_far = episode_with([2.0] * 5 + [2.9] * (n - 5), [0.0] * 5 + [0.4] * (n - 5), [True] * n,
+                              others=[aside] * 5 + [ahead] * (n - 5))
+    row = field_metrics(target_far, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)
+    assert row["mislead"] == 1.0 and row["mislead_time_s"] == pytest.approx(0.5)
+    brief = episode_with([2.0] * 5 + [2.9] * 10 + [2.0] * 15, [0.0] * 5 + [0.4] * 10 + [0.0] * 15, [True] * n,
+                         others=[aside] * 5 + [ahead] * 10 + [aside] * 15)
+    assert field_metrics(brief, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)["mislead"] == 0.0  # 1 s, not over 2 s
+
+
+@pytest.mark.parametrize(("options", "words"), [
+    ({"world": "nowhere"}, ["--world 'nowhere'", "empty, single, distracted, ambiguous"]),
+    ({"distractors": -1}, ["--distractors must be"]),
+    ({"distractor_look": "x"}, ["--distractor-look 'x'", "same, other"]),
+    ({"world": "single", "obstacles": 99}, ["--obstacles 99", f"largest that fits is {most_obstacles(ArenaConfig())}"]),
+])
+def test_bad_world_options_get_one_line(options, words):
+    with pytest.raises(UserInputError) as error:
+        from deeptrack_cli.envs.follow_spec import track_spec
+        from deeptrack_cli.envs.scene import scene_config
+
+        config = TrackConfig(mode="continuous", **options)
+        track_spec(config, scene_config(None, None, "continuous"))
+    assert all(word in str(error.value) for word in words) and "\n" not in str(error.value)
+
+
+def test_the_cli_refuses_a_bad_world_with_exit_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from deeptrack_cli.cli.main import app
+
+    result = CliRunner().invoke(app, ["track", "--mode", "continuous", "--world", "nowhere", "--out",
+                                      str(tmp_path / "t")])
+    assert result.exit_code == 2 and "--world 'nowhere'" in result.output
+    assert not (tmp_path / "t").exists()
