@@ -4,7 +4,8 @@ Each distractor drives to waypoints it picks itself, alternately a point beside 
 sight (on the far side from where it is, so its path crosses the line) and a point close to
 the target, at its own speed; it replans when it arrives or after ``REPLAN_SECONDS``. It
 yields like a person with manners: within ``YIELD_DISTANCE`` of the follower or the target it
-stops and lets them pass, so a lost target is the follower's doing, never a push. Walls,
+turns and moves away from them, so a lost target is the follower's doing, never a push or a
+blocked path. Walls,
 obstacles and other robots it steers around (``steering.steer``).
 """
 
@@ -38,9 +39,10 @@ class DistractorPilot:
         if self.waypoint is None or self.since > REPLAN_SECONDS or np.hypot(*(self.waypoint - own[:2])) < ARRIVED:
             self.waypoint = self._next_waypoint(own, follower, target)
             self.since = 0.0
-        if min(np.hypot(*(own[:2] - follower[:2])), np.hypot(*(own[:2] - target[:2]))) < YIELD_DISTANCE:
-            return 0.0, 0.0  # let them pass
-        bearing = math.atan2(self.waypoint[1] - own[1], self.waypoint[0] - own[0]) - own[2]
+        near = min((follower, target), key=lambda pose: np.hypot(*(own[:2] - pose[:2])))
+        yielding = np.hypot(*(own[:2] - near[:2])) < YIELD_DISTANCE  # make way: back off from whoever is near
+        goal = own[:2] + (own[:2] - near[:2]) if yielding else self.waypoint
+        bearing = math.atan2(goal[1] - own[1], goal[0] - own[0]) - own[2]
         error = math.atan2(math.sin(bearing), math.cos(bearing))
         v = self.speed * max(math.cos(error), 0.0)
         w = float(np.clip(TURN_GAIN * error, -1.0, 1.0))

@@ -9,6 +9,9 @@ since the episode began). The action is (v, w) within the follower's limits (a c
 outside is clipped). The truth (distance, bearing, relative heading, the target's velocity,
 whether its pixels are in view) is in ``info``, never in the observation.
 
+In a drawn world (``world`` other than 'empty') the target counts as out of view when it is
+outside the field of view; an occluded target is still in view for the loss rules.
+
 ``reset(seed=s, options={"episode": k})`` starts episode k of seed s — the start placement,
 standoff and target motion that `deeptrack track --seed s` draws for its episode k; without
 ``episode`` it starts episode 0 of a new seed, and the next episode of the same seed when no
@@ -120,7 +123,7 @@ class FollowEnv(gym.Env):
         self.visible = bool(mask.any())
         self.target_command = self.plan.motion.at(self.time)
         record_tick(self.episode, self.world, self.time, self.rel, self.visible, self.target_command)
-        if self.visible:
+        if self._in_view():
             self.last_seen = self.time
         self.hit = self.world.collided_with() if self.world.drawn else None
         if isinstance(self.episode, WorldEpisode):
@@ -131,6 +134,19 @@ class FollowEnv(gym.Env):
             self.episode.follower_command.append(np.zeros(2))
             self.episode.lost_time = self.episode.time[-1] if self.episode.lost_reason else None
             self.episode.relocations = self.world.relocations
+
+    def _in_view(self) -> bool:
+        """Whether the target counts as in view for the loss rules.
+
+        The empty world: its pixels are in the frame. A drawn world: it is inside the field of
+        view, occluded or not, so an obstacle or a passing robot hiding it is the follower's
+        problem to solve, not the end of the episode (the tracking rate counts only the ticks its
+        own pixels are seen).
+        """
+        if self.world.drawn is None:
+            return self.visible
+        bearing = math.atan2(self.rel[1], self.rel[0])
+        return abs(bearing) < math.radians(self.follow_spec.sim.camera.hfov_deg) / 2
 
     def _observation(self) -> dict[str, np.ndarray]:
         return {"image": self.image, "own_velocity": self.own.copy(), "time": np.array([self.time])}

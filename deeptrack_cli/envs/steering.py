@@ -51,10 +51,13 @@ def arc(pose: np.ndarray, v: float, w: float, horizon: float = HORIZON) -> np.nd
 
 
 def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray]) -> bool:
+    """The arc keeps its clearances, or, for a robot already closer than them, comes no closer."""
+    wall_limit = min(CLEARANCE, room.clearance(pose[0], pose[1]))
+    robot_limits = [min(ROBOT_CLEARANCE, math.hypot(pose[0] - o[0], pose[1] - o[1])) for o in others]
     for x, y in arc(pose, v, w):
-        if room.clearance(x, y) < CLEARANCE:
+        if room.clearance(x, y) < wall_limit:
             return False
-        if any(math.hypot(x - o[0], y - o[1]) < ROBOT_CLEARANCE for o in others):
+        if any(math.hypot(x - o[0], y - o[1]) < limit for o, limit in zip(others, robot_limits, strict=True)):
             return False
     return True
 

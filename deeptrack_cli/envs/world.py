@@ -89,12 +89,13 @@ class ServoWorld:
         return what
 
     def surroundings(self) -> dict:
-        """A drawn world's truth for a privileged driver that keeps clear: its pose, the room, the other robots."""
+        """A drawn world's truth for a privileged driver that keeps clear: its pose, the room, the distractors
+        (the target it keeps at the standoff by its law)."""
         if self.drawn is None:
             return {}
         scene = self.scene
         return {"follower_pose": scene.follower.pose(), "room": self.drawn.room,
-                "robots_xy": [robot.pose()[:2] for robot in scene.robots if robot is not scene.follower]}
+                "distractors_xy": [robot.pose()[:2] for robot in scene.distractors]}
 
     def distractors_relative(self) -> np.ndarray:
         """(K, 3) each distractor seen from the follower: [forward, left, heading difference]."""

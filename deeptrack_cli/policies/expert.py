@@ -26,8 +26,8 @@ class ExpertPolicy(Policy):
     def act(self, observation, info) -> Action:
         v, w = follow(estimate_of(Truth.of(info)), self.context.standoff, feed_forward=self.feed_forward)
         if "room" in info:  # a drawn world: keep clear of walls, obstacles and robots, as it knows them
-            limited = self.limited(v, w)
-            v, w = steer(info["follower_pose"], float(limited[0]), float(limited[1]), info["room"], info["robots_xy"])
+            v, w = (float(x) for x in self.limited(v, w))
+            v, w = steer(info["follower_pose"], v, w, info["room"], info["distractors_xy"])
         return Action(self.limited(v, w))
 
 
