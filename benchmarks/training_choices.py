@@ -39,13 +39,13 @@ import numpy as np
 from deeptrack_cli import presets
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.kinds.pairs import PAIR_KIND
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split
 from deeptrack_cli.model.inference import answer_classes, predict_mirror_averaged
 from deeptrack_cli.model.network import FULL_ROWS
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.pairs import PairSet, load_pairs
-from deeptrack_cli.train.session import dataset_info
 from deeptrack_cli.train.trainer import fit
 
 VARIANT = re.compile(r"^(hard|soft(?P<soft>[0-9.]+))(@(?P<size>\d+))?(/rows(?P<top>[0-9.]+)-(?P<bottom>[0-9.]+))?"
@@ -111,7 +111,7 @@ def main() -> None:
     variants = [Variant.parse(v.strip()) for v in args.variants.split(",") if v.strip()]
     with open_pairs(args.data) as handle:
         folds = load_split(args.split, dataset_fingerprint(handle))["folds"]
-        info = dataset_info(handle)
+        info = PAIR_KIND.info(handle)
         names = sorted(handle[POSITIONS_GROUP])
         caches = {view: first_pairs(load_pairs(handle, names, view[0], rows=view[1]), args.per_position)
                   for view in sorted({(v.input_size, v.rows) for v in variants})}

@@ -19,7 +19,7 @@ from deeptrack_cli.baseline.reading import PairReader
 from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.data.dataset import open_pairs, root_config
-from deeptrack_cli.data.episodes.reader import is_episode_file
+from deeptrack_cli.data.kinds import PAIRS, dataset_kind
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.errors import UserInputError
@@ -84,7 +84,7 @@ class BaselineResult:
 
 def run_baseline(config: BaselineConfig, on_progress: Callable[[int, int], None] | None = None) -> BaselineResult:
     """Read every pair, score each fold, write the run folder; bad input fails before anything is written."""
-    if is_episode_file(config.data):
+    if dataset_kind(config.data).name != PAIRS:
         raise UserInputError(f"{config.data} is a continuous dataset (episodes); the baseline reads a pair dataset "
                              "made by `deeptrack collect` without --mode continuous")
     if Path(config.out).exists():

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import typer
@@ -17,17 +15,9 @@ from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.data.classes import load_class_file, shipped_tables
 from deeptrack_cli.data.collect import collect
-from deeptrack_cli.data.dataset import check, open_pairs, summarize
-from deeptrack_cli.data.episodes.reader import (
-    check_episodes,
-    episode_gallery,
-    format_episode_summary,
-    is_episode_file,
-    open_episodes,
-    summarize_episodes,
-)
+from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.relabel import relabel
-from deeptrack_cli.viz.gallery import class_gallery, save_rgb
+from deeptrack_cli.viz.gallery import save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
     EpisodeSettings, prefix=("continuous",))
@@ -97,7 +87,7 @@ def info_command(
     A continuous dataset (`collect --mode continuous`): episodes, frames, the spread of the
     target's relative pose and velocity, scenarios, how episodes ended.
     """
-    kind = EPISODE_READERS if is_episode_file(file) else PAIR_READERS
+    kind = dataset_kind(file)
     with user_errors(), kind.open(file) as handle:
         summary = kind.summarize(handle)
         problems = kind.check(handle) if check_file else []
@@ -106,19 +96,8 @@ def info_command(
     if as_json:
         typer.echo(json.dumps(dataclasses.asdict(summary), default=lambda a: a.tolist(), indent=2))
     else:
-        typer.echo(kind.format(summary))
+        typer.echo(kind.format_summary(summary))
     _report_check(check_file, problems)
-
-
-@dataclass(frozen=True)
-class Readers:
-    """How `info` opens, summarises, checks, draws and prints one kind of dataset."""
-
-    open: Callable
-    summarize: Callable
-    check: Callable
-    gallery: Callable
-    format: Callable
 
 
 def _report_check(check_file: bool, problems: list[str]) -> None:
@@ -128,31 +107,3 @@ def _report_check(check_file: bool, problems: list[str]) -> None:
                 typer.echo(f"check failed: {problem}", err=True)
             raise typer.Exit(1)
         typer.echo("check: ok")
-
-
-def format_summary(s) -> str:
-    lines = [
-        f"file            {s.path}",
-        f"fingerprint     {s.fingerprint}",
-        f"positions       {s.positions}",
-        f"pairs           {s.pairs}",
-        f"image size      {s.image_size[0]}x{s.image_size[1]}",
-        f"seed            {s.seed}",
-        f"step seconds    {s.config.get('step_seconds')}",
-        f"sampling        {s.config.get('sampling')}",
-        f"visible         {100 * s.visible_fraction:.2f} % of pairs show the target in I2",
-        "",
-        "class  v (m/s)  w (rad/s)  pairs   share",
-    ]
-    for k, ((v, w), n) in enumerate(zip(s.classes, s.histogram, strict=True)):
-        lines.append(f"{k:>5}  {v:>7.2f}  {w:>9.2f}  {n:>5}  {100 * n / max(s.pairs, 1):5.1f} %")
-    lines += ["", "position  forward  lateral  " + " ".join(f"{k:>4}" for k in range(len(s.classes)))]
-    for name, hist in s.per_position.items():
-        f, lat = s.placements[name]
-        lines.append(f"{name:>8}  {f:>7.2f}  {lat:>7.2f}  " + " ".join(f"{n:>4}" for n in hist))
-    lines += ["", "config", json.dumps(s.config, indent=2)]
-    return "\n".join(lines)
-
-
-PAIR_READERS = Readers(open_pairs, summarize, check, class_gallery, format_summary)
-EPISODE_READERS = Readers(open_episodes, summarize_episodes, check_episodes, episode_gallery, format_episode_summary)

@@ -9,8 +9,7 @@ import typer
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
-from deeptrack_cli.data.dataset import open_pairs
-from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
@@ -33,12 +32,13 @@ def split_command(source: ConfigSource) -> None:
     """Cut the dataset's positions into folds and write them to a split file."""
     with user_errors():
         config = source.build()
-        with open_pairs(config.data) as handle:
-            payload = split_payload(sorted(handle[POSITIONS_GROUP]), config.folds, config.seed, config.data,
-                                    dataset_fingerprint(handle))
+        kind = dataset_kind(config.data)
+        with kind.open(config.data) as handle:
+            payload = split_payload(kind.groups(handle), config.folds, config.seed, config.data,
+                                    kind.fingerprint(handle))
         write_json(config.out, payload)
     for k, fold in enumerate(payload["folds"], start=1):
-        typer.echo(f"fold {k}: positions {', '.join(fold)}")
+        typer.echo(f"fold {k}: {kind.unit}s {', '.join(fold)}")
     typer.echo(f"wrote {config.out}")
 
 
@@ -88,27 +88,17 @@ def train_command(
 
     with user_errors():
         config = source.build()
+        kind = dataset_kind(config.data)
         if split is not None:
-            with open_pairs(config.data) as handle:
-                folds = load_split(split, dataset_fingerprint(handle), sorted(handle[POSITIONS_GROUP]))["folds"]
+            with kind.open(config.data) as handle:
+                folds = load_split(split, kind.fingerprint(handle), kind.groups(handle))["folds"]
             if not 1 <= fold <= len(folds):
                 raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
             config = source.build(val_positions=list(folds[fold - 1]),
                                   train_positions=[p for k, f in enumerate(folds) if k != fold - 1 for p in f])
         with StageProgress() as bar:
-            result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
-    last = result.final
-    if "train_accuracy" not in last:  # the follower, from a continuous dataset
-        typer.echo(f"trained the follower {len(result.history)} epochs on {result.runtime}: train loss "
-                   f"{last['train_loss']:.4f}, held out: loss {last['val_loss']:.4f}, distance "
-                   f"{last['val_distance_mae_m']:.3f} m, bearing {last['val_bearing_mae_deg']:.2f} deg, heading "
-                   f"{last['val_heading_mae_deg']:.2f} deg (mean absolute errors), v RMSE {last['val_v_rmse']:.3f} "
-                   f"m/s, w RMSE {last['val_w_rmse']:.3f} rad/s, class accuracy {last['val_accuracy']:.3f}")
-    else:
-        typer.echo(f"trained {len(result.history)} epochs on {result.runtime}: train loss "
-                   f"{last['train_loss']:.4f}, train accuracy {last['train_accuracy']:.4f}, "
-                   f"held-out accuracy {last['val_accuracy']:.4f}, v RMSE {last['val_v_rmse']:.3f} m/s, "
-                   f"w RMSE {last['val_w_rmse']:.3f} rad/s")
+            result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train, kind=kind)
+    typer.echo(kind.train_summary(result))
     typer.echo(f"run folder {result.folder}")
 
 
@@ -118,47 +108,27 @@ def cv_command(
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
     """k-fold cross-validation over whole positions (the paper's Table 1), or whole episodes of a continuous file."""
-    from deeptrack_cli.data.episodes.reader import is_episode_file
-    from deeptrack_cli.train.cross_validation import cross_validate, format_table1
+    from deeptrack_cli.train.cross_validation import cross_validate
 
     with user_errors():
         config = source.build()
-        if is_episode_file(config.train.data):
-            return _cv_follower(config, resume)
+        kind = dataset_kind(config.train.data)
         with StageProgress() as bar:
             result = cross_validate(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
-                                    on_progress=bar.train)
-    typer.echo(format_table1(result))
-    typer.echo(f"wrote {result.folder}/cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png, "
-               "velocity_scatter.png")
+                                    on_progress=bar.train, kind=kind)
+    typer.echo(kind.format_cv(result))
 
 
 @config_command(EvaluateConfig, "evaluate", field_options(EvaluateConfig))
 def evaluate_command(source: ConfigSource) -> None:
     """Accuracy, confusion matrix and per-class precision/recall of a checkpoint on a dataset."""
-    from deeptrack_cli.data.episodes.reader import is_episode_file
-    from deeptrack_cli.train.evaluate import evaluate
-
     with user_errors():
         config = source.build()
         if not config.model:
             raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/paper-cpu.pt")
-        if is_episode_file(config.data):
-            return _evaluate_follower(config)
-        result = evaluate(config.model, config.data, config.positions, config.json, config.gallery,
-                          config.confusion, config.scatter, config.test_mirror)
-    v_rmse, w_rmse = result.rmse
-    averaged = " (each pair's answer averaged with its mirrored pair's)" if config.test_mirror else ""
-    typer.echo(f"accuracy {result.accuracy:.4f}{averaged} on {len(result.truth)} pairs "
-               f"at positions {', '.join(result.positions)}; answered velocity RMSE v {v_rmse:.3f} m/s, "
-               f"w {w_rmse:.3f} rad/s")
-    typer.echo("class  v      w       support  precision  recall")
-    for row, (v, w) in zip(result.per_class, result.classes, strict=True):
-        typer.echo(f"{row['class']:>5}  {v:.2f}  {w:+.2f}  {row['support']:>7}  {row['precision']:>9.3f}  "
-                   f"{row['recall']:>6.3f}")
-    typer.echo("confusion (rows true, columns predicted)")
-    for line in result.confusion:
-        typer.echo("  " + " ".join(f"{n:>5}" for n in line))
+        kind = dataset_kind(config.data)
+        result = kind.evaluate(config)
+    typer.echo(kind.format_evaluation(result, config))
 
 
 @config_command(DaggerConfig, "dagger", DAGGER_OPTIONS)
@@ -177,25 +147,3 @@ def dagger_command(
         typer.echo(f"{row['round']:>5}  {row['episodes']:>8}  {row['success']:>7.2f}  {row['time_tracked_s']:>9.1f}  "
                    f"{row['distance_error_m']:>10.3f}  {row['bearing_error_deg']:>11.2f}")
     typer.echo(f"best round {result.best}: wrote {result.folder}/follower.pt, rounds.csv, dagger.json")
-
-
-def _cv_follower(config, resume: bool) -> None:
-    from deeptrack_cli.train.cross_validation_follower import cross_validate_follower, format_follower_table
-
-    with StageProgress() as bar:
-        result = cross_validate_follower(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
-                                         on_progress=bar.train)
-    typer.echo(format_follower_table(result))
-    typer.echo(f"wrote {result.folder}/cv.json, cv.csv")
-
-
-def _evaluate_follower(config: EvaluateConfig) -> None:
-    from deeptrack_cli.train.evaluate_follower import evaluate_follower
-
-    result = evaluate_follower(config.model, config.data, config.positions, config.json, config.scatter)
-    f = result.figures
-    typer.echo(f"{result.pairs} pairs of {len(result.episodes)} episodes: distance error "
-               f"{f['val_distance_mae_m']:.3f} m, bearing {f['val_bearing_mae_deg']:.2f} deg, heading "
-               f"{f['val_heading_mae_deg']:.2f} deg (mean absolute); "
-               f"v RMSE {f['val_v_rmse']:.3f} m/s, w RMSE {f['val_w_rmse']:.3f} rad/s; visibility accuracy "
-               f"{f['val_visible_accuracy']:.3f}, class accuracy {f['val_accuracy']:.3f}")

@@ -79,13 +79,14 @@ class TrainConfig:
         if overlap:
             raise UserInputError(f"positions {sorted(overlap)} are in both the training and validation sets")
 
-    def resolved(self) -> TrainConfig:
+    def resolved(self, kind: str | None = None) -> TrainConfig:
         """This config with every field it leaves unset (None) taken from its preset's schedule.
 
         Presets are applied here, when the config is used, not when it is made, so
-        ``dataclasses.replace(config, preset="paper")`` takes the paper's schedule.
+        ``dataclasses.replace(config, preset="paper")`` takes the paper's schedule. ``kind``:
+        the dataset kind of ``data`` where the caller knows it already (else the file is asked).
         """
-        preset = self.preset or default_preset(self.data)
+        preset = self.preset or default_preset(self.data, kind)
         unset = {name: value for name, value in PRESETS[preset].schedule.items() if getattr(self, name) is None}
         resolved = dataclasses.replace(self, preset=preset, **unset)
         if resolved.lr_end > resolved.lr_start:
@@ -97,11 +98,14 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
-def default_preset(data: str) -> str:
-    """'follower' for a continuous dataset, 'cpu' for anything else (a pair dataset, or no file yet)."""
-    from deeptrack_cli.data.episodes.reader import is_episode_file
+DEFAULT_PRESETS = {"pairs": "cpu", "episodes": "follower"}  # dataset kind -> the preset it trains by default
 
-    return "follower" if is_episode_file(data) else "cpu"
+
+def default_preset(data: str, kind: str | None = None) -> str:
+    """'follower' for a continuous dataset, 'cpu' for anything else (a pair dataset, or no file yet)."""
+    from deeptrack_cli.data.kinds.base import file_kind_name
+
+    return DEFAULT_PRESETS[kind or file_kind_name(data)]
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.data.classes import load_class_file, nearest_class, shipped_tables, validate_table
 from deeptrack_cli.data.dataset import open_pairs, root_config
-from deeptrack_cli.data.episodes.reader import is_episode_file
+from deeptrack_cli.data.kinds import PAIRS, dataset_kind
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_hdf5
@@ -90,7 +90,7 @@ def _check_output(data: Path, out: Path, overwrite: bool) -> None:
 
 def _check_source(data: Path) -> None:
     """A continuous dataset or one without stored velocities has no labels to recompute."""
-    if is_episode_file(data):
+    if dataset_kind(data).name != PAIRS:
         raise UserInputError(f"{data} is a continuous dataset (`collect --mode continuous`), labelled when "
                              "training reads it; relabel takes a pair dataset")
     lacking = _positions_without_velocity(data)

@@ -1,4 +1,10 @@
-"""`deeptrack evaluate`: a checkpoint on a dataset's positions; figures, JSON, failure gallery."""
+"""`deeptrack evaluate`: a checkpoint on a dataset's groups; figures, JSON and pictures.
+
+On a pair dataset: accuracy, confusion matrix, per-class figures and velocity RMSE of the
+paper's network, and the gallery of misclassified pairs. On a continuous dataset: the
+follower's heads on every pair of its episodes (pose errors, velocity RMSE, visibility and
+class accuracy), and a plot of each head's answer against the truth.
+"""
 
 from __future__ import annotations
 
@@ -8,18 +14,19 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from deeptrack_cli.data.dataset import open_pairs
-from deeptrack_cli.data.layout import dataset_fingerprint
+from deeptrack_cli.data.kinds.base import DatasetKind
+from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
+from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE
 from deeptrack_cli.model.runtime import pick_runtime
+from deeptrack_cli.train.follower import follower_outputs, follower_tasks, validate_follower
 from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
-from deeptrack_cli.train.pairs import PairSet, load_pairs
-from deeptrack_cli.train.session import resolve_positions
+from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.viz.curves import plot_confusion
 from deeptrack_cli.viz.gallery import pair_tile, save_rgb, tile_grid
-from deeptrack_cli.viz.scatter import plot_velocity_scatter
+from deeptrack_cli.viz.scatter import plot_follower_scatter, plot_velocity_scatter
 
 
 @dataclass
@@ -73,25 +80,25 @@ def misclassified_gallery(pairs: PairSet, predicted: np.ndarray, classes: np.nda
     return len(wrong)
 
 
-def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_json: str | None = None,
-             gallery: str | None = None, confusion_png: str | None = None, scatter: str | None = None,
-             test_mirror: bool = False) -> Evaluation:
-    """Run ``model_path`` on ``data`` (all positions unless given); write what is asked for."""
+def evaluate_pairs(kind: DatasetKind, model_path: str, data: str, positions: tuple[str, ...] = (),
+                   out_json: str | None = None, gallery: str | None = None, confusion_png: str | None = None,
+                   scatter: str | None = None, test_mirror: bool = False) -> Evaluation:
+    """Run ``model_path`` on the pair dataset ``data`` (all positions unless given); write what is asked for."""
     checkpoint = load_checkpoint(model_path)
     model = model_from_checkpoint(checkpoint)
     classes = checkpoint_classes(checkpoint)
     runtime = pick_runtime()
-    with open_pairs(data) as handle:
+    with kind.open(data) as handle:
         check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
-        names, _ = resolve_positions(handle, positions, ())
-        pairs = load_pairs(handle, names, model.config.input_size, rows=model.config.input_rows)
+        names, _ = kind.resolve(handle, positions, ())
+        pairs = kind.decode(handle, names, model.config, 0)
         model = model.to(runtime.device, memory_format=torch.channels_last)
         outputs = predict_pairs(model, pairs.image1, pairs.image2, runtime, classes, test_mirror)
         result = score(pairs.label, answer_classes(outputs, classes), classes, names,
                        answer_velocities(outputs, classes), pairs.velocity)
         if gallery:
             misclassified_gallery(pairs, result.predicted, classes, Path(gallery), handle)
-        fingerprint = dataset_fingerprint(handle)
+        fingerprint = kind.fingerprint(handle)
     if scatter:
         plot_velocity_scatter(result.commanded, result.answered, Path(scatter))
     if confusion_png:
@@ -101,3 +108,50 @@ def evaluate(model_path: str, data: str, positions: tuple[str, ...] = (), out_js
                    "trained_on_fingerprint": checkpoint.get("dataset_fingerprint")}
         write_json(out_json, payload)
     return result
+
+
+@dataclass
+class FollowerEvaluation:
+    figures: dict[str, float]
+    pairs: int
+    episodes: list[str]
+    fingerprint: str
+
+    def to_dict(self) -> dict:
+        return {"pairs": self.pairs, "episodes": self.episodes, "dataset_fingerprint": self.fingerprint,
+                **{k.removeprefix("val_"): v for k, v in self.figures.items()}}
+
+
+def evaluate_episodes(kind: DatasetKind, model_path: str, data: str, episodes: tuple[str, ...] = (),
+                      json_path: str | None = None, scatter: str | None = None) -> FollowerEvaluation:
+    """Run the follower ``model_path`` on every pair of the continuous dataset ``data`` (all episodes unless given)."""
+    checkpoint = load_checkpoint(model_path)
+    if checkpoint.get("kind") != "follower":
+        raise UserInputError(f"{model_path} is not a follower checkpoint; a continuous dataset evaluates a follower")
+    model = model_from_checkpoint(checkpoint)
+    with kind.open(data) as handle:
+        classes = np.asarray(handle.attrs["classes"])
+        check_classes(checkpoint_classes(checkpoint), classes, model_path, data)
+        names, _ = kind.resolve(handle, episodes, ())
+        pairs = kind.decode(handle, names, model.config, int(checkpoint["gap_ticks"]))
+        fingerprint = kind.fingerprint(handle)
+    runtime = pick_runtime()
+    model = model.to(runtime.device)
+    tasks = follower_tasks(_weights(checkpoint), model.config.heads, classes)
+    figures = validate_follower(model, pairs, runtime, tasks)
+    result = FollowerEvaluation(figures, len(pairs), names, fingerprint)
+    if json_path:
+        write_json(json_path, result.to_dict())
+    if scatter:
+        outputs = follower_outputs(model, pairs, runtime)
+        keep = pairs.visible & pairs.visible_first
+        plot_follower_scatter(pairs.pose[keep], outputs[POSE][keep] * np.asarray(POSE_SCALE), pairs.velocity[keep],
+                              outputs[VELOCITY][keep] * np.asarray(VELOCITY_SCALE), Path(scatter))
+    return result
+
+
+def _weights(checkpoint: dict):
+    from deeptrack_cli.configs.loader import config_from_dict
+    from deeptrack_cli.configs.train import TrainConfig
+
+    return config_from_dict(TrainConfig, dict(checkpoint["train_config"]), "train_config")

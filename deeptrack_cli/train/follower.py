@@ -19,8 +19,8 @@ from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.inference import predict
 from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet, ModelConfig
-from deeptrack_cli.train.episode_pairs import EpisodePairs
 from deeptrack_cli.train.follower_tasks import PoseTask, VelocityTask, VisibleTask
+from deeptrack_cli.train.pairs import EpisodePairs
 from deeptrack_cli.train.task import ClassTask, Task
 from deeptrack_cli.train.trainer import DatasetInfo, Recipe, TrainResult, fit
 

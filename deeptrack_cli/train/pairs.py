@@ -1,17 +1,29 @@
-"""Pairs decoded and resized once into memory at the network's input size (uint8, NHWC).
+"""Training pairs of either dataset kind, decoded and resized once into memory at the network's input size.
 
 Decoding a 640x480 pair and resizing it costs as much as a training step, so it is done
 once per process, not once per epoch; cross-validation decodes the dataset once for all folds.
+
+A pair dataset gives ``PairSet``: I1 and I2 as collected, with their label and commanded
+velocity. A continuous dataset gives ``EpisodePairs``: its frames, and the pairs formed
+``gap_ticks`` frames apart, as the learned follower sees them (the frame k camera periods
+back, the frame now). Their targets: the target's relative pose in the second frame, the
+target's velocity over the interval (the mean of its commands), whether the target is in each
+frame, and the follower's own mean commanded velocity over the interval, which the network
+takes as an input: the image change mixes both robots' motion.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import h5py
 import numpy as np
 
+from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES
+from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.model.inference import resize_square
 from deeptrack_cli.model.network import FULL_ROWS
@@ -21,6 +33,8 @@ from deeptrack_cli.train.task import Batch
 @dataclass
 class PairSet:
     """Pairs in memory: images (N, S, S, 3) uint8, labels, commanded velocities, positions."""
+
+    kind: ClassVar[str] = PAIRS  # the dataset kind they were decoded from
 
     image1: np.ndarray
     image2: np.ndarray
@@ -75,3 +89,92 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
     return PairSet(image1, image2, np.concatenate(labels).astype(np.int64),
                    np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(indices),
                    tuple(rows))
+
+
+@dataclass
+class EpisodePairs:
+    """Frames (F, S, S, 3) in memory and the pairs (N) formed from them."""
+
+    kind: ClassVar[str] = EPISODES
+
+    frames: np.ndarray
+    first: np.ndarray  # (N,) frame index of each pair's first frame
+    second: np.ndarray  # (N,) ... and of its second
+    pose: np.ndarray  # (N, 3) [distance m, bearing rad, heading rad] of the target in the second frame
+    velocity: np.ndarray  # (N, 2) the target's mean [v, w] over the interval
+    own_velocity: np.ndarray  # (N, 2) the follower's mean commanded [v, w] over the interval
+    visible: np.ndarray  # (N,) the target is in the second frame
+    visible_first: np.ndarray  # (N,) ... and in the first
+    label: np.ndarray  # (N,) nearest class of ``velocity``
+    episode: np.ndarray  # (N,) episode name of each pair
+    rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
+
+    def __len__(self) -> int:
+        return len(self.first)
+
+    @property
+    def input_size(self) -> int:
+        return self.frames.shape[1]
+
+    def where(self, keep: np.ndarray) -> EpisodePairs:
+        return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (
+            "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "label", "episode")),
+                            self.rows)
+
+    def subset(self, episodes: list[str]) -> EpisodePairs:
+        return self.where(np.isin(self.episode, episodes))
+
+    def batch(self, idx: np.ndarray, images: bool = True) -> Batch:
+        """The pairs ``idx`` as a training batch (``images=False``: the targets only, for losses)."""
+        if images:
+            image1, image2 = self.frames[self.first[idx]], self.frames[self.second[idx]]
+        else:
+            image1 = image2 = np.zeros((len(idx), 0), np.uint8)
+        return Batch(image1, image2, self.label[idx].copy(),
+                     self.velocity[idx].copy(), pose=self.pose[idx].copy(), own_velocity=self.own_velocity[idx].copy(),
+                     visible=self.visible[idx].copy(), visible_first=self.visible_first[idx].copy())
+
+
+def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ticks: int, classes: np.ndarray,
+                       on_progress: Callable[[int, int], None] | None = None, *,
+                       rows: tuple[float, float] = FULL_ROWS) -> EpisodePairs:
+    group = handle[EPISODES_GROUP]
+    total = sum(group[name][FRAMES].shape[0] for name in episodes)
+    frames = np.empty((total, size, size, 3), np.uint8)
+    parts: dict[str, list[np.ndarray]] = {key: [] for key in (
+        "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "episode")}
+    row = 0
+    for name in episodes:
+        episode = group[name]
+        n = episode[FRAMES].shape[0]
+        for i in range(n):
+            frames[row + i] = resize_square(episode[FRAMES][i], size, rows)
+        if on_progress:
+            on_progress(row + n, total)
+        second = np.arange(gap_ticks, n)
+        first = second - gap_ticks
+        rel = episode["target_relative"][()].astype(np.float64)
+        visible = episode["visible"][()].astype(bool)
+        parts["first"].append(row + first)
+        parts["second"].append(row + second)
+        parts["pose"].append(np.stack([np.hypot(rel[second, 0], rel[second, 1]),
+                                       np.arctan2(rel[second, 1], rel[second, 0]), rel[second, 2]], axis=1))
+        parts["velocity"].append(_interval_means(episode["target_velocity"][()], first, gap_ticks))
+        parts["own_velocity"].append(_interval_means(episode["follower_command"][()], first, gap_ticks))
+        parts["visible"].append(visible[second])
+        parts["visible_first"].append(visible[first])
+        parts["episode"].append(np.full(len(second), name))
+        row += n
+    joined = {key: np.concatenate(value) if value else np.zeros(0) for key, value in parts.items()}
+    velocity = joined["velocity"].reshape(-1, 2).astype(np.float32)
+    label = nearest_class(np.asarray(classes), velocity).astype(np.int64) if len(velocity) else np.zeros(0, np.int64)
+    return EpisodePairs(frames, joined["first"].astype(np.int64), joined["second"].astype(np.int64),
+                        joined["pose"].reshape(-1, 3).astype(np.float32), velocity,
+                        joined["own_velocity"].reshape(-1, 2).astype(np.float32), joined["visible"].astype(bool),
+                        joined["visible_first"].astype(bool), label, joined["episode"].astype(str), tuple(rows))
+
+
+def _interval_means(values: np.ndarray, first: np.ndarray, gap: int) -> np.ndarray:
+    """Mean of ``values`` over rows first .. first + gap - 1 (the commands in force over the interval)."""
+    cumulative = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
+    return (cumulative[first + gap] - cumulative[first]) / gap

@@ -14,6 +14,7 @@ from torch import nn
 
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.data.kinds.base import DatasetInfo
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import (
@@ -32,14 +33,6 @@ from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
 
 Progress = Callable[..., None]  # (done, total, **info)
-
-
-@dataclass
-class DatasetInfo:
-    path: str
-    fingerprint: str
-    classes: np.ndarray  # (K, 2)
-    collect_config: dict  # how the data was made: the closed loop rebuilds the same scene from it
 
 
 @dataclass

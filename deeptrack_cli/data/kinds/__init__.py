@@ -1,0 +1,19 @@
+"""The two dataset kinds, pairs and episodes, and ``dataset_kind``: which one a file is, asked once."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from deeptrack_cli.data.kinds.base import EPISODES, PAIRS, DatasetKind, file_kind_name
+from deeptrack_cli.data.kinds.episodes import EPISODE_KIND
+from deeptrack_cli.data.kinds.pairs import PAIR_KIND
+
+KINDS: dict[str, DatasetKind] = {PAIRS: PAIR_KIND, EPISODES: EPISODE_KIND}
+
+
+def dataset_kind(path: str | Path) -> DatasetKind:
+    """The kind of the dataset at ``path``; a missing or unreadable file is a pair dataset (its reader says why)."""
+    return KINDS[file_kind_name(path)]
+
+
+__all__ = ["EPISODES", "KINDS", "PAIRS", "DatasetKind", "dataset_kind"]
