@@ -1,6 +1,8 @@
 """deeptrack: reproduce and extend Deep-Track, camera-only robot following with a two-stream CNN."""
 
-__version__ = "0.1.0"
+from deeptrack_cli.version import __version__
+
+__all__ = ["Follower", "__version__"]
 
 
 def __getattr__(name: str):

@@ -9,7 +9,7 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
-from deeptrack_cli import __version__
+from deeptrack_cli.version import __version__
 
 DISTRIBUTION = "deeptrack-cli"  # this project on the package index (not "deeptrack", another project)
 TRACKED_PACKAGES = (DISTRIBUTION, "torch", "pybullet", "numpy", "h5py", "opencv-python-headless", "typer", "dacite")

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import typer
 
-from deeptrack_cli import __version__
 from deeptrack_cli.cli.baseline import baseline_command
 from deeptrack_cli.cli.collect import collect_command, info_command, relabel_command
 from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
 from deeptrack_cli.cli.track import track_command
 from deeptrack_cli.cli.train import cv_command, dagger_command, evaluate_command, split_command, train_command
+from deeptrack_cli.version import __version__
 
 app = typer.Typer(
     name="deeptrack",

@@ -3,30 +3,36 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
-import numpy as np
 
-from deeptrack_cli import __version__
 from deeptrack_cli.configs.collect import CollectConfig, same_content
-from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
-from deeptrack_cli.data.layout import FORMAT_NAME, FORMAT_VERSION, POSITIONS_GROUP, position_name
+from deeptrack_cli.data.layout import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    POSITIONS_GROUP,
+    TABLE_DATASETS,
+    create_pair_datasets,
+    position_name,
+)
+from deeptrack_cli.data.protocol import collect_pairs
 from deeptrack_cli.data.shards import (
     CONFIG_NAME,
     finished_positions,
+    merge_shard_files,
     parts_folder,
     read_parts_config,
+    root_attrs,
     shard_path,
-    write_shard,
 )
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.files import atomic_hdf5, ensure_parent, write_json
-from deeptrack_cli.provenance import provenance
+from deeptrack_cli.files import ensure_parent, write_json
 from deeptrack_cli.workers import report, run_in_workers
 
 ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
@@ -122,51 +128,24 @@ def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:
                       POSITIONS_GROUP, shards, keep=("forward_m", "lateral_m"), count=("pairs", "label"))
 
 
-def merge_shard_files(out: Path, attrs: dict, group_name: str, shards: list[tuple[Path, str]],
-                      keep: tuple[str, ...], count: tuple[str, str]) -> None:
-    """Every shard's datasets (compressed chunks as they are) as one group each of ``out``, atomically.
-
-    ``keep``: the shard attributes each group takes over; ``count``: (attribute, dataset) the
-    group records its length in.
-    """
-    with atomic_hdf5(out) as tmp, h5py.File(tmp, "w") as dst:
-        dst.attrs.update(attrs)
-        group = dst.create_group(group_name)
-        for path, name in shards:
-            with h5py.File(path, "r") as src:
-                target = group.create_group(name)
-                for dataset in src:
-                    src.copy(src[dataset], target, name=dataset)
-                for key in keep:
-                    target.attrs[key] = src.attrs[key]
-                target.attrs[count[0]] = src[count[1]].shape[0]
-
-
-def camera_attrs(camera: CameraConfig) -> dict:
-    """The camera's intrinsics, mount and image size, as every dataset file stores them."""
-    return {
-        "camera_intrinsics": np.asarray(camera.intrinsics(), dtype=np.float64),
-        "camera_pose": json.dumps({
-            "frame": "follower base, REP-103 (x forward, y left, z up)",
-            "xyz_m": [camera.mount_x, 0.0, camera.mount_z], "rpy_rad": [0.0, 0.0, 0.0],
-            "hfov_deg": camera.hfov_deg, "vfov_deg": camera.vfov_deg,
-            "clip_m": [camera.near, camera.far],
-        }),
-        "image_size": np.array([camera.width, camera.height]),
-    }
-
-
-def root_attrs(config: CollectConfig, camera: CameraConfig, format_name: str, format_version: int,
-               **extra) -> dict:
-    """What the root of every dataset file says: format, config, seed, classes, camera, provenance."""
-    return {
-        "format": format_name,
-        "format_version": format_version,
-        "config": json.dumps(config.to_dict()),
-        "seed": config.seed,
-        "classes": np.asarray(config.classes, dtype=np.float64),
-        **camera_attrs(camera),
-        **extra,
-        "package_version": __version__,
-        "provenance": json.dumps(provenance()),
-    }
+def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None) -> Path:
+    """Collect one position into its shard; returns the shard's final path."""
+    forward, lateral = config.placements()[position]
+    final = shard_path(parts, position)
+    tmp = final.with_name(final.name + ".tmp")
+    camera = config.sim.camera
+    count = config.pairs_per_position
+    with h5py.File(tmp, "w") as handle:
+        create_pair_datasets(handle, count, camera.height, camera.width,
+                             config.compression, config.compression_level)
+        handle.attrs.update({"position": position, "forward_m": forward, "lateral_m": lateral})
+        for i, record in enumerate(collect_pairs(config, position, (forward, lateral))):
+            handle["image1"][i] = record.image1
+            handle["image2"][i] = record.image2
+            for name in TABLE_DATASETS:
+                handle[name][i] = getattr(record, name)
+            if on_pair is not None:
+                on_pair(position)
+        handle.attrs["complete"] = True
+    os.replace(tmp, final)
+    return final

@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from deeptrack_cli import __version__
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_path
 from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
+from deeptrack_cli.version import __version__
 
 CHECKPOINT_FORMAT = "deeptrack-checkpoint"
 CHECKPOINT_VERSION = 1

@@ -11,10 +11,9 @@ import shutil
 from pathlib import Path
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.collect import merge_shard_files, root_attrs
 from deeptrack_cli.data.episodes.layout import EPISODE_ATTRS, EPISODES_GROUP, FORMAT_NAME, FORMAT_VERSION, episode_name
 from deeptrack_cli.data.episodes.record import write_episode_shard
-from deeptrack_cli.data.shards import finished_positions, shard_path
+from deeptrack_cli.data.shards import finished_positions, merge_shard_files, root_attrs, shard_path
 from deeptrack_cli.workers import in_worker, report, run_in_workers
 
 UNIT = "episode"
