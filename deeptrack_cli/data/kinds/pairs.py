@@ -9,6 +9,7 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
@@ -28,6 +29,9 @@ from deeptrack_cli.train.table1 import (
 )
 from deeptrack_cli.viz.gallery import class_gallery
 
+if TYPE_CHECKING:
+    from deeptrack_cli.train.evaluate import Evaluation
+
 VELOCITY_SCATTER = "velocity_scatter.png"  # written by `train` when it has validation positions
 CV_FILES = "cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png, velocity_scatter.png"
 
@@ -36,7 +40,7 @@ CV_FILES = "cv.json, cv.csv, per_class.csv, confusion.png, misclassified.png, ve
 class CVResult:
     folder: Path
     accuracies: list[float]
-    overall: object  # train.evaluate.Evaluation: every held-out pair of every fold
+    overall: Evaluation  # every held-out pair of every fold
     folds: list[list[str]]
     rmse: list[tuple[float, float]]  # per fold, of the answered v and w against the commanded ones
     # per fold, without test-time mirror averaging (None: the accuracies are single-view already)
