@@ -32,10 +32,10 @@ import numpy as np  # noqa: E402
 
 from deeptrack_cli.configs.relabel import RelabelConfig  # noqa: E402
 from deeptrack_cli.configs.train import CVConfig, TrainConfig  # noqa: E402
-from deeptrack_cli.data.classes import load_class_file, nearest_class  # noqa: E402
 from deeptrack_cli.data.dataset import open_pairs  # noqa: E402
 from deeptrack_cli.data.layout import POSITIONS_GROUP  # noqa: E402
 from deeptrack_cli.data.relabel import relabel  # noqa: E402
+from deeptrack_cli.domain.classes import load_class_file, nearest_class  # noqa: E402
 from deeptrack_cli.provenance import provenance  # noqa: E402
 from deeptrack_cli.reproduce.report import class_set_table  # noqa: E402
 from deeptrack_cli.train.cross_validation import cross_validate  # noqa: E402

@@ -19,11 +19,11 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
-from deeptrack_cli.data.classes import load_class_file
 from deeptrack_cli.data.dataset import check, open_pairs
 from deeptrack_cli.data.layout import dataset_fingerprint
 from deeptrack_cli.data.split import load_split
-from deeptrack_cli.data.vw_lines import parse_vw_lines
+from deeptrack_cli.domain.classes import load_class_file
+from deeptrack_cli.domain.vw_lines import parse_vw_lines
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.track.scenarios import load_scenario_file

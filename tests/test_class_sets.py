@@ -10,7 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.classes import load_class_file, nearest_class
+from deeptrack_cli.domain.classes import load_class_file, nearest_class
 from deeptrack_cli.reproduce.report import CLASS_SETS_DIR, CLASS_SETS_SECTION, class_sets_section
 
 ROOT = Path(__file__).resolve().parents[1]

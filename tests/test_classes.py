@@ -14,7 +14,12 @@ from typer.testing import CliRunner
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.relabel import RelabelConfig
-from deeptrack_cli.data.classes import (
+from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.dataset import check, open_pairs
+from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
+from deeptrack_cli.data.layout import IMAGE_DATASETS, PAIR_DATASETS, dataset_fingerprint
+from deeptrack_cli.data.relabel import relabel
+from deeptrack_cli.domain.classes import (
     PAPER_CLASSES,
     load_class_file,
     mislabelled,
@@ -22,11 +27,6 @@ from deeptrack_cli.data.classes import (
     shipped_tables,
     validate_table,
 )
-from deeptrack_cli.data.collect import collect
-from deeptrack_cli.data.dataset import check, open_pairs
-from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
-from deeptrack_cli.data.layout import IMAGE_DATASETS, PAIR_DATASETS, dataset_fingerprint
-from deeptrack_cli.data.relabel import relabel
 from tests.conftest import tiny_config
 from tests.test_collect_cli import TINY, assert_one_line_error
 

@@ -15,11 +15,11 @@ import pytest
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.sim import SimConfig
-from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import check, open_pairs, summarize
 from deeptrack_cli.data.layout import FORMAT_NAME, PAIR_DATASETS
 from deeptrack_cli.data.shards import parts_folder
+from deeptrack_cli.domain.classes import PAPER_CLASSES, nearest_class
 from deeptrack_cli.sim.pose import arc_endpoint, relative
 from deeptrack_cli.sim.scene import Scene
 from tests.conftest import TINY_H, TINY_W, tiny_config

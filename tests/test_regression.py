@@ -11,7 +11,7 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
-from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
+from deeptrack_cli.domain.classes import PAPER_CLASSES, nearest_class
 from deeptrack_cli.model.inference import answer_classes, answer_velocities
 from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, VELOCITY_SCALE, DeepTrackNet, ModelConfig, ScaledTanh
 from deeptrack_cli.presets import preset_config

@@ -10,7 +10,7 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
-from deeptrack_cli.data.classes import PAPER_CLASSES
+from deeptrack_cli.domain.classes import PAPER_CLASSES
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, model_from_checkpoint, write_release
 from deeptrack_cli.model.network import CLASS_LOGITS
 

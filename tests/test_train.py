@@ -266,7 +266,7 @@ def test_evaluate_refuses_another_class_table(learnable_dataset, tiny_dataset, t
 
 
 def test_the_trainers_mirror_flips_images_and_relabels_turning_pairs():
-    from deeptrack_cli.data.classes import PAPER_CLASSES
+    from deeptrack_cli.domain.classes import PAPER_CLASSES
     from deeptrack_cli.train.task import Batch, ClassTask, mirror_batch
 
     rng = np.random.default_rng(0)
@@ -284,7 +284,7 @@ def test_the_trainers_mirror_flips_images_and_relabels_turning_pairs():
 
 
 def test_soft_labels_peak_at_the_papers_label_and_widen_near_a_border():
-    from deeptrack_cli.data.classes import PAPER_CLASSES, nearest_class
+    from deeptrack_cli.domain.classes import PAPER_CLASSES, nearest_class
     from deeptrack_cli.train.task import Batch, ClassTask
 
     classes = np.asarray(PAPER_CLASSES)

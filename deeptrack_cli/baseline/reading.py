@@ -18,7 +18,7 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.sim import CameraConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.sim.pose import arc_velocity
 from deeptrack_cli.track.detection import (
     MIN_ASPECT,

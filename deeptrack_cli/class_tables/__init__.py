@@ -1,1 +1,1 @@
-"""Package data: the shipped class tables (``NAME.txt``, one 'v, w' a line), read by ``data/classes.py``."""
+"""Package data: the shipped class tables (``NAME.txt``, one 'v, w' a line), read by ``domain/classes.py``."""

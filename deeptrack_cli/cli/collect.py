@@ -13,10 +13,10 @@ from deeptrack_cli.cli.options import ConfigSource, config_command, field_option
 from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
-from deeptrack_cli.data.classes import load_class_file, shipped_tables
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.relabel import relabel
+from deeptrack_cli.domain.classes import load_class_file, shipped_tables
 from deeptrack_cli.viz.gallery import save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(

@@ -10,8 +10,8 @@ from typing import Any
 
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
-from deeptrack_cli.data.classes import PAPER_CLASSES, validate_table
-from deeptrack_cli.data.placements import choose_placements, placement_grid
+from deeptrack_cli.domain.classes import PAPER_CLASSES, validate_table
+from deeptrack_cli.domain.placements import choose_placements, placement_grid
 from deeptrack_cli.errors import UserInputError
 
 SAMPLING_MODES = ("uniform", "classes")

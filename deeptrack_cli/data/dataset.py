@@ -9,7 +9,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.classes import mislabelled, nearest_class
 from deeptrack_cli.data.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -20,6 +19,7 @@ from deeptrack_cli.data.layout import (
     dataset_fingerprint,
     position_name,
 )
+from deeptrack_cli.domain.classes import mislabelled, nearest_class
 from deeptrack_cli.errors import UserInputError
 
 REPAIR = "collect it again with `deeptrack collect`"

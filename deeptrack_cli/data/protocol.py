@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.sim.pose import compose
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room, pair_has_room, protocol_step

@@ -19,10 +19,10 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.configs.relabel import RelabelConfig
-from deeptrack_cli.data.classes import load_class_file, nearest_class, shipped_tables, validate_table
 from deeptrack_cli.data.dataset import open_pairs, root_config
 from deeptrack_cli.data.kinds import PAIRS, dataset_kind
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.domain.classes import load_class_file, nearest_class, shipped_tables, validate_table
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_hdf5
 from deeptrack_cli.provenance import provenance

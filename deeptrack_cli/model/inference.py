@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import torch
 
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.model.network import CLASS_LOGITS, FULL_ROWS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 

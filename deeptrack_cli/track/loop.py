@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.scene import Scene

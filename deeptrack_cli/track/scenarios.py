@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.data.vw_lines import parse_vw_lines
+from deeptrack_cli.domain.vw_lines import parse_vw_lines
 from deeptrack_cli.errors import UserInputError
 
 

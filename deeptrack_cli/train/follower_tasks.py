@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
 from deeptrack_cli.train.task import Batch, Task
 

@@ -21,10 +21,10 @@ from typing import ClassVar
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.model.inference import resize_square
 from deeptrack_cli.model.network import FULL_ROWS
 from deeptrack_cli.train.task import Batch

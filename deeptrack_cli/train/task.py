@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.model.network import CLASS_LOGITS
 
 

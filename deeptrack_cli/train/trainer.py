@@ -13,8 +13,8 @@ import torch
 from torch import nn
 
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.data.classes import nearest_class
 from deeptrack_cli.data.kinds.base import DatasetInfo
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import (

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.data.vw_lines import parse_number_lines
+from deeptrack_cli.domain.vw_lines import parse_number_lines
 from deeptrack_cli.errors import UserInputError
 
 RANDOM = ("uniform", "classes")

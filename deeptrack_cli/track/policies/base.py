@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.track.registry import Registry
 
 

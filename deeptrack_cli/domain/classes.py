@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.data.vw_lines import parse_vw_lines, read_text_file
+from deeptrack_cli.domain.vw_lines import parse_vw_lines, read_text_file
 from deeptrack_cli.errors import UserInputError
 
 # docs/protocol.md §5: every class the paper's text names, symmetric in w. Rows are [v, w].
