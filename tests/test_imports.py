@@ -86,6 +86,15 @@ def test_the_package_has_no_import_circle():
     assert cycle is None, "import circle: " + " -> ".join(cycle)
 
 
+def test_the_domain_imports_nothing_above_it():
+    """Class tables, `v, w` lines and placements are used by every layer and use none of them."""
+    graph = import_graph(PACKAGE)
+    domain = {module for module in graph if module.startswith("deeptrack_cli.domain")}
+    assert {f"deeptrack_cli.domain.{name}" for name in ("classes", "vw_lines", "placements")} <= domain
+    upward = {module: sorted(graph[module] - domain - {"deeptrack_cli.errors"}) for module in domain}
+    assert not any(upward.values()), f"the domain imports upward: {upward}"
+
+
 def test_a_circle_through_a_function_level_import_is_found(tmp_path):
     package = tmp_path / "deeptrack_cli"
     (package / "data").mkdir(parents=True)
