@@ -1,1 +1,2 @@
-"""The domain: what the experiment is about (velocities, class tables, placements), below everything else."""
+"""The domain every layer shares: the velocity class tables and how a velocity is drawn, `v, w` line parsing,
+the placements of positions."""

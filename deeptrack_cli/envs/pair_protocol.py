@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.envs.stop_and_go import pair_spaces
 from deeptrack_cli.sim.pose import compose, relative

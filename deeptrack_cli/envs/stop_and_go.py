@@ -32,7 +32,7 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
 from deeptrack_cli.envs.overlay import draw_overlay
 from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward

@@ -26,15 +26,6 @@ from deeptrack_cli.viz.gallery import pair_tile, tile_grid
 REPAIR = "collect it again with `deeptrack collect --mode continuous`"
 
 
-def is_episode_file(path: str | Path) -> bool:
-    """True when ``path`` is an HDF5 file in the continuous format (False for anything else)."""
-    try:
-        with h5py.File(path, "r") as handle:
-            return handle.attrs.get("format") == FORMAT_NAME
-    except (OSError, ValueError):
-        return False
-
-
 def open_episodes(path: str | Path) -> h5py.File:
     """Open a continuous dataset for reading, or raise a UserInputError saying why it is not one."""
     path = Path(path)
