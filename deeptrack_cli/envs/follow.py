@@ -28,15 +28,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.episode import LossRules, ServoEpisode, loss, record_tick
 from deeptrack_cli.envs.follow_spec import FollowSpec
 from deeptrack_cli.envs.overlay import draw_overlay
 from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
 from deeptrack_cli.envs.world import ServoWorld
-from deeptrack_cli.sim.scene import Scene
 
 
-class FollowEnv(gym.Env):
+class FollowEnv(SceneEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, spec: FollowSpec, render_mode: str | None = None):
@@ -52,8 +52,6 @@ class FollowEnv(gym.Env):
             "own_velocity": gym.spaces.Box(low, high, dtype=np.float64),
             "time": gym.spaces.Box(0.0, spec.draw.seconds + 1.0, (1,), np.float64),
         })
-        self.scene: Scene | None = None
-        self.seed_value, self.index = spec.draw.seed, -1
         self.episode: ServoEpisode | None = None
         self.plan: ServoPlan | None = None
         self.answer = None  # what the policy answered to the current frame (``annotate``)
@@ -65,14 +63,10 @@ class FollowEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        options = options or {}
-        if seed is not None:
-            self.seed_value, self.index = int(seed), -1
-        self.index = int(options.get("episode", self.index + 1))
         spec = self.follow_spec
+        self.next_episode(seed, options, spec.draw.seed)
         self.plan = spec.plan(self.index, self.seed_value)
-        self._close_scene()
-        self.scene = Scene(spec.sim)
+        self.open_scene(spec.sim)
         draw = spec.draw_of(self.index, self.seed_value)
         self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach)
         self.world.start(self.plan.follower_start, self.plan.target_start)
@@ -88,9 +82,7 @@ class FollowEnv(gym.Env):
     def step(self, action):
         if self.episode is None or self.done:
             raise RuntimeError("the episode is over (or never began): call reset() first")
-        velocity = np.asarray(action, dtype=np.float64).reshape(-1)
-        if velocity.shape != (2,) or not np.all(np.isfinite(velocity)):
-            raise ValueError(f"an action is a finite (v, w), got {action!r}")
+        velocity = self.checked_action(action)
         self.own = np.asarray(self.follow_spec.limits.clip(velocity[0], velocity[1]), dtype=np.float64)
         self.episode.follower_command.append(self.own)
         self.answer = None
@@ -153,12 +145,3 @@ class FollowEnv(gym.Env):
         lines = [f"t {self.time:5.1f} s  d {episode.distance[-1]:.2f} m  (keep {episode.standoff:.2f})",
                  f"target [{command[0]:+.2f}, {command[1]:+.2f}]  sent {sent}", last]
         return draw_overlay(self.image, lines, box)
-
-    def _close_scene(self) -> None:
-        if self.scene is not None:
-            self.scene.close()
-            self.scene = None
-
-    def close(self) -> None:
-        self._close_scene()
-        super().close()

@@ -15,15 +15,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
+from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.stop_and_go import pair_spaces
 from deeptrack_cli.sim.pose import compose, relative
-from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, target_half
 
 
@@ -55,7 +54,7 @@ def free_spot(config: CollectConfig, rng: np.random.Generator, placement: tuple[
     return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, config.longest_step_m)
 
 
-class PairProtocolEnv(gym.Env):
+class PairProtocolEnv(SceneEnv):
     """``reset(seed=s, options={"episode": position})`` starts a position's pairs; one step is one pair."""
 
     metadata = {"render_modes": [], "render_fps": 2}
@@ -63,7 +62,6 @@ class PairProtocolEnv(gym.Env):
     def __init__(self, config: CollectConfig):
         self.config = config
         self.action_space, self.observation_space, self.top = pair_spaces(config, config.pairs_per_position)
-        self.scene: Scene | None = None
         self.episode = None  # a collection keeps its pairs, not an episode record
         self.done = True
 
@@ -76,9 +74,7 @@ class PairProtocolEnv(gym.Env):
         self.position = int((options or {}).get("episode", 0))
         self.placement = self.config.placements()[self.position]
         self.rng = position_rng(self.config.seed if seed is None else seed, self.position)
-        if self.scene is not None:
-            self.scene.close()
-        self.scene = Scene(self.config.sim)
+        self.open_scene(self.config.sim)
         self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
         self.pairs, self.own, self.done = 0, np.zeros(2), False
         self._target_half()
@@ -87,9 +83,7 @@ class PairProtocolEnv(gym.Env):
     def step(self, action):
         if self.done:
             raise RuntimeError("the position's pairs are done (or never began): call reset() first")
-        velocity = np.asarray(action, dtype=np.float64).reshape(-1)
-        if velocity.shape != (2,) or not np.all(np.isfinite(velocity)):
-            raise ValueError(f"an action is a finite (v, w), got {action!r}")
+        velocity = self.checked_action(action)
         self.own = np.minimum(np.maximum(velocity, -self.top), self.top)
         follower_half(self.scene, self.own, self.config.step_seconds)
         self.pairs += 1
@@ -119,9 +113,3 @@ class PairProtocolEnv(gym.Env):
 
     def annotate(self, answer) -> None:
         """A collection draws nothing: the answer is the copied command."""
-
-    def close(self) -> None:
-        if self.scene is not None:
-            self.scene.close()
-            self.scene = None
-        super().close()

@@ -33,12 +33,12 @@ import numpy as np
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.domain.classes import nearest_class
+from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
 from deeptrack_cli.envs.overlay import draw_overlay
 from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.pose import relative
-from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, relocate_pair, target_half
 
 
@@ -114,7 +114,7 @@ def with_overrides(plan: EpisodePlan, options: dict[str, Any]) -> EpisodePlan:
     return plan
 
 
-class StopAndGoEnv(gym.Env):
+class StopAndGoEnv(SceneEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, spec: StopAndGoSpec, render_mode: str | None = None):
@@ -122,8 +122,6 @@ class StopAndGoEnv(gym.Env):
             raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
         self.stop_and_go_spec, self.render_mode = spec, render_mode
         self.action_space, self.observation_space, self.top = pair_spaces(spec.collect, spec.steps)
-        self.scene: Scene | None = None
-        self.seed_value, self.index = spec.seed, -1
         self.episode: Episode | None = None
         self.answer = None  # what the policy answered to the current pair (``annotate``)
 
@@ -134,13 +132,9 @@ class StopAndGoEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        options = options or {}
-        if seed is not None:
-            self.seed_value, self.index = int(seed), -1
-        self.index = int(options.get("episode", self.index + 1))
-        self.plan = with_overrides(episode_plan(self.stop_and_go_spec, self.seed_value, self.index), options)
-        self._close_scene()
-        self.scene = Scene(self.stop_and_go_spec.collect.sim)
+        self.next_episode(seed, options, self.stop_and_go_spec.seed)
+        self.plan = with_overrides(episode_plan(self.stop_and_go_spec, self.seed_value, self.index), options or {})
+        self.open_scene(self.stop_and_go_spec.collect.sim)
         self.scene.follower.place(self.plan.start)
         self.scene.place_target_relative(*self.plan.placement)
         self.start_distance = math.hypot(*self.plan.placement)
@@ -155,9 +149,7 @@ class StopAndGoEnv(gym.Env):
     def step(self, action):
         if self.episode is None or self.done:
             raise RuntimeError("the episode is over (or never began): call reset() first")
-        velocity = np.asarray(action, dtype=np.float64).reshape(-1)
-        if velocity.shape != (2,) or not np.all(np.isfinite(velocity)):
-            raise ValueError(f"an action is a finite (v, w), got {action!r}")
+        velocity = self.checked_action(action)
         self.own = np.minimum(np.maximum(velocity, -self.top), self.top)
         follower_half(self.scene, self.own, self.stop_and_go_spec.collect.step_seconds)
         self._finish_step(self.own, getattr(self.answer, "predicted_class", None))
@@ -236,12 +228,3 @@ class StopAndGoEnv(gym.Env):
                  f"true  [{self.command[0]:.2f}, {self.command[1]:+.2f}] class {self.true_class}",
                  f"sent  {answered}" + ("" if predicted is None else f" class {predicted}"), note]
         return draw_overlay(self.pair.image2, lines)
-
-    def _close_scene(self) -> None:
-        if self.scene is not None:
-            self.scene.close()
-            self.scene = None
-
-    def close(self) -> None:
-        self._close_scene()
-        super().close()
