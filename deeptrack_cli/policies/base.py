@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
-from deeptrack_cli.data.classes import nearest_class
+from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.policies.registry import Registry
 
