@@ -21,7 +21,14 @@ def open_run_folder(out: str | Path, resume: bool) -> Path:
         raise UserInputError(f"run folder {out} exists; pass --resume to continue it or choose another --out")
     if out.exists() and not out.is_dir():
         raise UserInputError(f"{out} is a file, not a run folder; choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
+    above = next((p for p in out.parents if p.exists()), Path("."))
+    if not above.is_dir():
+        raise UserInputError(f"--out {out}: {above} is a file, not a folder; choose another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserInputError(f"--out {out}: cannot make the run folder ({err.strerror or err}); "
+                             "choose another --out") from None
     return out
 
 

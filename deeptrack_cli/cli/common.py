@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -16,8 +18,14 @@ from rich.progress import (
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from typer.core import TyperGroup
 
 from deeptrack_cli.errors import UserInputError
+
+try:  # typer 0.2x carries its own copy of click; older releases use click itself
+    from typer._click import exceptions as click_errors
+except ImportError:
+    from click import exceptions as click_errors
 
 stderr = Console(stderr=True)
 
@@ -30,6 +38,44 @@ def user_errors() -> Iterator[None]:
     except UserInputError as err:
         typer.echo(f"Error: {err}", err=True)
         raise typer.Exit(2) from None
+
+
+NO_ARGS = getattr(click_errors, "NoArgsIsHelpError", ())  # `deeptrack` alone: the help, as before
+
+
+class OneLineErrors(TyperGroup):
+    """The command group: a parse error (unknown option, bad value) is one 'Error:' line and exit 2.
+
+    Click would print the usage, a hint and a boxed message; the line names the option and
+    where to read about it instead, as every other bad input is answered.
+    """
+
+    def main(self, args: Any = None, prog_name: str | None = None, complete_var: str | None = None,
+             standalone_mode: bool = True, **extra: Any) -> Any:
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except NO_ARGS as err:
+            typer.echo(err.ctx.get_help() if err.ctx else str(err))
+            code = err.exit_code
+        except click_errors.UsageError as err:
+            typer.echo(usage_line(err), err=True)
+            code = 2
+        except click_errors.ClickException as err:
+            typer.echo(f"Error: {err.format_message()}", err=True)
+            code = err.exit_code
+        except typer.Abort:
+            typer.echo("Aborted.", err=True)
+            code = 1
+        if not standalone_mode:
+            return code
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+def usage_line(err: click_errors.UsageError) -> str:
+    """'Error: <what click found>; see '<command> --help'', on one line."""
+    message = " ".join(err.format_message().split()).rstrip(".")
+    where = err.ctx.command_path if err.ctx else "deeptrack"
+    return f"Error: {message}; see '{where} --help'"
 
 
 class ProgressReporter:

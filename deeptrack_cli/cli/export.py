@@ -21,7 +21,7 @@ def export_command(source: ConfigSource) -> None:
         if not config.model:
             raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/follower.pt")
         model = model_from_checkpoint(load_checkpoint(config.model))
-        path = export_onnx(model, config.out)
+        path = export_onnx(model, config.out, config.overwrite)
     wrapped = PhysicalUnits(model)
     typer.echo(f"wrote {path}: inputs {', '.join(wrapped.input_names)} "
                f"({model.config.input_size}x{model.config.input_size} uint8 RGB, NCHW); "

@@ -7,6 +7,7 @@ import typer
 from deeptrack_cli import __version__
 from deeptrack_cli.cli.baseline import baseline_command
 from deeptrack_cli.cli.collect import collect_command, info_command, relabel_command
+from deeptrack_cli.cli.common import OneLineErrors
 from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
 from deeptrack_cli.cli.track import track_command
@@ -14,6 +15,7 @@ from deeptrack_cli.cli.train import cv_command, dagger_command, evaluate_command
 
 app = typer.Typer(
     name="deeptrack",
+    cls=OneLineErrors,
     help="Reproduce and extend Deep-Track: camera-only robot following with a two-stream CNN.",
     no_args_is_help=True,
     add_completion=False,

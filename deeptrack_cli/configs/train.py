@@ -162,6 +162,7 @@ class ExportConfig:
 
     model: str = ""  # checkpoint to export (a follower's or the paper network's)
     out: str = "follower.onnx"  # ONNX file to write (its folders are created)
+    overwrite: bool = False  # replace an existing --out
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -10,13 +10,18 @@ probability, ``class_logits`` as they are.
 
 from __future__ import annotations
 
+import contextlib
+import io
+import logging
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import torch
 from torch import nn
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.files import atomic_path
+from deeptrack_cli.files import atomic_path, check_output_file
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT, DeepTrackNet
 
 VISIBLE = "visible"
@@ -59,8 +64,9 @@ def example_inputs(model: DeepTrackNet, batch: int = 1) -> tuple[torch.Tensor, .
     return (images, images.clone(), *own)
 
 
-def export_onnx(model: DeepTrackNet, path: str | Path) -> Path:
-    """Write ``model`` as ONNX (batch size free) to ``path``, atomically."""
+def export_onnx(model: DeepTrackNet, path: str | Path, overwrite: bool = False) -> Path:
+    """Write ``model`` as ONNX (batch size free) to ``path``, atomically; an existing file only with ``overwrite``."""
+    check_output_file(path, overwrite)
     try:
         import onnx  # noqa: F401  (torch's exporter needs it; say so before it fails deep inside)
         import onnxscript  # noqa: F401
@@ -70,9 +76,27 @@ def export_onnx(model: DeepTrackNet, path: str | Path) -> Path:
     inputs = example_inputs(model)
     batch = torch.export.Dim("batch")
     shapes = {name: {0: batch} for name in wrapped.input_names}
-    with atomic_path(path) as tmp:
-        program = torch.onnx.export(wrapped, inputs, input_names=list(wrapped.input_names),
-                                    output_names=list(wrapped.names), dynamic_shapes=shapes, dynamo=True,
-                                    verbose=False)
-        program.save(str(tmp))
+    try:
+        with atomic_path(path) as tmp, _exporter_quiet():
+            program = torch.onnx.export(wrapped, inputs, input_names=list(wrapped.input_names),
+                                        output_names=list(wrapped.names), dynamic_shapes=shapes, dynamo=True,
+                                        verbose=False)
+            program.save(str(tmp))
+    except OSError as err:  # the folder checks passed, the file system still said no (full, read-only mount)
+        raise UserInputError(f"--out {path}: cannot write it ({err.strerror or err}); choose another --out") from None
     return Path(path)
+
+
+@contextlib.contextmanager
+def _exporter_quiet() -> Iterator[None]:
+    """The exporter's progress prints, log lines and deprecation warnings held back: they say nothing
+    about the graph written (a failure still raises)."""
+    logger = logging.getLogger("torch.onnx")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        logger.setLevel(level)
