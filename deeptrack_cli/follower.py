@@ -11,11 +11,24 @@ Kalman filter in the robot's odometry frame) and drives the same law as the simu
 (track/continuous/control.py): feedback on the newest reading's distance and bearing,
 feed-forward from the filter's velocity of the target. Until it has the frames it needs it answers a
 stop; when it cannot see the target it turns on the spot towards the side the filter puts it.
+
+``act`` is total: a call either answers a finite (v, w) or raises a ``ValueError`` naming what
+is wrong, and a refused call leaves the follower exactly as it was (frames, filter, time). It takes
+
+- ``frame``: a numpy uint8 array (H, W, 3), RGB, 0..255, at least 2x2 pixels. Float frames are
+  refused, not guessed at: a frame in 0..1 would be read as black, one in 0..255 would lose its
+  fractions; convert with ``(frame * 255).round().astype(np.uint8)`` (or without the ``* 255``).
+- ``t``: a finite real number of seconds, later than the previous call's. A time that repeats or
+  goes backwards is refused; a new episode (a replayed bag restarting its clock) starts with
+  ``reset()``.
+- ``own_velocity``: two finite numbers [v m/s, w rad/s], within ``OWN_VELOCITY_LIMIT``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import numbers
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +46,10 @@ from deeptrack_cli.track.continuous.target_filter import FilterNoise, TargetFilt
 SEARCH_TURN = 0.4  # rad/s, towards the side the target was last seen on
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
 GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the trained gap apart
+# |v| m/s and |w| rad/s an own velocity may have: well past any ground robot's, short of the
+# magnitudes at which the network's float32 input or the filter's odometry would overflow
+OWN_VELOCITY_LIMIT = (20.0, 50.0)
+MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
 
 
 @dataclass(frozen=True)
@@ -95,14 +112,53 @@ class Follower:
         """(v, w) to send now, for the RGB ``frame`` (any size) taken at ``t`` seconds.
 
         ``own_velocity``: the [v, w] the robot drove since the previous frame (its odometry, or
-        the command it was sent).
+        the command it was sent). Bad input raises ``ValueError`` and changes nothing (the
+        module's text lists what is taken).
         """
+        frame = self._checked_frame(frame)
+        t = self._checked_time(t)
+        own_now = _checked_own_velocity(own_velocity)
+        saved = FollowerState.of(self)
+        try:
+            answer = self._step(frame, t, own_now)
+            if not FollowerState.of(self).finite() or not all(map(math.isfinite, answer)):
+                raise ValueError(f"the frame at t={t} led to non-finite figures (own_velocity {own_now.tolist()}); "
+                                 "nothing was changed: check the odometry and the clock")
+        except BaseException:
+            saved.restore(self)
+            raise
+        return answer
+
+    def _checked_frame(self, frame) -> np.ndarray:
+        if not isinstance(frame, np.ndarray):
+            raise ValueError(f"expected a numpy uint8 RGB frame (H, W, 3), got {type(frame).__name__}")
         if frame.ndim != 3 or frame.shape[2] != 3:
             raise ValueError(f"expected an RGB frame (H, W, 3), got shape {frame.shape}")
+        if frame.dtype != np.uint8:
+            raise ValueError(f"expected a uint8 frame (0..255), got {frame.dtype}; convert it, e.g. "
+                             "(frame * 255).round().astype(np.uint8) for a float frame in 0..1")
+        low, high = self.predictor.input_rows
+        rows = round(high * frame.shape[0]) - round(low * frame.shape[0])
+        if min(rows, frame.shape[1]) < MIN_FRAME_SIDE:
+            raise ValueError(f"frame of shape {frame.shape} is too small (its band of rows {low}..{high} keeps "
+                             f"{rows} rows); send the camera's frame, at least {MIN_FRAME_SIDE}x{MIN_FRAME_SIDE}")
+        return frame
+
+    def _checked_time(self, t) -> float:
+        if isinstance(t, bool) or not isinstance(t, numbers.Real):
+            raise ValueError(f"t must be a number of seconds, got {type(t).__name__}")
+        t = float(t)
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        if self.last_time is not None and t <= self.last_time:
+            raise ValueError(f"t={t} is not after the previous frame's t={self.last_time}; "
+                             "call reset() first for a new episode (a replayed recording restarts its clock)")
+        return t
+
+    def _step(self, frame: np.ndarray, t: float, own_now: np.ndarray) -> tuple[float, float]:
         small = self.predictor.prepare(np.ascontiguousarray(frame, dtype=np.uint8))
         if small is frame:
             small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
-        own_now = np.asarray(own_velocity, dtype=np.float64)
         if self.filter and self.last_time is not None:
             self.filter.predict(own_now, float(t) - self.last_time)
         self.last_time = float(t)
@@ -141,3 +197,69 @@ class Follower:
             self.goal = target.distance
         v, w = follow(target, self.goal, feed_forward=self.feed_forward)
         return min(max(v, self.v_range[0]), self.v_range[1]), min(max(w, -self.w_max), self.w_max)
+
+
+def _checked_own_velocity(own_velocity) -> np.ndarray:
+    try:
+        own = np.asarray(own_velocity, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"own_velocity must be two numbers [v, w], got {own_velocity!r:.80}") from None
+    if own.shape != (2,):
+        raise ValueError(f"own_velocity must be two numbers [v m/s, w rad/s], got shape {own.shape}")
+    if not np.isfinite(own).all():
+        raise ValueError(f"own_velocity must be finite, got {own.tolist()}")
+    if abs(own[0]) > OWN_VELOCITY_LIMIT[0] or abs(own[1]) > OWN_VELOCITY_LIMIT[1]:
+        raise ValueError(f"own_velocity {own.tolist()} is beyond |v| <= {OWN_VELOCITY_LIMIT[0]} m/s, "
+                         f"|w| <= {OWN_VELOCITY_LIMIT[1]} rad/s; send the odometry in m/s and rad/s")
+    return own
+
+
+@dataclass
+class FollowerState:
+    """Everything ``act`` changes, kept so a refused call can put it back."""
+
+    frames: deque
+    goal: float | None
+    last_bearing: float
+    last_time: float | None
+    reading: FollowerReading | None
+    estimate: TargetEstimate | None
+    filter: tuple | None  # the filter's pose, state and covariance
+    network_seconds: float
+
+    @classmethod
+    def of(cls, follower: Follower) -> FollowerState:
+        f = follower.filter
+        kept = None if f is None else (f.pose.copy(), None if f.state is None else f.state.copy(), f.covariance.copy())
+        return cls(deque(follower.frames), follower.goal, follower.last_bearing, follower.last_time,
+                   follower.reading, follower.estimate, kept, follower.predictor.seconds)
+
+    def restore(self, follower: Follower) -> None:
+        follower.frames = deque(self.frames)
+        follower.goal, follower.last_bearing, follower.last_time = self.goal, self.last_bearing, self.last_time
+        follower.reading, follower.estimate = self.reading, self.estimate
+        follower.predictor.seconds = self.network_seconds
+        if self.filter is not None:
+            follower.filter.pose, follower.filter.state, follower.filter.covariance = (
+                None if a is None else a.copy() for a in self.filter)
+
+    def finite(self) -> bool:
+        """No NaN or infinity in any number kept (the next answers would all be NaN)."""
+        numbers_kept = [self.goal, self.last_bearing, self.last_time, *(self.filter or ())]
+        if self.reading is not None:
+            numbers_kept += [self.reading.visible, self.reading.turn_rate, *dataclasses.astuple(self.reading.target)]
+        if self.estimate is not None:
+            numbers_kept += list(dataclasses.astuple(self.estimate))
+        return all(value is None or bool(np.isfinite(value).all()) for value in numbers_kept)
+
+    def same_as(self, other: FollowerState) -> bool:
+        """Equal in every number and frame (for tests of refused calls)."""
+        def same(a, b) -> bool:
+            if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+                return a is not None and b is not None and np.array_equal(a, b)
+            if isinstance(a, tuple | list) and isinstance(b, tuple | list):
+                return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+            return a == b
+        return (same(list(self.frames), list(other.frames)) and same(self.filter, other.filter)
+                and (self.goal, self.last_bearing, self.last_time) == (other.goal, other.last_bearing, other.last_time)
+                and self.reading == other.reading and self.estimate == other.estimate)

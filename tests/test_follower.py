@@ -70,6 +70,7 @@ class FixedPredictor:
     """Stands in for the network: always reads the same pose and velocity."""
 
     input_size = 16
+    input_rows = (0.0, 1.0)
     seconds = 0.0
 
     def __init__(self, pose, velocity, visible_logit=5.0):

@@ -43,6 +43,9 @@ def save_checkpoint(path: Path, model: DeepTrackNet, **extra) -> None:
 def load_checkpoint(path: str | Path) -> dict:
     """The checkpoint's contents, loaded with ``weights_only=True``; refuses anything else."""
     path = Path(path)
+    if path.is_dir():
+        raise UserInputError(f"checkpoint {path} is a folder, not a checkpoint file; pass the .pt file in it, "
+                             "e.g. a run's weights/best.pt")
     if not path.is_file():
         raise UserInputError(f"checkpoint {path} does not exist; train one with `deeptrack train`")
     try:

@@ -146,6 +146,11 @@ class PairPredictor:
     def input_size(self) -> int:
         return self.model.config.input_size
 
+    @property
+    def input_rows(self) -> tuple[float, float]:
+        """The band of a frame's rows the network sees (fractions of its height)."""
+        return tuple(self.model.config.input_rows)
+
     def prepare(self, frame: np.ndarray) -> np.ndarray:
         """One RGB frame of any size as the network takes it (its band of rows, resized)."""
         return resize_square(frame, self.input_size, self.model.config.input_rows)
