@@ -23,12 +23,14 @@ from deeptrack_cli.configs.train import DaggerConfig
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.episodes.aggregate import aggregate_episodes
 from deeptrack_cli.data.episodes.reader import open_episodes
+from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.checkpoint import write_release
-from deeptrack_cli.runs import open_run_folder, write_config
+from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
 from deeptrack_cli.train.session import train_model
 
 ROUND_SEED = 1000  # round r records with collect seed ROUND_SEED + r: episodes no other round has
+RUN_ONLY_FIELDS = ("out", "workers", "train.threads")  # where and how fast a run goes, not what it finds
 
 
 @dataclass
@@ -42,6 +44,7 @@ def dagger(config: DaggerConfig, resume: bool = False, on_stage: Callable[[str],
     with open_episodes(config.data) as handle:
         first = collect_config_from_dict(json.loads(handle.attrs["config"]))
     folder = open_run_folder(config.out, resume)
+    check_resumable(folder, config)
     write_config(folder, {"dagger": config.to_dict()})
     data, model, rows = config.data, None, []
     for r in range(config.rounds + 1):
@@ -59,6 +62,28 @@ def dagger(config: DaggerConfig, resume: bool = False, on_stage: Callable[[str],
     write_release(folder / f"round_{best}" / "train" / "weights" / "last.pt", folder / "follower.pt")
     write_json(folder / "dagger.json", {"rounds": rows, "best": best})
     return DaggerResult(folder, rows, best)
+
+
+def check_resumable(folder: Path, config: DaggerConfig) -> None:
+    """A resumed run continues only the run it was: its stored config is compared before anything is written.
+
+    Without this, a resume with another seed or preset would find every stage done, report the
+    old rounds and rewrite config.json to claim the new settings.
+    """
+    stored_file = folder / CONFIG_FILE
+    if not stored_file.is_file():
+        return
+    try:
+        stored = json.loads(stored_file.read_text())
+    except (ValueError, UnicodeDecodeError):
+        stored = None
+    if not isinstance(stored, dict) or not isinstance(stored.get("dagger"), dict):
+        raise UserInputError(f"{stored_file} is not a DAgger run's config; choose another --out")
+    stored = stored["dagger"]
+    changed = changed_settings(stored, config.to_dict(), RUN_ONLY_FIELDS)
+    if changed:
+        raise UserInputError(f"{folder} holds a DAgger run made with other settings ({', '.join(changed)}); "
+                             "resume it with the same ones, or choose another --out to start afresh")
 
 
 def _say(on_stage, text: str) -> None:

@@ -60,11 +60,14 @@ def open_episodes(path: str | Path) -> h5py.File:
 
 
 def structure_problems(handle: h5py.File) -> list[str]:
-    """What every reader relies on: the config, the image size, equal-length tick datasets."""
+    """What every reader relies on: the config, the image size, every episode it lists, equal-length
+    tick datasets (a reader must not train on what is left of a file silently)."""
     try:
-        root_config(handle)
+        expected = root_config(handle).get("continuous", {}).get("episodes")
         width, height = (int(v) for v in handle.attrs["image_size"])
         problems = []
+        if expected is not None and len(handle[EPISODES_GROUP]) != expected:
+            problems.append(f"{len(handle[EPISODES_GROUP])} episodes, the config asks for {expected}")
         for name, group in handle[EPISODES_GROUP].items():
             frames = group[FRAMES]
             if frames.shape[1:] != (height, width, 3):
@@ -124,11 +127,7 @@ def summarize_episodes(handle: h5py.File) -> EpisodeSummary:
 def check_episodes(handle: h5py.File) -> list[str]:
     """Everything ``info --check`` judges: the count, the clock, finite poses, visibility."""
     problems = list(structure_problems(handle))
-    config = root_config(handle)
-    expected = config.get("continuous", {}).get("episodes")
     group = handle[EPISODES_GROUP]
-    if expected is not None and len(group) != expected:
-        problems.append(f"{len(group)} episodes, the config asks for {expected}")
     period = 1.0 / int(handle.attrs["camera_hz"])
     for name, episode in group.items():
         t = episode["time"][()]
