@@ -6,6 +6,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.checks import require
+
 
 @dataclass(frozen=True)
 class BaselineConfig:
@@ -16,6 +18,9 @@ class BaselineConfig:
     split: str | None = None  # a split file made by `deeptrack split`; None: make one from split_seed
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds (as `cv --split-seed`)
     out: str = "runs/baseline"  # run folder, never overwritten
+
+    def __post_init__(self) -> None:
+        require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

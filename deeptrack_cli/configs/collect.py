@@ -8,6 +8,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.data.classes import PAPER_CLASSES, validate_table
@@ -49,28 +50,21 @@ class CollectConfig:
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
-        if self.mode not in COLLECT_MODES:
-            raise UserInputError(f"--mode {self.mode!r} is unknown; use one of {', '.join(COLLECT_MODES)}")
-        if self.pairs < 1:
-            raise UserInputError(f"--pairs must be at least 1, got {self.pairs}")
-        if self.positions < 1:
-            raise UserInputError(f"--positions must be at least 1, got {self.positions}")
-        if self.pairs % self.positions:
-            raise UserInputError(
-                f"--pairs {self.pairs} is not divisible by --positions {self.positions}; "
-                f"use a multiple of {self.positions}, e.g. {self.pairs - self.pairs % self.positions or self.positions}"
-            )
+        require_finite(self)
+        require_choice(self.mode, COLLECT_MODES, "--mode")
+        require(self.pairs >= 1, f"--pairs must be at least 1, got {self.pairs}")
+        require(self.positions >= 1, f"--positions must be at least 1, got {self.positions}")
+        fitting = self.pairs - self.pairs % self.positions or self.positions
+        require(self.pairs % self.positions == 0, f"--pairs {self.pairs} is not divisible by --positions "
+                f"{self.positions}; use a multiple of {self.positions}, e.g. {fitting}")
         self.placements()  # raises when there are more positions than placements
-        if self.workers < 0:
-            raise UserInputError(f"--workers must be 0 (all cores) or more, got {self.workers}")
-        if not 0.1 <= self.step_seconds <= 10.0:
-            raise UserInputError(f"--step-seconds {self.step_seconds} is outside 0.1..10")
-        if self.sampling not in SAMPLING_MODES:
-            raise UserInputError(f"--sampling {self.sampling!r} is unknown; use one of {', '.join(SAMPLING_MODES)}")
-        if self.compression not in COMPRESSIONS:
-            raise UserInputError(f"compression {self.compression!r} is unknown; use one of {COMPRESSIONS}")
-        if self.v_range[1] > self.sim.robot.max_linear_speed:
-            raise UserInputError(f"v range {self.v_range} exceeds the robot's top speed")
+        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
+        require(0.1 <= self.step_seconds <= 10.0, f"--step-seconds {self.step_seconds} is outside 0.1..10")
+        require_choice(self.sampling, SAMPLING_MODES, "--sampling")
+        require_choice(self.compression, COMPRESSIONS, "compression")
+        require(0 <= self.compression_level <= 9, f"compression level {self.compression_level} is outside 0..9")
+        require(self.v_range[1] <= self.sim.robot.max_linear_speed, f"v range {self.v_range} exceeds the robot's "
+                "top speed")
         validate_table(self.classes, self.v_range, self.w_range, source=self.classes_file or "class table")
 
     @property

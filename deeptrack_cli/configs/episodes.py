@@ -11,7 +11,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.configs.checks import require, require_finite
 
 COLLECT_MODES = ("pairs", "continuous")
 EPISODE_SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go")
@@ -43,34 +43,30 @@ class EpisodeSettings:
     lost_seconds: float = 2.0  # continuous: ... or when the target has been out of view this long
 
     def __post_init__(self) -> None:
-        checks = [
-            (self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}"),
-            (1.0 <= self.seconds <= 600.0, f"--seconds {self.seconds} is outside 1..600"),
-            (1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60"),
-            (20 <= self.physics_hz <= 1000, f"--physics-hz {self.physics_hz} is outside 20..1000"),
-            (self.physics_hz % self.camera_hz == 0,
-             f"--camera-hz {self.camera_hz} does not divide --physics-hz {self.physics_hz}"),
-            (len(self.scenarios) >= 1, "--scenarios needs at least one scenario"),
-            (0.5 <= self.start_distance[0] <= self.start_distance[1] <= 5.0,
-             f"--start-distance {self.start_distance} must satisfy 0.5 <= low <= high <= 5"),
-            (0 <= self.start_bearing_deg <= 30, f"--start-bearing-deg {self.start_bearing_deg} is outside 0..30"),
-            (0 <= self.start_heading_deg <= 180, f"--start-heading-deg {self.start_heading_deg} is outside 0..180"),
-            (0 < self.hold_seconds[0] <= self.hold_seconds[1], "--hold-seconds must satisfy 0 < low <= high"),
-            (self.noise_v >= 0 and self.noise_w >= 0, "--noise-v and --noise-w must not be negative"),
-            (self.excursion_rate >= 0, "--excursion-rate must not be negative"),
-            (0 < self.excursion_seconds[0] <= self.excursion_seconds[1],
-             "--excursion-seconds must satisfy 0 < low <= high"),
-            (0 <= self.max_delay_ticks <= 20, f"--max-delay-ticks {self.max_delay_ticks} is outside 0..20"),
-            (0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)"),
-            (self.lost_seconds > 0, "--lost-seconds must be positive"),
-            (0.0 <= self.expert_share <= 1.0, f"--expert-share {self.expert_share} is outside 0..1"),
-        ]
-        for ok, message in checks:
-            if not ok:
-                raise UserInputError(message)
+        require_finite(self)
+        require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
+        require(1.0 <= self.seconds <= 600.0, f"--seconds {self.seconds} is outside 1..600")
+        require(1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60")
+        require(20 <= self.physics_hz <= 1000, f"--physics-hz {self.physics_hz} is outside 20..1000")
+        require(self.physics_hz % self.camera_hz == 0,
+                f"--camera-hz {self.camera_hz} does not divide --physics-hz {self.physics_hz}")
+        require(len(self.scenarios) >= 1, "--scenarios needs at least one scenario")
+        require(0.5 <= self.start_distance[0] <= self.start_distance[1] <= 5.0,
+                f"--start-distance {self.start_distance} must satisfy 0.5 <= low <= high <= 5")
+        require(0 <= self.start_bearing_deg <= 30, f"--start-bearing-deg {self.start_bearing_deg} is outside 0..30")
+        require(0 <= self.start_heading_deg <= 180, f"--start-heading-deg {self.start_heading_deg} is outside 0..180")
+        require(0 < self.hold_seconds[0] <= self.hold_seconds[1], "--hold-seconds must satisfy 0 < low <= high")
+        require(self.noise_v >= 0 and self.noise_w >= 0, "--noise-v and --noise-w must not be negative")
+        require(self.excursion_rate >= 0, "--excursion-rate must not be negative")
+        require(0 < self.excursion_seconds[0] <= self.excursion_seconds[1],
+                "--excursion-seconds must satisfy 0 < low <= high")
+        require(0 <= self.max_delay_ticks <= 20, f"--max-delay-ticks {self.max_delay_ticks} is outside 0..20")
+        require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
+        require(self.lost_seconds > 0, "--lost-seconds must be positive")
+        require(0.0 <= self.expert_share <= 1.0, f"--expert-share {self.expert_share} is outside 0..1")
         for name in self.scenarios:
-            if name not in EPISODE_SCENARIOS:
-                raise UserInputError(f"--scenarios: {name!r} is unknown; use some of {', '.join(EPISODE_SCENARIOS)}")
+            require(name in EPISODE_SCENARIOS,
+                    f"--scenarios: {name!r} is unknown; use some of {', '.join(EPISODE_SCENARIOS)}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -6,10 +6,10 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from deeptrack_cli.configs.checks import require
 from deeptrack_cli.configs.collect import CollectConfig, continuous_collect_config, with_image_size
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
-from deeptrack_cli.errors import UserInputError
 
 FOLLOW_POLICIES = ("follower", "follower-no-ff", "expert", "pose-feedback", "copy", "visual-servo", "still")
 
@@ -40,10 +40,10 @@ class ReproduceConfig:
     follow_scenarios: tuple[str, ...] = ("uniform", "circle", "figure8", "zigzag", "stop-go")  # comma-separated
 
     def __post_init__(self) -> None:
-        if self.folds < 2:
-            raise UserInputError(f"--folds must be at least 2, got {self.folds}")
-        if self.folds > self.collect.positions:
-            raise UserInputError(f"--folds {self.folds} is more than the {self.collect.positions} positions")
+        require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
+        require(self.folds <= self.collect.positions,
+                f"--folds {self.folds} is more than the {self.collect.positions} positions")
+        require(self.cv_jobs >= 1, f"--cv-jobs must be at least 1, got {self.cv_jobs}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.configs.checks import require, require_finite
 
 MIN_IMAGE_WIDTH = 32
 MIN_IMAGE_HEIGHT = 24
+MAX_IMAGE_SIDE = 4096  # px: a frame beyond it would not fit a renderer's buffer
 
 
 @dataclass(frozen=True)
@@ -24,9 +25,10 @@ class RobotConfig:
     footprint_radius: float = 0.18  # m, the Kobuki base with its bumper, for room checks
 
     def __post_init__(self) -> None:
-        for name in ("wheel_radius", "wheel_separation", "max_linear_speed", "max_wheel_accel", "footprint_radius"):
-            if getattr(self, name) <= 0:
-                raise UserInputError(f"robot {name} must be positive")
+        require_finite(self)
+        for name in ("wheel_radius", "wheel_separation", "max_linear_speed", "max_wheel_accel", "motor_force",
+                     "rest_height", "footprint_radius"):
+            require(getattr(self, name) > 0, f"robot {name} must be positive")
 
 
 @dataclass(frozen=True)
@@ -42,13 +44,15 @@ class CameraConfig:
     far: float = 8.0  # m, clip plane
 
     def __post_init__(self) -> None:
-        if self.width < MIN_IMAGE_WIDTH or self.height < MIN_IMAGE_HEIGHT:
-            raise UserInputError(
+        require_finite(self)
+        require(self.width >= MIN_IMAGE_WIDTH and self.height >= MIN_IMAGE_HEIGHT,
                 f"image size {self.width}x{self.height} is too small to render; "
-                f"use at least {MIN_IMAGE_WIDTH}x{MIN_IMAGE_HEIGHT}"
-            )
-        if not 10.0 <= self.hfov_deg <= 150.0:
-            raise UserInputError(f"camera field of view {self.hfov_deg} deg is outside 10..150")
+                f"use at least {MIN_IMAGE_WIDTH}x{MIN_IMAGE_HEIGHT}")
+        require(self.width <= MAX_IMAGE_SIDE and self.height <= MAX_IMAGE_SIDE,
+                f"image size {self.width}x{self.height} is too large to render; use at most "
+                f"{MAX_IMAGE_SIDE}x{MAX_IMAGE_SIDE}")
+        require(10.0 <= self.hfov_deg <= 150.0, f"camera field of view {self.hfov_deg} deg is outside 10..150")
+        require(0 < self.near < self.far, f"camera clip planes {self.near}..{self.far} m must satisfy 0 < near < far")
 
     @property
     def vfov_deg(self) -> float:
@@ -77,8 +81,13 @@ class ArenaConfig:
     texture_seed: int = 7  # the room's look; fixed so every position sees the same room
 
     def __post_init__(self) -> None:
-        if self.size < 6.0:
-            raise UserInputError(f"arena size {self.size} m is too small; use at least 6 m")
+        require_finite(self)
+        require(6.0 <= self.size <= 100.0, f"arena size {self.size} m is outside 6..100 m")
+        require(self.wall_height > 0, f"arena wall height {self.wall_height} m must be positive")
+        require(1 <= self.wall_segments <= 100, f"arena wall segments {self.wall_segments} is outside 1..100")
+        require(0 <= self.margin < self.size / 2, f"arena margin {self.margin} m is outside 0..half the size")
+        require(len(self.light_direction) == 3 and any(self.light_direction),
+                f"arena light direction {self.light_direction} must be three numbers, not all 0")
 
 
 @dataclass(frozen=True)
@@ -90,3 +99,8 @@ class SimConfig:
     arena: ArenaConfig = field(default_factory=ArenaConfig)
     physics_hz: int = 100  # physics steps per simulated second (measured: drives within 3 mm of 240 Hz)
     settle_seconds: float = 0.05  # still time after a drive so the robot rests before a frame
+
+    def __post_init__(self) -> None:
+        require_finite(self)
+        require(20 <= self.physics_hz <= 1000, f"--physics-hz {self.physics_hz} is outside 20..1000")
+        require(0 <= self.settle_seconds <= 5, f"settle seconds {self.settle_seconds} is outside 0..5")

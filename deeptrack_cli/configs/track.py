@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.configs.checks import require, require_choice, require_finite
 
 MODES = ("stop-and-go", "continuous")
 SCENARIOS = ("classes", "uniform", "file")  # stop-and-go
@@ -62,64 +62,52 @@ class TrackConfig:
     follower_w_max: float = FOLLOWER_W_MAX  # continuous: the follower's turn rate limit either way, rad/s
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise UserInputError(f"--mode {self.mode!r} is unknown; use one of {', '.join(MODES)}")
+        require_finite(self)
+        require_choice(self.mode, MODES, "--mode")
         # the mode's defaults, written into the config so a run folder shows what ran
         if self.policies is None:
             object.__setattr__(self, "policies", DEFAULT_POLICIES[self.mode])
         if self.scenario is None:
             object.__setattr__(self, "scenario", DEFAULT_SCENARIO[self.mode])
+        require(len(self.policies) >= 1, "--policy needs at least one policy")
         if self.mode == "continuous":
             self._check_continuous()
             return
-        if self.steps < 1:
-            raise UserInputError(f"--steps must be at least 1, got {self.steps}")
-        if self.episodes < 1:
-            raise UserInputError(f"--episodes must be at least 1, got {self.episodes}")
-        if self.scenario not in SCENARIOS:
-            raise UserInputError(f"--scenario {self.scenario!r} is unknown in stop-and-go mode; "
-                                 f"use one of {', '.join(SCENARIOS)}")
-        if self.scenario == "file" and not self.scenario_file:
-            raise UserInputError("--scenario file needs --scenario-file with one 'v, w' a line")
-        if not 1 <= self.hold_min <= self.hold_max:
-            raise UserInputError("hold steps must satisfy 1 <= hold_min <= hold_max")
-        if not 0 < self.distance_band < 1:
-            raise UserInputError(f"--distance-band {self.distance_band} is outside (0, 1)")
-        if self.workers < 0:
-            raise UserInputError(f"--workers must be 0 (all cores) or more, got {self.workers}")
+        require(self.steps >= 1, f"--steps must be at least 1, got {self.steps}")
+        require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
+        require_choice(self.scenario, SCENARIOS, "--scenario", " in stop-and-go mode")
+        require(self.scenario != "file" or bool(self.scenario_file),
+                "--scenario file needs --scenario-file with one 'v, w' a line")
+        require(1 <= self.hold_min <= self.hold_max, "hold steps must satisfy 1 <= hold_min <= hold_max")
+        require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
+        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
 
     def _check_continuous(self) -> None:
-        if self.scenario not in CONTINUOUS_SCENARIOS:
-            raise UserInputError(f"--scenario {self.scenario!r} is unknown in continuous mode; "
-                                 f"use one of {', '.join(CONTINUOUS_SCENARIOS)}")
-        if self.scenario == "file" and not self.scenario_file:
-            raise UserInputError("--scenario file needs --scenario-file with one 't, v, w' a line")
-        checks = [
-            (self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}"),
-            (1.0 <= self.seconds <= 3600.0, f"--seconds {self.seconds} is outside 1..3600"),
-            (1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60"),
-            (0 < self.lost_seconds <= self.seconds, f"--lost-seconds {self.lost_seconds} is outside (0, --seconds]"),
-            (self.standoff is None or 0.5 <= self.standoff <= 5.0, f"--standoff {self.standoff} m is outside 0.5..5"),
-            (0.5 <= self.start_distance[0] <= self.start_distance[1] <= 5.0,
-             f"--start-distance {self.start_distance} must satisfy 0.5 <= low <= high <= 5"),
-            (0 <= self.start_bearing_deg <= 25, f"--start-bearing-deg {self.start_bearing_deg} is outside 0..25 "
-                                                "(the target must start in view)"),
-            (0 <= self.start_heading_deg <= 180, f"--start-heading-deg {self.start_heading_deg} is outside 0..180"),
-            (0 < self.hold_seconds[0] <= self.hold_seconds[1], "--hold-seconds must satisfy 0 < low <= high"),
-            (self.v_range is None or 0 <= self.v_range[0] < self.v_range[1],
-             f"--v-range {self.v_range} must satisfy 0 <= low < high"),
-            (self.w_range is None or self.w_range[0] < self.w_range[1], f"--w-range {self.w_range} must be low < high"),
-            (self.physics_hz is None or 20 <= self.physics_hz <= 1000,
-             f"--physics-hz {self.physics_hz} is outside 20..1000"),
-            (self.follower_v_range[0] <= 0 < self.follower_v_range[1],
-             f"--follower-v-range {self.follower_v_range} must satisfy low <= 0 < high"),
-            (self.follower_w_max > 0, f"--follower-w-max must be positive, got {self.follower_w_max}"),
-            (0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)"),
-            (self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}"),
-        ]
-        for ok, message in checks:
-            if not ok:
-                raise UserInputError(message)
+        require_choice(self.scenario, CONTINUOUS_SCENARIOS, "--scenario", " in continuous mode")
+        require(self.scenario != "file" or bool(self.scenario_file),
+                "--scenario file needs --scenario-file with one 't, v, w' a line")
+        require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
+        require(1.0 <= self.seconds <= 3600.0, f"--seconds {self.seconds} is outside 1..3600")
+        require(1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60")
+        require(0 < self.lost_seconds <= self.seconds, f"--lost-seconds {self.lost_seconds} is outside (0, --seconds]")
+        require(self.standoff is None or 0.5 <= self.standoff <= 5.0, f"--standoff {self.standoff} m is outside 0.5..5")
+        require(0.5 <= self.start_distance[0] <= self.start_distance[1] <= 5.0,
+                f"--start-distance {self.start_distance} must satisfy 0.5 <= low <= high <= 5")
+        require(0 <= self.start_bearing_deg <= 25,
+                f"--start-bearing-deg {self.start_bearing_deg} is outside 0..25 (the target must start in view)")
+        require(0 <= self.start_heading_deg <= 180, f"--start-heading-deg {self.start_heading_deg} is outside 0..180")
+        require(0 < self.hold_seconds[0] <= self.hold_seconds[1], "--hold-seconds must satisfy 0 < low <= high")
+        require(self.v_range is None or 0 <= self.v_range[0] < self.v_range[1],
+                f"--v-range {self.v_range} must satisfy 0 <= low < high")
+        require(self.w_range is None or self.w_range[0] < self.w_range[1],
+                f"--w-range {self.w_range} must be low < high")
+        require(self.physics_hz is None or 20 <= self.physics_hz <= 1000,
+                f"--physics-hz {self.physics_hz} is outside 20..1000")
+        require(self.follower_v_range[0] <= 0 < self.follower_v_range[1],
+                f"--follower-v-range {self.follower_v_range} must satisfy low <= 0 < high")
+        require(self.follower_w_max > 0, f"--follower-w-max must be positive, got {self.follower_w_max}")
+        require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
+        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
         if self.image_size is not None:
             from deeptrack_cli.configs.collect import parse_image_size
 

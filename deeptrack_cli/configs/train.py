@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset
 
@@ -50,34 +51,33 @@ class TrainConfig:
     heads: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        require_finite(self)
         if self.preset is not None:
             get_preset(self.preset)  # an unknown name is an error naming the known ones
-        if not 1 <= self.gap_ticks <= 50:
-            raise UserInputError(f"--gap-ticks {self.gap_ticks} is outside 1..50")
+        require(1 <= self.gap_ticks <= 50, f"--gap-ticks {self.gap_ticks} is outside 1..50")
         unknown = [name for name in self.heads if name not in HEAD_NAMES]
-        if unknown:
-            raise UserInputError(f"--heads {','.join(unknown)} is unknown; use some of {', '.join(HEAD_NAMES)}")
-        if min(self.pose_weight, self.velocity_weight, self.visible_weight, self.class_weight) < 0:
-            raise UserInputError("loss weights must not be negative")
-        if self.epochs is not None and self.epochs < 1:
-            raise UserInputError(f"--epochs must be at least 1, got {self.epochs}")
-        if self.batch_size < 1:
-            raise UserInputError(f"--batch-size must be at least 1, got {self.batch_size}")
-        if self.lr_start is not None and self.lr_start <= 0 or self.lr_end is not None and self.lr_end <= 0:
-            raise UserInputError("learning rates must be positive")
-        if self.lr_start is not None and self.lr_end is not None and self.lr_end > self.lr_start:
-            raise UserInputError("learning rates must satisfy 0 < lr_end <= lr_start")
-        if self.label_softness is not None and self.label_softness < 0:
-            raise UserInputError(f"--label-softness must be 0 or more, got {self.label_softness}")
-        if self.iterations is not None and self.iterations < 0:
-            raise UserInputError(f"--iterations must be 0 (epochs decide) or more, got {self.iterations}")
-        if self.optimizer is not None and self.optimizer not in OPTIMIZERS:
-            raise UserInputError(f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
-        if self.precision not in PRECISIONS:
-            raise UserInputError(f"--precision {self.precision!r} is unknown; use one of {', '.join(PRECISIONS)}")
+        require(not unknown, f"--heads {','.join(unknown)} is unknown; use some of {', '.join(HEAD_NAMES)}")
+        require(min(self.pose_weight, self.velocity_weight, self.visible_weight, self.class_weight) >= 0,
+                "loss weights must not be negative")
+        require(self.epochs is None or self.epochs >= 1, f"--epochs must be at least 1, got {self.epochs}")
+        require(self.batch_size >= 1, f"--batch-size must be at least 1, got {self.batch_size}")
+        require((self.lr_start is None or self.lr_start > 0) and (self.lr_end is None or self.lr_end > 0),
+                "learning rates must be positive")
+        require(self.lr_start is None or self.lr_end is None or self.lr_end <= self.lr_start,
+                "learning rates must satisfy 0 < lr_end <= lr_start")
+        require(0 <= self.momentum < 1, f"--momentum {self.momentum} is outside 0..1 (1 excluded)")
+        require(self.weight_decay is None or self.weight_decay >= 0,
+                f"--weight-decay must be 0 or more, got {self.weight_decay}")
+        require(self.label_softness is None or self.label_softness >= 0,
+                f"--label-softness must be 0 or more, got {self.label_softness}")
+        require(self.iterations is None or self.iterations >= 0,
+                f"--iterations must be 0 (epochs decide) or more, got {self.iterations}")
+        require(self.optimizer is None or self.optimizer in OPTIMIZERS,
+                f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
+        require_choice(self.precision, PRECISIONS, "--precision")
+        require(self.threads >= 0, f"--threads must be 0 (one per core) or more, got {self.threads}")
         overlap = set(self.train_positions) & set(self.val_positions)
-        if overlap:
-            raise UserInputError(f"positions {sorted(overlap)} are in both the training and validation sets")
+        require(not overlap, f"positions {sorted(overlap)} are in both the training and validation sets")
 
     def resolved(self) -> TrainConfig:
         """This config with every field it leaves unset (None) taken from its preset's schedule.
@@ -119,8 +119,8 @@ class CVConfig:
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
 
     def __post_init__(self) -> None:
-        if self.jobs < 1:
-            raise UserInputError(f"--jobs must be at least 1, got {self.jobs}")
+        require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
+        require(self.jobs >= 1, f"--jobs must be at least 1, got {self.jobs}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -134,6 +134,9 @@ class SplitConfig:
     folds: int = 5  # folds of whole positions
     seed: int = 0  # seed of the shuffle
     out: str = "splits.json"  # split file to write (its folders are created)
+
+    def __post_init__(self) -> None:
+        require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -187,10 +190,13 @@ class DaggerConfig:
     train: TrainConfig = dataclasses.field(default_factory=lambda: TrainConfig(preset="follower"))
 
     def __post_init__(self) -> None:
-        if self.rounds < 0 or self.episodes < 1 or self.round_epochs < 1 or self.eval_episodes < 1:
-            raise UserInputError("--rounds must be 0 or more; --episodes, --round-epochs, --eval-episodes at least 1")
-        if not 0 <= self.expert_share <= 1:
-            raise UserInputError(f"--expert-share {self.expert_share} is outside 0..1")
+        require_finite(self)
+        require(self.rounds >= 0 and self.episodes >= 1 and self.round_epochs >= 1 and self.eval_episodes >= 1,
+                "--rounds must be 0 or more; --episodes, --round-epochs, --eval-episodes at least 1")
+        require(0 <= self.expert_share <= 1, f"--expert-share {self.expert_share} is outside 0..1")
+        require(1.0 <= self.seconds <= 600.0, f"--seconds {self.seconds} is outside 1..600")
+        require(1.0 <= self.eval_seconds <= 3600.0, f"--eval-seconds {self.eval_seconds} is outside 1..3600")
+        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
