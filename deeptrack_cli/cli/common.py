@@ -20,7 +20,7 @@ from rich.progress import (
 )
 from typer.core import TyperGroup
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.errors import UserInputError, one_line
 
 try:  # typer 0.2x carries its own copy of click; older releases use click itself
     from typer._click import exceptions as click_errors
@@ -36,7 +36,7 @@ def user_errors() -> Iterator[None]:
     try:
         yield
     except UserInputError as err:
-        typer.echo(f"Error: {err}", err=True)
+        typer.echo(f"Error: {one_line(err)}", err=True)
         raise typer.Exit(2) from None
 
 
@@ -61,7 +61,7 @@ class OneLineErrors(TyperGroup):
             typer.echo(usage_line(err), err=True)
             code = 2
         except click_errors.ClickException as err:
-            typer.echo(f"Error: {err.format_message()}", err=True)
+            typer.echo(f"Error: {one_line(err.format_message())}", err=True)
             code = err.exit_code
         except typer.Abort:
             typer.echo("Aborted.", err=True)
@@ -73,7 +73,7 @@ class OneLineErrors(TyperGroup):
 
 def usage_line(err: click_errors.UsageError) -> str:
     """'Error: <what click found>; see '<command> --help'', on one line."""
-    message = " ".join(err.format_message().split()).rstrip(".")
+    message = " ".join(line.strip() for line in err.format_message().splitlines() if line.strip()).rstrip(".")
     where = err.ctx.command_path if err.ctx else "deeptrack"
     return f"Error: {message}; see '{where} --help'"
 

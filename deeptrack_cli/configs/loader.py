@@ -13,11 +13,19 @@ from typing import Any, TypeVar
 
 import dacite
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.errors import UserInputError, one_line
 
 T = TypeVar("T")
 
-DACITE = dacite.Config(cast=[tuple], strict=True, type_hooks={float: float})  # JSON writes 4.0 as 4 at times
+
+
+def _int_as_float(value: Any) -> Any:
+    """JSON writes 4.0 as 4 at times: an int (not a bool) for a float field is that float; anything
+    else is left for the type check to refuse."""
+    return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
+DACITE = dacite.Config(cast=[tuple], strict=True, type_hooks={float: _int_as_float})
 
 
 def config_from_dict(cls: type[T], data: dict[str, Any], source: str = "config") -> T:
@@ -30,7 +38,12 @@ def config_from_dict(cls: type[T], data: dict[str, Any], source: str = "config")
         raise UserInputError(f"{source}: unknown field(s) {', '.join(sorted(err.keys))} for {cls.__name__}; "
                              "remove them or check their spelling") from None
     except dacite.DaciteError as err:
-        raise UserInputError(f"{source}: {err}; fix the value or leave it out for the default") from None
+        raise UserInputError(f"{source}: {one_line(err)}; fix the value or leave it out for the default") from None
+    except UserInputError:
+        raise
+    except (TypeError, ValueError, OverflowError) as err:  # a value dacite could not cast (a number for a list)
+        raise UserInputError(f"{source}: a {cls.__name__} field has a value of the wrong kind ({one_line(err)}); "
+                             "fix the value or leave it out for the default") from None
 
 
 def read_config_file(path: str | Path, cls: type[T], section: str) -> dict[str, Any]:
