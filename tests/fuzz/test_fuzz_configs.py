@@ -13,7 +13,7 @@ import types
 import typing
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from deeptrack_cli.configs import collect, episodes, track, train
@@ -86,21 +86,21 @@ def fields_of(cls, depth: int = 0) -> st.SearchStrategy[dict]:
 
 
 @pytest.mark.parametrize("cls", STAGE_CONFIGS, ids=lambda cls: cls.__name__)
-def test_any_field_values_make_a_config_or_one_user_error(cls):
-    @settings(max_examples=examples(150))
-    @given(data=fields_of(cls))
-    def check(data):
-        try:
-            config = config_from_dict(cls, data)
-            if isinstance(config, TrainConfig):
-                config.resolved()  # the preset's schedule filled in
-        except UserInputError as err:
-            assert str(err) and "\n" not in str(err), err
-            return
-        stored = json.loads(json.dumps(_stored(config)))
-        assert _stored(config_from_dict(cls, stored)) == stored  # config.json replays the same run
-
-    check()
+@settings(max_examples=examples(150))
+@given(data=st.data())
+def test_any_field_values_make_a_config_or_one_user_error(cls, data):
+    fields = data.draw(fields_of(cls), label="fields")
+    try:
+        config = config_from_dict(cls, fields)
+        if isinstance(config, TrainConfig):
+            config.resolved()  # the preset's schedule filled in
+    except UserInputError as err:
+        assert str(err) and "\n" not in str(err), err
+        event("refused with one UserInputError")
+        return
+    event("accepted")
+    stored = json.loads(json.dumps(_stored(config)))
+    assert _stored(config_from_dict(cls, stored)) == stored  # config.json replays the same run
 
 
 def _stored(config) -> dict:
