@@ -17,7 +17,9 @@ from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.data.classes import load_class_file, shipped_tables
 from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.dataset import REPAIR as PAIR_REPAIR
 from deeptrack_cli.data.dataset import check, open_pairs, summarize
+from deeptrack_cli.data.episodes.reader import REPAIR as EPISODE_REPAIR
 from deeptrack_cli.data.episodes.reader import (
     check_episodes,
     episode_gallery,
@@ -27,6 +29,7 @@ from deeptrack_cli.data.episodes.reader import (
     summarize_episodes,
 )
 from deeptrack_cli.data.relabel import relabel
+from deeptrack_cli.errors import damaged_file
 from deeptrack_cli.viz.gallery import class_gallery, save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
@@ -98,7 +101,7 @@ def info_command(
     target's relative pose and velocity, scenarios, how episodes ended.
     """
     kind = EPISODE_READERS if is_episode_file(file) else PAIR_READERS
-    with user_errors(), kind.open(file) as handle:
+    with user_errors(), kind.open(file) as handle, damaged_file(file, kind.repair):
         summary = kind.summarize(handle)
         problems = kind.check(handle) if check_file else []
         if gallery is not None:
@@ -119,6 +122,7 @@ class Readers:
     check: Callable
     gallery: Callable
     format: Callable
+    repair: str  # what to do about a damaged file
 
 
 def _report_check(check_file: bool, problems: list[str]) -> None:
@@ -154,5 +158,6 @@ def format_summary(s) -> str:
     return "\n".join(lines)
 
 
-PAIR_READERS = Readers(open_pairs, summarize, check, class_gallery, format_summary)
-EPISODE_READERS = Readers(open_episodes, summarize_episodes, check_episodes, episode_gallery, format_episode_summary)
+PAIR_READERS = Readers(open_pairs, summarize, check, class_gallery, format_summary, PAIR_REPAIR)
+EPISODE_READERS = Readers(open_episodes, summarize_episodes, check_episodes, episode_gallery, format_episode_summary,
+                          EPISODE_REPAIR)

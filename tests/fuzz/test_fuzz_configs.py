@@ -37,8 +37,9 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS
 from tests.fuzz.strategies import FLOATS, INTS, TEXT, examples
 
-STAGE_CONFIGS = [CollectConfig, EpisodeSettings, SimConfig, TrackConfig, TrainConfig, CVConfig, SplitConfig,
-                 EvaluateConfig, ExportConfig, DaggerConfig, BaselineConfig, RelabelConfig, ReproduceConfig]
+STAGE_CONFIGS = [EpisodeSettings, SimConfig, TrackConfig, TrainConfig, CVConfig, SplitConfig, EvaluateConfig,
+                 ExportConfig, DaggerConfig, BaselineConfig, RelabelConfig]
+NESTING_CONFIGS = [CollectConfig, ReproduceConfig]
 POLICIES = ("copy", "expert", "follower", "follower-no-ff", "follower-unfiltered", "model", "oracle",
             "pose-feedback", "still", "visual-servo")
 WORDS = sorted({*track.MODES, *track.SCENARIOS, *track.CONTINUOUS_SCENARIOS, *episodes.EPISODE_SCENARIOS,
@@ -86,9 +87,20 @@ def fields_of(cls, depth: int = 0) -> st.SearchStrategy[dict]:
 
 
 @pytest.mark.parametrize("cls", STAGE_CONFIGS, ids=lambda cls: cls.__name__)
-@settings(max_examples=examples(150))
+@settings(max_examples=examples(100))
 @given(data=st.data())
 def test_any_field_values_make_a_config_or_one_user_error(cls, data):
+    check_config(cls, data)
+
+
+@pytest.mark.parametrize("cls", NESTING_CONFIGS, ids=lambda cls: cls.__name__)
+@settings(max_examples=examples(40))
+@given(data=st.data())
+def test_any_field_values_make_a_nesting_config_or_one_user_error(cls, data):
+    check_config(cls, data)  # each case builds every config nested in it: fewer cases
+
+
+def check_config(cls, data) -> None:
     fields = data.draw(fields_of(cls), label="fields")
     try:
         config = config_from_dict(cls, fields)

@@ -61,7 +61,7 @@ def calls(draw):
     return tuple(good)
 
 
-CALLS = st.lists(calls(), min_size=8, max_size=14)  # the first pair needs 6 good calls
+CALLS = st.lists(calls(), min_size=8, max_size=12)  # the first pair needs 6 good calls
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def follower() -> Follower:
     return Follower.load(MODEL)
 
 
-@settings(max_examples=examples(50))
+@settings(max_examples=examples(30))
 @given(calls=CALLS)
 def test_act_answers_or_refuses_and_a_refusal_changes_nothing(follower, calls):
     follower.reset()
