@@ -3,15 +3,17 @@
     pip install -e /path/to/deeptrack        # into the Python ROS 2 uses
     python examples/ros2_follower.py --ros-args -p model:=models/follower.pt -p standoff:=1.5
 
-Subscribes to the camera (sensor_msgs/Image, rgb8 or bgr8) and to odometry (nav_msgs/Odometry,
-for the velocity the robot drove), publishes geometry_msgs/Twist on cmd_vel at the camera's
-rate. Everything but the ROS plumbing is `deeptrack_cli.Follower`, which the test suite runs
-on plain frames; ROS is not installable on the project's machines, so this file is an example.
+Subscribes to the camera (sensor_msgs/Image, rgb8, bgr8, rgba8 or bgra8, rows padded to any
+``step``) and to odometry (nav_msgs/Odometry, for the velocity the robot drove), publishes
+geometry_msgs/Twist on cmd_vel at the camera's rate. A stamp that repeats is the same frame
+(skipped); one that goes back is a recording played in a loop starting over (the follower is
+reset). Everything but the ROS plumbing is `deeptrack_cli.Follower` and `deeptrack_cli.robot`,
+which the test suite runs on plain buffers; ROS is not installable on the project's machines,
+so this file is an example.
 """
 
 from __future__ import annotations
 
-import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -19,6 +21,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from deeptrack_cli import Follower
+from deeptrack_cli.robot import StreamClock, rgb_frame
 
 
 class FollowerNode(Node):
@@ -28,6 +31,7 @@ class FollowerNode(Node):
         standoff = self.declare_parameter("standoff", 0.0).value  # 0: keep the distance first seen
         self.follower = Follower.load(model, standoff=standoff or None)
         self.own_velocity = (0.0, 0.0)
+        self.clock = StreamClock()
         self.publisher = self.create_publisher(Twist, "cmd_vel", 1)
         self.create_subscription(Odometry, "odom", self.on_odometry, 10)
         self.create_subscription(Image, "camera/rgb/image_raw", self.on_image, 1)
@@ -37,11 +41,19 @@ class FollowerNode(Node):
         self.own_velocity = (twist.linear.x, twist.angular.z)
 
     def on_image(self, message: Image) -> None:
-        frame = np.frombuffer(message.data, dtype=np.uint8).reshape(message.height, message.width, -1)[:, :, :3]
-        if message.encoding == "bgr8":
-            frame = frame[:, :, ::-1]
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        v, w = self.follower.act(frame, stamp, self.own_velocity)
+        kind = self.clock.check(stamp)
+        if kind == "repeat":
+            return
+        if kind == "restart":
+            self.get_logger().info("camera time went back (a replayed recording?): following from a new start")
+            self.follower.reset()
+        try:
+            frame = rgb_frame(bytes(message.data), message.height, message.width, message.step, message.encoding)
+            v, w = self.follower.act(frame, stamp, self.own_velocity)
+        except ValueError as err:  # a frame or odometry the follower refuses: stop, and say why
+            self.get_logger().warning(str(err))
+            v, w = 0.0, 0.0
         command = Twist()
         command.linear.x, command.angular.z = float(v), float(w)
         self.publisher.publish(command)

@@ -97,3 +97,30 @@ def test_integer_numpy_times_and_velocities_are_taken():
 def test_a_folder_given_as_a_checkpoint_is_named_a_folder(tmp_path):
     with pytest.raises(UserInputError, match="is a folder"):
         Follower.load(tmp_path)
+
+
+# -- the driver glue of examples/ros2_follower.py --------------------------------------------
+
+
+def test_a_padded_row_stride_is_dropped_not_read_as_pixels():
+    from deeptrack_cli.robot import rgb_frame
+
+    image = np.random.default_rng(0).integers(0, 256, (5, 7, 3), dtype=np.uint8)
+    padded = np.zeros((5, 7 * 3 + 11), np.uint8)  # a driver aligning rows to 32 bytes
+    padded[:, :21] = image.reshape(5, 21)
+    np.testing.assert_array_equal(rgb_frame(padded.tobytes(), 5, 7, 32, "rgb8"), image)
+    np.testing.assert_array_equal(rgb_frame(image[:, :, ::-1].tobytes(), 5, 7, 21, "bgr8"), image)
+    rgba = np.concatenate([image, np.full((5, 7, 1), 255, np.uint8)], axis=2)
+    np.testing.assert_array_equal(rgb_frame(rgba.tobytes(), 5, 7, 28, "rgba8"), image)
+    for args, word in [((5, 7, 20, "rgb8"), "cannot hold"), ((6, 7, 32, "rgb8"), "shorter"),
+                       ((5, 7, 32, "mono16"), "encoding")]:
+        with pytest.raises(ValueError, match=word):
+            rgb_frame(padded.tobytes(), *args)
+
+
+def test_a_replayed_recording_restarts_and_a_repeated_stamp_is_skipped():
+    from deeptrack_cli.robot import StreamClock
+
+    clock = StreamClock()
+    assert [clock.check(t) for t in (5.0, 5.1, 5.1, 5.2, 0.0, 0.1)] == [
+        "next", "next", "repeat", "next", "restart", "next"]
