@@ -7,6 +7,9 @@ import os
 
 from hypothesis import strategies as st
 
+from deeptrack_cli.configs import collect, episodes, track, train
+from deeptrack_cli.presets import HEAD_NAMES, PRESETS
+
 DEEP = os.environ.get("DEEPTRACK_FUZZ", "ci") == "deep"
 
 
@@ -17,6 +20,12 @@ def examples(n: int) -> int:
 
 # any text a file or a shell can hold: no NUL (argv cannot carry one), no lone surrogates
 TEXT = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"), max_size=40)
+POLICIES = ("copy", "expert", "follower", "follower-no-ff", "follower-unfiltered", "model", "oracle",
+            "pose-feedback", "still", "visual-servo")
+# the words the configs know, so drawn values get past the first check now and then
+WORDS = sorted({*track.MODES, *track.SCENARIOS, *track.CONTINUOUS_SCENARIOS, *episodes.EPISODE_SCENARIOS,
+                *collect.SAMPLING_MODES, *collect.COMPRESSIONS, *episodes.COLLECT_MODES, *train.OPTIMIZERS,
+                *train.PRECISIONS, *PRESETS, *HEAD_NAMES, *POLICIES, "160x120", "64x48", "0x0", "paper8"})
 EDGE_FLOATS = st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, math.inf, -math.inf, math.nan, 0.5, -1.0])
 FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), EDGE_FLOATS, st.floats(-10, 10))
 INTS = st.one_of(st.integers(-3, 30), st.integers(-(2 ** 70), 2 ** 70), st.sampled_from([0, 1, 2, 5, 10, 64, 4096]))

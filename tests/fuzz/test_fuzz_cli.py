@@ -18,8 +18,7 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.errors import UserInputError
-from tests.fuzz.strategies import TEXT, examples, number_text
-from tests.fuzz.test_fuzz_configs import WORDS
+from tests.fuzz.strategies import TEXT, WORDS, examples, number_text
 
 GROUP = typer.main.get_command(app)
 COMMANDS = sorted(GROUP.commands)

@@ -16,7 +16,6 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from deeptrack_cli.configs import collect, episodes, track, train
 from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.episodes import EpisodeSettings
@@ -34,17 +33,11 @@ from deeptrack_cli.configs.train import (
     TrainConfig,
 )
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.presets import HEAD_NAMES, PRESETS
-from tests.fuzz.strategies import FLOATS, INTS, TEXT, examples
+from tests.fuzz.strategies import FLOATS, INTS, TEXT, WORDS, examples
 
 STAGE_CONFIGS = [EpisodeSettings, SimConfig, TrackConfig, TrainConfig, CVConfig, SplitConfig, EvaluateConfig,
                  ExportConfig, DaggerConfig, BaselineConfig, RelabelConfig]
 NESTING_CONFIGS = [CollectConfig, ReproduceConfig]
-POLICIES = ("copy", "expert", "follower", "follower-no-ff", "follower-unfiltered", "model", "oracle",
-            "pose-feedback", "still", "visual-servo")
-WORDS = sorted({*track.MODES, *track.SCENARIOS, *track.CONTINUOUS_SCENARIOS, *episodes.EPISODE_SCENARIOS,
-                *collect.SAMPLING_MODES, *collect.COMPRESSIONS, *episodes.COLLECT_MODES, *train.OPTIMIZERS,
-                *train.PRECISIONS, *PRESETS, *HEAD_NAMES, *POLICIES, "160x120", "64x48", "0x0", "paper8"})
 STRINGS = st.one_of(st.sampled_from(WORDS), TEXT)
 ANYTHING = st.one_of(st.none(), st.booleans(), INTS, FLOATS, TEXT, st.lists(INTS, max_size=3), st.just({}))
 
