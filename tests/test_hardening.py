@@ -149,4 +149,6 @@ def test_train_refuses_a_continuous_file_missing_an_episode(tiny_episodes, tmp_p
     assert_refused(run("train", "--data", damaged, "--out", out, "--preset", "follower-tiny", "--epochs", "1"),
                    damaged, "2 episodes, the config asks for 3")
     assert not out.exists()
-    assert_refused(run("info", damaged, "--check"), damaged, "episodes")
+    assert_refused(run("evaluate", "--model", FOLLOWER, "--data", damaged), damaged, "2 episodes")
+    check = run("info", damaged, "--check")  # info opens it, to list what is wrong
+    assert check.exit_code == 1 and "2 episodes, the config asks for 3" in check.stderr, check.output

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -159,5 +160,6 @@ def format_summary(s) -> str:
 
 
 PAIR_READERS = Readers(open_pairs, summarize, check, class_gallery, format_summary, PAIR_REPAIR)
-EPISODE_READERS = Readers(open_episodes, summarize_episodes, check_episodes, episode_gallery, format_episode_summary,
-                          EPISODE_REPAIR)
+# `info` opens a continuous file with an episode missing, so that --check lists it with the rest
+EPISODE_READERS = Readers(functools.partial(open_episodes, every_episode=False), summarize_episodes, check_episodes,
+                          episode_gallery, format_episode_summary, EPISODE_REPAIR)

@@ -35,8 +35,12 @@ def is_episode_file(path: str | Path) -> bool:
         return False
 
 
-def open_episodes(path: str | Path) -> h5py.File:
-    """Open a continuous dataset for reading, or raise a UserInputError saying why it is not one."""
+def open_episodes(path: str | Path, every_episode: bool = True) -> h5py.File:
+    """Open a continuous dataset for reading, or raise a UserInputError saying why it is not one.
+
+    ``every_episode``: refuse a file with fewer episodes than its config asks for (a reader must
+    not train or score on what is left of it silently); `info` opens it to list what is wrong.
+    """
     path = Path(path)
     if not path.is_file():
         raise UserInputError(f"dataset {path} does not exist; make one with "
@@ -50,7 +54,7 @@ def open_episodes(path: str | Path) -> h5py.File:
             raise UserInputError(f"{path} is not a continuous deeptrack dataset (no '{FORMAT_NAME}' format)")
         if int(handle.attrs.get("format_version", -1)) > FORMAT_VERSION:
             raise UserInputError(f"{path} has a newer format version; upgrade deeptrack to read it")
-        problems = structure_problems(handle)
+        problems = structure_problems(handle) + (missing_episodes(handle) if every_episode else [])
         if problems:
             raise UserInputError(f"{path} is a damaged continuous dataset: {problems[0]}; {REPAIR}")
     except BaseException:
@@ -59,15 +63,22 @@ def open_episodes(path: str | Path) -> h5py.File:
     return handle
 
 
-def structure_problems(handle: h5py.File) -> list[str]:
-    """What every reader relies on: the config, the image size, every episode it lists, equal-length
-    tick datasets (a reader must not train on what is left of a file silently)."""
+def missing_episodes(handle: h5py.File) -> list[str]:
+    """The episode count against the config's: a file with a group removed is not what it claims."""
     try:
         expected = root_config(handle).get("continuous", {}).get("episodes")
+        found = len(handle[EPISODES_GROUP])
+    except READ_ERRORS as err:
+        return [f"it cannot be read ({type(err).__name__}: {str(err)[:100]})"]
+    return [f"{found} episodes, the config asks for {expected}"] if expected is not None and found != expected else []
+
+
+def structure_problems(handle: h5py.File) -> list[str]:
+    """What every reader relies on: the config, the image size, equal-length tick datasets."""
+    try:
+        root_config(handle)
         width, height = (int(v) for v in handle.attrs["image_size"])
         problems = []
-        if expected is not None and len(handle[EPISODES_GROUP]) != expected:
-            problems.append(f"{len(handle[EPISODES_GROUP])} episodes, the config asks for {expected}")
         for name, group in handle[EPISODES_GROUP].items():
             frames = group[FRAMES]
             if frames.shape[1:] != (height, width, 3):
@@ -126,7 +137,7 @@ def summarize_episodes(handle: h5py.File) -> EpisodeSummary:
 
 def check_episodes(handle: h5py.File) -> list[str]:
     """Everything ``info --check`` judges: the count, the clock, finite poses, visibility."""
-    problems = list(structure_problems(handle))
+    problems = [*structure_problems(handle), *missing_episodes(handle)]
     group = handle[EPISODES_GROUP]
     period = 1.0 / int(handle.attrs["camera_hz"])
     for name, episode in group.items():
