@@ -26,8 +26,12 @@ from deeptrack_cli.viz.gallery import pair_tile, tile_grid
 REPAIR = "collect it again with `deeptrack collect --mode continuous`"
 
 
-def open_episodes(path: str | Path) -> h5py.File:
-    """Open a continuous dataset for reading, or raise a UserInputError saying why it is not one."""
+def open_episodes(path: str | Path, every_episode: bool = True) -> h5py.File:
+    """Open a continuous dataset for reading, or raise a UserInputError saying why it is not one.
+
+    ``every_episode``: refuse a file with fewer episodes than its config asks for (a reader must
+    not train or score on what is left of it silently); `info` opens it to list what is wrong.
+    """
     path = Path(path)
     if not path.is_file():
         raise UserInputError(f"dataset {path} does not exist; make one with "
@@ -41,13 +45,23 @@ def open_episodes(path: str | Path) -> h5py.File:
             raise UserInputError(f"{path} is not a continuous deeptrack dataset (no '{FORMAT_NAME}' format)")
         if int(handle.attrs.get("format_version", -1)) > FORMAT_VERSION:
             raise UserInputError(f"{path} has a newer format version; upgrade deeptrack to read it")
-        problems = structure_problems(handle)
+        problems = structure_problems(handle) + (missing_episodes(handle) if every_episode else [])
         if problems:
             raise UserInputError(f"{path} is a damaged continuous dataset: {problems[0]}; {REPAIR}")
     except BaseException:
         handle.close()
         raise
     return handle
+
+
+def missing_episodes(handle: h5py.File) -> list[str]:
+    """The episode count against the config's: a file with a group removed is not what it claims."""
+    try:
+        expected = root_config(handle).get("continuous", {}).get("episodes")
+        found = len(handle[EPISODES_GROUP])
+    except READ_ERRORS as err:
+        return [f"it cannot be read ({type(err).__name__}: {str(err)[:100]})"]
+    return [f"{found} episodes, the config asks for {expected}"] if expected is not None and found != expected else []
 
 
 def structure_problems(handle: h5py.File) -> list[str]:
@@ -114,12 +128,8 @@ def summarize_episodes(handle: h5py.File) -> EpisodeSummary:
 
 def check_episodes(handle: h5py.File) -> list[str]:
     """Everything ``info --check`` judges: the count, the clock, finite poses, visibility."""
-    problems = list(structure_problems(handle))
-    config = root_config(handle)
-    expected = config.get("continuous", {}).get("episodes")
+    problems = [*structure_problems(handle), *missing_episodes(handle)]
     group = handle[EPISODES_GROUP]
-    if expected is not None and len(group) != expected:
-        problems.append(f"{len(group)} episodes, the config asks for {expected}")
     period = 1.0 / int(handle.attrs["camera_hz"])
     for name, episode in group.items():
         t = episode["time"][()]

@@ -56,11 +56,17 @@ class DatasetKind(ABC):
     unit: str  # what a group is: "position" or "episode"
     digits: int  # a group's number as stored ('3' means '03' for positions, '0003' for episodes)
     group_name: str  # the HDF5 group holding the groups
+    repair: str  # what to do about a damaged file of this kind, said in its errors
 
     # opening and summarising (`info`)
     @abstractmethod
     def open(self, path: str | Path) -> h5py.File:
         """The file, open for reading, or a UserInputError saying why it is not this kind."""
+
+    def open_to_inspect(self, path: str | Path) -> h5py.File:
+        """The file for `info`: as ``open``, but a file missing some of its groups opens, so that
+        ``check`` can list what is wrong with it beside everything else."""
+        return self.open(path)
 
     @abstractmethod
     def fingerprint(self, handle: h5py.File) -> str: ...

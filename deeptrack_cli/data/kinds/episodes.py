@@ -55,9 +55,13 @@ class EpisodeKind(DatasetKind):
     unit = "episode"
     digits = 4
     group_name = EPISODES_GROUP
+    repair = reader.REPAIR
 
     def open(self, path: str | Path) -> h5py.File:
         return reader.open_episodes(path)
+
+    def open_to_inspect(self, path: str | Path) -> h5py.File:
+        return reader.open_episodes(path, every_episode=False)
 
     def fingerprint(self, handle: h5py.File) -> str:
         return episodes_fingerprint(handle)

@@ -60,6 +60,7 @@ class PairKind(DatasetKind):
     unit = "position"
     digits = 2
     group_name = POSITIONS_GROUP
+    repair = dataset.REPAIR
 
     def open(self, path: str | Path) -> h5py.File:
         return dataset.open_pairs(path)
