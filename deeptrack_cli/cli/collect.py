@@ -17,6 +17,7 @@ from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.relabel import relabel
 from deeptrack_cli.domain.classes import load_class_file, shipped_tables
+from deeptrack_cli.errors import damaged_file
 from deeptrack_cli.viz.gallery import save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
@@ -88,7 +89,7 @@ def info_command(
     target's relative pose and velocity, scenarios, how episodes ended.
     """
     kind = dataset_kind(file)
-    with user_errors(), kind.open(file) as handle:
+    with user_errors(), kind.open_to_inspect(file) as handle, damaged_file(file, kind.repair):
         summary = kind.summarize(handle)
         problems = kind.check(handle) if check_file else []
         if gallery is not None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.configs.checks import require, require_choice
 
 LOOKS = ("same", "other")  # a distractor looks like the target, or has another colour or top
 
@@ -45,15 +45,12 @@ class WorldConfig:
     distractor_look: str | None = None  # 'same' (the target's model and colour) or 'other' (default: the world's)
 
     def __post_init__(self) -> None:
-        if self.world not in WORLDS:
-            raise UserInputError(f"--world {self.world!r} is unknown; use one of {', '.join(WORLDS)}")
-        if self.obstacles is not None and self.obstacles < 0:
-            raise UserInputError(f"--obstacles must be 0 or more, got {self.obstacles}")
-        if self.distractors is not None and not 0 <= self.distractors <= MAX_DISTRACTORS:
-            raise UserInputError(f"--distractors must be 0..{MAX_DISTRACTORS}, got {self.distractors}")
-        if self.distractor_look is not None and self.distractor_look not in LOOKS:
-            raise UserInputError(f"--distractor-look {self.distractor_look!r} is unknown; "
-                                 f"use one of {', '.join(LOOKS)}")
+        require_choice(self.world, WORLDS, "--world")
+        require(self.obstacles is None or self.obstacles >= 0, f"--obstacles must be 0 or more, got {self.obstacles}")
+        require(self.distractors is None or 0 <= self.distractors <= MAX_DISTRACTORS,
+                f"--distractors must be 0..{MAX_DISTRACTORS}, got {self.distractors}")
+        if self.distractor_look is not None:
+            require_choice(self.distractor_look, LOOKS, "--distractor-look")
 
     @property
     def kind(self) -> WorldKind:
