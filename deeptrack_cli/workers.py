@@ -1,9 +1,12 @@
-"""Jobs in spawned worker processes that report progress to the parent through one queue.
+"""Jobs in worker processes that report progress to the parent: the one seam every parallel stage uses.
 
-Collection (a position or an episode a job), cross-validation (a fold a job) and the
-continuous loop (a few episodes a job) all run this way: the parent waits on the jobs and
-hands every message a worker ``report``s to ``on_message``. With one worker the jobs run in
-this process, and ``report`` hands its messages on directly.
+Collection (a position or an episode a job), cross-validation (a fold a job) and closed-loop
+tracking (a few episodes a job) all run this way: the parent waits on the jobs, hands every
+message a worker ``report``s to ``on_message`` and gets every job's return value back, in job
+order. Where the jobs run is the backend's choice (deeptrack_cli.backends): ``local`` spawns
+processes on this machine (with one worker the jobs run in this process), ``ray`` runs them as
+Ray tasks (deeptrack_cli.ray_jobs). A job draws from its own seed streams and writes its own
+shard, so what the stage makes does not depend on the backend or the worker count.
 """
 
 from __future__ import annotations
@@ -12,60 +15,90 @@ import multiprocessing as mp
 import queue
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from typing import Any
+from pathlib import Path
+from typing import Any, Protocol
 
-_queue = None  # set in each worker by ``_init``
-_inline: Callable[[Any], None] | None = None  # set while jobs run in this process
+from deeptrack_cli.configs.backend import LOCAL
+
+_sink: Callable[[Any], None] | None = None  # where ``report`` sends messages in this process
+_worker = False  # True in a process (or Ray task) that has a share of the cores, not all of them
+
+
+def set_sink(sink: Callable[[Any], None] | None, worker: bool) -> tuple[Callable[[Any], None] | None, bool]:
+    """Route ``report`` to ``sink``; returns what was set before (a backend's hook, not for stages)."""
+    global _sink, _worker
+    previous = _sink, _worker
+    _sink, _worker = sink, worker
+    return previous
 
 
 def _init(progress_queue) -> None:
-    global _queue
-    _queue = progress_queue
+    set_sink(progress_queue.put, worker=True)
 
 
 def report(message: Any) -> None:
     """Send ``message`` to the parent (call it inside a job)."""
-    if _queue is None:
-        _inline(message)
-    else:
-        _queue.put(message)
+    if _sink is not None:
+        _sink(message)
 
 
 def in_worker() -> bool:
-    """True inside a spawned worker (which then has a share of the cores, not all of them)."""
-    return _queue is not None
+    """True inside a worker (which then has a share of the cores, not all of them)."""
+    return _worker
 
 
-def run_in_workers(function: Callable, jobs: Iterable[tuple], workers: int,
-                   on_message: Callable[[Any], None]) -> None:
-    """``function(*args)`` for every ``args`` of ``jobs`` in ``workers`` spawned processes.
+class Backend(Protocol):
+    """Runs jobs: ``function(*args)`` for every ``args``; the results in job order."""
 
-    Returns when every job has finished; a job's exception is raised here. ``workers`` <= 1
-    runs the jobs one after the other in this process.
-    """
-    if workers <= 1:
-        _run_here(function, jobs, on_message)
-        return
-    ctx = mp.get_context("spawn")
-    progress_queue = ctx.Queue()
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init, initargs=(progress_queue,)) as pool:
-        pending = {pool.submit(function, *args) for args in jobs}
-        while pending:
-            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+    name: str
+
+    def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
+            shared: Path | None) -> list[Any]:
+        """``workers``: processes on this machine (a local backend); ``shared``: the folder the
+        jobs write to, which every machine running them must see."""
+        ...
+
+
+class LocalBackend:
+    """Spawned processes on this machine; one worker runs the jobs in this process."""
+
+    name = LOCAL
+
+    def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
+            shared: Path | None = None) -> list[Any]:
+        if workers <= 1:
+            return _run_here(function, jobs, on_message)
+        ctx = mp.get_context("spawn")
+        progress_queue = ctx.Queue()
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init, initargs=(progress_queue,)) as pool:
+            futures = [pool.submit(function, *args) for args in jobs]
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                _drain(progress_queue, on_message)
+                for future in finished:
+                    future.result()
             _drain(progress_queue, on_message)
-            for future in finished:
-                future.result()
-        _drain(progress_queue, on_message)
+            return [future.result() for future in futures]
 
 
-def _run_here(function: Callable, jobs: Iterable[tuple], on_message: Callable[[Any], None]) -> None:
-    global _inline
-    previous, _inline = _inline, on_message
+def run_in_workers(function: Callable, jobs: Iterable[tuple], workers: int, on_message: Callable[[Any], None],
+                   backend: Backend | None = None, shared: Path | None = None) -> list[Any]:
+    """``function(*args)`` for every ``args`` of ``jobs`` on ``backend`` (local processes without one).
+
+    Returns every job's result, in job order, when all have finished; a job's exception is
+    raised here. On the local backend ``workers`` <= 1 runs the jobs one after the other in
+    this process.
+    """
+    return (backend or LocalBackend()).run(function, list(jobs), workers, on_message, shared)
+
+
+def _run_here(function: Callable, jobs: list[tuple], on_message: Callable[[Any], None]) -> list[Any]:
+    previous = set_sink(on_message, worker=_worker)
     try:
-        for args in jobs:
-            function(*args)
+        return [function(*args) for args in jobs]
     finally:
-        _inline = previous
+        set_sink(*previous)
 
 
 def _drain(progress_queue, on_message: Callable[[Any], None]) -> None:

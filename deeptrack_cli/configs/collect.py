@@ -8,6 +8,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from deeptrack_cli.configs.backend import BACKEND_FIELDS, LOCAL, check_backend
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.data.classes import PAPER_CLASSES, validate_table
@@ -19,7 +20,7 @@ COMPRESSIONS = ("gzip", "lzf", "none")
 
 # Fields that say where or how fast a collection runs, not what it contains: two runs that
 # differ only in these make the same file, so resuming across them is allowed.
-RUN_ONLY_FIELDS = ("out", "workers", "overwrite")
+RUN_ONLY_FIELDS = ("out", "workers", "overwrite", *BACKEND_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,11 @@ class CollectConfig:
     out: str = "data/deeptrack.h5"  # the HDF5 file written
     seed: int = 0  # one seed for every random draw of the collection
     workers: int = 0  # worker processes; 0 means one per CPU core
+    # where the jobs run: 'local' (processes here) or 'ray' (Ray tasks; pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of --workers CPUs, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     step_seconds: float = 4.0  # how long each velocity is sent (the paper: 5 s; see README)
     sampling: str = "uniform"  # 'uniform': velocities from the ranges; 'classes': exact classes
     classes: tuple[tuple[float, float], ...] = PAPER_CLASSES  # [v, w] rows, m/s and rad/s
@@ -63,6 +69,7 @@ class CollectConfig:
         self.placements()  # raises when there are more positions than placements
         if self.workers < 0:
             raise UserInputError(f"--workers must be 0 (all cores) or more, got {self.workers}")
+        check_backend(self.backend, self.ray_address)
         if not 0.1 <= self.step_seconds <= 10.0:
             raise UserInputError(f"--step-seconds {self.step_seconds} is outside 0.1..10")
         if self.sampling not in SAMPLING_MODES:

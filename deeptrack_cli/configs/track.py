@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.errors import UserInputError
 
 MODES = ("stop-and-go", "continuous")
@@ -45,6 +46,11 @@ class TrackConfig:
     video: bool = False  # an MP4 of the follower's view for the first episode of each policy
     trajectories: int = 4  # episodes drawn in the trajectory plot
     workers: int = 0  # processes running episodes; 0: one per core
+    # where the episodes run: 'local' (processes here) or 'ray' (Ray tasks; pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of --workers CPUs, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     seconds: float = 60.0  # continuous: length of an episode, s
     camera_hz: int = 10  # continuous: camera and controller rate, Hz (must divide the physics rate)
     lost_seconds: float = 2.0  # continuous: lost once the target has been out of view longer than this, s
@@ -62,6 +68,7 @@ class TrackConfig:
     follower_w_max: float = FOLLOWER_W_MAX  # continuous: the follower's turn rate limit either way, rad/s
 
     def __post_init__(self) -> None:
+        check_backend(self.backend, self.ray_address)
         if self.mode not in MODES:
             raise UserInputError(f"--mode {self.mode!r} is unknown; use one of {', '.join(MODES)}")
         # the mode's defaults, written into the config so a run folder shows what ran

@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset
 
@@ -183,11 +184,17 @@ class DaggerConfig:
     eval_seed: int = 1  # the reported figures use seed 0
     eval_scenario: str = "uniform"  # the target's motion in the evaluation
     workers: int = 0  # processes for recording and evaluation; 0: one per core
+    # where recording and evaluation run: 'local' (processes here) or 'ray' (Ray tasks; pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of --workers CPUs, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     train: TrainConfig = dataclasses.field(default_factory=lambda: TrainConfig(preset="follower"))
 
     def __post_init__(self) -> None:
         if self.rounds < 0 or self.episodes < 1 or self.round_epochs < 1 or self.eval_episodes < 1:
             raise UserInputError("--rounds must be 0 or more; --episodes, --round-epochs, --eval-episodes at least 1")
+        check_backend(self.backend, self.ray_address)
         if not 0 <= self.expert_share <= 1:
             raise UserInputError(f"--expert-share {self.expert_share} is outside 0..1")
 

@@ -12,6 +12,7 @@ import h5py
 import numpy as np
 
 from deeptrack_cli import __version__
+from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig, same_content
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
@@ -27,7 +28,7 @@ from deeptrack_cli.data.shards import (
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_hdf5, ensure_parent, write_json
 from deeptrack_cli.provenance import provenance
-from deeptrack_cli.workers import report, run_in_workers
+from deeptrack_cli.workers import Backend, report, run_in_workers
 
 ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
 
@@ -45,11 +46,17 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
     ensure_parent(out)
     if out.exists() and _existing_matches(out, config):
         return CollectResult(out, 0, config.continuous.episodes if config.mode == "continuous" else config.positions)
+    with open_backend(config.backend, config.ray_address, config.workers) as backend:
+        return _collect(config, out, backend, on_progress)
+
+
+def _collect(config: CollectConfig, out: Path, backend: Backend, on_progress: ProgressCallback | None
+             ) -> CollectResult:
     parts = _prepare_parts(parts_folder(out), config)
     if config.mode == "continuous":
         from deeptrack_cli.data.episodes.collect import collect_episodes  # the continuous world, on demand
 
-        recorded, resumed = collect_episodes(config, parts, out, on_progress)
+        recorded, resumed = collect_episodes(config, parts, out, on_progress, backend)
         return CollectResult(out, recorded, resumed)
     done = finished_positions(parts, config.positions)
     todo = [p for p in range(config.positions) if p not in done]
@@ -57,7 +64,7 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
     already = len(done) * config.pairs_per_position
     if on_progress:
         on_progress(already, total)
-    _run_positions(config, parts, todo, already, on_progress)
+    _run_positions(config, parts, todo, already, on_progress, backend)
     merge_shards(config, parts, out)
     shutil.rmtree(parts)
     return CollectResult(out, len(todo) * config.pairs_per_position, len(done))
@@ -101,7 +108,7 @@ def _worker(config: CollectConfig, position: int, parts: Path) -> int:
 
 
 def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already: int,
-                   on_progress: ProgressCallback | None) -> None:
+                   on_progress: ProgressCallback | None, backend: Backend) -> None:
     done = already
     workers = min(config.resolved_workers, len(todo))
 
@@ -109,9 +116,9 @@ def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already:
         nonlocal done
         done += 1
         if on_progress:
-            on_progress(done, config.pairs)
+            on_progress(min(done, config.pairs), config.pairs)  # a retried job reports its pairs again
 
-    run_in_workers(_worker, [(config, position, parts) for position in todo], workers, tick)
+    run_in_workers(_worker, [(config, position, parts) for position in todo], workers, tick, backend, shared=parts)
 
 
 def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:

@@ -6,12 +6,12 @@ import math
 import multiprocessing as mp
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.rollout import rollout
@@ -26,6 +26,7 @@ from deeptrack_cli.track.continuous.session import ServoResult, track_continuous
 from deeptrack_cli.track.metrics import METRICS, episode_metrics, summarize
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.trajectories import plot_trajectories
+from deeptrack_cli.workers import Backend, report, run_in_workers
 
 VIDEO_FPS = 2.0  # stop-and-go frames a second of video: one a protocol step, slow enough to read
 
@@ -76,6 +77,7 @@ def run_policy_chunk(config: TrackConfig, spec: StopAndGoSpec, policy_name: str,
             row = episode_metrics(episode, len(env.unwrapped.plan.commands), spec.collect.sim.camera.hfov_deg,
                                   policy.is_classifier)
             out.append(EpisodeResult(index, row, episode, seconds, policy.network_seconds - network_before))
+            report(index)
     finally:
         env.close()
     return out
@@ -91,36 +93,33 @@ def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int,
     spec = stop_and_go_spec(config, collect)
     for name in config.policies:  # a missing, foreign or unsafe checkpoint is refused before any work
         REGISTRY[name].check_setup(policy_context(spec, config.model))
-    folder = open_run_folder(config.out, resume)
-    write_config(folder, {"track": config.to_dict(), "collect": collect.to_dict()})
-    results = _run_all(config, spec, folder, on_progress)
+    with open_backend(config.backend, config.ray_address, config.workers) as backend:
+        folder = open_run_folder(config.out, resume)
+        write_config(folder, {"track": config.to_dict(), "collect": collect.to_dict()})
+        results = _run_all(config, spec, folder, on_progress, backend)
     return _write_outputs(config, collect, folder, results)
 
 
-def _run_all(config: TrackConfig, spec: StopAndGoSpec, folder: Path, on_progress
+def _run_all(config: TrackConfig, spec: StopAndGoSpec, folder: Path, on_progress, backend: Backend
              ) -> dict[str, list[EpisodeResult]]:
+    """Every policy's episodes in chunks (policy, every ``workers``-th episode), one chunk a job."""
     workers = config.workers or mp.cpu_count()
     chunks = [(name, list(range(k, config.episodes, workers))) for name in config.policies for k in range(workers)]
     chunks = [(name, eps) for name, eps in chunks if eps]
-    results: dict[str, list[EpisodeResult]] = {name: [] for name in config.policies}
+    total = len(config.policies) * config.episodes
     done = 0
-    if workers <= 1:
-        for name, eps in chunks:
-            for item in run_policy_chunk(config, spec, name, eps, folder):
-                results[name].append(item)
-                done += 1
-                if on_progress:
-                    on_progress(done, len(config.policies) * config.episodes)
-        return results
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        futures = {pool.submit(run_policy_chunk, config, spec, name, eps, folder): name
-                   for name, eps in chunks}
-        for future in as_completed(futures):
-            items = future.result()
-            results[futures[future]] += items
-            done += len(items)
-            if on_progress:
-                on_progress(done, len(config.policies) * config.episodes)
+
+    def count(_index: int) -> None:
+        nonlocal done
+        done += 1
+        if on_progress:
+            on_progress(min(done, total), total)  # a retried job reports its episodes again
+
+    jobs = [(config, spec, name, eps, folder) for name, eps in chunks]
+    chunk_results = run_in_workers(run_policy_chunk, jobs, min(workers, len(jobs)), count, backend, shared=folder)
+    results: dict[str, list[EpisodeResult]] = {name: [] for name in config.policies}
+    for (name, _eps), items in zip(chunks, chunk_results, strict=True):
+        results[name] += items
     return results
 
 

@@ -2,7 +2,7 @@
 
 The same guarantees as the pair collection: one shard per episode, renamed when complete, so
 a killed run keeps its finished episodes and resumes to the file an uninterrupted run makes;
-every episode draws from its own streams, so the data does not depend on ``--workers``.
+every episode draws from its own streams, so the data does not depend on ``--workers`` or ``--backend``.
 """
 
 from __future__ import annotations
@@ -15,12 +15,13 @@ from deeptrack_cli.data.collect import merge_shard_files, root_attrs
 from deeptrack_cli.data.episodes.layout import EPISODE_ATTRS, EPISODES_GROUP, FORMAT_NAME, FORMAT_VERSION, episode_name
 from deeptrack_cli.data.episodes.record import write_episode_shard
 from deeptrack_cli.data.shards import finished_positions, shard_path
-from deeptrack_cli.workers import in_worker, report, run_in_workers
+from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
 UNIT = "episode"
 
 
-def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=None) -> tuple[int, int]:
+def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=None,
+                     backend: Backend | None = None) -> tuple[int, int]:
     """Record the missing episodes into ``parts``, merge them into ``out``; (recorded, resumed)."""
     count = config.continuous.episodes
     done = finished_positions(parts, count, UNIT)
@@ -30,12 +31,12 @@ def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=
     def tick(_index: int = 0) -> None:
         progress["done"] += 1
         if on_progress:
-            on_progress(progress["done"], count)
+            on_progress(min(progress["done"], count), count)  # a retried job reports again
 
     if on_progress:
         on_progress(len(done), count)
     workers = min(config.resolved_workers, len(todo))
-    run_in_workers(_worker, [(config, index, parts) for index in todo], workers, tick)
+    run_in_workers(_worker, [(config, index, parts) for index in todo], workers, tick, backend, shared=parts)
     merge_episode_shards(config, parts, out)
     shutil.rmtree(parts)
     return len(todo), len(done)

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from deeptrack_cli.backends import open_backend
+from deeptrack_cli.configs.backend import BACKEND_FIELDS
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.episode import ServoEpisode
@@ -35,10 +37,10 @@ from deeptrack_cli.track.continuous.store import episode_path, load_episode, sav
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.servo_errors import plot_errors
 from deeptrack_cli.viz.trajectories import plot_trajectories
-from deeptrack_cli.workers import in_worker, report, run_in_workers
+from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
 CHUNK = 5  # episodes a worker job runs
-RUN_ONLY = ("workers", "out", "video", "trajectories")  # may change on --resume
+RUN_ONLY = ("workers", "out", "video", "trajectories", *BACKEND_FIELDS)  # may change on --resume
 
 
 @dataclass
@@ -80,12 +82,13 @@ def track_continuous(config: TrackConfig, collect: CollectConfig, resume: bool =
         REGISTRY[name].check_setup(policy_context(setup.spec, config.model))
     sections = {"track": config.to_dict(), "collect": collect.to_dict(), "sim": dataclasses.asdict(setup.spec.sim),
                 "start_ranges": start_ranges(config)}
-    folder = _open_folder(config, sections, resume)
-    todo = [(name, k) for name in config.policies for k in range(config.episodes)
-            if not episode_path(folder, name, k).is_file()]
-    started = time.perf_counter()
-    _run_missing(setup, folder, todo, on_progress)
-    wall = time.perf_counter() - started
+    with open_backend(config.backend, config.ray_address, config.workers) as backend:
+        folder = _open_folder(config, sections, resume)
+        todo = [(name, k) for name in config.policies for k in range(config.episodes)
+                if not episode_path(folder, name, k).is_file()]
+        started = time.perf_counter()
+        _run_missing(setup, folder, todo, on_progress, backend)
+        wall = time.perf_counter() - started
     return _write_outputs(setup, folder, wall, len(todo))
 
 
@@ -111,7 +114,7 @@ def _comparable(section):
 
 
 def _run_missing(setup: ServoSetup, folder: Path, todo: list[tuple[str, int]],
-                 on_progress: Callable[[int, int], None] | None) -> None:
+                 on_progress: Callable[[int, int], None] | None, backend: Backend) -> None:
     total = len(setup.config.policies) * setup.config.episodes
     done = total - len(todo)
     if on_progress:
@@ -126,9 +129,9 @@ def _run_missing(setup: ServoSetup, folder: Path, todo: list[tuple[str, int]],
         nonlocal done
         done += 1
         if on_progress:
-            on_progress(done, total)
+            on_progress(min(done, total), total)  # a retried job reports its episodes again
 
-    run_in_workers(run_servo_chunk, jobs, workers, count)
+    run_in_workers(run_servo_chunk, jobs, workers, count, backend, shared=folder)
 
 
 def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], folder: Path) -> None:

@@ -1,0 +1,192 @@
+"""The Ray backend: a stage's jobs as Ray tasks, on a local Ray instance or a cluster.
+
+A job is the same function the local backend runs. Where a Ray worker dies in the middle of a
+job (a node lost, a process killed) Ray runs the job again; a job writes its shard under a
+temporary name and renames it when whole, so the retry's shard equals an uninterrupted one.
+
+Shards live on a shared path: the jobs write them into the stage's folder next to ``--out``
+(a collection's ``.parts`` folder, a run folder), so ``--out`` must be on a file system every
+node mounts at the same path. Before the first job, one probe task on every node reads a token
+the driver wrote there, and a node that cannot is refused; every job checks the folder again,
+for nodes that join later. Progress messages come back through a small actor.
+"""
+
+from __future__ import annotations
+
+import logging
+import secrets
+import socket
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.workers import set_sink
+
+INSTALL_HINT = "pip install -e '.[ray]' (or pip install 'deeptrack-cli[ray]')"
+RETRIES = 3  # runs of a job after its worker died
+FLUSH_SECONDS = 0.5  # a job sends its progress messages in batches this far apart
+PROBE_NAME = ".ray-shared-probe"
+
+
+def import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise UserInputError(f"--backend ray needs Ray, which is not installed; install the extra: {INSTALL_HINT}"
+                             ) from None
+    return ray
+
+
+def check_reachable(address: str) -> None:
+    """Refuse a HOST:PORT or ray://HOST:PORT address where nothing listens (Ray itself would retry for minutes)."""
+    if address in ("", "auto"):
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        raise UserInputError(f"--ray-address {address!r} is not '', 'auto', HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as err:
+        raise UserInputError(f"cannot reach the Ray cluster at {address} ({err.strerror or err}); start it with "
+                             "`ray start --head` there, or fix --ray-address") from None
+
+
+class RayBackend:
+    """Jobs as Ray tasks of one CPU each; Ray places them on every CPU the instance or cluster has."""
+
+    name = "ray"
+
+    def __init__(self, ray, started: bool):
+        self.ray = ray
+        self.started = started  # this backend started the Ray instance, and shuts it down
+
+    @classmethod
+    def connect(cls, address: str, cpus: int) -> RayBackend:
+        """Join Ray: the instance already running in this process, a new local one of ``cpus``
+        CPUs (address ''), the cluster this machine belongs to ('auto') or a remote one."""
+        ray = import_ray()
+        check_reachable(address)
+        if ray.is_initialized():
+            return cls(ray, started=False)
+        settings = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING}
+        try:
+            if address:
+                ray.init(address=address, **settings)
+            else:
+                ray.init(num_cpus=cpus or None, **settings)
+        except ConnectionError as err:
+            raise UserInputError(f"cannot join the Ray cluster at --ray-address {address} ({err}); start one with "
+                                 "`ray start --head`, or leave --ray-address empty for a local instance") from None
+        return cls(ray, started=True)
+
+    def close(self) -> None:
+        if self.started:
+            self.ray.shutdown()
+
+    def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
+            shared: Path | None = None) -> list[Any]:
+        ray = self.ray
+        if not jobs:
+            return []
+        if shared is not None:
+            self._check_shared(Path(shared).resolve())
+        inbox = ray.remote(num_cpus=0)(_Inbox).remote()
+        task = ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=False)(_run_job)
+        shared_text = str(Path(shared).resolve()) if shared is not None else None
+        refs = [task.remote(function, args, inbox, shared_text) for args in jobs]
+        pending = list(refs)
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=len(pending), timeout=0.2)
+                for message in ray.get(inbox.take.remote()):
+                    on_message(message)
+                for ref in ready:
+                    _result(ray, ref)
+            for message in ray.get(inbox.take.remote()):
+                on_message(message)
+            return [_result(ray, ref) for ref in refs]
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            ray.kill(inbox)
+
+    def _check_shared(self, folder: Path) -> None:
+        """Refuse a cluster on which some node cannot see ``folder``: its shards would be lost."""
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+        ray = self.ray
+        token = secrets.token_hex(8)
+        probe = folder / PROBE_NAME
+        probe.write_text(token)
+        try:
+            nodes = [node for node in ray.nodes() if node.get("Alive") and node.get("Resources", {}).get("CPU")]
+            looks = ray.remote(num_cpus=0)(_read_token)
+            answers = ray.get([looks.options(scheduling_strategy=NodeAffinitySchedulingStrategy(
+                node["NodeID"], soft=False)).remote(str(probe)) for node in nodes])
+        finally:
+            probe.unlink(missing_ok=True)
+        blind = [node.get("NodeManagerAddress", node["NodeID"]) for node, seen in zip(nodes, answers, strict=True)
+                 if seen != token]
+        if blind:
+            raise UserInputError(f"Ray node(s) {', '.join(blind)} cannot see {folder}, where the jobs write their "
+                                 "shards; put --out on a file system every node mounts at the same path")
+
+
+class _Inbox:
+    """The progress messages of every job until the driver takes them (a Ray actor)."""
+
+    def __init__(self) -> None:
+        self.messages: list[Any] = []
+
+    def put(self, messages: list[Any]) -> None:
+        self.messages.extend(messages)
+
+    def take(self) -> list[Any]:
+        taken, self.messages = self.messages, []
+        return taken
+
+
+def _read_token(path: str) -> str | None:
+    try:
+        return Path(path).read_text()
+    except OSError:
+        return None
+
+
+def _run_job(function: Callable, args: tuple, inbox, shared: str | None) -> Any:
+    """One job in a Ray worker: ``report`` batched to the inbox, the last batch sent before returning."""
+    import ray
+
+    if shared is not None and not Path(shared).is_dir():
+        raise UserInputError(f"this Ray node cannot see {shared}, where the jobs write their shards; "
+                             "put --out on a file system every node mounts at the same path")
+    batch: list[Any] = []
+    sent = [time.monotonic()]
+
+    def sink(message: Any) -> None:
+        batch.append(message)
+        if time.monotonic() - sent[0] > FLUSH_SECONDS:
+            inbox.put.remote(batch.copy())
+            batch.clear()
+            sent[0] = time.monotonic()
+
+    previous = set_sink(sink, worker=True)
+    try:
+        return function(*args)
+    finally:
+        set_sink(*previous)
+        if batch:
+            ray.get(inbox.put.remote(batch))
+
+
+def _result(ray, ref) -> Any:
+    """A task's value; a job's own error (a UserInputError above all) raised as it is."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as err:
+        cause = getattr(err, "cause", None)
+        if isinstance(cause, Exception):
+            raise cause from None
+        raise

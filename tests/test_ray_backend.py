@@ -1,0 +1,149 @@
+"""The Ray backend on a local Ray instance of 2 CPUs: the same bytes and figures as local processes.
+
+A collection on Ray equals the local one in every dataset and attribute but the run-only
+config fields and the provenance; closed-loop episodes equal the local ones but for wall-clock
+figures; a worker killed in the middle of a job is retried and the file equals an uninterrupted
+run's. Bad backend input is one line and exit code 2, nothing written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.collect import content_fields
+from deeptrack_cli.data import collect as collect_module
+from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.shards import write_shard
+from deeptrack_cli.track.continuous.session import track_continuous
+from deeptrack_cli.track.session import track
+from deeptrack_cli.workers import report
+from tests.conftest import TINY_H, TINY_W, tiny_config
+from tests.test_collect_cli import assert_one_line_error
+from tests.test_continuous import _same_but_timing, servo
+from tests.test_track import tiny_track
+
+runner = CliRunner()
+TINY = ["--image-size", f"{TINY_W}x{TINY_H}", "--workers", "1"]
+
+
+@pytest.fixture(scope="module")
+def ray_instance():
+    """One local Ray instance of 2 CPUs for this module's tests, shut down after them."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def file_contents(path) -> dict:
+    """Every dataset's bytes and every attribute of a dataset file, without what may differ:
+    the provenance (creation time, host) and the config's run-only fields (out, workers, backend)."""
+    contents = {}
+    with h5py.File(path, "r") as handle:
+        for key, value in handle.attrs.items():
+            if key == "config":
+                value = json.dumps(content_fields(json.loads(value)), sort_keys=True)
+            if key != "provenance":
+                contents[f"@{key}"] = np.asarray(value).tobytes()
+
+        def visit(name, item) -> None:
+            for key, value in item.attrs.items():
+                contents[f"{name}@{key}"] = np.asarray(value).tobytes()
+            if isinstance(item, h5py.Dataset):
+                contents[name] = np.ascontiguousarray(item[()]).tobytes()
+
+        handle.visititems(visit)
+    return contents
+
+
+def test_a_collection_on_ray_equals_the_local_one(ray_instance, tiny_dataset, tmp_path):
+    out = tmp_path / "ray.h5"
+    collect(tiny_config(out, workers=2, backend="ray"))
+    assert file_contents(out) == file_contents(tiny_dataset)
+    assert json.loads(h5py.File(out, "r").attrs["config"])["backend"] == "ray"
+
+
+def _killed_once(config, position, parts):
+    """The collection's job, but its worker kills itself after the second pair of position 1, once."""
+    marker = parts.parent / f"killed_{position}"
+
+    def on_pair(index: int) -> None:
+        report(index)
+        if position == 1 and not marker.exists() and (parts / f"position_{position:02d}.h5.tmp").is_file():
+            marker.touch()
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    write_shard(config, position, parts, on_pair=on_pair)
+    return position
+
+
+def test_a_worker_killed_mid_job_is_retried_and_the_file_equals_an_uninterrupted_run(
+        ray_instance, tiny_dataset, tmp_path, monkeypatch):
+    ray_instance.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers need not import tests
+    monkeypatch.setattr(collect_module, "_worker", _killed_once)
+    out = tmp_path / "killed.h5"
+    collect(tiny_config(out, workers=2, backend="ray"))
+    assert (tmp_path / "killed_1").exists()  # the worker did die mid-position
+    assert file_contents(out) == file_contents(tiny_dataset)
+
+
+def test_continuous_episodes_on_ray_equal_the_local_ones(ray_instance, tmp_path):
+    from deeptrack_cli.configs.collect import continuous_collect_config
+
+    local = track_continuous(servo(tmp_path / "local", policies=("expert", "copy"), seconds=4.0),
+                             continuous_collect_config())
+    on_ray = track_continuous(servo(tmp_path / "ray", policies=("expert", "copy"), seconds=4.0, workers=2,
+                                    backend="ray"), continuous_collect_config())
+    assert _same_but_timing(local.episodes, on_ray.episodes)
+    assert local.summary.keys() == on_ray.summary.keys()
+
+
+def test_stop_and_go_episodes_on_ray_equal_the_local_ones(ray_instance, tiny_dataset, tmp_path):
+    local = track(tiny_track(tiny_dataset, tmp_path / "local", policies=("oracle", "visual-servo")))
+    on_ray = track(tiny_track(tiny_dataset, tmp_path / "ray", policies=("oracle", "visual-servo"), workers=2,
+                              backend="ray"))
+    assert json.dumps(local.episodes, sort_keys=True) == json.dumps(on_ray.episodes, sort_keys=True)
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_an_unknown_backend_is_one_line_and_nothing_written(tmp_path):
+    out = tmp_path / "x.h5"
+    result = run("collect", "--positions", "1", "--pairs", "1", *TINY, "--backend", "spark", "--out", out)
+    assert_one_line_error(result, "--backend 'spark'", "local, ray")
+    assert not list(tmp_path.iterdir())
+
+
+def test_ray_asked_for_without_ray_installed_names_the_extra(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now fails as where it is not installed
+    result = run("track", "--mode", "continuous", "--episodes", "1", "--seconds", "2", "--image-size", "64x48",
+                 "--backend", "ray", "--out", tmp_path / "t")
+    assert_one_line_error(result, "needs Ray", ".[ray]")
+    assert not list(tmp_path.iterdir())
+
+
+def test_an_unreachable_ray_address_is_one_line_and_nothing_written(tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "x.h5"
+    result = run("collect", "--positions", "1", "--pairs", "1", *TINY, "--backend", "ray",
+                 "--ray-address", "127.0.0.1:9", "--out", out)
+    assert_one_line_error(result, "cannot reach the Ray cluster at 127.0.0.1:9", "ray start --head")
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_ray_address_without_the_ray_backend_is_refused(tmp_path):
+    result = run("collect", "--positions", "1", "--pairs", "1", *TINY, "--ray-address", "auto",
+                 "--out", tmp_path / "x.h5")
+    assert_one_line_error(result, "--ray-address", "--backend ray")
+    assert not list(tmp_path.iterdir())
