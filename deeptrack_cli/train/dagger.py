@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig
@@ -39,6 +40,11 @@ class DaggerResult:
 
 
 def dagger(config: DaggerConfig, resume: bool = False, on_stage: Callable[[str], None] | None = None) -> DaggerResult:
+    with open_backend(config.backend, config.ray_address, config.workers):  # one Ray instance for every round
+        return _dagger(config, resume, on_stage)
+
+
+def _dagger(config: DaggerConfig, resume: bool, on_stage: Callable[[str], None] | None) -> DaggerResult:
     with open_episodes(config.data) as handle:
         first = collect_config_from_dict(json.loads(handle.attrs["config"]))
     folder = open_run_folder(config.out, resume)
@@ -70,7 +76,8 @@ def _record(config: DaggerConfig, first, model: str, r: int, out: Path) -> str:
     settings = dataclasses.replace(first.continuous, episodes=config.episodes, seconds=config.seconds,
                                    driver_model=model, expert_share=config.expert_share)
     record = dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r, out=str(out),
-                                 workers=config.workers, overwrite=False)
+                                 workers=config.workers, backend=config.backend, ray_address=config.ray_address,
+                                 overwrite=False)
     collect(record)
     return str(out)
 
@@ -89,7 +96,8 @@ def _evaluate(config: DaggerConfig, model: str, out: Path) -> dict:
 
     result = track(TrackConfig(mode="continuous", policies=("follower",), model=model, episodes=config.eval_episodes,
                                seconds=config.eval_seconds, seed=config.eval_seed, scenario=config.eval_scenario,
-                               workers=config.workers, out=str(out)), resume=out.exists())
+                               workers=config.workers, backend=config.backend, ray_address=config.ray_address,
+                               out=str(out)), resume=out.exists())
     s = result.summary["follower"]
     return {name: s[name]["mean"] for name in ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg")}
 
