@@ -17,12 +17,18 @@ WEIGHTS = "weights"
 def open_run_folder(out: str | Path, resume: bool) -> Path:
     """The run folder, created with its parents; an existing one only when resuming."""
     out = Path(out)
+    check_run_folder(out, resume)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def check_run_folder(out: str | Path, resume: bool) -> None:
+    """Refuse an existing run folder unless resuming, and a file where the folder would be."""
+    out = Path(out)
     if out.exists() and not resume:
         raise UserInputError(f"run folder {out} exists; pass --resume to continue it or choose another --out")
     if out.exists() and not out.is_dir():
         raise UserInputError(f"{out} is a file, not a run folder; choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
 
 
 def write_config(folder: Path, sections: dict) -> None:

@@ -84,19 +84,43 @@ def train_command(
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png (and
     velocity_scatter.png, answered against commanded velocity, where positions are held out)."""
+    from deeptrack_cli.train import distributed
     from deeptrack_cli.train.session import train_model
 
+    if not distributed.is_main():  # under torchrun rank 0 alone prints
+        return _train_quietly(source, split, fold, resume)
     with user_errors():
-        config = source.build()
-        if split is not None:
-            with open_pairs(config.data) as handle:
-                folds = load_split(split, dataset_fingerprint(handle), sorted(handle[POSITIONS_GROUP]))["folds"]
-            if not 1 <= fold <= len(folds):
-                raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
-            config = source.build(val_positions=list(folds[fold - 1]),
-                                  train_positions=[p for k, f in enumerate(folds) if k != fold - 1 for p in f])
+        config = _fold_config(source, split, fold)
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
+    _say_trained(result)
+
+
+def _fold_config(source: ConfigSource, split: Path | None, fold: int) -> TrainConfig:
+    """The training config; with --split, fold ``fold`` held out and the others trained on."""
+    config = source.build()
+    if split is None:
+        return config
+    with open_pairs(config.data) as handle:
+        folds = load_split(split, dataset_fingerprint(handle), sorted(handle[POSITIONS_GROUP]))["folds"]
+    if not 1 <= fold <= len(folds):
+        raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
+    return source.build(val_positions=list(folds[fold - 1]),
+                        train_positions=[p for k, f in enumerate(folds) if k != fold - 1 for p in f])
+
+
+def _train_quietly(source: ConfigSource, split: Path | None, fold: int, resume: bool) -> None:
+    """A rank other than 0 under torchrun: the same training, no output; bad input exits 2 silently
+    (rank 0 says why)."""
+    from deeptrack_cli.train.session import train_model
+
+    try:
+        train_model(_fold_config(source, split, fold), resume=resume)
+    except UserInputError:
+        raise typer.Exit(2) from None
+
+
+def _say_trained(result) -> None:
     last = result.final
     if "train_accuracy" not in last:  # the follower, from a continuous dataset
         typer.echo(f"trained the follower {len(result.history)} epochs on {result.runtime}: train loss "

@@ -18,7 +18,8 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.inference import answer_velocities, predict
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.presets import preset_config
-from deeptrack_cli.runs import open_run_folder, write_config
+from deeptrack_cli.runs import write_config
+from deeptrack_cli.train import distributed
 from deeptrack_cli.train.episode_pairs import load_episode_pairs
 from deeptrack_cli.train.follower import fit_follower
 from deeptrack_cli.train.pairs import PairSet, load_pairs
@@ -80,20 +81,37 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
     config = config.resolved()
     if is_episode_file(config.data):
         return train_follower(config, resume, on_decode, on_progress)
+    return _train_pairs(config, resume, on_decode, on_progress)
+
+
+def _train_pairs(config: TrainConfig, resume: bool, on_decode: Callable | None, on_progress: Callable | None
+                 ) -> TrainResult:
     with open_pairs(config.data) as handle:
         info = dataset_info(handle)
         train_names, val_names = resolve_positions(handle, config.train_positions, config.val_positions)
-        folder = open_run_folder(config.out, resume)
+        distributed.check_world(len(train_names), config.batch_size, "position")
+        folder = distributed.open_shared_run_folder(config.out, resume)
         pairs = decode(handle, train_names + val_names, config.preset, len(info.classes), on_decode)
-    write_config(folder, {"train": config.to_dict(), "dataset": {
-        "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint,
-        "classes": info.classes.tolist(), "train_positions": train_names, "val_positions": val_names}})
+    if distributed.is_main():
+        write_config(folder, {"train": config.to_dict(), "dataset": {
+            "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint,
+            "classes": info.classes.tolist(), "train_positions": train_names, "val_positions": val_names},
+            **_world_section(config)})
     held_out = pairs.subset(val_names) if val_names else None
     result = fit(config, pairs.subset(train_names), held_out, info, folder, resume=resume, on_progress=on_progress)
-    plot_curves(result.history, folder / "curves.png")
-    if held_out is not None:
-        plot_held_out_velocity(result, held_out, info.classes, config, folder / VELOCITY_SCATTER)
+    if distributed.is_main():
+        plot_curves(result.history, folder / "curves.png")
+        if held_out is not None:
+            plot_held_out_velocity(result, held_out, info.classes, config, folder / VELOCITY_SCATTER)
     return result
+
+
+def _world_section(config: TrainConfig) -> dict:
+    """config.json's record of a torchrun training: its world size, process group and batch per rank."""
+    if not distributed.is_distributed():
+        return {}
+    return {"distributed": {"world_size": distributed.world_size(), "process_group": distributed.process_group(),
+                            "batch_size_per_rank": distributed.rank_batch(config.batch_size)}}
 
 
 def plot_held_out_velocity(result: TrainResult, held_out: PairSet, classes: np.ndarray, config: TrainConfig,
@@ -114,14 +132,18 @@ def train_follower(config: TrainConfig, resume: bool = False, on_decode: Callabl
         info = episode_dataset_info(handle)
         train_names, val_names = resolve_groups(sorted(handle[EPISODES_GROUP]), config.train_positions,
                                                 config.val_positions, "episode", 4)
-        folder = open_run_folder(config.out, resume)
+        distributed.check_world(len(train_names), config.batch_size, "episode")
+        folder = distributed.open_shared_run_folder(config.out, resume)
         network = preset_config(config.preset, len(info.classes))
         pairs = load_episode_pairs(handle, train_names + val_names, network.input_size, config.gap_ticks, info.classes,
                                    on_decode, rows=network.input_rows)
-    write_config(folder, {"train": config.to_dict(), "dataset": {
-        "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint, "kind": "continuous",
-        "classes": info.classes.tolist(), "train_episodes": train_names, "val_episodes": val_names}})
+    if distributed.is_main():
+        write_config(folder, {"train": config.to_dict(), "dataset": {
+            "path": str(Path(config.data).resolve()), "fingerprint": info.fingerprint, "kind": "continuous",
+            "classes": info.classes.tolist(), "train_episodes": train_names, "val_episodes": val_names},
+            **_world_section(config)})
     result = fit_follower(config, pairs.subset(train_names), pairs.subset(val_names) if val_names else None,
                           info, folder, resume=resume, on_progress=on_progress)
-    plot_follower_curves(result.history, folder / "curves.png")
+    if distributed.is_main():
+        plot_follower_curves(result.history, folder / "curves.png")
     return result

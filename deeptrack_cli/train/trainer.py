@@ -27,6 +27,7 @@ from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, DeepTrackNet, Mo
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import WEIGHTS, changed_settings, write_results
+from deeptrack_cli.train import distributed
 from deeptrack_cli.train.follower_tasks import VelocityTask
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
@@ -95,7 +96,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     if len(train_pairs) == 0:
         raise UserInputError(recipe.empty)
     config = config.resolved()
-    runtime = pick_runtime(config.precision, config.threads)
+    runtime = pick_runtime(config.precision, distributed.threads_per_rank(config.threads))
     torch.manual_seed(config.seed)
     model_config = preset_config(config.preset, len(dataset.classes), config.heads)
     recipe.check(config, model_config)
@@ -106,14 +107,18 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     if config.init:
         _start_from(config, model_config, model)
     model = model.to(runtime.device, memory_format=torch.channels_last)
+    trained = distributed.wrap(model)  # under torchrun: the gradients averaged over the ranks at every step
     optimizer = make_optimizer(model, config)
-    steps_per_epoch = len(batch_starts(len(train_pairs), config.batch_size))
+    steps_per_epoch = len(batch_starts(distributed.rank_count(len(train_pairs)),
+                                       distributed.rank_batch(config.batch_size)))
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
         optimizer, lambda s: lr_factor(s, total_steps, config.lr_start, config.lr_end))
-    (folder / WEIGHTS).mkdir(exist_ok=True)
-    last, best = folder / WEIGHTS / "last.pt", folder / WEIGHTS / "best.pt"
+    main = distributed.is_main()  # the one process that writes (rank 0 under torchrun)
+    if main:
+        (folder / WEIGHTS).mkdir(exist_ok=True)
+    last = folder / WEIGHTS / "last.pt"
     extra = {"preset": config.preset, "classes": torch.as_tensor(dataset.classes, dtype=torch.float64),
              "train_config": config.to_dict(), "dataset_fingerprint": dataset.fingerprint,
              "collect_config": dataset.collect_config, **recipe.extra(config)}
@@ -124,25 +129,34 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     for epoch in range(len(history), epochs):
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
-            model, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress,
+            trained, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress,
             recipe.accuracy)
         row = {"epoch": epoch + 1, "train_loss": train_loss}
         if recipe.accuracy:
             row["train_accuracy"] = train_acc
-        row.update(recipe.validate(model, val_pairs, runtime, tasks))
+        if main:  # the held-out figures: rank 0's, the others go on to the next epoch
+            row.update(recipe.validate(model, val_pairs, runtime, tasks))
         seconds = time.monotonic() - started
         row.update({"lr": optimizer.param_groups[0]["lr"], "seconds": round(seconds, 2),
                     "pairs_per_second": round(len(train_pairs) / seconds, 1)})
         history.append(row)
-        write_results(folder, history)
-        state = {**extra, "epoch": epoch + 1, "history": history, "optimizer": optimizer.state_dict(),
-                 "scheduler": scheduler.state_dict()}
-        save_checkpoint(last, model, **state)
-        if recipe.is_best(history):
-            save_checkpoint(best, model, **{**extra, "epoch": epoch + 1, "history": history})
+        if main:
+            _save_epoch(folder, model, recipe, history, extra, optimizer, scheduler)
         if step >= total_steps:
             break
     return TrainResult(folder, history, runtime.describe(), model)
+
+
+def _save_epoch(folder: Path, model: DeepTrackNet, recipe: Recipe, history: list[dict], extra: dict, optimizer,
+                scheduler) -> None:
+    """results.csv, weights/last.pt (to resume from) and weights/best.pt when this epoch is the best."""
+    write_results(folder, history)
+    epoch = history[-1]["epoch"]
+    state = {**extra, "epoch": epoch, "history": history, "optimizer": optimizer.state_dict(),
+             "scheduler": scheduler.state_dict()}
+    save_checkpoint(folder / WEIGHTS / "last.pt", model, **state)
+    if recipe.is_best(history):
+        save_checkpoint(folder / WEIGHTS / "best.pt", model, **{**extra, "epoch": epoch, "history": history})
 
 
 def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrackNet) -> None:
@@ -226,15 +240,19 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: lis
 def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: TrainConfig,
                  runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None, accuracy: bool = True) -> tuple[float, float, int]:
-    """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch."""
+    """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch.
+
+    Under torchrun each rank takes its shard of the same order at its share of the batch.
+    """
     rng = np.random.default_rng([config.seed, epoch])
-    torch.manual_seed(config.seed * 100_003 + epoch)
+    torch.manual_seed(config.seed * 100_003 + epoch + 7919 * distributed.rank())
     order = rng.permutation(len(pairs))
     flips = rng.random(len(pairs)) < 0.5 if config.mirror else np.zeros(len(pairs), bool)
+    order = distributed.shard(order)
     model.train()
     loss_sum = correct = seen = 0
     started = time.monotonic()
-    starts = batch_starts(len(order), config.batch_size)
+    starts = batch_starts(len(order), distributed.rank_batch(config.batch_size))
     for start, end in zip(starts, [*starts[1:], len(order)], strict=True):
         if step >= total_steps:
             break
@@ -250,6 +268,7 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: 
         if on_progress:
             rate = seen / max(time.monotonic() - started, 1e-9)
             on_progress(step, total_steps, epoch=epoch + 1, loss=loss_sum / seen, rate=rate)
+    loss_sum, correct, seen = distributed.sum_over_ranks(loss_sum, correct, seen)
     return loss_sum / max(seen, 1), correct / max(seen, 1), step
 
 
