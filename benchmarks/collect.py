@@ -2,6 +2,7 @@
 
     python benchmarks/collect.py                          # the paper dataset, all cores
     python benchmarks/collect.py --pairs 400 --workers 1  # throughput of one worker
+    python benchmarks/collect.py --backend ray            # the positions as Ray tasks
 
 Runs `deeptrack collect` as a user would (a fresh file each time) and prints its figures.
 """
@@ -26,12 +27,15 @@ def main() -> None:
     parser.add_argument("--step-seconds", type=float, default=None)
     parser.add_argument("--out", default="data/benchmark.h5")
     parser.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    parser.add_argument("--backend", default="local", help="'local' processes or 'ray' tasks (see docs/cluster.md)")
+    parser.add_argument("--ray-address", default="", help="--backend ray: '' a local instance, 'auto', ray://HOST:PORT")
     args = parser.parse_args()
 
     out = Path(args.out)
     out.unlink(missing_ok=True)
     command = ["deeptrack", "collect", "--positions", str(args.positions), "--pairs", str(args.pairs),
-               "--workers", str(args.workers), "--image-size", args.image_size, "--out", str(out)]
+               "--workers", str(args.workers), "--image-size", args.image_size, "--out", str(out),
+               "--backend", args.backend, "--ray-address", args.ray_address]
     if args.step_seconds is not None:
         command += ["--step-seconds", str(args.step_seconds)]
     run = run_measured(command)
@@ -42,7 +46,8 @@ def main() -> None:
     with open_pairs(out) as handle:
         summary = summarize(handle)
     figures = {
-        "pairs": args.pairs, "positions": args.positions, "workers": args.workers, "image_size": args.image_size,
+        "pairs": args.pairs, "positions": args.positions, "workers": args.workers, "backend": args.backend,
+        "image_size": args.image_size,
         "step_seconds": summary.config["step_seconds"], "wall_seconds": round(run["seconds"], 1),
         "pairs_per_second": round(args.pairs / run["seconds"], 2),
         "peak_memory_all_processes_mb": round(run["peak_tree_mb"]),

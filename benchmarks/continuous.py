@@ -2,6 +2,7 @@
 
     python benchmarks/continuous.py                       # 50 episodes x 60 s, all scenarios
     python benchmarks/continuous.py --episodes 5 --seconds 20 --scenarios uniform,circle
+    python benchmarks/continuous.py --backend ray --ray-address auto  # the episodes on a Ray cluster
 
 Each scenario is one `deeptrack track --mode continuous` run (160x120 camera at 10 Hz,
 physics at 50 Hz, the default policies) in runs/bench-continuous/<scenario>; an interrupted
@@ -38,6 +39,9 @@ def main() -> None:
     parser.add_argument("--policies", default="", help="comma-separated policies (default: track's)")
     parser.add_argument("--model", default=None, help="checkpoint for the follower and model policies")
     parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
+    parser.add_argument("--workers", type=int, default=0, help="processes (or a local Ray instance's CPUs); 0: all")
+    parser.add_argument("--backend", default="local", help="'local' processes or 'ray' tasks (see docs/cluster.md)")
+    parser.add_argument("--ray-address", default="", help="--backend ray: '' a local instance, 'auto', ray://HOST:PORT")
     args = parser.parse_args()
     if args.markdown:
         print(markdown_tables(json.loads(args.json.read_text())))
@@ -48,7 +52,8 @@ def main() -> None:
         folder = args.out / scenario
         chosen = {"policies": tuple(args.policies.split(","))} if args.policies else {}
         config = TrackConfig(mode="continuous", scenario=scenario, episodes=args.episodes, seconds=args.seconds,
-                             out=str(folder), model=args.model, **chosen)
+                             out=str(folder), model=args.model, workers=args.workers, backend=args.backend,
+                             ray_address=args.ray_address, **chosen)
         result = track(config, resume=folder.exists())  # the scene of --model's data, or the default
         print(f"\n== {scenario}: {args.episodes} episodes x {args.seconds:g} s ==")
         print(format_servo_table(result), flush=True)
