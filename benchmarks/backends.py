@@ -1,18 +1,22 @@
 """Ray against local processes, and torchrun against one process, on this machine.
 
-    python benchmarks/backends.py                        # all three, about 15 minutes on two cores
-    python benchmarks/backends.py --only collect,track   # some of them
+    python benchmarks/backends.py                          # everything, about 20 minutes on two cores
+    python benchmarks/backends.py --only collect,episodes  # some of it
 
-- collect: `deeptrack collect` of 800 pairs at 640x480 (20 positions), 2 workers, with
-  --backend local and --backend ray (a local Ray instance of 2 CPUs, started by the command):
-  the wall time of each command, and whether the files hold the same bytes (every dataset and
-  attribute but the provenance and the run-only config fields).
-- track: `deeptrack track --mode continuous` of 20 episodes (visual-servo, 60 s each) on both
-  backends: the wall time of each and whether every figure of track.json but the wall-clock
-  ones is the same.
-- train: fold 1 of a 4-fold split of the quick dataset (`reproduce --quick`'s collection),
-  the quick preset, one process (2 threads) against `torchrun --nproc-per-node 2` (gloo, 1
-  thread a rank) at the same global batch of 32: held-out accuracy and pairs/s of each.
+Each comparison runs the same command three ways, 2 workers each: --backend local, --backend
+ray (the command starts a local Ray instance of 2 CPUs) and --backend ray --ray-address of a
+one-node cluster of 2 CPUs started beforehand (`ray start --head`, as a cluster runs):
+
+- collect: `deeptrack collect` of 800 pairs at 640x480 (20 positions);
+- episodes: `deeptrack collect --mode continuous` of 20 episodes (30 s, 160x120);
+- track: `deeptrack track --mode continuous`, 20 episodes of visual-servo x 30 s;
+
+with the wall time of each command and whether the three made the same bytes (every dataset
+and attribute but the provenance and the run-only config fields; track.json's figures but the
+wall-clock ones). And train: fold 1 of a 4-fold split of the quick dataset (`reproduce
+--quick`'s collection), the quick preset, one process (2 threads) against `torchrun
+--nproc-per-node 2` (gloo, 1 thread a rank) at the same global batch of 32: the held-out
+accuracy and pairs/s of each.
 
 Every command runs as a user would run it (`python -m deeptrack_cli`, this checkout first on
 the path). Writes benchmarks/results/backends.json.
@@ -21,13 +25,18 @@ the path). Writes benchmarks/results/backends.json.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import hashlib
 import json
 import os
 import platform
+import socket
+import subprocess
 import sys
 import tempfile
+import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import h5py
@@ -41,6 +50,7 @@ RESULTS = ROOT / "benchmarks" / "results" / "backends.json"
 ENV = {"PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
 DEEPTRACK = [sys.executable, "-m", "deeptrack_cli"]
 TRACK_WALL_CLOCK = ("real_time_factor",)  # per-episode figures that are wall time, not simulation
+HEAD_PORT = 6390  # of the one-node cluster the `ray_cluster` runs join
 
 
 def run(command: list[str]) -> dict:
@@ -83,27 +93,64 @@ def track_figures(folder: Path) -> str:
     return json.dumps({"episodes": episodes, "summary": summary}, sort_keys=True)
 
 
+BACKENDS = {"local": ["--backend", "local"], "ray": ["--backend", "ray"],
+            "ray_cluster": ["--backend", "ray", "--ray-address", f"127.0.0.1:{HEAD_PORT}"]}
+
+
 def compare_collect(folder: Path) -> dict:
     common = ["collect", "--positions", "20", "--pairs", "800", "--image-size", "640x480", "--workers", "2"]
-    runs = {backend: run([*DEEPTRACK, *common, "--backend", backend, "--out", folder / f"{backend}.h5"])
-            for backend in ("local", "ray")}
-    same = dataset_digest(folder / "local.h5") == dataset_digest(folder / "ray.h5")
-    return _timed(runs, same, "pairs", 800)
+    runs = {name: run([*DEEPTRACK, *common, *flags, "--out", folder / f"{name}.h5"])
+            for name, flags in BACKENDS.items()}
+    digests = {dataset_digest(folder / f"{name}.h5") for name in BACKENDS}
+    return _timed(runs, len(digests) == 1, "pairs", 800, folder / "local.h5")
+
+
+def compare_episodes(folder: Path) -> dict:
+    common = ["collect", "--mode", "continuous", "--episodes", "20", "--workers", "2"]
+    runs = {name: run([*DEEPTRACK, *common, *flags, "--out", folder / f"episodes_{name}.h5"])
+            for name, flags in BACKENDS.items()}
+    digests = {dataset_digest(folder / f"episodes_{name}.h5") for name in BACKENDS}
+    return _timed(runs, len(digests) == 1, "episodes", 20, folder / "episodes_local.h5")
 
 
 def compare_track(folder: Path) -> dict:
-    common = ["track", "--mode", "continuous", "--policies", "visual-servo", "--episodes", "20", "--seconds", "60",
+    common = ["track", "--mode", "continuous", "--policies", "visual-servo", "--episodes", "20", "--seconds", "30",
               "--workers", "2"]
-    runs = {backend: run([*DEEPTRACK, *common, "--backend", backend, "--out", folder / f"track_{backend}"])
-            for backend in ("local", "ray")}
-    same = track_figures(folder / "track_local") == track_figures(folder / "track_ray")
-    return _timed(runs, same, "episodes", 20)
+    runs = {name: run([*DEEPTRACK, *common, *flags, "--out", folder / f"track_{name}"])
+            for name, flags in BACKENDS.items()}
+    figures = {track_figures(folder / f"track_{name}") for name in BACKENDS}
+    return _timed(runs, len(figures) == 1, "episodes", 20)
 
 
-def _timed(runs: dict, same: bool, unit: str, count: int) -> dict:
-    local, on_ray = runs["local"]["seconds"], runs["ray"]["seconds"]
-    return {"same_result": same, f"{unit}": count, "local_seconds": round(local, 1), "ray_seconds": round(on_ray, 1),
-            "ray_overhead_percent": round(100 * (on_ray - local) / local, 1)}
+def _timed(runs: dict, same: bool, unit: str, count: int, file: Path | None = None) -> dict:
+    local = runs["local"]["seconds"]
+    figures = {"same_result": same, unit: count, "local_seconds": round(local, 1)}
+    for name in ("ray", "ray_cluster"):
+        figures[f"{name}_seconds"] = round(runs[name]["seconds"], 1)
+        figures[f"{name}_overhead_percent"] = round(100 * (runs[name]["seconds"] - local) / local, 1)
+    figures[f"local_{unit}_per_second"] = round(count / local, 2)
+    if file is not None:
+        figures["file_mb"] = round(file.stat().st_size / 2**20, 1)
+    return figures
+
+
+@contextlib.contextmanager
+def ray_head() -> Iterator[None]:
+    """A one-node Ray cluster of 2 CPUs (`ray start --head`) that the `ray_cluster` runs join."""
+    ray = Path(sys.executable).with_name("ray")
+    head = subprocess.Popen([str(ray), "start", "--head", "--block", "--port", str(HEAD_PORT), "--num-cpus", "2",
+                             "--include-dashboard", "false"], env={**os.environ, **ENV},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(120):  # until the head's port answers
+            with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", HEAD_PORT), timeout=1):
+                break
+            time.sleep(0.5)
+        time.sleep(3)  # the raylet registers after the port opens
+        yield
+    finally:
+        head.terminate()
+        head.wait(60)
 
 
 def compare_training(folder: Path) -> dict:
@@ -134,15 +181,17 @@ def compare_training(folder: Path) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--only", default="collect,track,train", help="comma-separated: collect, track, train")
+    parser.add_argument("--only", default="collect,episodes,track,train",
+                        help="comma-separated: collect, episodes, track, train")
     parser.add_argument("--json", type=Path, default=RESULTS)
     args = parser.parse_args()
     from deeptrack_cli.provenance import provenance
 
     figures = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
                "load_average_at_start": [round(v, 2) for v in os.getloadavg()], "provenance": provenance()}
-    parts = {"collect": compare_collect, "track": compare_track, "train": compare_training}
-    with tempfile.TemporaryDirectory() as folder:
+    parts = {"collect": compare_collect, "episodes": compare_episodes, "track": compare_track,
+             "train": compare_training}
+    with tempfile.TemporaryDirectory() as folder, ray_head():
         for name in args.only.split(","):
             figures[name] = parts[name](Path(folder))
             print(name, json.dumps(figures[name]), flush=True)

@@ -75,7 +75,7 @@ class RayBackend:
             if address:
                 ray.init(address=address, **settings)
             else:
-                ray.init(num_cpus=cpus or None, **settings)
+                ray.init(address="local", num_cpus=cpus or None, **settings)  # new, even beside a running cluster
         except ConnectionError as err:
             raise UserInputError(f"cannot join the Ray cluster at --ray-address {address} ({err}); start one with "
                                  "`ray start --head`, or leave --ray-address empty for a local instance") from None
