@@ -10,6 +10,7 @@ import contextlib
 import csv
 import json
 import os
+import secrets
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,17 @@ def ensure_parent(path: str | Path) -> Path:
     return path
 
 
+def writer_tag() -> str:
+    """A name part no other writer uses: the same file written by two processes at once (a job
+    retried on another machine while the first run still goes) never shares a temporary file."""
+    return f"{os.getpid()}-{secrets.token_hex(4)}"
+
+
+def temporary_beside(path: Path) -> Path:
+    """``path``'s temporary name for this writer; every such name ends in '.tmp'."""
+    return path.with_name(f"{path.name}.{writer_tag()}.tmp")
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` to write to; renamed to ``path`` when the block ends well.
@@ -29,7 +41,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     The temporary name keeps the suffix, so writers that choose a format by it (OpenCV, matplotlib) work.
     """
     path = ensure_parent(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    tmp = path.with_name(f".{path.stem}.{writer_tag()}.tmp{path.suffix}")
     try:
         yield tmp
         os.replace(tmp, path)
@@ -45,7 +57,7 @@ def atomic_hdf5(path: str | Path) -> Iterator[Path]:
     leaves a renamed but unwritten file. A block that raises leaves no temporary file behind.
     """
     path = ensure_parent(path)
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = temporary_beside(path)
     try:
         yield tmp
         with open(tmp, "rb+") as handle:

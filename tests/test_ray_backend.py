@@ -3,7 +3,8 @@
 A collection on Ray equals the local one in every dataset and attribute but the run-only
 config fields and the provenance; closed-loop episodes equal the local ones but for wall-clock
 figures; a worker killed in the middle of a job is retried and the file equals an uninterrupted
-run's. Bad backend input is one line and exit code 2, nothing written.
+run's, and so does the file a killed driver's collection resumes to. Bad backend input is one
+line and exit code 2, nothing written.
 """
 
 from __future__ import annotations
@@ -11,7 +12,9 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import sys
+import time
 
 import h5py
 import numpy as np
@@ -22,7 +25,7 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.data import collect as collect_module
 from deeptrack_cli.data.collect import collect
-from deeptrack_cli.data.shards import write_shard
+from deeptrack_cli.data.shards import parts_folder, write_shard
 from deeptrack_cli.track.continuous.session import track_continuous
 from deeptrack_cli.track.session import track
 from deeptrack_cli.workers import report
@@ -39,7 +42,7 @@ TINY = ["--image-size", f"{TINY_W}x{TINY_H}", "--workers", "1"]
 def ray_instance():
     """One local Ray instance of 2 CPUs for this module's tests, shut down after them."""
     ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
 
@@ -78,7 +81,7 @@ def _killed_once(config, position, parts):
 
     def on_pair(index: int) -> None:
         report(index)
-        if position == 1 and not marker.exists() and (parts / f"position_{position:02d}.h5.tmp").is_file():
+        if position == 1 and not marker.exists() and any(parts.glob(f"position_{position:02d}.h5.*.tmp")):
             marker.touch()
             os.kill(os.getpid(), signal.SIGKILL)
 
@@ -94,6 +97,25 @@ def test_a_worker_killed_mid_job_is_retried_and_the_file_equals_an_uninterrupted
     collect(tiny_config(out, workers=2, backend="ray"))
     assert (tmp_path / "killed_1").exists()  # the worker did die mid-position
     assert file_contents(out) == file_contents(tiny_dataset)
+
+
+def test_a_driver_killed_mid_collection_resumes_on_ray_to_the_uninterrupted_file(ray_instance, tiny_dataset,
+                                                                                tmp_path):
+    out = tmp_path / "killed.h5"
+    command = [sys.executable, "-m", "deeptrack_cli", "collect", "--positions", "3", "--pairs", "9",
+               "--image-size", f"{TINY_W}x{TINY_H}", "--workers", "2", "--backend", "ray", "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 180
+    while not list(parts_folder(out).glob("position_*.h5")) and process.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.kill(process.pid, signal.SIGKILL)  # the driver; its Ray instance goes down with it
+    process.wait()
+    assert list(parts_folder(out).glob("position_*.h5")) and not out.exists(), "the kill should land mid-collection"
+    result = collect(tiny_config(out, workers=2, backend="ray"))
+    assert result.positions_resumed >= 1
+    assert file_contents(out) == file_contents(tiny_dataset)
+    assert not parts_folder(out).exists()
 
 
 def test_continuous_episodes_on_ray_equal_the_local_ones(ray_instance, tmp_path):

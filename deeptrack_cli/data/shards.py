@@ -16,6 +16,7 @@ import h5py
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.layout import TABLE_DATASETS, create_pair_datasets
 from deeptrack_cli.data.protocol import collect_pairs
+from deeptrack_cli.files import temporary_beside
 
 PARTS_SUFFIX = ".parts"
 CONFIG_NAME = "config.json"
@@ -59,7 +60,7 @@ def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None)
     """Collect one position into its shard; returns the shard's final path."""
     forward, lateral = config.placements()[position]
     final = shard_path(parts, position)
-    tmp = final.with_name(final.name + ".tmp")
+    tmp = temporary_beside(final)  # a job's own: a retried job may still run beside its first run
     camera = config.sim.camera
     count = config.pairs_per_position
     with h5py.File(tmp, "w") as handle:

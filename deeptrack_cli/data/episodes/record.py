@@ -18,6 +18,7 @@ from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
 from deeptrack_cli.envs.rollout import rollout
+from deeptrack_cli.files import temporary_beside
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
@@ -46,7 +47,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
     plan = spec.plan(index)
     driver = make_driver(config, index, driver_context(spec, plan.standoff))
     final = shard_path(parts, index, "episode")
-    tmp = final.with_name(final.name + ".tmp")
+    tmp = temporary_beside(final)  # a job's own: a retried job may still run beside its first run
     camera = spec.sim.camera
     with h5py.File(tmp, "w") as handle:
         create_episode_datasets(handle, camera.height, camera.width, config.compression, config.compression_level)
