@@ -54,7 +54,8 @@ def check_reachable(address: str) -> None:
 
 
 class RayBackend:
-    """Jobs as Ray tasks of one CPU each; Ray places them on every CPU the instance or cluster has."""
+    """Jobs as Ray tasks (one CPU each unless a stage asks for more); Ray places them on every CPU
+    the instance or cluster has."""
 
     name = "ray"
 
@@ -86,14 +87,14 @@ class RayBackend:
             self.ray.shutdown()
 
     def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
-            shared: Path | None = None) -> list[Any]:
+            shared: Path | None = None, cpus_per_job: int = 1) -> list[Any]:
         ray = self.ray
         if not jobs:
             return []
         if shared is not None:
             self._check_shared(Path(shared).resolve())
         inbox = ray.remote(num_cpus=0)(_Inbox).remote()
-        task = ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=False)(_run_job)
+        task = ray.remote(num_cpus=cpus_per_job, max_retries=RETRIES, retry_exceptions=False)(_run_job)
         shared_text = str(Path(shared).resolve()) if shared is not None else None
         refs = [task.remote(function, args, inbox, shared_text) for args in jobs]
         pending = list(refs)

@@ -53,9 +53,10 @@ class Backend(Protocol):
     name: str
 
     def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
-            shared: Path | None) -> list[Any]:
+            shared: Path | None, cpus_per_job: int = 1) -> list[Any]:
         """``workers``: processes on this machine (a local backend); ``shared``: the folder the
-        jobs write to, which every machine running them must see."""
+        jobs write to, which every machine running them must see; ``cpus_per_job``: what a
+        scheduler (Ray) reserves for each job (a cv fold trains on several threads)."""
         ...
 
 
@@ -65,7 +66,7 @@ class LocalBackend:
     name = LOCAL
 
     def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
-            shared: Path | None = None) -> list[Any]:
+            shared: Path | None = None, cpus_per_job: int = 1) -> list[Any]:
         if workers <= 1:
             return _run_here(function, jobs, on_message)
         ctx = mp.get_context("spawn")
@@ -83,14 +84,14 @@ class LocalBackend:
 
 
 def run_in_workers(function: Callable, jobs: Iterable[tuple], workers: int, on_message: Callable[[Any], None],
-                   backend: Backend | None = None, shared: Path | None = None) -> list[Any]:
+                   backend: Backend | None = None, shared: Path | None = None, cpus_per_job: int = 1) -> list[Any]:
     """``function(*args)`` for every ``args`` of ``jobs`` on ``backend`` (local processes without one).
 
     Returns every job's result, in job order, when all have finished; a job's exception is
     raised here. On the local backend ``workers`` <= 1 runs the jobs one after the other in
     this process.
     """
-    return (backend or LocalBackend()).run(function, list(jobs), workers, on_message, shared)
+    return (backend or LocalBackend()).run(function, list(jobs), workers, on_message, shared, cpus_per_job)
 
 
 def _run_here(function: Callable, jobs: list[tuple], on_message: Callable[[Any], None]) -> list[Any]:
