@@ -93,6 +93,8 @@ class RayBackend:
             return []
         if shared is not None:
             self._check_shared(Path(shared).resolve())
+        largest = max((node.get("Resources", {}).get("CPU", 0) for node in ray.nodes() if node.get("Alive")), default=1)
+        cpus_per_job = max(1, min(cpus_per_job, int(largest)))  # more than any node has would never start
         inbox = ray.remote(num_cpus=0)(_Inbox).remote()
         task = ray.remote(num_cpus=cpus_per_job, max_retries=RETRIES, retry_exceptions=False)(_run_job)
         shared_text = str(Path(shared).resolve()) if shared is not None else None
