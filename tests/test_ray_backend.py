@@ -33,6 +33,7 @@ from tests.conftest import TINY_H, TINY_W, tiny_config
 from tests.test_collect_cli import assert_one_line_error
 from tests.test_continuous import _same_but_timing, servo
 from tests.test_track import tiny_track
+from tests.test_train import FAST
 
 runner = CliRunner()
 TINY = ["--image-size", f"{TINY_W}x{TINY_H}", "--workers", "1"]
@@ -138,6 +139,18 @@ def test_stop_and_go_episodes_on_ray_equal_the_local_ones(ray_instance, tiny_dat
 
 def run(*args):
     return runner.invoke(app, [str(a) for a in args])
+
+
+def test_cv_folds_on_ray_equal_the_local_ones(ray_instance, learnable_dataset, tmp_path):
+    args = ["cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "2", *FAST, "--jobs", "2"]
+    for backend in ("local", "ray"):
+        result = run(*args, "--backend", backend, "--out", tmp_path / backend)
+        assert result.exit_code == 0, result.output
+    local, on_ray = (json.loads((tmp_path / name / "cv.json").read_text()) for name in ("local", "ray"))
+    assert on_ray["accuracy_per_fold"] == local["accuracy_per_fold"] and on_ray["overall"] == local["overall"]
+    for k in (1, 2):
+        assert (json.loads((tmp_path / "ray" / f"fold_{k}" / "fold_result.json").read_text())
+                == json.loads((tmp_path / "local" / f"fold_{k}" / "fold_result.json").read_text()))
 
 
 def test_an_unknown_backend_is_one_line_and_nothing_written(tmp_path):

@@ -114,6 +114,12 @@ class CVConfig:
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
     out: str = "runs/cv"  # run folder of the cross-validation
     jobs: int = 1  # folds trained at once, each in its own process with its share of the CPU threads
+    # where the folds train: 'local' (processes here) or 'ray' (every fold a Ray task of its threads' CPUs;
+    # pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of every core, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     # score each held-out pair by its answer averaged with its mirrored pair's (test-time augmentation);
     # the single-view accuracy is kept beside it
     test_mirror: bool = True
@@ -122,6 +128,7 @@ class CVConfig:
     def __post_init__(self) -> None:
         if self.jobs < 1:
             raise UserInputError(f"--jobs must be at least 1, got {self.jobs}")
+        check_backend(self.backend, self.ray_address)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

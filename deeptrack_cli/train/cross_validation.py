@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from deeptrack_cli.backends import open_backend
+from deeptrack_cli.configs.backend import BACKEND_FIELDS, RAY
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP
@@ -40,7 +42,7 @@ from deeptrack_cli.train.trainer import RUN_ONLY_FIELDS as TRAIN_RUN_ONLY
 from deeptrack_cli.train.trainer import fit
 from deeptrack_cli.viz.curves import plot_confusion, plot_curves
 from deeptrack_cli.viz.scatter import plot_velocity_scatter
-from deeptrack_cli.workers import report, run_in_workers
+from deeptrack_cli.workers import Backend, report, run_in_workers
 
 FOLD_RESULT = "fold_result.json"
 
@@ -69,6 +71,13 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
                    on_progress: Callable | None = None) -> CVResult:
     """Train and test one model per fold; a resumed run skips finished folds."""
     config = dataclasses.replace(config, train=config.train.resolved())
+    with open_backend(config.backend, config.ray_address) as backend:
+        return _cross_validate(config, resume, on_decode, on_fold, on_progress, backend)
+
+
+def _cross_validate(config: CVConfig, resume: bool, on_decode: Callable | None,
+                    on_fold: Callable[[int, int], None] | None, on_progress: Callable | None,
+                    backend: Backend) -> CVResult:
     with open_pairs(config.train.data) as handle:
         info = dataset_info(handle)
         positions = sorted(handle[POSITIONS_GROUP])
@@ -83,9 +92,9 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
                                       "fingerprint": info.fingerprint, "classes": info.classes.tolist()}})
     folds = split["folds"]
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
-    together = _folds_together(todo, config.jobs)
-    if len(together) > 1:
-        _train_folds_in_parallel(config, folder, folds, together, on_fold, on_progress)
+    together = todo if backend.name == RAY else _folds_together(todo, config.jobs)
+    if len(together) > 1 or backend.name == RAY:
+        _train_folds_in_parallel(config, folder, folds, together, on_fold, on_progress, backend)
     truth, predicted, answered, accuracies, rmse, single_view = [], [], [], [], [], []
     for k, held_out in enumerate(folds):
         result_file = folder / f"fold_{k + 1}" / FOLD_RESULT
@@ -116,8 +125,8 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     return result
 
 
-# settings that change how a cross-validation runs, not what it finds
-RUN_ONLY_FIELDS = ("jobs", "out", *(f"train.{name}" for name in TRAIN_RUN_ONLY))  # the data by its fingerprint
+# settings that change how a cross-validation runs, not what it finds (the data: by its fingerprint)
+RUN_ONLY_FIELDS = ("jobs", "out", *BACKEND_FIELDS, *(f"train.{name}" for name in TRAIN_RUN_ONLY))
 
 
 def check_resumable(folder: Path, config: CVConfig, network: ModelConfig, fingerprint: str) -> None:
@@ -196,11 +205,16 @@ def _fold_worker(config: CVConfig, folder: Path, folds: list[list[str]], k: int)
 
 
 def _train_folds_in_parallel(config: CVConfig, folder: Path, folds: list[list[str]], todo: list[int],
-                             on_fold: Callable | None, on_progress: Callable | None) -> None:
+                             on_fold: Callable | None, on_progress: Callable | None, backend: Backend) -> None:
     """Folds ``todo`` in ``config.jobs`` processes at once, the CPU threads shared out between them.
 
     A small network does not keep two cores busy from one process; two folds side by side do.
+    On Ray every fold is a task that reserves its threads' CPUs, and Ray runs as many at once as
+    the cluster holds; the threads are shared out on this machine's cores as locally, so a fold
+    trains the same bits on either backend.
     """
+    if not todo:
+        return
     jobs = min(config.jobs, len(todo))
     threads = config.train.threads or max(1, (os.cpu_count() or 1) // jobs)
     config = dataclasses.replace(config, train=dataclasses.replace(config.train, threads=threads))
@@ -215,7 +229,8 @@ def _train_folds_in_parallel(config: CVConfig, folder: Path, folds: list[list[st
 
     if on_fold:
         on_fold(todo[0] + 1, len(folds))
-    run_in_workers(_fold_worker, [(config, folder, folds, k) for k in todo], jobs, on_message)
+    run_in_workers(_fold_worker, [(config, folder, folds, k) for k in todo], jobs, on_message, backend,
+                   shared=folder, cpus_per_job=threads)
 
 
 def _write_outputs(result: CVResult, classes: np.ndarray) -> None:

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from deeptrack_cli.backends import open_backend
+from deeptrack_cli.configs.backend import RAY
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP
 from deeptrack_cli.data.episodes.reader import open_episodes
@@ -32,7 +34,7 @@ from deeptrack_cli.train.session import episode_dataset_info
 from deeptrack_cli.train.table1 import csv_row, mean_and_std, table_header, table_row
 from deeptrack_cli.train.trainer import DatasetInfo
 from deeptrack_cli.viz.curves import plot_follower_curves
-from deeptrack_cli.workers import report, run_in_workers
+from deeptrack_cli.workers import Backend, report, run_in_workers
 
 FIGURES = {  # figure -> how the table names it
     "val_distance_mae_m": "distance MAE m", "val_bearing_mae_deg": "bearing MAE deg",
@@ -65,6 +67,13 @@ def cross_validate_follower(config: CVConfig, resume: bool = False, on_decode: C
                             on_progress: Callable | None = None) -> FollowerCVResult:
     """Train and score one follower per fold of whole episodes; a resumed run skips finished folds."""
     config = dataclasses.replace(config, train=config.train.resolved())
+    with open_backend(config.backend, config.ray_address) as backend:
+        return _cross_validate(config, resume, on_decode, on_fold, on_progress, backend)
+
+
+def _cross_validate(config: CVConfig, resume: bool, on_decode: Callable | None,
+                    on_fold: Callable[[int, int], None] | None, on_progress: Callable | None,
+                    backend: Backend) -> FollowerCVResult:
     with open_episodes(config.train.data) as handle:
         info = episode_dataset_info(handle)
         names = sorted(handle[EPISODES_GROUP])
@@ -79,7 +88,7 @@ def cross_validate_follower(config: CVConfig, resume: bool = False, on_decode: C
     folds = split["folds"]
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
     if todo:
-        _train_missing(config, info, folds, todo, folder, on_decode, on_fold, on_progress)
+        _train_missing(config, info, folds, todo, folder, on_decode, on_fold, on_progress, backend)
     per_fold = [json.loads((folder / f"fold_{k + 1}" / FOLD_RESULT).read_text())["figures"] for k in range(len(folds))]
     result = FollowerCVResult(folder, folds, per_fold)
     _write_outputs(result)
@@ -87,14 +96,17 @@ def cross_validate_follower(config: CVConfig, resume: bool = False, on_decode: C
 
 
 def _train_missing(config: CVConfig, info: DatasetInfo, folds: list[list[str]], todo: list[int], folder: Path,
-                   on_decode: Callable | None, on_fold: Callable | None, on_progress: Callable | None) -> None:
-    if config.jobs > 1 and len(todo) > 1:
+                   on_decode: Callable | None, on_fold: Callable | None, on_progress: Callable | None,
+                   backend: Backend) -> None:
+    """The folds not finished yet: side by side in processes (``--jobs``) or Ray tasks, else here."""
+    if config.jobs > 1 and len(todo) > 1 or backend.name == RAY:
         jobs = min(config.jobs, len(todo))
         threads = config.train.threads or max(1, (os.cpu_count() or 1) // jobs)
         config = dataclasses.replace(config, train=dataclasses.replace(config.train, threads=threads))
         if on_fold:
             on_fold(todo[0] + 1, len(folds))
-        run_in_workers(_fold_worker, [(config, folder, folds, k) for k in todo], jobs, lambda _message: None)
+        run_in_workers(_fold_worker, [(config, folder, folds, k) for k in todo], jobs, lambda _message: None,
+                       backend, shared=folder, cpus_per_job=threads)
         return
     pairs = _load_pairs(config, on_decode)
     for k in todo:
