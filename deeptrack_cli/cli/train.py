@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import typer
@@ -22,6 +23,8 @@ from deeptrack_cli.files import write_json
 TRAIN_OPTIONS = field_options(TrainConfig)
 CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train",),
                                                      skip=("train.out", "train.train_positions", "train.val_positions"))
+
+QUIET_RANK_GRACE_SECONDS = 2.0  # a refused rank other than 0 waits this long before it exits
 
 DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(
     TrainConfig, prefix=("train",), skip=("train.data", "train.out", "train.train_positions", "train.val_positions",
@@ -117,6 +120,7 @@ def _train_quietly(source: ConfigSource, split: Path | None, fold: int, resume: 
     try:
         train_model(_fold_config(source, split, fold), resume=resume)
     except UserInputError:
+        time.sleep(QUIET_RANK_GRACE_SECONDS)  # torchrun stops every rank once one exits: let rank 0 speak first
         raise typer.Exit(2) from None
 
 
