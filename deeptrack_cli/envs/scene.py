@@ -14,11 +14,9 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
     the paper's scene for stop-and-go, the continuous camera and physics rate for continuous.
     """
     if data:
-        from deeptrack_cli.data.dataset import open_pairs  # the readers check the file and name what is wrong
-        from deeptrack_cli.data.episodes.reader import is_episode_file, open_episodes
+        from deeptrack_cli.data.kinds import dataset_kind  # its reader checks the file and names what is wrong
 
-        opener = open_episodes if is_episode_file(data) else open_pairs
-        with opener(data) as handle:
+        with dataset_kind(data).open(data) as handle:
             return collect_config_from_dict(json.loads(handle.attrs["config"]))
     if model:
         from deeptrack_cli.model.checkpoint import load_checkpoint
