@@ -24,8 +24,7 @@ from typer.testing import CliRunner
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.data import collect as collect_module
-from deeptrack_cli.data.collect import collect
-from deeptrack_cli.data.collect import write_shard
+from deeptrack_cli.data.collect import collect, write_shard
 from deeptrack_cli.data.shards import parts_folder
 from deeptrack_cli.track.continuous.session import track_continuous
 from deeptrack_cli.track.session import track
