@@ -1,6 +1,6 @@
 """Ray against local processes, and torchrun against one process, on this machine.
 
-    python benchmarks/backends.py                          # everything, about 20 minutes on two cores
+    python benchmarks/backends.py                          # everything, about 15 minutes on two cores
     python benchmarks/backends.py --only collect,episodes  # some of it
 
 Each comparison runs the same command three ways, 2 workers each: --backend local, --backend
@@ -171,7 +171,10 @@ def compare_training(folder: Path) -> dict:
     for name, result in (("one_process", one), ("torchrun_2", two)):
         rows = list(csv.DictReader((folder / ("one" if name == "one_process" else "two") / "results.csv").open()))
         rates = [float(row["pairs_per_second"]) for row in rows]
+        run_folder = folder / ("one" if name == "one_process" else "two")
+        world = json.loads((run_folder / "config.json").read_text()).get("distributed", {}).get("world_size", 1)
         figures[name] = {"held_out_accuracy": round(float(rows[-1]["val_accuracy"]), 4),
+                         "final_train_loss": round(float(rows[-1]["train_loss"]), 4), "world_size": world,
                          "pairs_per_second": round(float(np.median(rates)), 1), "epochs": len(rows),
                          "wall_seconds": round(result["seconds"], 1)}
     figures["accuracy_gap_points"] = round(100 * abs(figures["torchrun_2"]["held_out_accuracy"]
