@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from deeptrack_cli.configs.backend import RAY
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.workers import set_sink
 
@@ -57,7 +58,7 @@ class RayBackend:
     """Jobs as Ray tasks (one CPU each unless a stage asks for more); Ray places them on every CPU
     the instance or cluster has."""
 
-    name = "ray"
+    name = RAY
 
     def __init__(self, ray, started: bool):
         self.ray = ray
