@@ -7,7 +7,7 @@ a job runs, never what it makes.
 
 from __future__ import annotations
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.configs.checks import require, require_choice
 
 LOCAL = "local"  # spawned processes on this machine (deeptrack_cli.workers)
 RAY = "ray"  # Ray tasks on a local Ray instance or a cluster (deeptrack_cli.ray_jobs)
@@ -17,7 +17,6 @@ BACKEND_FIELDS = ("backend", "ray_address")  # the run-only fields every such co
 
 def check_backend(backend: str, ray_address: str) -> None:
     """Refuse an unknown backend, or a Ray address given to the local one."""
-    if backend not in BACKENDS:
-        raise UserInputError(f"--backend {backend!r} is unknown; use one of {', '.join(BACKENDS)}")
-    if ray_address and backend != RAY:
-        raise UserInputError(f"--ray-address {ray_address!r} needs --backend ray; add it or leave --ray-address out")
+    require_choice(backend, BACKENDS, "--backend")
+    require(not ray_address or backend == RAY,
+            f"--ray-address {ray_address!r} needs --backend ray; add it or leave --ray-address out")
