@@ -17,6 +17,21 @@ WEIGHTS = "weights"
 def open_run_folder(out: str | Path, resume: bool) -> Path:
     """The run folder, created with its parents; an existing one only when resuming."""
     out = Path(out)
+    check_run_folder(out, resume)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserInputError(f"--out {out}: cannot make the run folder ({err.strerror or err}); "
+                             "choose another --out") from None
+    return out
+
+
+def check_run_folder(out: str | Path, resume: bool) -> None:
+    """Refuse an existing run folder unless resuming, and a file where the folder or a parent would be.
+
+    Nothing is created here: every rank of a torchrun training checks before rank 0 makes it.
+    """
+    out = Path(out)
     if out.exists() and not resume:
         raise UserInputError(f"run folder {out} exists; pass --resume to continue it or choose another --out")
     if out.exists() and not out.is_dir():
@@ -24,12 +39,6 @@ def open_run_folder(out: str | Path, resume: bool) -> Path:
     above = next((p for p in out.parents if p.exists()), Path("."))
     if not above.is_dir():
         raise UserInputError(f"--out {out}: {above} is a file, not a folder; choose another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UserInputError(f"--out {out}: cannot make the run folder ({err.strerror or err}); "
-                             "choose another --out") from None
-    return out
 
 
 def write_config(folder: Path, sections: dict) -> None:

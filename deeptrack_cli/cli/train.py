@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import typer
@@ -9,7 +10,7 @@ import typer
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
-from deeptrack_cli.data.kinds import dataset_kind
+from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
@@ -21,6 +22,8 @@ from deeptrack_cli.files import write_json
 TRAIN_OPTIONS = field_options(TrainConfig)
 CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train",),
                                                      skip=("train.out", "train.train_positions", "train.val_positions"))
+
+QUIET_RANK_GRACE_SECONDS = 2.0  # a refused rank other than 0 waits this long before it exits
 
 DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(
     TrainConfig, prefix=("train",), skip=("train.data", "train.out", "train.train_positions", "train.val_positions",
@@ -84,22 +87,44 @@ def train_command(
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png (and
     velocity_scatter.png, answered against commanded velocity, where positions are held out)."""
+    from deeptrack_cli.train import distributed
     from deeptrack_cli.train.session import train_model
 
+    if not distributed.is_main():  # under torchrun rank 0 alone prints
+        return _train_quietly(source, split, fold, resume)
     with user_errors():
-        config = source.build()
-        kind = dataset_kind(config.data)
-        if split is not None:
-            with kind.open(config.data) as handle:
-                folds = load_split(split, kind.fingerprint(handle), kind.groups(handle))["folds"]
-            if not 1 <= fold <= len(folds):
-                raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
-            config = source.build(val_positions=list(folds[fold - 1]),
-                                  train_positions=[p for k, f in enumerate(folds) if k != fold - 1 for p in f])
+        config, kind = _fold_config(source, split, fold)
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train, kind=kind)
     typer.echo(kind.train_summary(result))
     typer.echo(f"run folder {result.folder}")
+
+
+def _fold_config(source: ConfigSource, split: Path | None, fold: int) -> tuple[TrainConfig, DatasetKind]:
+    """The training config and the data's kind; with --split, fold ``fold`` held out, the others trained on."""
+    config = source.build()
+    kind = dataset_kind(config.data)
+    if split is None:
+        return config, kind
+    with kind.open(config.data) as handle:
+        folds = load_split(split, kind.fingerprint(handle), kind.groups(handle))["folds"]
+    if not 1 <= fold <= len(folds):
+        raise UserInputError(f"--fold {fold} is outside 1..{len(folds)} of {split}")
+    return source.build(val_positions=list(folds[fold - 1]),
+                        train_positions=[p for k, f in enumerate(folds) if k != fold - 1 for p in f]), kind
+
+
+def _train_quietly(source: ConfigSource, split: Path | None, fold: int, resume: bool) -> None:
+    """A rank other than 0 under torchrun: the same training, no output; bad input exits 2 silently
+    (rank 0 says why)."""
+    from deeptrack_cli.train.session import train_model
+
+    try:
+        config, kind = _fold_config(source, split, fold)
+        train_model(config, resume=resume, kind=kind)
+    except UserInputError:
+        time.sleep(QUIET_RANK_GRACE_SECONDS)  # torchrun stops every rank once one exits: let rank 0 speak first
+        raise typer.Exit(2) from None
 
 
 @config_command(CVConfig, "cv", CV_OPTIONS)

@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.world import WorldConfig
 
@@ -46,6 +47,11 @@ class TrackConfig:
     video: bool = False  # an MP4 of the follower's view for the first episode of each policy
     trajectories: int = 4  # episodes drawn in the trajectory plot
     workers: int = 0  # processes running episodes; 0: one per core
+    # where the episodes run: 'local' (processes here) or 'ray' (Ray tasks; pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of --workers CPUs, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     seconds: float = 60.0  # continuous: length of an episode, s
     camera_hz: int = 10  # continuous: camera and controller rate, Hz (must divide the physics rate)
     lost_seconds: float = 2.0  # continuous: lost once the target has been out of view longer than this, s
@@ -70,6 +76,7 @@ class TrackConfig:
 
     def __post_init__(self) -> None:
         require_finite(self)
+        check_backend(self.backend, self.ray_address)
         require_choice(self.mode, MODES, "--mode")
         # the mode's defaults, written into the config so a run folder shows what ran
         if self.policies is None:

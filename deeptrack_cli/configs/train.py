@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset
@@ -117,6 +118,12 @@ class CVConfig:
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds
     out: str = "runs/cv"  # run folder of the cross-validation
     jobs: int = 1  # folds trained at once, each in its own process with its share of the CPU threads
+    # where the folds train: 'local' (processes here) or 'ray' (every fold a Ray task of its threads' CPUs;
+    # pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of every core, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     # score each held-out pair by its answer averaged with its mirrored pair's (test-time augmentation);
     # the single-view accuracy is kept beside it
     test_mirror: bool = True
@@ -125,6 +132,7 @@ class CVConfig:
     def __post_init__(self) -> None:
         require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
         require(self.jobs >= 1, f"--jobs must be at least 1, got {self.jobs}")
+        check_backend(self.backend, self.ray_address)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -191,6 +199,11 @@ class DaggerConfig:
     eval_seed: int = 1  # the reported figures use seed 0
     eval_scenario: str = "uniform"  # the target's motion in the evaluation
     workers: int = 0  # processes for recording and evaluation; 0: one per core
+    # where recording and evaluation run: 'local' (processes here) or 'ray' (Ray tasks; pip install -e '.[ray]')
+    backend: str = LOCAL
+    # --backend ray: '' starts a Ray instance here of --workers CPUs, 'auto' joins the running cluster,
+    # ray://HOST:PORT a remote one
+    ray_address: str = ""
     train: TrainConfig = dataclasses.field(default_factory=lambda: TrainConfig(preset="follower"))
 
     def __post_init__(self) -> None:
@@ -201,6 +214,7 @@ class DaggerConfig:
         require(1.0 <= self.seconds <= 600.0, f"--seconds {self.seconds} is outside 1..600")
         require(1.0 <= self.eval_seconds <= 3600.0, f"--eval-seconds {self.eval_seconds} is outside 1..3600")
         require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
+        check_backend(self.backend, self.ray_address)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -14,6 +14,8 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+from deeptrack_cli.backends import open_backend
+from deeptrack_cli.configs.backend import BACKEND_FIELDS, RAY
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.kinds import KINDS, DatasetKind, dataset_kind
 from deeptrack_cli.data.kinds.base import FOLD_RESULT, folds_but
@@ -27,12 +29,13 @@ from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
 from deeptrack_cli.train.table1 import PAPER_MEAN
 from deeptrack_cli.train.trainer import RUN_ONLY_FIELDS as TRAIN_RUN_ONLY
-from deeptrack_cli.workers import report, run_in_workers
+from deeptrack_cli.workers import Backend, report, run_in_workers
 
 __all__ = ["FOLD_RESULT", "PAPER_MEAN", "CVResult", "cross_validate", "folds_but", "format_table1", "train_fold"]
 
 # settings that change how a cross-validation runs, not what it finds
-RUN_ONLY_FIELDS = ("jobs", "out", *(f"train.{name}" for name in TRAIN_RUN_ONLY))  # the data by its fingerprint
+# (the data: by its fingerprint)
+RUN_ONLY_FIELDS = ("jobs", "out", *BACKEND_FIELDS, *(f"train.{name}" for name in TRAIN_RUN_ONLY))
 
 
 def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable | None = None,
@@ -41,6 +44,12 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
     """Train and test one model per fold; a resumed run skips finished folds. The result is the kind's."""
     kind = kind or dataset_kind(config.train.data)
     config = dataclasses.replace(config, train=config.train.resolved(kind.name))
+    with open_backend(config.backend, config.ray_address) as backend:
+        return _cross_validate(kind, config, resume, on_decode, on_fold, on_progress, backend)
+
+
+def _cross_validate(kind: DatasetKind, config: CVConfig, resume: bool, on_decode: Callable | None,
+                    on_fold: Callable[[int, int], None] | None, on_progress: Callable | None, backend: Backend):
     with kind.open(config.train.data) as handle:
         info = kind.info(handle)
         groups = kind.groups(handle)
@@ -61,9 +70,9 @@ def cross_validate(config: CVConfig, resume: bool = False, on_decode: Callable |
         return decoded[0]
 
     todo = [k for k in range(len(folds)) if not (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file()]
-    together = _folds_together(todo, config.jobs)
-    if len(together) > 1:
-        _train_folds_in_parallel(kind, config, folder, folds, together, on_fold, on_progress)
+    together = todo if backend.name == RAY else _folds_together(todo, config.jobs)  # on Ray: every fold a task
+    if len(together) > 1 or together and backend.name == RAY:
+        _train_folds_in_parallel(kind, config, folder, folds, together, on_fold, on_progress, backend)
     for k in todo:
         if k in together:
             continue
@@ -137,11 +146,14 @@ def _fold_worker(kind_name: str, config: CVConfig, folder: Path, folds: list[lis
 
 
 def _train_folds_in_parallel(kind: DatasetKind, config: CVConfig, folder: Path, folds: list[list[str]],
-                             todo: list[int], on_fold: Callable | None, on_progress: Callable | None) -> None:
+                             todo: list[int], on_fold: Callable | None, on_progress: Callable | None,
+                             backend: Backend) -> None:
     """Folds ``todo`` in ``config.jobs`` processes at once, the CPU threads shared out between them.
 
     A small network does not keep two cores busy from one process; two folds side by side do.
-    Every worker's training steps are summed into one progress report.
+    Every worker's training steps are summed into one progress report. On Ray every fold is a
+    task reserving its threads' CPUs, as many at once as the cluster holds; the threads are
+    shared out on this machine's cores as locally, so a fold trains the same bits on either backend.
     """
     jobs = min(config.jobs, len(todo))
     threads = config.train.threads or max(1, (os.cpu_count() or 1) // jobs)
@@ -157,4 +169,5 @@ def _train_folds_in_parallel(kind: DatasetKind, config: CVConfig, folder: Path, 
 
     if on_fold:
         on_fold(todo[0] + 1, len(folds))
-    run_in_workers(_fold_worker, [(kind.name, config, folder, folds, k) for k in todo], jobs, on_message)
+    run_in_workers(_fold_worker, [(kind.name, config, folder, folds, k) for k in todo], jobs, on_message, backend,
+                   shared=folder, cpus_per_job=threads)

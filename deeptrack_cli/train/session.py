@@ -11,25 +11,40 @@ from collections.abc import Callable
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.presets import preset_config
-from deeptrack_cli.runs import open_run_folder, write_config
+from deeptrack_cli.runs import write_config
+from deeptrack_cli.train import distributed
 from deeptrack_cli.train.trainer import TrainResult
 
 
 def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable | None = None,
                 on_progress: Callable | None = None, kind: DatasetKind | None = None) -> TrainResult:
-    """The whole `train` command as a library call (``kind``: the data's, where the caller asked it already)."""
+    """The whole `train` command as a library call (``kind``: the data's, where the caller asked it already).
+
+    Under torchrun this is one rank of a data-parallel training (deeptrack_cli.train.distributed).
+    """
     kind = kind or dataset_kind(config.data)
     config = config.resolved(kind.name)
     with kind.open(config.data) as handle:
         info = kind.info(handle)
         train_names, val_names = kind.resolve(handle, config.train_positions, config.val_positions)
-        folder = open_run_folder(config.out, resume)
+        distributed.check_world(len(train_names), config.batch_size, kind.unit)  # under torchrun
+        folder = distributed.open_shared_run_folder(config.out, resume)
         network = preset_config(config.preset, len(info.classes))
         pairs = kind.decode(handle, train_names + val_names, network, config.gap_ticks, on_decode)
-    write_config(folder, {"train": config.to_dict(), "dataset": kind.dataset_record(
-        info, **{f"train_{kind.unit}s": train_names, f"val_{kind.unit}s": val_names})})
+    if distributed.is_main():  # under torchrun rank 0 alone writes the run folder
+        write_config(folder, {"train": config.to_dict(), "dataset": kind.dataset_record(
+            info, **{f"train_{kind.unit}s": train_names, f"val_{kind.unit}s": val_names}), **_world_section(config)})
     held_out = pairs.subset(val_names) if val_names else None
     result = kind.fit(config, pairs.subset(train_names), held_out, info, folder, resume=resume,
                       on_progress=on_progress)
-    kind.after_fit(result, held_out, info, config, folder)
+    if distributed.is_main():
+        kind.after_fit(result, held_out, info, config, folder)
     return result
+
+
+def _world_section(config: TrainConfig) -> dict:
+    """config.json's record of a torchrun training: its world size, process group and batch per rank."""
+    if not distributed.is_distributed():
+        return {}
+    return {"distributed": {"world_size": distributed.world_size(), "process_group": distributed.process_group(),
+                            "batch_size_per_rank": distributed.rank_batch(config.batch_size)}}
