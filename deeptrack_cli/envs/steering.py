@@ -21,6 +21,9 @@ CLEARANCE = 0.45  # m, base centre to a wall or an obstacle's edge (the base is 
 ROBOT_CLEARANCE = 0.6  # m, base centre to another robot's base centre
 TURN_CANDIDATES = np.linspace(-1.0, 1.0, 21)  # rad/s
 ARC_STEP = 0.1  # s between the predicted points of an arc
+FOLLOWER_CLEARANCE = 0.3  # m, what the expert follower keeps: it only has to miss, the target chooses the way
+FOLLOWER_HORIZON = 1.0  # s
+FOLLOWER_ROBOT_CLEARANCE = 0.45  # m: distractors make way for it
 
 
 @dataclass(frozen=True)
@@ -38,7 +41,7 @@ class Room:
         return free
 
 
-def arc(pose: np.ndarray, v: float, w: float, horizon: float = HORIZON) -> np.ndarray:
+def arc(pose: np.ndarray, v: float, w: float, horizon: float) -> np.ndarray:
     """Points (N, 2) a unicycle at ``pose`` passes driving (v, w) for ``horizon`` seconds."""
     t = np.arange(ARC_STEP, horizon + 1e-9, ARC_STEP)
     yaw = pose[2] + w * t
@@ -50,11 +53,13 @@ def arc(pose: np.ndarray, v: float, w: float, horizon: float = HORIZON) -> np.nd
     return np.stack([xs, ys], axis=1)
 
 
-def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray]) -> bool:
+def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
+                 clearance: float = CLEARANCE, horizon: float = HORIZON,
+                 robot_clearance: float = ROBOT_CLEARANCE) -> bool:
     """The arc keeps its clearances, or, for a robot already closer than them, comes no closer."""
-    wall_limit = min(CLEARANCE, room.clearance(pose[0], pose[1]))
-    robot_limits = [min(ROBOT_CLEARANCE, math.hypot(pose[0] - o[0], pose[1] - o[1])) for o in others]
-    for x, y in arc(pose, v, w):
+    wall_limit = min(clearance, room.clearance(pose[0], pose[1]))
+    robot_limits = [min(robot_clearance, math.hypot(pose[0] - o[0], pose[1] - o[1])) for o in others]
+    for x, y in arc(pose, v, w, horizon):
         if room.clearance(x, y) < wall_limit:
             return False
         if any(math.hypot(x - o[0], y - o[1]) < limit for o, limit in zip(others, robot_limits, strict=True)):
@@ -62,12 +67,14 @@ def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[
     return True
 
 
-def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray]) -> tuple[float, float]:
+def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
+          clearance: float = CLEARANCE, horizon: float = HORIZON,
+          robot_clearance: float = ROBOT_CLEARANCE) -> tuple[float, float]:
     """(v, w) if its arc keeps clear, else the clear turn rate nearest ``w``, else a turn on the spot."""
-    if v <= 0 or arc_is_clear(pose, v, w, room, others):
+    if v == 0 or arc_is_clear(pose, v, w, room, others, clearance, horizon, robot_clearance):
         return v, w
     for candidate in sorted(TURN_CANDIDATES, key=lambda c: abs(c - w)):
-        if arc_is_clear(pose, v, float(candidate), room, others):
+        if arc_is_clear(pose, v, float(candidate), room, others, clearance, horizon, robot_clearance):
             return v, float(candidate)
     return 0.0, math.copysign(1.0, _open_side(pose, room, others))
 

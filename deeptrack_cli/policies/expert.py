@@ -9,7 +9,7 @@ adds (``copy``, in copy.py, sends the target's velocity alone).
 from __future__ import annotations
 
 from deeptrack_cli.control.law import TargetEstimate, follow
-from deeptrack_cli.envs.steering import steer
+from deeptrack_cli.envs.steering import FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE, steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, register
 
 
@@ -27,7 +27,8 @@ class ExpertPolicy(Policy):
         v, w = follow(estimate_of(Truth.of(info)), self.context.standoff, feed_forward=self.feed_forward)
         if "room" in info:  # a drawn world: keep clear of walls, obstacles and robots, as it knows them
             v, w = (float(x) for x in self.limited(v, w))
-            v, w = steer(info["follower_pose"], v, w, info["room"], info["distractors_xy"])
+            v, w = steer(info["follower_pose"], v, w, info["room"], info["distractors_xy"], FOLLOWER_CLEARANCE,
+                         FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE)
         return Action(self.limited(v, w))
 
 
