@@ -7,10 +7,13 @@ platform. A platform without pins skips the check; the pin files say how to add 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import platform
 from pathlib import Path
 
+import h5py
+import numpy as np
 import pytest
 
 PIN_FOLDER = Path(__file__).parent / "data"
@@ -32,3 +35,18 @@ def pins(file_name: str) -> dict[str, str]:
         pytest.skip(f"no pins for {numeric_platform()} in tests/data/{file_name} "
                     f"(known: {', '.join(stored['platforms'])})")
     return mine
+
+
+def file_hash(path: Path, group_name: str, with_attrs: bool = False) -> str:
+    """Every dataset of every group under ``group_name`` (and, ``with_attrs``, every attribute), bytes as stored."""
+    digest = hashlib.sha256()
+    with h5py.File(path, "r") as handle:
+        group = handle[group_name]
+        for name in sorted(group):
+            for dataset in sorted(group[name]):
+                digest.update(f"{name}/{dataset}".encode())
+                digest.update(np.ascontiguousarray(group[name][dataset][()]).tobytes())
+            if with_attrs:
+                for key in sorted(group[name].attrs):
+                    digest.update(f"{name}@{key}={group[name].attrs[key]!r}".encode())
+    return digest.hexdigest()

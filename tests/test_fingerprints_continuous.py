@@ -11,7 +11,6 @@ import hashlib
 import json
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
 
@@ -21,27 +20,13 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.track.continuous.store import episode_path, load_episode
 from deeptrack_cli.track.session import track
-from tests.pins import pins
+from tests.pins import file_hash, pins
 
 PIN_FILE = "continuous_fingerprints.json"
 MODELS = Path(__file__).parents[1] / "models"
 # the figures the pins were made with (wall-clock ones aside); figures added later are not pinned
 PINNED_FIGURES = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
                   "collision", "invisible_frames", "lost_reason", "standoff_m", "relocations")
-
-
-def episodes_hash(path: Path) -> str:
-    """Every dataset and attribute of every recorded episode, bytes as stored."""
-    digest = hashlib.sha256()
-    with h5py.File(path, "r") as handle:
-        group = handle["episodes"]
-        for name in sorted(group):
-            for dataset in sorted(group[name]):
-                digest.update(f"{name}/{dataset}".encode())
-                digest.update(np.ascontiguousarray(group[name][dataset][()]).tobytes())
-            for key in sorted(group[name].attrs):
-                digest.update(f"{name}@{key}={group[name].attrs[key]!r}".encode())
-    return digest.hexdigest()
 
 
 def run_hash(folder: Path, policies: tuple[str, ...], episodes: int) -> str:
@@ -80,7 +65,8 @@ RUNS = {
 
 
 def test_a_continuous_collection_equals_the_pinned_one(tmp_path):
-    assert episodes_hash(continuous_collection(tmp_path / "follow.h5")) == pins(PIN_FILE)["collect_continuous"]
+    recorded = continuous_collection(tmp_path / "follow.h5")
+    assert file_hash(recorded, "episodes", with_attrs=True) == pins(PIN_FILE)["collect_continuous"]
 
 
 @pytest.mark.parametrize("run", sorted(RUNS))

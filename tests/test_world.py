@@ -8,7 +8,6 @@ import json
 import math
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
 
@@ -20,19 +19,7 @@ from deeptrack_cli.sim.pose import arc_endpoint, relative, wrap_angle
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import NoRoomError, find_room, pair_has_room, relocate_pair
 from deeptrack_cli.track.session import track
-from tests.pins import pins
-
-
-def content_hash(path: Path) -> str:
-    """Every dataset of every position, bytes as stored."""
-    digest = hashlib.sha256()
-    with h5py.File(path, "r") as handle:
-        group = handle["positions"]
-        for name in sorted(group):
-            for dataset in sorted(group[name]):
-                digest.update(f"{name}/{dataset}".encode())
-                digest.update(np.ascontiguousarray(group[name][dataset][()]).tobytes())
-    return digest.hexdigest()
+from tests.pins import file_hash, pins
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +32,7 @@ def small_collection(tmp_path_factory) -> Path:
 
 
 def test_collection_equals_the_one_made_before_the_world_layer(small_collection):
-    assert content_hash(small_collection) == pins("stop_and_go_fingerprints.json")["collect"]
+    assert file_hash(small_collection, "positions") == pins("stop_and_go_fingerprints.json")["collect"]
 
 
 @pytest.mark.parametrize("scenario", ["classes", "uniform"])

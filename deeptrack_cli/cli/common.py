@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib
 import sys
 import time
 from collections.abc import Iterator
@@ -22,10 +23,9 @@ from typer.core import TyperGroup
 
 from deeptrack_cli.errors import UserInputError, one_line
 
-try:  # typer 0.2x carries its own copy of click; older releases use click itself
-    from typer._click import exceptions as click_errors
-except ImportError:
-    from click import exceptions as click_errors
+# The exceptions of the Click that Typer runs on (its own copy in typer 0.2x, click itself before),
+# found from Typer's command group rather than imported by name.
+click_errors = importlib.import_module(TyperGroup.__mro__[1].__module__.rsplit(".", 1)[0] + ".exceptions")
 
 stderr = Console(stderr=True)
 

@@ -16,6 +16,11 @@ class SceneEnv(gym.Env):
 
     scene: Scene | None = None
 
+    def __init__(self, render_mode: str | None = None):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
+        self.render_mode = render_mode
+
     def next_episode(self, seed: int | None, options: dict[str, Any] | None, default_seed: int) -> int:
         """The episode ``reset`` starts: ``options["episode"]``, else 0 of a new seed, else the next one."""
         if not hasattr(self, "seed_value"):

@@ -52,6 +52,14 @@ class WorldEpisode(ServoEpisode):
     collided_with: str | None = None  # 'target', 'distractor', 'obstacle', 'wall'
 
 
+def tracking_reward(distance, bearing, standoff: float, distance_band: float, hfov_deg: float):
+    """AD-VAT / D-VAT's active-tracking reward, max(1 - |d - d*| / d_max - |b| / b_max, -1), per tick
+    (arrays or one tick): d_max is the distance band, band * d*; b_max half the field of view."""
+    d_max, b_max = distance_band * standoff, math.radians(hfov_deg) / 2
+    d, b = np.asarray(distance), np.asarray(bearing)
+    return np.maximum(1.0 - np.abs(d - standoff) / d_max - np.abs(b) / b_max, -1.0)
+
+
 def loss(episode: ServoEpisode, rules: LossRules, touching: bool, last_seen: float) -> str | None:
     """Why the target counts as lost at the newest tick, or None."""
     if touching:

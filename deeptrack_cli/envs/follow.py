@@ -32,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.envs.base import SceneEnv
-from deeptrack_cli.envs.episode import LossRules, ServoEpisode, WorldEpisode, loss, record_tick
+from deeptrack_cli.envs.episode import LossRules, ServoEpisode, WorldEpisode, loss, record_tick, tracking_reward
 from deeptrack_cli.envs.follow_spec import FollowSpec
 from deeptrack_cli.envs.overlay import draw_overlay
 from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
@@ -44,9 +44,8 @@ class FollowEnv(SceneEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, spec: FollowSpec, render_mode: str | None = None):
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
-        self.follow_spec, self.render_mode = spec, render_mode
+        super().__init__(render_mode)
+        self.follow_spec = spec
         self.metadata = {**self.metadata, "render_fps": spec.camera_hz}
         limits, camera = spec.limits, spec.sim.camera
         low, high = np.array([limits.v_min, -limits.w_max]), np.array([limits.v_max, limits.w_max])
@@ -117,11 +116,12 @@ class FollowEnv(SceneEnv):
         record_tick(self.episode, self.world, self.time, self.rel, self.visible, self.target_command)
         if self._in_view():
             self.last_seen = self.time
-        self.hit = self.world.collided_with() if self.world.drawn else None
+        self.hit = self.world.contact()  # one query a tick: the loss rule, the record and info share it
+        self.distractors = self.world.distractors_relative()
         if isinstance(self.episode, WorldEpisode):
-            self.episode.distractors.append(self.world.distractors_relative())
+            self.episode.distractors.append(self.distractors)
             self.episode.collided_with = self.episode.collided_with or self.hit
-        self.episode.lost_reason = loss(self.episode, self.rules, self.world.touching(), self.last_seen)
+        self.episode.lost_reason = loss(self.episode, self.rules, self.hit is not None, self.last_seen)
         if self.done:
             self.episode.follower_command.append(np.zeros(2))
             self.episode.lost_time = self.episode.time[-1] if self.episode.lost_reason else None
@@ -149,14 +149,13 @@ class FollowEnv(SceneEnv):
                 "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
                 "target_velocity": np.array(self.target_command), "visible": self.visible,
                 "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason,
-                "collided_with": self.hit, "distractors_relative": self.world.distractors_relative(),
+                "collided_with": self.hit, "distractors_relative": self.distractors.copy(),
                 **self.world.surroundings()}
 
     def _reward(self) -> float:
-        d_max = self.follow_spec.distance_band * self.plan.standoff
-        b_max = math.radians(self.follow_spec.sim.camera.hfov_deg) / 2
-        d, b = self.episode.distance[-1], self.episode.bearing[-1]
-        return float(max(1.0 - abs(d - self.plan.standoff) / d_max - abs(b) / b_max, -1.0))
+        spec = self.follow_spec
+        return float(tracking_reward(self.episode.distance[-1], self.episode.bearing[-1], self.plan.standoff,
+                                     spec.distance_band, spec.sim.camera.hfov_deg))
 
     def annotate(self, answer) -> None:
         """The policy's answer to this frame (``velocity``, ``note``, ``detection``), drawn by ``render()``."""

@@ -60,6 +60,7 @@ class PairProtocolEnv(SceneEnv):
     metadata = {"render_modes": [], "render_fps": 2}
 
     def __init__(self, config: CollectConfig):
+        super().__init__()
         self.config = config
         self.action_space, self.observation_space, self.top = pair_spaces(config, config.pairs_per_position)
         self.episode = None  # a collection keeps its pairs, not an episode record

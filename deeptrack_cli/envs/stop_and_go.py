@@ -118,9 +118,8 @@ class StopAndGoEnv(SceneEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, spec: StopAndGoSpec, render_mode: str | None = None):
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array' or None")
-        self.stop_and_go_spec, self.render_mode = spec, render_mode
+        super().__init__(render_mode)
+        self.stop_and_go_spec = spec
         self.action_space, self.observation_space, self.top = pair_spaces(spec.collect, spec.steps)
         self.episode: Episode | None = None
         self.answer = None  # what the policy answered to the current pair (``annotate``)

@@ -72,21 +72,14 @@ class ServoWorld:
         """The target seen from the follower: [forward, left, heading difference]."""
         return relative(self.scene.follower.pose(), self.scene.target.pose())
 
-    def touching(self) -> bool:
-        """True when the follower is in contact: with the target (or, in a drawn world, with anything)."""
+    def contact(self) -> str | None:
+        """What the follower touches: the target ('target'), or in a drawn world also 'distractor',
+        'obstacle' or 'wall'; None when nothing."""
         if self.drawn is not None:
-            return self.collided_with() is not None
+            return self.scene.touched_by(self.scene.follower)
         follower, target = self.scene.follower.body, self.scene.target.body
-        return bool(p.getContactPoints(bodyA=follower, bodyB=target, physicsClientId=self.scene.client))
-
-    def collided_with(self) -> str | None:
-        """What the follower touches: 'target', 'distractor', 'obstacle', 'wall' or None."""
-        what = self.scene.touching_anything(self.scene.follower)
-        if what == "robot":
-            target = self.scene.target.body
-            hit = p.getContactPoints(bodyA=self.scene.follower.body, bodyB=target, physicsClientId=self.scene.client)
-            return "target" if hit else "distractor"
-        return what
+        touching = p.getContactPoints(bodyA=follower, bodyB=target, physicsClientId=self.scene.client)
+        return "target" if touching else None
 
     def surroundings(self) -> dict:
         """A drawn world's truth for a privileged driver that keeps clear: its pose, the room, the distractors

@@ -146,17 +146,12 @@ class Scene:
         rgb, ids = self.camera.capture(self.follower.pose())
         if self.layout is not None:
             rgb = self.layout.look.expose(rgb, self.noise)
-        self.last_ids = ids
         return rgb, ids
 
-    def touching_anything(self, robot: Robot) -> str | None:
-        """What ``robot`` is in contact with: 'robot', 'obstacle', 'wall', or None (the floor aside)."""
-        for other in self.robots:
-            if other is not robot and p.getContactPoints(bodyA=robot.body, bodyB=other.body,
-                                                         physicsClientId=self.client):
-                return "robot"
-        for kind, bodies in (("obstacle", self.obstacles), ("wall", self.walls)):
-            for body in bodies:
-                if p.getContactPoints(bodyA=robot.body, bodyB=body, physicsClientId=self.client):
-                    return kind
-        return None
+    def touched_by(self, robot: Robot) -> str | None:
+        """What ``robot`` is in contact with — 'target', 'distractor', 'obstacle', 'wall' — or None (the
+        floor aside); one contact query, the target named first when it touches several things."""
+        kinds = {self.target.body: "target", **{d.body: "distractor" for d in self.distractors},
+                 **{body: "obstacle" for body in self.obstacles}, **{body: "wall" for body in self.walls}}
+        touched = {kinds.get(point[2]) for point in p.getContactPoints(bodyA=robot.body, physicsClientId=self.client)}
+        return next((kind for kind in ("target", "distractor", "obstacle", "wall") if kind in touched), None)

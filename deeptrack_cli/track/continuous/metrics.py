@@ -10,21 +10,16 @@ which the target was not visible, and the real-time factor.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from deeptrack_cli.envs.episode import ServoEpisode
-from deeptrack_cli.track.metrics import summarize as summarize_metrics
+from deeptrack_cli.envs.episode import ServoEpisode, tracking_reward
 
 METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
            "collision", "invisible_frames", "real_time_factor")
 
 
 def step_rewards(episode: ServoEpisode, distance_band: float, hfov_deg: float) -> np.ndarray:
-    d_max, b_max = distance_band * episode.standoff, math.radians(hfov_deg) / 2
-    d, b = np.asarray(episode.distance), np.asarray(episode.bearing)
-    return np.maximum(1.0 - np.abs(d - episode.standoff) / d_max - np.abs(b) / b_max, -1.0)
+    return tracking_reward(episode.distance, episode.bearing, episode.standoff, distance_band, hfov_deg)
 
 
 def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float, wall_seconds: float) -> dict:
@@ -49,7 +44,3 @@ def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float
         "relocations": int(episode.relocations),
     }
 
-
-def summarize(rows: list[dict]) -> dict[str, dict[str, float]]:
-    """Mean and standard deviation of every metric over episodes."""
-    return summarize_metrics(rows, METRICS)
