@@ -8,10 +8,11 @@ ray (the command starts a local Ray instance of 2 CPUs) and --backend ray --ray-
 one-node cluster of 2 CPUs started beforehand (`ray start --head`, as a cluster runs):
 
 - collect: `deeptrack collect` of 800 pairs at 640x480 (20 positions);
-- episodes: `deeptrack collect --mode continuous` of 20 episodes (30 s, 160x120);
-- track: `deeptrack track --mode continuous`, 20 episodes of visual-servo x 30 s;
+- episodes: `deeptrack collect --mode continuous` of 20 episodes (30 s, its default; 160x120);
+- track: `deeptrack track --mode continuous`, 20 episodes of visual-servo x 60 s (its default);
 
-with the wall time of each command and whether the three made the same bytes (every dataset
+each command run --repeats times (3) on every backend in turn, local, ray, cluster, local, ...,
+with the median wall time of each and whether the three made the same bytes (every dataset
 and attribute but the provenance and the run-only config fields; track.json's figures but the
 wall-clock ones). And train: fold 1 of a 4-fold split of the quick dataset (`reproduce
 --quick`'s collection), the quick preset, one process (2 threads) against `torchrun
@@ -31,12 +32,13 @@ import hashlib
 import json
 import os
 import platform
+import shutil
 import socket
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import h5py
@@ -97,27 +99,41 @@ BACKENDS = {"local": ["--backend", "local"], "ray": ["--backend", "ray"],
             "ray_cluster": ["--backend", "ray", "--ray-address", f"127.0.0.1:{HEAD_PORT}"]}
 
 
+REPEATS = [1]  # runs of each command on each backend, interleaved (--repeats); the median is reported
+
+
+def run_backends(command: list, out: Callable[[str], Path]) -> dict:
+    """``command`` on every backend, REPEATS times in turn (local, ray, cluster, local, ...), each
+    run writing to ``out(name)`` afresh; every backend's runs and their median seconds."""
+    runs: dict[str, list[dict]] = {name: [] for name in BACKENDS}
+    for _ in range(REPEATS[0]):
+        for name, flags in BACKENDS.items():
+            target = out(name)
+            if target.is_dir():
+                shutil.rmtree(target)
+            target.unlink(missing_ok=True)
+            runs[name].append(run([*DEEPTRACK, *command, *flags, "--out", target]))
+    return {name: {"seconds": float(np.median([r["seconds"] for r in results])),
+                   "all_seconds": [round(r["seconds"], 1) for r in results]} for name, results in runs.items()}
+
+
 def compare_collect(folder: Path) -> dict:
     common = ["collect", "--positions", "20", "--pairs", "800", "--image-size", "640x480", "--workers", "2"]
-    runs = {name: run([*DEEPTRACK, *common, *flags, "--out", folder / f"{name}.h5"])
-            for name, flags in BACKENDS.items()}
+    runs = run_backends(common, lambda name: folder / f"{name}.h5")
     digests = {dataset_digest(folder / f"{name}.h5") for name in BACKENDS}
     return _timed(runs, len(digests) == 1, "pairs", 800, folder / "local.h5")
 
 
 def compare_episodes(folder: Path) -> dict:
     common = ["collect", "--mode", "continuous", "--episodes", "20", "--workers", "2"]
-    runs = {name: run([*DEEPTRACK, *common, *flags, "--out", folder / f"episodes_{name}.h5"])
-            for name, flags in BACKENDS.items()}
+    runs = run_backends(common, lambda name: folder / f"episodes_{name}.h5")
     digests = {dataset_digest(folder / f"episodes_{name}.h5") for name in BACKENDS}
     return _timed(runs, len(digests) == 1, "episodes", 20, folder / "episodes_local.h5")
 
 
 def compare_track(folder: Path) -> dict:
-    common = ["track", "--mode", "continuous", "--policies", "visual-servo", "--episodes", "20", "--seconds", "30",
-              "--workers", "2"]
-    runs = {name: run([*DEEPTRACK, *common, *flags, "--out", folder / f"track_{name}"])
-            for name, flags in BACKENDS.items()}
+    common = ["track", "--mode", "continuous", "--policies", "visual-servo", "--episodes", "20", "--workers", "2"]
+    runs = run_backends(common, lambda name: folder / f"track_{name}")
     figures = {track_figures(folder / f"track_{name}") for name in BACKENDS}
     return _timed(runs, len(figures) == 1, "episodes", 20)
 
@@ -128,6 +144,7 @@ def _timed(runs: dict, same: bool, unit: str, count: int, file: Path | None = No
     for name in ("ray", "ray_cluster"):
         figures[f"{name}_seconds"] = round(runs[name]["seconds"], 1)
         figures[f"{name}_overhead_percent"] = round(100 * (runs[name]["seconds"] - local) / local, 1)
+    figures["all_seconds"] = {name: runs[name]["all_seconds"] for name in runs}
     figures[f"local_{unit}_per_second"] = round(count / local, 2)
     if file is not None:
         figures["file_mb"] = round(file.stat().st_size / 2**20, 1)
@@ -187,7 +204,9 @@ def main() -> None:
     parser.add_argument("--only", default="collect,episodes,track,train",
                         help="comma-separated: collect, episodes, track, train")
     parser.add_argument("--json", type=Path, default=RESULTS)
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each Ray/local comparison; the median counts")
     args = parser.parse_args()
+    REPEATS[0] = args.repeats
     from deeptrack_cli.provenance import provenance
 
     figures = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",

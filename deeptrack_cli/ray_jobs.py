@@ -8,7 +8,8 @@ Shards live on a shared path: the jobs write them into the stage's folder next t
 (a collection's ``.parts`` folder, a run folder), so ``--out`` must be on a file system every
 node mounts at the same path. Before the first job, one probe task on every node reads a token
 the driver wrote there, and a node that cannot is refused; every job checks the folder again,
-for nodes that join later. Progress messages come back through a small actor.
+for nodes that join later. A Ray instance the command started itself is this machine alone,
+so it skips the probe. Progress messages come back through a small actor.
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ class RayBackend:
         ray = self.ray
         if not jobs:
             return []
-        if shared is not None:
+        if shared is not None and not self.started:  # an instance started here has this machine alone
             self._check_shared(Path(shared).resolve())
         largest = max((node.get("Resources", {}).get("CPU", 0) for node in ray.nodes() if node.get("Alive")), default=1)
         cpus_per_job = max(1, min(cpus_per_job, int(largest)))  # more than any node has would never start

@@ -28,7 +28,9 @@ def test_two_gloo_ranks_write_one_run_folder_that_resumes(learnable_dataset, tmp
     runs = tmp_path / "runs"
     out = runs / "ddp"
     args = ["--data", learnable_dataset, *FAST, "--val-positions", "3", "--out", out]
-    done = torchrun_train(2, *args, "--epochs", "2")
+    # `train --nproc 2` starts torchrun itself
+    done = subprocess.run([sys.executable, "-m", "deeptrack_cli", "train", *[str(a) for a in args], "--epochs", "2",
+                           "--nproc", "2"], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert [p.name for p in runs.iterdir()] == ["ddp"]  # one run folder, written by rank 0
     config = json.loads((out / "config.json").read_text())
@@ -38,7 +40,7 @@ def test_two_gloo_ranks_write_one_run_folder_that_resumes(learnable_dataset, tmp
     assert done.stdout.count("run folder") == 1  # rank 0 alone prints
     first = torch.load(out / "weights" / "last.pt", weights_only=True)
     assert first["epoch"] == 2 and (out / "weights" / "best.pt").is_file() and (out / "curves.png").is_file()
-    # resumable as a one-process run: the same settings continue from weights/last.pt
+    # resumable under a hand-started torchrun: the same settings continue from weights/last.pt
     again = torchrun_train(2, *args, "--epochs", "2", "--resume")
     assert again.returncode == 0, again.stderr[-3000:]
     assert list(csv.DictReader((out / "results.csv").open())) == rows
@@ -67,4 +69,30 @@ def test_more_ranks_than_training_positions_is_one_line_and_nothing_written(lear
     odd = CliRunner().invoke(app, ["train", "--data", str(learnable_dataset), *FAST, "--batch-size", "10",
                                    "--out", str(out)])
     assert_one_line_error(odd, "--batch-size 10", "3 ranks")
+    assert not out.exists()
+
+
+def test_nproc_checks_the_world_before_any_rank_starts(learnable_dataset, tmp_path):
+    out = tmp_path / "run"
+    base = ["train", "--data", str(learnable_dataset), *FAST, "--out", str(out)]
+    too_many = CliRunner().invoke(app, [*base, "--train-positions", "0,1", "--nproc", "3"])
+    assert_one_line_error(too_many, "--nproc asks for 3 ranks", "2 training positions", "--nproc 2")
+    odd = CliRunner().invoke(app, [*base, "--batch-size", "10", "--nproc", "3"])
+    assert_one_line_error(odd, "--batch-size 10", "3 ranks")
+    none = CliRunner().invoke(app, [*base, "--nproc", "0"])
+    assert_one_line_error(none, "--nproc 0", "1 or more")
+    assert not out.exists()
+    out.mkdir()
+    taken = CliRunner().invoke(app, [*base, "--nproc", "2"])
+    assert_one_line_error(taken, "exists", "--resume")
+    assert list(out.iterdir()) == []
+
+
+def test_nproc_under_torchrun_is_refused(learnable_dataset, tmp_path, monkeypatch):
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    monkeypatch.setenv("RANK", "0")
+    out = tmp_path / "run"
+    result = CliRunner().invoke(app, ["train", "--data", str(learnable_dataset), *FAST, "--nproc", "2",
+                                      "--out", str(out)])
+    assert_one_line_error(result, "--nproc starts torchrun itself", "leave it out")
     assert not out.exists()

@@ -84,6 +84,9 @@ def train_command(
     split: Path | None = typer.Option(None, help="Split file: validate on --fold of it, train on the rest."),
     fold: int = typer.Option(1, help="With --split: the fold held out (1-based)."),
     resume: bool = typer.Option(False, help="Continue the run in --out from weights/last.pt."),
+    nproc: int = typer.Option(1, help="Train data-parallel in this many processes on this machine: torchrun "
+                                      "--standalone started for you (gloo on the CPU, nccl on CUDA), after the "
+                                      "checks every rank makes."),
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png (and
     velocity_scatter.png, answered against commanded velocity, where positions are held out)."""
@@ -92,12 +95,24 @@ def train_command(
 
     if not distributed.is_main():  # under torchrun rank 0 alone prints
         return _train_quietly(source, split, fold, resume)
+    if nproc != 1:
+        return _launch(source, split, fold, resume, nproc)
     with user_errors():
         config, kind = _fold_config(source, split, fold)
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train, kind=kind)
     typer.echo(kind.train_summary(result))
     typer.echo(f"run folder {result.folder}")
+
+
+def _launch(source: ConfigSource, split: Path | None, fold: int, resume: bool, nproc: int) -> None:
+    """`train --nproc N`: the ranks started under torchrun once the config has passed their checks."""
+    from deeptrack_cli.train.launch import launch_ranks
+
+    with user_errors():
+        config, kind = _fold_config(source, split, fold)
+        code = launch_ranks(config, nproc, resume, kind)
+    raise typer.Exit(code)
 
 
 def _fold_config(source: ConfigSource, split: Path | None, fold: int) -> tuple[TrainConfig, DatasetKind]:

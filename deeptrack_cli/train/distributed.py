@@ -68,12 +68,17 @@ def barrier() -> None:
         dist.barrier()
 
 
-def check_world(train_groups: int, batch_size: int, unit: str) -> None:
-    """Refuse more ranks than training positions (episodes), or a batch the ranks cannot share."""
-    ranks = world_size()
+def check_world(train_groups: int, batch_size: int, unit: str, ranks: int | None = None,
+                flag: str = "--nproc-per-node") -> None:
+    """Refuse more ranks than training positions (episodes), or a batch the ranks cannot share.
+
+    ``ranks``: the world to check (None: this torchrun run's); ``flag``: the option that sets it.
+    """
+    ranks = world_size() if ranks is None else ranks
+    started = "torchrun started" if flag == "--nproc-per-node" else f"{flag} asks for"
     if ranks > train_groups:
-        raise UserInputError(f"torchrun started {ranks} ranks but there are only {train_groups} training {unit}s; "
-                             f"use --nproc-per-node {train_groups} or fewer")
+        raise UserInputError(f"{started} {ranks} ranks but there are only {train_groups} training {unit}s; "
+                             f"use {flag} {train_groups} or fewer")
     if batch_size % ranks:
         raise UserInputError(f"--batch-size {batch_size} is not divisible by the {ranks} ranks; use a multiple "
                              f"of {ranks}, e.g. {max(ranks, batch_size - batch_size % ranks)}")
