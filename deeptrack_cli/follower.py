@@ -155,7 +155,9 @@ class Follower:
         return t
 
     def _step(self, frame: np.ndarray, t: float, own_now: np.ndarray) -> tuple[float, float]:
-        small = self.predictor.prepare(np.ascontiguousarray(frame, dtype=np.uint8))
+        frame = np.ascontiguousarray(frame, dtype=np.uint8)
+        # a network with a window places it from the pair's first frame: keep the frames whole until then
+        small = frame.copy() if self.predictor.windowed else self.predictor.prepare(frame)
         if small is frame:
             small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
         if self.filter and self.last_time is not None:
@@ -174,7 +176,9 @@ class Follower:
         return self._command(self.reading)
 
     def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray) -> FollowerReading:
-        outputs = self.predictor.answer_prepared(first, second, own)  # both prepared when they came
+        if self.predictor.windowed:
+            first, second = self.predictor.prepare_pair(first, second)
+        outputs = self.predictor.answer_prepared(first, second, own)  # else both prepared when they came
         d, b, phi = (outputs[POSE] * np.asarray(POSE_SCALE)).tolist()
         v, w = (outputs[VELOCITY] * np.asarray(VELOCITY_SCALE)).tolist()
         visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))

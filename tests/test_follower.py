@@ -71,6 +71,7 @@ class FixedPredictor:
 
     input_size = 16
     input_rows = (0.0, 1.0)
+    windowed = False  # whole frames, prepared one at a time
     seconds = 0.0
 
     def __init__(self, pose, velocity, visible_logit=5.0):

@@ -9,7 +9,8 @@ from typing import Any
 from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset
+from deeptrack_cli.model.network import ModelConfig
+from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")
@@ -50,6 +51,10 @@ class TrainConfig:
     # the network's outputs instead of the preset's: on a pair dataset 'class' (the paper), 'velocity'
     # (regression; its class is the nearest one) or both; on a continuous one also 'pose', 'visible'
     heads: tuple[str, ...] = ()
+    # pair data: a square window cut from both frames around the target in I1, its side this fraction
+    # of the frame's height, resized to the input (0: none, the band of rows resized; None: the preset's)
+    window: float | None = None
+    window_context: bool | None = None  # with a window: the whole band too, as three more channels (None: the preset's)
 
     def __post_init__(self) -> None:
         require_finite(self)
@@ -75,6 +80,8 @@ class TrainConfig:
                 f"--iterations must be 0 (epochs decide) or more, got {self.iterations}")
         require(self.optimizer is None or self.optimizer in OPTIMIZERS,
                 f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
+        require(self.window is None or 0.0 <= self.window <= 1.0,
+                f"--window {self.window} is not a fraction of the frame's height; use 0 (no window) to 1")
         require_choice(self.precision, PRECISIONS, "--precision")
         require(self.threads >= 0, f"--threads must be 0 (one per core) or more, got {self.threads}")
         overlap = set(self.train_positions) & set(self.val_positions)
@@ -95,18 +102,39 @@ class TrainConfig:
                                  f"starts at {resolved.lr_start}, so set both --lr-start and --lr-end")
         return resolved
 
+    def network_config(self, num_classes: int, kind: str | None = None) -> ModelConfig:
+        """The network this config trains: its preset's, with ``--heads`` and the window options applied.
+
+        ``kind``: the dataset kind of ``data`` where the caller knows it already (else the file is asked).
+        """
+        preset = self.preset or default_preset(self.data, kind)
+        network = preset_config(preset, num_classes, self.heads)
+        window = network.window if self.window is None else self.window
+        context = network.window_context if self.window_context is None else self.window_context
+        if context and not window:
+            raise UserInputError("--window-context needs a window: give --window a fraction of the frame's height")
+        if window and (kind or file_kind(self.data)) != PAIRS_KIND:
+            raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
+                                 "is read whole (leave --window out)")
+        return dataclasses.replace(network, window=window, window_context=context)
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
 
-DEFAULT_PRESETS = {"pairs": "cpu", "episodes": "follower"}  # dataset kind -> the preset it trains by default
+def file_kind(data: str) -> str:
+    from deeptrack_cli.data.kinds.base import file_kind_name
+
+    return file_kind_name(data)
+
+
+PAIRS_KIND = "pairs"  # data.kinds.base.PAIRS, the kind a window applies to
+DEFAULT_PRESETS = {PAIRS_KIND: "cpu", "episodes": "follower"}  # dataset kind -> the preset it trains by default
 
 
 def default_preset(data: str, kind: str | None = None) -> str:
     """'follower' for a continuous dataset, 'cpu' for anything else (a pair dataset, or no file yet)."""
-    from deeptrack_cli.data.kinds.base import file_kind_name
-
-    return DEFAULT_PRESETS[kind or file_kind_name(data)]
+    return DEFAULT_PRESETS[kind or file_kind(data)]
 
 
 @dataclass(frozen=True)

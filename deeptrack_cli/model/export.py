@@ -2,7 +2,8 @@
 
 Inputs: ``image1`` and ``image2`` (N, 3, S, S) uint8 RGB at the network's input size (the
 band of rows in the model config's ``input_rows``, the whole frame by default, resized as
-``model.inference.resize_square`` does), and for a follower
+``model.inference.resize_square`` does; with a ``window`` in the model config, the pair cut
+as ``model.window.network_pair`` does, six channels with ``window_context``), and for a follower
 ``own_velocity`` (N, 2) float32 [v m/s, w rad/s]. Outputs: the network's named outputs with
 the scales undone: ``pose`` [m, rad, rad], ``velocity`` [m/s, rad/s], ``visible`` a
 probability, ``class_logits`` as they are.
@@ -59,7 +60,7 @@ class PhysicalUnits(nn.Module):
 
 def example_inputs(model: DeepTrackNet, batch: int = 1) -> tuple[torch.Tensor, ...]:
     size = model.config.input_size
-    images = torch.zeros((batch, 3, size, size), dtype=torch.uint8)
+    images = torch.zeros((batch, model.config.channels, size, size), dtype=torch.uint8)
     own = (torch.zeros((batch, 2)),) if model.config.own_velocity_input else ()
     return (images, images.clone(), *own)
 

@@ -7,24 +7,13 @@ from __future__ import annotations
 
 import time
 
-import cv2
 import numpy as np
 import torch
 
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.model.network import CLASS_LOGITS, FULL_ROWS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
+from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
-
-
-def resize_square(image: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS) -> np.ndarray:
-    """A frame as the network sees it: the band ``rows`` of it (the paper: the whole frame)
-    resized to size x size with an area filter."""
-    if tuple(rows) != FULL_ROWS:
-        height = image.shape[0]
-        image = image[round(rows[0] * height):round(rows[1] * height)]
-    elif image.shape[:2] == (size, size):
-        return image
-    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
+from deeptrack_cli.model.window import network_pair, resize_square
 
 
 def own_velocity_input(velocity: np.ndarray, runtime: Runtime) -> torch.Tensor:
@@ -151,15 +140,29 @@ class PairPredictor:
         """The band of a frame's rows the network sees (fractions of its height)."""
         return tuple(self.model.config.input_rows)
 
+    @property
+    def windowed(self) -> bool:
+        """True when the network sees a window around the target: a pair is then prepared as a whole
+        (the window is placed from its first frame), not one frame at a time."""
+        return bool(self.model.config.window)
+
     def prepare(self, frame: np.ndarray) -> np.ndarray:
-        """One RGB frame of any size as the network takes it (its band of rows, resized)."""
+        """One RGB frame of any size as a network without a window takes it (its band of rows, resized)."""
+        if self.windowed:
+            raise ValueError("this network sees a window placed from the pair's first frame: "
+                             "use prepare_pair(frame1, frame2)")
         return resize_square(frame, self.input_size, self.model.config.input_rows)
+
+    def prepare_pair(self, frame1: np.ndarray, frame2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both frames as the network takes them (with its window, where it has one)."""
+        image1, image2, _ = network_pair(frame1, frame2, self.model.config)
+        return image1, image2
 
     def __call__(self, frame1: np.ndarray, frame2: np.ndarray,
                  own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Named outputs for one pair of RGB frames of any size, each without the batch axis."""
         started = time.perf_counter()
-        answer = self._answer(self.prepare(frame1), self.prepare(frame2), own_velocity)
+        answer = self._answer(*self.prepare_pair(frame1, frame2), own_velocity)
         self.seconds += time.perf_counter() - started
         return answer
 

@@ -51,6 +51,15 @@ class ModelConfig:
     # the band of frame rows the network sees, as fractions of the height from the top; the band
     # is resized to input_size x input_size (the paper: the whole frame)
     input_rows: tuple[float, float] = FULL_ROWS
+    # a square window cut from both frames around the target in I1 (model/window.py), its side a
+    # fraction of the frame's height, resized to input_size; 0: no window, the band of rows resized
+    window: float = 0.0
+    window_context: bool = False  # with a window: the whole band too, stacked as three more channels
+
+    @property
+    def channels(self) -> int:
+        """Channels of each image the network takes: RGB, or RGB twice (the window and the whole band)."""
+        return 6 if self.window and self.window_context else 3
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -102,15 +111,16 @@ def _pool() -> nn.MaxPool2d:
 class Branch(nn.Sequential):
     """Stage one for one image."""
 
-    def __init__(self, channels: tuple[int, int, int], activation: str = "relu"):
+    def __init__(self, channels: tuple[int, int, int], activation: str = "relu", in_channels: int = 3):
         c1, c2, c3 = channels
         act = {"activation": activation}
-        super().__init__(*_conv(3, c1, 6, stride=2, **act), *_conv(c1, c2, 5, **act), _pool(),
+        super().__init__(*_conv(in_channels, c1, 6, stride=2, **act), *_conv(c1, c2, 5, **act), _pool(),
                          *_conv(c2, c3, 5, **act), _pool())
 
 
 class DeepTrackNet(nn.Module):
-    """Two images in (uint8 or float in 0..255, NCHW), named outputs out (``CLASS_LOGITS``)."""
+    """Two images in (uint8 or float in 0..255, NCHW; ``config.channels`` channels each), named
+    outputs out (``CLASS_LOGITS``)."""
 
     def __init__(self, config: ModelConfig):
         super().__init__()
@@ -122,8 +132,12 @@ class DeepTrackNet(nn.Module):
             raise ValueError(f"input rows {config.input_rows} are not a band of the frame; use 0 <= top < bottom <= 1")
         if config.activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {config.activation!r}; use one of {', '.join(ACTIVATIONS)}")
-        self.branch1 = Branch(config.branch_channels, config.activation)
-        self.branch2 = Branch(config.branch_channels, config.activation)
+        if not 0.0 <= config.window <= 1.0:
+            raise ValueError(f"window {config.window} is not a fraction of the frame's height; use 0 (none) to 1")
+        if config.window_context and not config.window:
+            raise ValueError("window_context needs a window: set window to a fraction of the frame's height")
+        self.branch1 = Branch(config.branch_channels, config.activation, config.channels)
+        self.branch2 = Branch(config.branch_channels, config.activation, config.channels)
         cin, cm = 2 * config.branch_channels[2], config.merge_channels
         conv = {"batchnorm": config.merge_batchnorm, "activation": config.activation}
         self.merge = nn.Sequential(*_conv(cin, cm, 5, **conv), _pool(), *_conv(cm, cm, 5, **conv),

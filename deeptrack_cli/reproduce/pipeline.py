@@ -174,7 +174,7 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     stage("baseline", {**baseline.to_dict(), "fingerprint": fingerprint}, run_baseline_stage)
     train = dataclasses.replace(config.train, data=str(data))
     cv = CVConfig(folds=config.folds, split=str(paths.split), out=str(paths.cv), jobs=config.cv_jobs, train=train)
-    network = preset_config(train.resolved().preset, len(classes), train.heads).to_dict()  # a preset's may change
+    network = train.resolved().network_config(len(classes)).to_dict()  # a preset's may change
     stage("cv", {**cv.to_dict(), "network": network, "fingerprint": fingerprint},
           lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")), paths.cv)
     final = dataclasses.replace(train, out=str(paths.final))

@@ -25,7 +25,6 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import load_checkpoint
 from deeptrack_cli.model.network import ModelConfig
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
 from deeptrack_cli.train.table1 import PAPER_MEAN
 from deeptrack_cli.train.trainer import RUN_ONLY_FIELDS as TRAIN_RUN_ONLY
@@ -54,8 +53,8 @@ def _cross_validate(kind: DatasetKind, config: CVConfig, resume: bool, on_decode
         info = kind.info(handle)
         groups = kind.groups(handle)
         split = split_for(groups, info.fingerprint, config.train.data, config.split, config.folds, config.split_seed)
+        network = config.train.network_config(len(info.classes), kind.name)  # its options checked before any write
         folder = open_run_folder(config.out, resume)
-        network = preset_config(config.train.preset, len(info.classes), config.train.heads)
         check_resumable(folder, config, network, info.fingerprint)
     write_json(folder / "split.json", split)
     write_config(folder, {"cv": config.to_dict(), "network": network.to_dict(),
@@ -92,7 +91,7 @@ def train_fold(config: CVConfig, info, folds: list[list[str]], k: int, train, te
 
 def _decode_all(kind: DatasetKind, config: CVConfig, on_progress: Callable | None = None):
     with kind.open(config.train.data) as handle:
-        network = preset_config(config.train.preset, len(handle.attrs["classes"]))
+        network = config.train.network_config(len(handle.attrs["classes"]), kind.name)
         return kind.decode(handle, kind.groups(handle), network, config.train.gap_ticks, on_progress)
 
 

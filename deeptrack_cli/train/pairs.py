@@ -25,8 +25,8 @@ from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.model.inference import resize_square
 from deeptrack_cli.model.network import FULL_ROWS
+from deeptrack_cli.model.window import cut_pair, resize_square
 from deeptrack_cli.train.task import Batch
 
 
@@ -43,9 +43,22 @@ class PairSet:
     position: np.ndarray  # (N,) position name of each pair
     index: np.ndarray  # (N,) row of each pair within its position in the file
     rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
+    window: float = 0.0  # the side of the window cut around the target (model/window.py); 0: none
+    window_context: bool = False  # the whole band stacked beside the window
+    placed: np.ndarray | None = None  # (N,) with a window: it was placed (else the pair fell back to the band)
 
     def __len__(self) -> int:
         return len(self.label)
+
+    @property
+    def view(self) -> tuple:
+        """What of each frame the images hold: (size, rows, window, context), as a network config names it."""
+        return self.input_size, tuple(self.rows), self.window, self.window_context
+
+    @property
+    def fallbacks(self) -> int:
+        """Pairs decoded without the window because the detector found no target in I1."""
+        return 0 if self.placed is None else int((~self.placed).sum())
 
     def subset(self, positions: list[str]) -> PairSet:
         """The pairs of ``positions``, in file order."""
@@ -54,7 +67,8 @@ class PairSet:
     def where(self, keep: np.ndarray) -> PairSet:
         """The pairs where the boolean mask ``keep`` is true, in order."""
         return PairSet(self.image1[keep], self.image2[keep], self.label[keep], self.velocity[keep],
-                       self.position[keep], self.index[keep], self.rows)
+                       self.position[keep], self.index[keep], self.rows, self.window, self.window_context,
+                       None if self.placed is None else self.placed[keep])
 
     @property
     def input_size(self) -> int:
@@ -67,18 +81,21 @@ class PairSet:
 
 def load_pairs(handle: h5py.File, positions: list[str], size: int,
                on_progress: Callable[[int, int], None] | None = None, *,
-               rows: tuple[float, float] = FULL_ROWS) -> PairSet:
+               rows: tuple[float, float] = FULL_ROWS, window: float = 0.0, window_context: bool = False) -> PairSet:
+    """The pairs of ``positions`` decoded as a network of that view takes them (model/window.py)."""
     group = handle[POSITIONS_GROUP]
     total = sum(group[name]["label"].shape[0] for name in positions)
-    image1 = np.empty((total, size, size, 3), np.uint8)
+    channels = 6 if window and window_context else 3
+    image1 = np.empty((total, size, size, channels), np.uint8)
     image2 = np.empty_like(image1)
+    placed = np.zeros(total, bool)
     labels, velocity, names, indices = [], [], [], []
     row = 0
     for name in positions:
         pos = group[name]
         for i in range(pos["label"].shape[0]):
-            image1[row] = resize_square(pos["image1"][i], size, rows)
-            image2[row] = resize_square(pos["image2"][i], size, rows)
+            image1[row], image2[row], placed[row] = cut_pair(pos["image1"][i], pos["image2"][i], size, rows, window,
+                                                             window_context)
             row += 1
             if on_progress and (row % 50 == 0 or row == total):
                 on_progress(row, total)
@@ -88,7 +105,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
         indices.append(np.arange(pos["label"].shape[0]))
     return PairSet(image1, image2, np.concatenate(labels).astype(np.int64),
                    np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(indices),
-                   tuple(rows))
+                   tuple(rows), window, window_context, placed if window else None)
 
 
 @dataclass
@@ -115,6 +132,11 @@ class EpisodePairs:
     @property
     def input_size(self) -> int:
         return self.frames.shape[1]
+
+    @property
+    def view(self) -> tuple:
+        """(size, rows, window, context): the follower's frames are resized whole (no window)."""
+        return self.input_size, tuple(self.rows), 0.0, False
 
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (

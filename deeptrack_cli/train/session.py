@@ -10,7 +10,6 @@ from collections.abc import Callable
 
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import write_config
 from deeptrack_cli.train import distributed
 from deeptrack_cli.train.trainer import TrainResult
@@ -28,18 +27,27 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
         info = kind.info(handle)
         train_names, val_names = kind.resolve(handle, config.train_positions, config.val_positions)
         distributed.check_world(len(train_names), config.batch_size, kind.unit)  # under torchrun
+        network = config.network_config(len(info.classes), kind.name)  # its options checked before any write
         folder = distributed.open_shared_run_folder(config.out, resume)
-        network = preset_config(config.preset, len(info.classes))
         pairs = kind.decode(handle, train_names + val_names, network, config.gap_ticks, on_decode)
     if distributed.is_main():  # under torchrun rank 0 alone writes the run folder
         write_config(folder, {"train": config.to_dict(), "dataset": kind.dataset_record(
-            info, **{f"train_{kind.unit}s": train_names, f"val_{kind.unit}s": val_names}), **_world_section(config)})
+            info, **{f"train_{kind.unit}s": train_names, f"val_{kind.unit}s": val_names}), **_world_section(config),
+            **_window_section(pairs)})
     held_out = pairs.subset(val_names) if val_names else None
     result = kind.fit(config, pairs.subset(train_names), held_out, info, folder, resume=resume,
                       on_progress=on_progress)
     if distributed.is_main():
         kind.after_fit(result, held_out, info, config, folder)
     return result
+
+
+def _window_section(pairs) -> dict:
+    """config.json's count of the pairs that fell back to the whole band (no target found in I1)."""
+    if getattr(pairs, "placed", None) is None:
+        return {}
+    return {"window": {"fraction": pairs.window, "context": pairs.window_context, "pairs": len(pairs),
+                       "fallback_pairs": pairs.fallbacks}}
 
 
 def _world_section(config: TrainConfig) -> dict:

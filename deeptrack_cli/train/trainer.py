@@ -26,7 +26,6 @@ from deeptrack_cli.model.inference import (
 )
 from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.runs import WEIGHTS, changed_settings, write_results
 from deeptrack_cli.train import distributed
 from deeptrack_cli.train.follower_tasks import VelocityTask
@@ -91,11 +90,12 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     config = config.resolved()
     runtime = pick_runtime(config.precision, distributed.threads_per_rank(config.threads))
     torch.manual_seed(config.seed)
-    model_config = preset_config(config.preset, len(dataset.classes), config.heads)
+    model_config = config.network_config(len(dataset.classes), train_pairs.kind)
     recipe.check(config, model_config)
-    if (train_pairs.input_size, train_pairs.rows) != (model_config.input_size, model_config.input_rows):
-        raise ValueError(f"pairs are {train_pairs.input_size} px of rows {train_pairs.rows}, preset needs "
-                         f"{model_config.input_size} px of rows {model_config.input_rows}")
+    wanted = (model_config.input_size, tuple(model_config.input_rows), model_config.window, model_config.window_context)
+    if train_pairs.view != wanted:
+        raise ValueError(f"pairs are decoded as (size, rows, window, context) {train_pairs.view}, the network "
+                         f"takes {wanted}")
     model = DeepTrackNet(model_config)
     if config.init:
         _start_from(config, model_config, model)

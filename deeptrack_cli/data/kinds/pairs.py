@@ -87,7 +87,8 @@ class PairKind(DatasetKind):
     def decode(self, handle, names, network, gap_ticks, on_progress=None):
         from deeptrack_cli.train.pairs import load_pairs
 
-        return load_pairs(handle, names, network.input_size, on_progress, rows=network.input_rows)
+        return load_pairs(handle, names, network.input_size, on_progress, rows=network.input_rows,
+                          window=network.window, window_context=network.window_context)
 
     def fit(self, config, train, val, info, folder, resume=False, on_progress=None):
         from deeptrack_cli.train.trainer import fit
@@ -142,6 +143,8 @@ class PairKind(DatasetKind):
                   "accuracy": float((predicted == test.label).mean())}
         if config.test_mirror:  # the single view's accuracy too, so the averaging's worth is on record
             result["single_view_accuracy"] = float((answer_classes(single, info.classes) == test.label).mean())
+        if test.placed is not None:  # pairs whose target the detector missed in I1 saw the whole band
+            result["window_fallbacks"] = {"held_out": test.fallbacks, "train": train.fallbacks}
         write_json(fold_dir / FOLD_RESULT, result)
 
     def cv_result(self, config, info, groups, folds, folder, load) -> CVResult:

@@ -1,0 +1,87 @@
+"""What the network sees of a pair: the band of rows resized, or a window around the target.
+
+Resized whole, a 640x480 frame shrinks about 5x into a 128 px input, and a target 3-5 m away,
+some 50 px wide in the frame, is 10 px wide in what the network sees. With a window
+(``ModelConfig.window``, the window's side as a fraction of the frame's height) both frames
+of a pair are cut with the same square, placed around where the target stands in I1, and
+only that square is resized: the target keeps more of the camera's own pixels. The same
+square for both frames keeps the target's motion between them in the picture, as the whole
+frame does. The window is placed by the project's detector (vision/detection.py), never by a
+stored pose, so the network can be run on any camera's frames. Where the detector finds no
+robot standing on the floor in I1, the pair falls back to the whole band (``placed`` False).
+
+``window_context`` gives the network both views: the window's three channels and the whole
+band's three, stacked into a six-channel image per frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from deeptrack_cli.model.network import FULL_ROWS, ModelConfig
+from deeptrack_cli.vision.detection import FLOOR_ROWS, MIN_ASPECT, MIN_FILL, find_boxes
+
+
+@dataclass(frozen=True)
+class Window:
+    """A square of a frame, px."""
+
+    left: int
+    top: int
+    side: int
+
+    def cut(self, image: np.ndarray) -> np.ndarray:
+        return image[self.top:self.top + self.side, self.left:self.left + self.side]
+
+
+def resize_square(image: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS) -> np.ndarray:
+    """A frame as the network sees it without a window: the band ``rows`` of it (the paper: the
+    whole frame) resized to size x size with an area filter."""
+    if tuple(rows) != FULL_ROWS:
+        height = image.shape[0]
+        image = image[round(rows[0] * height):round(rows[1] * height)]
+    elif image.shape[:2] == (size, size):
+        return image
+    return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
+
+
+def place_window(image: np.ndarray, fraction: float) -> Window | None:
+    """The square of side ``fraction`` x the frame's height centred on the largest robot standing
+    on the floor in ``image``, moved inside the frame where it would cross an edge; None where
+    there is no such robot."""
+    height, width = image.shape[:2]
+    horizon = height / 2  # a level camera's
+    boxes = [box for box in find_boxes(image, None, MIN_ASPECT, MIN_FILL)
+             if box[1] + box[3] - horizon >= FLOOR_ROWS]
+    if not boxes:
+        return None
+    x, y, w, h = boxes[0]
+    side = max(1, min(round(fraction * height), height, width))
+    left = int(np.clip(round(x + w / 2 - side / 2), 0, width - side))
+    top = int(np.clip(round(y + h / 2 - side / 2), 0, height - side))
+    return Window(left, top, side)
+
+
+def network_pair(image1: np.ndarray, image2: np.ndarray, config: ModelConfig
+                 ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Both frames of a pair as ``config``'s network takes them, and whether a window was placed."""
+    return cut_pair(image1, image2, config.input_size, config.input_rows, config.window, config.window_context)
+
+
+def cut_pair(image1: np.ndarray, image2: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS,
+             window: float = 0.0, context: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Both frames at ``size`` px: cut with the window of side ``window`` (a fraction of the height)
+    placed from ``image1``, with the whole band stacked beside it where ``context``; without a
+    window, or where none is placed, the band ``rows`` resized (``placed`` False)."""
+    whole1, whole2 = resize_square(image1, size, rows), resize_square(image2, size, rows)
+    placed = place_window(image1, window) if window else None
+    if placed is None:
+        view1, view2 = whole1, whole2
+    else:
+        view1, view2 = (resize_square(placed.cut(image), size) for image in (image1, image2))
+    if window and context:
+        view1, view2 = np.concatenate([view1, whole1], axis=2), np.concatenate([view2, whole2], axis=2)
+    return view1, view2, placed is not None

@@ -1,0 +1,130 @@
+"""The target-centred window: one square for both frames, placed from I1, counted where it falls back,
+carried by the checkpoint and applied by every consumer."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.train import TrainConfig
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.inference import PairPredictor, predict
+from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
+from deeptrack_cli.model.runtime import pick_runtime
+from deeptrack_cli.model.window import cut_pair, network_pair, place_window, resize_square
+from deeptrack_cli.train.pairs import load_pairs
+from tests.test_collect_cli import assert_one_line_error
+
+HEIGHT, WIDTH = 120, 160
+FAST = ["--preset", "tiny", "--batch-size", "8", "--threads", "1", "--epochs", "1"]
+
+
+def frame_with_robot(x: int, y: int, w: int = 14, h: int = 18) -> np.ndarray:
+    """A light room with one dark grey robot-like blob whose box is (x, y, w, h); its bottom below the horizon."""
+    image = np.full((HEIGHT, WIDTH, 3), 200, np.uint8)
+    image[y:y + h, x:x + w] = 40
+    return image
+
+
+def test_the_window_follows_the_target_in_the_first_frame():
+    left = place_window(frame_with_robot(40, 50), 0.5)
+    right = place_window(frame_with_robot(120, 50), 0.5)
+    assert left.side == right.side == 60
+    assert (left.left + left.side / 2, left.top + left.side / 2) == (47, 59)  # centred on the box (40+7, 50+9)
+    assert right.left + right.side / 2 == 127
+    edge = place_window(frame_with_robot(150, 90, w=8, h=12), 0.5)  # near the corner: moved inside the frame
+    assert (edge.left, edge.top) == (WIDTH - 60, HEIGHT - 60)
+
+
+def test_both_frames_are_cut_with_the_window_of_the_first():
+    image1, image2 = frame_with_robot(30, 50), frame_with_robot(100, 55)  # the target moved between them
+    view1, view2, placed = cut_pair(image1, image2, 32, window=0.5)
+    window = place_window(image1, 0.5)
+    assert placed
+    np.testing.assert_array_equal(view1, resize_square(window.cut(image1), 32))
+    np.testing.assert_array_equal(view2, resize_square(window.cut(image2), 32))
+    assert view2.min() == 200  # the target left I1's window in I2: the same square shows it gone
+
+
+def test_a_pair_without_a_target_falls_back_to_the_band_and_says_so():
+    empty = np.full((HEIGHT, WIDTH, 3), 200, np.uint8)
+    view1, view2, placed = cut_pair(empty, empty, 32, (0.2, 0.9), window=0.5)
+    assert not placed
+    np.testing.assert_array_equal(view1, resize_square(empty, 32, (0.2, 0.9)))
+    floating = frame_with_robot(40, 10, h=20)  # a dark blob above the horizon is not a robot on the floor
+    assert place_window(floating, 0.5) is None
+
+
+def test_context_stacks_the_whole_band_beside_the_window():
+    image = frame_with_robot(30, 50)
+    view1, _, _ = cut_pair(image, image, 32, window=0.5, context=True)
+    assert view1.shape == (32, 32, 6)
+    np.testing.assert_array_equal(view1[..., 3:], resize_square(image, 32))
+    model = DeepTrackNet(ModelConfig(input_size=48, num_classes=3, branch_channels=(4, 4, 4), merge_channels=4,
+                                     fc_hidden=(8, 8), window=0.5, window_context=True))
+    images = torch.zeros((2, 6, 48, 48), dtype=torch.uint8)
+    assert model(images, images)["class_logits"].shape == (2, 3)
+
+
+def test_decoding_counts_the_fallbacks(tiny_dataset):
+    with h5py.File(tiny_dataset, "r") as handle:
+        names = sorted(handle["positions"])
+        pairs = load_pairs(handle, names, 32, window=0.5)
+        whole = load_pairs(handle, names, 32)
+        first = handle["positions"][names[0]]
+        expected = cut_pair(first["image1"][0], first["image2"][0], 32, window=0.5)
+    assert pairs.placed is not None and whole.placed is None and whole.fallbacks == 0
+    assert pairs.fallbacks == int((~pairs.placed).sum()) and pairs.placed.sum() > 0
+    np.testing.assert_array_equal(pairs.image1[0], expected[0])
+    assert pairs.view == (32, (0.0, 1.0), 0.5, False)
+
+
+def test_a_checkpoint_carries_its_window_and_every_consumer_applies_it(tiny_dataset, tmp_path):
+    out = tmp_path / "run"
+    with h5py.File(tiny_dataset, "r") as handle:
+        held_out = sorted(handle["positions"])[-1]
+        frame1, frame2 = handle["positions"][held_out]["image1"][0], handle["positions"][held_out]["image2"][0]
+    result = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
+                                      "--val-positions", held_out, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    checkpoint = load_checkpoint(out / "weights" / "best.pt")
+    model = model_from_checkpoint(checkpoint)
+    assert model.config.window == 0.5 and not model.config.window_context
+    window = json.loads((out / "config.json").read_text())["window"]
+    assert window["fraction"] == 0.5 and 0 <= window["fallback_pairs"] <= window["pairs"]
+    # the closed loop's predictor cuts the pair as training did
+    predictor = PairPredictor(model, pick_runtime("fp32", 1))
+    image1, image2, _ = network_pair(frame1, frame2, model.config)
+    expected = predict(predictor.model, image1[None], image2[None], predictor.runtime)
+    answered = predictor(frame1, frame2)
+    np.testing.assert_allclose(answered["class_logits"], expected["class_logits"][0], rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="prepare_pair"):
+        predictor.prepare(frame1)  # one frame alone cannot be windowed
+    # evaluate decodes the held-out pairs with the checkpoint's window
+    evaluated = CliRunner().invoke(app, ["evaluate", "--model", str(out / "weights" / "best.pt"),
+                                         "--data", str(tiny_dataset), "--positions", held_out,
+                                         "--json", str(tmp_path / "eval.json")])
+    assert evaluated.exit_code == 0, evaluated.output
+
+
+def test_bad_window_options_are_one_line(tiny_dataset, tiny_episodes, tmp_path):
+    out = tmp_path / "run"
+    too_wide = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "1.5",
+                                        "--out", str(out)])
+    assert_one_line_error(too_wide, "--window 1.5", "0 (no window) to 1")
+    alone = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-context",
+                                     "--out", str(out)])
+    assert_one_line_error(alone, "--window-context needs a window")
+    continuous = CliRunner().invoke(app, ["train", "--data", str(tiny_episodes), "--preset", "follower-tiny",
+                                          "--window", "0.5", "--out", str(out)])
+    assert_one_line_error(continuous, "--window 0.5", "pair dataset")
+    assert not out.exists()
+    with pytest.raises(UserInputError, match="needs a window"):
+        TrainConfig(data=str(tiny_dataset), window_context=True).network_config(4, "pairs")
