@@ -13,6 +13,7 @@ from deeptrack_cli.cli.options import ConfigSource, config_command, field_option
 from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
+from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.relabel import relabel
@@ -21,7 +22,7 @@ from deeptrack_cli.errors import damaged_file
 from deeptrack_cli.viz.gallery import save_rgb
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
-    EpisodeSettings, prefix=("continuous",))
+    EpisodeSettings, prefix=("continuous",)) + field_options(WorldConfig, prefix=("world",))
 
 
 @config_command(CollectConfig, "collect", OPTIONS)
@@ -34,7 +35,8 @@ def collect_command(
     """Collect image pairs with the paper's 4-step protocol into one HDF5 file.
 
     With --mode continuous: episodes of the continuous world instead, the follower driven by
-    the perturbed expert, every frame with the target's relative pose and velocity.
+    the perturbed expert, every frame with the target's relative pose and velocity. --world
+    records either in a drawn room with obstacles and other robots (docs/worlds.md).
     """
     with user_errors():
         changes: dict = {}

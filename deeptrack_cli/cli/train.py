@@ -10,6 +10,7 @@ import typer
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
+from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
@@ -25,7 +26,7 @@ CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train
 
 QUIET_RANK_GRACE_SECONDS = 2.0  # a refused rank other than 0 waits this long before it exits
 
-DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(
+DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(WorldConfig, prefix=("world",)) + field_options(
     TrainConfig, prefix=("train",), skip=("train.data", "train.out", "train.train_positions", "train.val_positions",
                                           "train.init", "train.epochs"))
 

@@ -12,6 +12,7 @@ from deeptrack_cli.configs.backend import BACKEND_FIELDS, LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
+from deeptrack_cli.configs.world import WorldConfig, store_world
 from deeptrack_cli.domain.classes import PAPER_CLASSES, validate_table
 from deeptrack_cli.domain.placements import choose_placements, placement_grid
 from deeptrack_cli.errors import UserInputError
@@ -53,6 +54,8 @@ class CollectConfig:
     # world, the follower driven by the perturbed expert (160x120 unless --image-size)
     mode: str = "pairs"
     continuous: EpisodeSettings = field(default_factory=EpisodeSettings)
+    # the world the pairs or episodes are recorded in (--world, --obstacles, --distractors, --distractor-look)
+    world: WorldConfig = field(default_factory=WorldConfig)
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
@@ -98,12 +101,13 @@ class CollectConfig:
         return choose_placements(placement_grid(self.forward_m, self.lateral_m), self.positions)
 
     def to_dict(self) -> dict[str, Any]:
-        """The config as stored; a pair collection leaves the continuous fields out, so its
-        files and fingerprints are those of the collections made before continuous mode."""
+        """The config as stored; a pair collection leaves the continuous fields out, and a collection in
+        the empty world its world, so their files and fingerprints are those of the collections made
+        before continuous mode and the drawn worlds."""
         data = dataclasses.asdict(self)
         if self.mode == "pairs":
             del data["mode"], data["continuous"]
-        return data
+        return store_world(data, self.world)
 
     def content_dict(self) -> dict[str, Any]:
         """The fields that decide what the file holds (compared when resuming)."""

@@ -8,6 +8,7 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
+from deeptrack_cli.configs.world import WorldConfig, store_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset
 
@@ -204,6 +205,8 @@ class DaggerConfig:
     # --backend ray: '' starts a Ray instance here of --workers CPUs, 'auto' joins the running cluster,
     # ray://HOST:PORT a remote one
     ray_address: str = ""
+    # the world every round records and is evaluated in (--world, --obstacles, --distractors, --distractor-look)
+    world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
     train: TrainConfig = dataclasses.field(default_factory=lambda: TrainConfig(preset="follower"))
 
     def __post_init__(self) -> None:
@@ -217,4 +220,7 @@ class DaggerConfig:
         check_backend(self.backend, self.ray_address)
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The config as a run folder stores it; the empty world is left out, so a run made before there were
+        worlds resumes."""
+        data = dataclasses.asdict(self)
+        return store_world(data, self.world)

@@ -9,9 +9,12 @@ so the follower meets walls, corners and occlusions as a real room gives them.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 from deeptrack_cli.configs.checks import require, require_choice
+from deeptrack_cli.configs.loader import config_from_dict
 
 LOOKS = ("same", "other")  # a distractor looks like the target, or has another colour or top
 
@@ -65,3 +68,29 @@ class WorldConfig:
         """Today's world exactly: no objects, the fixed room, relocation near walls."""
         kind = self.kind
         return not kind.drawn_room and kind.obstacles == 0 and kind.distractors == 0
+
+    def describe(self) -> str:
+        """One line for `info`, e.g. 'ambiguous: a drawn room, 6 obstacles, 2 distractors that look like the target'."""
+        if self.is_empty:
+            return "empty"
+        kind = self.kind
+        look = "look like the target" if kind.look == "same" else "look different"
+        robots = f", {kind.distractors} distractors that {look}" if kind.distractors else ""
+        return f"{self.world}: a drawn room, {kind.obstacles} obstacles{robots}"
+
+
+def store_world(data: dict[str, Any], world: WorldConfig) -> dict[str, Any]:
+    """A stage config's stored form ``data`` with its world; the default world is left out, so the files,
+    fingerprints and run folders of the empty world stay those made before there were worlds."""
+    data = dict(data)
+    if world == WorldConfig():
+        data.pop("world", None)
+    else:
+        data["world"] = dataclasses.asdict(world)
+    return data
+
+
+def stored_world(config: dict[str, Any]) -> WorldConfig:
+    """The world a stored stage config (a dataset's, a run folder's) names; the empty one when it names none."""
+    data = config.get("world")
+    return config_from_dict(WorldConfig, data, "the stored world") if data is not None else WorldConfig()

@@ -32,8 +32,10 @@ from deeptrack_cli.data.shards import (
     root_attrs,
     shard_path,
 )
+from deeptrack_cli.envs.pair_world import PairWorld
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, temporary_beside, write_json
+from deeptrack_cli.sim.obstacles import check_obstacle_count
 from deeptrack_cli.workers import Backend, report, run_in_workers
 
 ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
@@ -48,6 +50,7 @@ class CollectResult:
 
 def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
     """Collect the dataset ``config`` describes, continuing an interrupted run of it."""
+    check_world(config)
     out = Path(config.out)
     ensure_parent(out)
     if out.exists() and _existing_matches(out, config):
@@ -74,6 +77,24 @@ def _collect(config: CollectConfig, out: Path, backend: Backend, on_progress: Pr
     merge_shards(config, parts, out)
     shutil.rmtree(parts)
     return CollectResult(out, len(todo) * config.pairs_per_position, len(done))
+
+
+def check_world(config: CollectConfig) -> None:
+    """A drawn world's every room is drawn once before anything is written: too many objects for the room,
+    or a room without a start for the pair, is a one-line error now, not in a worker later."""
+    if config.world.is_empty:
+        return
+    check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
+    if config.mode == "continuous":
+        from deeptrack_cli.envs.follow_spec import recording_spec
+        from deeptrack_cli.envs.worlds import draw_world
+
+        spec = recording_spec(config)
+        for k in range(config.continuous.episodes):
+            draw_world(spec.world, spec.sim, config.seed, k, spec.draw_of(k).stream, spec.plan(k).start_relative)
+        return
+    for position, placement in enumerate(config.placements()):
+        PairWorld(config, position, placement, config.seed)
 
 
 def _existing_matches(out: Path, config: CollectConfig) -> bool:

@@ -34,10 +34,11 @@ import numpy as np
 from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.episode import LossRules, ServoEpisode, WorldEpisode, loss, record_tick, tracking_reward
 from deeptrack_cli.envs.follow_spec import FollowSpec
-from deeptrack_cli.envs.overlay import draw_overlay
+from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
 from deeptrack_cli.envs.world import ServoWorld
 from deeptrack_cli.envs.worlds import draw_world
+from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 
 class FollowEnv(SceneEnv):
@@ -58,6 +59,7 @@ class FollowEnv(SceneEnv):
         self.episode: ServoEpisode | None = None
         self.plan: ServoPlan | None = None
         self.answer = None  # what the policy answered to the current frame (``annotate``)
+        self.marks: tuple[MarkedBox, ...] = ()  # ... and the boxes it wants drawn
 
     @property
     def task(self) -> dict[str, float]:
@@ -83,7 +85,7 @@ class FollowEnv(SceneEnv):
         self.ticks = int(round(draw.seconds * spec.camera_hz))
         self.tick, self.t0, self.last_seen = 0, self.world.time, 0.0
         self.own = np.zeros(2)
-        self.answer = None
+        self.answer, self.marks = None, ()
         self._observe()
         return self._observation(), self._info()
 
@@ -93,7 +95,7 @@ class FollowEnv(SceneEnv):
         velocity = self.checked_action(action)
         self.own = np.asarray(self.follow_spec.limits.clip(velocity[0], velocity[1]), dtype=np.float64)
         self.episode.follower_command.append(self.own)
-        self.answer = None
+        self.answer, self.marks = None, ()
         self.world.tick(self.own, self.target_command)
         self.tick += 1
         self._observe()
@@ -109,9 +111,9 @@ class FollowEnv(SceneEnv):
     def _observe(self) -> None:
         """Capture the frame, record the tick's truth and judge the loss rules."""
         self.time = self.world.time - self.t0
-        self.image, mask = self.world.capture()
+        self.image, self.mask = self.world.capture()
         self.rel = self.world.relative()
-        self.visible = bool(mask.any())
+        self.visible = bool(self.mask.any())
         self.target_command = self.plan.motion.at(self.time)
         record_tick(self.episode, self.world, self.time, self.rel, self.visible, self.target_command)
         if self._in_view():
@@ -157,18 +159,23 @@ class FollowEnv(SceneEnv):
         return float(tracking_reward(self.episode.distance[-1], self.episode.bearing[-1], self.plan.standoff,
                                      spec.distance_band, spec.sim.camera.hfov_deg))
 
-    def annotate(self, answer) -> None:
-        """The policy's answer to this frame (``velocity``, ``note``, ``detection``), drawn by ``render()``."""
-        self.answer = answer
+    def annotate(self, answer, marks: tuple[MarkedBox, ...] = ()) -> None:
+        """The policy's answer to this frame (``velocity``, ``note``, ``detection``) and the boxes it wants
+        drawn (``Policy.video_marks``), drawn by ``render()``."""
+        self.answer, self.marks = answer, tuple(marks)
 
     def render(self) -> np.ndarray | None:
+        """The frame enlarged with the overlay: every robot the detector finds (thin), the one the policy
+        follows (thick: its answer's detection or its own marks), the target's true place, and the text."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None
         episode, command = self.episode, self.target_command
         answer = self.answer
         note, box = getattr(answer, "note", ""), getattr(answer, "detection", None)
+        followed = [*(() if box is None else (MarkedBox(tuple(box), "followed", followed=True),)), *self.marks]
+        detected = find_boxes(self.image, min_aspect=MIN_ASPECT, min_fill=MIN_FILL)
         sent = "-" if answer is None else f"[{answer.velocity[0]:+.2f}, {answer.velocity[1]:+.2f}]"
         last = note if not self.done else f"lost: {episode.lost_reason}" if episode.lost_reason else "end"
         lines = [f"t {self.time:5.1f} s  d {episode.distance[-1]:.2f} m  (keep {episode.standoff:.2f})",
                  f"target [{command[0]:+.2f}, {command[1]:+.2f}]  sent {sent}", last]
-        return draw_overlay(self.image, lines, box)
+        return draw_overlay(self.image, lines, box_marks(detected, followed), truth_box(self.mask))

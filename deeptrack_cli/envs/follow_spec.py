@@ -75,11 +75,13 @@ def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
 
 
 def recording_spec(config: CollectConfig) -> FollowSpec:
-    """`collect --mode continuous`'s world: its own stream, a scenario per episode, the follower's full limits."""
+    """`collect --mode continuous`'s world: its own stream, a scenario per episode, the follower's full limits,
+    in the collection's world (a drawn one's rooms from the collection's stream too)."""
     s = config.continuous
     draw = EpisodeDraw(config.seed, s.scenarios[0], s.seconds, s.hold_seconds, s.start_distance,
                        s.start_bearing_deg, s.start_heading_deg, stream=COLLECT_STREAM)
     setting = TargetSetting(tuple(config.v_range), tuple(config.w_range), np.asarray(config.classes))
+    check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
     return FollowSpec(config.world_sim, s.camera_hz, setting, draw, s.distance_band, s.lost_seconds,
                       FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX), 1.0 / s.camera_hz,
-                      scenarios=tuple(s.scenarios))
+                      scenarios=tuple(s.scenarios), world=config.world)

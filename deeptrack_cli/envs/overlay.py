@@ -1,11 +1,37 @@
-"""The overlay the videos and ``render()`` draw on the follower's view: one outlined text style."""
+"""The overlay the videos and ``render()`` draw on the follower's view: text on a dark band, and boxes.
+
+The text is drawn once, white on a translucent dark band across the top of the frame (an outline
+drawn under each glyph read as a blurred double print at this size). Boxes are drawn in the
+enlarged frame's pixels: every robot the detector finds thin, the one the policy follows thick and
+labelled, and the target's true place as a short label under it, so a video shows at a glance
+whether the follower is on the right robot.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 MIN_WIDTH = 480  # px; small camera frames are enlarged so the text stays readable
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+TEXT_SCALE, LINE_HEIGHT, MARGIN = 0.5, 20, 8  # the overlay's lines
+LABEL_SCALE = 0.42
+BAND_ALPHA = 0.55  # how dark the band behind the text is
+WHITE, FOLLOWED, DETECTED, TRUTH = (255, 255, 255), (255, 215, 0), (0, 200, 255), (80, 230, 80)
+
+Box = tuple[float, float, float, float]  # (x, y, w, h) px of the camera frame
+
+
+@dataclass(frozen=True)
+class MarkedBox:
+    """A box to draw on a frame: what a detector found, or what a policy says it follows."""
+
+    box: Box
+    label: str = ""  # drawn above the box
+    followed: bool = False  # the detection the policy follows: drawn thick
 
 
 def enlarged(image: np.ndarray) -> tuple[np.ndarray, int]:
@@ -14,15 +40,68 @@ def enlarged(image: np.ndarray) -> tuple[np.ndarray, int]:
     return cv2.resize(image, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST), scale
 
 
-def draw_overlay(image: np.ndarray, lines: list[str], box: tuple[float, float, float, float] | None = None
-                 ) -> np.ndarray:
-    """An RGB copy of ``image`` enlarged, with ``box`` (x, y, w, h px of the camera frame) and the lines drawn."""
+def overlaps(a: Box, b: Box, share: float = 0.5) -> bool:
+    """True when the boxes' intersection covers ``share`` of the smaller one (the same robot found twice)."""
+    w = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+    h = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+    return w > 0 and h > 0 and w * h >= share * min(a[2] * a[3], b[2] * b[3])
+
+
+def box_marks(detected: Sequence[Box], followed: Sequence[MarkedBox]) -> list[MarkedBox]:
+    """Every detection as a thin 'robot' box, except those a followed mark already covers; the followed ones last
+    (drawn on top)."""
+    others = [MarkedBox(tuple(box), "robot") for box in detected
+              if not any(overlaps(tuple(box), mark.box) for mark in followed)]
+    return [*others, *followed]
+
+
+def truth_box(mask: np.ndarray) -> Box | None:
+    """The bounding box of the target's own visible pixels, or None when none are seen."""
+    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    if not len(rows):
+        return None
+    return float(cols[0]), float(rows[0]), float(cols[-1] - cols[0] + 1), float(rows[-1] - rows[0] + 1)
+
+
+def _label(out: np.ndarray, text: str, origin: tuple[int, int], color: tuple[int, int, int]) -> None:
+    """Small text on its own dark patch, kept inside the frame."""
+    (w, h), base = cv2.getTextSize(text, FONT, LABEL_SCALE, 1)
+    x = int(np.clip(origin[0], 0, max(out.shape[1] - w - 2, 0)))
+    y = int(np.clip(origin[1], h + 2, out.shape[0] - base - 1))
+    cv2.rectangle(out, (x - 1, y - h - 2), (x + w + 1, y + base), (0, 0, 0), cv2.FILLED)
+    cv2.putText(out, text, (x, y), FONT, LABEL_SCALE, color, 1, cv2.LINE_AA)
+
+
+def draw_boxes(out: np.ndarray, scale: int, marks: Sequence[MarkedBox], truth: Box | None = None) -> None:
+    """Draw ``marks`` (and the target's true place) on the enlarged frame ``out`` in place."""
+    for mark in marks:
+        x, y, w, h = (int(round(v * scale)) for v in mark.box)
+        color, thickness = (FOLLOWED, 3) if mark.followed else (DETECTED, 2)
+        cv2.rectangle(out, (x, y), (x + w, y + h), color, thickness)
+        if mark.label:
+            _label(out, mark.label, (x, y - 4), color)
+    if truth is not None:
+        x, y, w, h = (int(round(v * scale)) for v in truth)
+        _label(out, "target", (x, y + h + 14), TRUTH)
+
+
+def draw_text(out: np.ndarray, lines: Sequence[str]) -> None:
+    """The lines, white, once each, on a translucent dark band across the top of ``out`` (in place)."""
+    lines = [line for line in lines if line]
+    if not lines:
+        return
+    bottom = min(MARGIN + LINE_HEIGHT * len(lines), out.shape[0])
+    band = out[:bottom]
+    band[...] = (band.astype(np.float32) * (1 - BAND_ALPHA)).astype(np.uint8)
+    for k, text in enumerate(lines):
+        cv2.putText(out, text, (MARGIN, LINE_HEIGHT * (k + 1)), FONT, TEXT_SCALE, WHITE, 1, cv2.LINE_AA)
+
+
+def draw_overlay(image: np.ndarray, lines: Sequence[str], marks: Sequence[MarkedBox] = (),
+                 truth: Box | None = None) -> np.ndarray:
+    """An RGB copy of ``image`` enlarged, with ``marks`` (boxes in px of the camera frame), the target's true
+    place and the lines drawn."""
     out, scale = enlarged(image)
-    if box is not None:
-        x, y, w, h = (int(v * scale) for v in box)
-        cv2.rectangle(out, (x, y), (x + w, y + h), (255, 255, 0), 2)
-    for k, text in enumerate(line for line in lines if line):
-        origin = (8, 20 + 20 * k)
-        cv2.putText(out, text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(out, text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    draw_boxes(out, scale, marks, truth)
+    draw_text(out, lines)
     return out

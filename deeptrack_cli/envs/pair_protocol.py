@@ -7,7 +7,8 @@ position's exact placement, a follower near a wall starts the pair from a free s
 room, and the target's command is drawn per pair (uniform over the ranges, or an exact class)
 from the position's own stream. Nothing is lost or judged: the episode is the position's
 pairs. `collect` runs it with the ``copy`` policy (step 4: the follower drives what the
-target drove) and keeps each pair.
+target drove) and keeps each pair. In a drawn world (``config.world``) the room has obstacles
+and distractors around the pair (``envs.pair_world``); the empty world is as it always was.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.envs.base import SceneEnv
+from deeptrack_cli.envs.pair_world import PairWorld
 from deeptrack_cli.envs.stop_and_go import pair_spaces
 from deeptrack_cli.sim.pose import compose, relative
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, target_half
@@ -64,6 +66,7 @@ class PairProtocolEnv(SceneEnv):
         self.config = config
         self.action_space, self.observation_space, self.top = pair_spaces(config, config.pairs_per_position)
         self.episode = None  # a collection keeps its pairs, not an episode record
+        self.drawn: PairWorld | None = None  # a drawn world's room and distractors, per position
         self.done = True
 
     @property
@@ -74,9 +77,16 @@ class PairProtocolEnv(SceneEnv):
         super().reset(seed=seed)
         self.position = int((options or {}).get("episode", 0))
         self.placement = self.config.placements()[self.position]
-        self.rng = position_rng(self.config.seed if seed is None else seed, self.position)
-        self.open_scene(self.config.sim)
-        self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
+        seed = self.config.seed if seed is None else seed
+        self.rng = position_rng(seed, self.position)
+        self.drawn = None if self.config.world.is_empty else PairWorld(self.config, self.position, self.placement,
+                                                                       seed)
+        if self.drawn is None:
+            self.open_scene(self.config.sim)
+            self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
+        else:
+            self.open_scene(self.config.sim, self.drawn.layout)
+            self.scene.follower.place(self.drawn.start)
         self.pairs, self.own, self.done = 0, np.zeros(2), False
         self._target_half()
         return self._observation(), self._info()
@@ -94,12 +104,23 @@ class PairProtocolEnv(SceneEnv):
         return self._observation(), 0.0, False, self.done, self._info()
 
     def _target_half(self) -> None:
+        if self.drawn is not None:
+            return self._drawn_target_half()
         if not has_room(self.config, self.scene.follower.pose(), self.placement):
             self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
         self.target_before = self.scene.place_target_relative(*self.placement)
         self.command = sample_velocity(self.config, self.rng)
         self.true_class = int(nearest_class(np.asarray(self.config.classes), self.command)[0])
         self.pair = target_half(self.scene, self.command, self.config.step_seconds)
+
+    def _drawn_target_half(self) -> None:
+        """A drawn world's pair: the command first, then a spot where the pair and its arcs fit (``PairWorld``)."""
+        self.command = sample_velocity(self.config, self.rng)
+        self.true_class = int(nearest_class(np.asarray(self.config.classes), self.command)[0])
+        if not self.drawn.fits(self.scene, self.scene.follower.pose(), self.command):
+            self.scene.follower.place(self.drawn.free_spot(self.scene, self.rng, self.command))
+        self.target_before = self.scene.place_target_relative(*self.placement)
+        self.pair = self.drawn.target_half(self.scene, self.command, self.config.step_seconds)
 
     def _observation(self) -> dict[str, np.ndarray]:
         return {"image": np.stack([self.pair.image1, self.pair.image2]), "own_velocity": self.own.copy(),
@@ -112,5 +133,5 @@ class PairProtocolEnv(SceneEnv):
                 "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
                 "visible": bool(self.pair.target_mask.any())}
 
-    def annotate(self, answer) -> None:
+    def annotate(self, answer, marks=()) -> None:
         """A collection draws nothing: the answer is the copied command."""

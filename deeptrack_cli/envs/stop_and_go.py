@@ -35,11 +35,12 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
-from deeptrack_cli.envs.overlay import draw_overlay
+from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, relocate_pair, target_half
+from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,7 @@ class StopAndGoEnv(SceneEnv):
         self.action_space, self.observation_space, self.top = pair_spaces(spec.collect, spec.steps)
         self.episode: Episode | None = None
         self.answer = None  # what the policy answered to the current pair (``annotate``)
+        self.marks: tuple[MarkedBox, ...] = ()  # ... and the boxes it wants drawn
 
     @property
     def task(self) -> dict[str, float]:
@@ -171,7 +173,7 @@ class StopAndGoEnv(SceneEnv):
         self.true_class = int(nearest_class(np.asarray(collect.classes), self.command)[0])
         self.step_index += 1
         self.pair = target_half(self.scene, self.command, collect.step_seconds)
-        self.answer = None
+        self.answer, self.marks = None, ()
         if not self.pair.target_mask.any():
             self._finish_step(None, None)
             self.done = True
@@ -212,10 +214,11 @@ class StopAndGoEnv(SceneEnv):
         hfov = math.radians(self.stop_and_go_spec.collect.sim.camera.hfov_deg)
         return float(step_reward(self.episode.relative[-1], self.start_distance, bearing(placement), hfov))
 
-    def annotate(self, answer) -> None:
+    def annotate(self, answer, marks: tuple[MarkedBox, ...] = ()) -> None:
         """The policy's answer to this pair (``velocity``, ``predicted_class``, ``note``): kept in the
-        episode's record (the class it answered) and drawn by ``render()``."""
-        self.answer = answer
+        episode's record (the class it answered) and drawn by ``render()`` with the boxes the policy
+        wants drawn (``Policy.video_marks``)."""
+        self.answer, self.marks = answer, tuple(marks)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.episode is None:
@@ -226,4 +229,8 @@ class StopAndGoEnv(SceneEnv):
         lines = [f"step {self.step_index}",
                  f"true  [{self.command[0]:.2f}, {self.command[1]:+.2f}] class {self.true_class}",
                  f"sent  {answered}" + ("" if predicted is None else f" class {predicted}"), note]
-        return draw_overlay(self.pair.image2, lines)
+        box = getattr(answer, "detection", None)
+        followed = [*(() if box is None else (MarkedBox(tuple(box), "followed", followed=True),)),
+                    *self.marks]
+        detected = find_boxes(self.pair.image2, min_aspect=MIN_ASPECT, min_fill=MIN_FILL)
+        return draw_overlay(self.pair.image2, lines, box_marks(detected, followed), truth_box(self.pair.target_mask))

@@ -21,6 +21,7 @@ import numpy as np
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.limits import FollowerLimits
+from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.policies.registry import Registry
 
 STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
@@ -76,6 +77,9 @@ class Policy:
     privileged = False  # reads the simulator's truth from ``info``
     is_classifier = False  # its answers are classes, so a per-step accuracy exists
     network_seconds = 0.0  # time spent in a network, summed over calls
+    # (x, y, w, h) px of the detection the policy follows at the current frame, if it says (a policy that
+    # associates its readings with one robot sets it in act); videos mark it (``video_marks``)
+    followed_box: tuple[float, float, float, float] | None = None
 
     @classmethod
     def check_setup(cls, context: PolicyContext) -> None:
@@ -89,6 +93,14 @@ class Policy:
 
     def act(self, observation: dict[str, np.ndarray], info: dict[str, Any]) -> Action:
         raise NotImplementedError
+
+    def video_marks(self) -> tuple[MarkedBox, ...]:
+        """Boxes to draw on the video of the current frame beside every robot the detector finds; the hook a
+        policy overrides to show more (its candidates, their scores). By default the detection it follows,
+        when it sets ``followed_box``; none otherwise."""
+        if self.followed_box is None:
+            return ()
+        return (MarkedBox(tuple(float(v) for v in self.followed_box), "followed", followed=True),)
 
     def class_action(self, velocity: np.ndarray) -> Action:
         """The nearest class of ``velocity``, as the follower would be sent it."""

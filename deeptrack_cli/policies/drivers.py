@@ -7,7 +7,8 @@ A follower that only ever saw the expert's perfect standoff would meet relative 
 never saw as soon as it errs (the covariate shift DAgger is about). So the recording driver
 acts on the truth of a few frames ago (a delay drawn per episode), adds Gaussian noise to
 every command, and now and then drives a random excursion for a second or so, which swings
-the target towards the edges of the view and the distance off the standoff.
+the target towards the edges of the view and the distance off the standoff. In a drawn world
+its commands, excursions included, keep clear of walls, obstacles and robots as the expert's do.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.control.law import follow
+from deeptrack_cli.envs.steering import FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE, steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, Truth
 from deeptrack_cli.policies.expert import estimate_of
 
@@ -44,6 +46,10 @@ class PerturbedExpert(Policy):
         if velocity is None:
             velocity = np.array(follow(estimate_of(self.truths[0]), self.context.standoff))
             velocity += self.rng.normal(0.0, [self.settings.noise_v, self.settings.noise_w])
+        if "room" in info:  # a drawn world: perturbed, yet clear of walls, obstacles and robots, as the expert
+            v, w = (float(x) for x in self.limited(*velocity))
+            velocity = steer(info["follower_pose"], v, w, info["room"], info["distractors_xy"], FOLLOWER_CLEARANCE,
+                             FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE)
         return Action(self.limited(*velocity), note="excursion" if self.excursion else "")
 
     def _excursion(self) -> np.ndarray | None:

@@ -6,7 +6,8 @@ DAgger's mixture), aggregates them with every earlier episode, and trains from r
 weights for ``round_epochs``. Every round's follower is judged on ``eval_episodes`` episodes
 of seed ``eval_seed``, which no reported figure uses; the best round (success, then distance
 error) is copied to ``follower.pt``. Every stage leaves its files in the run folder, so an
-interrupted run resumes at the stage it stopped in.
+interrupted run resumes at the stage it stopped in. ``world`` names the world every round
+records and is evaluated in (the first dataset may come from another one).
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from deeptrack_cli.backends import open_backend
-from deeptrack_cli.configs.collect import collect_config_from_dict
+from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig
-from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.collect import check_world, collect
 from deeptrack_cli.data.episodes.aggregate import aggregate_episodes
 from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.errors import UserInputError
@@ -49,6 +50,7 @@ def dagger(config: DaggerConfig, resume: bool = False, on_stage: Callable[[str],
 def _dagger(config: DaggerConfig, resume: bool, on_stage: Callable[[str], None] | None) -> DaggerResult:
     with open_episodes(config.data) as handle:
         first = collect_config_from_dict(json.loads(handle.attrs["config"]))
+    check_world(recording_config(config, first, None, 1, Path(config.out) / "unused.h5"))  # before anything is written
     folder = open_run_folder(config.out, resume)
     check_resumable(folder, config)
     write_config(folder, {"dagger": config.to_dict()})
@@ -97,13 +99,18 @@ def _say(on_stage, text: str) -> None:
         on_stage(text)
 
 
-def _record(config: DaggerConfig, first, model: str, r: int, out: Path) -> str:
+def recording_config(config: DaggerConfig, first: CollectConfig, model: str | None, r: int, out: Path
+                     ) -> CollectConfig:
+    """Round ``r``'s recording: the first dataset's collection, driven by ``model``, in the run's world."""
     settings = dataclasses.replace(first.continuous, episodes=config.episodes, seconds=config.seconds,
                                    driver_model=model, expert_share=config.expert_share)
-    record = dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r, out=str(out),
-                                 workers=config.workers, backend=config.backend, ray_address=config.ray_address,
-                                 overwrite=False)
-    collect(record)
+    return dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r, out=str(out), world=config.world,
+                               workers=config.workers, backend=config.backend, ray_address=config.ray_address,
+                               overwrite=False)
+
+
+def _record(config: DaggerConfig, first: CollectConfig, model: str, r: int, out: Path) -> str:
+    collect(recording_config(config, first, model, r, out))
     return str(out)
 
 
@@ -119,10 +126,13 @@ def _train(config: DaggerConfig, data: str, out: Path, previous: str | None) -> 
 def _evaluate(config: DaggerConfig, model: str, out: Path) -> dict:
     from deeptrack_cli.track.session import track  # the continuous loop and its policies
 
+    world = config.world
     result = track(TrackConfig(mode="continuous", policies=("follower",), model=model, episodes=config.eval_episodes,
                                seconds=config.eval_seconds, seed=config.eval_seed, scenario=config.eval_scenario,
                                workers=config.workers, backend=config.backend, ray_address=config.ray_address,
-                               out=str(out)), resume=out.exists())
+                               out=str(out), world=world.world, obstacles=world.obstacles,
+                               distractors=world.distractors, distractor_look=world.distractor_look),
+                   resume=out.exists())
     s = result.summary["follower"]
     return {name: s[name]["mean"] for name in ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg")}
 

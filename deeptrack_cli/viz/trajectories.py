@@ -1,7 +1,13 @@
-"""Both robots' paths for a few episodes, one panel per policy."""
+"""Both robots' paths for a few episodes, one panel per policy.
+
+Panels wrap after ``COLUMNS`` so five policies do not squeeze into one row, each panel keeps
+equal metres on both axes by widening its limits (not by shrinking the box), and the figure's
+layout engine makes room for the title instead of cutting it.
+"""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -12,12 +18,19 @@ import numpy as np  # noqa: E402
 
 from deeptrack_cli.files import atomic_path  # noqa: E402
 
+COLUMNS = 3  # panels per row
+PANEL_INCHES = 4.0
+TITLE = "paths from each episode's start, heading up the page (x: where the target was lost)"
+
 
 def plot_trajectories(episodes: dict[str, list], path: Path) -> None:
     names = list(episodes)
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 4.2), squeeze=False)
+    columns = min(len(names), COLUMNS)
+    rows = math.ceil(len(names) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(PANEL_INCHES * columns, PANEL_INCHES * rows + 0.4),
+                             squeeze=False, layout="constrained")
     colors = plt.cm.tab10.colors
-    for ax, name in zip(axes[0], names, strict=True):
+    for ax, name in zip(axes.flat, names, strict=False):
         for k, episode in enumerate(episodes[name]):
             if not episode.follower_path:
                 continue
@@ -32,11 +45,16 @@ def plot_trajectories(episodes: dict[str, list], path: Path) -> None:
             ax.plot(tx[:, 0], tx[:, 1], "--", color=color, lw=1.0, label="target" if k == 0 else None)
             if episode.lost_at is not None:
                 ax.plot(*tx[-1], "x", color=color, ms=8)
-        ax.set(title=name, xlabel="m", ylabel="m", aspect="equal")
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel("m")
+        ax.set_ylabel("m")
+        ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    fig.suptitle("paths from each episode's start (x marks where the target was lost)", fontsize=10)
-    fig.tight_layout()
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="best")
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    fig.suptitle(TITLE, fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)

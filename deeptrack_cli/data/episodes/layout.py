@@ -29,6 +29,8 @@ TICK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
     "target_pose": ((3,), "float32"),
     "visible": ((), "bool"),  # the target's mask in the frame is not empty
 }
+# a drawn world with distractors also keeps, per tick, each one's [forward, left, heading] from the follower (T, K, 3)
+DISTRACTORS = "distractor_relative"
 EPISODE_ATTRS = ("scenario", "standoff_m", "end_reason", "driver", "delay_ticks")
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.world import stored_world
 from deeptrack_cli.data.dataset import READ_ERRORS, root_config
 from deeptrack_cli.data.episodes.layout import (
     EPISODES_GROUP,
@@ -174,6 +175,7 @@ def format_episode_summary(s: EpisodeSummary) -> str:
         f"frames          {s.frames} ({s.seconds:.0f} s at {s.camera_hz} Hz)",
         f"image size      {s.image_size[0]}x{s.image_size[1]}",
         f"visible         {100 * s.visible_fraction:.2f} % of frames show the target",
+        f"world           {stored_world(s.config).describe()}",
         f"scenarios       {', '.join(f'{k} {v}' for k, v in sorted(s.scenarios.items()))}",
         f"episode ends    {', '.join(f'{k} {v}' for k, v in sorted(s.end_reasons.items()))}",
         "",

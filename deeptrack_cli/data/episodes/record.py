@@ -1,7 +1,8 @@
 """One recorded episode: the perturbed expert follows in the continuous environment, every frame kept.
 
 The driver is a policy run by ``envs.rollout``; the recorder is its step hook, which keeps
-each frame as it is rendered to the follower, and the truth the environment recorded.
+each frame as it is rendered to the follower, and the truth the environment recorded (in a
+drawn world with distractors, their relative poses too).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.episodes.layout import FRAMES, append_row, create_episode_datasets
+from deeptrack_cli.data.episodes.layout import DISTRACTORS, FRAMES, append_row, create_episode_datasets
 from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
@@ -73,6 +74,9 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
         for name, values in columns.items():
             handle[name].resize(len(values), axis=0)
             handle[name][...] = values
+        others = getattr(episode, "distractors", [])
+        if others and len(others[0]):  # a drawn world's other robots, for training that tells them apart
+            handle.create_dataset(DISTRACTORS, data=np.asarray(others, dtype=np.float32))
         handle.attrs.update({"episode": index, "scenario": spec.draw_of(index).scenario, "standoff_m": plan.standoff,
                              "end_reason": episode.lost_reason or "end", "driver": driver.name,
                              "delay_ticks": getattr(driver, "delay_ticks", 0),

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.world import stored_world
 from deeptrack_cli.data import dataset
 from deeptrack_cli.data.kinds.base import FOLD_RESULT, PAIRS, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
@@ -244,6 +245,7 @@ def format_summary(s: dataset.DatasetSummary) -> str:
         f"seed            {s.seed}",
         f"step seconds    {s.config.get('step_seconds')}",
         f"sampling        {s.config.get('sampling')}",
+        f"world           {stored_world(s.config).describe()}",
         f"visible         {100 * s.visible_fraction:.2f} % of pairs show the target in I2",
         "",
         "class  v (m/s)  w (rad/s)  pairs   share",

@@ -1,0 +1,215 @@
+"""Collections and DAgger in the drawn worlds: deterministic files that name their world, rooms of
+their own stream, placements clear of obstacles, distractors that never touch the pair, resume,
+and one-line refusals of bad world options."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.world import WorldConfig, stored_world
+from deeptrack_cli.data.collect import collect, write_shard
+from deeptrack_cli.data.episodes.layout import DISTRACTORS
+from deeptrack_cli.data.episodes.record import write_episode_shard
+from deeptrack_cli.data.shards import CONFIG_NAME, parts_folder
+from deeptrack_cli.envs.pair_world import PAIR_CLEARANCE, ROBOT_KEEP, PairWorld, clearances
+from deeptrack_cli.files import write_json
+from tests.conftest import tiny_config
+from tests.test_collect import assert_same_data as assert_same_pairs
+from tests.test_collect_cli import assert_one_line_error
+from tests.test_episode_collect import assert_same_data as assert_same_episodes
+from tests.test_episode_collect import episode_config
+
+runner = CliRunner()
+AMBIGUOUS = WorldConfig("ambiguous")
+
+
+def pair_config(out, **changes):
+    return tiny_config(out, positions=2, pairs=6, world=AMBIGUOUS, **changes)
+
+
+@pytest.fixture(scope="module")
+def drawn_pairs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("drawn-pairs") / "pairs.h5"
+    collect(pair_config(out))
+    return out
+
+
+@pytest.fixture(scope="module")
+def drawn_episodes(tmp_path_factory):
+    out = tmp_path_factory.mktemp("drawn-episodes") / "follow.h5"
+    collect(dataclasses.replace(episode_config(out, episodes=2), world=AMBIGUOUS))
+    return out
+
+
+def stored_config(path) -> dict:
+    with h5py.File(path, "r") as handle:
+        return json.loads(handle.attrs["config"])
+
+
+# -- pairs --------------------------------------------------------------------------------------
+
+def test_a_drawn_pair_collection_is_the_same_every_time_and_names_its_world(drawn_pairs, tmp_path, tiny_dataset):
+    again = tmp_path / "again.h5"
+    collect(pair_config(again))
+    assert_same_pairs(drawn_pairs, again)
+    assert stored_world(stored_config(drawn_pairs)) == AMBIGUOUS
+    assert "world" not in stored_config(tiny_dataset)  # the empty world's files are as they were
+    with h5py.File(drawn_pairs, "r") as drawn, h5py.File(tiny_dataset, "r") as empty:
+        assert not np.array_equal(drawn["positions/00/image1"][0], empty["positions/00/image1"][0])
+    result = runner.invoke(app, ["info", str(drawn_pairs), "--check"])
+    assert result.exit_code == 0, result.output
+    assert "ambiguous: a drawn room, 6 obstacles, 2 distractors that look like the target" in result.output
+
+
+def test_drawn_placements_never_overlap_obstacles(drawn_pairs):
+    config = pair_config("unused")
+    with h5py.File(drawn_pairs, "r") as handle:
+        for position, placement in enumerate(config.placements()):
+            room = PairWorld(config, position, placement, config.seed).room
+            group = handle[f"positions/{position:02d}"]
+            for name in ("follower_pose", "target_pose_before", "target_pose_after"):
+                poses = group[name][()].astype(np.float64)
+                assert clearances(room, poses[:, :2]).min() >= PAIR_CLEARANCE - 0.02, name
+            assert group["target_visible"][()].mean() > 0.5  # the target stays in sight, mostly
+
+
+def test_distractors_drive_through_the_pair_protocol_and_never_touch_the_pair():
+    from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
+
+    config = tiny_config("unused", positions=1, pairs=8, world=WorldConfig("ambiguous", distractors=4))
+    env = PairProtocolEnv(config)
+    env.reset(seed=3, options={"episode": 0})
+    scene, nearest, moved = env.scene, [math.inf], [0.0]
+    advance = scene.advance
+
+    def watched(seconds: float) -> None:
+        before = [robot.pose()[:2] for robot in scene.distractors]
+        advance(seconds)
+        for robot, start in zip(scene.distractors, before, strict=True):
+            moved[0] += float(np.hypot(*(robot.pose()[:2] - start)))
+            for pair_robot in (scene.follower, scene.target):
+                nearest[0] = min(nearest[0], float(np.hypot(*(robot.pose()[:2] - pair_robot.pose()[:2]))))
+
+    scene.advance = watched
+    for _ in range(config.pairs_per_position):
+        env.step(env.command)  # the copy policy's answer
+        assert scene.touched_by(scene.follower) is None and scene.touched_by(scene.target) is None
+    env.close()
+    assert moved[0] > 1.0  # they drive their own paths
+    assert nearest[0] > ROBOT_KEEP - 0.15  # and keep away from both robots (touching is 0.36 m)
+
+
+def test_a_resumed_drawn_pair_collection_equals_an_uninterrupted_one(drawn_pairs, tmp_path):
+    out = tmp_path / "resumed.h5"
+    config = pair_config(out)
+    parts = parts_folder(out)
+    parts.mkdir()
+    write_json(parts / CONFIG_NAME, config.to_dict())
+    write_shard(config, 1, parts)  # position 1 finished before the interruption
+    assert collect(config).positions_resumed == 1
+    assert_same_pairs(drawn_pairs, out)
+
+
+# -- continuous ---------------------------------------------------------------------------------
+
+def test_a_drawn_continuous_collection_is_the_same_every_time_and_keeps_its_distractors(drawn_episodes, tmp_path):
+    again = tmp_path / "again.h5"
+    collect(dataclasses.replace(episode_config(again, episodes=2), world=AMBIGUOUS))
+    assert_same_episodes(drawn_episodes, again)
+    with h5py.File(drawn_episodes, "r") as a, h5py.File(again, "r") as b:
+        for name in a["episodes"]:
+            episode = a["episodes"][name]
+            assert episode[DISTRACTORS].shape == (episode["frames"].shape[0], 2, 3)
+            np.testing.assert_array_equal(episode[DISTRACTORS][()], b["episodes"][name][DISTRACTORS][()])
+    assert stored_world(stored_config(drawn_episodes)) == AMBIGUOUS
+    result = runner.invoke(app, ["info", str(drawn_episodes), "--check"])
+    assert result.exit_code == 0, result.output
+    assert "world           ambiguous" in result.output
+
+
+def test_a_collection_draws_its_rooms_from_its_own_stream():
+    """Episode k of seed s in a collection is never the room `track --seed s` runs its episode k in."""
+    from deeptrack_cli.configs.track import TrackConfig
+    from deeptrack_cli.envs.follow import FollowEnv
+    from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, recording_spec, track_spec
+    from deeptrack_cli.envs.scene import scene_config
+
+    recorded = recording_spec(dataclasses.replace(episode_config("unused"), world=AMBIGUOUS))
+    track = TrackConfig(mode="continuous", world="ambiguous", image_size="64x48")
+    tracked = track_spec(track, scene_config(None, None, "continuous"))
+    assert recorded.draw.stream == COLLECT_STREAM and tracked.draw.stream == ()
+    a, b = FollowEnv(recorded), FollowEnv(tracked)
+    for episode in range(3):
+        first_a, _ = a.reset(seed=0, options={"episode": episode})
+        first_b, _ = b.reset(seed=0, options={"episode": episode})
+        assert a.world.drawn.layout.look != b.world.drawn.layout.look
+        assert a.world.drawn.layout.obstacles != b.world.drawn.layout.obstacles
+        assert not np.array_equal(first_a["image"], first_b["image"])
+    a.close()
+    b.close()
+
+
+def test_a_resumed_drawn_continuous_collection_equals_an_uninterrupted_one(drawn_episodes, tmp_path):
+    out = tmp_path / "resumed.h5"
+    config = dataclasses.replace(episode_config(out, episodes=2), world=AMBIGUOUS)
+    parts = parts_folder(out)
+    parts.mkdir()
+    write_json(parts / CONFIG_NAME, config.to_dict())
+    write_episode_shard(config, 1, parts)
+    assert collect(config).positions_resumed == 1
+    assert_same_episodes(drawn_episodes, out)
+
+
+# -- DAgger -------------------------------------------------------------------------------------
+
+def test_dagger_records_and_evaluates_in_the_world_named(tiny_episodes, tmp_path):
+    settings = tmp_path / "dagger.json"
+    settings.write_text(json.dumps({"rounds": 1, "episodes": 1, "seconds": 2.0, "round_epochs": 1, "eval_episodes": 1,
+                                    "eval_seconds": 2.0, "workers": 1, "expert_share": 0.0,
+                                    "train": {"preset": "follower-tiny", "epochs": 1, "batch_size": 8}}))
+    out = tmp_path / "d"
+    result = runner.invoke(app, ["dagger", "--config", str(settings), "--data", str(tiny_episodes), "--out", str(out),
+                                 "--world", "single", "--obstacles", "3"])
+    assert result.exit_code == 0, result.output
+    world = WorldConfig("single", obstacles=3)
+    assert stored_world(stored_config(out / "round_1" / "episodes.h5")) == world
+    evaluated = json.loads((out / "round_1" / "eval" / "config.json").read_text())["track"]
+    assert (evaluated["world"], evaluated["obstacles"]) == ("single", 3)
+    assert stored_world(json.loads((out / "config.json").read_text())["dagger"]) == world
+
+
+# -- bad input ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("args", "words"), [
+    (("--world", "nowhere"), ("--world 'nowhere'", "empty, single, distracted, ambiguous")),
+    (("--world", "single", "--obstacles", "13"), ("--obstacles 13", "largest that fits is 12")),
+    (("--distractors", "9"), ("--distractors must be 0..6",)),
+    (("--distractor-look", "plaid"), ("--distractor-look 'plaid'", "same, other")),
+    (("--mode", "continuous", "--world", "single", "--obstacles", "40"), ("--obstacles 40",)),
+    (("--mode", "continuous", "--distractors", "-1"), ("--distractors must be",)),
+])
+def test_bad_world_options_of_collect_get_one_line_and_write_nothing(tmp_path, args, words):
+    out = tmp_path / "sub" / "f.h5"
+    result = runner.invoke(app, ["collect", "--image-size", "64x48", "--positions", "2", "--pairs", "4",
+                                 "--out", str(out), *args])
+    assert_one_line_error(result, *words)
+    assert not (tmp_path / "sub").exists()
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (("--world", "nowhere"), ("--world 'nowhere'",)),
+    (("--world", "single", "--obstacles", "13"), ("--obstacles 13", "largest that fits is 12")),
+])
+def test_bad_world_options_of_dagger_get_one_line_and_write_nothing(tiny_episodes, tmp_path, args, words):
+    out = tmp_path / "d"
+    result = runner.invoke(app, ["dagger", "--data", str(tiny_episodes), "--out", str(out), *args])
+    assert_one_line_error(result, *words)
+    assert not out.exists()
