@@ -53,6 +53,11 @@ def nearest(points: np.ndarray, others: np.ndarray) -> float:
     return float(np.min(np.hypot(points[:, None, 0] - others[None, :, 0], points[:, None, 1] - others[None, :, 1])))
 
 
+def distractor_places(scene: Scene) -> np.ndarray:
+    """(M, 2) where the distractors stand."""
+    return np.array([robot.pose()[:2] for robot in scene.distractors]).reshape(-1, 2)
+
+
 class PairWorld:
     """One position's drawn room and its distractors' pilots; the pair's checks and the target's step there."""
 
@@ -80,19 +85,21 @@ class PairWorld:
         return np.concatenate([follower[None, :2], arc(follower, v, w, seconds),
                                target[None, :2], arc(target, v, w, seconds)])
 
-    def fits(self, scene: Scene, follower: np.ndarray, command: np.ndarray) -> bool:
-        """The pair with ``command`` keeps clear of walls, obstacles and distractors, the target in sight."""
+    def fits(self, scene: Scene, follower: np.ndarray, command: np.ndarray, others: np.ndarray | None = None
+             ) -> bool:
+        """The pair with ``command`` keeps clear of walls, obstacles and distractors (``others``: their
+        (M, 2) places, read from the scene when not given), the target in sight."""
         points = self.pair_points(follower, command)
-        others = np.array([robot.pose()[:2] for robot in scene.distractors]).reshape(-1, 2)
+        others = distractor_places(scene) if others is None else others
         return bool(clearances(self.room, points).min() >= PAIR_CLEARANCE and nearest(points, others) >= ROBOT_KEEP
                     and line_is_clear(self.room, follower, place_relative(follower, self.rel)))
 
     def free_spot(self, scene: Scene, rng: np.random.Generator, command: np.ndarray) -> np.ndarray:
         """A random follower pose from which the pair with ``command`` fits (rejection sampling)."""
-        half = self.room.half
+        half, others = self.room.half, distractor_places(scene)
         for _ in range(PLACEMENT_TRIES):
             pose = np.array([rng.uniform(-half, half), rng.uniform(-half, half), rng.uniform(-math.pi, math.pi)])
-            if self.fits(scene, pose, command):
+            if self.fits(scene, pose, command, others):
                 return pose
         raise NoRoomError(f"the drawn room has no spot for the pair at {self.rel[0]:.2f} m ahead with a "
                           f"{self.config.longest_step_m:.1f} m step after {PLACEMENT_TRIES} draws; use fewer "
