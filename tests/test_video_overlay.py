@@ -61,7 +61,8 @@ class Pointing(Policy):
 
 
 def frames_of(policy_name: str | None, **options) -> tuple[list[np.ndarray], list]:
-    env = gym.make("deeptrack/Follow-v0", image_size="64x48", seconds=1.0, lost_seconds=1.0, render_mode="rgb_array", **options)
+    env = gym.make("deeptrack/Follow-v0", image_size="64x48", seconds=1.0, lost_seconds=1.0, render_mode="rgb_array",
+                   **options)
     spec = env.unwrapped.follow_spec
     policy = Pointing(policy_context(spec, None)) if policy_name is None else make_policy(
         policy_name, policy_context(spec, None))
