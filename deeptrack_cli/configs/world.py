@@ -40,8 +40,8 @@ MAX_DISTRACTORS = 6
 class WorldConfig:
     """A named world; the object options override the world's counts."""
 
-    # empty (one fixed room), single (a room drawn per episode, with obstacles), distracted (and two
-    # robots that look different), ambiguous (and two look-alikes of the target)
+    # empty (one fixed room), single (a room drawn per episode, or per position of a pair collection, with
+    # obstacles), distracted (and two robots that look different), ambiguous (and two look-alikes of the target)
     world: str = "empty"
     obstacles: int | None = None  # static boxes and pillars in the room (default: the world's)
     distractors: int | None = None  # other robots driving their own paths (default: the world's)
