@@ -123,7 +123,7 @@ def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
     from deeptrack_cli.configs.collect import continuous_collect_config
     from deeptrack_cli.configs.episodes import EpisodeSettings
     from deeptrack_cli.configs.train import DaggerConfig
-    from deeptrack_cli.reproduce.report import FOLLOW_SECTION
+    from deeptrack_cli.reproduce.report import FOLLOW_SECTION, WORLDS_SECTION
 
     out = tmp_path / "run"
     base = continuous_collect_config(episodes=3, seconds=3.0)
@@ -135,12 +135,16 @@ def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
         dagger=DaggerConfig(rounds=1, episodes=1, seconds=2.0, round_epochs=1, eval_episodes=1, eval_seconds=2.0,
                             workers=1, train=TrainConfig(preset="follower-tiny", epochs=2, batch_size=8)),
         follow_track=TrackConfig(mode="continuous", policies=("follower", "expert"), episodes=1, seconds=2.0,
-                                 workers=1))
+                                 workers=1),
+        follow_worlds=("ambiguous",),
+        follow_world_track=TrackConfig(mode="continuous", policies=("follower", "expert"), episodes=1, seconds=2.0,
+                                       workers=1))
     seen = []
     reproduce(config, on_stage=lambda name, skipped: seen.append(name))
-    assert seen[-3:] == ["follow_collect", "follow_dagger", "follow_circle"]
+    assert seen[-4:] == ["follow_collect", "follow_dagger", "follow_circle", "world_ambiguous"]
     report = write_report(out).read_text()
-    section = report.split(f"## {FOLLOW_SECTION}")[1]
+    section, worlds = report.split(f"## {FOLLOW_SECTION}")[1].split(f"## {WORLDS_SECTION}")
     assert "| follower |" in section and "| expert |" in section and "DAgger rounds" in section
-    for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", section):
+    assert "### World 'ambiguous'" in worlds and "| follower |" in worlds and "mislead" in worlds
+    for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", section + worlds):
         assert (out / image).is_file(), image

@@ -12,6 +12,8 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
 
 FOLLOW_POLICIES = ("follower", "follower-no-ff", "expert", "pose-feedback", "copy", "visual-servo", "still")
+# the harder worlds' rows: the follower, the expert (privileged ceiling), the learning-free servo, standing still
+WORLD_POLICIES = ("follower", "expert", "visual-servo", "still")
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,11 @@ class ReproduceConfig:
     follow_track: TrackConfig = field(default_factory=lambda: TrackConfig(mode="continuous", policies=FOLLOW_POLICIES,
                                                                           episodes=20))
     follow_scenarios: tuple[str, ...] = ("uniform", "circle", "figure8", "zigzag", "stop-go")  # comma-separated
+    # after the scenarios: the follower in the harder worlds (docs/worlds.md), 20 episodes of 60 s each on
+    # rooms no collection draws; comma-separated, empty for none
+    follow_worlds: tuple[str, ...] = ("single", "distracted", "ambiguous")
+    follow_world_track: TrackConfig = field(default_factory=lambda: TrackConfig(
+        mode="continuous", policies=WORLD_POLICIES, episodes=20))
 
     def __post_init__(self) -> None:
         require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")

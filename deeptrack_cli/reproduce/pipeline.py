@@ -78,6 +78,9 @@ class Paths:
     def follow(self, scenario: str) -> Path:
         return self.root / f"follow_{scenario}"
 
+    def world(self, world: str) -> Path:
+        return self.root / f"world_{world}"
+
 
 class StageBook:
     """stages.json: per stage its config, seconds, peak memory and whether it finished."""
@@ -222,4 +225,11 @@ def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: 
               lambda track_config=track_config: track(track_config, resume=Path(track_config.out).exists(),
                                                       on_progress=report(f"follow {track_config.scenario}")),
               paths.follow(scenario))
+    for world in config.follow_worlds:
+        world_config = dataclasses.replace(config.follow_world_track, model=str(model), world=world, video=True,
+                                           out=str(paths.world(world)))
+        stage(f"world_{world}", {**world_config.to_dict(), "model_digest": digest},
+              lambda world_config=world_config: track(world_config, resume=Path(world_config.out).exists(),
+                                                      on_progress=report(f"world {world_config.world}")),
+              paths.world(world))
 

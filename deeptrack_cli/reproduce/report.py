@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+from collections import Counter
 from pathlib import Path
 
 from markdown_it import MarkdownIt
@@ -22,6 +23,7 @@ from deeptrack_cli.train.table1 import PAPER_MEAN, PAPER_TABLE1, mean_and_std
 SECTIONS = ("Setup", "Dataset", "Table 1: cross-validation", "Errors", "Training curves", "Closed loop",
             "Time and memory")
 FOLLOW_SECTION = "Continuous following"
+WORLDS_SECTION = "Harder worlds"
 CLASS_SETS_SECTION = "Velocity class sets"
 CLASS_SETS_DIR = "class_sets"  # where `benchmarks/class_sets.py --out RUN/class_sets` leaves its figures
 
@@ -227,6 +229,36 @@ def follow_section(root: Path) -> list[str]:
     return lines
 
 
+def worlds_section(root: Path) -> list[str]:
+    """The follower in the harder worlds: a table per world with the field's figures, a strip of its view."""
+    folders = [folder for folder in sorted(root.glob("world_*")) if (folder / "track.json").is_file()]
+    if not folders:
+        return []
+    lines = [f"## {WORLDS_SECTION}", "",
+             "The follower of the section above in rooms drawn per episode with obstacles (`single`), two "
+             "other-coloured robots crossing its view (`distracted`) or two look-alikes of the target "
+             "(`ambiguous`); rooms from the track stream, which no collection draws (docs/worlds.md). "
+             "Tracking rate: the share of ticks with the target's own pixels in view and its distance in the "
+             "band; mislead: a distractor followed for longer than the lost time.", ""]
+    for folder in folders:
+        payload = json.loads((folder / "track.json").read_text())
+        cfg = payload["config"]
+        lines += [f"### World '{cfg['world']}': {cfg['episodes']} episodes of {cfg['seconds']:g} s", ""]
+        rows = []
+        for name, s in payload["summary"].items():
+            lost = Counter(row["lost_reason"] for row in payload["episodes"][name] if row["lost_reason"])
+            rows.append([name, _fmt(s["success"]["mean"], 2), _fmt(s["tracking_rate"]["mean"], 2),
+                         _fmt(s["mislead"]["mean"], 2), _fmt(s["collision"]["mean"], 2),
+                         f"{_fmt(s['distance_error_m']['mean'])} +- {_fmt(s['distance_error_m']['std'])}",
+                         ", ".join(f"{count} {reason}" for reason, count in sorted(lost.items())) or "-"])
+        lines += _table(["policy", "success", "tracking rate", "mislead", "collisions", "distance error m", "lost"],
+                        rows)
+        strip = video_strip(folder / "video_follower.mp4", folder / "follower_strip.png")
+        if strip:
+            lines += [f"![strip]({folder.name}/{strip.name})", ""]
+    return lines
+
+
 def video_strip(video: Path, out: Path, frames: int = 4) -> Path | None:
     """``frames`` evenly spaced frames of ``video`` side by side as one PNG (None without the video)."""
     import cv2
@@ -272,7 +304,7 @@ def write_report(root: Path) -> Path:
     root = Path(root)
     lines = header_section(root)
     for section in (setup_section, dataset_section, cv_section, errors_section, curves_section, class_sets_section,
-                    track_section, follow_section, timing_section):
+                    track_section, follow_section, worlds_section, timing_section):
         lines += section(root)
     text = "\n".join(lines)
     write_text(root / "report.md", text)
