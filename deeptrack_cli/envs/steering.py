@@ -40,6 +40,13 @@ class Room:
             free = min(free, math.hypot(x - ox, y - oy) - radius)
         return free
 
+    def clearances(self, points: np.ndarray) -> np.ndarray:
+        """``clearance`` of every point of ``points`` (..., 2) at once."""
+        free = self.half - np.abs(points).max(axis=-1)
+        for ox, oy, radius in self.obstacles:
+            free = np.minimum(free, np.hypot(points[..., 0] - ox, points[..., 1] - oy) - radius)
+        return free
+
 
 def arc(pose: np.ndarray, v: float, w: float, horizon: float) -> np.ndarray:
     """Points (N, 2) a unicycle at ``pose`` passes driving (v, w) for ``horizon`` seconds."""

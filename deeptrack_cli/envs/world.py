@@ -87,7 +87,7 @@ class ServoWorld:
         if self.drawn is None:
             return {}
         scene = self.scene
-        return {"follower_pose": scene.follower.pose(), "room": self.drawn.room,
+        return {"follower_pose": scene.follower.pose(), "room": self.drawn.room, "robot": scene.config.robot,
                 "distractors_xy": [robot.pose()[:2] for robot in scene.distractors]}
 
     def distractors_relative(self) -> np.ndarray:

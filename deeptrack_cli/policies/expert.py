@@ -3,18 +3,32 @@
 ``expert`` drives the follower law of ``control/law.py`` on the simulator's truth: the ceiling
 a learned follower aims at, which uses the same law on its own estimates. ``pose-feedback``
 keeps only the feedback, v = k_d (d - d*), w = k_b b, and shows what the target's velocity
-adds (``copy``, in copy.py, sends the target's velocity alone).
+adds (``copy``, in copy.py, sends the target's velocity alone). In a drawn world both look
+ahead (``lookahead.py``): of the commands that keep clear of walls, obstacles and distractors,
+the one that keeps the target in view and at its standoff.
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from deeptrack_cli.control.law import TargetEstimate, follow
-from deeptrack_cli.envs.steering import FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE, steer
+from deeptrack_cli.envs.steering import steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, register
+from deeptrack_cli.policies.lookahead import Drive, Scene2D, plan
 
 
 def estimate_of(truth: Truth) -> TargetEstimate:
     return TargetEstimate(truth.distance, truth.bearing, truth.heading, float(truth.target_velocity[0]))
+
+
+def target_pose(follower: np.ndarray, truth: Truth) -> np.ndarray:
+    """The target's pose in the room, from the follower's and the relative truth."""
+    angle = follower[2] + truth.bearing
+    return np.array([follower[0] + truth.distance * math.cos(angle), follower[1] + truth.distance * math.sin(angle),
+                     follower[2] + truth.heading])
 
 
 @register("expert")
@@ -23,13 +37,31 @@ class ExpertPolicy(Policy):
     privileged = True
     feed_forward = True
 
+    def reset(self) -> None:
+        self.last_in_view = 0.0  # s, when the target was last inside the field of view
+
     def act(self, observation, info) -> Action:
-        v, w = follow(estimate_of(Truth.of(info)), self.context.standoff, feed_forward=self.feed_forward)
-        if "room" in info:  # a drawn world: keep clear of walls, obstacles and robots, as it knows them
-            v, w = (float(x) for x in self.limited(v, w))
-            v, w = steer(info["follower_pose"], v, w, info["room"], info["distractors_xy"], FOLLOWER_CLEARANCE,
-                         FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE)
-        return Action(self.limited(v, w))
+        truth = Truth.of(info)
+        if "room" not in info:
+            return Action(self.limited(*follow(estimate_of(truth), self.context.standoff, self.feed_forward)))
+        return Action(self._drawn_world(observation, info, truth))
+
+    def _drawn_world(self, observation, info, truth: Truth) -> np.ndarray:
+        """The law on the target's steered command (what it will drive), then the look-ahead."""
+        follower, room, robots = info["follower_pose"], info["room"], info["distractors_xy"]
+        target = target_pose(follower, truth)
+        steered = steer(target, float(truth.target_velocity[0]), float(truth.target_velocity[1]), room,
+                        [follower[:2], *robots])
+        estimate = TargetEstimate(truth.distance, truth.bearing, truth.heading, steered[0])
+        law = self.limited(*follow(estimate, self.context.standoff, self.feed_forward))
+        robot = info["robot"]
+        drive = Drive(follower, np.asarray(observation["own_velocity"], dtype=np.float64), self.context.limits.w_max,
+                      robot.max_wheel_accel, robot.wheel_separation / 2)
+        half_fov = math.radians(self.context.camera.hfov_deg) / 2
+        if abs(truth.bearing) < half_fov:
+            self.last_in_view = float(info["time_s"])
+        scene = Scene2D(room, list(robots), target, steered, half_fov, float(info["time_s"]) - self.last_in_view)
+        return self.limited(*plan(law, drive, scene))
 
 
 @register("pose-feedback")

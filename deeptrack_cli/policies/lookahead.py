@@ -1,0 +1,140 @@
+"""The expert's look-ahead in a drawn world: keep clear as the target does, but never at the cost of the view.
+
+The expert keeps clear of walls, obstacles and distractors by the rule the target and the
+distractors steer by (``steering.steer``, at the follower's closer margins): the law's command
+when its arc keeps clear, else the clear turn rate nearest the law's. Beside an obstacle the
+target went round more tightly, that nearest clear turn can swing the camera off the target for
+longer than the loss rule allows. So the expert predicts ``VIEW_HORIZON`` seconds of that answer
+(its wheels ramping to it within their acceleration limit, as the robot's do, and the target
+driving its steered command) and, when the target would be out of the field of view for longer
+than ``VIEW_BUDGET`` (the time it is already out, the predicted ticks out, and the turn back at
+the horizon's end), it drives instead the clear command — any share of the law's speed down to
+a turn on the spot, at any turn rate — with the least cost: the time out of view beyond the
+budget first, then the change from the law's command. A round base turning on the spot sweeps
+nothing, so a stopped follower always has an answer that keeps the target in view.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deeptrack_cli.envs.steering import (
+    ARC_STEP,
+    FOLLOWER_CLEARANCE,
+    FOLLOWER_HORIZON,
+    FOLLOWER_ROBOT_CLEARANCE,
+    Room,
+    steer,
+)
+
+VIEW_HORIZON = 1.5  # s of predicted motion for the view
+SPEED_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the law's forward speed, tried when the view is at stake
+TURNS = np.linspace(-1.0, 1.0, 21)  # rad/s
+VIEW_EDGE = math.radians(2.0)  # out of view is counted this far inside the field of view's edge
+VIEW_BUDGET = 1.8  # s out of view a plan may spend (the default loss rule allows 2 s)
+RESCUE_AFTER = 0.5  # s out of view before the steering rule's answer is second-guessed
+BUDGET_WEIGHT = 20.0  # per second out of view beyond the budget
+CHANGE_WEIGHT = 1.0  # per m/s or rad/s of change from the law's command
+
+
+@dataclass(frozen=True)
+class Drive:
+    """What the follower knows of itself: its pose, the velocity it drives, its limits."""
+
+    pose: np.ndarray  # [x, y, yaw] in the room
+    velocity: np.ndarray  # [v, w] it was last sent (its wheels ramp towards it)
+    w_max: float  # rad/s
+    accel: float  # m/s^2, per wheel rim
+    half_track: float  # m, half the wheel separation
+
+
+@dataclass(frozen=True)
+class Scene2D:
+    """What the follower keeps clear of and whom it follows, in the room's frame."""
+
+    room: Room
+    robots: list[np.ndarray]  # (2,) each, the distractors' places
+    target: np.ndarray  # [x, y, yaw]
+    target_velocity: tuple[float, float]  # the target's (steered) command, held over the horizon
+    half_fov: float  # rad
+    out_of_view: float = 0.0  # s the target has been out of the field of view until now
+
+
+def paths(drive: Drive, commands: np.ndarray, horizon: float, ramp: bool = True) -> np.ndarray:
+    """(C, T, 3) poses driving each command of ``commands`` (C, 2) from ``drive``'s pose.
+
+    With ``ramp`` both wheels ramp linearly from their speeds to the command's over the same time,
+    within the acceleration limit, as ``sim/robot.py`` drives them; without, each command is driven
+    from the start (the arcs ``steering.arc_is_clear`` checks).
+    """
+    t = np.arange(1, int(round(horizon / ARC_STEP)) + 1) * ARC_STEP
+    start = drive.velocity if ramp else commands
+    change = commands - start
+    duration = (np.abs(change[..., 0]) + np.abs(change[..., 1]) * drive.half_track) / drive.accel
+    share = np.clip(t[None, :] / np.maximum(np.atleast_1d(duration)[:, None], 1e-9), 0.0, 1.0)
+    v = np.reshape(start, (-1, 2))[:, :1] + change[:, :1] * share
+    w = np.reshape(start, (-1, 2))[:, 1:] + change[:, 1:] * share
+    yaw = drive.pose[2] + np.cumsum(w * ARC_STEP, axis=1)
+    mid = yaw - w * ARC_STEP / 2  # the heading halfway through each step
+    x = drive.pose[0] + np.cumsum(v * np.cos(mid) * ARC_STEP, axis=1)
+    y = drive.pose[1] + np.cumsum(v * np.sin(mid) * ARC_STEP, axis=1)
+    return np.stack([x, y, yaw], axis=2)
+
+
+def clear(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+    """(C,) whether each command's arc keeps the follower's clearances over its horizon, or, for a follower
+    already closer than one, comes no closer (``steering.arc_is_clear``'s rule, for many arcs at once)."""
+    points = paths(drive, commands, FOLLOWER_HORIZON, ramp=False)[..., :2]
+    here = drive.pose[:2]
+    wall_limit = min(FOLLOWER_CLEARANCE, float(scene.room.clearances(here[None, :])[0]))
+    ok = (scene.room.clearances(points) >= wall_limit).all(axis=1)
+    for robot in scene.robots:
+        limit = min(FOLLOWER_ROBOT_CLEARANCE, float(np.hypot(*(here - robot))))
+        ok &= (np.hypot(points[..., 0] - robot[0], points[..., 1] - robot[1]) >= limit).all(axis=1)
+    return ok | (commands[:, 0] == 0)  # turning on the spot sweeps nothing
+
+
+def target_path(scene: Scene2D, horizon: float) -> np.ndarray:
+    """(T, 2) where the target drives its command over the horizon."""
+    t = np.arange(1, int(round(horizon / ARC_STEP)) + 1) * ARC_STEP
+    v, w = scene.target_velocity
+    x, y, yaw0 = scene.target
+    if abs(w) < 1e-6:
+        return np.stack([x + v * t * math.cos(yaw0), y + v * t * math.sin(yaw0)], axis=1)
+    yaw = yaw0 + w * t
+    return np.stack([x + v / w * (np.sin(yaw) - math.sin(yaw0)), y - v / w * (np.cos(yaw) - math.cos(yaw0))], axis=1)
+
+
+def time_out_of_view(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+    """(C,) seconds the target is out of view driving each command: until now, over the horizon, and
+    turning back to it at the horizon's end."""
+    poses = paths(drive, commands, VIEW_HORIZON)
+    offset = target_path(scene, VIEW_HORIZON)[None, :, :] - poses[..., :2]
+    bearing = np.arctan2(offset[..., 1], offset[..., 0]) - poses[..., 2]
+    bearing = np.abs(np.arctan2(np.sin(bearing), np.cos(bearing)))
+    edge = scene.half_fov - VIEW_EDGE
+    back = np.clip(bearing[:, -1] - edge, 0.0, None) / drive.w_max
+    return scene.out_of_view + (bearing > edge).sum(axis=1) * ARC_STEP + back
+
+
+def candidates(law: np.ndarray) -> np.ndarray:
+    """(C, 2) the commands tried when the view is at stake: shares of the law's speed at every turn rate."""
+    turns = np.append(TURNS, law[1])
+    return np.array([(law[0] * share, w) for share in SPEED_SHARES for w in turns])
+
+
+def plan(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+    """[v, w]: the steering rule's answer to the law's command, unless it loses the view; then the best clear
+    command (the module's docstring)."""
+    steered = np.array(steer(drive.pose, float(law[0]), float(law[1]), scene.room, scene.robots,
+                             FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE))
+    if scene.out_of_view < RESCUE_AFTER or time_out_of_view(steered[None, :], drive, scene)[0] <= VIEW_BUDGET:
+        return steered
+    commands = candidates(law)
+    over = np.clip(time_out_of_view(commands, drive, scene) - VIEW_BUDGET, 0.0, None)
+    cost = BUDGET_WEIGHT * over + CHANGE_WEIGHT * np.abs(commands - law).sum(axis=1)
+    cost = np.where(clear(commands, drive, scene), cost, np.inf)
+    return commands[int(np.argmin(cost))]
