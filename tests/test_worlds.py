@@ -150,3 +150,20 @@ def test_the_cli_refuses_a_bad_world_with_exit_2(tmp_path):
                                       str(tmp_path / "t")])
     assert result.exit_code == 2 and "--world 'nowhere'" in result.output
     assert not (tmp_path / "t").exists()
+
+
+def test_the_expert_turns_back_to_a_target_the_steering_rule_would_keep_out_of_view():
+    from deeptrack_cli.policies.lookahead import RESCUE_AFTER, VIEW_BUDGET, Drive, Scene2D, plan, time_out_of_view
+
+    room = Room(5.0, ((0.7, 0.3, 0.15),))  # a pillar ahead on the left, the target beyond it, out of view
+    drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.5, 0.0]), 1.0, 1.0, 0.115)
+    scene = Scene2D(room, [], np.array([2.0, 1.6, 0.0]), (0.0, 0.0), math.radians(30.0), RESCUE_AFTER)
+    law = np.array([0.5, 0.6])
+    steered = np.array(steer(drive.pose, 0.5, 0.6, room, [], 0.3, 1.0, 0.45))
+    assert time_out_of_view(steered[None, :], drive, scene)[0] > VIEW_BUDGET  # giving way blindly loses it
+    answer = plan(law, drive, scene)
+    assert time_out_of_view(answer[None, :], drive, scene)[0] <= VIEW_BUDGET
+    from deeptrack_cli.envs.steering import arc_is_clear
+    assert answer[0] == 0 or arc_is_clear(drive.pose, *answer, room, [], 0.3, 1.0, 0.45)
+    calm = Scene2D(room, [], np.array([2.0, 1.6, 0.0]), (0.0, 0.0), math.radians(30.0), 0.0)
+    assert np.allclose(plan(law, drive, calm), steered)  # in view until now: the steering rule's answer stands
