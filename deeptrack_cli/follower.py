@@ -12,6 +12,13 @@ Kalman filter in the robot's odometry frame) and drives the same law as the simu
 feed-forward from the filter's velocity of the target. Until it has the frames it needs it answers a
 stop; when it cannot see the target it turns on the spot towards the side the filter puts it.
 
+With ``associate`` (the default) each reading must belong to the target it has been following
+(control/association.py): the network's reading is taken only inside a gate around the
+filter's prediction; else the robot the detector (vision/detection.py) finds nearest the
+prediction inside the gate, a reading of position only; else it coasts on the prediction, and
+after ``COAST_SECONDS`` without a reading it drops the track and searches as without
+association. ``last_association`` keeps what was chosen, and from what, for the videos.
+
 ``act`` is total: a call either answers a finite (v, w) or raises a ``ValueError`` naming what
 is wrong, and a refused call leaves the follower exactly as it was (frames, filter, time). It takes
 
@@ -35,13 +42,24 @@ from pathlib import Path
 
 import numpy as np
 
+from deeptrack_cli.configs.sim import MIN_IMAGE_HEIGHT, MIN_IMAGE_WIDTH, CameraConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
+from deeptrack_cli.control.association import (
+    DETECTOR,
+    NETWORK,
+    Association,
+    Candidate,
+    GateNoise,
+    Prediction,
+    associate,
+)
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
+from deeptrack_cli.vision.detection import Sighting, every_robot
 
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
 GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the trained gap apart
@@ -49,6 +67,12 @@ GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the t
 # magnitudes at which the network's float32 input or the filter's odometry would overflow
 OWN_VELOCITY_LIMIT = (20.0, 50.0)
 MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
+# association (chosen on tuning seeds, docs/worlds.md): how long it drives on the prediction
+# alone before it drops the track, and the spread the filter gives a detector's reading
+COAST_SECONDS = 1.5
+DETECTOR_RANGE_M = 0.15
+DETECTOR_BEARING_DEG = 2.0
+DETECTOR_RANGE_OFFSET = 0.0  # m added to the detector's range (camera to floor contact) to read base to base
 
 
 @dataclass(frozen=True)
@@ -65,22 +89,29 @@ class Follower:
 
     def __init__(self, predictor: PairPredictor, gap_seconds: float, standoff: float | None = None,
                  feed_forward: bool = True, v_range: tuple[float, float] = FOLLOWER_V_RANGE,
-                 w_max: float = FOLLOWER_W_MAX, filtered: bool = True, noise: FilterNoise = FilterNoise()):
+                 w_max: float = FOLLOWER_W_MAX, filtered: bool = True, noise: FilterNoise = FilterNoise(),
+                 associate: bool = True, camera: CameraConfig | None = None, gate: GateNoise = GateNoise()):
         self.predictor = predictor
         self.gap_seconds = gap_seconds
         self.standoff = standoff  # None: keep the distance the target is first seen at
         self.feed_forward = feed_forward
         self.filter = TargetFilter(noise) if filtered else None
         self.v_range, self.w_max = v_range, w_max
+        # the gate needs the filter's prediction; without a camera the network's reading alone is gated
+        self.associate = associate and self.filter is not None
+        self.camera, self.gate = camera, gate
         self.reset()
 
     @classmethod
     def load(cls, path: str | Path, standoff: float | None = None, feed_forward: bool = True,
-             filtered: bool = True) -> Follower:
+             filtered: bool = True, associate: bool = True) -> Follower:
         """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset).
 
         ``feed_forward=False`` drops the target's velocity from the law; ``filtered=False`` drives
-        each reading as it comes, without the Kalman filter over time.
+        each reading as it comes, without the Kalman filter over time (and so without association,
+        which gates on the filter's prediction); ``associate=False`` takes every reading the
+        network makes, of whichever robot. The detector reads frames as the checkpoint's camera
+        (field of view, mounting height) took them.
         """
         checkpoint = load_checkpoint(path)
         heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
@@ -90,7 +121,9 @@ class Follower:
                                  "head); train one with `deeptrack train --data <continuous dataset>`")
         camera_hz = float(checkpoint["collect_config"]["continuous"]["camera_hz"])
         predictor = PairPredictor(model_from_checkpoint(checkpoint))
-        return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward, filtered=filtered)
+        camera = CameraConfig(**checkpoint["collect_config"]["sim"]["camera"])
+        return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward, filtered=filtered,
+                   associate=associate, camera=camera)
 
     def reset(self) -> None:
         """Forget the frames and the target (a new episode)."""
@@ -100,6 +133,8 @@ class Follower:
         self.last_time: float | None = None
         self.reading: FollowerReading | None = None
         self.estimate: TargetEstimate | None = None  # what the law was last given
+        self.last_association: Association | None = None  # the newest frame's, when it associated
+        self.last_accepted: float | None = None  # s, when a reading was last taken for the target's
         if self.filter:
             self.filter.reset()
 
@@ -171,7 +206,9 @@ class Follower:
         # with every frame after the first (each one driven since the frame before it)
         own = np.mean([entry[2] for entry in list(self.frames)[1:]], axis=0)
         self.reading = self._read(first, small, own)
-        return self._command(self.reading)
+        if self.associate and self.filter.started:
+            return self._associated_command(self.reading, self._sightings(frame), t)
+        return self._command(self.reading, t)
 
     def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray) -> FollowerReading:
         outputs = self.predictor.answer_prepared(first, second, own)  # both prepared when they came
@@ -180,7 +217,9 @@ class Follower:
         visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))
         return FollowerReading(visible, TargetEstimate(d, b, phi, v), w)
 
-    def _command(self, reading: FollowerReading) -> tuple[float, float]:
+    def _command(self, reading: FollowerReading, t: float) -> tuple[float, float]:
+        """Every reading taken as the target's (the follower without association, and the start of a track)."""
+        self.last_association = None
         if reading.visible < 0.5:
             if self.filter and self.filter.started:
                 self.last_bearing = self.filter.estimate().bearing  # where the target should be now
@@ -190,12 +229,51 @@ class Follower:
             self.filter.update(target, reading.turn_rate)
             moving = self.filter.estimate()
             target = TargetEstimate(target.distance, target.bearing, moving.heading, moving.speed)
+        self.last_accepted = t
+        return self._drive(target)
+
+    def _associated_command(self, reading: FollowerReading, sightings: list[Sighting],
+                            t: float) -> tuple[float, float]:
+        """The reading that is the target's, or a coast on the prediction (the module's text)."""
+        distance, bearing, covariance = self.filter.predicted_position()
+        network = (Candidate(reading.target.distance, reading.target.bearing, NETWORK)
+                   if reading.visible >= 0.5 else None)
+        detections = [Candidate(s.distance + DETECTOR_RANGE_OFFSET, s.bearing, DETECTOR, s.box) for s in sightings]
+        self.last_association = associate(Prediction(distance, bearing, covariance), network, detections, self.gate)
+        chosen = self.last_association.chosen
+        moving = self.filter.estimate()
+        if chosen is not None and chosen.source == NETWORK:
+            self.filter.update(reading.target, reading.turn_rate)
+            moving = self.filter.estimate()
+            target = TargetEstimate(chosen.distance, chosen.bearing, moving.heading, moving.speed)
+        elif chosen is not None:
+            self.filter.update_position(chosen.distance, chosen.bearing, DETECTOR_RANGE_M, DETECTOR_BEARING_DEG)
+            moving = self.filter.estimate()
+            target = TargetEstimate(chosen.distance, chosen.bearing, moving.heading, moving.speed)
+        elif t - self.last_accepted <= COAST_SECONDS + 1e-9:
+            target = moving  # nothing is the target's: drive on where it should be
+        else:  # too long without a reading: drop the track and search as without association
+            self.last_bearing = moving.bearing
+            self.filter.reset()
+            return 0.0, math.copysign(SEARCH_TURN, self.last_bearing)
+        if chosen is not None:
+            self.last_accepted = t
+        return self._drive(target)
+
+    def _drive(self, target: TargetEstimate) -> tuple[float, float]:
         self.estimate = target
         self.last_bearing = target.bearing
         if self.goal is None:
             self.goal = target.distance
         v, w = follow(target, self.goal, feed_forward=self.feed_forward)
         return min(max(v, self.v_range[0]), self.v_range[1]), min(max(w, -self.w_max), self.w_max)
+
+    def _sightings(self, frame: np.ndarray) -> list[Sighting]:
+        """Every robot the detector finds in ``frame`` (none without a camera, or in a frame too small to read)."""
+        height, width = frame.shape[:2]
+        if self.camera is None or width < MIN_IMAGE_WIDTH or height < MIN_IMAGE_HEIGHT:
+            return []
+        return every_robot(frame, dataclasses.replace(self.camera, width=width, height=height))
 
 
 def _checked_own_velocity(own_velocity) -> np.ndarray:
@@ -223,6 +301,8 @@ class FollowerState:
     last_time: float | None
     reading: FollowerReading | None
     estimate: TargetEstimate | None
+    last_association: Association | None
+    last_accepted: float | None
     filter: tuple | None  # the filter's pose, state and covariance
     network_seconds: float
 
@@ -231,12 +311,14 @@ class FollowerState:
         f = follower.filter
         kept = None if f is None else (f.pose.copy(), None if f.state is None else f.state.copy(), f.covariance.copy())
         return cls(deque(follower.frames), follower.goal, follower.last_bearing, follower.last_time,
-                   follower.reading, follower.estimate, kept, follower.predictor.seconds)
+                   follower.reading, follower.estimate, follower.last_association, follower.last_accepted, kept,
+                   follower.predictor.seconds)
 
     def restore(self, follower: Follower) -> None:
         follower.frames = deque(self.frames)
         follower.goal, follower.last_bearing, follower.last_time = self.goal, self.last_bearing, self.last_time
         follower.reading, follower.estimate = self.reading, self.estimate
+        follower.last_association, follower.last_accepted = self.last_association, self.last_accepted
         follower.predictor.seconds = self.network_seconds
         if self.filter is not None:
             follower.filter.pose, follower.filter.state, follower.filter.covariance = (
@@ -244,7 +326,7 @@ class FollowerState:
 
     def finite(self) -> bool:
         """No NaN or infinity in any number kept (the next answers would all be NaN)."""
-        numbers_kept = [self.goal, self.last_bearing, self.last_time, *(self.filter or ())]
+        numbers_kept = [self.goal, self.last_bearing, self.last_time, self.last_accepted, *(self.filter or ())]
         if self.reading is not None:
             numbers_kept += [self.reading.visible, self.reading.turn_rate, *dataclasses.astuple(self.reading.target)]
         if self.estimate is not None:
@@ -260,5 +342,6 @@ class FollowerState:
                 return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
             return a == b
         return (same(list(self.frames), list(other.frames)) and same(self.filter, other.filter)
-                and (self.goal, self.last_bearing, self.last_time) == (other.goal, other.last_bearing, other.last_time)
+                and (self.goal, self.last_bearing, self.last_time, self.last_accepted)
+                == (other.goal, other.last_bearing, other.last_time, other.last_accepted)
                 and self.reading == other.reading and self.estimate == other.estimate)

@@ -36,6 +36,8 @@ import numpy as np
 
 from deeptrack_cli.control.law import TargetEstimate
 
+MIN_POLAR_DISTANCE = 0.05  # m: a predicted position nearer than this is given this distance in polar form
+
 
 @dataclass(frozen=True)
 class FilterNoise:
@@ -86,7 +88,8 @@ class TargetFilter:
     def update(self, reading: TargetEstimate, turn_rate: float) -> None:
         """Take one reading: distance, bearing, relative heading and speed in the follower's frame,
         and the target's turn rate. The heading only starts the filter (see the module's text)."""
-        position, position_cov = self._position_measurement(reading)
+        position, position_cov = self._position_measurement(reading.distance, reading.bearing, self.noise.range_m,
+                                                            self.noise.bearing_deg)
         if self.state is None:
             self._start(position, position_cov, reading, turn_rate)
             return
@@ -97,6 +100,24 @@ class TargetFilter:
             self._correct(jacobian, np.array([max(reading.speed, 0.0) - speed]) + jacobian @ self.state,
                           np.array([[self.noise.speed ** 2]]))
         self._correct(np.eye(5)[4:], np.array([turn_rate]), np.array([[self.noise.turn_rate ** 2]]))
+
+    def update_position(self, distance: float, bearing: float, range_m: float, bearing_deg: float) -> None:
+        """Take a reading of the target's position only (a detector's: no speed, no turn rate), with
+        its own spread: ``range_m`` along the line of sight, ``bearing_deg`` across it."""
+        assert self.state is not None, "a position reading only corrects a started filter"
+        position, position_cov = self._position_measurement(distance, bearing, range_m, bearing_deg)
+        self._correct(np.eye(5)[:2], position, position_cov)
+
+    def predicted_position(self) -> tuple[float, float, np.ndarray]:
+        """(distance m, bearing rad, their 2x2 covariance): where the target should be now, in the
+        follower's current frame (the position part of the covariance, carried into polar form)."""
+        assert self.state is not None, "no reading yet"
+        back = _rotation(-self.pose[2])
+        forward, left = back @ (self.state[:2] - self.pose[:2])
+        distance = max(math.hypot(forward, left), MIN_POLAR_DISTANCE)
+        polar = np.array([[forward / distance, left / distance],
+                          [-left / distance ** 2, forward / distance ** 2]]) @ back
+        return distance, math.atan2(left, forward), polar @ self.covariance[:2, :2] @ polar.T
 
     def _start(self, position: np.ndarray, position_cov: np.ndarray, reading: TargetEstimate,
                turn_rate: float) -> None:
@@ -133,10 +154,10 @@ class TargetFilter:
         return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), math.atan2(vy, vx),
                               math.hypot(vx, vy))
 
-    def _position_measurement(self, reading: TargetEstimate) -> tuple[np.ndarray, np.ndarray]:
-        d, b = reading.distance, reading.bearing
+    def _position_measurement(self, d: float, b: float, range_m: float,
+                              bearing_deg: float) -> tuple[np.ndarray, np.ndarray]:
         world = _rotation(self.pose[2] + b)  # line of sight, then across it
-        spread = np.diag([self.noise.range_m ** 2, (d * math.radians(self.noise.bearing_deg)) ** 2])
+        spread = np.diag([range_m ** 2, (d * math.radians(bearing_deg)) ** 2])
         return self.pose[:2] + world @ np.array([d, 0.0]), world @ spread @ world.T
 
 

@@ -4,13 +4,20 @@
 expert's law on them; ``follower-no-ff`` is the same network with the velocity feed-forward
 switched off, which says what Deep-Track's idea (the target's velocity from two frames) is
 worth to a follower; ``follower-unfiltered`` drives the law on each reading as it comes,
-without the Kalman filter over time, which says what the filter is worth.
+without the Kalman filter over time, which says what the filter is worth (and, with no
+prediction to gate on, without association); ``follower-no-association`` takes every reading
+the network makes, of whichever robot (today's follower before association), which says what
+the association is worth among look-alikes (docs/worlds.md).
+
+For the videos, ``drawn_boxes()`` gives what the newest frame's association weighed: every
+robot the detector found, and which one it took for the target.
 """
 
 from __future__ import annotations
 
 import math
 
+from deeptrack_cli.control.association import DETECTOR
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, register
@@ -21,6 +28,7 @@ class FollowerPolicy(Policy):
     modes = frozenset({CONTINUOUS})
     feed_forward = True
     filtered = True
+    associate = True
     needs_model = True
 
     def __init__(self, context: PolicyContext):
@@ -32,7 +40,7 @@ class FollowerPolicy(Policy):
         if not path:
             raise UserInputError(f"policy {cls.name!r} needs --model with a follower checkpoint "
                                  "(`deeptrack train --data <continuous dataset>`, or models/follower.pt)")
-        return Follower.load(path, standoff, cls.feed_forward, cls.filtered)
+        return Follower.load(path, standoff, cls.feed_forward, cls.filtered, cls.associate)
 
     @classmethod
     def check_setup(cls, context: PolicyContext) -> None:
@@ -56,7 +64,22 @@ class FollowerPolicy(Policy):
         else:
             note = (f"seen {reading.visible:.2f} d {target.distance:.2f} b {math.degrees(target.bearing):+.0f}"
                     f" h {math.degrees(target.heading):+.0f} v {target.speed:.2f} w {reading.turn_rate:+.2f}")
-        return Action(self.limited(v, w), note=note)
+        association = self.follower.last_association
+        if association is not None:
+            chosen = association.chosen
+            note += f"  [{'coast' if chosen is None else chosen.source}]"
+        return Action(self.limited(v, w), detection=None if association is None else association.box, note=note)
+
+    def drawn_boxes(self) -> list[tuple[tuple[int, int, int, int], str]]:
+        """(box, label) px of the newest frame's candidates: 'target' for the one the association took
+        for the target (the detector's, or the detector's box under the network's reading), 'other'
+        for every other robot the detector found; empty when it did not associate."""
+        association = self.follower.last_association
+        if association is None:
+            return []
+        taken = association.box
+        return [(c.box, "target" if c.box == taken else "other") for c in association.candidates
+                if c.source == DETECTOR]
 
 
 @register("follower-no-ff")
@@ -67,3 +90,8 @@ class FollowerFeedbackOnly(FollowerPolicy):
 @register("follower-unfiltered")
 class FollowerUnfiltered(FollowerPolicy):
     filtered = False
+
+
+@register("follower-no-association")
+class FollowerWithoutAssociation(FollowerPolicy):
+    associate = False

@@ -1,14 +1,17 @@
 """Finding the target robot in one follower frame with OpenCV: no network, no simulator truth.
 
 The robot is a dark grey blob above the follower's own deck; among several, the one most
-like the previous detection. Its range comes from where it stands on the floor, or from its
-apparent height when its bottom is hidden; its bearing from its base's image column. The
-visual-servo policies and the learning-free baseline read the target through these.
+like the previous detection (``most_like``), or every one of them (``every_robot``: the
+candidates the learned follower's association weighs). Its range comes from where it stands
+on the floor, or from its apparent height when its bottom is hidden; its bearing from its
+base's image column. The visual-servo policies and the learning-free baseline read the target
+through these.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -22,6 +25,11 @@ OWN_DECK_FRACTION = 0.12  # the bottom of the frame shows the follower's own pla
 MIN_ASPECT = 0.4  # a blob narrower than this fraction of its height is wall trim, not a robot
 MIN_FILL = 0.25  # a blob covering less of its box is a door frame's outline
 FLOOR_ROWS = 2  # px, the least a box's bottom must lie below the horizon to be read as standing on the floor
+ROBOT_WIDTH = 0.36  # m, a TurtleBot-2's diameter (the Kobuki base with its bumper)
+# a blob standing on the floor is robot-sized when its height and width, read at the range its
+# floor contact gives, are within this factor of a TurtleBot-2's (a grey pillar is too tall, a
+# stretch of dark floor too flat or too wide)
+SIZE_FACTOR = 1.4
 
 Box = tuple[int, int, int, int]  # (x, y, width, height) px
 
@@ -91,3 +99,37 @@ def range_and_bearing(mask: np.ndarray, box: Box, camera: CameraConfig) -> tuple
     if ground_contact_visible(box, camera):
         return camera.focal_px * camera.mount_z / (bottom - camera.height / 2), bearing
     return camera.focal_px * ROBOT_HEIGHT / max(h, 1), bearing
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """One robot-like blob: where it stands and its box in the image."""
+
+    distance: float  # m (``range_and_bearing``)
+    bearing: float  # rad, positive left
+    box: Box
+
+
+def every_robot(image: np.ndarray, camera: CameraConfig) -> list[Sighting]:
+    """Every robot-shaped dark grey blob above the own deck (not wall trim, not a door frame) and,
+    where it stands on the floor in view, robot-sized at its range; largest first. ``camera``
+    must be the one ``image`` was taken with (its size included)."""
+    mask = dark_mask(image)
+    return [Sighting(*range_and_bearing(mask, box, camera), box)
+            for box in find_boxes(image, mask, MIN_ASPECT, MIN_FILL) if robot_sized(box, camera)]
+
+
+def robot_sized(box: Box, camera: CameraConfig) -> bool:
+    """Whether a box whose floor contact is in view is as tall and as wide as a TurtleBot-2 there
+    (within ``SIZE_FACTOR``); a box whose bottom is hidden cannot be checked and passes, and the
+    width of one cut by the frame's side is not checked."""
+    if not ground_contact_visible(box, camera):
+        return True
+    x, y, width, height = box
+    distance = camera.focal_px * camera.mount_z / (y + height - camera.height / 2)
+    ratio = height / (camera.focal_px * ROBOT_HEIGHT / distance)
+    if not 1 / SIZE_FACTOR <= ratio <= SIZE_FACTOR:
+        return False
+    if x == 0 or x + width == camera.width:
+        return True
+    return 1 / SIZE_FACTOR <= width / (camera.focal_px * ROBOT_WIDTH / distance) <= SIZE_FACTOR
