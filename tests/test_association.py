@@ -124,3 +124,14 @@ def test_the_follower_without_association_keeps_no_association_and_answers_as_it
         moving = kalman.estimate()
         v, w = follow(TargetEstimate(reading.distance, reading.bearing, moving.heading, moving.speed), 2.0)
         assert answer == pytest.approx((min(max(v, -0.2), 0.7), min(max(w, -1.0), 1.0)))
+
+
+def test_the_follower_without_association_drives_the_pinned_run_of_the_follower_before_it(tmp_path):
+    """The ablation is the follower as it was: in the empty world its run equals the pin made before association."""
+    from tests.pins import pins
+    from tests.test_fingerprints_continuous import MODELS, PIN_FILE, RUNS, follower_run, run_hash
+
+    policies, model = RUNS["track_follower"]
+    ablation = tuple("follower-no-association" if name == "follower" else name for name in policies)
+    folder = follower_run(tmp_path / "run", ablation, str(MODELS / model))
+    assert run_hash(folder, ablation, 2) == pins(PIN_FILE)["track_follower"]
