@@ -67,12 +67,13 @@ GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the t
 # magnitudes at which the network's float32 input or the filter's odometry would overflow
 OWN_VELOCITY_LIMIT = (20.0, 50.0)
 MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
-# association (chosen on tuning seeds, docs/worlds.md): how long it drives on the prediction
-# alone before it drops the track, and the spread the filter gives a detector's reading
+# association (docs/worlds.md; set, not yet tuned: the shipped network's readings in the drawn
+# rooms decide more than these): how long it drives on the prediction alone before it drops the
+# track (shorter than the loss rule's 2 s out of view), and the spread the filter gives a
+# detector's reading (its range is within 0.2 m from 1 to 4.5 m: vision/detection.py)
 COAST_SECONDS = 1.5
 DETECTOR_RANGE_M = 0.15
 DETECTOR_BEARING_DEG = 2.0
-DETECTOR_RANGE_OFFSET = 0.0  # m added to the detector's range (camera to floor contact) to read base to base
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,8 @@ class Follower:
                                  "head); train one with `deeptrack train --data <continuous dataset>`")
         camera_hz = float(checkpoint["collect_config"]["continuous"]["camera_hz"])
         predictor = PairPredictor(model_from_checkpoint(checkpoint))
-        camera = CameraConfig(**checkpoint["collect_config"]["sim"]["camera"])
+        camera = checkpoint["collect_config"].get("sim", {}).get("camera")  # None: the network's reading alone
+        camera = None if camera is None else CameraConfig(**camera)
         return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward, filtered=filtered,
                    associate=associate, camera=camera)
 
@@ -238,7 +240,7 @@ class Follower:
         distance, bearing, covariance = self.filter.predicted_position()
         network = (Candidate(reading.target.distance, reading.target.bearing, NETWORK)
                    if reading.visible >= 0.5 else None)
-        detections = [Candidate(s.distance + DETECTOR_RANGE_OFFSET, s.bearing, DETECTOR, s.box) for s in sightings]
+        detections = [Candidate(s.distance, s.bearing, DETECTOR, s.box) for s in sightings]
         self.last_association = associate(Prediction(distance, bearing, covariance), network, detections, self.gate)
         chosen = self.last_association.chosen
         moving = self.filter.estimate()

@@ -54,7 +54,8 @@ class Candidate:
 
 @dataclass(frozen=True)
 class GateNoise:
-    """The spread of one reading about the truth, and the gate (chosen on tuning seeds: docs/worlds.md)."""
+    """The spread of one reading about the truth, and the gate (docs/worlds.md: the shipped network's
+    readings of the target on tuning seeds score a median of 0.3-0.4 against it, 1-2.5 % beyond the gate)."""
 
     range_m: float = 0.15  # m, of a distance reading, plus ...
     range_fraction: float = 0.05  # ... this fraction of the distance
