@@ -1,0 +1,148 @@
+"""Following where it is hard: every world, every policy, on rooms no training run drew.
+
+    python benchmarks/worlds.py                              # the issue's benchmark (hours on two cores)
+    python benchmarks/worlds.py --episodes 5 --seconds 30 --long-episodes 0 --worlds single,ambiguous
+    python benchmarks/worlds.py --markdown                   # only print --json's tables as Markdown
+    python benchmarks/worlds.py --backend ray --ray-address auto   # the episodes on a Ray cluster
+
+Per world (`empty`, `single`, `distracted`, `ambiguous`) three `deeptrack track --mode
+continuous` runs, each resumable in runs/bench-worlds/<world>/<run>:
+
+- `short`: --episodes (30) x --seconds (120) of the follower (--model), the follower without
+  association (the ablation), the expert (privileged ceiling), the visual servo and still;
+- `empty_model`: the same episodes of the follower trained in the empty world only (--empty-model);
+- `long`: --long-episodes (10) x --long-seconds (600) of the follower (another seed).
+
+The episodes are seed --seed's (0; the long rows seed + 1): their rooms come from the track
+room stream, which no collection, DAgger round or tuning run draws from (collections use
+stream 100, tuning seeds 1000 and up). Prints a table per world and writes
+benchmarks/results/worlds.json with the summaries, per-episode lost reasons and timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+from collections import Counter
+from pathlib import Path
+
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.world import WORLDS
+from deeptrack_cli.provenance import provenance
+from deeptrack_cli.track.session import track
+
+RESULTS = Path(__file__).resolve().parent / "results" / "worlds.json"
+SHORT_POLICIES = ("follower", "follower-no-association", "expert", "visual-servo", "still")
+ROW_NAMES = {"follower": "follower", "follower-no-association": "follower, no association",
+             "expert": "expert (privileged)", "visual-servo": "visual servo", "still": "still"}
+
+
+def run_world(world: str, args: argparse.Namespace) -> dict:
+    """The three runs of one world; their summaries, lost reasons and timing."""
+    runs = {
+        "short": dict(policies=SHORT_POLICIES, model=args.model, episodes=args.episodes, seconds=args.seconds,
+                      seed=args.seed),
+        "empty_model": dict(policies=("follower",), model=args.empty_model, episodes=args.episodes,
+                            seconds=args.seconds, seed=args.seed),
+        "long": dict(policies=("follower",), model=args.model, episodes=args.long_episodes,
+                     seconds=args.long_seconds, seed=args.seed + 1),
+    }
+    figures = {}
+    for name, settings in runs.items():
+        if settings["episodes"] < 1:
+            continue
+        folder = args.out / world / name
+        config = TrackConfig(mode="continuous", world=world, out=str(folder), workers=args.workers,
+                             backend=args.backend, ray_address=args.ray_address, **settings)
+        result = track(config, resume=folder.exists())
+        lost = {policy: dict(Counter(row["lost_reason"] for row in rows if row["lost_reason"]))
+                for policy, rows in result.episodes.items()}
+        figures[name] = {"episodes": settings["episodes"], "seconds": settings["seconds"], "seed": settings["seed"],
+                         "summary": result.summary, "lost": lost, "timing": result.timing}
+        print(f"{world} {name}: done in {result.timing.get('wall_seconds', 0):.0f} s", flush=True)
+    return figures
+
+
+def table_rows(world_figures: dict) -> list[tuple[str, dict, dict, str]]:
+    """(row name, summary, lost reasons, run) for every row of a world's table."""
+    rows = []
+    short = world_figures.get("short")
+    if short:
+        for policy in short["summary"]:
+            rows.append((ROW_NAMES.get(policy, policy), short["summary"][policy], short["lost"].get(policy, {}),
+                         "short"))
+    if "empty_model" in world_figures:
+        run = world_figures["empty_model"]
+        rows.insert(1, ("follower, trained in empty only", run["summary"]["follower"], run["lost"].get("follower", {}),
+                        "empty_model"))
+    if "long" in world_figures:
+        run = world_figures["long"]
+        rows.append((f"follower, {run['seconds']:g} s episodes", run["summary"]["follower"],
+                     run["lost"].get("follower", {}), "long"))
+    return rows
+
+
+def markdown_tables(figures: dict) -> str:
+    out = []
+    for world, world_figures in figures["worlds"].items():
+        short = world_figures.get("short", {})
+        out += [f"### `{world}`", "",
+                f"{short.get('episodes', '?')} episodes x {short.get('seconds', '?'):g} s, seed {short.get('seed')}"
+                if short else "", "",
+                "| policy | success | tracking rate | mislead | collisions | distance err m | bearing err deg "
+                "| lost | RTF per worker |", "|---|---|---|---|---|---|---|---|---|"]
+        for name, s, lost, _ in table_rows(world_figures):
+            reasons = ", ".join(f"{count} {reason}" for reason, count in sorted(lost.items())) or "-"
+            out.append(f"| {name} | {s['success']['mean']:.2f} | {s['tracking_rate']['mean']:.2f} "
+                       f"| {s['mislead']['mean']:.2f} | {s['collision']['mean']:.2f} "
+                       f"| {s['distance_error_m']['mean']:.3f} | {s['bearing_error_deg']['mean']:.1f} "
+                       f"| {reasons} | {s['real_time_factor']['mean']:.1f} |")
+        out.append("")
+    return "\n".join(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--worlds", default=",".join(WORLDS))
+    parser.add_argument("--episodes", type=int, default=30)
+    parser.add_argument("--seconds", type=float, default=120.0)
+    parser.add_argument("--long-episodes", type=int, default=10)
+    parser.add_argument("--long-seconds", type=float, default=600.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--model", default="models/follower.pt", help="the follower trained in every world")
+    parser.add_argument("--empty-model", default="models/follower-empty.pt",
+                        help="the follower trained in the empty world only")
+    parser.add_argument("--out", type=Path, default=Path("runs/bench-worlds"))
+    parser.add_argument("--json", type=Path, default=RESULTS)
+    parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
+    parser.add_argument("--workers", type=int, default=0, help="processes (or a local Ray instance's CPUs); 0: all")
+    parser.add_argument("--backend", default="local", help="'local' processes or 'ray' tasks (see docs/cluster.md)")
+    parser.add_argument("--ray-address", default="", help="--backend ray: '' a local instance, 'auto', ray://HOST:PORT")
+    args = parser.parse_args()
+    if args.markdown:
+        print(markdown_tables(json.loads(args.json.read_text())))
+        return
+    for flag, path in (("--model", args.model), ("--empty-model", args.empty_model)):
+        if not Path(path).is_file():
+            sys.exit(f"{flag} {path} does not exist; the follower trained in the empty world only is today's "
+                     "models/follower.pt, kept as models/follower-empty.pt when the worlds follower ships")
+    figures = {"machine": f"{platform.processor() or platform.machine()}, {_cores()} cores",
+               "provenance": provenance(), "worlds": {}}
+    for world in args.worlds.split(","):
+        figures["worlds"][world] = run_world(world, args)
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=1))  # each world as it finishes
+    print(markdown_tables(figures))
+    print(f"wrote {args.json}")
+
+
+def _cores() -> int:
+    import os
+
+    return os.cpu_count() or 1
+
+
+if __name__ == "__main__":
+    main()
