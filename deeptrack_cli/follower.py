@@ -37,7 +37,6 @@ import dataclasses
 import math
 import numbers
 from collections import deque
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +55,7 @@ from deeptrack_cli.control.association import (
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.follower_state import FollowerReading, FollowerState
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
@@ -74,15 +74,6 @@ MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the re
 COAST_SECONDS = 1.5
 DETECTOR_RANGE_M = 0.15
 DETECTOR_BEARING_DEG = 2.0
-
-
-@dataclass(frozen=True)
-class FollowerReading:
-    """What the network read from the last pair."""
-
-    visible: float  # probability that the target is in the newest frame
-    target: TargetEstimate  # its distance, bearing, relative heading and speed
-    turn_rate: float  # its w, rad/s
 
 
 class Follower:
@@ -295,59 +286,3 @@ def _checked_own_velocity(own_velocity) -> np.ndarray:
         raise ValueError(f"own_velocity {own.tolist()} is beyond |v| <= {OWN_VELOCITY_LIMIT[0]} m/s, "
                          f"|w| <= {OWN_VELOCITY_LIMIT[1]} rad/s; send the odometry in m/s and rad/s")
     return own
-
-
-@dataclass
-class FollowerState:
-    """Everything ``act`` changes, kept so a refused call can put it back."""
-
-    frames: deque
-    goal: float | None
-    last_bearing: float
-    last_time: float | None
-    reading: FollowerReading | None
-    estimate: TargetEstimate | None
-    last_association: Association | None
-    last_accepted: float | None
-    filter: tuple | None  # the filter's pose, state and covariance
-    network_seconds: float
-
-    @classmethod
-    def of(cls, follower: Follower) -> FollowerState:
-        f = follower.filter
-        kept = None if f is None else (f.pose.copy(), None if f.state is None else f.state.copy(), f.covariance.copy())
-        return cls(deque(follower.frames), follower.goal, follower.last_bearing, follower.last_time,
-                   follower.reading, follower.estimate, follower.last_association, follower.last_accepted, kept,
-                   follower.predictor.seconds)
-
-    def restore(self, follower: Follower) -> None:
-        follower.frames = deque(self.frames)
-        follower.goal, follower.last_bearing, follower.last_time = self.goal, self.last_bearing, self.last_time
-        follower.reading, follower.estimate = self.reading, self.estimate
-        follower.last_association, follower.last_accepted = self.last_association, self.last_accepted
-        follower.predictor.seconds = self.network_seconds
-        if self.filter is not None:
-            follower.filter.pose, follower.filter.state, follower.filter.covariance = (
-                None if a is None else a.copy() for a in self.filter)
-
-    def finite(self) -> bool:
-        """No NaN or infinity in any number kept (the next answers would all be NaN)."""
-        numbers_kept = [self.goal, self.last_bearing, self.last_time, self.last_accepted, *(self.filter or ())]
-        if self.reading is not None:
-            numbers_kept += [self.reading.visible, self.reading.turn_rate, *dataclasses.astuple(self.reading.target)]
-        if self.estimate is not None:
-            numbers_kept += list(dataclasses.astuple(self.estimate))
-        return all(value is None or bool(np.isfinite(value).all()) for value in numbers_kept)
-
-    def same_as(self, other: FollowerState) -> bool:
-        """Equal in every number and frame (for tests of refused calls)."""
-        def same(a, b) -> bool:
-            if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-                return a is not None and b is not None and np.array_equal(a, b)
-            if isinstance(a, tuple | list) and isinstance(b, tuple | list):
-                return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
-            return a == b
-        return (same(list(self.frames), list(other.frames)) and same(self.filter, other.filter)
-                and (self.goal, self.last_bearing, self.last_time, self.last_accepted)
-                == (other.goal, other.last_bearing, other.last_time, other.last_accepted)
-                and self.reading == other.reading and self.estimate == other.estimate)

@@ -218,18 +218,16 @@ def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: 
           lambda: dagger(dagger_config, resume=paths.dagger.exists()), paths.dagger)
     model = paths.dagger / "follower.pt"
     digest = model_digest(model)
-    for scenario in config.follow_scenarios:
-        track_config = dataclasses.replace(config.follow_track, model=str(model), scenario=scenario, video=True,
-                                           out=str(paths.follow(scenario)))
-        stage(f"follow_{scenario}", {**track_config.to_dict(), "model_digest": digest},
-              lambda track_config=track_config: track(track_config, resume=Path(track_config.out).exists(),
-                                                      on_progress=report(f"follow {track_config.scenario}")),
-              paths.follow(scenario))
-    for world in config.follow_worlds:
-        world_config = dataclasses.replace(config.follow_world_track, model=str(model), world=world, video=True,
-                                           out=str(paths.world(world)))
-        stage(f"world_{world}", {**world_config.to_dict(), "model_digest": digest},
-              lambda world_config=world_config: track(world_config, resume=Path(world_config.out).exists(),
-                                                      on_progress=report(f"world {world_config.world}")),
-              paths.world(world))
+    runs = [(f"follow_{scenario}", dataclasses.replace(config.follow_track, scenario=scenario,
+                                                       out=str(paths.follow(scenario))), f"follow {scenario}")
+            for scenario in config.follow_scenarios]
+    runs += [(f"world_{world}", dataclasses.replace(config.follow_world_track, world=world,
+                                                    out=str(paths.world(world))), f"world {world}")
+             for world in config.follow_worlds]
+    for name, track_config, label in runs:  # the follower on each scenario, then in each harder world
+        track_config = dataclasses.replace(track_config, model=str(model), video=True)
+        stage(name, {**track_config.to_dict(), "model_digest": digest},
+              lambda track_config=track_config, label=label: track(
+                  track_config, resume=Path(track_config.out).exists(), on_progress=report(label)),
+              Path(track_config.out))
 
