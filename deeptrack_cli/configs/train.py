@@ -108,13 +108,13 @@ class TrainConfig:
 
         ``kind``: the dataset kind of ``data`` where the caller knows it already (else the file is asked).
         """
-        preset = self.preset or default_preset(self.data, kind)
-        network = preset_config(preset, num_classes, self.heads)
+        kind = kind or file_kind(self.data)
+        network = preset_config(self.preset or DEFAULT_PRESETS[kind], num_classes, self.heads)
         window = network.window if self.window is None else self.window
         context = network.window_context if self.window_context is None else self.window_context
         if context and not window:
             raise UserInputError("--window-context needs a window: give --window a fraction of the frame's height")
-        if window and (kind or file_kind(self.data)) != PAIRS_KIND:
+        if window and kind != PAIRS_KIND:
             raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
                                  "is read whole (leave --window out)")
         return dataclasses.replace(network, window=window, window_context=context)

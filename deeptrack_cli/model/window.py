@@ -76,12 +76,13 @@ def cut_pair(image1: np.ndarray, image2: np.ndarray, size: int, rows: tuple[floa
     """Both frames at ``size`` px: cut with the window of side ``window`` (a fraction of the height)
     placed from ``image1``, with the whole band stacked beside it where ``context``; without a
     window, or where none is placed, the band ``rows`` resized (``placed`` False)."""
-    whole1, whole2 = resize_square(image1, size, rows), resize_square(image2, size, rows)
     placed = place_window(image1, window) if window else None
-    if placed is None:
-        view1, view2 = whole1, whole2
+    if placed is None:  # no window asked for, or none placed: the band
+        view1, view2 = resize_square(image1, size, rows), resize_square(image2, size, rows)
     else:
         view1, view2 = (resize_square(placed.cut(image), size) for image in (image1, image2))
-    if window and context:
+    if window and context:  # the band beside the window (the band twice where none was placed)
+        whole1, whole2 = (view1, view2) if placed is None else (resize_square(image1, size, rows),
+                                                                resize_square(image2, size, rows))
         view1, view2 = np.concatenate([view1, whole1], axis=2), np.concatenate([view2, whole2], axis=2)
     return view1, view2, placed is not None
