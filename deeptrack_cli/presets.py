@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
+from deeptrack_cli.model.config import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
 
 FOLLOWER_HEADS = (CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT)
 # short names of the network's outputs, for --heads

@@ -24,12 +24,14 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import RAY
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.ray_head import LocalHead, can_start_head, take_head
 from deeptrack_cli.workers import set_sink
 
 INSTALL_HINT = "pip install -e '.[ray]' (or pip install 'deeptrack-cli[ray]')"
 RETRIES = 3  # runs of a job after its worker died
 FLUSH_SECONDS = 0.5  # a job sends its progress messages in batches this far apart
 PROBE_NAME = ".ray-shared-probe"
+HEAD_START_SECONDS = 60.0  # the longest a local instance may take to accept the driver
 
 
 def import_ray():
@@ -61,9 +63,10 @@ class RayBackend:
 
     name = RAY
 
-    def __init__(self, ray, started: bool):
+    def __init__(self, ray, started: bool, head: LocalHead | None = None):
         self.ray = ray
         self.started = started  # this backend started the Ray instance, and shuts it down
+        self.head = head  # the instance's own processes, where it started one as a head
 
     @classmethod
     def connect(cls, address: str, cpus: int) -> RayBackend:
@@ -74,11 +77,19 @@ class RayBackend:
         if ray.is_initialized():
             return cls(ray, started=False)
         settings = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING}
+        if not address and can_start_head():  # new, even beside a running cluster
+            head = take_head(cpus)
+            try:
+                _join_head(ray, head, settings)
+            except BaseException:
+                head.stop()
+                raise
+            return cls(ray, started=True, head=head)
         try:
             if address:
                 ray.init(address=address, **settings)
             else:
-                ray.init(address="local", num_cpus=cpus or None, **settings)  # new, even beside a running cluster
+                ray.init(address="local", num_cpus=cpus or None, **settings)
         except ConnectionError as err:
             raise UserInputError(f"cannot join the Ray cluster at --ray-address {address} ({err}); start one with "
                                  "`ray start --head`, or leave --ray-address empty for a local instance") from None
@@ -87,6 +98,8 @@ class RayBackend:
     def close(self) -> None:
         if self.started:
             self.ray.shutdown()
+        if self.head is not None:
+            self.head.stop()
 
     def run(self, function: Callable, jobs: list[tuple], workers: int, on_message: Callable[[Any], None],
             shared: Path | None = None, cpus_per_job: int = 1) -> list[Any]:
@@ -184,6 +197,22 @@ def _run_job(function: Callable, args: tuple, inbox, shared: str | None) -> Any:
         set_sink(*previous)
         if batch:
             ray.get(inbox.put.remote(batch))
+
+
+def _join_head(ray, head: LocalHead, settings: dict) -> None:
+    """Connect to a head this command started, waiting while it comes up."""
+    deadline = time.monotonic() + HEAD_START_SECONDS
+    while True:
+        try:
+            ray.init(address=head.address, **settings)
+            return
+        except ConnectionError:
+            failure = head.failure()
+            if failure is not None or time.monotonic() > deadline:
+                why = failure or f"no answer in {HEAD_START_SECONDS:.0f} s"
+                raise UserInputError(f"the local Ray instance did not start ({why}); check that `ray start --head` "
+                                     "runs on this machine, or join a running one with --ray-address auto") from None
+            time.sleep(0.1)
 
 
 def _result(ray, ref) -> Any:

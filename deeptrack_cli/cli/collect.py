@@ -14,12 +14,13 @@ from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, 
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.configs.world import WorldConfig
-from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.kinds import dataset_kind
-from deeptrack_cli.data.relabel import relabel
 from deeptrack_cli.domain.classes import load_class_file, shipped_tables
 from deeptrack_cli.errors import damaged_file
-from deeptrack_cli.viz.gallery import save_rgb
+from deeptrack_cli.ray_head import start_early
+
+# the stages are imported inside the commands (torch, pybullet: some 2 s), so that `--help` is
+# quick and a Ray instance a collection asks for starts while they import
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
     EpisodeSettings, prefix=("continuous",)) + field_options(WorldConfig, prefix=("world",))
@@ -49,6 +50,9 @@ def collect_command(
         if classes is not None:
             changes.update(classes=load_class_file(classes).tolist(), classes_file=classes)
         config = source.build(**changes)
+        start_early(config.backend, config.ray_address, config.workers)
+        from deeptrack_cli.data.collect import collect
+
         with ProgressReporter("collect", "episodes" if config.mode == "continuous" else "pairs") as progress:
             result = collect(config, on_progress=progress)
     if result.pairs_collected == 0:
@@ -69,6 +73,8 @@ def relabel_command(source: ConfigSource) -> None:
     as they are. The copy's class table and collect config name the new table, so its
     fingerprint differs and training, cv and info read the new classes.
     """
+    from deeptrack_cli.data.relabel import relabel
+
     with user_errors():
         config = source.build()
         with ProgressReporter("relabel", "positions") as progress:
@@ -95,6 +101,8 @@ def info_command(
         summary = kind.summarize(handle)
         problems = kind.check(handle) if check_file else []
         if gallery is not None:
+            from deeptrack_cli.viz.gallery import save_rgb
+
             save_rgb(gallery, kind.gallery(handle))
     if as_json:
         typer.echo(json.dumps(dataclasses.asdict(summary), default=lambda a: a.tolist(), indent=2))

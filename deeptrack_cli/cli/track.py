@@ -7,6 +7,7 @@ import typer
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.ray_head import start_early
 
 OPTIONS = field_options(TrackConfig, flags={"policies": ("--policy", "--policies")})
 
@@ -21,11 +22,12 @@ def track_command(
     --mode stop-and-go is the paper's protocol; --mode continuous moves both robots at once
     and runs the follower at --camera-hz.
     """
-    from deeptrack_cli.track.continuous.session import ServoResult, format_servo_table
-    from deeptrack_cli.track.session import format_table, track  # torch: only when tracking
-
     with user_errors():
         config = source.build()
+        start_early(config.backend, config.ray_address, config.workers)  # before the imports, to overlap them
+        from deeptrack_cli.track.continuous.session import ServoResult, format_servo_table
+        from deeptrack_cli.track.session import format_table, track  # torch: only when tracking
+
         with ProgressReporter("track", "episodes") as progress:
             result = track(config, resume=resume, on_progress=progress)
     if isinstance(result, ServoResult):

@@ -15,6 +15,7 @@ from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
+from deeptrack_cli.ray_head import start_early
 
 # torch is imported inside the commands that need it: `collect` workers re-import this
 # module when they start, and should not pay for torch.
@@ -149,10 +150,11 @@ def cv_command(
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the fold it stopped in."),
 ) -> None:
     """k-fold cross-validation over whole positions (the paper's Table 1), or whole episodes of a continuous file."""
-    from deeptrack_cli.train.cross_validation import cross_validate
-
     with user_errors():
         config = source.build()
+        start_early(config.backend, config.ray_address, 0)  # before the imports, to overlap them
+        from deeptrack_cli.train.cross_validation import cross_validate
+
         kind = dataset_kind(config.train.data)
         with StageProgress() as bar:
             result = cross_validate(config, resume=resume, on_decode=bar.decode, on_fold=bar.fold,
@@ -178,10 +180,11 @@ def dagger_command(
     resume: bool = typer.Option(False, help="Continue an interrupted run in --out at the stage it stopped in."),
 ) -> None:
     """DAgger for the learned follower: it drives, the truth labels its states, it retrains; per round figures."""
-    from deeptrack_cli.train.dagger import dagger
-
     with user_errors():
         config = source.build()
+        start_early(config.backend, config.ray_address, config.workers)  # before the imports, to overlap them
+        from deeptrack_cli.train.dagger import dagger
+
         result = dagger(config, resume=resume, on_stage=lambda text: typer.echo(text, err=True))
     typer.echo("round  episodes  success  tracked s  dist err m  bearing deg")
     for row in result.rounds:

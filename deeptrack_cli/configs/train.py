@@ -10,7 +10,7 @@ from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.world import WorldConfig, store_world
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.network import ModelConfig
+from deeptrack_cli.model.config import ModelConfig
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 
 PRECISIONS = ("auto", "bf16", "fp32")

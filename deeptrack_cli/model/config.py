@@ -1,0 +1,58 @@
+"""What rebuilds the Deep-Track network, without torch: the names of its outputs, their units and
+``ModelConfig``, which every checkpoint carries. Configs and presets read this module, so the
+CLI can parse options without importing torch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+CLASS_LOGITS = "class_logits"  # (N, K): one logit per velocity class
+VELOCITY = "velocity"  # (N, 2): the target's [v, w], scaled by VELOCITY_SCALE
+POSE = "pose"  # (N, 3): the target's [distance, bearing, heading] in the second frame, scaled by POSE_SCALE
+VISIBLE_LOGIT = "visible_logit"  # (N,): the target is in the second frame
+HEAD_SIZES = {VELOCITY: 2, POSE: 3, VISIBLE_LOGIT: 1}  # besides the class head, whose size is num_classes
+# The regression heads answer in these units (m/s, rad/s; m, rad, rad), so every target is of order 1.
+VELOCITY_SCALE = (0.25, 0.15)
+POSE_SCALE = (1.0, 0.25, 0.5)
+
+FULL_ROWS = (0.0, 1.0)  # the whole frame
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Everything that rebuilds the network; stored in every checkpoint as a plain dict."""
+
+    input_size: int  # square input side in px (the paper: 472)
+    num_classes: int  # rows of the dataset's class table
+    branch_channels: tuple[int, int, int] = (32, 64, 64)  # the three convs of a branch
+    merge_channels: int = 128  # the three convs of stage two
+    fc_hidden: tuple[int, int] = (512, 128)  # the first two fully connected layers
+    merge_batchnorm: bool = False  # the paper puts batch norm in stage one only
+    dropout: float = 0.5  # before each hidden fully connected layer
+    # The outputs: the paper's class head alone, or any of CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT
+    heads: tuple[str, ...] = (CLASS_LOGITS,)
+    own_velocity_input: bool = False  # the follower's own [v, w] between the frames joins the first FC layer
+    # of every convolution: 'relu', or 'scaled_tanh', the paper's 1.7159 tanh(2x/3) (its section 2.2)
+    activation: str = "relu"
+    # the band of frame rows the network sees, as fractions of the height from the top; the band
+    # is resized to input_size x input_size (the paper: the whole frame)
+    input_rows: tuple[float, float] = FULL_ROWS
+    # a square window cut from both frames around the target in I1 (model/window.py), its side a
+    # fraction of the frame's height, resized to input_size; 0: no window, the band of rows resized
+    window: float = 0.0
+    window_context: bool = False  # with a window: the whole band too, stacked as three more channels
+
+    @property
+    def channels(self) -> int:
+        """Channels of each image the network takes: RGB, or RGB twice (the window and the whole band)."""
+        return 6 if self.window and self.window_context else 3
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ModelConfig:
+        from deeptrack_cli.configs.loader import config_from_dict
+
+        return config_from_dict(cls, data, "model_config")
