@@ -52,13 +52,23 @@ from deeptrack_cli.control.association import (
     Prediction,
     associate,
 )
+from deeptrack_cli.control.avoidance import Surroundings
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower_state import FollowerReading, FollowerState
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor
-from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
+from deeptrack_cli.model.network import (
+    FREE_RANGE,
+    FREE_RANGE_BINS,
+    FREE_RANGE_SCALE,
+    POSE,
+    POSE_SCALE,
+    VELOCITY,
+    VELOCITY_SCALE,
+    VISIBLE_LOGIT,
+)
 from deeptrack_cli.vision.detection import Sighting, every_robot
 
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
@@ -82,7 +92,8 @@ class Follower:
     def __init__(self, predictor: PairPredictor, gap_seconds: float, standoff: float | None = None,
                  feed_forward: bool = True, v_range: tuple[float, float] = FOLLOWER_V_RANGE,
                  w_max: float = FOLLOWER_W_MAX, filtered: bool = True, noise: FilterNoise = FilterNoise(),
-                 associate: bool = True, camera: CameraConfig | None = None, gate: GateNoise = GateNoise()):
+                 associate: bool = True, camera: CameraConfig | None = None, gate: GateNoise = GateNoise(),
+                 avoid: bool = True):
         self.predictor = predictor
         self.gap_seconds = gap_seconds
         self.standoff = standoff  # None: keep the distance the target is first seen at
@@ -92,17 +103,23 @@ class Follower:
         # the gate needs the filter's prediction; without a camera the network's reading alone is gated
         self.associate = associate and self.filter is not None
         self.camera, self.gate = camera, gate
+        # the way round what the camera shows: kept hits of the free-range scans, from the network's
+        # free-range head or passed to ``act`` (control/avoidance.py)
+        hfov = camera.hfov_deg if camera is not None else CameraConfig().hfov_deg
+        self.reads_free_range = FREE_RANGE in predictor.model.config.heads
+        self.surroundings = Surroundings(hfov, FREE_RANGE_BINS) if avoid else None
         self.reset()
 
     @classmethod
     def load(cls, path: str | Path, standoff: float | None = None, feed_forward: bool = True,
-             filtered: bool = True, associate: bool = True) -> Follower:
+             filtered: bool = True, associate: bool = True, avoid: bool = True) -> Follower:
         """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset).
 
         ``feed_forward=False`` drops the target's velocity from the law; ``filtered=False`` drives
         each reading as it comes, without the Kalman filter over time (and so without association,
         which gates on the filter's prediction); ``associate=False`` takes every reading the
-        network makes, of whichever robot. The detector reads frames as the checkpoint's camera
+        network makes, of whichever robot; ``avoid=False`` drives the law straight at the target,
+        whatever the free-range scans show. The detector reads frames as the checkpoint's camera
         (field of view, mounting height) took them.
         """
         checkpoint = load_checkpoint(path)
@@ -116,7 +133,7 @@ class Follower:
         camera = checkpoint["collect_config"].get("sim", {}).get("camera")  # None: the network's reading alone
         camera = None if camera is None else CameraConfig(**camera)
         return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward, filtered=filtered,
-                   associate=associate, camera=camera)
+                   associate=associate, camera=camera, avoid=avoid)
 
     def reset(self) -> None:
         """Forget the frames and the target (a new episode)."""
@@ -128,6 +145,10 @@ class Follower:
         self.estimate: TargetEstimate | None = None  # what the law was last given
         self.last_association: Association | None = None  # the newest frame's, when it associated
         self.last_accepted: float | None = None  # s, when a reading was last taken for the target's
+        self.own_now = np.zeros(2)  # the own velocity of the newest call
+        self.scanned = False  # a free-range scan came with the newest frame
+        if self.surroundings is not None:
+            self.surroundings.reset()
         if self.filter:
             self.filter.reset()
 
@@ -135,19 +156,22 @@ class Follower:
     def network_seconds(self) -> float:
         return self.predictor.seconds
 
-    def act(self, frame: np.ndarray, t: float, own_velocity=(0.0, 0.0)) -> tuple[float, float]:
+    def act(self, frame: np.ndarray, t: float, own_velocity=(0.0, 0.0), free_range=None) -> tuple[float, float]:
         """(v, w) to send now, for the RGB ``frame`` (any size) taken at ``t`` seconds.
 
         ``own_velocity``: the [v, w] the robot drove since the previous frame (its odometry, or
-        the command it was sent). Bad input raises ``ValueError`` and changes nothing (the
+        the command it was sent). ``free_range``: a free-range scan of this frame from elsewhere
+        (``FREE_RANGE_BINS`` ranges in m, left to right: a laser's, or the simulator's truth),
+        taken instead of the network's. Bad input raises ``ValueError`` and changes nothing (the
         module's text lists what is taken).
         """
         frame = self._checked_frame(frame)
         t = self._checked_time(t)
         own_now = _checked_own_velocity(own_velocity)
+        scan = None if free_range is None else _checked_free_range(free_range)
         saved = FollowerState.of(self)
         try:
-            answer = self._step(frame, t, own_now)
+            answer = self._step(frame, t, own_now, scan)
             if not FollowerState.of(self).finite() or not all(map(math.isfinite, answer)):
                 raise ValueError(f"the frame at t={t} led to non-finite figures (own_velocity {own_now.tolist()}); "
                                  "nothing was changed: check the odometry and the clock")
@@ -182,7 +206,7 @@ class Follower:
                              "call reset() first for a new episode (a replayed recording restarts its clock)")
         return t
 
-    def _step(self, frame: np.ndarray, t: float, own_now: np.ndarray) -> tuple[float, float]:
+    def _step(self, frame: np.ndarray, t: float, own_now: np.ndarray, scan: np.ndarray | None) -> tuple[float, float]:
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
         # a network with a window places it from the pair's first frame: keep the frames whole until then
         small = frame.copy() if self.predictor.windowed else self.predictor.prepare(frame)
@@ -190,7 +214,12 @@ class Follower:
             small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
         if self.filter and self.last_time is not None:
             self.filter.predict(own_now, float(t) - self.last_time)
-        self.last_time = float(t)
+        if self.surroundings is not None and self.last_time is not None:
+            self.surroundings.move(own_now, float(t) - self.last_time)
+        self.last_time, self.own_now, self.scanned = float(t), own_now, False
+        if self.surroundings is not None and scan is not None:
+            self.surroundings.see(scan, t)
+            self.scanned = True
         self.frames.append((float(t), small, own_now))
         while len(self.frames) > 2 and self.frames[1][0] <= t - self.gap_seconds + 1e-9:
             self.frames.popleft()  # keep the newest frame at least gap seconds old, and all after it
@@ -200,15 +229,18 @@ class Follower:
         # what the robot drove between the two frames, as in training: the velocities reported
         # with every frame after the first (each one driven since the frame before it)
         own = np.mean([entry[2] for entry in list(self.frames)[1:]], axis=0)
-        self.reading = self._read(first, small, own)
+        self.reading = self._read(first, small, own, t, see=scan is None)
         if self.associate and self.filter.started:
             return self._associated_command(self.reading, self._sightings(frame), t)
         return self._command(self.reading, t)
 
-    def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray) -> FollowerReading:
+    def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray, t: float, see: bool) -> FollowerReading:
         if self.predictor.windowed:
             first, second = self.predictor.prepare_pair(first, second)
         outputs = self.predictor.answer_prepared(first, second, own)  # else both prepared when they came
+        if see and self.reads_free_range and self.surroundings is not None:
+            self.surroundings.see(outputs[FREE_RANGE] * FREE_RANGE_SCALE, t)
+            self.scanned = True
         d, b, phi = (outputs[POSE] * np.asarray(POSE_SCALE)).tolist()
         v, w = (outputs[VELOCITY] * np.asarray(VELOCITY_SCALE)).tolist()
         visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))
@@ -262,7 +294,15 @@ class Follower:
         self.last_bearing = target.bearing
         if self.goal is None:
             self.goal = target.distance
-        v, w = follow(target, self.goal, feed_forward=self.feed_forward)
+        v, w = self._limited(*follow(target, self.goal, feed_forward=self.feed_forward))
+        if self.scanned:  # the way round what the camera shows
+            turn_rate = self.filter.turn_rate if self.filter and self.filter.started else self.reading.turn_rate
+            out_of_view = self.last_time - (self.last_accepted if self.last_accepted is not None else self.last_time)
+            v, w = self._limited(*self.surroundings.command((v, w), self.own_now, target, turn_rate, out_of_view,
+                                                            self.w_max))
+        return v, w
+
+    def _limited(self, v: float, w: float) -> tuple[float, float]:
         return min(max(v, self.v_range[0]), self.v_range[1]), min(max(w, -self.w_max), self.w_max)
 
     def _sightings(self, frame: np.ndarray) -> list[Sighting]:
@@ -271,6 +311,18 @@ class Follower:
         if self.camera is None or width < MIN_IMAGE_WIDTH or height < MIN_IMAGE_HEIGHT:
             return []
         return every_robot(frame, dataclasses.replace(self.camera, width=width, height=height))
+
+
+def _checked_free_range(free_range) -> np.ndarray:
+    try:
+        scan = np.asarray(free_range, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"free_range must be {FREE_RANGE_BINS} numbers (m), got {free_range!r:.80}") from None
+    if scan.shape != (FREE_RANGE_BINS,):
+        raise ValueError(f"free_range must be {FREE_RANGE_BINS} ranges in m, left to right, got shape {scan.shape}")
+    if not np.isfinite(scan).all() or (scan < 0).any():
+        raise ValueError(f"free_range must be finite and not negative, got {scan.tolist()}")
+    return scan
 
 
 def _checked_own_velocity(own_velocity) -> np.ndarray:

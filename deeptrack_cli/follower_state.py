@@ -40,15 +40,17 @@ class FollowerState:
     last_accepted: float | None
     filter: tuple | None  # the filter's pose, state and covariance
     network_seconds: float
+    seen: tuple | None = None  # the kept free-range hits and their times (control/avoidance.py)
 
     @classmethod
     def of(cls, follower: Any) -> FollowerState:
         """The state of ``follower`` (a ``deeptrack_cli.Follower``), copied."""
         f = follower.filter
         kept = None if f is None else (f.pose.copy(), None if f.state is None else f.state.copy(), f.covariance.copy())
+        seen = follower.surroundings
         return cls(deque(follower.frames), follower.goal, follower.last_bearing, follower.last_time,
                    follower.reading, follower.estimate, follower.last_association, follower.last_accepted, kept,
-                   follower.predictor.seconds)
+                   follower.predictor.seconds, None if seen is None else (seen.points.copy(), seen.times.copy()))
 
     def restore(self, follower: Any) -> None:
         follower.frames = deque(self.frames)
@@ -56,13 +58,16 @@ class FollowerState:
         follower.reading, follower.estimate = self.reading, self.estimate
         follower.last_association, follower.last_accepted = self.last_association, self.last_accepted
         follower.predictor.seconds = self.network_seconds
+        if self.seen is not None:
+            follower.surroundings.points, follower.surroundings.times = (a.copy() for a in self.seen)
         if self.filter is not None:
             follower.filter.pose, follower.filter.state, follower.filter.covariance = (
                 None if a is None else a.copy() for a in self.filter)
 
     def finite(self) -> bool:
         """No NaN or infinity in any number kept (the next answers would all be NaN)."""
-        numbers_kept = [self.goal, self.last_bearing, self.last_time, self.last_accepted, *(self.filter or ())]
+        numbers_kept = [self.goal, self.last_bearing, self.last_time, self.last_accepted, *(self.filter or ()),
+                        *(self.seen or ())]
         if self.reading is not None:
             numbers_kept += [self.reading.visible, self.reading.turn_rate, *dataclasses.astuple(self.reading.target)]
         if self.estimate is not None:
@@ -78,6 +83,7 @@ class FollowerState:
                 return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
             return a == b
         return (same(list(self.frames), list(other.frames)) and same(self.filter, other.filter)
+                and same(self.seen, other.seen)
                 and (self.goal, self.last_bearing, self.last_time, self.last_accepted)
                 == (other.goal, other.last_bearing, other.last_time, other.last_accepted)
                 and self.reading == other.reading and self.estimate == other.estimate)

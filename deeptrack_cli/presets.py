@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.config import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
+from deeptrack_cli.model.config import CLASS_LOGITS, FREE_RANGE, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
 
-FOLLOWER_HEADS = (CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT)
+FOLLOWER_HEADS = (CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT, FREE_RANGE)
 # short names of the network's outputs, for --heads
-HEAD_NAMES = {"class": CLASS_LOGITS, "velocity": VELOCITY, "pose": POSE, "visible": VISIBLE_LOGIT}
+HEAD_NAMES = {"class": CLASS_LOGITS, "velocity": VELOCITY, "pose": POSE, "visible": VISIBLE_LOGIT,
+              "free_range": FREE_RANGE}
 
 
 @dataclass(frozen=True)

@@ -153,7 +153,7 @@ def test_the_cli_refuses_a_bad_world_with_exit_2(tmp_path):
 
 
 def test_the_expert_turns_back_to_a_target_the_steering_rule_would_keep_out_of_view():
-    from deeptrack_cli.policies.lookahead import RESCUE_AFTER, VIEW_BUDGET, Drive, Scene2D, plan, time_out_of_view
+    from deeptrack_cli.control.lookahead import RESCUE_AFTER, VIEW_BUDGET, Drive, Scene2D, plan, time_out_of_view
 
     room = Room(5.0, ((0.7, 0.3, 0.15),))  # a pillar ahead on the left, the target beyond it, out of view
     drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.5, 0.0]), 1.0, 1.0, 0.115)

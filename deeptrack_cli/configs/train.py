@@ -49,8 +49,10 @@ class TrainConfig:
     velocity_weight: float = 1.0  # weight of the target-velocity loss (a velocity head on either kind of data)
     visible_weight: float = 0.3  # continuous data: weight of the target-visible loss
     class_weight: float = 0.3  # continuous data: weight of the velocity-class loss
+    free_range_weight: float = 1.0  # continuous data: weight of the free-range loss (a drawn world's pairs)
     # the network's outputs instead of the preset's: on a pair dataset 'class' (the paper), 'velocity'
-    # (regression; its class is the nearest one) or both; on a continuous one also 'pose', 'visible'
+    # (regression; its class is the nearest one) or both; on a continuous one also 'pose', 'visible',
+    # 'free_range' (how far the floor is free, bin by bin: the follower's way round obstacles)
     heads: tuple[str, ...] = ()
     # pair data: a square window cut from both frames around the target in I1, its side this fraction
     # of the frame's height, resized to the input (0: none, the band of rows resized; None: the preset's)
@@ -64,7 +66,8 @@ class TrainConfig:
         require(1 <= self.gap_ticks <= 50, f"--gap-ticks {self.gap_ticks} is outside 1..50")
         unknown = [name for name in self.heads if name not in HEAD_NAMES]
         require(not unknown, f"--heads {','.join(unknown)} is unknown; use some of {', '.join(HEAD_NAMES)}")
-        require(min(self.pose_weight, self.velocity_weight, self.visible_weight, self.class_weight) >= 0,
+        require(min(self.pose_weight, self.velocity_weight, self.visible_weight, self.class_weight,
+                    self.free_range_weight) >= 0,
                 "loss weights must not be negative")
         require(self.epochs is None or self.epochs >= 1, f"--epochs must be at least 1, got {self.epochs}")
         require(self.batch_size >= 1, f"--batch-size must be at least 1, got {self.batch_size}")

@@ -74,6 +74,12 @@ class TargetFilter:
     def started(self) -> bool:
         return self.state is not None
 
+    @property
+    def turn_rate(self) -> float:
+        """The target's filtered turn rate, rad/s."""
+        assert self.state is not None, "no reading yet"
+        return float(self.state[4])
+
     def predict(self, own_velocity: np.ndarray, dt: float) -> None:
         """Move the follower by its own (v, w) for ``dt`` seconds and the target along its turn."""
         if dt <= 0:

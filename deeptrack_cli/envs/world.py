@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from deeptrack_cli.envs.distractors import DistractorPilot
+from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.steering import steer
 from deeptrack_cli.envs.worlds import DrawnWorld
 from deeptrack_cli.errors import UserInputError
@@ -88,7 +89,16 @@ class ServoWorld:
             return {}
         scene = self.scene
         return {"follower_pose": scene.follower.pose(), "room": self.drawn.room, "robot": scene.config.robot,
-                "distractors_xy": [robot.pose()[:2] for robot in scene.distractors]}
+                "distractors_xy": [robot.pose()[:2] for robot in scene.distractors],
+                "obstacles": self.drawn.layout.obstacles, "target_pose": scene.target.pose()}
+
+    def free_range(self, hfov_deg: float) -> np.ndarray | None:
+        """The true free-range scan of the follower's view (envs/free_range.py); None in the empty world."""
+        if self.drawn is None:
+            return None
+        scene = self.scene
+        robots = [robot.pose()[:2] for robot in (*scene.distractors, scene.target)]
+        return free_ranges(scene.follower.pose(), self.drawn.room.half, self.drawn.layout.obstacles, robots, hfov_deg)
 
     def distractors_relative(self) -> np.ndarray:
         """(K, 3) each distractor seen from the follower: [forward, left, heading difference]."""

@@ -11,7 +11,12 @@ CLASS_LOGITS = "class_logits"  # (N, K): one logit per velocity class
 VELOCITY = "velocity"  # (N, 2): the target's [v, w], scaled by VELOCITY_SCALE
 POSE = "pose"  # (N, 3): the target's [distance, bearing, heading] in the second frame, scaled by POSE_SCALE
 VISIBLE_LOGIT = "visible_logit"  # (N,): the target is in the second frame
-HEAD_SIZES = {VELOCITY: 2, POSE: 3, VISIBLE_LOGIT: 1}  # besides the class head, whose size is num_classes
+# (N, FREE_RANGE_BINS): how far the floor is free in each bin of the second frame's field of view,
+# left to right, divided by FREE_RANGE_SCALE (envs/free_range.py)
+FREE_RANGE = "free_range"
+FREE_RANGE_BINS = 12  # 5 degrees each at the camera's 60
+FREE_RANGE_SCALE = 3.0  # m, also the farthest range read: beyond it the floor is as free as the follower needs
+HEAD_SIZES = {VELOCITY: 2, POSE: 3, VISIBLE_LOGIT: 1, FREE_RANGE: FREE_RANGE_BINS}  # besides the class head
 # The regression heads answer in these units (m/s, rad/s; m, rad, rad), so every target is of order 1.
 VELOCITY_SCALE = (0.25, 0.15)
 POSE_SCALE = (1.0, 0.25, 0.5)
@@ -30,7 +35,7 @@ class ModelConfig:
     fc_hidden: tuple[int, int] = (512, 128)  # the first two fully connected layers
     merge_batchnorm: bool = False  # the paper puts batch norm in stage one only
     dropout: float = 0.5  # before each hidden fully connected layer
-    # The outputs: the paper's class head alone, or any of CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT
+    # The outputs: the paper's class head alone, or any of CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT, FREE_RANGE
     heads: tuple[str, ...] = (CLASS_LOGITS,)
     own_velocity_input: bool = False  # the follower's own [v, w] between the frames joins the first FC layer
     # of every convolution: 'relu', or 'scaled_tanh', the paper's 1.7159 tanh(2x/3) (its section 2.2)

@@ -20,6 +20,9 @@ from torch import nn
 
 from deeptrack_cli.model.config import (  # noqa: F401  (the network's names, where callers look for them)
     CLASS_LOGITS,
+    FREE_RANGE,
+    FREE_RANGE_BINS,
+    FREE_RANGE_SCALE,
     FULL_ROWS,
     HEAD_SIZES,
     POSE,

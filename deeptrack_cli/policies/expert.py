@@ -15,9 +15,9 @@ import math
 import numpy as np
 
 from deeptrack_cli.control.law import TargetEstimate, follow
+from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
 from deeptrack_cli.envs.steering import steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, register
-from deeptrack_cli.policies.lookahead import Drive, Scene2D, plan
 
 
 def estimate_of(truth: Truth) -> TargetEstimate:

@@ -7,7 +7,10 @@ worth to a follower; ``follower-unfiltered`` drives the law on each reading as i
 without the Kalman filter over time, which says what the filter is worth (and, with no
 prediction to gate on, without association); ``follower-no-association`` takes every reading
 the network makes, of whichever robot (today's follower before association), which says what
-the association is worth among look-alikes (docs/worlds.md).
+the association is worth among look-alikes (docs/worlds.md); ``follower-no-avoidance`` drives
+the law straight at the target whatever its free-range scans show, and
+``follower-true-free-range`` (privileged) takes the simulator's true free range in place of its
+network's, which says what a perfect reading of the way would give.
 
 For the videos, ``drawn_boxes()`` gives what the newest frame's association weighed: every
 robot the detector found, and which one it took for the target.
@@ -17,7 +20,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from deeptrack_cli.control.association import DETECTOR
+from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
@@ -30,6 +36,7 @@ class FollowerPolicy(Policy):
     feed_forward = True
     filtered = True
     associate = True
+    avoid = True
     needs_model = True
 
     def __init__(self, context: PolicyContext):
@@ -41,7 +48,7 @@ class FollowerPolicy(Policy):
         if not path:
             raise UserInputError(f"policy {cls.name!r} needs --model with a follower checkpoint "
                                  "(`deeptrack train --data <continuous dataset>`, or models/follower.pt)")
-        return Follower.load(path, standoff, cls.feed_forward, cls.filtered, cls.associate)
+        return Follower.load(path, standoff, cls.feed_forward, cls.filtered, cls.associate, cls.avoid)
 
     @classmethod
     def check_setup(cls, context: PolicyContext) -> None:
@@ -56,7 +63,8 @@ class FollowerPolicy(Policy):
         self.follower.reset()
 
     def act(self, observation, info) -> Action:
-        v, w = self.follower.act(observation["image"], float(observation["time"][0]), observation["own_velocity"])
+        v, w = self.follower.act(observation["image"], float(observation["time"][0]), observation["own_velocity"],
+                                 self.free_range(info))
         reading, target = self.follower.reading, self.follower.estimate  # what it read, what the law drove on
         if reading is None:
             note = "waiting for frames"
@@ -70,6 +78,10 @@ class FollowerPolicy(Policy):
             chosen = association.chosen
             note += f"  [{'coast' if chosen is None else chosen.source}]"
         return Action(self.limited(v, w), detection=None if association is None else association.box, note=note)
+
+    def free_range(self, info) -> np.ndarray | None:
+        """A scan to take in place of the network's (None: the network's own, where it reads one)."""
+        return None
 
     def drawn_boxes(self) -> list[tuple[tuple[int, int, int, int], str]]:
         """(box, label) px of the newest frame's candidates: 'target' for the one the association took
@@ -101,3 +113,20 @@ class FollowerUnfiltered(FollowerPolicy):
 @register("follower-no-association")
 class FollowerWithoutAssociation(FollowerPolicy):
     associate = False
+
+
+@register("follower-no-avoidance")
+class FollowerWithoutAvoidance(FollowerPolicy):
+    avoid = False
+
+
+@register("follower-true-free-range")
+class FollowerOnTrueFreeRange(FollowerPolicy):
+    privileged = True
+
+    def free_range(self, info) -> np.ndarray | None:
+        if "room" not in info:  # the empty world: nothing to go round
+            return None
+        robots = [*info["distractors_xy"], info["target_pose"][:2]]
+        return free_ranges(info["follower_pose"], info["room"].half, info["obstacles"], robots,
+                           self.context.camera.hfov_deg)

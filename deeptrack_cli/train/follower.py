@@ -18,8 +18,16 @@ import torch
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.inference import predict
-from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet, ModelConfig
-from deeptrack_cli.train.follower_tasks import PoseTask, VelocityTask, VisibleTask
+from deeptrack_cli.model.network import (
+    CLASS_LOGITS,
+    FREE_RANGE,
+    POSE,
+    VELOCITY,
+    VISIBLE_LOGIT,
+    DeepTrackNet,
+    ModelConfig,
+)
+from deeptrack_cli.train.follower_tasks import FreeRangeTask, PoseTask, VelocityTask, VisibleTask
 from deeptrack_cli.train.pairs import EpisodePairs
 from deeptrack_cli.train.task import ClassTask, Task
 from deeptrack_cli.train.trainer import DatasetInfo, Recipe, TrainResult, fit
@@ -32,6 +40,8 @@ def follower_tasks(config: TrainConfig, heads: tuple[str, ...], classes: np.ndar
                          VisibleTask(config.visible_weight)]
     if CLASS_LOGITS in heads:
         tasks.append(ClassTask(classes, config.label_softness, config.class_weight))
+    if FREE_RANGE in heads:
+        tasks.append(FreeRangeTask(config.free_range_weight))
     return tasks
 
 
@@ -62,12 +72,12 @@ def follower_outputs(model: DeepTrackNet, pairs: EpisodePairs, runtime, chunk: i
 def validate_follower(model, pairs: EpisodePairs | None, runtime, tasks: list[Task]) -> dict[str, float]:
     """Every head's held-out figures and the weighted loss of all of them."""
     names = ("val_loss", "val_distance_mae_m", "val_bearing_mae_deg", "val_heading_mae_deg", "val_v_rmse",
-             "val_w_rmse", "val_visible_accuracy", "val_accuracy")
+             "val_w_rmse", "val_visible_accuracy", "val_accuracy", "val_free_range_mae_m", "val_free_range_near_mae_m")
     if pairs is None or len(pairs) == 0:
         return dict.fromkeys(names, math.nan)
     outputs = follower_outputs(model, pairs, runtime)
     truth = {"pose": pairs.pose, "velocity": pairs.velocity, "visible": pairs.visible,
-             "visible_first": pairs.visible_first}
+             "visible_first": pairs.visible_first, "free_range": pairs.free_range}
     row: dict[str, float] = {}
     tensors = {name: torch.from_numpy(value) for name, value in outputs.items()}
     batch = pairs.batch(np.arange(len(pairs)), images=False)

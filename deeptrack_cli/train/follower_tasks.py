@@ -1,4 +1,4 @@
-"""The regression heads as training tasks: target pose, target velocity, visibility.
+"""The regression heads as training tasks: target pose, target velocity, visibility, free range.
 
 The follower trains all three on a continuous dataset; a pair dataset can train the velocity
 head alone or beside the paper's class head (``--heads``).
@@ -17,7 +17,15 @@ import torch
 from torch import nn
 
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT
+from deeptrack_cli.model.network import (
+    FREE_RANGE,
+    FREE_RANGE_SCALE,
+    POSE,
+    POSE_SCALE,
+    VELOCITY,
+    VELOCITY_SCALE,
+    VISIBLE_LOGIT,
+)
 from deeptrack_cli.train.task import Batch, Task
 
 
@@ -125,3 +133,48 @@ class VelocityTask(_Regression):
         error = self.answer(outputs)[keep] - truth["velocity"][keep]
         return {"val_v_rmse": float(np.sqrt((error[:, 0] ** 2).mean())),
                 "val_w_rmse": float(np.sqrt((error[:, 1] ** 2).mean()))}
+
+
+class FreeRangeTask(Task):
+    """How far the floor is free in each bin of the second frame's view (envs/free_range.py).
+
+    Learned on a drawn world's pairs only (the empty world's files have no truth of it); the
+    mirror reverses the bins. The figure: the mean error in m over bins, and over the bins
+    nearer than 1.5 m, where the follower turns away.
+    """
+
+    output = FREE_RANGE
+    NEAR = 1.5  # m
+
+    def __init__(self, weight: float):
+        self.weight = weight
+
+    def targets(self, batch: Batch, device: torch.device) -> torch.Tensor:
+        ranges = batch.free_range if batch.free_range is not None else np.full((len(batch.label), 1), np.nan)
+        return torch.from_numpy((ranges / FREE_RANGE_SCALE).astype(np.float32)).to(device)
+
+    def loss(self, outputs, targets):
+        known = torch.isfinite(targets).all(dim=1)
+        prediction = outputs[self.output].float()
+        if not bool(known.any()):
+            return prediction.sum() * 0.0
+        return self.weight * nn.functional.smooth_l1_loss(prediction[known], targets[known], beta=0.1)
+
+    def mirror(self, batch: Batch, flip: np.ndarray) -> None:
+        if batch.free_range is not None:
+            batch.free_range = batch.free_range.copy()
+            batch.free_range[flip] = batch.free_range[flip, ::-1]
+
+    def correct(self, outputs, batch: Batch) -> int:
+        return 0
+
+    def evaluate(self, outputs, truth) -> dict[str, float]:
+        ranges = truth.get("free_range")
+        known = np.zeros(0, bool) if ranges is None else np.isfinite(ranges).all(axis=1)
+        if not known.any():
+            return {"val_free_range_mae_m": math.nan, "val_free_range_near_mae_m": math.nan}
+        answer = outputs[self.output][known] * FREE_RANGE_SCALE
+        error = np.abs(answer - ranges[known])
+        near = ranges[known] < self.NEAR
+        return {"val_free_range_mae_m": float(error.mean()),
+                "val_free_range_near_mae_m": float(error[near].mean()) if near.any() else math.nan}

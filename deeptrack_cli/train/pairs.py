@@ -21,11 +21,11 @@ from typing import ClassVar
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES
+from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES, FREE_RANGE_TRUTH
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.model.network import FULL_ROWS
+from deeptrack_cli.model.network import FREE_RANGE_BINS, FULL_ROWS
 from deeptrack_cli.model.window import cut_pair, resize_square
 from deeptrack_cli.train.task import Batch
 
@@ -125,6 +125,8 @@ class EpisodePairs:
     label: np.ndarray  # (N,) nearest class of ``velocity``
     episode: np.ndarray  # (N,) episode name of each pair
     rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
+    # (N, FREE_RANGE_BINS) the true free range of the second frame, m; NaN where the file has none (the empty world)
+    free_range: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.first)
@@ -141,7 +143,7 @@ class EpisodePairs:
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (
             "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "label", "episode")),
-                            self.rows)
+                            self.rows, None if self.free_range is None else self.free_range[keep])
 
     def subset(self, episodes: list[str]) -> EpisodePairs:
         return self.where(np.isin(self.episode, episodes))
@@ -154,7 +156,8 @@ class EpisodePairs:
             image1 = image2 = np.zeros((len(idx), 0), np.uint8)
         return Batch(image1, image2, self.label[idx].copy(),
                      self.velocity[idx].copy(), pose=self.pose[idx].copy(), own_velocity=self.own_velocity[idx].copy(),
-                     visible=self.visible[idx].copy(), visible_first=self.visible_first[idx].copy())
+                     visible=self.visible[idx].copy(), visible_first=self.visible_first[idx].copy(),
+                     free_range=None if self.free_range is None else self.free_range[idx].copy())
 
 
 def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ticks: int, classes: np.ndarray,
@@ -164,7 +167,7 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
     total = sum(group[name][FRAMES].shape[0] for name in episodes)
     frames = np.empty((total, size, size, 3), np.uint8)
     parts: dict[str, list[np.ndarray]] = {key: [] for key in (
-        "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "episode")}
+        "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "episode", "free_range")}
     row = 0
     for name in episodes:
         episode = group[name]
@@ -186,6 +189,9 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
         parts["visible"].append(visible[second])
         parts["visible_first"].append(visible[first])
         parts["episode"].append(np.full(len(second), name))
+        truth = episode[FREE_RANGE_TRUTH][()] if FREE_RANGE_TRUTH in episode else None
+        parts["free_range"].append(np.full((len(second), FREE_RANGE_BINS), np.nan) if truth is None
+                                   else truth[second])
         row += n
     joined = {key: np.concatenate(value) if value else np.zeros(0) for key, value in parts.items()}
     velocity = joined["velocity"].reshape(-1, 2).astype(np.float32)
@@ -193,7 +199,8 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
     return EpisodePairs(frames, joined["first"].astype(np.int64), joined["second"].astype(np.int64),
                         joined["pose"].reshape(-1, 3).astype(np.float32), velocity,
                         joined["own_velocity"].reshape(-1, 2).astype(np.float32), joined["visible"].astype(bool),
-                        joined["visible_first"].astype(bool), label, joined["episode"].astype(str), tuple(rows))
+                        joined["visible_first"].astype(bool), label, joined["episode"].astype(str), tuple(rows),
+                        joined["free_range"].reshape(-1, FREE_RANGE_BINS).astype(np.float32))
 
 
 def _interval_means(values: np.ndarray, first: np.ndarray, gap: int) -> np.ndarray:

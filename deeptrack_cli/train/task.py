@@ -31,6 +31,8 @@ class Batch:
     own_velocity: np.ndarray | None = None  # (N, 2) the follower's [v, w] between the frames (a network input)
     visible: np.ndarray | None = None  # (N,) the target is in the second frame
     visible_first: np.ndarray | None = None  # (N,) ... and in the first
+    # (N, FREE_RANGE_BINS) the true free range of the second frame's view, m (a drawn world's pairs; NaN elsewhere)
+    free_range: np.ndarray | None = None
 
 
 def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:

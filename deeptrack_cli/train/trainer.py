@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -153,12 +154,23 @@ def _save_epoch(folder: Path, model: DeepTrackNet, recipe: Recipe, history: list
 
 
 def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrackNet) -> None:
-    """``--init``: the weights of a checkpoint of the same network (fine-tuning, DAgger rounds)."""
+    """``--init``: the weights of a checkpoint of the same network (fine-tuning, DAgger rounds).
+
+    The network may add heads to the checkpoint's (a follower given a free-range head): those
+    start fresh, every other weight is the checkpoint's."""
     start = load_checkpoint(config.init)
-    if ModelConfig.from_dict(dict(start.get("model_config", {}))) != model_config:
+    start_config = ModelConfig.from_dict(dict(start.get("model_config", {})))
+    added = [head for head in model_config.heads if head not in start_config.heads]
+    kept = [head for head in model_config.heads if head in start_config.heads]
+    if (dataclasses.replace(start_config, heads=model_config.heads) != model_config
+            or kept != list(start_config.heads)):
         raise UserInputError(f"--init {config.init} is another network than preset {config.preset!r}; "
                              "start from a checkpoint of the same preset")
-    model.load_state_dict(start["state_dict"])
+    missing, unexpected = model.load_state_dict(start["state_dict"], strict=False)
+    fresh = {key for key in missing if key.split(".")[:2] in (["outputs", head] for head in added)}
+    if unexpected or set(missing) != fresh:
+        raise UserInputError(f"--init {config.init} does not hold this network's weights; "
+                             "start from a checkpoint of the same preset")
 
 
 # options that change how a training runs or where its files lie, not what it learns

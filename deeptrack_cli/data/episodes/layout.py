@@ -31,6 +31,9 @@ TICK_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
 }
 # a drawn world with distractors also keeps, per tick, each one's [forward, left, heading] from the follower (T, K, 3)
 DISTRACTORS = "distractor_relative"
+# a drawn world also keeps, per tick, the true free range of the follower's view (T, FREE_RANGE_BINS), m:
+# the labels of the follower's free-range head (envs/free_range.py)
+FREE_RANGE_TRUTH = "free_range"
 EPISODE_ATTRS = ("scenario", "standoff_m", "end_reason", "driver", "delay_ticks")
 
 

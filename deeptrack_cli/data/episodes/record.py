@@ -14,7 +14,13 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.data.episodes.layout import DISTRACTORS, FRAMES, append_row, create_episode_datasets
+from deeptrack_cli.data.episodes.layout import (
+    DISTRACTORS,
+    FRAMES,
+    FREE_RANGE_TRUTH,
+    append_row,
+    create_episode_datasets,
+)
 from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
@@ -53,8 +59,13 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
     with h5py.File(tmp, "w") as handle:
         create_episode_datasets(handle, camera.height, camera.width, config.compression, config.compression_level)
 
+        scans: list[np.ndarray] = []
+
         def keep(world: FollowEnv, _action) -> None:
             append_row(handle[FRAMES], world.image)
+            scan = world.world.free_range(spec.sim.camera.hfov_deg)
+            if scan is not None:
+                scans.append(scan)
             if on_frame is not None:
                 on_frame(index)
 
@@ -77,6 +88,8 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
         others = getattr(episode, "distractors", [])
         if others and len(others[0]):  # a drawn world's other robots, for training that tells them apart
             handle.create_dataset(DISTRACTORS, data=np.asarray(others, dtype=np.float32))
+        if scans:  # a drawn world's true free range of every frame, the labels of the free-range head
+            handle.create_dataset(FREE_RANGE_TRUTH, data=np.asarray(scans, dtype=np.float32))
         handle.attrs.update({"episode": index, "scenario": spec.draw_of(index).scenario, "standoff_m": plan.standoff,
                              "end_reason": episode.lost_reason or "end", "driver": driver.name,
                              "delay_ticks": getattr(driver, "delay_ticks", 0),
