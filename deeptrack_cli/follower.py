@@ -19,6 +19,10 @@ prediction inside the gate, a reading of position only; else it coasts on the pr
 after ``COAST_SECONDS`` without a reading it drops the track and searches as without
 association. ``last_association`` keeps what was chosen, and from what, for the videos.
 
+With ``avoid`` (the default) and a network with a free-range head (or a scan passed to ``act``),
+the law's command goes round what the camera shows (control/avoidance.py): the scans' hits of
+the last seconds, moved by the follower's own odometry, and the expert's look-ahead on them.
+
 ``act`` is total: a call either answers a finite (v, w) or raises a ``ValueError`` naming what
 is wrong, and a refused call leaves the follower exactly as it was (frames, filter, time). It takes
 

@@ -167,3 +167,32 @@ def test_the_expert_turns_back_to_a_target_the_steering_rule_would_keep_out_of_v
     assert answer[0] == 0 or arc_is_clear(drive.pose, *answer, room, [], 0.3, 1.0, 0.45)
     calm = Scene2D(room, [], np.array([2.0, 1.6, 0.0]), (0.0, 0.0), math.radians(30.0), 0.0)
     assert np.allclose(plan(law, drive, calm), steered)  # in view until now: the steering rule's answer stands
+
+
+def test_with_an_obstacle_right_ahead_the_expert_drives_round_it_closely_instead_of_facing_it():
+    from deeptrack_cli.control.lookahead import TIGHT_CLEARANCE, Drive, Scene2D, steered
+
+    ahead = (0.6 * math.cos(math.radians(20)), 0.6 * math.sin(math.radians(20)), 0.3)
+    room = Room(5.0, (ahead,))  # 0.3 m of floor to a drum 20 degrees left of ahead, the target behind it
+    drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.3, 0.0]), 1.0, 1.0, 0.115)
+    scene = Scene2D(room, [], np.array([3.0, 0.0, 0.0]), (0.3, 0.0), math.radians(30.0))
+    law = np.array([0.4, 0.0])
+    for v in (0.4, 0.1):  # at the usual clearance, even slowly: stop and turn
+        assert steer(drive.pose, v, 0.0, room, [], 0.3, 1.0, 0.45)[0] == 0
+    v, w = steered(law, drive, scene)
+    assert v > 0 and w != 0
+    from deeptrack_cli.envs.steering import arc_is_clear
+    assert arc_is_clear(drive.pose, v, w, room, [], TIGHT_CLEARANCE, 1.0, 0.4)
+
+
+def test_the_view_rescue_does_not_turn_back_into_an_obstacle_it_cannot_get_past():
+    from deeptrack_cli.control.lookahead import RESCUE_AFTER, Drive, Scene2D, leaves_a_way_on, plan
+
+    room = Room(5.0, ((0.25, -0.45, 0.25),))  # a drum close on the right, the target behind it, out of view
+    drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.2, 0.3]), 1.0, 1.0, 0.115)
+    scene = Scene2D(room, [], np.array([1.0, -2.2, -1.5]), (0.3, 0.0), math.radians(30.0), RESCUE_AFTER + 0.5)
+    law = np.array([0.4, -1.0])
+    answer = plan(law, drive, scene)
+    assert leaves_a_way_on(answer[None, :], drive, scene)[0]
+    facing = np.array([[0.0, -1.0]])  # the turn on the spot back to the target
+    assert not leaves_a_way_on(facing, drive, scene)[0]

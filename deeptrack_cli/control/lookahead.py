@@ -38,6 +38,11 @@ VIEW_BUDGET = 1.8  # s out of view a plan may spend (the default loss rule allow
 RESCUE_AFTER = 0.5  # s out of view before the steering rule's answer is second-guessed
 BUDGET_WEIGHT = 20.0  # per second out of view beyond the budget
 CHANGE_WEIGHT = 1.0  # per m/s or rad/s of change from the law's command
+# the clearances of the last resort before a turn on the spot, m, base centre to an obstacle's edge and to
+# another robot's centre: the base is 0.18 m in radius, so 6 cm and 4 cm to spare
+TIGHT_CLEARANCE = 0.24
+TIGHT_ROBOT_CLEARANCE = 0.40
+WAY_ON_SPEED = 0.1  # m/s, of the forward arcs that show a rescue's end pose still has a way on
 
 
 @dataclass(frozen=True)
@@ -84,15 +89,16 @@ def paths(drive: Drive, commands: np.ndarray, horizon: float, ramp: bool = True)
     return np.stack([x, y, yaw], axis=2)
 
 
-def clear(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+def clear(commands: np.ndarray, drive: Drive, scene: Scene2D, clearance: float = FOLLOWER_CLEARANCE,
+          robot_clearance: float = FOLLOWER_ROBOT_CLEARANCE) -> np.ndarray:
     """(C,) whether each command's arc keeps the follower's clearances over its horizon, or, for a follower
     already closer than one, comes no closer (``steering.arc_is_clear``'s rule, for many arcs at once)."""
     points = paths(drive, commands, FOLLOWER_HORIZON, ramp=False)[..., :2]
     here = drive.pose[:2]
-    wall_limit = min(FOLLOWER_CLEARANCE, float(scene.room.clearances(here[None, :])[0]))
+    wall_limit = min(clearance, float(scene.room.clearances(here[None, :])[0]))
     ok = (scene.room.clearances(points) >= wall_limit).all(axis=1)
     for robot in scene.robots:
-        limit = min(FOLLOWER_ROBOT_CLEARANCE, float(np.hypot(*(here - robot))))
+        limit = min(robot_clearance, float(np.hypot(*(here - robot))))
         ok &= (np.hypot(points[..., 0] - robot[0], points[..., 1] - robot[1]) >= limit).all(axis=1)
     return ok | (commands[:, 0] == 0)  # turning on the spot sweeps nothing
 
@@ -126,15 +132,51 @@ def candidates(law: np.ndarray) -> np.ndarray:
     return np.array([(law[0] * share, w) for share in SPEED_SHARES for w in turns])
 
 
+def steered(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+    """[v, w]: the steering rule's answer to the law's command, slowing down before it gives up.
+
+    At the law's speed, or failing that at a smaller share of it, the law's turn if its arc keeps
+    clear, else the clear turn nearest it; with none clear, the same at the tight clearances (an
+    obstacle right ahead is then driven round closely instead of faced). With none clear at all,
+    the rule's turn on the spot to the room's open side.
+    """
+    def rule(v: float, clearance: float = FOLLOWER_CLEARANCE,
+             robot_clearance: float = FOLLOWER_ROBOT_CLEARANCE) -> np.ndarray:
+        return np.array(steer(drive.pose, v, float(law[1]), scene.room, scene.robots, clearance, FOLLOWER_HORIZON,
+                              robot_clearance))
+
+    if law[0] <= 0:
+        return rule(float(law[0]))
+    for clearance, robot_clearance in ((FOLLOWER_CLEARANCE, FOLLOWER_ROBOT_CLEARANCE),
+                                       (TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE)):
+        for share in SPEED_SHARES[:-1]:
+            answer = rule(float(law[0]) * share, clearance, robot_clearance)
+            if answer[0] != 0:
+                return answer
+    return answer  # a turn on the spot to the room's open side
+
+
 def plan(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
     """[v, w]: the steering rule's answer to the law's command, unless it loses the view; then the best clear
     command (the module's docstring)."""
-    steered = np.array(steer(drive.pose, float(law[0]), float(law[1]), scene.room, scene.robots,
-                             FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE))
-    if scene.out_of_view < RESCUE_AFTER or time_out_of_view(steered[None, :], drive, scene)[0] <= VIEW_BUDGET:
-        return steered
+    steered_answer = steered(law, drive, scene)
+    if (scene.out_of_view < RESCUE_AFTER
+            or time_out_of_view(steered_answer[None, :], drive, scene)[0] <= VIEW_BUDGET):
+        return steered_answer
     commands = candidates(law)
     over = np.clip(time_out_of_view(commands, drive, scene) - VIEW_BUDGET, 0.0, None)
     cost = BUDGET_WEIGHT * over + CHANGE_WEIGHT * np.abs(commands - law).sum(axis=1)
-    cost = np.where(clear(commands, drive, scene), cost, np.inf)
+    ok = clear(commands, drive, scene)
+    way_on = ok & leaves_a_way_on(commands, drive, scene)
+    cost = np.where(way_on if way_on.any() else ok, cost, np.inf)
     return commands[int(np.argmin(cost))]
+
+
+def leaves_a_way_on(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+    """(C,) whether, where each command ends after the view horizon, some slow forward arc keeps the tight
+    clearances: a turn back to a target behind an obstacle that leaves the follower facing it, with no
+    way round, is the last choice of the rescue, not the first."""
+    ends = paths(drive, commands, VIEW_HORIZON)[:, -1, :]
+    probes = np.array([(WAY_ON_SPEED, w) for w in TURNS])
+    return np.array([clear(probes, Drive(end, np.zeros(2), drive.w_max, drive.accel, drive.half_track), scene,
+                           TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE).any() for end in ends])
