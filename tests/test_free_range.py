@@ -177,11 +177,11 @@ def test_init_from_a_follower_without_the_free_range_head_keeps_every_other_weig
     save_checkpoint(tmp_path / "old.pt", old, classes=[[0.0, 0.0]] * 8)
     torch.manual_seed(2)
     new = DeepTrackNet(with_head)
-    fresh = new.outputs[FREE_RANGE].weight.detach().clone()
+    fresh = new.free_range.fc[1].weight.detach().clone()
     _start_from(TrainConfig(preset="follower-tiny", init=str(tmp_path / "old.pt")), with_head, new)
     for name, value in old.state_dict().items():
         torch.testing.assert_close(new.state_dict()[name], value)
-    torch.testing.assert_close(new.outputs[FREE_RANGE].weight, fresh)
+    torch.testing.assert_close(new.free_range.fc[1].weight, fresh)
     other = DeepTrackNet(dataclasses.replace(with_head, fc_hidden=(32, 16)))
     save_checkpoint(tmp_path / "other.pt", other, classes=[[0.0, 0.0]] * 8)
     with pytest.raises(UserInputError, match="another network"):

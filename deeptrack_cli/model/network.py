@@ -124,7 +124,15 @@ class DeepTrackNet(nn.Module):
                                    nn.ReLU(inplace=True))
         self.hidden = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(h1 + own, h2), nn.ReLU(inplace=True))
         sizes = {CLASS_LOGITS: config.num_classes, **HEAD_SIZES}
-        self.outputs = nn.ModuleDict({name: nn.Linear(h2, sizes[name]) for name in config.heads})
+        self.outputs = nn.ModuleDict({name: nn.Linear(h2, sizes[name]) for name in config.heads
+                                      if name != FREE_RANGE})
+        if FREE_RANGE in config.heads:
+            self.free_range = FreeRangeHead(config.input_size, config.channels)
+
+    @staticmethod
+    def head_prefix(head: str) -> str:
+        """The start of the names of a head's own weights in the state dict."""
+        return "free_range." if head == FREE_RANGE else f"outputs.{head}."
 
     @property
     def paper_head(self) -> bool:
@@ -157,6 +165,35 @@ class DeepTrackNet(nn.Module):
             features = torch.cat([features, own_velocity.to(features.dtype)], dim=1)
         hidden = self.hidden(features)
         outputs = {name: layer(hidden) for name, layer in self.outputs.items()}
+        if FREE_RANGE in self.config.heads:
+            outputs[FREE_RANGE] = self.free_range(self.normalize(image2))
         if VISIBLE_LOGIT in outputs:
             outputs[VISIBLE_LOGIT] = outputs[VISIBLE_LOGIT][:, 0]
         return outputs
+
+
+class FreeRangeHead(nn.Module):
+    """How far the floor is free, bin by bin across the second frame (``FREE_RANGE``).
+
+    A head of its own on the frame, not on the shared fully connected layers: the answer is where
+    in the image things stand on the floor, which those layers (flattened, then 64 wide in the
+    follower) do not keep. Three small convolutions (the last halves the rows only, so the
+    columns keep their place), then two fully connected layers; about 4 M multiply-adds at 64 px.
+    """
+
+    def __init__(self, input_size: int, channels: int = 3):
+        super().__init__()
+        side = (input_size + 4 - 5) // 2 + 1
+        side = (side + 2 - 3) // 2 + 1
+        rows = (side + 2 - 3) // 2 + 1
+        self.convs = nn.Sequential(
+            nn.Conv2d(channels, 16, 5, stride=2, padding=2, bias=False), nn.BatchNorm2d(16), nn.ReLU(inplace=True),
+            nn.Conv2d(16, 32, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(32), nn.ReLU(inplace=True),
+            nn.Conv2d(32, 32, 3, stride=(2, 1), padding=1, bias=False), nn.BatchNorm2d(32), nn.ReLU(inplace=True),
+        )
+        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(32 * rows * side, 64), nn.ReLU(inplace=True),
+                                nn.Linear(64, FREE_RANGE_BINS))
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        return self.fc(self.convs(image))
+

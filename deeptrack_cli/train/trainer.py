@@ -167,7 +167,7 @@ def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrack
         raise UserInputError(f"--init {config.init} is another network than preset {config.preset!r}; "
                              "start from a checkpoint of the same preset")
     missing, unexpected = model.load_state_dict(start["state_dict"], strict=False)
-    fresh = {key for key in missing if key.split(".")[:2] in (["outputs", head] for head in added)}
+    fresh = {key for key in missing if any(key.startswith(DeepTrackNet.head_prefix(head)) for head in added)}
     if unexpected or set(missing) != fresh:
         raise UserInputError(f"--init {config.init} does not hold this network's weights; "
                              "start from a checkpoint of the same preset")
