@@ -186,3 +186,25 @@ def test_init_from_a_follower_without_the_free_range_head_keeps_every_other_weig
     save_checkpoint(tmp_path / "other.pt", other, classes=[[0.0, 0.0]] * 8)
     with pytest.raises(UserInputError, match="another network"):
         _start_from(TrainConfig(preset="follower-tiny", init=str(tmp_path / "other.pt")), with_head, new)
+
+
+def test_the_true_free_range_follower_drives_on_the_simulators_scan_in_a_drawn_world(tiny_follower):
+    import gymnasium as gym
+
+    from deeptrack_cli.envs.rollout import episode_steps
+    from deeptrack_cli.policies import make_policy
+    from deeptrack_cli.track.continuous.session import policy_context
+
+    env = gym.make("deeptrack/Follow-v0", world="single", image_size="64x48", seconds=2.0, model=str(tiny_follower))
+    policy = make_policy("follower-true-free-range", policy_context(env.unwrapped.follow_spec, str(tiny_follower)))
+    assert policy.privileged  # it reads the room, which only a privileged policy is handed
+    scans = []
+    for world, action in episode_steps(env, policy, seed=1000, episode=0):
+        if action is None:
+            break
+        truth = world.world.free_range(world.follow_spec.sim.camera.hfov_deg)
+        scans.append(truth)
+        seen = policy.follower.surroundings
+        assert seen is not None and policy.follower.scanned
+    assert len(scans) > 10 and all(scan.shape == (FREE_RANGE_BINS,) for scan in scans)
+    env.close()
