@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -157,7 +158,17 @@ class EpisodeKind(DatasetKind):
                 f"{f['val_distance_mae_m']:.3f} m, bearing {f['val_bearing_mae_deg']:.2f} deg, heading "
                 f"{f['val_heading_mae_deg']:.2f} deg (mean absolute); "
                 f"v RMSE {f['val_v_rmse']:.3f} m/s, w RMSE {f['val_w_rmse']:.3f} rad/s; visibility accuracy "
-                f"{f['val_visible_accuracy']:.3f}, class accuracy {f['val_accuracy']:.3f}")
+                f"{f['val_visible_accuracy']:.3f}, class accuracy {f['val_accuracy']:.3f}"
+                + self._free_range_text(f))
+
+    @staticmethod
+    def _free_range_text(f: dict) -> str:
+        """The free-range head's figures, where the model has one and the data its truth (a drawn world)."""
+        mae = f.get("val_free_range_mae_m", math.nan)
+        if not math.isfinite(mae):
+            return ""
+        return (f"; free range {mae:.3f} m off (mean absolute), {f['val_free_range_near_mae_m']:.3f} m in the bins "
+                "nearer than 1.5 m")
 
 
 EPISODE_KIND = EpisodeKind()
