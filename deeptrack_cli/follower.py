@@ -110,7 +110,7 @@ class Follower:
         # the way round what the camera shows: kept hits of the free-range scans, from the network's
         # free-range head or passed to ``act`` (control/avoidance.py)
         hfov = camera.hfov_deg if camera is not None else CameraConfig().hfov_deg
-        self.reads_free_range = FREE_RANGE in predictor.model.config.heads
+        self.reads_free_range = FREE_RANGE in predictor.heads
         self.surroundings = Surroundings(hfov, FREE_RANGE_BINS) if avoid else None
         self.reset()
 

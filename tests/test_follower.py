@@ -13,7 +13,15 @@ from typer.testing import CliRunner
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VISIBLE_LOGIT, DeepTrackNet
+from deeptrack_cli.model.network import (
+    CLASS_LOGITS,
+    FREE_RANGE,
+    FREE_RANGE_BINS,
+    POSE,
+    VELOCITY,
+    VISIBLE_LOGIT,
+    DeepTrackNet,
+)
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error
@@ -26,7 +34,7 @@ def test_follower_heads_have_their_shapes_and_need_the_own_velocity():
     images = torch.zeros((4, 3, 48, 48), dtype=torch.uint8)
     outputs = model(images, images, torch.zeros((4, 2)))
     assert {k: tuple(v.shape) for k, v in outputs.items()} == {
-        CLASS_LOGITS: (4, 8), VELOCITY: (4, 2), POSE: (4, 3), VISIBLE_LOGIT: (4,)}
+        CLASS_LOGITS: (4, 8), VELOCITY: (4, 2), POSE: (4, 3), VISIBLE_LOGIT: (4,), FREE_RANGE: (4, FREE_RANGE_BINS)}
     with pytest.raises(ValueError, match="own velocity"):
         model(images, images)
 
@@ -73,6 +81,7 @@ class FixedPredictor:
     input_rows = (0.0, 1.0)
     windowed = False  # whole frames, prepared one at a time
     seconds = 0.0
+    heads = (POSE, VELOCITY, VISIBLE_LOGIT)  # no free-range head: it drives the law straight at the target
 
     def __init__(self, pose, velocity, visible_logit=5.0):
         from deeptrack_cli.model.network import POSE_SCALE, VELOCITY_SCALE
@@ -163,7 +172,7 @@ def test_onnx_export_matches_torch(tiny_follower, tmp_path):
     model = model_from_checkpoint(load_checkpoint(tiny_follower))
     with torch.no_grad():
         expected = PhysicalUnits(model)(torch.from_numpy(a), torch.from_numpy(b), torch.from_numpy(own))
-    assert [o.name for o in session.get_outputs()] == ["class_logits", "velocity", "pose", "visible"]
+    assert [o.name for o in session.get_outputs()] == ["class_logits", "velocity", "pose", "visible", "free_range"]
     for got, want in zip(answers, expected, strict=True):
         np.testing.assert_allclose(got, want.numpy(), atol=1e-4)
 

@@ -23,7 +23,16 @@ from torch import nn
 
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_path, check_output_file
-from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE, VISIBLE_LOGIT, DeepTrackNet
+from deeptrack_cli.model.network import (
+    FREE_RANGE,
+    FREE_RANGE_SCALE,
+    POSE,
+    POSE_SCALE,
+    VELOCITY,
+    VELOCITY_SCALE,
+    VISIBLE_LOGIT,
+    DeepTrackNet,
+)
 
 VISIBLE = "visible"
 
@@ -47,8 +56,11 @@ class PhysicalUnits(nn.Module):
         own = None if own_velocity is None else own_velocity / self.velocity_scale
         outputs = self.model(image1, image2, own)
         physical = []
-        for name, value in outputs.items():
-            if name == POSE:
+        for name in self.model.output_names:  # in ``names`` order, whatever order the heads were computed in
+            value = outputs[name]
+            if name == FREE_RANGE:
+                value = value * FREE_RANGE_SCALE  # m
+            elif name == POSE:
                 value = value * self.pose_scale
             elif name == VELOCITY:
                 value = value * self.velocity_scale

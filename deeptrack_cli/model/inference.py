@@ -141,6 +141,11 @@ class PairPredictor:
         return tuple(self.model.config.input_rows)
 
     @property
+    def heads(self) -> tuple[str, ...]:
+        """The network's outputs (the follower reads a free-range scan where it has that head)."""
+        return tuple(self.model.config.heads)
+
+    @property
     def windowed(self) -> bool:
         """True when the network sees a window around the target: a pair is then prepared as a whole
         (the window is placed from its first frame), not one frame at a time."""
