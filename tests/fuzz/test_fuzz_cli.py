@@ -32,11 +32,11 @@ def stop(*args, **kwargs):
 
 @pytest.fixture
 def no_work(monkeypatch, tmp_path):
-    import deeptrack_cli.cli.collect as collect_cli
+    import deeptrack_cli.data.collect as collect_stage  # the command imports it when it runs
     import deeptrack_cli.reproduce.pipeline as pipeline
     import deeptrack_cli.track.session as session
 
-    monkeypatch.setattr(collect_cli, "collect", stop)
+    monkeypatch.setattr(collect_stage, "collect", stop)
     monkeypatch.setattr(session, "track", stop)
     monkeypatch.setattr(pipeline, "reproduce", stop)
     monkeypatch.chdir(tmp_path)
