@@ -35,6 +35,7 @@ def no_work(monkeypatch, tmp_path):
     import deeptrack_cli.data.collect as collect_stage  # the command imports it when it runs
     import deeptrack_cli.reproduce.pipeline as pipeline
     import deeptrack_cli.track.session as session
+    import deeptrack_cli.train.dagger  # noqa: F401  (binds the real collect before it is stopped here)
 
     monkeypatch.setattr(collect_stage, "collect", stop)
     monkeypatch.setattr(session, "track", stop)
