@@ -8,7 +8,8 @@ instance started in the driver waits about 1.4 s for Ray's processes to exit. To
 take about 4 s off every command (docs/benchmarks.md).
 
 A small shell loop in the same group watches the driver and kills the group when the driver
-is gone, so a driver killed at any moment leaves no Ray processes behind. This module does not
+is gone, so a driver killed at any moment leaves no Ray processes behind; it does the same when
+the head itself exits, so a head that fails to start is reported at once. This module does not
 import Ray: the CLI calls ``start_early`` before it imports anything heavy.
 """
 
@@ -37,12 +38,17 @@ class LocalHead:
     def __init__(self, cpus: int) -> None:
         self.cpus = cpus
         self.port = _free_port()
-        self.log = Path(tempfile.mkstemp(prefix="deeptrack-ray-head-", suffix=".log")[1])
+        handle, log = tempfile.mkstemp(prefix="deeptrack-ray-head-", suffix=".log")
+        os.close(handle)
+        self.log = Path(log)
         start = [sys.executable, "-m", "ray.scripts.scripts", "start", "--head", "--block", f"--port={self.port}",
                  "--include-dashboard=false", "--disable-usage-stats", "--no-monitor",
                  "--include-log-monitor=false"] + ([f"--num-cpus={cpus}"] if cpus else [])
+        # the group ends when the driver is gone, or when the head is (``failure`` then reads its log)
         watcher = (f"{subprocess.list2cmdline(start)} >{self.log} 2>&1 &\n"
-                   f"while kill -0 {os.getpid()} 2>/dev/null; do sleep {WATCH_SECONDS}; done\n"
+                   "head=$!\n"
+                   f"while kill -0 {os.getpid()} 2>/dev/null && kill -0 $head 2>/dev/null; do sleep {WATCH_SECONDS};"
+                   " done\n"
                    "kill -9 0\n")
         environment = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
         self.process = subprocess.Popen(["/bin/sh", "-c", watcher], start_new_session=True, env=environment,

@@ -220,7 +220,7 @@ def _relative(follower_pose, target_pose):
 def test_the_filter_finds_a_turning_targets_heading_from_its_positions():
     """Readings with the right position but a wrong (zero) heading: the track of positions in the
     odometry frame, on a coordinated turn, gives the true heading and speed back."""
-    from deeptrack_cli.control.target_filter import TargetFilter, _drive
+    from deeptrack_cli.control.target_filter import TargetFilter, drive_arc
 
     dt, own = 0.1, np.array([0.2, -0.05])
     follower, target = np.zeros(3), np.array([2.0, 0.3, 0.4])
@@ -228,8 +228,8 @@ def test_the_filter_finds_a_turning_targets_heading_from_its_positions():
     errors = []
     for tick in range(150):
         if tick:
-            follower = _drive(follower, *own, dt)
-            target = _drive(target, 0.3, 0.3, dt)
+            follower = drive_arc(follower, *own, dt)
+            target = drive_arc(target, 0.3, 0.3, dt)
             kalman.predict(own, dt)
         d, b, heading = _relative(follower, target)
         kalman.update(TargetEstimate(d, b, 0.0, 0.3), turn_rate=0.3)

@@ -22,6 +22,7 @@ import numpy as np
 from deeptrack_cli.configs.sim import RobotConfig
 from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
+from deeptrack_cli.control.target_filter import drive_arc
 from deeptrack_cli.envs.free_range import MAX_RANGE, ray_bearings
 
 KEEP_SECONDS = 3.0  # how long a point out of view is remembered
@@ -62,12 +63,7 @@ class Surroundings:
 
     def move(self, own_velocity: np.ndarray, dt: float) -> None:
         """Carry the points back by what the follower drove over ``dt`` (an arc of its own [v, w])."""
-        v, w = float(own_velocity[0]), float(own_velocity[1])
-        turn = w * dt
-        if abs(w) < 1e-9:
-            dx, dy = v * dt, 0.0
-        else:
-            dx, dy = v / w * math.sin(turn), v / w * (1 - math.cos(turn))
+        dx, dy, turn = drive_arc(np.zeros(3), float(own_velocity[0]), float(own_velocity[1]), dt)
         cos, sin = math.cos(turn), math.sin(turn)
         shifted = self.points - np.array([dx, dy])
         self.points = shifted @ np.array([[cos, -sin], [sin, cos]])  # rotate by -turn

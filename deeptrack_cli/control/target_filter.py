@@ -84,7 +84,7 @@ class TargetFilter:
         """Move the follower by its own (v, w) for ``dt`` seconds and the target along its turn."""
         if dt <= 0:
             return
-        self.pose = _drive(self.pose, float(own_velocity[0]), float(own_velocity[1]), dt)
+        self.pose = drive_arc(self.pose, float(own_velocity[0]), float(own_velocity[1]), dt)
         if self.state is None:
             return
         jacobian = _turn_jacobian(self.state, dt)
@@ -167,7 +167,7 @@ class TargetFilter:
         return self.pose[:2] + world @ np.array([d, 0.0]), world @ spread @ world.T
 
 
-def _drive(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
+def drive_arc(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
     """A unicycle's pose after driving (v, w) for dt (the exact arc)."""
     x, y, theta = pose
     if abs(w) < 1e-9:

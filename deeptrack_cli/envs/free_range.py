@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from deeptrack_cli.configs.sim import RobotConfig
 from deeptrack_cli.model.config import FREE_RANGE_BINS as FREE_BINS
 from deeptrack_cli.model.config import FREE_RANGE_SCALE as MAX_RANGE
 
@@ -24,7 +25,7 @@ if TYPE_CHECKING:  # the follower reads scans without the simulator
     from deeptrack_cli.sim.obstacles import Obstacle
 
 RAYS_PER_BIN = 3
-ROBOT_RADIUS = 0.18  # m, a Kobuki base
+ROBOT_RADIUS = RobotConfig().footprint_radius  # m, a Kobuki base
 
 
 def bin_bearings(hfov_deg: float, bins: int = FREE_BINS) -> np.ndarray:
