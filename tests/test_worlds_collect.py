@@ -4,6 +4,7 @@ and one-line refusals of bad world options."""
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import math
@@ -17,6 +18,7 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.world import WorldConfig, stored_world
 from deeptrack_cli.data.collect import collect, write_shard
 from deeptrack_cli.data.episodes.layout import DISTRACTORS
+from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.data.episodes.record import write_episode_shard
 from deeptrack_cli.data.shards import CONFIG_NAME, parts_folder
 from deeptrack_cli.envs.pair_world import PAIR_CLEARANCE, ROBOT_KEEP, PairWorld, clearances
@@ -186,6 +188,32 @@ def test_dagger_records_and_evaluates_in_the_world_named(tiny_episodes, tmp_path
     assert stored_world(json.loads((out / "config.json").read_text())["dagger"]) == world
 
 
+def test_dagger_with_several_worlds_records_and_judges_each_round_in_every_one(tiny_episodes, tmp_path):
+    settings = tmp_path / "dagger.json"
+    settings.write_text(json.dumps({"rounds": 1, "episodes": 1, "seconds": 2.0, "round_epochs": 1, "eval_episodes": 1,
+                                    "eval_seconds": 2.0, "workers": 1, "expert_share": 0.0,
+                                    "train": {"preset": "follower-tiny", "epochs": 1, "batch_size": 8}}))
+    out = tmp_path / "d"
+    result = runner.invoke(app, ["dagger", "--config", str(settings), "--data", str(tiny_episodes), "--out", str(out),
+                                 "--worlds", "single,empty"])
+    assert result.exit_code == 0, result.output
+    single, empty = out / "round_1" / "episodes_single.h5", out / "round_1" / "episodes_empty.h5"
+    assert stored_world(stored_config(single)) == WorldConfig("single")
+    assert stored_world(stored_config(empty)) == WorldConfig()
+    assert stored_config(single)["seed"] != stored_config(empty)["seed"]  # each world its own plans and rooms
+    with open_episodes(tiny_episodes) as first, open_episodes(out / "round_1" / "aggregate.h5") as aggregate:
+        assert len(aggregate["episodes"]) == len(first["episodes"]) + 2  # the first file's and one of each world
+    for r in (0, 1):
+        evaluated = json.loads((out / f"round_{r}" / "eval_single" / "config.json").read_text())["track"]
+        assert evaluated["world"] == "single"
+        assert (out / f"round_{r}" / "eval_empty" / "track.json").is_file()
+    rows = list(csv.DictReader((out / "rounds.csv").open()))
+    for row in rows:
+        assert float(row["success"]) == pytest.approx((float(row["success_single"]) + float(row["success_empty"])) / 2)
+    header = next(line for line in result.output.splitlines() if line.startswith("round  episodes"))
+    assert header.split()[-2:] == ["single", "empty"]
+
+
 # -- bad input ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("args", "words"), [
@@ -207,6 +235,9 @@ def test_bad_world_options_of_collect_get_one_line_and_write_nothing(tmp_path, a
 @pytest.mark.parametrize(("args", "words"), [
     (("--world", "nowhere"), ("--world 'nowhere'",)),
     (("--world", "single", "--obstacles", "13"), ("--obstacles 13", "largest that fits is 12")),
+    (("--worlds", "single,nowhere"), ("--worlds 'nowhere'", "empty, single")),
+    (("--worlds", "single,single"), ("names a world twice",)),
+    (("--worlds", "single", "--world", "ambiguous"), ("--worlds and --world", "give one of them")),
 ])
 def test_bad_world_options_of_dagger_get_one_line_and_write_nothing(tiny_episodes, tmp_path, args, words):
     out = tmp_path / "d"

@@ -186,8 +186,11 @@ def dagger_command(
         from deeptrack_cli.train.dagger import dagger
 
         result = dagger(config, resume=resume, on_stage=lambda text: typer.echo(text, err=True))
-    typer.echo("round  episodes  success  tracked s  dist err m  bearing deg")
+    per_world = config.worlds  # several worlds: each one's success after the means
+    typer.echo("round  episodes  success  tracked s  dist err m  bearing deg"
+               + "".join(f"  {name:>10}" for name in per_world))
     for row in result.rounds:
         typer.echo(f"{row['round']:>5}  {row['episodes']:>8}  {row['success']:>7.2f}  {row['time_tracked_s']:>9.1f}  "
-                   f"{row['distance_error_m']:>10.3f}  {row['bearing_error_deg']:>11.2f}")
+                   f"{row['distance_error_m']:>10.3f}  {row['bearing_error_deg']:>11.2f}"
+                   + "".join(f"  {row[f'success_{name}']:>10.2f}" for name in per_world))
     typer.echo(f"best round {result.best}: wrote {result.folder}/follower.pt, rounds.csv, dagger.json")

@@ -8,7 +8,7 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite
-from deeptrack_cli.configs.world import WorldConfig, store_world
+from deeptrack_cli.configs.world import WORLDS, WorldConfig, store_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.config import ModelConfig
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
@@ -238,6 +238,9 @@ class DaggerConfig:
     ray_address: str = ""
     # the world every round records and is evaluated in (--world, --obstacles, --distractors, --distractor-look)
     world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
+    # instead of --world's one: every round records --episodes and is judged on --eval-episodes in each of these
+    # named worlds, with their own counts (e.g. single,distracted,ambiguous,empty: one follower for every kind)
+    worlds: tuple[str, ...] = ()
     train: TrainConfig = dataclasses.field(default_factory=lambda: TrainConfig(preset="follower"))
 
     def __post_init__(self) -> None:
@@ -249,9 +252,21 @@ class DaggerConfig:
         require(1.0 <= self.eval_seconds <= 3600.0, f"--eval-seconds {self.eval_seconds} is outside 1..3600")
         require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
         check_backend(self.backend, self.ray_address)
+        for name in self.worlds:
+            require_choice(name, WORLDS, "--worlds")
+        require(len(set(self.worlds)) == len(self.worlds), f"--worlds {','.join(self.worlds)} names a world twice")
+        require(not self.worlds or self.world == WorldConfig(),
+                "--worlds and --world (or its object options) both name the rounds' world; give one of them")
+
+    @property
+    def round_worlds(self) -> tuple[WorldConfig, ...]:
+        """The worlds every round records and is evaluated in."""
+        return tuple(WorldConfig(name) for name in self.worlds) or (self.world,)
 
     def to_dict(self) -> dict[str, Any]:
-        """The config as a run folder stores it; the empty world is left out, so a run made before there were
-        worlds resumes."""
+        """The config as a run folder stores it; the empty world and an empty --worlds are left out, so a run
+        made before there were worlds resumes."""
         data = dataclasses.asdict(self)
+        if not self.worlds:
+            data.pop("worlds")
         return store_world(data, self.world)

@@ -7,7 +7,10 @@ weights for ``round_epochs``. Every round's follower is judged on ``eval_episode
 of seed ``eval_seed``, which no reported figure uses; the best round (success, then distance
 error) is copied to ``follower.pt``. Every stage leaves its files in the run folder, so an
 interrupted run resumes at the stage it stopped in. ``world`` names the world every round
-records and is evaluated in (the first dataset may come from another one).
+records and is evaluated in (the first dataset may come from another one); with ``worlds`` a
+round records ``episodes`` and is evaluated on ``eval_episodes`` in each of them, each world
+from its own seed, and a round's figures are the means over the worlds (each world's success
+beside them).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig
+from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.data.collect import check_world, collect
 from deeptrack_cli.data.episodes.aggregate import aggregate_episodes
 from deeptrack_cli.data.episodes.reader import open_episodes
@@ -33,6 +37,8 @@ from deeptrack_cli.train.session import train_model
 
 ROUND_SEED = 1000  # round r records with collect seed ROUND_SEED + r: episodes no other round has
 RUN_ONLY_FIELDS = ("out", "workers", "train.threads")  # where and how fast a run goes, not what it finds
+WORLD_SEED_STEP = 100  # with several worlds, world i records from seed ROUND_SEED + r + 100 i
+EVAL_FIGURES = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg")
 
 
 @dataclass
@@ -50,7 +56,8 @@ def dagger(config: DaggerConfig, resume: bool = False, on_stage: Callable[[str],
 def _dagger(config: DaggerConfig, resume: bool, on_stage: Callable[[str], None] | None) -> DaggerResult:
     with open_episodes(config.data) as handle:
         first = collect_config_from_dict(json.loads(handle.attrs["config"]))
-    check_world(recording_config(config, first, None, 1, Path(config.out) / "unused.h5"))  # before anything is written
+    for world in config.round_worlds:  # before anything is written
+        check_world(recording_config(config, first, None, 1, Path(config.out) / "unused.h5", world))
     folder = open_run_folder(config.out, resume)
     check_resumable(folder, config)
     write_config(folder, {"dagger": config.to_dict()})
@@ -59,12 +66,12 @@ def _dagger(config: DaggerConfig, resume: bool, on_stage: Callable[[str], None] 
         stage = folder / f"round_{r}"
         if r > 0:
             _say(on_stage, f"round {r}: recording {config.episodes} episodes driven by round {r - 1}'s follower")
-            recorded = _record(config, first, model, r, stage / "episodes.h5")
-            data = str(aggregate_episodes([data, recorded], stage / "aggregate.h5"))
+            recorded = _record(config, first, model, r, stage)
+            data = str(aggregate_episodes([data, *recorded], stage / "aggregate.h5"))
         _say(on_stage, f"round {r}: training on {data}")
         model = _train(config, data, stage / "train", model)
         _say(on_stage, f"round {r}: evaluating")
-        rows.append({"round": r, "episodes": _count(data), **_evaluate(config, model, stage / "eval")})
+        rows.append({"round": r, "episodes": _count(data), **_evaluate(config, model, stage)})
         write_csv(folder / "rounds.csv", rows)
     best = max(rows, key=lambda row: (row["success"], -row["distance_error_m"]))["round"]
     write_release(folder / f"round_{best}" / "train" / "weights" / "last.pt", folder / "follower.pt")
@@ -99,19 +106,33 @@ def _say(on_stage, text: str) -> None:
         on_stage(text)
 
 
-def recording_config(config: DaggerConfig, first: CollectConfig, model: str | None, r: int, out: Path
-                     ) -> CollectConfig:
-    """Round ``r``'s recording: the first dataset's collection, driven by ``model``, in the run's world."""
+def recording_config(config: DaggerConfig, first: CollectConfig, model: str | None, r: int, out: Path,
+                     world: WorldConfig | None = None) -> CollectConfig:
+    """Round ``r``'s recording in ``world`` (the run's first world by default): the first dataset's collection,
+    driven by ``model``. The i-th of several worlds records from seed ROUND_SEED + r + 100 i, so no two worlds
+    draw the same plans and rooms."""
+    worlds = config.round_worlds
+    world = worlds[0] if world is None else world
     settings = dataclasses.replace(first.continuous, episodes=config.episodes, seconds=config.seconds,
                                    driver_model=model, expert_share=config.expert_share)
-    return dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r, out=str(out), world=config.world,
-                               workers=config.workers, backend=config.backend, ray_address=config.ray_address,
-                               overwrite=False)
+    return dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r + WORLD_SEED_STEP * worlds.index(world),
+                               out=str(out), world=world, workers=config.workers, backend=config.backend,
+                               ray_address=config.ray_address, overwrite=False)
 
 
-def _record(config: DaggerConfig, first: CollectConfig, model: str, r: int, out: Path) -> str:
-    collect(recording_config(config, first, model, r, out))
-    return str(out)
+def _record(config: DaggerConfig, first: CollectConfig, model: str, r: int, stage: Path) -> list[str]:
+    files = []
+    for world in config.round_worlds:
+        out = stage / _per_world("episodes", world, config).with_suffix(".h5")
+        collect(recording_config(config, first, model, r, out, world))
+        files.append(str(out))
+    return files
+
+
+def _per_world(stem: str, world: WorldConfig, config: DaggerConfig) -> Path:
+    """A round's file or folder for ``world``: ``stem`` alone when the run has one world (as before there were
+    several), else ``stem_<world>``."""
+    return Path(stem if not config.worlds else f"{stem}_{world.world}")
 
 
 def _train(config: DaggerConfig, data: str, out: Path, previous: str | None) -> str:
@@ -123,18 +144,26 @@ def _train(config: DaggerConfig, data: str, out: Path, previous: str | None) -> 
     return str(last)
 
 
-def _evaluate(config: DaggerConfig, model: str, out: Path) -> dict:
+def _evaluate(config: DaggerConfig, model: str, stage: Path) -> dict:
+    """The round's follower in every world of the run: each world's figures, and their means."""
     from deeptrack_cli.track.session import track  # the continuous loop and its policies
 
-    world = config.world
-    result = track(TrackConfig(mode="continuous", policies=("follower",), model=model, episodes=config.eval_episodes,
-                               seconds=config.eval_seconds, seed=config.eval_seed, scenario=config.eval_scenario,
-                               workers=config.workers, backend=config.backend, ray_address=config.ray_address,
-                               out=str(out), world=world.world, obstacles=world.obstacles,
-                               distractors=world.distractors, distractor_look=world.distractor_look),
-                   resume=out.exists())
-    s = result.summary["follower"]
-    return {name: s[name]["mean"] for name in ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg")}
+    figures = {}
+    for world in config.round_worlds:
+        out = stage / _per_world("eval", world, config)
+        result = track(TrackConfig(mode="continuous", policies=("follower",), model=model,
+                                   episodes=config.eval_episodes, seconds=config.eval_seconds, seed=config.eval_seed,
+                                   scenario=config.eval_scenario, workers=config.workers, backend=config.backend,
+                                   ray_address=config.ray_address, out=str(out), world=world.world,
+                                   obstacles=world.obstacles, distractors=world.distractors,
+                                   distractor_look=world.distractor_look),
+                       resume=out.exists())
+        s = result.summary["follower"]
+        figures[world.world] = {name: s[name]["mean"] for name in EVAL_FIGURES}
+    row = {name: sum(f[name] for f in figures.values()) / len(figures) for name in EVAL_FIGURES}
+    if config.worlds:
+        row.update({f"success_{name}": f["success"] for name, f in figures.items()})
+    return row
 
 
 def _count(data: str) -> int:
