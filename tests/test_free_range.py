@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from deeptrack_cli.control.avoidance import Surroundings
+from deeptrack_cli.control.avoidance import SeenPoints, Surroundings
 from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.episodes.layout import FREE_RANGE_TRUTH
@@ -106,6 +106,19 @@ def test_the_follower_turns_away_from_a_wall_ahead_and_drives_the_law_when_clear
     v, w = seen.command(law, own, target, 0.0, 0.0, 1.0)
     assert (v, w) != pytest.approx(law)
     assert abs(w) > abs(law[1]) or v < law[0]
+
+
+def test_the_clearance_grid_never_claims_more_room_than_the_points_leave_and_is_close_to_the_truth():
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-2.5, 2.5, size=(200, 2))
+    places = rng.uniform(-3.5, 3.5, size=(2000, 2))  # some beyond the grid
+    exact = np.hypot(*(places[:, None, :] - points).transpose(2, 0, 1)).min(axis=1)
+    read = SeenPoints(points).clearances(places)
+    assert (read <= exact + 1e-9).all()
+    assert (exact - read).max() < 0.06
+    assert SeenPoints(np.zeros((0, 2))).clearances(places).min() == math.inf
+    far = np.array([[4.0, 0.0]])  # beyond the grid only: the exact distance everywhere
+    np.testing.assert_allclose(SeenPoints(far).clearances(places), np.hypot(*(places - far).T))
 
 
 @pytest.fixture(scope="module")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
 from deeptrack_cli.configs.sim import RobotConfig
@@ -28,24 +29,63 @@ from deeptrack_cli.envs.free_range import MAX_RANGE, ray_bearings
 KEEP_SECONDS = 3.0  # how long a point out of view is remembered
 FREE_MARGIN = 0.1  # m: a bin read this close to the cap is free; a kept point this much past a new hit is hidden
 ROBOT = RobotConfig()  # the TurtleBot-2's base: the follower's acceleration and track
+FIELD_CELL = 0.02  # m, the clearance grid's cells
+FIELD_REACH = 3.0  # m: the clearance grid spans this far from the follower either way
+FIELD_SIZE = int(round(2 * FIELD_REACH / FIELD_CELL))
 
 
 class SeenPoints:
-    """What must be kept clear of: the points of the room's ``clearance`` interface (``steering.Room``)."""
+    """What must be kept clear of: the points of the room's ``clearance`` interface (``steering.Room``).
+
+    The look-ahead asks for the clearance of thousands of arc points a frame, so the kept points
+    within FIELD_REACH of the follower are drawn into a grid of FIELD_CELL cells and its distance
+    transform is read instead; a cell's figure is lowered by its diagonal, so it never claims
+    more room than there is. Points beyond the grid, and questions about places beyond it, take
+    the exact distance.
+    """
 
     def __init__(self, points: np.ndarray):
         self.points = points  # (M, 2), the follower's frame
+        inside = _grid_cells(points)[1]
+        self.outside = points[~inside]
+        self.field = _distance_field(points[inside]) if inside.any() else None
 
     def clearance(self, x: float, y: float) -> float:
-        if not len(self.points):
-            return math.inf
-        return float(np.hypot(self.points[:, 0] - x, self.points[:, 1] - y).min())
+        column, row = math.floor((x + FIELD_REACH) / FIELD_CELL), math.floor((y + FIELD_REACH) / FIELD_CELL)
+        if self.field is not None and not len(self.outside) and 0 <= column < FIELD_SIZE and 0 <= row < FIELD_SIZE:
+            return float(self.field[row, column])  # the steering rule asks point by point: the fast way
+        return float(self.clearances(np.array([[x, y]]))[0])
 
-    def clearances(self, points: np.ndarray) -> np.ndarray:
-        if not len(self.points):
-            return np.full(points.shape[:-1], math.inf)
-        gaps = points[..., None, :] - self.points
-        return np.sqrt((gaps**2).sum(axis=-1)).min(axis=-1)
+    def clearances(self, places: np.ndarray) -> np.ndarray:
+        result = np.full(places.shape[:-1], math.inf)
+        if self.field is not None:
+            cells, inside = _grid_cells(places)
+            read = self.field[np.clip(cells[..., 1], 0, FIELD_SIZE - 1), np.clip(cells[..., 0], 0, FIELD_SIZE - 1)]
+            result = read if inside.all() else np.where(inside, read, _nearest(places, self.points))
+        if len(self.outside):
+            result = np.minimum(result, _nearest(places, self.outside))
+        return result
+
+
+def _grid_cells(places: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The clearance grid's cell [column, row] of each place, and whether it lies inside the grid."""
+    cells = np.floor((places + FIELD_REACH) / FIELD_CELL).astype(np.int64)
+    return cells, ((cells >= 0) & (cells < FIELD_SIZE)).all(axis=-1)
+
+
+def _nearest(places: np.ndarray, points: np.ndarray) -> np.ndarray:
+    gaps = places[..., None, :] - points
+    return np.sqrt((gaps**2).sum(axis=-1)).min(axis=-1)
+
+
+def _distance_field(points: np.ndarray) -> np.ndarray:
+    """(N, N) m from each cell's centre to the nearest cell holding a point, less a cell's diagonal
+    (rows: y, columns: x); ``points`` all lie inside the grid."""
+    free = np.full((FIELD_SIZE, FIELD_SIZE), 255, dtype=np.uint8)
+    cells = _grid_cells(points)[0]
+    free[cells[:, 1], cells[:, 0]] = 0
+    field = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float64)
+    return field * FIELD_CELL - FIELD_CELL * math.sqrt(2)
 
 
 class Surroundings:
