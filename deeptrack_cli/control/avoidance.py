@@ -37,6 +37,7 @@ TARGET_KEEP_OUT = 0.4
 FIELD_CELL = 0.02  # m, the clearance grid's cells
 FIELD_REACH = 3.0  # m: the clearance grid spans this far from the follower either way
 FIELD_SIZE = int(round(2 * FIELD_REACH / FIELD_CELL))
+MASK_ERROR = 0.02  # the 5x5 mask's distance transform is within this share of the exact distance
 
 
 class SeenPoints:
@@ -44,9 +45,9 @@ class SeenPoints:
 
     The look-ahead asks for the clearance of thousands of arc points a frame, so the kept points
     within FIELD_REACH of the follower are drawn into a grid of FIELD_CELL cells and its distance
-    transform is read instead; a cell's figure is lowered by its diagonal, so it never claims
-    more room than there is. Points beyond the grid, and questions about places beyond it, take
-    the exact distance.
+    transform is read instead; a cell's figure is lowered by its diagonal and by the transform's
+    error, so it never claims more room than there is. Points beyond the grid, and questions about
+    places beyond it, take the exact distance.
     """
 
     def __init__(self, points: np.ndarray):
@@ -84,13 +85,13 @@ def _nearest(places: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def _distance_field(points: np.ndarray) -> np.ndarray:
-    """(N, N) m from each cell's centre to the nearest cell holding a point, less a cell's diagonal
-    (rows: y, columns: x); ``points`` all lie inside the grid."""
+    """(N, N) m from each cell's centre to the nearest cell holding a point, lowered by the mask's error and a
+    cell's diagonal (rows: y, columns: x); ``points`` all lie inside the grid."""
     free = np.full((FIELD_SIZE, FIELD_SIZE), 255, dtype=np.uint8)
     cells = _grid_cells(points)[0]
     free[cells[:, 1], cells[:, 0]] = 0
-    field = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float64)
-    return field * FIELD_CELL - FIELD_CELL * math.sqrt(2)
+    field = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_5).astype(np.float64)  # 2x the exact one's speed
+    return field * FIELD_CELL * (1 - MASK_ERROR) - FIELD_CELL * math.sqrt(2)
 
 
 class Surroundings:
