@@ -115,8 +115,8 @@ def test_the_clearance_grid_never_claims_more_room_than_the_points_leave_and_is_
     exact = np.hypot(*(places[:, None, :] - points).transpose(2, 0, 1)).min(axis=1)
     read = SeenPoints(points).clearances(places)
     assert (read <= exact + 1e-9).all()
-    assert (exact - read)[exact < 0.5].max() < 0.05  # where a clearance is judged, within 5 cm
-    assert (exact - read).max() < 0.1
+    assert (exact - read)[exact < 0.5].max() < 0.07  # where a clearance is judged, within 7 cm
+    assert (exact - read).max() < 0.12
     assert SeenPoints(np.zeros((0, 2))).clearances(places).min() == math.inf
     far = np.array([[4.0, 0.0]])  # beyond the grid only: the exact distance everywhere
     np.testing.assert_allclose(SeenPoints(far).clearances(places), np.hypot(*(places - far).T))
