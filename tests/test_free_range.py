@@ -122,18 +122,6 @@ def test_the_clearance_grid_never_claims_more_room_than_the_points_leave_and_is_
     np.testing.assert_allclose(SeenPoints(far).clearances(places), np.hypot(*(places - far).T))
 
 
-def test_the_targets_own_hits_are_not_gone_round_but_an_obstacle_as_near_is():
-    seen = Surroundings(HFOV, FREE_RANGE_BINS)
-    scan = np.full(FREE_RANGE_BINS, MAX_RANGE)
-    scan[5:7] = 0.57  # the target's base, 0.75 m ahead
-    seen.see(scan, t=0.0)
-    law, own = (0.4, 0.0), np.array([0.4, 0.0])
-    on_target = TargetEstimate(0.75, 0.0, 0.0, 0.3)
-    assert seen.command(law, own, on_target, 0.0, 0.0, 1.0) == pytest.approx(law)
-    beside = TargetEstimate(1.5, math.radians(20), 0.0, 0.3)  # the same points, the target elsewhere: an obstacle
-    assert seen.command(law, own, beside, 0.0, 0.0, 1.0) != pytest.approx(law)
-
-
 @pytest.fixture(scope="module")
 def drawn_episodes(tmp_path_factory):
     out = tmp_path_factory.mktemp("drawn-episodes") / "follow.h5"

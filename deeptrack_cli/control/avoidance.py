@@ -7,9 +7,8 @@ already passes to ``Follower.act``) for ``KEEP_SECONDS``, so a corner that has l
 while the follower turns is still there. A kept point that comes back into view is dropped
 when the new scan sees past it, and kept while something nearer hides it.
 
-The command is the privileged expert's rule (``control/lookahead.py``) on these points (but for
-those on the target itself, which the law keeps its distance from) and on the follower's own
-estimate of the target: the law's command while its arc keeps clear, else
+The command is the privileged expert's rule (``control/lookahead.py``) on these points and on
+the follower's own estimate of the target: the law's command while its arc keeps clear, else
 the clear turn nearest it, and when that would keep the target out of view too long the clear
 command that brings it back soonest. No map, no localisation: points of the last seconds only.
 """
@@ -30,10 +29,6 @@ from deeptrack_cli.envs.free_range import MAX_RANGE, ray_bearings
 KEEP_SECONDS = 3.0  # how long a point out of view is remembered
 FREE_MARGIN = 0.1  # m: a bin read this close to the cap is free; a kept point this much past a new hit is hidden
 ROBOT = RobotConfig()  # the TurtleBot-2's base: the follower's acceleration and track
-# m from the estimated target's centre inside which kept points are the target's own: the law keeps its distance
-# to the target, the look-ahead does not go round it (the expert's does not either); the target's base is 0.18 m in
-# radius and it keeps 0.45 m from obstacle edges, so no obstacle's point lies this close
-TARGET_KEEP_OUT = 0.4
 FIELD_CELL = 0.02  # m, the clearance grid's cells
 FIELD_REACH = 3.0  # m: the clearance grid spans this far from the follower either way
 FIELD_SIZE = int(round(2 * FIELD_REACH / FIELD_CELL))
@@ -141,8 +136,7 @@ class Surroundings:
                                 target.heading])
         drive = Drive(np.zeros(3), np.asarray(own_velocity, dtype=np.float64), w_max, ROBOT.max_wheel_accel,
                       ROBOT.wheel_separation / 2)
-        others = np.hypot(self.points[:, 0] - target_pose[0], self.points[:, 1] - target_pose[1]) > TARGET_KEEP_OUT
-        scene = Scene2D(SeenPoints(self.points[others]), [], target_pose, (max(target.speed, 0.0), turn_rate),
+        scene = Scene2D(SeenPoints(self.points), [], target_pose, (max(target.speed, 0.0), turn_rate),
                         self.half_fov, out_of_view)
         v, w = plan(np.asarray(law, dtype=np.float64), drive, scene)
         return float(v), float(w)
