@@ -172,14 +172,19 @@ def test_a_resumed_drawn_continuous_collection_equals_an_uninterrupted_one(drawn
 
 # -- DAgger -------------------------------------------------------------------------------------
 
-def test_dagger_records_and_evaluates_in_the_world_named(tiny_episodes, tmp_path):
-    settings = tmp_path / "dagger.json"
+def _tiny_dagger(tiny_episodes, out, *args):
+    """One round of a tiny DAgger run (1 episode of 2 s a world, 1 epoch) into ``out``, with ``args`` added."""
+    settings = out.parent / "dagger.json"
     settings.write_text(json.dumps({"rounds": 1, "episodes": 1, "seconds": 2.0, "round_epochs": 1, "eval_episodes": 1,
                                     "eval_seconds": 2.0, "workers": 1, "expert_share": 0.0,
                                     "train": {"preset": "follower-tiny", "epochs": 1, "batch_size": 8}}))
+    return runner.invoke(app, ["dagger", "--config", str(settings), "--data", str(tiny_episodes), "--out", str(out),
+                               *args])
+
+
+def test_dagger_records_and_evaluates_in_the_world_named(tiny_episodes, tmp_path):
     out = tmp_path / "d"
-    result = runner.invoke(app, ["dagger", "--config", str(settings), "--data", str(tiny_episodes), "--out", str(out),
-                                 "--world", "single", "--obstacles", "3"])
+    result = _tiny_dagger(tiny_episodes, out, "--world", "single", "--obstacles", "3")
     assert result.exit_code == 0, result.output
     world = WorldConfig("single", obstacles=3)
     assert stored_world(stored_config(out / "round_1" / "episodes.h5")) == world
@@ -189,13 +194,8 @@ def test_dagger_records_and_evaluates_in_the_world_named(tiny_episodes, tmp_path
 
 
 def test_dagger_with_several_worlds_records_and_judges_each_round_in_every_one(tiny_episodes, tmp_path):
-    settings = tmp_path / "dagger.json"
-    settings.write_text(json.dumps({"rounds": 1, "episodes": 1, "seconds": 2.0, "round_epochs": 1, "eval_episodes": 1,
-                                    "eval_seconds": 2.0, "workers": 1, "expert_share": 0.0,
-                                    "train": {"preset": "follower-tiny", "epochs": 1, "batch_size": 8}}))
     out = tmp_path / "d"
-    result = runner.invoke(app, ["dagger", "--config", str(settings), "--data", str(tiny_episodes), "--out", str(out),
-                                 "--worlds", "single,empty"])
+    result = _tiny_dagger(tiny_episodes, out, "--worlds", "single,empty")
     assert result.exit_code == 0, result.output
     single, empty = out / "round_1" / "episodes_single.h5", out / "round_1" / "episodes_empty.h5"
     assert stored_world(stored_config(single)) == WorldConfig("single")

@@ -62,7 +62,9 @@ class SeenPoints:
         if self.field is not None:
             cells, inside = _grid_cells(places)
             read = self.field[np.clip(cells[..., 1], 0, FIELD_SIZE - 1), np.clip(cells[..., 0], 0, FIELD_SIZE - 1)]
-            result = read if inside.all() else np.where(inside, read, _nearest(places, self.points))
+            if not inside.all():  # places beyond the grid: the exact distance, for them only
+                read[~inside] = _nearest(places[~inside], self.points)
+            result = read
         if len(self.outside):
             result = np.minimum(result, _nearest(places, self.outside))
         return result
