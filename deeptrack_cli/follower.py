@@ -19,6 +19,10 @@ prediction inside the gate, a reading of position only; else it coasts on the pr
 after ``COAST_SECONDS`` without a reading it drops the track and searches as without
 association. ``last_association`` keeps what was chosen, and from what, for the videos.
 
+A network trained with a target hint (``train --target-hint``) is also told where the filter
+predicts the target, so that of two look-alikes it reads the one it has been following; it is
+told nothing while no track is kept, or without association.
+
 With ``avoid`` (the default) and a network with a free-range head (or a scan passed to ``act``),
 the law's command goes round what the camera shows (control/avoidance.py): the scans' hits of
 the last seconds, moved by the follower's own odometry, and the expert's look-ahead on them.
@@ -241,7 +245,8 @@ class Follower:
     def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray, t: float, see: bool) -> FollowerReading:
         if self.predictor.windowed:
             first, second = self.predictor.prepare_pair(first, second)
-        outputs = self.predictor.answer_prepared(first, second, own)  # else both prepared when they came
+        # else both prepared when they came
+        outputs = self.predictor.answer_prepared(first, second, own, self._expected())
         if see and self.reads_free_range and self.surroundings is not None:
             self.surroundings.see(outputs[FREE_RANGE] * FREE_RANGE_SCALE, t)
             self.scanned = True
@@ -249,6 +254,16 @@ class Follower:
         v, w = (outputs[VELOCITY] * np.asarray(VELOCITY_SCALE)).tolist()
         visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))
         return FollowerReading(visible, TargetEstimate(d, b, phi, v), w)
+
+    def _expected(self) -> np.ndarray | None:
+        """Where the target should be now, for a network that takes a target hint: the filter's
+        prediction while it associates and has a track, else nothing expected (zeros)."""
+        if not self.predictor.takes_hint:
+            return None
+        if not (self.associate and self.filter.started):
+            return np.zeros(3, np.float32)
+        distance, bearing, _ = self.filter.predicted_position()
+        return np.array([distance, bearing, 1.0], np.float32)
 
     def _command(self, reading: FollowerReading, t: float) -> tuple[float, float]:
         """Every reading taken as the target's (the follower without association, and the start of a track)."""

@@ -58,6 +58,10 @@ class TrainConfig:
     # of the frame's height, resized to the input (0: none, the band of rows resized; None: the preset's)
     window: float | None = None
     window_context: bool | None = None  # with a window: the whole band too, as three more channels (None: the preset's)
+    # continuous data: the network also takes where the target is expected (the follower's filter
+    # prediction; in training the truth, blurred: train/hints.py), to read the expected one of
+    # two look-alikes (None: the preset's)
+    target_hint: bool | None = None
 
     def __post_init__(self) -> None:
         require_finite(self)
@@ -120,7 +124,11 @@ class TrainConfig:
         if window and kind != PAIRS_KIND:
             raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
                                  "is read whole (leave --window out)")
-        return dataclasses.replace(network, window=window, window_context=context)
+        hint = network.target_hint if self.target_hint is None else self.target_hint
+        if hint and kind == PAIRS_KIND:
+            raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
+                                 "has no track to expect the target from (leave --target-hint out)")
+        return dataclasses.replace(network, window=window, window_context=context, target_hint=hint)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -22,6 +22,11 @@ VELOCITY_SCALE = (0.25, 0.15)
 POSE_SCALE = (1.0, 0.25, 0.5)
 
 FULL_ROWS = (0.0, 1.0)  # the whole frame
+# The target hint (``ModelConfig.target_hint``): where the follower expects the target, given to
+# the network as (N, HINT_SIZE) [distance m, bearing rad (positive left), known 0 or 1]; the
+# branches see it as one more channel, a band of columns this wide (one standard deviation) at the bearing.
+HINT_SIZE = 3
+HINT_SPREAD_DEG = 4.0
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,11 @@ class ModelConfig:
     # fraction of the frame's height, resized to input_size; 0: no window, the band of rows resized
     window: float = 0.0
     window_context: bool = False  # with a window: the whole band too, stacked as three more channels
+    # the follower's expectation of where the target is (the filter's prediction) as an input: a band
+    # of columns at its bearing beside each frame's channels, and [distance, bearing, known] at the
+    # first FC layer (model/network.py), so that among look-alikes the network reads the one expected
+    target_hint: bool = False
+    hint_hfov_deg: float = 60.0  # the camera's horizontal field of view, that puts a bearing on its column
 
     @property
     def channels(self) -> int:

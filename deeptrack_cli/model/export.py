@@ -4,7 +4,8 @@ Inputs: ``image1`` and ``image2`` (N, 3, S, S) uint8 RGB at the network's input 
 band of rows in the model config's ``input_rows``, the whole frame by default, resized as
 ``model.inference.resize_square`` does; with a ``window`` in the model config, the pair cut
 as ``model.window.network_pair`` does, six channels with ``window_context``), and for a follower
-``own_velocity`` (N, 2) float32 [v m/s, w rad/s]. Outputs: the network's named outputs with
+``own_velocity`` (N, 2) float32 [v m/s, w rad/s], and for a follower with a target hint ``hint``
+(N, 3) float32 [distance m, bearing rad, known 0 or 1]. Outputs: the network's named outputs with
 the scales undone: ``pose`` [m, rad, rad], ``velocity`` [m/s, rad/s], ``visible`` a
 probability, ``class_logits`` as they are.
 """
@@ -50,11 +51,14 @@ class PhysicalUnits(nn.Module):
     @property
     def input_names(self) -> tuple[str, ...]:
         base = ("image1", "image2")
-        return (*base, "own_velocity") if self.model.config.own_velocity_input else base
+        own = ("own_velocity",) if self.model.config.own_velocity_input else ()
+        hint = ("hint",) if self.model.config.target_hint else ()
+        return (*base, *own, *hint)
 
-    def forward(self, image1: torch.Tensor, image2: torch.Tensor, own_velocity: torch.Tensor | None = None):
+    def forward(self, image1: torch.Tensor, image2: torch.Tensor, own_velocity: torch.Tensor | None = None,
+                hint: torch.Tensor | None = None):
         own = None if own_velocity is None else own_velocity / self.velocity_scale
-        outputs = self.model(image1, image2, own)
+        outputs = self.model(image1, image2, own, hint)
         physical = []
         for name in self.model.output_names:  # in ``names`` order, whatever order the heads were computed in
             value = outputs[name]
@@ -74,7 +78,8 @@ def example_inputs(model: DeepTrackNet, batch: int = 1) -> tuple[torch.Tensor, .
     size = model.config.input_size
     images = torch.zeros((batch, model.config.channels, size, size), dtype=torch.uint8)
     own = (torch.zeros((batch, 2)),) if model.config.own_velocity_input else ()
-    return (images, images.clone(), *own)
+    hint = (torch.zeros((batch, 3)),) if model.config.target_hint else ()
+    return (images, images.clone(), *own, *hint)
 
 
 def export_onnx(model: DeepTrackNet, path: str | Path, overwrite: bool = False) -> Path:

@@ -22,20 +22,30 @@ def own_velocity_input(velocity: np.ndarray, runtime: Runtime) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(scaled)).to(runtime.device)
 
 
+def hint_input(hint: np.ndarray | None, runtime: Runtime) -> torch.Tensor | None:
+    """The target hint (N, 3) [distance m, bearing rad, known] as the network takes it (as it is)."""
+    if hint is None:
+        return None
+    return torch.from_numpy(np.ascontiguousarray(hint, dtype=np.float32)).to(runtime.device)
+
+
 @torch.no_grad()
 def predict(model: DeepTrackNet, image1: np.ndarray, image2: np.ndarray, runtime: Runtime,
-            batch_size: int = 64, own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
+            batch_size: int = 64, own_velocity: np.ndarray | None = None,
+            hint: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Every named output for pairs already at the input size ((N, S, S, 3) uint8), in order, as float32.
 
-    ``own_velocity`` (N, 2): the follower's [v, w] between the frames, for a network that takes it.
+    ``own_velocity`` (N, 2): the follower's [v, w] between the frames, and ``hint`` (N, 3): where
+    the target is expected, for a network that takes them.
     """
     model.eval()
     chunks: dict[str, list[np.ndarray]] = {name: [] for name in model.output_names}
     for start in range(0, len(image1), batch_size):
         sl = slice(start, start + batch_size)
         own = None if own_velocity is None else own_velocity_input(own_velocity[sl], runtime)
+        expected = None if hint is None else hint_input(hint[sl], runtime)
         with runtime.autocast():
-            outputs = model(to_input(image1[sl], runtime), to_input(image2[sl], runtime), own)
+            outputs = model(to_input(image1[sl], runtime), to_input(image2[sl], runtime), own, expected)
         for name, value in outputs.items():
             chunks[name].append(value.float().cpu().numpy())
     return {name: np.concatenate(parts) if parts else np.zeros((0, model.config.num_classes), np.float32)
@@ -171,17 +181,28 @@ class PairPredictor:
         self.seconds += time.perf_counter() - started
         return answer
 
-    def answer_prepared(self, image1: np.ndarray, image2: np.ndarray,
-                        own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The same for a pair already ``prepare``d (what a frame buffer keeps)."""
+    def answer_prepared(self, image1: np.ndarray, image2: np.ndarray, own_velocity: np.ndarray | None = None,
+                        hint: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The same for a pair already ``prepare``d (what a frame buffer keeps); ``hint`` (3,):
+        where the target is expected, for a network that takes it."""
         started = time.perf_counter()
-        answer = self._answer(image1, image2, own_velocity)
+        answer = self._answer(image1, image2, own_velocity, hint)
         self.seconds += time.perf_counter() - started
         return answer
 
+    @property
+    def takes_hint(self) -> bool:
+        """True when the network takes where the target is expected (``ModelConfig.target_hint``)."""
+        return bool(self.model.config.target_hint)
+
     @torch.no_grad()
-    def _answer(self, image1: np.ndarray, image2: np.ndarray, own_velocity: np.ndarray | None) -> dict[str, np.ndarray]:
+    def _answer(self, image1: np.ndarray, image2: np.ndarray, own_velocity: np.ndarray | None,
+                hint: np.ndarray | None = None) -> dict[str, np.ndarray]:
         own = None if own_velocity is None else own_velocity_input(np.asarray(own_velocity)[None], self.runtime)
+        if self.takes_hint and hint is None:
+            hint = np.zeros(3, np.float32)  # nothing expected
+        expected = hint_input(np.asarray(hint, np.float32)[None], self.runtime) if self.takes_hint else None
         with self.runtime.autocast():
-            outputs = self.model(to_input(image1[None], self.runtime), to_input(image2[None], self.runtime), own)
+            outputs = self.model(to_input(image1[None], self.runtime), to_input(image2[None], self.runtime), own,
+                                 expected)
         return {name: value.float()[0].cpu().numpy() for name, value in outputs.items()}

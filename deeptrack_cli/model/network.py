@@ -25,6 +25,8 @@ from deeptrack_cli.model.config import (  # noqa: F401  (the network's names, wh
     FREE_RANGE_SCALE,
     FULL_ROWS,
     HEAD_SIZES,
+    HINT_SIZE,
+    HINT_SPREAD_DEG,
     POSE,
     POSE_SCALE,
     VELOCITY,
@@ -101,8 +103,11 @@ class DeepTrackNet(nn.Module):
             raise ValueError(f"window {config.window} is not a fraction of the frame's height; use 0 (none) to 1")
         if config.window_context and not config.window:
             raise ValueError("window_context needs a window: set window to a fraction of the frame's height")
-        self.branch1 = Branch(config.branch_channels, config.activation, config.channels)
-        self.branch2 = Branch(config.branch_channels, config.activation, config.channels)
+        if config.target_hint and (config.window or not config.own_velocity_input):
+            raise ValueError("target_hint is a follower's input: it needs own_velocity_input and no window")
+        branch_in = config.channels + (1 if config.target_hint else 0)
+        self.branch1 = Branch(config.branch_channels, config.activation, branch_in)
+        self.branch2 = Branch(config.branch_channels, config.activation, branch_in)
         cin, cm = 2 * config.branch_channels[2], config.merge_channels
         conv = {"batchnorm": config.merge_batchnorm, "activation": config.activation}
         self.merge = nn.Sequential(*_conv(cin, cm, 5, **conv), _pool(), *_conv(cm, cm, 5, **conv),
@@ -119,7 +124,7 @@ class DeepTrackNet(nn.Module):
                 nn.Linear(h2, config.num_classes),
             )
             return
-        own = 2 if config.own_velocity_input else 0
+        own = (2 if config.own_velocity_input else 0) + (HINT_SIZE if config.target_hint else 0)
         self.trunk = nn.Sequential(nn.Flatten(), nn.Dropout(config.dropout), nn.Linear(cm * side * side, h1),
                                    nn.ReLU(inplace=True))
         self.hidden = nn.Sequential(nn.Dropout(config.dropout), nn.Linear(h1 + own, h2), nn.ReLU(inplace=True))
@@ -143,18 +148,30 @@ class DeepTrackNet(nn.Module):
     def normalize(images: torch.Tensor) -> torch.Tensor:
         return images.float().div(127.5).sub(1.0)
 
-    def features(self, image1: torch.Tensor, image2: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The two branch outputs (for a 472 input: N x 64 x 27 x 27 each)."""
-        return self.branch1(self.normalize(image1)), self.branch2(self.normalize(image2))
+    def features(self, image1: torch.Tensor, image2: torch.Tensor, hint: torch.Tensor | None = None
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The two branch outputs (for a 472 input: N x 64 x 27 x 27 each); with a ``hint``, its
+        band of columns joins each image as one more channel."""
+        first, second = self.normalize(image1), self.normalize(image2)
+        if hint is not None:
+            band = hint_band(hint, first.shape[2], first.shape[3], self.config.hint_hfov_deg).to(first.dtype)
+            first, second = torch.cat([first, band], dim=1), torch.cat([second, band], dim=1)
+        return self.branch1(first), self.branch2(second)
 
     @property
     def output_names(self) -> tuple[str, ...]:
         return tuple(self.config.heads)
 
-    def forward(self, image1: torch.Tensor, image2: torch.Tensor, own_velocity: torch.Tensor | None = None
-                ) -> Outputs:
-        """Named outputs; ``own_velocity`` (N, 2) [v, w] is required when the config takes it."""
-        f1, f2 = self.features(image1, image2)
+    def forward(self, image1: torch.Tensor, image2: torch.Tensor, own_velocity: torch.Tensor | None = None,
+                hint: torch.Tensor | None = None) -> Outputs:
+        """Named outputs; ``own_velocity`` (N, 2) [v, w] is required when the config takes it, and
+        ``hint`` (N, HINT_SIZE) [distance m, bearing rad, known] when it takes the target hint (a
+        row of zeros: nothing is expected)."""
+        if self.config.target_hint and hint is None:
+            raise ValueError("this network takes a target hint: pass hint (N, 3) [distance, bearing, known], "
+                             "zeros where nothing is expected")
+        hint = hint.float() if self.config.target_hint else None
+        f1, f2 = self.features(image1, image2, hint)
         merged = self.merge(torch.cat([f1, f2], dim=1))
         if self.paper_head:
             return {CLASS_LOGITS: self.head(merged)}
@@ -163,6 +180,8 @@ class DeepTrackNet(nn.Module):
             if own_velocity is None:
                 raise ValueError("this network takes the follower's own velocity: pass own_velocity (N, 2)")
             features = torch.cat([features, own_velocity.to(features.dtype)], dim=1)
+        if hint is not None:
+            features = torch.cat([features, hint_features(hint).to(features.dtype)], dim=1)
         hidden = self.hidden(features)
         outputs = {name: layer(hidden) for name, layer in self.outputs.items()}
         if FREE_RANGE in self.config.heads:
@@ -170,6 +189,24 @@ class DeepTrackNet(nn.Module):
         if VISIBLE_LOGIT in outputs:
             outputs[VISIBLE_LOGIT] = outputs[VISIBLE_LOGIT][:, 0]
         return outputs
+
+
+def hint_band(hint: torch.Tensor, height: int, width: int, hfov_deg: float) -> torch.Tensor:
+    """(N, 1, height, width) in -1..1: a Gaussian band of columns at each hint's bearing (a pinhole
+    camera of ``hfov_deg``; bearing positive left, column 0 on the left), -1 where nothing is expected."""
+    half = math.tan(math.radians(hfov_deg) / 2)
+    centre = 0.5 - 0.5 * torch.tan(hint[:, 1].clamp(-1.4, 1.4)) / half  # fraction of the width
+    spread = 0.5 * math.tan(math.radians(HINT_SPREAD_DEG)) / half
+    columns = (torch.arange(width, device=hint.device, dtype=torch.float32) + 0.5) / width
+    profile = torch.exp(-0.5 * ((columns[None] - centre[:, None]) / spread) ** 2) * hint[:, 2:3]
+    return (profile * 2 - 1)[:, None, None, :].expand(-1, 1, height, width)
+
+
+def hint_features(hint: torch.Tensor) -> torch.Tensor:
+    """The hint as the first FC layer takes it: in the pose head's units, zero where nothing is expected."""
+    known = hint[:, 2:3]
+    scale = torch.tensor(POSE_SCALE[:2], device=hint.device, dtype=torch.float32)
+    return torch.cat([hint[:, :2] / scale * known, known], dim=1)
 
 
 class FreeRangeHead(nn.Module):

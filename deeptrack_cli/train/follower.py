@@ -28,6 +28,7 @@ from deeptrack_cli.model.network import (
     ModelConfig,
 )
 from deeptrack_cli.train.follower_tasks import FreeRangeTask, PoseTask, VelocityTask, VisibleTask
+from deeptrack_cli.train.hints import validation_hints
 from deeptrack_cli.train.pairs import EpisodePairs
 from deeptrack_cli.train.task import ClassTask, Task
 from deeptrack_cli.train.trainer import DatasetInfo, Recipe, TrainResult, fit
@@ -63,9 +64,12 @@ def fit_follower(config: TrainConfig, train: EpisodePairs, val: EpisodePairs | N
 
 
 def follower_outputs(model: DeepTrackNet, pairs: EpisodePairs, runtime, chunk: int = 1024) -> dict[str, np.ndarray]:
-    """Every head's output for every pair, gathered ``chunk`` pairs at a time (frames are stored once)."""
+    """Every head's output for every pair, gathered ``chunk`` pairs at a time (frames are stored once);
+    a network with a target hint is given the held-out hints (train/hints.py)."""
+    hints = validation_hints(pairs.pose) if model.config.target_hint else None
     parts = [predict(model, pairs.frames[pairs.first[s:s + chunk]], pairs.frames[pairs.second[s:s + chunk]],
-                     runtime, own_velocity=pairs.own_velocity[s:s + chunk]) for s in range(0, len(pairs), chunk)]
+                     runtime, own_velocity=pairs.own_velocity[s:s + chunk],
+                     hint=None if hints is None else hints[s:s + chunk]) for s in range(0, len(pairs), chunk)]
     return {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
 
 

@@ -33,6 +33,9 @@ class Batch:
     visible_first: np.ndarray | None = None  # (N,) ... and in the first
     # (N, FREE_RANGE_BINS) the true free range of the second frame's view, m (a drawn world's pairs; NaN elsewhere)
     free_range: np.ndarray | None = None
+    # (N, 3) [distance m, bearing rad, known] where the target is expected, for a network with a
+    # target hint (train/hints.py)
+    hint: np.ndarray | None = None
 
 
 def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:
@@ -55,6 +58,9 @@ def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:
     if batch.pose is not None:
         mirrored.pose = batch.pose.copy()
         mirrored.pose[flip, 1:] *= -1.0  # bearing and heading change sign; the distance does not
+    if batch.hint is not None:
+        mirrored.hint = batch.hint.copy()
+        mirrored.hint[flip, 1] *= -1.0  # the expected bearing too
     for task in tasks:
         task.mirror(mirrored, flip)
     return mirrored

@@ -21,6 +21,7 @@ from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import (
     answer_classes,
     answer_velocities,
+    hint_input,
     own_velocity_input,
     predict,
     velocity_answer,
@@ -30,6 +31,7 @@ from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.runs import WEIGHTS, changed_settings, write_results
 from deeptrack_cli.train import distributed
 from deeptrack_cli.train.follower_tasks import VelocityTask
+from deeptrack_cli.train.hints import simulated_hints
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
 
@@ -91,7 +93,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     config = config.resolved()
     runtime = pick_runtime(config.precision, distributed.threads_per_rank(config.threads))
     torch.manual_seed(config.seed)
-    model_config = config.network_config(len(dataset.classes), train_pairs.kind)
+    model_config = with_camera(config.network_config(len(dataset.classes), train_pairs.kind), dataset)
     recipe.check(config, model_config)
     wanted = (model_config.input_size, tuple(model_config.input_rows), model_config.window, model_config.window_context)
     if train_pairs.view != wanted:
@@ -124,7 +126,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
             trained, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress,
-            recipe.accuracy)
+            recipe.accuracy, model_config.target_hint)
         row = {"epoch": epoch + 1, "train_loss": train_loss}
         if recipe.accuracy:
             row["train_accuracy"] = train_acc
@@ -153,13 +155,25 @@ def _save_epoch(folder: Path, model: DeepTrackNet, recipe: Recipe, history: list
         save_checkpoint(folder / WEIGHTS / "best.pt", model, **{**extra, "epoch": epoch, "history": history})
 
 
+def with_camera(model_config: ModelConfig, dataset: DatasetInfo) -> ModelConfig:
+    """A hinted network puts the hint's bearing on the column the dataset's camera saw it at."""
+    camera = (dataset.collect_config or {}).get("sim", {}).get("camera") or {}
+    if not model_config.target_hint or "hfov_deg" not in camera:
+        return model_config
+    return dataclasses.replace(model_config, hint_hfov_deg=float(camera["hfov_deg"]))
+
+
 def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrackNet) -> None:
     """``--init``: the weights of a checkpoint of the same network (fine-tuning, DAgger rounds).
 
     The network may add heads to the checkpoint's (a follower given a free-range head): those
-    start fresh, every other weight is the checkpoint's."""
+    start fresh, every other weight is the checkpoint's. A network with a target hint may start
+    from one without: the hint's weights start at zero, so it answers as the checkpoint did."""
     start = load_checkpoint(config.init)
     start_config = ModelConfig.from_dict(dict(start.get("model_config", {})))
+    if model_config.target_hint and not start_config.target_hint:
+        start["state_dict"] = with_hint_weights(start["state_dict"], model)
+        start_config = dataclasses.replace(start_config, target_hint=True, hint_hfov_deg=model_config.hint_hfov_deg)
     added = [head for head in model_config.heads if head not in start_config.heads]
     kept = [head for head in model_config.heads if head in start_config.heads]
     if (dataclasses.replace(start_config, heads=model_config.heads) != model_config
@@ -171,6 +185,20 @@ def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrack
     if unexpected or set(missing) != fresh:
         raise UserInputError(f"--init {config.init} does not hold this network's weights; "
                              "start from a checkpoint of the same preset")
+
+
+def with_hint_weights(state: dict[str, torch.Tensor], model: DeepTrackNet) -> dict[str, torch.Tensor]:
+    """An unhinted network's weights for ``model``'s layers that take the hint: zeros for the
+    hint's input channel and FC inputs (the first conv of each branch and the hidden layer)."""
+    state = dict(state)
+    for name, wanted in model.state_dict().items():
+        have = state.get(name)
+        if have is None or have.shape == wanted.shape or have.dim() != wanted.dim():
+            continue
+        grown = torch.zeros_like(wanted)
+        grown[tuple(slice(0, size) for size in have.shape)] = have
+        state[name] = grown
+    return state
 
 
 # options that change how a training runs or where its files lie, not what it learns
@@ -233,8 +261,9 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: lis
     """One optimizer step on a batch of NHWC uint8 pairs: autocast forward, fp32 loss, backward."""
     targets = [task.targets(batch, runtime.device) for task in tasks]
     own = None if batch.own_velocity is None else own_velocity_input(batch.own_velocity, runtime)
+    hint = hint_input(batch.hint, runtime)
     with runtime.autocast():
-        outputs = model(to_input(batch.image1, runtime), to_input(batch.image2, runtime), own)
+        outputs = model(to_input(batch.image1, runtime), to_input(batch.image2, runtime), own, hint)
     loss = sum(task.loss(outputs, target) for task, target in zip(tasks, targets, strict=True))
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
@@ -244,12 +273,15 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: lis
 
 def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: TrainConfig,
                  runtime: Runtime, epoch: int, step: int, total_steps: int,
-                 on_progress: Progress | None, accuracy: bool = True) -> tuple[float, float, int]:
+                 on_progress: Progress | None, accuracy: bool = True,
+                 hinted: bool = False) -> tuple[float, float, int]:
     """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch.
 
     Under torchrun each rank takes its shard of the same order at its share of the batch.
+    ``hinted``: every batch gets target hints drawn from the truth (train/hints.py), seeded too.
     """
     rng = np.random.default_rng([config.seed, epoch])
+    hints = np.random.default_rng([config.seed, epoch, 1, distributed.rank()]) if hinted else None
     torch.manual_seed(config.seed * 100_003 + epoch + 7919 * distributed.rank())
     order = rng.permutation(len(pairs))
     flips = rng.random(len(pairs)) < 0.5 if config.mirror else np.zeros(len(pairs), bool)
@@ -262,7 +294,10 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: 
         if step >= total_steps:
             break
         idx = order[start:end]
-        batch = mirror_batch(pairs.batch(idx), flips[idx], tasks)
+        batch = pairs.batch(idx)
+        if hints is not None:  # where the target is expected, drawn before the mirror flips it
+            batch.hint = simulated_hints(batch.pose, hints)
+        batch = mirror_batch(batch, flips[idx], tasks)
         loss, outputs = train_step(model, optimizer, tasks, batch, runtime)
         scheduler.step()
         step += 1
