@@ -57,7 +57,7 @@ def test_simulated_hints_are_known_mostly_blurred_and_seeded():
     assert abs(known.mean() - KNOWN_SHARE) < 0.02
     assert np.all(hints[~known] == 0)
     bearing_error = np.degrees(np.abs(hints[known, 1] - pose[known, 1]))
-    assert 2.0 < np.median(bearing_error) < 5.0  # wider than the network's own reading, not wild
+    assert 1.0 < np.median(bearing_error) < 4.0  # about the network's own reading or wider, not wild
     ratio = hints[known, 0] / pose[known, 0]
     assert 0.75 < np.median(ratio) < 1.3 and ratio.min() > 0
     np.testing.assert_array_equal(hints, simulated_hints(pose, np.random.default_rng(1)))
@@ -206,3 +206,38 @@ def test_onnx_export_of_a_hinted_follower_takes_the_hint(hinted_follower, tmp_pa
         expected = PhysicalUnits(model)(*(torch.from_numpy(v) for v in (a, b, own, hint)))
     for got, want in zip(answers, expected, strict=True):
         np.testing.assert_allclose(got, want.numpy(), atol=1e-4)
+
+
+def test_a_pair_is_crowded_when_another_robot_stands_in_view_beside_the_target():
+    from deeptrack_cli.train.pairs import crowded_pairs
+
+    pose = np.array([[2.0, 0.0, 0.0]] * 4)
+    visible = np.array([True, True, True, False])
+    others = np.array([
+        [[2.2, 2.2 * math.tan(math.radians(6)), 0.0]],  # 6 degrees beside it: crowded
+        [[2.2, 2.2 * math.tan(math.radians(15)), 0.0]],  # 15 degrees: not
+        [[-2.0, 0.0, 0.0]],  # behind the follower: not in view
+        [[2.2, 0.1, 0.0]],  # beside it, but the target itself is out of view
+    ])
+    assert crowded_pairs(pose, visible, others).tolist() == [True, False, False, False]
+    assert crowded_pairs(pose, visible, np.zeros((4, 0, 3))).tolist() == [False] * 4
+
+
+def test_crowded_repeats_take_the_crowded_pairs_more_often_and_nothing_else_changes():
+    from deeptrack_cli.train.trainer import epoch_entries
+
+    class Pairs:
+        crowded = np.array([False, True, False, True])
+
+        def __len__(self) -> int:
+            return 4
+
+    assert sorted(epoch_entries(Pairs(), 3).tolist()) == [0, 1, 1, 1, 2, 3, 3, 3]
+    assert epoch_entries(Pairs(), 1).tolist() == [0, 1, 2, 3]  # every pair once, as before
+
+
+def test_crowded_repeats_out_of_range_are_refused(tiny_episodes, tmp_path):
+    result = runner.invoke(app, ["train", "--data", str(tiny_episodes), "--out", str(tmp_path / "bad"),
+                                 "--preset", "follower-tiny", "--crowded-repeats", "0"])
+    assert_one_line_error(result, "--crowded-repeats 0 is outside 1..100")
+    assert not (tmp_path / "bad").exists()

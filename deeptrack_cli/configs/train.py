@@ -62,6 +62,9 @@ class TrainConfig:
     # prediction; in training the truth, blurred: train/hints.py), to read the expected one of
     # two look-alikes (None: the preset's)
     target_hint: bool | None = None
+    # continuous data: each pair with another robot in view beside the target (within 10 degrees)
+    # is taken this many times an epoch, so the rare moments a look-alike can be read instead weigh more
+    crowded_repeats: int = 1
 
     def __post_init__(self) -> None:
         require_finite(self)
@@ -88,6 +91,7 @@ class TrainConfig:
                 f"--iterations must be 0 (epochs decide) or more, got {self.iterations}")
         require(self.optimizer is None or self.optimizer in OPTIMIZERS,
                 f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
+        require(1 <= self.crowded_repeats <= 100, f"--crowded-repeats {self.crowded_repeats} is outside 1..100")
         require(self.window is None or 0.0 <= self.window <= 1.0,
                 f"--window {self.window} is not a fraction of the frame's height; use 0 (no window) to 1")
         require_choice(self.precision, PRECISIONS, "--precision")

@@ -3,7 +3,7 @@ the follower's own expectation (its filter's prediction) would be at run time.
 
 A hint as exact as the truth would teach the network to copy it; this one is known in
 ``KNOWN_SHARE`` of the pairs (a follower starting a track expects nothing), and its bearing and
-distance carry errors wider than the network's own reading, most of them small and some wide
+distance carry errors about as wide as the network's own reading, and in some pairs far wider
 (a prediction that coasted through an occlusion). So the frames stay the source of the reading,
 and the hint says which of two look-alikes is the one expected.
 """
@@ -16,8 +16,8 @@ import numpy as np
 
 KNOWN_SHARE = 0.85
 WIDE_SHARE = 0.2  # of the known hints, those with the wide errors
-BEARING_SD = (math.radians(4.0), math.radians(12.0))  # rad, (most, wide)
-DISTANCE_LOG_SD = (0.2, 0.4)  # the distance's factor exp(N(0, sd)), (most, wide)
+BEARING_SD = (math.radians(2.0), math.radians(8.0))  # rad, (most, wide)
+DISTANCE_LOG_SD = (0.15, 0.3)  # the distance's factor exp(N(0, sd)), (most, wide)
 VALIDATION_SEED = 20251  # the held-out pairs' hints are the same at every epoch
 
 

@@ -21,7 +21,7 @@ from typing import ClassVar
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, FRAMES, FREE_RANGE_TRUTH
+from deeptrack_cli.data.episodes.layout import DISTRACTORS, EPISODES_GROUP, FRAMES, FREE_RANGE_TRUTH
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
@@ -127,6 +127,9 @@ class EpisodePairs:
     rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
     # (N, FREE_RANGE_BINS) the true free range of the second frame, m; NaN where the file has none (the empty world)
     free_range: np.ndarray | None = None
+    # (N,) another robot stands in the second frame's view close to the visible target's bearing
+    # (``crowded_pairs``): the moments where a look-alike can be read instead; False without distractors
+    crowded: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.first)
@@ -143,7 +146,8 @@ class EpisodePairs:
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (
             "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "label", "episode")),
-                            self.rows, None if self.free_range is None else self.free_range[keep])
+                            self.rows, None if self.free_range is None else self.free_range[keep],
+                            None if self.crowded is None else self.crowded[keep])
 
     def subset(self, episodes: list[str]) -> EpisodePairs:
         return self.where(np.isin(self.episode, episodes))
@@ -167,7 +171,8 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
     total = sum(group[name][FRAMES].shape[0] for name in episodes)
     frames = np.empty((total, size, size, 3), np.uint8)
     parts: dict[str, list[np.ndarray]] = {key: [] for key in (
-        "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "episode", "free_range")}
+        "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "episode", "free_range",
+        "crowded")}
     row = 0
     for name in episodes:
         episode = group[name]
@@ -192,6 +197,8 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
         truth = episode[FREE_RANGE_TRUTH][()] if FREE_RANGE_TRUTH in episode else None
         parts["free_range"].append(np.full((len(second), FREE_RANGE_BINS), np.nan) if truth is None
                                    else truth[second])
+        others = episode[DISTRACTORS][()][second] if DISTRACTORS in episode else np.zeros((len(second), 0, 3))
+        parts["crowded"].append(crowded_pairs(parts["pose"][-1], visible[second], others))
         row += n
     joined = {key: np.concatenate(value) if value else np.zeros(0) for key, value in parts.items()}
     velocity = joined["velocity"].reshape(-1, 2).astype(np.float32)
@@ -200,7 +207,23 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
                         joined["pose"].reshape(-1, 3).astype(np.float32), velocity,
                         joined["own_velocity"].reshape(-1, 2).astype(np.float32), joined["visible"].astype(bool),
                         joined["visible_first"].astype(bool), label, joined["episode"].astype(str), tuple(rows),
-                        joined["free_range"].reshape(-1, FREE_RANGE_BINS).astype(np.float32))
+                        joined["free_range"].reshape(-1, FREE_RANGE_BINS).astype(np.float32),
+                        joined["crowded"].astype(bool))
+
+
+CROWDED_BEARING_DEG = 10.0  # another robot this close in bearing to the target makes a pair crowded
+VIEW_HALF_DEG = 30.0  # half the camera's horizontal field of view
+
+
+def crowded_pairs(pose: np.ndarray, visible: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """(N,) the target is in view and another robot (``others`` (N, K, 3), relative [x, y, heading])
+    stands in view within ``CROWDED_BEARING_DEG`` of its bearing."""
+    if others.shape[1] == 0:
+        return np.zeros(len(pose), bool)
+    bearing = np.arctan2(others[..., 1], others[..., 0])
+    in_view = (np.abs(bearing) < np.radians(VIEW_HALF_DEG)) & (others[..., 0] > 0)
+    close = np.abs(bearing - pose[:, 1:2]) < np.radians(CROWDED_BEARING_DEG)
+    return visible & (in_view & close).any(axis=1)
 
 
 def _interval_means(values: np.ndarray, first: np.ndarray, gap: int) -> np.ndarray:

@@ -105,7 +105,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     model = model.to(runtime.device, memory_format=torch.channels_last)
     trained = distributed.wrap(model)  # under torchrun: the gradients averaged over the ranks at every step
     optimizer = make_optimizer(model, config)
-    steps_per_epoch = len(batch_starts(distributed.rank_count(len(train_pairs)),
+    steps_per_epoch = len(batch_starts(distributed.rank_count(len(epoch_entries(train_pairs, config.crowded_repeats))),
                                        distributed.rank_batch(config.batch_size)))
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
@@ -271,6 +271,16 @@ def train_step(model: DeepTrackNet, optimizer: torch.optim.Optimizer, tasks: lis
     return loss, outputs
 
 
+def epoch_entries(pairs, crowded_repeats: int = 1) -> np.ndarray:
+    """The pairs an epoch takes, by index: every pair once, and each crowded one (another robot
+    beside the target in view: ``EpisodePairs.crowded``) ``crowded_repeats`` times in all."""
+    everyone = np.arange(len(pairs))
+    crowded = getattr(pairs, "crowded", None)
+    if crowded_repeats <= 1 or crowded is None or not crowded.any():
+        return everyone
+    return np.concatenate([everyone, np.repeat(np.flatnonzero(crowded), crowded_repeats - 1)])
+
+
 def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: TrainConfig,
                  runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None, accuracy: bool = True,
@@ -283,8 +293,9 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: 
     rng = np.random.default_rng([config.seed, epoch])
     hints = np.random.default_rng([config.seed, epoch, 1, distributed.rank()]) if hinted else None
     torch.manual_seed(config.seed * 100_003 + epoch + 7919 * distributed.rank())
-    order = rng.permutation(len(pairs))
-    flips = rng.random(len(pairs)) < 0.5 if config.mirror else np.zeros(len(pairs), bool)
+    entries = epoch_entries(pairs, config.crowded_repeats)
+    order = rng.permutation(len(entries))
+    flips = rng.random(len(entries)) < 0.5 if config.mirror else np.zeros(len(entries), bool)
     order = distributed.shard(order)
     model.train()
     loss_sum = correct = seen = 0
@@ -293,11 +304,12 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: 
     for start, end in zip(starts, [*starts[1:], len(order)], strict=True):
         if step >= total_steps:
             break
-        idx = order[start:end]
+        taken = order[start:end]
+        idx = entries[taken]
         batch = pairs.batch(idx)
         if hints is not None:  # where the target is expected, drawn before the mirror flips it
             batch.hint = simulated_hints(batch.pose, hints)
-        batch = mirror_batch(batch, flips[idx], tasks)
+        batch = mirror_batch(batch, flips[taken], tasks)
         loss, outputs = train_step(model, optimizer, tasks, batch, runtime)
         scheduler.step()
         step += 1
