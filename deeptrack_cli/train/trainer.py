@@ -105,8 +105,8 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     model = model.to(runtime.device, memory_format=torch.channels_last)
     trained = distributed.wrap(model)  # under torchrun: the gradients averaged over the ranks at every step
     optimizer = make_optimizer(model, config)
-    steps_per_epoch = len(batch_starts(distributed.rank_count(len(epoch_entries(train_pairs, config.crowded_repeats))),
-                                       distributed.rank_batch(config.batch_size)))
+    epoch_pairs = len(epoch_entries(train_pairs, config.crowded_repeats))  # with the crowded ones repeated
+    steps_per_epoch = len(batch_starts(distributed.rank_count(epoch_pairs), distributed.rank_batch(config.batch_size)))
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
@@ -134,7 +134,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
             row.update(recipe.validate(model, val_pairs, runtime, tasks))
         seconds = time.monotonic() - started
         row.update({"lr": optimizer.param_groups[0]["lr"], "seconds": round(seconds, 2),
-                    "pairs_per_second": round(len(train_pairs) / seconds, 1)})
+                    "pairs_per_second": round(epoch_pairs / seconds, 1)})
         history.append(row)
         if main:
             _save_epoch(folder, model, recipe, history, extra, optimizer, scheduler)
