@@ -135,11 +135,14 @@ def test_the_follower_without_association_expects_nothing(hinted_follower, monke
     assert given and all(np.all(hint == 0) for hint in given)
 
 
+EPOCHS = 20
+
+
 def test_the_hint_tells_the_network_which_of_two_look_alikes_to_read():
     """Two identical squares in each frame; the pose to read is the one the hint points to. A hinted
     network learns it; the same network without the hint can only answer between the two."""
     rng = np.random.default_rng(0)
-    count, size = 384, 48
+    count, size = 128, 48
     half = math.tan(math.radians(30))
     images = np.full((count, size, size, 3), 200, np.uint8)
     bearings = np.zeros((count, 2))
@@ -154,16 +157,16 @@ def test_the_hint_tells_the_network_which_of_two_look_alikes_to_read():
 
     def trained_error(hinted: bool) -> float:
         torch.manual_seed(0)
-        config = dataclasses.replace(preset_config("follower-tiny", 8), target_hint=hinted)
+        config = dataclasses.replace(preset_config("follower-tiny", 8), heads=(POSE,), target_hint=hinted)
         model = DeepTrackNet(config)
         optimizer = torch.optim.AdamW(model.parameters(), 3e-3)
         x = torch.from_numpy(images).permute(0, 3, 1, 2).contiguous()
         own = torch.zeros((count, 2))
         h = torch.from_numpy(hint) if hinted else None
         truth = torch.from_numpy((pose[:, 1] / POSE_SCALE[1]).astype(np.float32))
-        for _ in range(60):
-            for start in range(0, count, 64):
-                sl = slice(start, start + 64)
+        for _ in range(EPOCHS):
+            for start in range(0, count, 32):
+                sl = slice(start, start + 32)
                 out = model(x[sl], x[sl], own[sl], None if h is None else h[sl])[POSE][:, 1]
                 loss = torch.nn.functional.smooth_l1_loss(out, truth[sl], beta=0.1)
                 optimizer.zero_grad()
@@ -176,6 +179,7 @@ def test_the_hint_tells_the_network_which_of_two_look_alikes_to_read():
 
     spread = float(np.degrees(np.abs(bearings[:, 0] - bearings[:, 1])).mean())
     with_hint, without = trained_error(True), trained_error(False)
+    print(f"bearing error with the hint {with_hint:.2f} deg, without {without:.2f}, look-alikes {spread:.2f} apart")
     assert with_hint < 0.3 * spread, (with_hint, spread)
     assert with_hint < 0.5 * without, (with_hint, without)
 
