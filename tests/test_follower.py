@@ -80,6 +80,7 @@ class FixedPredictor:
     input_size = 16
     input_rows = (0.0, 1.0)
     windowed = False  # whole frames, prepared one at a time
+    takes_hint = False  # no target hint
     seconds = 0.0
     heads = (POSE, VELOCITY, VISIBLE_LOGIT)  # no free-range head: it drives the law straight at the target
 

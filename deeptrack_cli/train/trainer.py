@@ -191,14 +191,21 @@ def with_hint_weights(state: dict[str, torch.Tensor], model: DeepTrackNet) -> di
     """An unhinted network's weights for ``model``'s layers that take the hint: zeros for the
     hint's input channel and FC inputs (the first conv of each branch and the hidden layer)."""
     state = dict(state)
-    for name, wanted in model.state_dict().items():
+    wanted = model.state_dict()
+    for name in HINTED_WEIGHTS:
         have = state.get(name)
-        if have is None or have.shape == wanted.shape or have.dim() != wanted.dim():
+        if have is None or name not in wanted:
             continue
-        grown = torch.zeros_like(wanted)
-        grown[tuple(slice(0, size) for size in have.shape)] = have
+        grown = wanted[name]
+        if have.shape[0] != grown.shape[0] or have.shape[2:] != grown.shape[2:] or have.shape[1] >= grown.shape[1]:
+            continue  # another network: the config check after this refuses it
+        grown = torch.zeros_like(grown)
+        grown[:, :have.shape[1]] = have  # the hint's inputs come last
         state[name] = grown
     return state
+
+
+HINTED_WEIGHTS = ("branch1.0.weight", "branch2.0.weight", "hidden.1.weight")  # the layers that take the hint
 
 
 # options that change how a training runs or where its files lie, not what it learns
