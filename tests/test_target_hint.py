@@ -11,6 +11,7 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.network import POSE, POSE_SCALE, DeepTrackNet, hint_band
 from deeptrack_cli.presets import preset_config
@@ -113,12 +114,16 @@ def test_training_with_the_hint_makes_a_checkpoint_the_follower_feeds_its_predic
     monkeypatch.setattr(follower.predictor, "answer_prepared",
                         lambda a, b, own, hint=None: given.append(np.array(hint)) or answer(a, b, own, hint))
     rng = np.random.default_rng(0)
-    for k in range(12):
+    follower.reset()
+    for k in range(6):
         follower.act(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), 0.1 * k)
     assert given and np.all(given[0] == 0)  # no track yet: nothing expected
-    if follower.filter.started:  # once a track is kept, its prediction is the hint
-        distance, bearing, _ = follower.filter.predicted_position()
-        assert given[-1][2] == 1.0 and given[-1][0] > 0
+    # a track on a target standing 2 m ahead, 0.1 rad to the left: the next pair is told so
+    follower.filter.reset()
+    follower.filter.update(TargetEstimate(2.0, 0.1, 0.0, 0.0), 0.0)
+    follower.last_accepted = 0.5
+    follower.act(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), 0.6)
+    np.testing.assert_allclose(given[-1], [2.0, 0.1, 1.0], atol=1e-3)
 
 
 def test_the_follower_without_association_expects_nothing(hinted_follower, monkeypatch):
