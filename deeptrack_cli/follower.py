@@ -245,9 +245,8 @@ class Follower:
     def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray, t: float, see: bool) -> FollowerReading:
         if self.predictor.windowed:
             first, second = self.predictor.prepare_pair(first, second)
-        expected = self._expected()  # else both prepared when they came
-        outputs = (self.predictor.answer_prepared(first, second, own) if expected is None
-                   else self.predictor.answer_prepared(first, second, own, expected))
+        # else both prepared when they came
+        outputs = self.predictor.answer_prepared(first, second, own, self._expected())
         if see and self.reads_free_range and self.surroundings is not None:
             self.surroundings.see(outputs[FREE_RANGE] * FREE_RANGE_SCALE, t)
             self.scanned = True

@@ -86,7 +86,7 @@ class ScriptedPredictor(FixedPredictor):
         self.target, self.switch = dict(self.outputs), switch
         self.look_alike = FixedPredictor([1.3, 0.35, 0.0], [0.0, 0.0]).outputs
 
-    def answer_prepared(self, first, second, own):
+    def answer_prepared(self, first, second, own, hint=None):
         super().answer_prepared(first, second, own)
         return self.target if len(self.calls) <= self.switch else self.look_alike
 

@@ -97,7 +97,7 @@ class FixedPredictor:
 
         return resize_square(frame, self.input_size)
 
-    def answer_prepared(self, first, second, own):
+    def answer_prepared(self, first, second, own, hint=None):
         assert first.shape[:2] == second.shape[:2] == (self.input_size, self.input_size)
         self.calls.append(np.asarray(own))
         return self.outputs

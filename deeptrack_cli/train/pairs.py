@@ -21,6 +21,7 @@ from typing import ClassVar
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.episodes.layout import DISTRACTORS, EPISODES_GROUP, FRAMES, FREE_RANGE_TRUTH
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
@@ -212,7 +213,7 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
 
 
 CROWDED_BEARING_DEG = 10.0  # another robot this close in bearing to the target makes a pair crowded
-VIEW_HALF_DEG = 30.0  # half the camera's horizontal field of view
+VIEW_HALF_DEG = CameraConfig().hfov_deg / 2  # half the camera's horizontal field of view
 
 
 def crowded_pairs(pose: np.ndarray, visible: np.ndarray, others: np.ndarray) -> np.ndarray:

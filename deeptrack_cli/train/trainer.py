@@ -105,8 +105,8 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     model = model.to(runtime.device, memory_format=torch.channels_last)
     trained = distributed.wrap(model)  # under torchrun: the gradients averaged over the ranks at every step
     optimizer = make_optimizer(model, config)
-    epoch_pairs = len(epoch_entries(train_pairs, config.crowded_repeats))  # with the crowded ones repeated
-    steps_per_epoch = len(batch_starts(distributed.rank_count(epoch_pairs), distributed.rank_batch(config.batch_size)))
+    entries = epoch_entries(train_pairs, config.crowded_repeats)  # every pair, the crowded ones repeated
+    steps_per_epoch = len(batch_starts(distributed.rank_count(len(entries)), distributed.rank_batch(config.batch_size)))
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
@@ -125,8 +125,8 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     for epoch in range(len(history), epochs):
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
-            trained, optimizer, scheduler, tasks, train_pairs, config, runtime, epoch, step, total_steps, on_progress,
-            recipe.accuracy, model_config.target_hint)
+            trained, optimizer, scheduler, tasks, train_pairs, entries, config, runtime, epoch, step, total_steps,
+            on_progress, recipe.accuracy, model_config.target_hint)
         row = {"epoch": epoch + 1, "train_loss": train_loss}
         if recipe.accuracy:
             row["train_accuracy"] = train_acc
@@ -134,7 +134,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
             row.update(recipe.validate(model, val_pairs, runtime, tasks))
         seconds = time.monotonic() - started
         row.update({"lr": optimizer.param_groups[0]["lr"], "seconds": round(seconds, 2),
-                    "pairs_per_second": round(epoch_pairs / seconds, 1)})
+                    "pairs_per_second": round(len(entries) / seconds, 1)})
         history.append(row)
         if main:
             _save_epoch(folder, model, recipe, history, extra, optimizer, scheduler)
@@ -288,19 +288,19 @@ def epoch_entries(pairs, crowded_repeats: int = 1) -> np.ndarray:
     return np.concatenate([everyone, np.repeat(np.flatnonzero(crowded), crowded_repeats - 1)])
 
 
-def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, config: TrainConfig,
+def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, entries: np.ndarray, config: TrainConfig,
                  runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None, accuracy: bool = True,
                  hinted: bool = False) -> tuple[float, float, int]:
     """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch.
 
     Under torchrun each rank takes its shard of the same order at its share of the batch.
-    ``hinted``: every batch gets target hints drawn from the truth (train/hints.py), seeded too.
+    ``entries``: the pair indices the epoch takes (``epoch_entries``). ``hinted``: every batch
+    gets target hints drawn from the truth (train/hints.py), seeded too.
     """
     rng = np.random.default_rng([config.seed, epoch])
     hints = np.random.default_rng([config.seed, epoch, 1, distributed.rank()]) if hinted else None
     torch.manual_seed(config.seed * 100_003 + epoch + 7919 * distributed.rank())
-    entries = epoch_entries(pairs, config.crowded_repeats)
     order = rng.permutation(len(entries))
     flips = rng.random(len(entries)) < 0.5 if config.mirror else np.zeros(len(entries), bool)
     order = distributed.shard(order)
