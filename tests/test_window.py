@@ -18,8 +18,9 @@ from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoin
 from deeptrack_cli.model.inference import PairPredictor, predict
 from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime
-from deeptrack_cli.model.window import cut_pair, network_pair, place_window, resize_square
+from deeptrack_cli.model.window import cut_pair, mirror_views, network_pair, place_window, resize_square
 from deeptrack_cli.train.pairs import load_pairs
+from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error
 
 HEIGHT, WIDTH = 120, 160
@@ -73,6 +74,50 @@ def test_context_stacks_the_whole_band_beside_the_window():
     assert model(images, images)["class_logits"].shape == (2, 3)
 
 
+def test_coords_say_where_in_the_frame_each_window_pixel_lies():
+    image1, image2 = frame_with_robot(100, 50), frame_with_robot(104, 50)
+    view1, view2, placed = cut_pair(image1, image2, 30, window=0.5, coords=True)
+    window = place_window(image1, 0.5)  # 60 px square around the box centre (107, 59)
+    assert placed and view1.shape == (30, 30, 5)
+    np.testing.assert_array_equal(view1[..., :3], resize_square(window.cut(image1), 30))
+    np.testing.assert_array_equal(view1[..., 3:], view2[..., 3:])  # one window, one set of coordinates
+    # pixel (row 0, column 0) of the 30 px view is the centre of the window's first 2 x 2 px block
+    assert view1[0, 0, 3] == round((window.left + 1) / WIDTH * 255)
+    assert view1[0, 0, 4] == round((window.top + 1) / HEIGHT * 255)
+    assert view1[0, -1, 3] == round((window.left + window.side - 1) / WIDTH * 255)
+    assert np.all(np.diff(view1[0, :, 3].astype(int)) >= 0) and np.all(view1[:, 0, 3] == view1[0, 0, 3])
+    # a wider window spans more of the frame: the network is told the window's size too
+    wide, _, _ = cut_pair(image1, image2, 30, window=1.0, coords=True)
+    assert int(wide[0, -1, 3]) - int(wide[0, 0, 3]) > int(view1[0, -1, 3]) - int(view1[0, 0, 3])
+    # no target found: the band's coordinates, the whole width
+    empty = np.full((HEIGHT, WIDTH, 3), 200, np.uint8)
+    band, _, found = cut_pair(empty, empty, 30, (0.25, 0.75), window=0.5, coords=True, context=True)
+    assert not found and band.shape == (30, 30, 8)
+    assert band[0, 0, 3] <= 5 and band[0, -1, 3] >= 250
+    assert band[0, 0, 4] == round((0.25 * HEIGHT + 1) / HEIGHT * 255)
+    np.testing.assert_array_equal(band[..., 5:], band[..., :3])
+
+
+def test_the_mirror_of_a_cut_pair_is_the_cut_of_the_mirrored_pair():
+    image1, image2 = frame_with_robot(100, 50), frame_with_robot(96, 52)
+    view1, view2, _ = cut_pair(image1, image2, 30, window=0.5, coords=True)
+    mirrored1, mirrored2, _ = cut_pair(image1[:, ::-1], image2[:, ::-1], 30, window=0.5, coords=True)
+    flipped = mirror_views(np.stack([view1, view2]), coords=True)
+    np.testing.assert_array_equal(flipped[0, ..., :3], mirrored1[..., :3])
+    np.testing.assert_array_equal(flipped[1, ..., :3], mirrored2[..., :3])
+    assert np.abs(flipped[0, ..., 3:].astype(int) - mirrored1[..., 3:].astype(int)).max() <= 1  # uint8 rounding
+    # training's mirror does the same to the coordinates
+    batch = Batch(view1[None], view2[None], np.zeros(1, np.int64), np.array([[0.1, 0.2]], np.float32))
+    trained = mirror_batch(batch, np.array([True]), [], coords=True)
+    np.testing.assert_array_equal(trained.image1[0], flipped[0])
+    assert trained.velocity[0, 1] == pytest.approx(-0.2)
+    model = DeepTrackNet(ModelConfig(input_size=48, num_classes=3, branch_channels=(4, 4, 4), merge_channels=4,
+                                     fc_hidden=(8, 8), window=0.5, window_coords=True))
+    assert model.config.channels == 5
+    images = torch.zeros((2, 5, 48, 48), dtype=torch.uint8)
+    assert model(images, images)["class_logits"].shape == (2, 3)
+
+
 def test_decoding_counts_the_fallbacks(tiny_dataset):
     with h5py.File(tiny_dataset, "r") as handle:
         names = sorted(handle["positions"])
@@ -83,7 +128,7 @@ def test_decoding_counts_the_fallbacks(tiny_dataset):
     assert pairs.placed is not None and whole.placed is None and whole.fallbacks == 0
     assert pairs.fallbacks == int((~pairs.placed).sum()) and pairs.placed.sum() > 0
     np.testing.assert_array_equal(pairs.image1[0], expected[0])
-    assert pairs.view == (32, (0.0, 1.0), 0.5, False)
+    assert pairs.view == (32, (0.0, 1.0), 0.5, False, False)
 
 
 def test_a_checkpoint_carries_its_window_and_every_consumer_applies_it(tiny_dataset, tmp_path):
@@ -92,13 +137,13 @@ def test_a_checkpoint_carries_its_window_and_every_consumer_applies_it(tiny_data
         held_out = sorted(handle["positions"])[-1]
         frame1, frame2 = handle["positions"][held_out]["image1"][0], handle["positions"][held_out]["image2"][0]
     result = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
-                                      "--val-positions", held_out, "--out", str(out)])
+                                      "--window-coords", "--val-positions", held_out, "--out", str(out)])
     assert result.exit_code == 0, result.output
     checkpoint = load_checkpoint(out / "weights" / "best.pt")
     model = model_from_checkpoint(checkpoint)
-    assert model.config.window == 0.5 and not model.config.window_context
+    assert model.config.window == 0.5 and not model.config.window_context and model.config.window_coords
     window = json.loads((out / "config.json").read_text())["window"]
-    assert window["fraction"] == 0.5 and 0 <= window["fallback_pairs"] <= window["pairs"]
+    assert window["fraction"] == 0.5 and window["coords"] and 0 <= window["fallback_pairs"] <= window["pairs"]
     # the closed loop's predictor cuts the pair as training did
     predictor = PairPredictor(model, pick_runtime("fp32", 1))
     image1, image2, _ = network_pair(frame1, frame2, model.config)
@@ -122,6 +167,9 @@ def test_bad_window_options_are_one_line(tiny_dataset, tiny_episodes, tmp_path):
     alone = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-context",
                                      "--out", str(out)])
     assert_one_line_error(alone, "--window-context needs a window")
+    coords = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-coords",
+                                      "--out", str(out)])
+    assert_one_line_error(coords, "--window-coords needs a window")
     continuous = CliRunner().invoke(app, ["train", "--data", str(tiny_episodes), "--preset", "follower-tiny",
                                           "--window", "0.5", "--out", str(out)])
     assert_one_line_error(continuous, "--window 0.5", "pair dataset")

@@ -58,6 +58,9 @@ class TrainConfig:
     # of the frame's height, resized to the input (0: none, the band of rows resized; None: the preset's)
     window: float | None = None
     window_context: bool | None = None  # with a window: the whole band too, as three more channels (None: the preset's)
+    # with a window: where in the frame each of its pixels lies, as two more channels, so the network
+    # knows the window's place and size (None: the preset's)
+    window_coords: bool | None = None
     # continuous data: the network also takes where the target is expected (the follower's filter
     # prediction; in training the truth, blurred: train/hints.py), to read the expected one of
     # two look-alikes (None: the preset's)
@@ -123,8 +126,11 @@ class TrainConfig:
         network = preset_config(self.preset or DEFAULT_PRESETS[kind], num_classes, self.heads)
         window = network.window if self.window is None else self.window
         context = network.window_context if self.window_context is None else self.window_context
+        coords = network.window_coords if self.window_coords is None else self.window_coords
         if context and not window:
             raise UserInputError("--window-context needs a window: give --window a fraction of the frame's height")
+        if coords and not window:
+            raise UserInputError("--window-coords needs a window: give --window a fraction of the frame's height")
         if window and kind != PAIRS_KIND:
             raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
                                  "is read whole (leave --window out)")
@@ -132,7 +138,8 @@ class TrainConfig:
         if hint and kind == PAIRS_KIND:
             raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
                                  "has no track to expect the target from (leave --target-hint out)")
-        return dataclasses.replace(network, window=window, window_context=context, target_hint=hint)
+        return dataclasses.replace(network, window=window, window_context=context, window_coords=coords,
+                                   target_hint=hint)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

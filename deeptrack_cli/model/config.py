@@ -22,6 +22,17 @@ VELOCITY_SCALE = (0.25, 0.15)
 POSE_SCALE = (1.0, 0.25, 0.5)
 
 FULL_ROWS = (0.0, 1.0)  # the whole frame
+# With ``window_coords`` the window's RGB is followed by these two channels: each pixel's x and y in
+# the frame, as fractions of its width and height times 255 (model/window.py)
+COORD_CHANNELS = (3, 4)
+
+
+def view_channels(window: float, context: bool, coords: bool) -> int:
+    """Channels of each image a network of this view takes: RGB, [x, y] of the window's pixels in
+    the frame where ``coords``, then the whole band's RGB where ``context`` (both need a window)."""
+    if not window:
+        return 3
+    return 3 + (len(COORD_CHANNELS) if coords else 0) + (3 if context else 0)
 # The target hint (``ModelConfig.target_hint``): where the follower expects the target, given to
 # the network as (N, HINT_SIZE) [distance m, bearing rad (positive left), known 0 or 1]; the
 # branches see it as one more channel, a band of columns this wide (one standard deviation) at the bearing.
@@ -52,6 +63,9 @@ class ModelConfig:
     # fraction of the frame's height, resized to input_size; 0: no window, the band of rows resized
     window: float = 0.0
     window_context: bool = False  # with a window: the whole band too, stacked as three more channels
+    # with a window: two more channels per frame, where in the frame each of the window's pixels
+    # lies (x and y as fractions, model/window.py), so the network knows the window's place and size
+    window_coords: bool = False
     # the follower's expectation of where the target is (the filter's prediction) as an input: a band
     # of columns at its bearing beside each frame's channels, and [distance, bearing, known] at the
     # first FC layer (model/network.py), so that among look-alikes the network reads the one expected
@@ -60,8 +74,9 @@ class ModelConfig:
 
     @property
     def channels(self) -> int:
-        """Channels of each image the network takes: RGB, or RGB twice (the window and the whole band)."""
-        return 6 if self.window and self.window_context else 3
+        """Channels of each image the network takes (model/window.py): RGB, then with a window its
+        frame coordinates (two) and the whole band's RGB, where asked for."""
+        return view_channels(self.window, self.window_context, self.window_coords)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -3,7 +3,7 @@
 Inputs: ``image1`` and ``image2`` (N, 3, S, S) uint8 RGB at the network's input size (the
 band of rows in the model config's ``input_rows``, the whole frame by default, resized as
 ``model.inference.resize_square`` does; with a ``window`` in the model config, the pair cut
-as ``model.window.network_pair`` does, six channels with ``window_context``), and for a follower
+as ``model.window.network_pair`` does, ``config.channels`` of them), and for a follower
 ``own_velocity`` (N, 2) float32 [v m/s, w rad/s], and for a follower with a target hint ``hint``
 (N, 3) float32 [distance m, bearing rad, known 0 or 1]. Outputs: the network's named outputs with
 the scales undone: ``pose`` [m, rad, rad], ``velocity`` [m/s, rad/s], ``visible`` a

@@ -13,7 +13,7 @@ import torch
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.model.network import CLASS_LOGITS, POSE, VELOCITY, VELOCITY_SCALE, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
-from deeptrack_cli.model.window import network_pair, resize_square
+from deeptrack_cli.model.window import mirror_views, network_pair, resize_square
 
 
 def own_velocity_input(velocity: np.ndarray, runtime: Runtime) -> torch.Tensor:
@@ -93,8 +93,8 @@ def predict_mirror_averaged(model: DeepTrackNet, image1: np.ndarray, image2: np.
 def with_mirror_average(model: DeepTrackNet, plain: dict[str, np.ndarray], image1: np.ndarray, image2: np.ndarray,
                         runtime: Runtime, classes: np.ndarray, batch_size: int = 64) -> dict[str, np.ndarray]:
     """``plain`` (``predict``'s outputs for these pairs) averaged with the mirrored pairs' answers."""
-    flipped = predict(model, np.ascontiguousarray(image1[:, :, ::-1]), np.ascontiguousarray(image2[:, :, ::-1]),
-                      runtime, batch_size)
+    coords = model.config.window_coords
+    flipped = predict(model, mirror_views(image1, coords), mirror_views(image2, coords), runtime, batch_size)
     mirrored = unmirror(flipped, classes)
     averaged = {}
     for name, value in plain.items():

@@ -48,6 +48,10 @@ def branch_output_size(input_size: int) -> int:
     return pooled(pooled((input_size + 4 - 6) // 2 + 1))
 
 
+# the smallest input whose branches keep 3 x 3 cells (the merge stage's two pools need them)
+SMALLEST_INPUT = next(size for size in range(8, 200) if branch_output_size(size) >= 3)
+
+
 def merge_output_size(input_size: int) -> int:
     return pooled(pooled(branch_output_size(input_size)))
 
@@ -93,7 +97,8 @@ class DeepTrackNet(nn.Module):
         super().__init__()
         self.config = config
         if branch_output_size(config.input_size) < 3:
-            raise ValueError(f"input size {config.input_size} is too small for the network; use at least 24")
+            raise ValueError(f"input size {config.input_size} is too small for the network; use at least "
+                             f"{SMALLEST_INPUT}")
         top, bottom = config.input_rows
         if not 0.0 <= top < bottom <= 1.0:
             raise ValueError(f"input rows {config.input_rows} are not a band of the frame; use 0 <= top < bottom <= 1")
@@ -101,8 +106,9 @@ class DeepTrackNet(nn.Module):
             raise ValueError(f"unknown activation {config.activation!r}; use one of {', '.join(ACTIVATIONS)}")
         if not 0.0 <= config.window <= 1.0:
             raise ValueError(f"window {config.window} is not a fraction of the frame's height; use 0 (none) to 1")
-        if config.window_context and not config.window:
-            raise ValueError("window_context needs a window: set window to a fraction of the frame's height")
+        if (config.window_context or config.window_coords) and not config.window:
+            raise ValueError("window_context and window_coords need a window: set window to a fraction of the "
+                             "frame's height")
         if config.target_hint and (config.window or not config.own_velocity_input):
             raise ValueError("target_hint is a follower's input: it needs own_velocity_input and no window")
         branch_in = config.channels + (1 if config.target_hint else 0)

@@ -12,6 +12,14 @@ robot standing on the floor in I1, the pair falls back to the whole band (``plac
 
 ``window_context`` gives the network both views: the window's three channels and the whole
 band's three, stacked into a six-channel image per frame.
+
+``window_coords`` adds two channels after the window's RGB (CoordConv, Liu et al. 2018): where in
+the frame each of the view's pixels lies, x and y as fractions of the frame's width and height
+(times 255, as uint8 like the pixels). Cut from a window, the same shift in pixels means a
+different motion at a different bearing, distance or window size; the coordinates give the
+network the window's place and size, pixel by pixel, without a separate input. A pair that falls
+back to the band gets the band's coordinates. The horizontal mirror flips the x channel's values
+too (``mirror_views``), as a mirrored frame's coordinates run the other way.
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from deeptrack_cli.model.network import FULL_ROWS, ModelConfig
+from deeptrack_cli.model.config import COORD_CHANNELS, FULL_ROWS, ModelConfig
 from deeptrack_cli.vision.detection import FLOOR_ROWS, MIN_ASPECT, MIN_FILL, find_boxes
 
 
@@ -68,21 +76,53 @@ def place_window(image: np.ndarray, fraction: float) -> Window | None:
 def network_pair(image1: np.ndarray, image2: np.ndarray, config: ModelConfig
                  ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Both frames of a pair as ``config``'s network takes them, and whether a window was placed."""
-    return cut_pair(image1, image2, config.input_size, config.input_rows, config.window, config.window_context)
+    return cut_pair(image1, image2, config.input_size, config.input_rows, config.window, config.window_context,
+                    config.window_coords)
 
 
 def cut_pair(image1: np.ndarray, image2: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS,
-             window: float = 0.0, context: bool = False) -> tuple[np.ndarray, np.ndarray, bool]:
+             window: float = 0.0, context: bool = False, coords: bool = False
+             ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Both frames at ``size`` px: cut with the window of side ``window`` (a fraction of the height)
-    placed from ``image1``, with the whole band stacked beside it where ``context``; without a
-    window, or where none is placed, the band ``rows`` resized (``placed`` False)."""
+    placed from ``image1``, with its frame coordinates where ``coords`` and the whole band stacked
+    beside it where ``context``; without a window, or where none is placed, the band ``rows``
+    resized (``placed`` False)."""
     placed = place_window(image1, window) if window else None
     if placed is None:  # no window asked for, or none placed: the band
         view1, view2 = resize_square(image1, size, rows), resize_square(image2, size, rows)
     else:
         view1, view2 = (resize_square(placed.cut(image), size) for image in (image1, image2))
+    if window and coords:
+        height, width = image1.shape[:2]
+        box = ((placed.left, placed.top, placed.side, placed.side) if placed is not None
+               else (0, rows[0] * height, width, (rows[1] - rows[0]) * height))
+        grid = coordinate_channels(box, width, height, size)
+        view1, view2 = np.concatenate([view1, grid], axis=2), np.concatenate([view2, grid], axis=2)
     if window and context:  # the band beside the window (the band twice where none was placed)
-        whole1, whole2 = (view1, view2) if placed is None else (resize_square(image1, size, rows),
-                                                                resize_square(image2, size, rows))
+        whole1, whole2 = ((view1[..., :3], view2[..., :3]) if placed is None
+                          else (resize_square(image1, size, rows), resize_square(image2, size, rows)))
         view1, view2 = np.concatenate([view1, whole1], axis=2), np.concatenate([view2, whole2], axis=2)
     return view1, view2, placed is not None
+
+
+def coordinate_channels(box: tuple[float, float, float, float], width: int, height: int, size: int) -> np.ndarray:
+    """(size, size, 2) uint8: the frame x and y (fractions x 255) of each pixel's centre when the
+    frame's rectangle ``box`` (left, top, box width, box height, px) is resized to size x size."""
+    left, top, box_width, box_height = box
+    centres = (np.arange(size) + 0.5) / size
+    x = (left + centres * box_width) / width
+    y = (top + centres * box_height) / height
+    grid = np.empty((size, size, 2), np.uint8)
+    grid[..., 0] = np.round(np.clip(x, 0, 1) * 255)[None, :]
+    grid[..., 1] = np.round(np.clip(y, 0, 1) * 255)[:, None]
+    return grid
+
+
+def mirror_views(images: np.ndarray, coords: bool) -> np.ndarray:
+    """The horizontal mirror of images (N, H, W, C) as the network takes them: columns reversed,
+    and with ``coords`` the x coordinate channel's values too (a mirrored frame's x runs from the
+    other side)."""
+    mirrored = images[:, :, ::-1].copy()
+    if coords:
+        mirrored[..., COORD_CHANNELS[0]] = 255 - mirrored[..., COORD_CHANNELS[0]]
+    return mirrored

@@ -26,6 +26,7 @@ from deeptrack_cli.data.episodes.layout import DISTRACTORS, EPISODES_GROUP, FRAM
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
+from deeptrack_cli.model.config import view_channels
 from deeptrack_cli.model.network import FREE_RANGE_BINS, FULL_ROWS
 from deeptrack_cli.model.window import cut_pair, resize_square
 from deeptrack_cli.train.task import Batch
@@ -46,6 +47,7 @@ class PairSet:
     rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
     window: float = 0.0  # the side of the window cut around the target (model/window.py); 0: none
     window_context: bool = False  # the whole band stacked beside the window
+    window_coords: bool = False  # the window's frame coordinates as two more channels
     placed: np.ndarray | None = None  # (N,) with a window: it was placed (else the pair fell back to the band)
 
     def __len__(self) -> int:
@@ -53,8 +55,9 @@ class PairSet:
 
     @property
     def view(self) -> tuple:
-        """What of each frame the images hold: (size, rows, window, context), as a network config names it."""
-        return self.input_size, tuple(self.rows), self.window, self.window_context
+        """What of each frame the images hold: (size, rows, window, context, coords), as a network config
+        names it."""
+        return self.input_size, tuple(self.rows), self.window, self.window_context, self.window_coords
 
     @property
     def fallbacks(self) -> int:
@@ -69,7 +72,7 @@ class PairSet:
         """The pairs where the boolean mask ``keep`` is true, in order."""
         return PairSet(self.image1[keep], self.image2[keep], self.label[keep], self.velocity[keep],
                        self.position[keep], self.index[keep], self.rows, self.window, self.window_context,
-                       None if self.placed is None else self.placed[keep])
+                       self.window_coords, None if self.placed is None else self.placed[keep])
 
     @property
     def input_size(self) -> int:
@@ -82,11 +85,12 @@ class PairSet:
 
 def load_pairs(handle: h5py.File, positions: list[str], size: int,
                on_progress: Callable[[int, int], None] | None = None, *,
-               rows: tuple[float, float] = FULL_ROWS, window: float = 0.0, window_context: bool = False) -> PairSet:
+               rows: tuple[float, float] = FULL_ROWS, window: float = 0.0, window_context: bool = False,
+               window_coords: bool = False) -> PairSet:
     """The pairs of ``positions`` decoded as a network of that view takes them (model/window.py)."""
     group = handle[POSITIONS_GROUP]
     total = sum(group[name]["label"].shape[0] for name in positions)
-    channels = 6 if window and window_context else 3
+    channels = view_channels(window, window_context, window_coords)
     image1 = np.empty((total, size, size, channels), np.uint8)
     image2 = np.empty_like(image1)
     placed = np.zeros(total, bool)
@@ -96,7 +100,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
         pos = group[name]
         for i in range(pos["label"].shape[0]):
             image1[row], image2[row], placed[row] = cut_pair(pos["image1"][i], pos["image2"][i], size, rows, window,
-                                                             window_context)
+                                                             window_context, window_coords)
             row += 1
             if on_progress and (row % 50 == 0 or row == total):
                 on_progress(row, total)
@@ -106,7 +110,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
         indices.append(np.arange(pos["label"].shape[0]))
     return PairSet(image1, image2, np.concatenate(labels).astype(np.int64),
                    np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(indices),
-                   tuple(rows), window, window_context, placed if window else None)
+                   tuple(rows), window, window_context, window_coords, placed if window else None)
 
 
 @dataclass
@@ -141,8 +145,8 @@ class EpisodePairs:
 
     @property
     def view(self) -> tuple:
-        """(size, rows, window, context): the follower's frames are resized whole (no window)."""
-        return self.input_size, tuple(self.rows), 0.0, False
+        """(size, rows, window, context, coords): the follower's frames are resized whole (no window)."""
+        return self.input_size, tuple(self.rows), 0.0, False, False
 
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (

@@ -46,7 +46,8 @@ def _window_section(pairs) -> dict:
     """config.json's count of the pairs that fell back to the whole band (no target found in I1)."""
     if getattr(pairs, "placed", None) is None:
         return {}
-    return {"window": {"fraction": pairs.window, "context": pairs.window_context, "pairs": len(pairs),
+    return {"window": {"fraction": pairs.window, "context": pairs.window_context, "coords": pairs.window_coords,
+                       "pairs": len(pairs),
                        "fallback_pairs": pairs.fallbacks}}
 
 

@@ -16,6 +16,7 @@ from torch import nn
 
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.model.network import CLASS_LOGITS
+from deeptrack_cli.model.window import mirror_views
 
 
 @dataclass
@@ -38,17 +39,18 @@ class Batch:
     hint: np.ndarray | None = None
 
 
-def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task]) -> Batch:
+def mirror_batch(batch: Batch, flip: np.ndarray, tasks: list[Task], coords: bool = False) -> Batch:
     """The horizontal mirror of the pairs where ``flip`` is set: both images flipped, w -> -w.
 
     The velocity is negated in w once, as are the follower's own w and the target's bearing
     and heading (the lateral position) where a batch has them; each task says what the mirror
-    does to any other target of its own.
+    does to any other target of its own. ``coords``: the images carry the window's frame
+    coordinates (model/window.py), whose x runs the other way in the mirror.
     """
     if not flip.any():
         return batch
     image1, image2 = batch.image1.copy(), batch.image2.copy()
-    image1[flip], image2[flip] = image1[flip, :, ::-1], image2[flip, :, ::-1]
+    image1[flip], image2[flip] = mirror_views(image1[flip], coords), mirror_views(image2[flip], coords)
     velocity = batch.velocity.copy()
     velocity[flip, 1] *= -1.0
     mirrored = dataclasses.replace(batch, image1=image1, image2=image2, label=batch.label.copy(), velocity=velocity)

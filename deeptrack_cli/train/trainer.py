@@ -95,10 +95,11 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     torch.manual_seed(config.seed)
     model_config = with_camera(config.network_config(len(dataset.classes), train_pairs.kind), dataset)
     recipe.check(config, model_config)
-    wanted = (model_config.input_size, tuple(model_config.input_rows), model_config.window, model_config.window_context)
+    wanted = (model_config.input_size, tuple(model_config.input_rows), model_config.window,
+              model_config.window_context, model_config.window_coords)
     if train_pairs.view != wanted:
-        raise ValueError(f"pairs are decoded as (size, rows, window, context) {train_pairs.view}, the network "
-                         f"takes {wanted}")
+        raise ValueError(f"pairs are decoded as (size, rows, window, context, coords) {train_pairs.view}, the "
+                         f"network takes {wanted}")
     model = DeepTrackNet(model_config)
     if config.init:
         _start_from(config, model_config, model)
@@ -126,7 +127,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
         started = time.monotonic()
         train_loss, train_acc, step = _train_epoch(
             trained, optimizer, scheduler, tasks, train_pairs, entries, config, runtime, epoch, step, total_steps,
-            on_progress, recipe.accuracy, model_config.target_hint)
+            on_progress, recipe.accuracy, model_config.target_hint, model_config.window_coords)
         row = {"epoch": epoch + 1, "train_loss": train_loss}
         if recipe.accuracy:
             row["train_accuracy"] = train_acc
@@ -291,12 +292,13 @@ def epoch_entries(pairs, crowded_repeats: int = 1) -> np.ndarray:
 def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, entries: np.ndarray, config: TrainConfig,
                  runtime: Runtime, epoch: int, step: int, total_steps: int,
                  on_progress: Progress | None, accuracy: bool = True,
-                 hinted: bool = False) -> tuple[float, float, int]:
+                 hinted: bool = False, coords: bool = False) -> tuple[float, float, int]:
     """One pass in a seeded order: a resumed run repeats an uninterrupted one epoch for epoch.
 
     Under torchrun each rank takes its shard of the same order at its share of the batch.
     ``entries``: the pair indices the epoch takes (``epoch_entries``). ``hinted``: every batch
-    gets target hints drawn from the truth (train/hints.py), seeded too.
+    gets target hints drawn from the truth (train/hints.py), seeded too. ``coords``: the images
+    carry the window's frame coordinates, which the mirror flips (model/window.py).
     """
     rng = np.random.default_rng([config.seed, epoch])
     hints = np.random.default_rng([config.seed, epoch, 1, distributed.rank()]) if hinted else None
@@ -316,7 +318,7 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, entries:
         batch = pairs.batch(idx)
         if hints is not None:  # where the target is expected, drawn before the mirror flips it
             batch.hint = simulated_hints(batch.pose, hints)
-        batch = mirror_batch(batch, flips[taken], tasks)
+        batch = mirror_batch(batch, flips[taken], tasks, coords)
         loss, outputs = train_step(model, optimizer, tasks, batch, runtime)
         scheduler.step()
         step += 1
