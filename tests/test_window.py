@@ -42,6 +42,10 @@ def test_the_window_follows_the_target_in_the_first_frame():
     assert right.left + right.side / 2 == 127
     edge = place_window(frame_with_robot(150, 90, w=8, h=12), 0.5)  # near the corner: moved inside the frame
     assert (edge.left, edge.top) == (WIDTH - 60, HEIGHT - 60)
+    # sized from the target: at least fit x its height, never more than the frame's height
+    assert place_window(frame_with_robot(40, 50), 0.5, fit=4).side == 72  # 4 x 18 px
+    assert place_window(frame_with_robot(40, 55, h=10, w=8), 0.5, fit=4).side == 60  # the fixed side is more
+    assert place_window(frame_with_robot(40, 40, h=40, w=30), 0.5, fit=4).side == HEIGHT
 
 
 def test_both_frames_are_cut_with_the_window_of_the_first():
@@ -128,7 +132,7 @@ def test_decoding_counts_the_fallbacks(tiny_dataset):
     assert pairs.placed is not None and whole.placed is None and whole.fallbacks == 0
     assert pairs.fallbacks == int((~pairs.placed).sum()) and pairs.placed.sum() > 0
     np.testing.assert_array_equal(pairs.image1[0], expected[0])
-    assert pairs.view == (32, (0.0, 1.0), 0.5, False, False)
+    assert pairs.view == (32, (0.0, 1.0), 0.5, False, False, 0.0)
 
 
 def test_a_checkpoint_carries_its_window_and_every_consumer_applies_it(tiny_dataset, tmp_path):
@@ -170,6 +174,12 @@ def test_bad_window_options_are_one_line(tiny_dataset, tiny_episodes, tmp_path):
     coords = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-coords",
                                       "--out", str(out)])
     assert_one_line_error(coords, "--window-coords needs a window")
+    fit = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-fit", "3",
+                                   "--out", str(out)])
+    assert_one_line_error(fit, "--window-fit needs a window")
+    negative = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
+                                        "--window-fit", "-1", "--out", str(out)])
+    assert_one_line_error(negative, "--window-fit -1", "0..20")
     continuous = CliRunner().invoke(app, ["train", "--data", str(tiny_episodes), "--preset", "follower-tiny",
                                           "--window", "0.5", "--out", str(out)])
     assert_one_line_error(continuous, "--window 0.5", "pair dataset")

@@ -61,6 +61,9 @@ class TrainConfig:
     # with a window: where in the frame each of its pixels lies, as two more channels, so the network
     # knows the window's place and size (None: the preset's)
     window_coords: bool | None = None
+    # with a window: its side at least this many times the target's height in I1, up to the frame's
+    # height, so a near target's step stays inside it (0: the fixed side alone; None: the preset's)
+    window_fit: float | None = None
     # continuous data: the network also takes where the target is expected (the follower's filter
     # prediction; in training the truth, blurred: train/hints.py), to read the expected one of
     # two look-alikes (None: the preset's)
@@ -97,6 +100,8 @@ class TrainConfig:
         require(1 <= self.crowded_repeats <= 100, f"--crowded-repeats {self.crowded_repeats} is outside 1..100")
         require(self.window is None or 0.0 <= self.window <= 1.0,
                 f"--window {self.window} is not a fraction of the frame's height; use 0 (no window) to 1")
+        require(self.window_fit is None or 0.0 <= self.window_fit <= 20.0,
+                f"--window-fit {self.window_fit} is outside 0..20 (times the target's height; 0: a fixed side)")
         require_choice(self.precision, PRECISIONS, "--precision")
         require(self.threads >= 0, f"--threads must be 0 (one per core) or more, got {self.threads}")
         overlap = set(self.train_positions) & set(self.val_positions)
@@ -129,8 +134,10 @@ class TrainConfig:
         coords = network.window_coords if self.window_coords is None else self.window_coords
         if context and not window:
             raise UserInputError("--window-context needs a window: give --window a fraction of the frame's height")
-        if coords and not window:
-            raise UserInputError("--window-coords needs a window: give --window a fraction of the frame's height")
+        fit = network.window_fit if self.window_fit is None else self.window_fit
+        for name, asked in (("--window-coords", coords), ("--window-fit", fit)):
+            if asked and not window:
+                raise UserInputError(f"{name} needs a window: give --window a fraction of the frame's height")
         if window and kind != PAIRS_KIND:
             raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
                                  "is read whole (leave --window out)")
@@ -139,7 +146,7 @@ class TrainConfig:
             raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
                                  "has no track to expect the target from (leave --target-hint out)")
         return dataclasses.replace(network, window=window, window_context=context, window_coords=coords,
-                                   target_hint=hint)
+                                   window_fit=fit, target_hint=hint)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

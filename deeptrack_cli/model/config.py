@@ -66,6 +66,9 @@ class ModelConfig:
     # with a window: two more channels per frame, where in the frame each of the window's pixels
     # lies (x and y as fractions, model/window.py), so the network knows the window's place and size
     window_coords: bool = False
+    # with a window: its side at least this many times the target's height in I1 (0: the fixed side
+    # alone), so that a near target's step stays inside it while a far one is seen closer
+    window_fit: float = 0.0
     # the follower's expectation of where the target is (the filter's prediction) as an input: a band
     # of columns at its bearing beside each frame's channels, and [distance, bearing, known] at the
     # first FC layer (model/network.py), so that among look-alikes the network reads the one expected

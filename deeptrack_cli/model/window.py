@@ -56,10 +56,11 @@ def resize_square(image: np.ndarray, size: int, rows: tuple[float, float] = FULL
     return cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)
 
 
-def place_window(image: np.ndarray, fraction: float) -> Window | None:
-    """The square of side ``fraction`` x the frame's height centred on the largest robot standing
-    on the floor in ``image``, moved inside the frame where it would cross an edge; None where
-    there is no such robot."""
+def place_window(image: np.ndarray, fraction: float, fit: float = 0.0) -> Window | None:
+    """The square of side ``fraction`` x the frame's height (or ``fit`` x the robot's height where
+    that is more, up to the frame's height) centred on the largest robot standing on the floor in
+    ``image``, moved inside the frame where it would cross an edge; None where there is no such
+    robot."""
     height, width = image.shape[:2]
     horizon = height / 2  # a level camera's
     boxes = [box for box in find_boxes(image, None, MIN_ASPECT, MIN_FILL)
@@ -67,7 +68,7 @@ def place_window(image: np.ndarray, fraction: float) -> Window | None:
     if not boxes:
         return None
     x, y, w, h = boxes[0]
-    side = max(1, min(round(fraction * height), height, width))
+    side = max(1, min(max(round(fraction * height), round(fit * h)), height, width))
     left = int(np.clip(round(x + w / 2 - side / 2), 0, width - side))
     top = int(np.clip(round(y + h / 2 - side / 2), 0, height - side))
     return Window(left, top, side)
@@ -77,17 +78,17 @@ def network_pair(image1: np.ndarray, image2: np.ndarray, config: ModelConfig
                  ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Both frames of a pair as ``config``'s network takes them, and whether a window was placed."""
     return cut_pair(image1, image2, config.input_size, config.input_rows, config.window, config.window_context,
-                    config.window_coords)
+                    config.window_coords, config.window_fit)
 
 
 def cut_pair(image1: np.ndarray, image2: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS,
-             window: float = 0.0, context: bool = False, coords: bool = False
+             window: float = 0.0, context: bool = False, coords: bool = False, fit: float = 0.0
              ) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Both frames at ``size`` px: cut with the window of side ``window`` (a fraction of the height)
-    placed from ``image1``, with its frame coordinates where ``coords`` and the whole band stacked
-    beside it where ``context``; without a window, or where none is placed, the band ``rows``
-    resized (``placed`` False)."""
-    placed = place_window(image1, window) if window else None
+    """Both frames at ``size`` px: cut with the window of side ``window`` (a fraction of the height;
+    at least ``fit`` x the target's height) placed from ``image1``, with its frame coordinates where
+    ``coords`` and the whole band stacked beside it where ``context``; without a window, or where
+    none is placed, the band ``rows`` resized (``placed`` False)."""
+    placed = place_window(image1, window, fit) if window else None
     if placed is None:  # no window asked for, or none placed: the band
         view1, view2 = resize_square(image1, size, rows), resize_square(image2, size, rows)
     else:

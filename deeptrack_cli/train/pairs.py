@@ -48,6 +48,7 @@ class PairSet:
     window: float = 0.0  # the side of the window cut around the target (model/window.py); 0: none
     window_context: bool = False  # the whole band stacked beside the window
     window_coords: bool = False  # the window's frame coordinates as two more channels
+    window_fit: float = 0.0  # the window's side at least this many times the target's height
     placed: np.ndarray | None = None  # (N,) with a window: it was placed (else the pair fell back to the band)
 
     def __len__(self) -> int:
@@ -55,9 +56,9 @@ class PairSet:
 
     @property
     def view(self) -> tuple:
-        """What of each frame the images hold: (size, rows, window, context, coords), as a network config
-        names it."""
-        return self.input_size, tuple(self.rows), self.window, self.window_context, self.window_coords
+        """What of each frame the images hold: (size, rows, window, context, coords, fit), as a network
+        config names it."""
+        return self.input_size, tuple(self.rows), self.window, self.window_context, self.window_coords, self.window_fit
 
     @property
     def fallbacks(self) -> int:
@@ -72,7 +73,7 @@ class PairSet:
         """The pairs where the boolean mask ``keep`` is true, in order."""
         return PairSet(self.image1[keep], self.image2[keep], self.label[keep], self.velocity[keep],
                        self.position[keep], self.index[keep], self.rows, self.window, self.window_context,
-                       self.window_coords, None if self.placed is None else self.placed[keep])
+                       self.window_coords, self.window_fit, None if self.placed is None else self.placed[keep])
 
     @property
     def input_size(self) -> int:
@@ -86,7 +87,7 @@ class PairSet:
 def load_pairs(handle: h5py.File, positions: list[str], size: int,
                on_progress: Callable[[int, int], None] | None = None, *,
                rows: tuple[float, float] = FULL_ROWS, window: float = 0.0, window_context: bool = False,
-               window_coords: bool = False) -> PairSet:
+               window_coords: bool = False, window_fit: float = 0.0) -> PairSet:
     """The pairs of ``positions`` decoded as a network of that view takes them (model/window.py)."""
     group = handle[POSITIONS_GROUP]
     total = sum(group[name]["label"].shape[0] for name in positions)
@@ -100,7 +101,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
         pos = group[name]
         for i in range(pos["label"].shape[0]):
             image1[row], image2[row], placed[row] = cut_pair(pos["image1"][i], pos["image2"][i], size, rows, window,
-                                                             window_context, window_coords)
+                                                             window_context, window_coords, window_fit)
             row += 1
             if on_progress and (row % 50 == 0 or row == total):
                 on_progress(row, total)
@@ -110,7 +111,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
         indices.append(np.arange(pos["label"].shape[0]))
     return PairSet(image1, image2, np.concatenate(labels).astype(np.int64),
                    np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(indices),
-                   tuple(rows), window, window_context, window_coords, placed if window else None)
+                   tuple(rows), window, window_context, window_coords, window_fit, placed if window else None)
 
 
 @dataclass
@@ -145,8 +146,8 @@ class EpisodePairs:
 
     @property
     def view(self) -> tuple:
-        """(size, rows, window, context, coords): the follower's frames are resized whole (no window)."""
-        return self.input_size, tuple(self.rows), 0.0, False, False
+        """(size, rows, window, context, coords, fit): the follower's frames are resized whole (no window)."""
+        return self.input_size, tuple(self.rows), 0.0, False, False, 0.0
 
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (

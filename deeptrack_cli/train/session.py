@@ -47,6 +47,7 @@ def _window_section(pairs) -> dict:
     if getattr(pairs, "placed", None) is None:
         return {}
     return {"window": {"fraction": pairs.window, "context": pairs.window_context, "coords": pairs.window_coords,
+                       "fit": pairs.window_fit,
                        "pairs": len(pairs),
                        "fallback_pairs": pairs.fallbacks}}
 

@@ -96,10 +96,10 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     model_config = with_camera(config.network_config(len(dataset.classes), train_pairs.kind), dataset)
     recipe.check(config, model_config)
     wanted = (model_config.input_size, tuple(model_config.input_rows), model_config.window,
-              model_config.window_context, model_config.window_coords)
+              model_config.window_context, model_config.window_coords, model_config.window_fit)
     if train_pairs.view != wanted:
-        raise ValueError(f"pairs are decoded as (size, rows, window, context, coords) {train_pairs.view}, the "
-                         f"network takes {wanted}")
+        raise ValueError(f"pairs are decoded as (size, rows, window, context, coords, fit) {train_pairs.view}, "
+                         f"the network takes {wanted}")
     model = DeepTrackNet(model_config)
     if config.init:
         _start_from(config, model_config, model)

@@ -90,7 +90,7 @@ class PairKind(DatasetKind):
 
         return load_pairs(handle, names, network.input_size, on_progress, rows=network.input_rows,
                           window=network.window, window_context=network.window_context,
-                          window_coords=network.window_coords)
+                          window_coords=network.window_coords, window_fit=network.window_fit)
 
     def fit(self, config, train, val, info, folder, resume=False, on_progress=None):
         from deeptrack_cli.train.trainer import fit
