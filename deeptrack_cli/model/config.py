@@ -33,6 +33,8 @@ def view_channels(window: float, context: bool, coords: bool) -> int:
     if not window:
         return 3
     return 3 + (len(COORD_CHANNELS) if coords else 0) + (3 if context else 0)
+
+
 # The target hint (``ModelConfig.target_hint``): where the follower expects the target, given to
 # the network as (N, HINT_SIZE) [distance m, bearing rad (positive left), known 0 or 1]; the
 # branches see it as one more channel, a band of columns this wide (one standard deviation) at the bearing.
