@@ -83,6 +83,13 @@ class ModelConfig:
         frame coordinates (two) and the whole band's RGB, where asked for."""
         return view_channels(self.window, self.window_context, self.window_coords)
 
+    @property
+    def view(self) -> tuple:
+        """What of each frame the network takes: (size, rows, window, context, coords, fit), as decoded
+        pairs name it (``train.pairs``)."""
+        return (self.input_size, tuple(self.input_rows), self.window, self.window_context, self.window_coords,
+                self.window_fit)
+
     def to_dict(self) -> dict:
         return asdict(self)
 

@@ -95,8 +95,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     torch.manual_seed(config.seed)
     model_config = with_camera(config.network_config(len(dataset.classes), train_pairs.kind), dataset)
     recipe.check(config, model_config)
-    wanted = (model_config.input_size, tuple(model_config.input_rows), model_config.window,
-              model_config.window_context, model_config.window_coords, model_config.window_fit)
+    wanted = model_config.view
     if train_pairs.view != wanted:
         raise ValueError(f"pairs are decoded as (size, rows, window, context, coords, fit) {train_pairs.view}, "
                          f"the network takes {wanted}")
