@@ -15,6 +15,7 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.config import WindowSpec
 from deeptrack_cli.model.inference import PairPredictor, predict
 from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime
@@ -50,7 +51,7 @@ def test_the_window_follows_the_target_in_the_first_frame():
 
 def test_both_frames_are_cut_with_the_window_of_the_first():
     image1, image2 = frame_with_robot(30, 50), frame_with_robot(100, 55)  # the target moved between them
-    view1, view2, placed = cut_pair(image1, image2, 32, window=0.5)
+    view1, view2, placed = cut_pair(image1, image2, 32, spec=WindowSpec(0.5))
     window = place_window(image1, 0.5)
     assert placed
     np.testing.assert_array_equal(view1, resize_square(window.cut(image1), 32))
@@ -60,7 +61,7 @@ def test_both_frames_are_cut_with_the_window_of_the_first():
 
 def test_a_pair_without_a_target_falls_back_to_the_band_and_says_so():
     empty = np.full((HEIGHT, WIDTH, 3), 200, np.uint8)
-    view1, view2, placed = cut_pair(empty, empty, 32, (0.2, 0.9), window=0.5)
+    view1, view2, placed = cut_pair(empty, empty, 32, (0.2, 0.9), WindowSpec(0.5))
     assert not placed
     np.testing.assert_array_equal(view1, resize_square(empty, 32, (0.2, 0.9)))
     floating = frame_with_robot(40, 10, h=20)  # a dark blob above the horizon is not a robot on the floor
@@ -69,7 +70,7 @@ def test_a_pair_without_a_target_falls_back_to_the_band_and_says_so():
 
 def test_context_stacks_the_whole_band_beside_the_window():
     image = frame_with_robot(30, 50)
-    view1, _, _ = cut_pair(image, image, 32, window=0.5, context=True)
+    view1, _, _ = cut_pair(image, image, 32, spec=WindowSpec(0.5, context=True))
     assert view1.shape == (32, 32, 6)
     np.testing.assert_array_equal(view1[..., 3:], resize_square(image, 32))
     model = DeepTrackNet(ModelConfig(input_size=48, num_classes=3, branch_channels=(4, 4, 4), merge_channels=4,
@@ -80,7 +81,7 @@ def test_context_stacks_the_whole_band_beside_the_window():
 
 def test_coords_say_where_in_the_frame_each_window_pixel_lies():
     image1, image2 = frame_with_robot(100, 50), frame_with_robot(104, 50)
-    view1, view2, placed = cut_pair(image1, image2, 30, window=0.5, coords=True)
+    view1, view2, placed = cut_pair(image1, image2, 30, spec=WindowSpec(0.5, coords=True))
     window = place_window(image1, 0.5)  # 60 px square around the box centre (107, 59)
     assert placed and view1.shape == (30, 30, 5)
     np.testing.assert_array_equal(view1[..., :3], resize_square(window.cut(image1), 30))
@@ -91,11 +92,11 @@ def test_coords_say_where_in_the_frame_each_window_pixel_lies():
     assert view1[0, -1, 3] == round((window.left + window.side - 1) / WIDTH * 255)
     assert np.all(np.diff(view1[0, :, 3].astype(int)) >= 0) and np.all(view1[:, 0, 3] == view1[0, 0, 3])
     # a wider window spans more of the frame: the network is told the window's size too
-    wide, _, _ = cut_pair(image1, image2, 30, window=1.0, coords=True)
+    wide, _, _ = cut_pair(image1, image2, 30, spec=WindowSpec(1.0, coords=True))
     assert int(wide[0, -1, 3]) - int(wide[0, 0, 3]) > int(view1[0, -1, 3]) - int(view1[0, 0, 3])
     # no target found: the band's coordinates, the whole width
     empty = np.full((HEIGHT, WIDTH, 3), 200, np.uint8)
-    band, _, found = cut_pair(empty, empty, 30, (0.25, 0.75), window=0.5, coords=True, context=True)
+    band, _, found = cut_pair(empty, empty, 30, (0.25, 0.75), WindowSpec(0.5, context=True, coords=True))
     assert not found and band.shape == (30, 30, 8)
     assert band[0, 0, 3] <= 5 and band[0, -1, 3] >= 250
     assert band[0, 0, 4] == round((0.25 * HEIGHT + 1) / HEIGHT * 255)
@@ -104,8 +105,8 @@ def test_coords_say_where_in_the_frame_each_window_pixel_lies():
 
 def test_the_mirror_of_a_cut_pair_is_the_cut_of_the_mirrored_pair():
     image1, image2 = frame_with_robot(100, 50), frame_with_robot(96, 52)
-    view1, view2, _ = cut_pair(image1, image2, 30, window=0.5, coords=True)
-    mirrored1, mirrored2, _ = cut_pair(image1[:, ::-1], image2[:, ::-1], 30, window=0.5, coords=True)
+    view1, view2, _ = cut_pair(image1, image2, 30, spec=WindowSpec(0.5, coords=True))
+    mirrored1, mirrored2, _ = cut_pair(image1[:, ::-1], image2[:, ::-1], 30, spec=WindowSpec(0.5, coords=True))
     flipped = mirror_views(np.stack([view1, view2]), coords=True)
     np.testing.assert_array_equal(flipped[0, ..., :3], mirrored1[..., :3])
     np.testing.assert_array_equal(flipped[1, ..., :3], mirrored2[..., :3])
@@ -122,32 +123,64 @@ def test_the_mirror_of_a_cut_pair_is_the_cut_of_the_mirrored_pair():
     assert model(images, images)["class_logits"].shape == (2, 3)
 
 
+def test_a_window_per_frame_follows_the_target_in_each_frame():
+    image1, image2 = frame_with_robot(20, 50), frame_with_robot(120, 56)  # the target moved far between them
+    spec = WindowSpec(0.25, coords=True, per_frame=True)
+    view1, view2, placed = cut_pair(image1, image2, 30, spec=spec)
+    first, second = place_window(image1, 0.25), place_window(image2, 0.25)
+    assert placed and first.left != second.left
+    np.testing.assert_array_equal(view1[..., :3], resize_square(first.cut(image1), 30))
+    np.testing.assert_array_equal(view2[..., :3], resize_square(second.cut(image2), 30))
+    assert view2[..., :3].min() == 40  # I2's own window holds the target that left I1's
+    assert view1[0, 0, 3] == round((first.left + 0.5) / WIDTH * 255)
+    assert view2[0, 0, 3] == round((second.left + 0.5) / WIDTH * 255)  # each frame's own coordinates
+    # a frame without a target is the band with the band's coordinates, and the pair counts as a fallback
+    empty = np.full((HEIGHT, WIDTH, 3), 200, np.uint8)
+    kept, band, found = cut_pair(image1, empty, 30, spec=spec)
+    assert not found
+    np.testing.assert_array_equal(kept, view1)
+    np.testing.assert_array_equal(band[..., :3], resize_square(empty, 30))
+    assert band[0, 0, 3] <= 5 and band[0, -1, 3] >= 250
+    # the mirror of the cut pair is the cut of the mirrored pair, frame by frame
+    mirrored1, mirrored2, _ = cut_pair(image1[:, ::-1], image2[:, ::-1], 30, spec=spec)
+    flipped = mirror_views(np.stack([view1, view2]), coords=True)
+    for got, want in ((flipped[0], mirrored1), (flipped[1], mirrored2)):
+        np.testing.assert_array_equal(got[..., :3], want[..., :3])
+        assert np.abs(got[..., 3:].astype(int) - want[..., 3:].astype(int)).max() <= 1
+    with pytest.raises(ValueError, match="window_per_frame needs window_coords"):
+        DeepTrackNet(ModelConfig(input_size=48, num_classes=3, window=0.5, window_per_frame=True))
+
+
 def test_decoding_counts_the_fallbacks(tiny_dataset):
     with h5py.File(tiny_dataset, "r") as handle:
         names = sorted(handle["positions"])
-        pairs = load_pairs(handle, names, 32, window=0.5)
+        pairs = load_pairs(handle, names, 32, window=WindowSpec(0.5))
         whole = load_pairs(handle, names, 32)
         first = handle["positions"][names[0]]
-        expected = cut_pair(first["image1"][0], first["image2"][0], 32, window=0.5)
+        expected = cut_pair(first["image1"][0], first["image2"][0], 32, spec=WindowSpec(0.5))
     assert pairs.placed is not None and whole.placed is None and whole.fallbacks == 0
     assert pairs.fallbacks == int((~pairs.placed).sum()) and pairs.placed.sum() > 0
     np.testing.assert_array_equal(pairs.image1[0], expected[0])
-    assert pairs.view == (32, (0.0, 1.0), 0.5, False, False, 0.0)
+    assert pairs.view == (32, (0.0, 1.0), WindowSpec(0.5))
 
 
-def test_a_checkpoint_carries_its_window_and_every_consumer_applies_it(tiny_dataset, tmp_path):
+@pytest.mark.parametrize("per_frame", [False, True])
+def test_a_checkpoint_carries_its_window_and_every_consumer_applies_it(tiny_dataset, tmp_path, per_frame):
     out = tmp_path / "run"
     with h5py.File(tiny_dataset, "r") as handle:
         held_out = sorted(handle["positions"])[-1]
         frame1, frame2 = handle["positions"][held_out]["image1"][0], handle["positions"][held_out]["image2"][0]
     result = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
-                                      "--window-coords", "--val-positions", held_out, "--out", str(out)])
+                                      "--window-coords", *(["--window-per-frame"] if per_frame else []),
+                                      "--val-positions", held_out, "--out", str(out)])
     assert result.exit_code == 0, result.output
     checkpoint = load_checkpoint(out / "weights" / "best.pt")
     model = model_from_checkpoint(checkpoint)
     assert model.config.window == 0.5 and not model.config.window_context and model.config.window_coords
+    assert model.config.window_per_frame == per_frame
     window = json.loads((out / "config.json").read_text())["window"]
     assert window["fraction"] == 0.5 and window["coords"] and 0 <= window["fallback_pairs"] <= window["pairs"]
+    assert window["per_frame"] == per_frame
     # the closed loop's predictor cuts the pair as training did
     predictor = PairPredictor(model, pick_runtime("fp32", 1))
     image1, image2, _ = network_pair(frame1, frame2, model.config)
@@ -177,6 +210,12 @@ def test_bad_window_options_are_one_line(tiny_dataset, tiny_episodes, tmp_path):
     fit = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-fit", "3",
                                    "--out", str(out)])
     assert_one_line_error(fit, "--window-fit needs a window")
+    per_frame = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window-per-frame",
+                                         "--out", str(out)])
+    assert_one_line_error(per_frame, "--window-per-frame needs a window")
+    blind = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
+                                     "--window-per-frame", "--out", str(out)])
+    assert_one_line_error(blind, "--window-per-frame needs --window-coords")
     negative = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
                                         "--window-fit", "-1", "--out", str(out)])
     assert_one_line_error(negative, "--window-fit -1", "0..20")

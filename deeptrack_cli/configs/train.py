@@ -64,6 +64,9 @@ class TrainConfig:
     # with a window: its side at least this many times the target's height in I1, up to the frame's
     # height, so a near target's step stays inside it (0: the fixed side alone; None: the preset's)
     window_fit: float | None = None
+    # with a window and its coordinates: each frame cut by a window placed around the target in that
+    # frame, not both by I1's, so the window need not hold the target's step (None: the preset's)
+    window_per_frame: bool | None = None
     # continuous data: the network also takes where the target is expected (the follower's filter
     # prediction; in training the truth, blurred: train/hints.py), to read the expected one of
     # two look-alikes (None: the preset's)
@@ -135,9 +138,13 @@ class TrainConfig:
         if context and not window:
             raise UserInputError("--window-context needs a window: give --window a fraction of the frame's height")
         fit = network.window_fit if self.window_fit is None else self.window_fit
-        for name, asked in (("--window-coords", coords), ("--window-fit", fit)):
+        per_frame = network.window_per_frame if self.window_per_frame is None else self.window_per_frame
+        for name, asked in (("--window-coords", coords), ("--window-fit", fit), ("--window-per-frame", per_frame)):
             if asked and not window:
                 raise UserInputError(f"{name} needs a window: give --window a fraction of the frame's height")
+        if per_frame and not coords:
+            raise UserInputError("--window-per-frame needs --window-coords: with a window per frame only the "
+                                 "coordinates say where each was cut")
         if window and kind != PAIRS_KIND:
             raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
                                  "is read whole (leave --window out)")
@@ -146,7 +153,7 @@ class TrainConfig:
             raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
                                  "has no track to expect the target from (leave --target-hint out)")
         return dataclasses.replace(network, window=window, window_context=context, window_coords=coords,
-                                   window_fit=fit, target_hint=hint)
+                                   window_fit=fit, window_per_frame=per_frame, target_hint=hint)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -27,12 +27,34 @@ FULL_ROWS = (0.0, 1.0)  # the whole frame
 COORD_CHANNELS = (3, 4)
 
 
-def view_channels(window: float, context: bool, coords: bool) -> int:
-    """Channels of each image a network of this view takes: RGB, [x, y] of the window's pixels in
-    the frame where ``coords``, then the whole band's RGB where ``context`` (both need a window)."""
-    if not window:
-        return 3
-    return 3 + (len(COORD_CHANNELS) if coords else 0) + (3 if context else 0)
+@dataclass(frozen=True)
+class WindowSpec:
+    """How both frames of a pair are cut before they are resized (model/window.py).
+
+    ``fraction``: the window's side as a fraction of the frame's height (0: no window, the band of
+    rows resized); ``fit``: its side at least this many times the target's height; ``coords``: each
+    pixel's place in the frame as two more channels; ``context``: the whole band's RGB beside it;
+    ``per_frame``: each frame cut by a window placed around the target in that frame, instead of
+    both by the one placed from I1 (needs ``coords``, the only thing that then says where each
+    window was).
+    """
+
+    fraction: float = 0.0
+    context: bool = False
+    coords: bool = False
+    fit: float = 0.0
+    per_frame: bool = False
+
+    @property
+    def channels(self) -> int:
+        """Channels of each image cut this way: RGB, [x, y] of the window's pixels in the frame where
+        ``coords``, then the whole band's RGB where ``context`` (both need a window)."""
+        if not self.fraction:
+            return 3
+        return 3 + (len(COORD_CHANNELS) if self.coords else 0) + (3 if self.context else 0)
+
+
+NO_WINDOW = WindowSpec()
 
 
 # The target hint (``ModelConfig.target_hint``): where the follower expects the target, given to
@@ -71,6 +93,9 @@ class ModelConfig:
     # with a window: its side at least this many times the target's height in I1 (0: the fixed side
     # alone), so that a near target's step stays inside it while a far one is seen closer
     window_fit: float = 0.0
+    # with a window and its coordinates: each frame cut by a window placed around the target in that
+    # frame (I2's own), so a far target is seen close in both however far it moved between them
+    window_per_frame: bool = False
     # the follower's expectation of where the target is (the filter's prediction) as an input: a band
     # of columns at its bearing beside each frame's channels, and [distance, bearing, known] at the
     # first FC layer (model/network.py), so that among look-alikes the network reads the one expected
@@ -81,14 +106,19 @@ class ModelConfig:
     def channels(self) -> int:
         """Channels of each image the network takes (model/window.py): RGB, then with a window its
         frame coordinates (two) and the whole band's RGB, where asked for."""
-        return view_channels(self.window, self.window_context, self.window_coords)
+        return self.window_spec.channels
+
+    @property
+    def window_spec(self) -> WindowSpec:
+        """The window's fields as one value, as model/window.py and decoded pairs take it."""
+        return WindowSpec(self.window, self.window_context, self.window_coords, self.window_fit,
+                          self.window_per_frame)
 
     @property
     def view(self) -> tuple:
-        """What of each frame the network takes: (size, rows, window, context, coords, fit), as decoded
-        pairs name it (``train.pairs``)."""
-        return (self.input_size, tuple(self.input_rows), self.window, self.window_context, self.window_coords,
-                self.window_fit)
+        """What of each frame the network takes: (size, rows, window spec), as decoded pairs name it
+        (``train.pairs``)."""
+        return self.input_size, tuple(self.input_rows), self.window_spec
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -106,9 +106,13 @@ class DeepTrackNet(nn.Module):
             raise ValueError(f"unknown activation {config.activation!r}; use one of {', '.join(ACTIVATIONS)}")
         if not 0.0 <= config.window <= 1.0:
             raise ValueError(f"window {config.window} is not a fraction of the frame's height; use 0 (none) to 1")
-        if (config.window_context or config.window_coords or config.window_fit) and not config.window:
-            raise ValueError("window_context, window_coords and window_fit need a window: set window to a "
-                             "fraction of the frame's height")
+        if (config.window_context or config.window_coords or config.window_fit or config.window_per_frame
+                ) and not config.window:
+            raise ValueError("window_context, window_coords, window_fit and window_per_frame need a window: set "
+                             "window to a fraction of the frame's height")
+        if config.window_per_frame and not config.window_coords:
+            raise ValueError("window_per_frame needs window_coords: with a window per frame only the coordinates "
+                             "say where each was cut")
         if config.target_hint and (config.window or not config.own_velocity_input):
             raise ValueError("target_hint is a follower's input: it needs own_velocity_input and no window")
         branch_in = config.channels + (1 if config.target_hint else 0)

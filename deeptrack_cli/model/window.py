@@ -20,6 +20,13 @@ different motion at a different bearing, distance or window size; the coordinate
 network the window's place and size, pixel by pixel, without a separate input. A pair that falls
 back to the band gets the band's coordinates. The horizontal mirror flips the x channel's values
 too (``mirror_views``), as a mirrored frame's coordinates run the other way.
+
+``window_per_frame`` cuts each frame with a window of its own, placed around the target in that
+frame. The one square of I1 must keep the target's whole step, which at 3 m is some 260 px of
+the frame (docs/training.md), so it can look at most about 1.8x closer; a window per frame only
+has to hold the target, and a far one is seen at the camera's own resolution in both frames. The
+motion is then in the coordinates, not in a shift of pixels, so it needs ``window_coords``. A
+frame whose target the detector misses is the band, with the band's coordinates.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from deeptrack_cli.model.config import COORD_CHANNELS, FULL_ROWS, ModelConfig
+from deeptrack_cli.model.config import COORD_CHANNELS, FULL_ROWS, NO_WINDOW, ModelConfig, WindowSpec
 from deeptrack_cli.vision.detection import FLOOR_ROWS, MIN_ASPECT, MIN_FILL, find_boxes
 
 
@@ -77,33 +84,39 @@ def place_window(image: np.ndarray, fraction: float, fit: float = 0.0) -> Window
 def network_pair(image1: np.ndarray, image2: np.ndarray, config: ModelConfig
                  ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Both frames of a pair as ``config``'s network takes them, and whether a window was placed."""
-    return cut_pair(image1, image2, config.input_size, config.input_rows, config.window, config.window_context,
-                    config.window_coords, config.window_fit)
+    return cut_pair(image1, image2, config.input_size, config.input_rows, config.window_spec)
 
 
 def cut_pair(image1: np.ndarray, image2: np.ndarray, size: int, rows: tuple[float, float] = FULL_ROWS,
-             window: float = 0.0, context: bool = False, coords: bool = False, fit: float = 0.0
-             ) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Both frames at ``size`` px: cut with the window of side ``window`` (a fraction of the height;
-    at least ``fit`` x the target's height) placed from ``image1``, with its frame coordinates where
-    ``coords`` and the whole band stacked beside it where ``context``; without a window, or where
-    none is placed, the band ``rows`` resized (``placed`` False)."""
-    placed = place_window(image1, window, fit) if window else None
-    if placed is None:  # no window asked for, or none placed: the band
-        view1, view2 = resize_square(image1, size, rows), resize_square(image2, size, rows)
-    else:
-        view1, view2 = (resize_square(placed.cut(image), size) for image in (image1, image2))
-    if window and coords:
-        height, width = image1.shape[:2]
-        box = ((placed.left, placed.top, placed.side, placed.side) if placed is not None
+             spec: WindowSpec = NO_WINDOW) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Both frames at ``size`` px, cut as ``spec`` says: with the window placed from ``image1`` (or,
+    ``per_frame``, each frame's own), with its frame coordinates where ``coords`` and the whole band
+    stacked beside it where ``context``; without a window, or where none is placed, the band
+    ``rows`` resized. ``placed``: every window asked for was placed (else the pair fell back, for
+    ``per_frame`` in at least one of its frames)."""
+    if not spec.fraction:
+        return resize_square(image1, size, rows), resize_square(image2, size, rows), False
+    first = place_window(image1, spec.fraction, spec.fit)
+    second = place_window(image2, spec.fraction, spec.fit) if spec.per_frame else first
+    view1 = _frame_view(image1, first, size, rows, spec)
+    view2 = _frame_view(image2, second, size, rows, spec)
+    return view1, view2, first is not None and second is not None
+
+
+def _frame_view(image: np.ndarray, window: Window | None, size: int, rows: tuple[float, float],
+                spec: WindowSpec) -> np.ndarray:
+    """One frame as ``spec`` cuts it with ``window`` (None: the band), channels stacked."""
+    whole = resize_square(image, size, rows) if window is None or spec.context else None
+    view = whole if window is None else resize_square(window.cut(image), size)
+    parts = [view]
+    if spec.coords:
+        height, width = image.shape[:2]
+        box = ((window.left, window.top, window.side, window.side) if window is not None
                else (0, rows[0] * height, width, (rows[1] - rows[0]) * height))
-        grid = coordinate_channels(box, width, height, size)
-        view1, view2 = np.concatenate([view1, grid], axis=2), np.concatenate([view2, grid], axis=2)
-    if window and context:  # the band beside the window (the band twice where none was placed)
-        whole1, whole2 = ((view1[..., :3], view2[..., :3]) if placed is None
-                          else (resize_square(image1, size, rows), resize_square(image2, size, rows)))
-        view1, view2 = np.concatenate([view1, whole1], axis=2), np.concatenate([view2, whole2], axis=2)
-    return view1, view2, placed is not None
+        parts.append(coordinate_channels(box, width, height, size))
+    if spec.context:  # the band beside the window (the band twice where none was placed)
+        parts.append(whole)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=2)
 
 
 def coordinate_channels(box: tuple[float, float, float, float], width: int, height: int, size: int) -> np.ndarray:

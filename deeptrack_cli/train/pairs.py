@@ -26,7 +26,7 @@ from deeptrack_cli.data.episodes.layout import DISTRACTORS, EPISODES_GROUP, FRAM
 from deeptrack_cli.data.kinds.base import EPISODES, PAIRS
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.model.config import view_channels
+from deeptrack_cli.model.config import NO_WINDOW, WindowSpec
 from deeptrack_cli.model.network import FREE_RANGE_BINS, FULL_ROWS
 from deeptrack_cli.model.window import cut_pair, resize_square
 from deeptrack_cli.train.task import Batch
@@ -45,10 +45,7 @@ class PairSet:
     position: np.ndarray  # (N,) position name of each pair
     index: np.ndarray  # (N,) row of each pair within its position in the file
     rows: tuple[float, float] = FULL_ROWS  # the band of each frame that was resized
-    window: float = 0.0  # the side of the window cut around the target (model/window.py); 0: none
-    window_context: bool = False  # the whole band stacked beside the window
-    window_coords: bool = False  # the window's frame coordinates as two more channels
-    window_fit: float = 0.0  # the window's side at least this many times the target's height
+    window: WindowSpec = NO_WINDOW  # how the frames were cut around the target (model/window.py)
     placed: np.ndarray | None = None  # (N,) with a window: it was placed (else the pair fell back to the band)
 
     def __len__(self) -> int:
@@ -56,13 +53,13 @@ class PairSet:
 
     @property
     def view(self) -> tuple:
-        """What of each frame the images hold: (size, rows, window, context, coords, fit), as a network
-        config names it."""
-        return self.input_size, tuple(self.rows), self.window, self.window_context, self.window_coords, self.window_fit
+        """What of each frame the images hold: (size, rows, window spec), as a network config names it."""
+        return self.input_size, tuple(self.rows), self.window
 
     @property
     def fallbacks(self) -> int:
-        """Pairs decoded without the window because the detector found no target in I1."""
+        """Pairs decoded without a window because the detector found no target in I1 (or, with a
+        window per frame, in either frame)."""
         return 0 if self.placed is None else int((~self.placed).sum())
 
     def subset(self, positions: list[str]) -> PairSet:
@@ -72,8 +69,8 @@ class PairSet:
     def where(self, keep: np.ndarray) -> PairSet:
         """The pairs where the boolean mask ``keep`` is true, in order."""
         return PairSet(self.image1[keep], self.image2[keep], self.label[keep], self.velocity[keep],
-                       self.position[keep], self.index[keep], self.rows, self.window, self.window_context,
-                       self.window_coords, self.window_fit, None if self.placed is None else self.placed[keep])
+                       self.position[keep], self.index[keep], self.rows, self.window,
+                       None if self.placed is None else self.placed[keep])
 
     @property
     def input_size(self) -> int:
@@ -86,12 +83,11 @@ class PairSet:
 
 def load_pairs(handle: h5py.File, positions: list[str], size: int,
                on_progress: Callable[[int, int], None] | None = None, *,
-               rows: tuple[float, float] = FULL_ROWS, window: float = 0.0, window_context: bool = False,
-               window_coords: bool = False, window_fit: float = 0.0) -> PairSet:
+               rows: tuple[float, float] = FULL_ROWS, window: WindowSpec = NO_WINDOW) -> PairSet:
     """The pairs of ``positions`` decoded as a network of that view takes them (model/window.py)."""
     group = handle[POSITIONS_GROUP]
     total = sum(group[name]["label"].shape[0] for name in positions)
-    channels = view_channels(window, window_context, window_coords)
+    channels = window.channels
     image1 = np.empty((total, size, size, channels), np.uint8)
     image2 = np.empty_like(image1)
     placed = np.zeros(total, bool)
@@ -100,8 +96,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
     for name in positions:
         pos = group[name]
         for i in range(pos["label"].shape[0]):
-            image1[row], image2[row], placed[row] = cut_pair(pos["image1"][i], pos["image2"][i], size, rows, window,
-                                                             window_context, window_coords, window_fit)
+            image1[row], image2[row], placed[row] = cut_pair(pos["image1"][i], pos["image2"][i], size, rows, window)
             row += 1
             if on_progress and (row % 50 == 0 or row == total):
                 on_progress(row, total)
@@ -111,7 +106,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
         indices.append(np.arange(pos["label"].shape[0]))
     return PairSet(image1, image2, np.concatenate(labels).astype(np.int64),
                    np.concatenate(velocity).astype(np.float32), np.asarray(names), np.concatenate(indices),
-                   tuple(rows), window, window_context, window_coords, window_fit, placed if window else None)
+                   tuple(rows), window, placed if window.fraction else None)
 
 
 @dataclass
@@ -146,8 +141,8 @@ class EpisodePairs:
 
     @property
     def view(self) -> tuple:
-        """(size, rows, window, context, coords, fit): the follower's frames are resized whole (no window)."""
-        return self.input_size, tuple(self.rows), 0.0, False, False, 0.0
+        """(size, rows, window spec): the follower's frames are resized whole (no window)."""
+        return self.input_size, tuple(self.rows), NO_WINDOW
 
     def where(self, keep: np.ndarray) -> EpisodePairs:
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (

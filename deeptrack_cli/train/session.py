@@ -6,6 +6,7 @@ follower on whole episodes. The recipe is the dataset kind's (``deeptrack_cli.da
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 from deeptrack_cli.configs.train import TrainConfig
@@ -46,9 +47,7 @@ def _window_section(pairs) -> dict:
     """config.json's count of the pairs that fell back to the whole band (no target found in I1)."""
     if getattr(pairs, "placed", None) is None:
         return {}
-    return {"window": {"fraction": pairs.window, "context": pairs.window_context, "coords": pairs.window_coords,
-                       "fit": pairs.window_fit,
-                       "pairs": len(pairs),
+    return {"window": {**dataclasses.asdict(pairs.window), "pairs": len(pairs),
                        "fallback_pairs": pairs.fallbacks}}
 
 

@@ -97,7 +97,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     recipe.check(config, model_config)
     wanted = model_config.view
     if train_pairs.view != wanted:
-        raise ValueError(f"pairs are decoded as (size, rows, window, context, coords, fit) {train_pairs.view}, "
+        raise ValueError(f"pairs are decoded as (size, rows, window) {train_pairs.view}, "
                          f"the network takes {wanted}")
     model = DeepTrackNet(model_config)
     if config.init:

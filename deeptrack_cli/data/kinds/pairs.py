@@ -89,8 +89,7 @@ class PairKind(DatasetKind):
         from deeptrack_cli.train.pairs import load_pairs
 
         return load_pairs(handle, names, network.input_size, on_progress, rows=network.input_rows,
-                          window=network.window, window_context=network.window_context,
-                          window_coords=network.window_coords, window_fit=network.window_fit)
+                          window=network.window_spec)
 
     def fit(self, config, train, val, info, folder, resume=False, on_progress=None):
         from deeptrack_cli.train.trainer import fit
