@@ -185,14 +185,65 @@ def test_with_an_obstacle_right_ahead_the_expert_drives_round_it_closely_instead
     assert arc_is_clear(drive.pose, v, w, room, [], TIGHT_CLEARANCE, 1.0, 0.4)
 
 
-def test_the_view_rescue_does_not_turn_back_into_an_obstacle_it_cannot_get_past():
-    from deeptrack_cli.control.lookahead import RESCUE_AFTER, Drive, Scene2D, leaves_a_way_on, plan
+def test_the_view_rescue_keeps_a_way_on_only_among_the_commands_that_keep_the_target():
+    from deeptrack_cli.control.lookahead import (
+        LOSS_AFTER,
+        RESCUE_AFTER,
+        Drive,
+        Scene2D,
+        candidates,
+        clear,
+        leaves_a_way_on,
+        plan,
+        time_out_of_view,
+    )
 
     room = Room(5.0, ((0.25, -0.45, 0.25),))  # a drum close on the right, the target behind it, out of view
     drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.2, 0.3]), 1.0, 1.0, 0.115)
-    scene = Scene2D(room, [], np.array([1.0, -2.2, -1.5]), (0.3, 0.0), math.radians(30.0), RESCUE_AFTER + 0.5)
+    facing = np.array([[0.0, -1.0]])  # the turn on the spot back to the target leaves it facing the drum
     law = np.array([0.4, -1.0])
-    answer = plan(law, drive, scene)
-    assert leaves_a_way_on(answer[None, :], drive, scene)[0]
-    facing = np.array([[0.0, -1.0]])  # the turn on the spot back to the target
-    assert not leaves_a_way_on(facing, drive, scene)[0]
+    # every command with a way on would keep the target out of view beyond the loss rule, so the
+    # rescue turns back to it, though that leaves it facing the drum
+    late = Scene2D(room, [], np.array([1.0, -2.2, -1.5]), (0.3, 0.0), math.radians(30.0), RESCUE_AFTER + 0.5)
+    assert not leaves_a_way_on(facing, drive, late)[0]
+    commands = candidates(law)
+    with_way = clear(commands, drive, late) & leaves_a_way_on(commands, drive, late)
+    assert time_out_of_view(commands[with_way], drive, late).min() > LOSS_AFTER
+    answer = plan(law, drive, late)
+    assert time_out_of_view(answer[None, :], drive, late)[0] <= LOSS_AFTER
+
+
+def test_the_rescue_prefers_keeping_the_target_then_a_way_on_then_the_cost():
+    from deeptrack_cli.control.lookahead import choose
+
+    cost = np.array([1.0, 2.0, 3.0, 4.0])
+    ok = np.array([True, True, True, False])
+    # 0: cheapest, loses the target; 1: keeps it, no way on; 2: keeps it with a way on; 3: not clear
+    way_on, keeps = np.array([True, False, True, True]), np.array([False, True, True, True])
+    assert choose(cost, ok, way_on, keeps) == 2
+    assert choose(cost, ok, np.array([True, False, False, True]), keeps) == 1  # keeping beats a way on
+    assert choose(cost, ok, way_on, np.zeros(4, bool)) == 0  # none keeps it: a way on, then the cost
+    assert choose(cost, np.zeros(4, bool), way_on, keeps) == 0  # none clear: the cheapest
+
+
+def test_behind_an_obstacle_the_expert_steers_along_the_targets_trail():
+    from deeptrack_cli.control.trail import Trail, straight_way_is_clear
+
+    room = Room(5.0, ((1.0, 0.0, 0.3),))  # a drum between the follower at the origin and the target
+    trail = Trail()
+    # the target went round the drum's left side: up, along, and down to (2, 0)
+    for place in [(0.3, 0.6), (0.7, 0.75), (1.0, 0.8), (1.3, 0.75), (1.7, 0.5), (2.0, 0.0)]:
+        trail.add(np.array(place))
+    follower, target = np.array([0.0, 0.0, 0.0]), np.array([2.0, 0.0, -1.0])
+    assert not straight_way_is_clear(follower[:2], target[:2], room)
+    carrot = trail.estimate(follower, target, room, 0.3)
+    assert carrot is not None and carrot.bearing > 0.3  # steer left of the drum, towards the trail
+    first = trail.carrot
+    reached = dict(trail.places)[first]
+    assert straight_way_is_clear(follower[:2], reached, room)
+    assert carrot.distance > 2.0  # the way along the trail is longer than the straight line
+    # further on the carrot only moves forward along the trail
+    trail.estimate(np.array([0.7, 0.75, 0.0]), target, room, 0.3)
+    assert trail.carrot is None or trail.carrot >= first
+    # with the way clear the law steers at the target itself
+    assert trail.estimate(follower, target, Room(5.0), 0.3) is None and trail.carrot is None

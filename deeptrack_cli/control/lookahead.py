@@ -35,6 +35,7 @@ SPEED_SHARES = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the law's forward speed, tried 
 TURNS = np.linspace(-1.0, 1.0, 21)  # rad/s
 VIEW_EDGE = math.radians(2.0)  # out of view is counted this far inside the field of view's edge
 VIEW_BUDGET = 1.8  # s out of view a plan may spend (the default loss rule allows 2 s)
+LOSS_AFTER = 2.0  # s out of view that lose the target under the default loss rule
 RESCUE_AFTER = 0.5  # s out of view before the steering rule's answer is second-guessed
 BUDGET_WEIGHT = 20.0  # per second out of view beyond the budget
 CHANGE_WEIGHT = 1.0  # per m/s or rad/s of change from the law's command
@@ -164,12 +165,20 @@ def plan(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
             or time_out_of_view(steered_answer[None, :], drive, scene)[0] <= VIEW_BUDGET):
         return steered_answer
     commands = candidates(law)
-    over = np.clip(time_out_of_view(commands, drive, scene) - VIEW_BUDGET, 0.0, None)
-    cost = BUDGET_WEIGHT * over + CHANGE_WEIGHT * np.abs(commands - law).sum(axis=1)
+    hidden = time_out_of_view(commands, drive, scene)
+    cost = BUDGET_WEIGHT * np.clip(hidden - VIEW_BUDGET, 0.0, None) + CHANGE_WEIGHT * np.abs(commands - law).sum(axis=1)
     ok = clear(commands, drive, scene)
-    way_on = ok & leaves_a_way_on(commands, drive, scene)
-    cost = np.where(way_on if way_on.any() else ok, cost, np.inf)
-    return commands[int(np.argmin(cost))]
+    return commands[choose(cost, ok, leaves_a_way_on(commands, drive, scene), hidden <= LOSS_AFTER)]
+
+
+def choose(cost: np.ndarray, ok: np.ndarray, way_on: np.ndarray, keeps: np.ndarray) -> int:
+    """The index of the cheapest clear command, preferring those that keep the target (out of view no
+    longer than the loss rule allows) and, among those, the ones that leave a way on: a turn back that
+    leaves no way on beats one that keeps a way on and loses the target."""
+    for allowed in (ok & way_on & keeps, ok & keeps, ok & way_on, ok):
+        if allowed.any():
+            return int(np.argmin(np.where(allowed, cost, np.inf)))
+    return int(np.argmin(cost))
 
 
 def leaves_a_way_on(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:

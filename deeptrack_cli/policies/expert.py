@@ -16,6 +16,7 @@ import numpy as np
 
 from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
+from deeptrack_cli.control.trail import Trail
 from deeptrack_cli.envs.steering import steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, register
 
@@ -39,6 +40,7 @@ class ExpertPolicy(Policy):
 
     def reset(self) -> None:
         self.last_in_view = 0.0  # s, when the target was last inside the field of view
+        self.trail = Trail()  # the target's places, and where to steer while the way to it is blocked
 
     def act(self, observation, info) -> Action:
         truth = Truth.of(info)
@@ -52,7 +54,9 @@ class ExpertPolicy(Policy):
         target = target_pose(follower, truth)
         steered = steer(target, float(truth.target_velocity[0]), float(truth.target_velocity[1]), room,
                         [follower[:2], *robots])
-        estimate = TargetEstimate(truth.distance, truth.bearing, truth.heading, steered[0])
+        self.trail.add(target)
+        estimate = self.trail.estimate(follower, target, room, steered[0]) or TargetEstimate(
+            truth.distance, truth.bearing, truth.heading, steered[0])
         law = self.limited(*follow(estimate, self.context.standoff, self.feed_forward))
         robot = info["robot"]
         drive = Drive(follower, np.asarray(observation["own_velocity"], dtype=np.float64), self.context.limits.w_max,
