@@ -17,6 +17,8 @@ from collections import deque
 import numpy as np
 
 from deeptrack_cli.control.law import TargetEstimate
+from deeptrack_cli.envs.steering import Room
+from deeptrack_cli.sim.pose import wrap_angle
 
 TRAIL_TICKS = 300  # places kept (30 s at 10 Hz)
 CLEARANCE = 0.3  # m, a straight way keeps this far from walls and obstacles (the follower's margin)
@@ -25,7 +27,7 @@ REACH = 4.0  # m along the trail, the farthest back a carrot is looked for
 SEGMENT_STEP = 0.05  # m between the points a straight way is checked at
 
 
-def straight_way_is_clear(start: np.ndarray, end: np.ndarray, room, clearance: float = CLEARANCE) -> bool:
+def straight_way_is_clear(start: np.ndarray, end: np.ndarray, room: Room, clearance: float = CLEARANCE) -> bool:
     """Whether the straight way from ``start`` to ``end`` keeps ``clearance`` from walls and obstacles,
     or, where ``start`` is already closer to one, comes no closer (as ``steering.arc_is_clear``)."""
     length = float(np.hypot(*(end - start)))
@@ -47,7 +49,7 @@ class Trail:
         self.places.append((self.ticks, np.asarray(place[:2], dtype=np.float64).copy()))
         self.ticks += 1
 
-    def estimate(self, follower: np.ndarray, target: np.ndarray, room, speed: float) -> TargetEstimate | None:
+    def estimate(self, follower: np.ndarray, target: np.ndarray, room: Room, speed: float) -> TargetEstimate | None:
         """The carrot as the law's target (its bearing, the distance along the way to the target, the
         trail's heading there), or None: the law steers at the target itself."""
         here = follower[:2]
@@ -73,9 +75,5 @@ def _estimate(follower: np.ndarray, place: np.ndarray, way: np.ndarray, target: 
               speed: float) -> TargetEstimate:
     offset = place - follower[:2]
     heading = math.atan2(way[1], way[0]) if float(np.hypot(*way)) > 1e-6 else float(target[2])
-    return TargetEstimate(float(np.hypot(*offset)) + along, _wrap(math.atan2(offset[1], offset[0]) - follower[2]),
-                          _wrap(heading - follower[2]), speed)
-
-
-def _wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
+    return TargetEstimate(float(np.hypot(*offset)) + along, wrap_angle(math.atan2(offset[1], offset[0]) - follower[2]),
+                          wrap_angle(heading - follower[2]), speed)
