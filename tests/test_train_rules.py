@@ -141,6 +141,31 @@ def test_training_stops_at_the_iteration_count(learnable_dataset, tmp_path, iter
         assert rows[0]["lr"] == pytest.approx(1e-3 * 0.1 ** (6 / (iterations - 1)), rel=1e-6)
 
 
+@pytest.mark.parametrize("shape", ["log-linear", "cosine"])
+def test_both_rate_shapes_run_from_lr_start_to_lr_end(shape):
+    total = 101
+    factors = [trainer.lr_factor(step, total, 1e-3, 1e-5, shape) for step in range(total + 5)]
+    assert factors[0] == pytest.approx(1.0) and factors[total - 1] == pytest.approx(1e-2)
+    assert factors[total:] == [factors[total - 1]] * 5  # past the end the rate stays at lr_end
+    assert all(a >= b for a, b in zip(factors, factors[1:]))
+
+
+def test_the_cosine_shape_stays_high_longer_than_the_log_linear_one():
+    half = [trainer.lr_factor(50, 101, 1e-3, 1e-5, shape) for shape in ("log-linear", "cosine")]
+    assert half[0] == pytest.approx(0.1)  # a constant factor a step: halfway is the geometric mean
+    assert half[1] == pytest.approx((1e-5 + 0.5 * (1e-3 - 1e-5)) / 1e-3)  # halfway down the cosine
+
+
+def test_a_config_that_names_no_shape_decays_log_linearly():
+    from deeptrack_cli.configs.train import TrainConfig
+    from deeptrack_cli.errors import UserInputError
+
+    assert TrainConfig(preset="cpu").resolved("pairs").lr_shape == "log-linear"
+    assert TrainConfig(preset="cpu", lr_shape="cosine").resolved("pairs").lr_shape == "cosine"
+    with pytest.raises(UserInputError, match="--lr-shape"):
+        TrainConfig(lr_shape="linear")
+
+
 # -- the bf16 path -------------------------------------------------------------------------
 
 

@@ -15,6 +15,7 @@ from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")
+LR_SHAPES = ("log-linear", "cosine")
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,10 @@ class TrainConfig:
     epochs: int | None = None  # passes over the training pairs (None: the preset's schedule)
     batch_size: int = 32  # pairs per optimizer step
     lr_start: float | None = None  # learning rate of the first step (None: the preset's)
-    lr_end: float | None = None  # learning rate of the last step, log-linear in between (None: the preset's)
+    lr_end: float | None = None  # learning rate of the last step (None: the preset's)
+    # how the rate goes from lr_start to lr_end: 'log-linear' (a constant factor a step) or 'cosine'
+    # (half a cosine wave: longer near lr_start, then down to lr_end) (None: the preset's)
+    lr_shape: str | None = None
     optimizer: str | None = None  # 'sgd' (the paper) or 'adamw' (None: the preset's)
     momentum: float = 0.9  # SGD momentum
     weight_decay: float | None = None  # L2 (SGD) or decoupled (AdamW) weight decay (None: the preset's)
@@ -98,6 +102,8 @@ class TrainConfig:
                 f"--label-softness must be 0 or more, got {self.label_softness}")
         require(self.iterations is None or self.iterations >= 0,
                 f"--iterations must be 0 (epochs decide) or more, got {self.iterations}")
+        require(self.lr_shape is None or self.lr_shape in LR_SHAPES,
+                f"--lr-shape {self.lr_shape!r} is unknown; use one of {', '.join(LR_SHAPES)}")
         require(self.optimizer is None or self.optimizer in OPTIMIZERS,
                 f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
         require(1 <= self.crowded_repeats <= 100, f"--crowded-repeats {self.crowded_repeats} is outside 1..100")
@@ -120,6 +126,8 @@ class TrainConfig:
         preset = self.preset or default_preset(self.data, kind)
         unset = {name: value for name, value in PRESETS[preset].schedule.items() if getattr(self, name) is None}
         resolved = dataclasses.replace(self, preset=preset, **unset)
+        if resolved.lr_shape is None:  # a preset that names no shape decays log-linearly
+            resolved = dataclasses.replace(resolved, lr_shape=LR_SHAPES[0])
         if resolved.lr_end > resolved.lr_start:
             raise UserInputError(f"learning rates must satisfy lr_end <= lr_start; the preset {preset!r} "
                                  f"starts at {resolved.lr_start}, so set both --lr-start and --lr-end")

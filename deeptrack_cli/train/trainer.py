@@ -50,9 +50,16 @@ class TrainResult:
         return self.history[-1]
 
 
-def lr_factor(step: int, total: int, start: float, end: float) -> float:
-    """Log-linear decay from ``start`` to ``end`` over ``total`` steps (a multiplier of start)."""
-    return (end / start) ** (min(step, total - 1) / max(total - 1, 1))
+def lr_factor(step: int, total: int, start: float, end: float, shape: str = "log-linear") -> float:
+    """The rate at ``step`` of ``total`` as a multiplier of ``start``, from 1 down to ``end / start``.
+
+    'log-linear' multiplies by the same factor every step; 'cosine' follows half a cosine wave
+    from start to end, so the rate stays near ``start`` longer and falls at the end.
+    """
+    done = min(step, total - 1) / max(total - 1, 1)
+    if shape == "cosine":
+        return (end + (start - end) * 0.5 * (1.0 + math.cos(math.pi * done))) / start
+    return (end / start) ** done
 
 
 def make_optimizer(model: nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
@@ -110,7 +117,7 @@ def fit(config: TrainConfig, train_pairs, val_pairs, dataset: DatasetInfo, folde
     total_steps = config.iterations or config.epochs * steps_per_epoch
     epochs = math.ceil(total_steps / steps_per_epoch)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda s: lr_factor(s, total_steps, config.lr_start, config.lr_end))
+        optimizer, lambda s: lr_factor(s, total_steps, config.lr_start, config.lr_end, config.lr_shape))
     main = distributed.is_main()  # the one process that writes (rank 0 under torchrun)
     if main:
         (folder / WEIGHTS).mkdir(exist_ok=True)
