@@ -147,7 +147,7 @@ def test_both_rate_shapes_run_from_lr_start_to_lr_end(shape):
     factors = [trainer.lr_factor(step, total, 1e-3, 1e-5, shape) for step in range(total + 5)]
     assert factors[0] == pytest.approx(1.0) and factors[total - 1] == pytest.approx(1e-2)
     assert factors[total:] == [factors[total - 1]] * 5  # past the end the rate stays at lr_end
-    assert all(a >= b for a, b in zip(factors, factors[1:]))
+    assert all(a >= b for a, b in zip(factors[:-1], factors[1:], strict=True))
 
 
 def test_the_cosine_shape_stays_high_longer_than_the_log_linear_one():
