@@ -125,6 +125,43 @@ def test_mislead_is_a_distractor_followed_longer_than_the_lost_seconds():
     assert field_metrics(brief, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)["mislead"] == 0.0  # 1 s, not over 2 s
 
 
+def test_a_policy_that_aims_follows_the_robot_nearest_its_aim():
+    ahead = [[2.0, 0.0, 0.0]]  # a distractor exactly where the fit rule expects the target
+    n = 30
+    # the target 2.9 m away at 0.4 rad: the fit rule takes the distractor ahead for the followed robot
+    aside = episode_with([2.9] * n, [0.4] * n, [True] * n, others=[ahead] * n)
+    assert field_metrics(aside, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)["mislead"] == 1.0
+    on_target = (2.9 * math.cos(0.4) + 0.2, 2.9 * math.sin(0.4) - 0.1)  # aiming at the target, a little off
+    aside.aims = [on_target] * (n - 1) + [None]  # the last tick has no answer
+    assert field_metrics(aside, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)["mislead"] == 0.0
+    aside.aims = [(2.1, 0.1)] * 5 + [(2.0, 0.0)] * (n - 6) + [None]  # aiming at the distractor all along
+    row = field_metrics(aside, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)
+    assert row["mislead"] == 1.0 and row["mislead_time_s"] == pytest.approx(0.0)
+
+
+def test_an_aim_far_from_every_robot_or_searching_follows_none():
+    ahead = [[2.0, 0.0, 0.0]]
+    n = 30
+    episode = episode_with([2.9] * n, [0.4] * n, [True] * n, others=[ahead] * n)
+    episode.aims = [(2.0, -1.5)] * 10 + [(math.nan, math.nan)] * (n - 10)  # 1.5 m from the distractor, then none
+    assert field_metrics(episode, 0.5, 60.0, 2.0, 0.1, planned_ticks=n)["mislead"] == 0.0
+
+
+def test_the_follow_world_records_the_expert_aiming_at_the_target():
+    from deeptrack_cli.envs.rollout import rollout
+    from deeptrack_cli.policies import make_policy
+    from deeptrack_cli.track.continuous.session import policy_context
+
+    env = env_of("distracted", seconds=3.0)
+    episode = rollout(env, make_policy("expert", policy_context(env.unwrapped.follow_spec, None)), seed=3, episode=0)
+    env.close()
+    assert len(episode.aims) == len(episode.time) and episode.aims[-1] is None
+    aims = np.asarray(episode.aims[:-1])
+    d, b = np.asarray(episode.distance[:-1]), np.asarray(episode.bearing[:-1])
+    assert np.allclose(aims, np.stack([d * np.cos(b), d * np.sin(b)], axis=1))
+    assert field_metrics(episode, 0.5, 60.0, 2.0, 0.1, planned_ticks=len(episode.time))["mislead"] == 0.0
+
+
 @pytest.mark.parametrize(("options", "words"), [
     ({"world": "nowhere"}, ["--world 'nowhere'", "empty, single, distracted, ambiguous"]),
     ({"distractors": -1}, ["--distractors must be"]),
@@ -247,3 +284,20 @@ def test_behind_an_obstacle_the_expert_steers_along_the_targets_trail():
     assert trail.carrot is None or trail.carrot >= first
     # with the way clear the law steers at the target itself
     assert trail.estimate(follower, target, Room(5.0), 0.3) is None and trail.carrot is None
+
+
+@pytest.mark.parametrize("name", ["follower", "visual-servo"])
+def test_vision_policies_say_where_they_aim_or_that_they_follow_nothing(name, tiny_follower):
+    from deeptrack_cli.envs.rollout import episode_steps
+    from deeptrack_cli.policies import make_policy
+    from deeptrack_cli.track.continuous.session import policy_context
+
+    env = env_of("ambiguous", seconds=2.0, model=str(tiny_follower))
+    policy = make_policy(name, policy_context(env.unwrapped.follow_spec, str(tiny_follower)))
+    aims = [action.aim for _, action in episode_steps(env, policy, seed=1000, episode=0) if action is not None]
+    env.close()
+    assert aims and all(aim is not None and len(aim) == 2 for aim in aims)
+    for aim in aims:  # a place in front of the follower, or NaN while it follows nothing
+        assert (math.isnan(aim[0]) and math.isnan(aim[1])) or (aim[0] > 0 and math.isfinite(aim[1]))
+    if name == "visual-servo":  # the target starts in view, so the detector follows something
+        assert any(math.isfinite(aim[0]) for aim in aims)

@@ -49,6 +49,9 @@ class WorldEpisode(ServoEpisode):
     """A drawn world's episode: also the distractors' relative poses at every tick and what was hit."""
 
     distractors: list[np.ndarray] = field(default_factory=list)  # (K, 3) per tick, [forward, left, heading]
+    # per tick, the policy's Action.aim at that frame ((forward, left) m; NaN: following nothing;
+    # None: not said, and at the last tick, which no answer follows)
+    aims: list[tuple[float, float] | None] = field(default_factory=list)
     collided_with: str | None = None  # 'target', 'distractor', 'obstacle', 'wall'
 
 

@@ -95,6 +95,8 @@ class FollowEnv(SceneEnv):
         velocity = self.checked_action(action)
         self.own = np.asarray(self.follow_spec.limits.clip(velocity[0], velocity[1]), dtype=np.float64)
         self.episode.follower_command.append(self.own)
+        if isinstance(self.episode, WorldEpisode):  # where the policy aimed at the frame it answered
+            self.episode.aims.append(getattr(self.answer, "aim", None))
         self.answer, self.marks = None, ()
         self.world.tick(self.own, self.target_command)
         self.tick += 1
@@ -126,6 +128,8 @@ class FollowEnv(SceneEnv):
         self.episode.lost_reason = loss(self.episode, self.rules, self.hit is not None, self.last_seen)
         if self.done:
             self.episode.follower_command.append(np.zeros(2))
+            if isinstance(self.episode, WorldEpisode):
+                self.episode.aims.append(None)
             self.episode.lost_time = self.episode.time[-1] if self.episode.lost_reason else None
             self.episode.relocations = self.world.relocations
 

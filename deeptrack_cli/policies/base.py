@@ -13,6 +13,7 @@ module in this folder that registers itself with ``@register(name)``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +26,7 @@ from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.policies.registry import Registry
 
 STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
+NO_AIM = (math.nan, math.nan)  # Action.aim of a policy that says where it aims, at a frame it follows nothing
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,10 @@ class Action:
     predicted_class: int | None = None  # classifier policies: the class answered
     detection: tuple[float, float, float, float] | None = None  # (x, y, w, h) px of what it saw, for video
     note: str = ""  # what it read (a class, an estimate), drawn on the video
+    # continuous: (forward, left) m in the follower's base frame, where the policy takes the robot it
+    # follows to be at this frame (the mislead figure scores the robot nearest it: track/continuous/
+    # field_metrics.py); NO_AIM while it follows nothing (searching); None: the policy does not say
+    aim: tuple[float, float] | None = None
 
 
 class Policy:

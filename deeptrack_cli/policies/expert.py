@@ -25,6 +25,11 @@ def estimate_of(truth: Truth) -> TargetEstimate:
     return TargetEstimate(truth.distance, truth.bearing, truth.heading, float(truth.target_velocity[0]))
 
 
+def aim_of(truth: Truth) -> tuple[float, float]:
+    """(forward, left) m of the target in the follower's frame: where a privileged policy aims."""
+    return truth.distance * math.cos(truth.bearing), truth.distance * math.sin(truth.bearing)
+
+
 def target_pose(follower: np.ndarray, truth: Truth) -> np.ndarray:
     """The target's pose in the room, from the follower's and the relative truth."""
     angle = follower[2] + truth.bearing
@@ -44,9 +49,11 @@ class ExpertPolicy(Policy):
 
     def act(self, observation, info) -> Action:
         truth = Truth.of(info)
+        aim = aim_of(truth)  # it follows the target itself, whatever way it steers round to it
         if "room" not in info:
-            return Action(self.limited(*follow(estimate_of(truth), self.context.standoff, self.feed_forward)))
-        return Action(self._drawn_world(observation, info, truth))
+            return Action(self.limited(*follow(estimate_of(truth), self.context.standoff, self.feed_forward)),
+                          aim=aim)
+        return Action(self._drawn_world(observation, info, truth), aim=aim)
 
     def _drawn_world(self, observation, info, truth: Truth) -> np.ndarray:
         """The law on the target's steered command (what it will drive), then the look-ahead."""

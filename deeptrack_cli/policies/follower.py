@@ -27,7 +27,7 @@ from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
-from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 
 
 @register("follower")
@@ -63,9 +63,13 @@ class FollowerPolicy(Policy):
         self.follower.reset()
 
     def act(self, observation, info) -> Action:
+        before = self.follower.estimate
         v, w = self.follower.act(observation["image"], float(observation["time"][0]), observation["own_velocity"],
                                  self.free_range(info))
         reading, target = self.follower.reading, self.follower.estimate  # what it read, what the law drove on
+        # the law drove on a new estimate at this frame (a reading or a coast); else it waits or searches
+        aim = NO_AIM if target is None or target is before else (
+            target.distance * math.cos(target.bearing), target.distance * math.sin(target.bearing))
         if reading is None:
             note = "waiting for frames"
         elif target is None:
@@ -77,7 +81,8 @@ class FollowerPolicy(Policy):
         if association is not None:
             chosen = association.chosen
             note += f"  [{'coast' if chosen is None else chosen.source}]"
-        return Action(self.limited(v, w), detection=None if association is None else association.box, note=note)
+        return Action(self.limited(v, w), detection=None if association is None else association.box, note=note,
+                      aim=aim)
 
     def free_range(self, info) -> np.ndarray | None:
         """A scan to take in place of the network's (None: the network's own, where it reads one)."""

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from deeptrack_cli.control.law import SEARCH_TURN
-from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 from deeptrack_cli.vision.detection import (
     MIN_ASPECT,
     MIN_FILL,
@@ -68,13 +68,15 @@ class VisualServoPolicy(Policy):
         mask = dark_mask(image)
         box = most_like(find_boxes(image, mask, MIN_ASPECT, MIN_FILL), image.shape[1], self.last)
         if box is None:
-            return Action(self.limited(0.0, math.copysign(SEARCH_TURN, self.last_bearing)), note="searching")
+            return Action(self.limited(0.0, math.copysign(SEARCH_TURN, self.last_bearing)), note="searching",
+                          aim=NO_AIM)
         self.last = (box[0] + box[2] / 2.0, float(box[3]))
         z, bearing = range_and_bearing(mask, box, self.context.camera)
         self.last_bearing = bearing
         velocity = self.limited(K_Z * (z - self.context.standoff), K_X * bearing)
         note = f"z {z:.2f} m, bearing {math.degrees(bearing):+.0f} deg"
-        return Action(velocity, detection=box, note=note)
+        aim = (self.context.camera.mount_x + z, z * math.tan(bearing))  # the blob's base, in the base frame
+        return Action(velocity, detection=box, note=note, aim=aim)
 
     def _stop_and_go(self, image1: np.ndarray, image2: np.ndarray) -> Action:
         step = self.context.step_seconds

@@ -5,12 +5,18 @@
   count as not tracked).
 - **collided with**: what the follower touched ('target', 'distractor', 'obstacle', 'wall'),
   or '' (in a drawn world any contact ends the episode as lost, 'collision').
-- **mislead**: the follower ended up following a distractor. At every tick each robot the
-  follower could be following is scored by how well it sits where the follower keeps its target,
-  fit = |d - d*| / (band * d*) + |b| / (hfov / 2) (0: exactly at the standoff, straight ahead),
-  counting only robots in front with fit < 2; the followed robot is the one with the lowest fit.
+- **mislead**: the follower ended up following a distractor. At every tick the followed robot
+  is found from the truth in one of two ways:
+  - a policy that says where it aims (``Action.aim``: the expert, the learned followers, the
+    visual servo) follows the robot, target or distractor, nearest the point it aims at, if that
+    robot is within AIM_RADIUS_M of it; at a tick it follows nothing (searching) it follows none;
+  - for any other policy, each robot is scored by how well it sits where the follower keeps its
+    target, fit = |d - d*| / (band * d*) + |b| / (hfov / 2) (0: exactly at the standoff, straight
+    ahead), counting only robots in front with fit < 2; the followed robot has the lowest fit.
   An episode is mislead when a distractor, not the target, is the followed robot for longer than
-  ``lost_seconds`` without a break; ``mislead_time_s`` is when that run began.
+  ``lost_seconds`` without a break; ``mislead_time_s`` is when that run began. The aim is what
+  the policy steers for, so a follower going round an obstacle while a distractor happens to
+  stand straight ahead is not counted as following that distractor.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode
 
 FIELD_METRICS = ("tracking_rate", "mislead")
 MAX_FIT = 2.0
+AIM_RADIUS_M = 1.0  # a robot farther than this from where the policy aims is not the one it follows
 
 
 def fit(distance: np.ndarray, bearing: np.ndarray, standoff: float, band: float, hfov_deg: float) -> np.ndarray:
@@ -35,12 +42,35 @@ def followed_distractor(episode: ServoEpisode, band: float, hfov_deg: float) -> 
     """Per tick: True when a distractor, not the target, is the robot the follower is following."""
     if not isinstance(episode, WorldEpisode) or not episode.distractors or episode.distractors[0].size == 0:
         return np.zeros(len(episode.time), dtype=bool)
-    target = fit(np.asarray(episode.distance), np.asarray(episode.bearing), episode.standoff, band, hfov_deg)
     others = np.stack(episode.distractors)  # (T, K, 3)
+    aims = aims_of(episode)
+    if aims is not None:
+        return aimed_at_distractor(episode, others, aims)
+    target = fit(np.asarray(episode.distance), np.asarray(episode.bearing), episode.standoff, band, hfov_deg)
     d = np.hypot(others[..., 0], others[..., 1])
     b = np.arctan2(others[..., 1], others[..., 0])
     best_other = fit(d, b, episode.standoff, band, hfov_deg).min(axis=1)
     return (best_other < MAX_FIT) & (best_other < target)
+
+
+def aims_of(episode: WorldEpisode) -> np.ndarray | None:
+    """(T, 2) where the policy aimed at each tick (NaN where it followed nothing or said nothing at
+    that tick), or None when it never said (a policy without aims: the fit rule applies)."""
+    said = [aim for aim in episode.aims if aim is not None]
+    if not said:
+        return None
+    rows = [(math.nan, math.nan) if aim is None else aim for aim in episode.aims]
+    rows += [(math.nan, math.nan)] * (len(episode.time) - len(rows))  # an episode stopped before its end
+    return np.asarray(rows[:len(episode.time)], dtype=np.float64)
+
+
+def aimed_at_distractor(episode: WorldEpisode, others: np.ndarray, aims: np.ndarray) -> np.ndarray:
+    """Per tick: True when the robot nearest the policy's aim (within AIM_RADIUS_M) is a distractor."""
+    d, b = np.asarray(episode.distance), np.asarray(episode.bearing)
+    to_target = np.hypot(aims[:, 0] - d * np.cos(b), aims[:, 1] - d * np.sin(b))
+    to_others = np.hypot(others[..., 0] - aims[:, None, 0], others[..., 1] - aims[:, None, 1]).min(axis=1)
+    with np.errstate(invalid="ignore"):  # NaN aims compare False: no robot is followed there
+        return (to_others <= AIM_RADIUS_M) & (to_others < to_target)
 
 
 def field_metrics(episode: ServoEpisode, band: float, hfov_deg: float, lost_seconds: float, period: float,
