@@ -12,13 +12,19 @@ shard, so what the stage makes does not depend on the backend or the worker coun
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import queue
+import threading
+import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Protocol
 
 from deeptrack_cli.configs.backend import LOCAL
+
+PARENT_POLL_SECONDS = 1.0  # how often a worker checks that the process that started it is still there
+EXIT_ORPHANED = 3  # a worker's exit status when it stopped because its parent was gone
 
 _sink: Callable[[Any], None] | None = None  # where ``report`` sends messages in this process
 _worker = False  # True in a process (or Ray task) that has a share of the cores, not all of them
@@ -32,8 +38,22 @@ def set_sink(sink: Callable[[Any], None] | None, worker: bool) -> tuple[Callable
     return previous
 
 
-def _init(progress_queue) -> None:
+def _init(progress_queue, parent: int) -> None:
     set_sink(progress_queue.put, worker=True)
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True, name="exit-with-parent").start()
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Stop this worker once the process that started it is gone.
+
+    A parent stopped by SIGTERM or SIGKILL (a scheduler, `kill`) cannot shut its pool down, and
+    its workers would train on into the run folder unseen, racing the resumed run. The last
+    finished epoch or shard stays on disk, so the resumed run starts from there.
+    """
+    while True:
+        time.sleep(PARENT_POLL_SECONDS)
+        if os.getppid() != parent:
+            os._exit(EXIT_ORPHANED)
 
 
 def report(message: Any) -> None:
@@ -71,7 +91,8 @@ class LocalBackend:
             return _run_here(function, jobs, on_message)
         ctx = mp.get_context("spawn")
         progress_queue = ctx.Queue()
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init, initargs=(progress_queue,)) as pool:
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
+                                 initargs=(progress_queue, os.getpid())) as pool:
             futures = [pool.submit(function, *args) for args in jobs]
             pending = set(futures)
             while pending:
