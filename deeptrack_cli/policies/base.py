@@ -29,6 +29,11 @@ STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
 NO_AIM = (math.nan, math.nan)  # Action.aim of a policy that says where it aims, at a frame it follows nothing
 
 
+def aim_at(distance: float, bearing: float) -> tuple[float, float]:
+    """Action.aim of a robot at ``distance`` m and ``bearing`` rad (positive left): (forward, left) m."""
+    return distance * math.cos(bearing), distance * math.sin(bearing)
+
+
 @dataclass(frozen=True)
 class PolicyContext:
     """Fixed for an episode; ``standoff`` and ``start_distance`` change from one episode to the next."""

@@ -18,16 +18,11 @@ from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
 from deeptrack_cli.control.trail import Trail
 from deeptrack_cli.envs.steering import steer
-from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, register
+from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, aim_at, register
 
 
 def estimate_of(truth: Truth) -> TargetEstimate:
     return TargetEstimate(truth.distance, truth.bearing, truth.heading, float(truth.target_velocity[0]))
-
-
-def aim_of(truth: Truth) -> tuple[float, float]:
-    """(forward, left) m of the target in the follower's frame: where a privileged policy aims."""
-    return truth.distance * math.cos(truth.bearing), truth.distance * math.sin(truth.bearing)
 
 
 def target_pose(follower: np.ndarray, truth: Truth) -> np.ndarray:
@@ -49,7 +44,7 @@ class ExpertPolicy(Policy):
 
     def act(self, observation, info) -> Action:
         truth = Truth.of(info)
-        aim = aim_of(truth)  # it follows the target itself, whatever way it steers round to it
+        aim = aim_at(truth.distance, truth.bearing)  # it follows the target itself, whatever way it steers round to it
         if "room" not in info:
             return Action(self.limited(*follow(estimate_of(truth), self.context.standoff, self.feed_forward)),
                           aim=aim)

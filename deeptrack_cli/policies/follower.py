@@ -27,7 +27,7 @@ from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
-from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, aim_at, register
 
 
 @register("follower")
@@ -68,8 +68,7 @@ class FollowerPolicy(Policy):
                                  self.free_range(info))
         reading, target = self.follower.reading, self.follower.estimate  # what it read, what the law drove on
         # the law drove on a new estimate at this frame (a reading or a coast); else it waits or searches
-        aim = NO_AIM if target is None or target is before else (
-            target.distance * math.cos(target.bearing), target.distance * math.sin(target.bearing))
+        aim = NO_AIM if target is None or target is before else aim_at(target.distance, target.bearing)
         if reading is None:
             note = "waiting for frames"
         elif target is None:

@@ -56,12 +56,13 @@ def followed_distractor(episode: ServoEpisode, band: float, hfov_deg: float) -> 
 def aims_of(episode: WorldEpisode) -> np.ndarray | None:
     """(T, 2) where the policy aimed at each tick (NaN where it followed nothing or said nothing at
     that tick), or None when it never said (a policy without aims: the fit rule applies)."""
-    said = [aim for aim in episode.aims if aim is not None]
-    if not said:
+    if all(aim is None for aim in episode.aims):
         return None
-    rows = [(math.nan, math.nan) if aim is None else aim for aim in episode.aims]
-    rows += [(math.nan, math.nan)] * (len(episode.time) - len(rows))  # an episode stopped before its end
-    return np.asarray(rows[:len(episode.time)], dtype=np.float64)
+    aims = np.full((len(episode.time), 2), np.nan)  # ticks past the last answer (an episode stopped early) say nothing
+    for k, aim in enumerate(episode.aims[:len(aims)]):
+        if aim is not None:
+            aims[k] = aim
+    return aims
 
 
 def aimed_at_distractor(episode: WorldEpisode, others: np.ndarray, aims: np.ndarray) -> np.ndarray:
