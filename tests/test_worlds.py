@@ -301,3 +301,45 @@ def test_vision_policies_say_where_they_aim_or_that_they_follow_nothing(name, ti
         assert (math.isnan(aim[0]) and math.isnan(aim[1])) or (aim[0] > 0 and math.isfinite(aim[1]))
     if name == "visual-servo":  # the target starts in view, so the detector follows something
         assert any(math.isfinite(aim[0]) for aim in aims)
+
+
+def test_sight_is_clear_finds_an_obstacle_between_eye_and_point_at_once_for_many():
+    room = Room(5.0, ((1.0, 0.0, 0.3),))
+    eyes = np.zeros((3, 2))
+    points = np.array([[2.0, 0.0], [2.0, 1.0], [0.5, 0.0]])  # through the drum, beside it, short of it
+    assert room.sight_is_clear(eyes, points).tolist() == [False, True, True]
+    assert not room.sight_is_clear(eyes[1], points[1], margin=0.2)  # passes 0.15 m from the drum's edge
+    assert Room(5.0).sight_is_clear(eyes, points).all()
+
+
+def test_the_target_does_not_drive_at_its_follower():
+    from deeptrack_cli.envs.steering import ROBOT_CLEARANCE, TARGET_YIELD_SHARE, arc, steer_target
+
+    room = Room(5.0)
+    target, follower = np.array([0.0, 0.0, math.pi]), np.array([-2.4, 0.0, 0.0])  # facing it, 2.4 m apart
+    standoff = 2.5
+    assert TARGET_YIELD_SHARE * standoff > ROBOT_CLEARANCE
+    assert steer(target, 0.4, 0.0, room, [follower[:2]]) == (0.4, 0.0)  # the plain rule would drive at it
+    v, w = steer_target(target, 0.4, 0.0, room, follower, [], standoff)
+    assert v == 0.4 and w != 0.0
+    closest = np.hypot(*(arc(target, v, w, 1.5) - follower[:2]).T).min()
+    assert closest >= TARGET_YIELD_SHARE * standoff - 1e-9  # it comes no closer than the share
+    away = np.array([0.0, 0.0, 0.0])  # driving away from the follower: the command stands
+    assert steer_target(away, 0.4, 0.2, room, follower, [], standoff) == (0.4, 0.2)
+
+
+def test_the_target_keeps_where_its_follower_can_see_it():
+    from deeptrack_cli.envs.steering import arc, steer_target
+
+    room = Room(5.0, ((0.3, -0.45, 0.22),))  # a drum on the follower's right, clear of the target's way
+    follower, target = np.array([-1.0, 0.0, 0.0]), np.array([1.0, 0.0, -math.pi / 2])  # the target drives right
+    hidden = arc(target, 0.4, 0.0, 1.5)
+    assert not room.sight_is_clear(np.broadcast_to(follower[:2], hidden.shape), hidden).all()  # behind the drum
+    v, w = steer_target(target, 0.4, 0.0, room, follower, [], 2.0)
+    shown = arc(target, v, w, 1.5)
+    assert v == 0.4 and w != 0.0
+    assert room.sight_is_clear(np.broadcast_to(follower[:2], shown.shape), shown).all()
+    # with no way in sight (the follower behind the drum already) it only keeps clear
+    blind = np.array([0.3, -2.0, 0.0])
+    assert steer_target(np.array([0.3, 1.5, 0.0]), 0.4, 0.0, room, blind, [], 2.0) == (0.4, 0.0)
+

@@ -75,7 +75,8 @@ class FollowEnv(SceneEnv):
         drawn = None if spec.world.is_empty else draw_world(spec.world, spec.sim, self.seed_value, self.index,
                                                             draw.stream, self.plan.start_relative)
         self.open_scene(spec.sim, drawn.layout if drawn else None)
-        self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach, drawn)
+        self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach, drawn,
+                                self.plan.standoff)
         if drawn:
             self.world.start(drawn.follower_start, drawn.target_start)
         else:

@@ -24,6 +24,10 @@ ARC_STEP = 0.1  # s between the predicted points of an arc
 FOLLOWER_CLEARANCE = 0.3  # m, what the expert follower keeps: it only has to miss, the target chooses the way
 FOLLOWER_HORIZON = 1.0  # s
 FOLLOWER_ROBOT_CLEARANCE = 0.45  # m: distractors make way for it
+# the target keeps this share of the standoff from its follower: it does not turn back and drive at the
+# robot behind it, which (backing off at 0.2 m/s at most) could not keep the distance band (lost under
+# half the standoff), so a target lost that close is the follower's doing, not the scenario's
+TARGET_YIELD_SHARE = 0.75
 
 
 @dataclass(frozen=True)
@@ -47,6 +51,17 @@ class Room:
             free = np.minimum(free, np.hypot(points[..., 0] - ox, points[..., 1] - oy) - radius)
         return free
 
+    def sight_is_clear(self, eyes: np.ndarray, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether no obstacle (grown by ``margin``) stands between each eye and its point, both (..., 2)."""
+        segment = points - eyes
+        length2 = np.maximum((segment ** 2).sum(axis=-1), 1e-12)
+        clear = np.ones(segment.shape[:-1], dtype=bool)
+        for ox, oy, radius in self.obstacles:
+            u = np.clip(((ox - eyes[..., 0]) * segment[..., 0] + (oy - eyes[..., 1]) * segment[..., 1]) / length2, 0, 1)
+            clear &= np.hypot(eyes[..., 0] + u * segment[..., 0] - ox, eyes[..., 1] + u * segment[..., 1] - oy) \
+                >= radius + margin
+        return clear
+
 
 def arc(pose: np.ndarray, v: float, w: float, horizon: float) -> np.ndarray:
     """Points (N, 2) a unicycle at ``pose`` passes driving (v, w) for ``horizon`` seconds."""
@@ -62,10 +77,14 @@ def arc(pose: np.ndarray, v: float, w: float, horizon: float) -> np.ndarray:
 
 def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
                  clearance: float = CLEARANCE, horizon: float = HORIZON,
-                 robot_clearance: float = ROBOT_CLEARANCE) -> bool:
-    """The arc keeps its clearances, or, for a robot already closer than them, comes no closer."""
+                 robot_clearance: float | list[float] = ROBOT_CLEARANCE) -> bool:
+    """The arc keeps its clearances, or, for a robot already closer than them, comes no closer.
+
+    ``robot_clearance`` is one figure for every robot of ``others`` or one per robot."""
     wall_limit = min(clearance, room.clearance(pose[0], pose[1]))
-    robot_limits = [min(robot_clearance, math.hypot(pose[0] - o[0], pose[1] - o[1])) for o in others]
+    per_robot = robot_clearance if isinstance(robot_clearance, list) else [robot_clearance] * len(others)
+    robot_limits = [min(limit, math.hypot(pose[0] - o[0], pose[1] - o[1]))
+                    for o, limit in zip(others, per_robot, strict=True)]
     for x, y in arc(pose, v, w, horizon):
         if room.clearance(x, y) < wall_limit:
             return False
@@ -76,7 +95,7 @@ def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[
 
 def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
           clearance: float = CLEARANCE, horizon: float = HORIZON,
-          robot_clearance: float = ROBOT_CLEARANCE) -> tuple[float, float]:
+          robot_clearance: float | list[float] = ROBOT_CLEARANCE) -> tuple[float, float]:
     """(v, w) if its arc keeps clear, else the clear turn rate nearest ``w``, else a turn on the spot."""
     if v == 0 or arc_is_clear(pose, v, w, room, others, clearance, horizon, robot_clearance):
         return v, w
@@ -84,6 +103,28 @@ def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndar
         if arc_is_clear(pose, v, float(candidate), room, others, clearance, horizon, robot_clearance):
             return v, float(candidate)
     return 0.0, math.copysign(1.0, _open_side(pose, room, others))
+
+
+def steer_target(pose: np.ndarray, v: float, w: float, room: Room, follower: np.ndarray, robots: list[np.ndarray],
+                 standoff: float) -> tuple[float, float]:
+    """The target's command in a drawn world: the world drives it so, and the privileged expert predicts it so.
+
+    It steers clear of walls, obstacles and ``robots`` (the distractors) as ``steer`` does, keeps
+    ``TARGET_YIELD_SHARE`` of the standoff from its ``follower`` (its pose), and, as someone who leads
+    a follower does, keeps where the follower can see it: of the clear turn rates it drives the one
+    nearest its command whose arc no obstacle hides from the follower's place, and only when there is
+    none (or an obstacle hides it already) the nearest clear one. Distractors still cross the view.
+    """
+    others = [np.asarray(follower)[:2], *robots]
+    clearances = [max(ROBOT_CLEARANCE, TARGET_YIELD_SHARE * standoff)] + [ROBOT_CLEARANCE] * len(robots)
+    eye = np.asarray(follower, dtype=np.float64)[:2]
+    if v != 0 and room.obstacles and room.sight_is_clear(eye, np.asarray(pose, dtype=np.float64)[:2]):
+        for candidate in sorted([w, *TURN_CANDIDATES], key=lambda c: abs(c - w)):
+            points = arc(pose, v, float(candidate), HORIZON)
+            if (room.sight_is_clear(np.broadcast_to(eye, points.shape), points).all()
+                    and arc_is_clear(pose, v, float(candidate), room, others, robot_clearance=clearances)):
+                return v, float(candidate)
+    return steer(pose, v, w, room, others, robot_clearance=clearances)
 
 
 def _open_side(pose: np.ndarray, room: Room, others: list[np.ndarray]) -> float:

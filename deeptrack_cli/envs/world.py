@@ -15,7 +15,7 @@ import numpy as np
 
 from deeptrack_cli.envs.distractors import DistractorPilot
 from deeptrack_cli.envs.free_range import free_ranges
-from deeptrack_cli.envs.steering import steer
+from deeptrack_cli.envs.steering import steer_target
 from deeptrack_cli.envs.worlds import DrawnWorld
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim import frames
@@ -41,8 +41,9 @@ class ServoWorld:
     """A scene run tick by tick; poses are also kept in an unrolled frame (relocations removed)."""
 
     def __init__(self, scene: Scene, camera_hz: int, rng: np.random.Generator, reach: float,
-                 drawn: DrawnWorld | None = None):
+                 drawn: DrawnWorld | None = None, standoff: float = 0.0):
         self.scene, self.drawn = scene, drawn
+        self.standoff = standoff  # m, the follower's set-point: a drawn world's target keeps clear of it by a share
         seeds = drawn.pilot_seeds if drawn else ()
         self.pilots = [DistractorPilot(np.random.default_rng(seed), drawn.room) for seed in seeds]
         self.camera_hz = camera_hz
@@ -125,8 +126,9 @@ class ServoWorld:
     def _steered_target(self, command: np.ndarray) -> tuple[float, float]:
         """The scenario's command, turned away from walls, obstacles and robots (a drawn world has no relocation)."""
         scene = self.scene
-        others = [robot.pose()[:2] for robot in scene.robots if robot is not scene.target]
-        return steer(scene.target.pose(), float(command[0]), float(command[1]), self.drawn.room, others)
+        distractors = [robot.pose()[:2] for robot in scene.distractors]
+        return steer_target(scene.target.pose(), float(command[0]), float(command[1]), self.drawn.room,
+                            scene.follower.pose(), distractors, self.standoff)
 
     def _command_distractors(self) -> None:
         scene = self.scene

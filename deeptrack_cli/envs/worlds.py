@@ -57,14 +57,8 @@ def draw_world(world: WorldConfig, sim: SimConfig, seed: int, index: int, stream
 
 
 def line_is_clear(room: Room, a: np.ndarray, b: np.ndarray) -> bool:
-    """No obstacle stands between the points a and b."""
-    segment = b[:2] - a[:2]
-    length = float(np.hypot(*segment))
-    for ox, oy, radius in room.obstacles:
-        u = 0.0 if length == 0 else float(np.clip(np.dot([ox - a[0], oy - a[1]], segment) / length**2, 0, 1))
-        if math.hypot(a[0] + u * segment[0] - ox, a[1] + u * segment[1] - oy) < radius + 0.1:
-            return False
-    return True
+    """No obstacle stands between the points a and b (with 0.1 m to spare)."""
+    return bool(room.sight_is_clear(np.asarray(a[:2], dtype=np.float64), np.asarray(b[:2], dtype=np.float64), 0.1))
 
 
 def _pair_start(rng: np.random.Generator, room: Room, rel: np.ndarray, index: int) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ import numpy as np
 from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
 from deeptrack_cli.control.trail import Trail
-from deeptrack_cli.envs.steering import steer
+from deeptrack_cli.envs.steering import steer_target
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, Truth, aim_at, register
 
 
@@ -54,8 +54,8 @@ class ExpertPolicy(Policy):
         """The law on the target's steered command (what it will drive), then the look-ahead."""
         follower, room, robots = info["follower_pose"], info["room"], info["distractors_xy"]
         target = target_pose(follower, truth)
-        steered = steer(target, float(truth.target_velocity[0]), float(truth.target_velocity[1]), room,
-                        [follower[:2], *robots])
+        steered = steer_target(target, float(truth.target_velocity[0]), float(truth.target_velocity[1]), room,
+                               follower, list(robots), self.context.standoff)
         self.trail.add(target)
         estimate = self.trail.estimate(follower, target, room, steered[0]) or TargetEstimate(
             truth.distance, truth.bearing, truth.heading, steered[0])
