@@ -3,6 +3,7 @@ and the field's figures (tracking rate, mislead) computed right on constructed e
 
 from __future__ import annotations
 
+import copy
 import math
 
 import gymnasium as gym
@@ -279,6 +280,8 @@ def test_behind_an_obstacle_the_expert_steers_along_the_targets_trail():
     reached = dict(trail.places)[first]
     assert straight_way_is_clear(follower[:2], reached, room)
     assert carrot.distance > 2.0  # the way along the trail is longer than the straight line
+    # nearer than the standoff in a straight line, the law is given the straight distance (the band's)
+    assert copy.deepcopy(trail).estimate(follower, target, room, 0.3, standoff=2.5).distance == pytest.approx(2.0)
     # further on the carrot only moves forward along the trail
     trail.estimate(np.array([0.7, 0.75, 0.0]), target, room, 0.3)
     assert trail.carrot is None or trail.carrot >= first

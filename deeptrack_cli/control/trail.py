@@ -4,7 +4,9 @@ The target steers round walls and obstacles with a wider margin than the followe
 places it drove through are a way the follower can take. While the straight way from the follower
 to the target keeps the follower's clearance, the law steers at the target itself; once it does
 not, the follower steers at the newest place of the trail it can reach in a straight line (the
-"carrot"), at the distance along that way, and keeps doing so until the straight way to the
+"carrot"), at the distance along that way (or, once the target is nearer than the standoff in a
+straight line, at that straight distance: the distance band is measured straight, and a trail that
+doubles back must not draw the follower onto the target), and keeps doing so until the straight way to the
 target is clear again by a wider margin (so the choice does not flip from tick to tick at the
 edge of an obstacle). The carrot only moves forward along the trail, never back to older places.
 """
@@ -49,9 +51,11 @@ class Trail:
         self.places.append((self.ticks, np.asarray(place[:2], dtype=np.float64).copy()))
         self.ticks += 1
 
-    def estimate(self, follower: np.ndarray, target: np.ndarray, room: Room, speed: float) -> TargetEstimate | None:
-        """The carrot as the law's target (its bearing, the distance along the way to the target, the
-        trail's heading there), or None: the law steers at the target itself."""
+    def estimate(self, follower: np.ndarray, target: np.ndarray, room: Room, speed: float,
+                 standoff: float = 0.0) -> TargetEstimate | None:
+        """The carrot as the law's target (its bearing, the distance along the way to the target or the
+        straight one when that is under ``standoff``, the trail's heading there), or None: the law steers
+        at the target itself."""
         here = follower[:2]
         margin = RELEASE_CLEARANCE if self.carrot is not None else CLEARANCE
         if straight_way_is_clear(here, target[:2], room, margin):
@@ -66,14 +70,16 @@ class Trail:
                 break
             if straight_way_is_clear(here, place, room):
                 self.carrot = tick
-                return _estimate(follower, place, newer - place, target, along, speed)
+                return _estimate(follower, place, newer - place, target, along, speed, standoff)
         self.carrot = None
         return None
 
 
 def _estimate(follower: np.ndarray, place: np.ndarray, way: np.ndarray, target: np.ndarray, along: float,
-              speed: float) -> TargetEstimate:
+              speed: float, standoff: float) -> TargetEstimate:
     offset = place - follower[:2]
     heading = math.atan2(way[1], way[0]) if float(np.hypot(*way)) > 1e-6 else float(target[2])
-    return TargetEstimate(float(np.hypot(*offset)) + along, wrap_angle(math.atan2(offset[1], offset[0]) - follower[2]),
+    straight = float(np.hypot(*(target[:2] - follower[:2])))
+    distance = straight if straight < standoff else float(np.hypot(*offset)) + along
+    return TargetEstimate(distance, wrap_angle(math.atan2(offset[1], offset[0]) - follower[2]),
                           wrap_angle(heading - follower[2]), speed)

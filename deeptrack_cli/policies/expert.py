@@ -57,7 +57,7 @@ class ExpertPolicy(Policy):
         steered = steer_target(target, float(truth.target_velocity[0]), float(truth.target_velocity[1]), room,
                                follower, list(robots), self.context.standoff)
         self.trail.add(target)
-        estimate = self.trail.estimate(follower, target, room, steered[0]) or TargetEstimate(
+        estimate = self.trail.estimate(follower, target, room, steered[0], self.context.standoff) or TargetEstimate(
             truth.distance, truth.bearing, truth.heading, steered[0])
         law = self.limited(*follow(estimate, self.context.standoff, self.feed_forward))
         robot = info["robot"]
