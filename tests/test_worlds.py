@@ -346,3 +346,14 @@ def test_the_target_keeps_where_its_follower_can_see_it():
     blind = np.array([0.3, -2.0, 0.0])
     assert steer_target(np.array([0.3, 1.5, 0.0]), 0.4, 0.0, room, blind, [], 2.0) == (0.4, 0.0)
 
+
+
+def test_a_boxed_in_distractor_keeps_turning_one_way_until_it_can_drive():
+    from deeptrack_cli.envs.distractors import DistractorPilot
+
+    pilot = DistractorPilot(np.random.default_rng(0), Room(5.0))
+    assert pilot._keep_turning(0.3, (0.0, 1.0)) == (0.0, 1.0)  # boxed in: the rule turns it left
+    assert pilot._keep_turning(0.3, (0.0, -1.0)) == (0.0, 1.0)  # the rule's open side flips: it turns on
+    assert pilot._keep_turning(0.3, (0.3, -0.2)) == (0.3, -0.2)  # an arc is clear: it drives
+    assert pilot._keep_turning(0.3, (0.0, -1.0)) == (0.0, -1.0)  # boxed in again: a fresh start
+    assert pilot._keep_turning(0.0, (0.0, 0.5)) == (0.0, 0.5)  # a turn it asked for is not a box

@@ -31,6 +31,7 @@ class DistractorPilot:
         self.waypoint: np.ndarray | None = None
         self.crossing = bool(rng.random() < 0.5)
         self.since = 0.0
+        self.turning = 0.0  # the way it turns on the spot while no arc is clear (0: it is not)
 
     def command(self, own: np.ndarray, follower: np.ndarray, target: np.ndarray, others: list[np.ndarray],
                 period: float) -> tuple[float, float]:
@@ -46,7 +47,17 @@ class DistractorPilot:
         error = math.atan2(math.sin(bearing), math.cos(bearing))
         v = self.speed * max(math.cos(error), 0.0)
         w = float(np.clip(TURN_GAIN * error, -1.0, 1.0))
-        return steer(own, v, w, self.room, [follower[:2], target[:2], *others])
+        return self._keep_turning(v, steer(own, v, w, self.room, [follower[:2], target[:2], *others]))
+
+    def _keep_turning(self, v: float, steered: tuple[float, float]) -> tuple[float, float]:
+        """Boxed in (the steering rule stops it and turns it on the spot), it keeps turning the way it
+        began until an arc is clear: its goal and the rule's open side may disagree, and turning back
+        and forth between them would leave it standing in the follower's way."""
+        if v > 0 and steered[0] == 0:
+            self.turning = self.turning or steered[1]
+            return 0.0, self.turning
+        self.turning = 0.0
+        return steered
 
     def _next_waypoint(self, own: np.ndarray, follower: np.ndarray, target: np.ndarray) -> np.ndarray:
         self.crossing = not self.crossing
