@@ -12,6 +12,7 @@ changes where it goes, not how fast.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,13 +96,23 @@ def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[
 
 def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
           clearance: float = CLEARANCE, horizon: float = HORIZON,
-          robot_clearance: float | list[float] = ROBOT_CLEARANCE) -> tuple[float, float]:
-    """(v, w) if its arc keeps clear, else the clear turn rate nearest ``w``, else a turn on the spot."""
-    if v == 0 or arc_is_clear(pose, v, w, room, others, clearance, horizon, robot_clearance):
+          robot_clearance: float | list[float] = ROBOT_CLEARANCE,
+          prefer: Callable[[float], bool] | None = None) -> tuple[float, float]:
+    """(v, w) if its arc keeps clear, else the clear turn rate nearest ``w``, else a turn on the spot.
+
+    With ``prefer`` (a turn rate -> bool), the nearest clear turn rate it prefers comes first, then
+    the nearest clear one."""
+    if v == 0:
         return v, w
-    for candidate in sorted(TURN_CANDIDATES, key=lambda c: abs(c - w)):
-        if arc_is_clear(pose, v, float(candidate), room, others, clearance, horizon, robot_clearance):
-            return v, float(candidate)
+    fallback = None
+    for candidate in [w, *sorted(TURN_CANDIDATES, key=lambda c: abs(c - w))]:
+        if not arc_is_clear(pose, v, float(candidate), room, others, clearance, horizon, robot_clearance):
+            continue
+        if prefer is None or prefer(float(candidate)):
+            return v, candidate if candidate is w else float(candidate)
+        fallback = float(candidate) if fallback is None else fallback
+    if fallback is not None:
+        return v, fallback
     return 0.0, math.copysign(1.0, _open_side(pose, room, others))
 
 
@@ -115,16 +126,15 @@ def steer_target(pose: np.ndarray, v: float, w: float, room: Room, follower: np.
     nearest its command whose arc no obstacle hides from the follower's place, and only when there is
     none (or an obstacle hides it already) the nearest clear one. Distractors still cross the view.
     """
-    others = [np.asarray(follower)[:2], *robots]
-    clearances = [max(ROBOT_CLEARANCE, TARGET_YIELD_SHARE * standoff)] + [ROBOT_CLEARANCE] * len(robots)
     eye = np.asarray(follower, dtype=np.float64)[:2]
-    if v != 0 and room.obstacles and room.sight_is_clear(eye, np.asarray(pose, dtype=np.float64)[:2]):
-        for candidate in sorted([w, *TURN_CANDIDATES], key=lambda c: abs(c - w)):
-            points = arc(pose, v, float(candidate), HORIZON)
-            if (room.sight_is_clear(np.broadcast_to(eye, points.shape), points).all()
-                    and arc_is_clear(pose, v, float(candidate), room, others, robot_clearance=clearances)):
-                return v, float(candidate)
-    return steer(pose, v, w, room, others, robot_clearance=clearances)
+    clearances = [max(ROBOT_CLEARANCE, TARGET_YIELD_SHARE * standoff)] + [ROBOT_CLEARANCE] * len(robots)
+
+    def in_sight(turn: float) -> bool:
+        points = arc(pose, v, turn, HORIZON)
+        return bool(room.sight_is_clear(np.broadcast_to(eye, points.shape), points).all())
+
+    seen_now = bool(room.obstacles) and bool(room.sight_is_clear(eye, np.asarray(pose, dtype=np.float64)[:2]))
+    return steer(pose, v, w, room, [eye, *robots], robot_clearance=clearances, prefer=in_sight if seen_now else None)
 
 
 def _open_side(pose: np.ndarray, room: Room, others: list[np.ndarray]) -> float:
