@@ -6,6 +6,7 @@ import typer
 
 from deeptrack_cli.cli.baseline import baseline_command
 from deeptrack_cli.cli.collect import collect_command, info_command, relabel_command
+from deeptrack_cli.cli.combine import combine_command
 from deeptrack_cli.cli.common import OneLineErrors
 from deeptrack_cli.cli.export import export_command
 from deeptrack_cli.cli.reproduce import reproduce_command
@@ -33,6 +34,7 @@ app.command("track")(track_command)
 app.command("reproduce")(reproduce_command)
 app.command("dagger")(dagger_command)
 app.command("export")(export_command)
+app.command("combine")(combine_command)
 
 
 def _version(value: bool) -> None:

@@ -257,6 +257,18 @@ class ExportConfig:
 
 
 @dataclass(frozen=True)
+class CombineConfig:
+    """`deeptrack combine`: several pair networks as one checkpoint whose answers are averaged."""
+
+    models: tuple[str, ...] = ()  # comma-separated pair checkpoints trained on the same classes (two or more)
+    out: str = "models/ensemble.pt"  # checkpoint to write (its folders are created)
+    overwrite: bool = False  # replace an existing --out
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
 class DaggerConfig:
     """`deeptrack dagger`: rounds in which the learned follower drives and the truth labels its states."""
 

@@ -27,6 +27,8 @@ from deeptrack_cli.version import __version__
 CHECKPOINT_FORMAT = "deeptrack-checkpoint"
 CHECKPOINT_VERSION = 1
 REQUIRED_KEYS = ("model_config", "state_dict", "classes")
+ENSEMBLE_KIND = "ensemble"  # "kind" of a checkpoint holding several pair networks in "members"
+ENSEMBLE_KEYS = ("members", "classes")
 
 
 def save_checkpoint(path: Path, model: DeepTrackNet, **extra) -> None:
@@ -65,13 +67,43 @@ def load_checkpoint(path: str | Path) -> dict:
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise UserInputError(f"{path} is a torch file but not a deeptrack checkpoint; pass a .pt made by "
                              "`deeptrack train`")
-    missing = [key for key in REQUIRED_KEYS if key not in payload]
+    required = ENSEMBLE_KEYS if payload.get("kind") == ENSEMBLE_KIND else REQUIRED_KEYS
+    missing = [key for key in required if key not in payload]
     if missing:
         raise UserInputError(f"checkpoint {path} lacks {', '.join(missing)}; it is damaged or from another "
                              "tool, train it again")
     payload["_path"] = str(path)
-    check_contents(payload)
+    if payload.get("kind") == ENSEMBLE_KIND:
+        check_members(payload)
+    else:
+        check_contents(payload)
     return payload
+
+
+def is_ensemble(payload: dict) -> bool:
+    return payload.get("kind") == ENSEMBLE_KIND
+
+
+def check_members(payload: dict) -> None:
+    """An ensemble's members must each be a whole pair network on the ensemble's class table."""
+    where = payload.get("_path", "the checkpoint")
+    members = payload["members"]
+    if not isinstance(members, list) or len(members) < 2 or not all(isinstance(m, dict) for m in members):
+        raise UserInputError(f"{where}: an ensemble holds a list of at least two networks; make it again with "
+                             "`deeptrack combine`")
+    classes = checkpoint_classes(payload)
+    for index, member in enumerate(members):
+        member = {**member, "_path": f"{where} (member {index + 1})"}
+        missing = [key for key in REQUIRED_KEYS if key not in member]
+        if missing or member.get("kind") is not None:
+            fault = ", ".join(missing) or member.get("kind")
+            raise UserInputError(f"{member['_path']} is not a pair network ({fault}); make the ensemble again "
+                                 "with `deeptrack combine`")
+        check_contents(member)
+        own = checkpoint_classes(member)
+        if own.shape != classes.shape or not np.allclose(own, classes):
+            raise UserInputError(f"{member['_path']}: its class table differs from the ensemble's; make it again "
+                                 "with `deeptrack combine`")
 
 
 def _fitting_config(payload: dict, where: str) -> ModelConfig:
@@ -155,6 +187,9 @@ def _weight_problems(state: object, config: ModelConfig) -> str:
 def model_from_checkpoint(payload: dict) -> DeepTrackNet:
     """Rebuild the network from the checkpoint alone."""
     where = payload.get("_path", "the checkpoint")
+    if is_ensemble(payload):
+        raise UserInputError(f"{where} holds {len(payload['members'])} networks averaged (`deeptrack combine`); "
+                             "this takes one network: pass one of the checkpoints it was made of")
     config = _fitting_config(payload, where)
     model = DeepTrackNet(config)
     try:
@@ -162,6 +197,15 @@ def model_from_checkpoint(payload: dict) -> DeepTrackNet:
     except (RuntimeError, TypeError, AttributeError, ValueError) as err:
         raise UserInputError(f"{where}: its weights do not load ({_first_line(err)}); train it again") from None
     return model.eval()
+
+
+def models_from_checkpoint(payload: dict) -> list[DeepTrackNet]:
+    """Every network of the checkpoint: an ensemble's members, or the one network."""
+    if not is_ensemble(payload):
+        return [model_from_checkpoint(payload)]
+    where = payload.get("_path", "the checkpoint")
+    return [model_from_checkpoint({**member, "_path": f"{where} (member {index + 1})"})
+            for index, member in enumerate(payload["members"])]
 
 
 def checkpoint_classes(payload: dict) -> np.ndarray:
@@ -197,9 +241,10 @@ def model_digest(path: str | Path) -> str:
     """
     payload = load_checkpoint(path)
     digest = hashlib.sha256()
-    for key in ANSWER_KEYS:
-        digest.update(key.encode())
-        _feed(digest, payload.get(key))
+    for part in payload["members"] if is_ensemble(payload) else [payload]:
+        for key in ANSWER_KEYS:
+            digest.update(key.encode())
+            _feed(digest, part.get(key))
     return digest.hexdigest()
 
 
@@ -221,14 +266,50 @@ def _feed(digest, value) -> None:
         digest.update(json.dumps(value, sort_keys=True, default=str).encode())
 
 
+def _released(payload: dict) -> dict:
+    return {key: value for key, value in payload.items() if key not in TRAINING_STATE and not key.startswith("_")}
+
+
+def write_ensemble(sources: list[str | Path], destination: str | Path) -> Path:
+    """One checkpoint of several pair networks whose answers are averaged (``model/ensemble.py``).
+
+    Each member is kept as its release (weights, config, history, what it was trained on), so the
+    ensemble still says what made every part; all must answer the same class table.
+    """
+    if len(sources) < 2:
+        raise UserInputError(f"an ensemble needs at least two checkpoints, got {len(sources)}; pass them "
+                             "comma-separated, e.g. --models runs/a/weights/last.pt,runs/b/weights/last.pt")
+    loaded = [load_checkpoint(source) for source in sources]
+    for source, payload in zip(sources, loaded, strict=True):
+        if payload.get("kind") is not None:
+            raise UserInputError(f"{source} is a {payload['kind']} checkpoint; an ensemble is made of pair networks "
+                                 "(`deeptrack train` on a pair dataset)")
+    classes = checkpoint_classes(loaded[0])
+    for source, payload in zip(sources[1:], loaded[1:], strict=True):
+        other = checkpoint_classes(payload)
+        if other.shape != classes.shape or not np.allclose(other, classes):
+            raise UserInputError(f"{source} answers other classes than {sources[0]} ({len(other)} against "
+                                 f"{len(classes)}); combine networks trained on the same class table")
+    fingerprints = sorted({str(p.get("dataset_fingerprint")) for p in loaded})
+    payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "package_version": __version__,
+               "kind": ENSEMBLE_KIND, "classes": classes.tolist(), "members": [_released(p) for p in loaded],
+               "member_files": [str(source) for source in sources],
+               "dataset_fingerprint": fingerprints[0] if len(fingerprints) == 1 else None}
+    if loaded[0].get("collect_config") is not None:
+        payload["collect_config"] = loaded[0]["collect_config"]  # the scene the closed loop rebuilds
+    destination = Path(destination)
+    with atomic_path(destination) as tmp:
+        torch.save(payload, tmp)
+    return destination
+
+
 def write_release(source: str | Path, destination: str | Path) -> Path:
     """A checkpoint without its optimizer state: what rebuilds, evaluates and traces the model.
 
     The history, configs, dataset fingerprint and package version stay, so the released file
     still says what made it; the optimizer's moments (twice the weights for AdamW) go.
     """
-    payload = {key: value for key, value in load_checkpoint(source).items()
-               if key not in TRAINING_STATE and not key.startswith("_")}
+    payload = _released(load_checkpoint(source))
     destination = Path(destination)
     with atomic_path(destination) as tmp:
         torch.save(payload, tmp)

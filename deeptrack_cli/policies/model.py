@@ -13,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, models_from_checkpoint
+from deeptrack_cli.model.ensemble import EnsemblePredictor
 from deeptrack_cli.model.inference import PairPredictor, answer_classes, answer_velocities
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.history import Frame, FrameBuffer
@@ -25,7 +26,8 @@ class ModelPolicy(Policy):
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
-        self.predictor = PairPredictor(model_from_checkpoint(self.checked(context)))
+        models = models_from_checkpoint(self.checked(context))
+        self.predictor = PairPredictor(models[0]) if len(models) == 1 else EnsemblePredictor(models)
         self.frames_back = max(1, round(context.step_seconds * context.camera_hz)) if context.mode == CONTINUOUS else 0
         self.history = FrameBuffer(self.frames_back + 1)
 

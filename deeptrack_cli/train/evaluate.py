@@ -17,7 +17,14 @@ import torch
 from deeptrack_cli.data.kinds.base import DatasetKind
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
-from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.checkpoint import (
+    check_classes,
+    checkpoint_classes,
+    load_checkpoint,
+    model_from_checkpoint,
+    models_from_checkpoint,
+)
+from deeptrack_cli.model.ensemble import average_answers
 from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE
 from deeptrack_cli.model.runtime import pick_runtime
@@ -85,15 +92,18 @@ def evaluate_pairs(kind: DatasetKind, model_path: str, data: str, positions: tup
                    scatter: str | None = None, test_mirror: bool = False) -> Evaluation:
     """Run ``model_path`` on the pair dataset ``data`` (all positions unless given); write what is asked for."""
     checkpoint = load_checkpoint(model_path)
-    model = model_from_checkpoint(checkpoint)
+    models = models_from_checkpoint(checkpoint)  # an ensemble's members each see the pairs their own way
     classes = checkpoint_classes(checkpoint)
     runtime = pick_runtime()
     with kind.open(data) as handle:
         check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
         names, _ = kind.resolve(handle, positions, ())
-        pairs = kind.decode(handle, names, model.config, 0)
-        model = model.to(runtime.device, memory_format=torch.channels_last)
-        outputs = predict_pairs(model, pairs.image1, pairs.image2, runtime, classes, test_mirror)
+        answers = []
+        for model in models:
+            pairs = kind.decode(handle, names, model.config, 0)
+            model = model.to(runtime.device, memory_format=torch.channels_last)
+            answers.append(predict_pairs(model, pairs.image1, pairs.image2, runtime, classes, test_mirror))
+        outputs = average_answers(answers) if len(answers) > 1 else answers[0]
         result = score(pairs.label, answer_classes(outputs, classes), classes, names,
                        answer_velocities(outputs, classes), pairs.velocity)
         if gallery:

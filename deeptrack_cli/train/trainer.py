@@ -17,7 +17,7 @@ from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.kinds.base import DatasetInfo
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.checkpoint import load_checkpoint, save_checkpoint
+from deeptrack_cli.model.checkpoint import is_ensemble, load_checkpoint, save_checkpoint
 from deeptrack_cli.model.inference import (
     answer_classes,
     answer_velocities,
@@ -177,6 +177,9 @@ def _start_from(config: TrainConfig, model_config: ModelConfig, model: DeepTrack
     start fresh, every other weight is the checkpoint's. A network with a target hint may start
     from one without: the hint's weights start at zero, so it answers as the checkpoint did."""
     start = load_checkpoint(config.init)
+    if is_ensemble(start):
+        raise UserInputError(f"--init {config.init} holds {len(start['members'])} networks averaged; start from "
+                             "one of the checkpoints it was made of")
     start_config = ModelConfig.from_dict(dict(start.get("model_config", {})))
     if model_config.target_hint and not start_config.target_hint:
         start["state_dict"] = with_hint_weights(start["state_dict"], model)
