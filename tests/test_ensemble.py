@@ -147,3 +147,59 @@ def test_a_damaged_ensemble_is_refused(members, tmp_path):
     torch.save(payload, tmp_path / "classes.pt")
     with pytest.raises(UserInputError, match="class table"):
         load_checkpoint(tmp_path / "classes.pt")
+
+
+@pytest.fixture(scope="module")
+def two_cross_validations(learnable_dataset, tmp_path_factory):
+    """Two finished 2-fold cross-validations of the same split: the whole band and a window."""
+    root = tmp_path_factory.mktemp("cvs")
+    for name, extra in (("whole", []), ("window", ["--window", "0.5", "--window-coords"])):
+        result = run("cv", "--data", learnable_dataset, "--folds", "2", *FAST, "--epochs", "4", *extra,
+                     "--out", root / name)
+        assert result.exit_code == 0, result.output
+    return root / "whole", root / "window"
+
+
+def test_cross_validations_combine_fold_by_fold(two_cross_validations, learnable_dataset, tmp_path):
+    whole, window = two_cross_validations
+    out = tmp_path / "views"
+    result = run("combine", "--runs", f"{whole},{window}", "--out", out)
+    assert result.exit_code == 0, result.output
+    table = json.loads((out / "cv.json").read_text())
+    folds = json.loads((out / "split.json").read_text())["folds"]
+    assert folds == json.loads((whole / "split.json").read_text())["folds"]
+    for k, held_out in enumerate(folds, start=1):
+        checkpoint = load_checkpoint(out / f"fold_{k}" / "weights" / "last.pt")
+        assert len(models_from_checkpoint(checkpoint)) == 2
+        # the combined table's fold is what `evaluate` reads of that fold's ensemble
+        evaluated = run("evaluate", "--model", out / f"fold_{k}" / "weights" / "last.pt", "--data", learnable_dataset,
+                        "--positions", ",".join(held_out), "--json", tmp_path / f"e{k}.json")
+        assert evaluated.exit_code == 0, evaluated.output
+        accuracy = json.loads((tmp_path / f"e{k}.json").read_text())["accuracy"]
+        assert table["accuracy_per_fold"][k - 1] == pytest.approx(accuracy)
+    assert table["single_view_accuracy_per_fold"] is not None
+    assert "Table 1: accuracy on the held-out fold" in result.output and f"{table['mean']:.3f}" in result.output
+    assert json.loads((out / "config.json").read_text())["combine"]["runs"] == [str(whole), str(window)]
+
+
+def test_bad_combinations_of_runs_are_one_line(two_cross_validations, learnable_dataset, members, tmp_path):
+    whole, window = two_cross_validations
+    (model, _), _ = members
+    both = run("combine", "--runs", f"{whole},{window}", "--models", f"{model},{model}", "--out", tmp_path / "x")
+    assert_one_line_error(both, "--models and --runs")
+    alone = run("combine", "--runs", str(whole), "--out", tmp_path / "x")
+    assert_one_line_error(alone, "at least two cross-validation folders")
+    other = tmp_path / "other"
+    assert run("cv", "--data", learnable_dataset, "--folds", "2", "--split-seed", "1", *FAST,
+               "--out", other).exit_code == 0
+    split = run("combine", "--runs", f"{whole},{other}", "--out", tmp_path / "x")
+    assert_one_line_error(split, "another split or dataset")
+    (other / "fold_2" / "fold_result.json").unlink()
+    unfinished = run("combine", "--runs", f"{whole},{other}", "--out", tmp_path / "x")
+    assert_one_line_error(unfinished, "unfinished folds (2)", "--resume")
+    not_cv = run("combine", "--runs", f"{whole},{model.parent.parent}", "--out", tmp_path / "x")
+    assert_one_line_error(not_cv, "not a cross-validation folder")
+    assert not (tmp_path / "x").exists()
+    (tmp_path / "x").mkdir()
+    exists = run("combine", "--runs", f"{whole},{window}", "--out", tmp_path / "x")
+    assert_one_line_error(exists, "exists", "another --out")

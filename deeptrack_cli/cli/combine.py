@@ -1,4 +1,4 @@
-"""`deeptrack combine`: a thin wrapper over deeptrack_cli.model.checkpoint.write_ensemble."""
+"""`deeptrack combine`: a thin wrapper over model.checkpoint.write_ensemble and train.combine_cv."""
 
 from __future__ import annotations
 
@@ -14,12 +14,22 @@ from deeptrack_cli.errors import UserInputError
 
 @config_command(CombineConfig, "combine", field_options(CombineConfig))
 def combine_command(source: ConfigSource) -> None:
-    """Several pair networks as one checkpoint: `evaluate` and `track` average their answers."""
-    from deeptrack_cli.model.checkpoint import write_ensemble
-
+    """Several pair networks as one checkpoint (`evaluate` and `track` average their answers), or the
+    Table 1 of finished cross-validations' networks combined fold by fold."""
     with user_errors():
         config = source.build()
-        if Path(config.out).exists() and not config.overwrite:
-            raise UserInputError(f"{config.out} exists; pass --overwrite to replace it, or another --out")
-        path = write_ensemble(list(config.models), config.out)
+        if config.runs:
+            from deeptrack_cli.data.kinds.pairs import PAIR_KIND
+            from deeptrack_cli.train.combine_cv import combine_cross_validations
+
+            result = combine_cross_validations(config, on_fold=lambda k, n: typer.echo(f"fold {k}/{n}", err=True))
+            typer.echo(PAIR_KIND.format_cv(result))
+            return
+        from deeptrack_cli.model.checkpoint import write_ensemble
+
+        if not config.models:
+            raise UserInputError("give --models A.pt,B.pt (checkpoints) or --runs RUN,RUN (cross-validations)")
+        if Path(config.destination).exists() and not config.overwrite:
+            raise UserInputError(f"{config.destination} exists; pass --overwrite to replace it, or another --out")
+        path = write_ensemble(list(config.models), config.destination)
     typer.echo(f"wrote {path}: {len(config.models)} networks, their class probabilities averaged")

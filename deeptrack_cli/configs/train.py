@@ -261,8 +261,20 @@ class CombineConfig:
     """`deeptrack combine`: several pair networks as one checkpoint whose answers are averaged."""
 
     models: tuple[str, ...] = ()  # comma-separated pair checkpoints trained on the same classes (two or more)
-    out: str = "models/ensemble.pt"  # checkpoint to write (its folders are created)
-    overwrite: bool = False  # replace an existing --out
+    # or: comma-separated finished cross-validation folders of the same dataset and split; each fold's
+    # networks become one, and Table 1 is made of their averaged answers
+    runs: tuple[str, ...] = ()
+    # checkpoint to write (--models; empty: models/ensemble.pt) or cross-validation folder (--runs; empty:
+    # runs/cv_combined)
+    out: str = ""
+    overwrite: bool = False  # --models: replace an existing --out
+
+    def __post_init__(self) -> None:
+        require(not (self.models and self.runs), "--models and --runs are two ways to combine; give one of them")
+
+    @property
+    def destination(self) -> str:
+        return self.out or ("runs/cv_combined" if self.runs else "models/ensemble.pt")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
