@@ -7,7 +7,7 @@ network (the same with `--window 0.5 --window-fit 4 --window-coords`) on the oth
 them into `OUT/views_fK.pt`; and scores the fold's pairs as `deeptrack evaluate` scores that
 checkpoint (each member decodes the pairs its own way, answers mirror-averaged, class
 probabilities averaged). Each member alone, the average, per-position accuracy, v and w RMSE
-and the window's fallbacks go to `OUT/table1_views.json`, merged fold by fold, so an
+go to `OUT/table1_views.json`, merged fold by fold, so an
 interrupted run loses at most the fold it was in. docs/training.md ("Two networks, one per view"):
 
     python benchmarks/table1_views.py --data data/deeptrack.h5 --out runs
@@ -23,15 +23,15 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, models_from_checkpoint, write_ensemble
 from deeptrack_cli.model.ensemble import average_answers
-from deeptrack_cli.model.inference import answer_classes, answer_velocities, class_probabilities, predict_pairs
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, class_probabilities
 from deeptrack_cli.model.runtime import pick_runtime
+from deeptrack_cli.train.evaluate import member_answers
 
 COMMON = ["--preset", "cpu", "--lr-shape", "cosine"]
 MEMBERS = {"cos14": [], "wincos14": ["--window", "0.5", "--window-fit", "4", "--window-coords"]}
@@ -61,14 +61,10 @@ def score_fold(model: Path, data: str, positions: list[str]) -> dict:
     """The ensemble's figures on the fold's pairs, and each member's alone."""
     checkpoint = load_checkpoint(model)
     classes, runtime, kind = checkpoint_classes(checkpoint), pick_runtime(), dataset_kind(data)
-    answers, fallbacks = [], []
     with kind.open(data) as handle:
         names, _ = kind.resolve(handle, tuple(positions), ())
-        for member in models_from_checkpoint(checkpoint):
-            pairs = kind.decode(handle, names, member.config, 0)
-            member = member.to(runtime.device, memory_format=torch.channels_last)
-            answers.append(predict_pairs(member, pairs.image1, pairs.image2, runtime, classes, True))
-            fallbacks.append(pairs.fallbacks if pairs.placed is not None else None)
+        members = models_from_checkpoint(checkpoint)
+        _, answers, pairs = member_answers(kind, handle, names, members, runtime, classes, True)
     averaged = average_answers(answers)
     predicted = answer_classes(averaged, classes)
     error = answer_velocities(averaged, classes) - pairs.velocity
@@ -76,8 +72,7 @@ def score_fold(model: Path, data: str, positions: list[str]) -> dict:
     return {"positions": positions, "pairs": int(len(right)), "accuracy": float(right.mean()),
             "members": [float((class_probabilities(a).argmax(1) == pairs.label).mean()) for a in answers],
             "per_position": {name: float(right[pairs.position == name].mean()) for name in names},
-            "v_rmse": float(np.sqrt((error[:, 0] ** 2).mean())), "w_rmse": float(np.sqrt((error[:, 1] ** 2).mean())),
-            "window_fallbacks": fallbacks}
+            "v_rmse": float(np.sqrt((error[:, 0] ** 2).mean())), "w_rmse": float(np.sqrt((error[:, 1] ** 2).mean()))}
 
 
 def main() -> None:

@@ -147,6 +147,13 @@ def test_a_damaged_ensemble_is_refused(members, tmp_path):
     torch.save(payload, tmp_path / "classes.pt")
     with pytest.raises(UserInputError, match="class table"):
         load_checkpoint(tmp_path / "classes.pt")
+    payload = torch.load(tmp_path / "views.pt", weights_only=True)
+    payload["collect_config"] = {"positions": "many"}
+    torch.save(payload, tmp_path / "scene.pt")
+    with pytest.raises(UserInputError, match="collect_config differs"):
+        load_checkpoint(tmp_path / "scene.pt")
+    assert load_checkpoint(tmp_path / "views.pt")["dataset_fingerprint"] == \
+        load_checkpoint(whole)["dataset_fingerprint"]
 
 
 @pytest.fixture(scope="module")

@@ -104,6 +104,9 @@ def check_members(payload: dict) -> None:
         if own.shape != classes.shape or not np.allclose(own, classes):
             raise UserInputError(f"{member['_path']}: its class table differs from the ensemble's; make it again "
                                  "with `deeptrack combine`")
+    if payload.get("collect_config") != members[0].get("collect_config"):  # the scene `track` rebuilds
+        raise UserInputError(f"{where}: its collect_config differs from its first network's; make it again with "
+                             "`deeptrack combine`")
 
 
 def _fitting_config(payload: dict, where: str) -> ModelConfig:
@@ -290,11 +293,11 @@ def write_ensemble(sources: list[str | Path], destination: str | Path) -> Path:
         if other.shape != classes.shape or not np.allclose(other, classes):
             raise UserInputError(f"{source} answers other classes than {sources[0]} ({len(other)} against "
                                  f"{len(classes)}); combine networks trained on the same class table")
-    fingerprints = sorted({str(p.get("dataset_fingerprint")) for p in loaded})
+    fingerprints = {p.get("dataset_fingerprint") for p in loaded}
     payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "package_version": __version__,
                "kind": ENSEMBLE_KIND, "classes": classes.tolist(), "members": [_released(p) for p in loaded],
                "member_files": [str(source) for source in sources],
-               "dataset_fingerprint": fingerprints[0] if len(fingerprints) == 1 else None}
+               "dataset_fingerprint": fingerprints.pop() if len(fingerprints) == 1 else None}
     if loaded[0].get("collect_config") is not None:
         payload["collect_config"] = loaded[0]["collect_config"]  # the scene the closed loop rebuilds
     destination = Path(destination)

@@ -47,10 +47,6 @@ class EnsemblePredictor:
         """Time spent in the networks (and their windows), summed over calls and members."""
         return sum(member.seconds for member in self.members)
 
-    @property
-    def heads(self) -> tuple[str, ...]:
-        return tuple(name for name in self.members[0].heads if all(name in m.heads for m in self.members))
-
     def __call__(self, frame1: np.ndarray, frame2: np.ndarray,
                  own_velocity: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Named outputs for one pair of RGB frames of any size, each without the batch axis."""

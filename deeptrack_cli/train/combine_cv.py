@@ -15,8 +15,6 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-import torch
-
 from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.train import CombineConfig, CVConfig
 from deeptrack_cli.data.kinds import dataset_kind
@@ -26,9 +24,10 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, models_from_checkpoint, write_ensemble
 from deeptrack_cli.model.ensemble import average_answers
-from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict, with_mirror_average
+from deeptrack_cli.model.inference import answer_classes, answer_velocities
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
+from deeptrack_cli.train.evaluate import member_answers
 
 
 def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int], None] | None = None) -> CVResult:
@@ -80,16 +79,10 @@ def score_fold(model: Path, data: str, held_out: list[str], test_mirror: bool) -
     """The fold result `cv` writes, for an ensemble checkpoint: each member answers the pairs as it sees them."""
     checkpoint = load_checkpoint(model)
     classes, runtime = checkpoint_classes(checkpoint), pick_runtime()
-    single, mirrored = [], []
     with PAIR_KIND.open(data) as handle:
-        for member in models_from_checkpoint(checkpoint):
-            pairs = PAIR_KIND.decode(handle, held_out, member.config, 0)
-            member = member.to(runtime.device, memory_format=torch.channels_last)
-            plain = predict(member, pairs.image1, pairs.image2, runtime)
-            single.append(plain)
-            if test_mirror:
-                mirrored.append(with_mirror_average(member, plain, pairs.image1, pairs.image2, runtime, classes))
-    outputs = average_answers(mirrored if test_mirror else single)
+        single, mirrored, pairs = member_answers(PAIR_KIND, handle, held_out, models_from_checkpoint(checkpoint),
+                                                 runtime, classes, test_mirror)
+    outputs = average_answers(mirrored or single)
     predicted = answer_classes(outputs, classes)
     result = {"held_out": list(held_out), "predicted": predicted.tolist(),
               "velocity": answer_velocities(outputs, classes).round(5).tolist(),

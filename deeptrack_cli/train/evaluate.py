@@ -25,7 +25,7 @@ from deeptrack_cli.model.checkpoint import (
     models_from_checkpoint,
 )
 from deeptrack_cli.model.ensemble import average_answers
-from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict_pairs
+from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict, with_mirror_average
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.follower import follower_outputs, follower_tasks, validate_follower
@@ -87,6 +87,22 @@ def misclassified_gallery(pairs: PairSet, predicted: np.ndarray, classes: np.nda
     return len(wrong)
 
 
+def member_answers(kind: DatasetKind, handle, names: list[str], models: list, runtime, classes: np.ndarray,
+                   test_mirror: bool) -> tuple[list[dict], list[dict] | None, PairSet]:
+    """Each network's answers for the pairs of ``names``, decoded as that network sees them (its band,
+    its window): single-view, and mirror-averaged where ``test_mirror`` (else None); and the pairs
+    (their labels and velocities are the same whichever network's decoding)."""
+    single, mirrored = [], []
+    for model in models:
+        pairs = kind.decode(handle, names, model.config, 0)
+        model = model.to(runtime.device, memory_format=torch.channels_last)
+        plain = predict(model, pairs.image1, pairs.image2, runtime)
+        single.append(plain)
+        if test_mirror:
+            mirrored.append(with_mirror_average(model, plain, pairs.image1, pairs.image2, runtime, classes))
+    return single, mirrored if test_mirror else None, pairs
+
+
 def evaluate_pairs(kind: DatasetKind, model_path: str, data: str, positions: tuple[str, ...] = (),
                    out_json: str | None = None, gallery: str | None = None, confusion_png: str | None = None,
                    scatter: str | None = None, test_mirror: bool = False) -> Evaluation:
@@ -98,12 +114,8 @@ def evaluate_pairs(kind: DatasetKind, model_path: str, data: str, positions: tup
     with kind.open(data) as handle:
         check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
         names, _ = kind.resolve(handle, positions, ())
-        answers = []
-        for model in models:
-            pairs = kind.decode(handle, names, model.config, 0)
-            model = model.to(runtime.device, memory_format=torch.channels_last)
-            answers.append(predict_pairs(model, pairs.image1, pairs.image2, runtime, classes, test_mirror))
-        outputs = average_answers(answers) if len(answers) > 1 else answers[0]
+        single, mirrored, pairs = member_answers(kind, handle, names, models, runtime, classes, test_mirror)
+        outputs = average_answers(mirrored or single)
         result = score(pairs.label, answer_classes(outputs, classes), classes, names,
                        answer_velocities(outputs, classes), pairs.velocity)
         if gallery:
