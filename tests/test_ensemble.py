@@ -209,4 +209,19 @@ def test_bad_combinations_of_runs_are_one_line(two_cross_validations, learnable_
     assert not (tmp_path / "x").exists()
     (tmp_path / "x").mkdir()
     exists = run("combine", "--runs", f"{whole},{window}", "--out", tmp_path / "x")
-    assert_one_line_error(exists, "exists", "another --out")
+    assert_one_line_error(exists, "exists", "--resume")
+    strange = run("combine", "--runs", f"{whole},{window}", "--out", tmp_path / "x", "--resume")
+    assert_one_line_error(strange, "no combination of the runs")
+
+
+def test_an_interrupted_combination_resumes_to_the_same_table(two_cross_validations, tmp_path):
+    whole, window = two_cross_validations
+    out = tmp_path / "views"
+    assert run("combine", "--runs", f"{whole},{window}", "--out", out).exit_code == 0
+    table = json.loads((out / "cv.json").read_text())
+    (out / "fold_2" / "fold_result.json").unlink()  # as if killed while scoring fold 2
+    (out / "cv.json").unlink()
+    resumed = run("combine", "--runs", f"{whole},{window}", "--out", out, "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    assert "fold 1/2" not in resumed.output and "fold 2/2" in resumed.output
+    assert json.loads((out / "cv.json").read_text())["accuracy_per_fold"] == table["accuracy_per_fold"]

@@ -13,7 +13,11 @@ from deeptrack_cli.errors import UserInputError
 
 
 @config_command(CombineConfig, "combine", field_options(CombineConfig))
-def combine_command(source: ConfigSource) -> None:
+def combine_command(
+    source: ConfigSource,
+    resume: bool = typer.Option(False, help="--runs: continue an interrupted combination in --out at the fold "
+                                            "it stopped in."),
+) -> None:
     """Several pair networks as one checkpoint (`evaluate` and `track` average their answers), or the
     Table 1 of finished cross-validations' networks combined fold by fold."""
     with user_errors():
@@ -22,7 +26,8 @@ def combine_command(source: ConfigSource) -> None:
             from deeptrack_cli.data.kinds.pairs import PAIR_KIND
             from deeptrack_cli.train.combine_cv import combine_cross_validations
 
-            result = combine_cross_validations(config, on_fold=lambda k, n: typer.echo(f"fold {k}/{n}", err=True))
+            result = combine_cross_validations(config, on_fold=lambda k, n: typer.echo(f"fold {k}/{n}", err=True),
+                                               resume=resume)
             typer.echo(PAIR_KIND.format_cv(result))
             return
         from deeptrack_cli.model.checkpoint import write_ensemble

@@ -30,8 +30,11 @@ from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
 from deeptrack_cli.train.evaluate import member_answers
 
 
-def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int], None] | None = None) -> CVResult:
-    """Each fold's networks of the runs ``config.runs`` as one ensemble, scored; the combined Table 1."""
+def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int], None] | None = None,
+                              resume: bool = False) -> CVResult:
+    """Each fold's networks of the runs ``config.runs`` as one ensemble, scored; the combined Table 1.
+
+    ``resume`` continues an interrupted combination of the same runs at the fold it stopped in."""
     if len(config.runs) < 2:
         raise UserInputError(f"--runs needs at least two cross-validation folders, got {len(config.runs)}; pass them "
                              "comma-separated, e.g. --runs runs/cv_whole,runs/cv_window")
@@ -51,13 +54,14 @@ def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int
     if info.fingerprint != stored[0]["fingerprint"]:
         raise UserInputError(f"{cv.train.data} is not the dataset {config.runs[0]} was cross-validated on "
                              "(its fingerprint differs); restore that file")
-    if Path(config.destination).exists():
-        raise UserInputError(f"{config.destination} exists; choose another --out, or remove it to combine again")
-    folder = open_run_folder(config.destination, resume=False)
+    _check_resumable(Path(config.destination), config, resume)
+    folder = open_run_folder(config.destination, resume=resume)
     write_json(folder / "split.json", stored[0]["split"])
     write_config(folder, {"combine": config.to_dict(), "cv": cv.to_dict(),
                           "dataset": kind.dataset_record(info)})
     for k, held_out in enumerate(folds):
+        if (folder / f"fold_{k + 1}" / FOLD_RESULT).is_file():
+            continue  # scored before the interruption
         if on_fold:
             on_fold(k + 1, len(folds))
         members = [Path(run) / f"fold_{k + 1}" / "weights" / "last.pt" for run in config.runs]
@@ -91,6 +95,18 @@ def score_fold(model: Path, data: str, held_out: list[str], test_mirror: bool) -
         result["single_view_accuracy"] = float((answer_classes(average_answers(single), classes)
                                                 == pairs.label).mean())
     return result
+
+
+def _check_resumable(out: Path, config: CombineConfig, resume: bool) -> None:
+    if not out.exists():
+        return
+    if not resume:
+        raise UserInputError(f"{out} exists; pass --resume to continue it, or choose another --out")
+    stored = out / CONFIG_FILE
+    runs = json.loads(stored.read_text()).get("combine", {}).get("runs") if stored.is_file() else None
+    if runs != list(config.runs):
+        raise UserInputError(f"{out} holds no combination of the runs {', '.join(config.runs)}; resume it with the "
+                             "runs it was made of, or choose another --out")
 
 
 def _finished_run(run: Path) -> dict:
