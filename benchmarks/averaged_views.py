@@ -1,8 +1,9 @@
 """Table 1 accuracy of several pair networks' answers averaged: does a second view add what one lacks?
 
-Each network answers the held-out pairs mirror-averaged (as `deeptrack evaluate` does by default);
-their class probabilities are averaged and the accuracy of each alone and of the average printed.
-docs/training.md ("Two networks, one per view") used it on folds 1 and 4:
+Each network answers the held-out pairs mirror-averaged (as `deeptrack evaluate` does by default),
+decoded as it sees them; their class probabilities are averaged and the accuracy of each alone and
+of the average printed. The same average as `deeptrack combine` + `deeptrack evaluate`, without
+writing a checkpoint. docs/training.md ("Two networks, one per view") used it on folds 1 and 4:
 
     python benchmarks/averaged_views.py --data data/deeptrack.h5 --positions 05,07,17,18 \\
         runs/cos14_f4/weights/last.pt runs/wincos14_f4/weights/last.pt
@@ -13,29 +14,13 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import torch
 
 from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.inference import predict_pairs
-from deeptrack_cli.model.network import CLASS_LOGITS
+from deeptrack_cli.model.ensemble import average_answers
+from deeptrack_cli.model.inference import answer_classes
 from deeptrack_cli.model.runtime import pick_runtime
-
-
-def class_probabilities(model_path: str, data: str, positions: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(N, K) mirror-averaged class probabilities of one network on the positions' pairs, and their labels."""
-    checkpoint = load_checkpoint(model_path)
-    model, classes, runtime = model_from_checkpoint(checkpoint), checkpoint_classes(checkpoint), pick_runtime()
-    kind = dataset_kind(data)
-    with kind.open(data) as handle:
-        check_classes(classes, np.asarray(handle.attrs["classes"]), model_path, data)
-        names, _ = kind.resolve(handle, positions, ())
-        pairs = kind.decode(handle, names, model.config, 0)
-    model = model.to(runtime.device, memory_format=torch.channels_last)
-    logits = np.asarray(predict_pairs(model, pairs.image1, pairs.image2, runtime, classes, True)[CLASS_LOGITS],
-                        dtype=np.float64)
-    exp = np.exp(logits - logits.max(axis=1, keepdims=True))
-    return exp / exp.sum(axis=1, keepdims=True), np.asarray(pairs.label)
+from deeptrack_cli.train.evaluate import member_answers
 
 
 def main() -> None:
@@ -44,14 +29,18 @@ def main() -> None:
     parser.add_argument("--data", required=True, help="the pair dataset")
     parser.add_argument("--positions", required=True, help="held-out positions, comma-separated")
     args = parser.parse_args()
-    positions = tuple(args.positions.split(","))
-    answers, labels = [], None
-    for path in args.models:
-        probabilities, labels = class_probabilities(path, args.data, positions)
-        answers.append(probabilities)
-        print(f"{path}: {(probabilities.argmax(1) == labels).mean():.4f}")
-    averaged = np.mean(answers, axis=0)
-    print(f"averaged ({len(answers)} networks, {len(labels)} pairs): {(averaged.argmax(1) == labels).mean():.4f}")
+    checkpoints = [load_checkpoint(path) for path in args.models]
+    classes, kind = checkpoint_classes(checkpoints[0]), dataset_kind(args.data)
+    with kind.open(args.data) as handle:
+        for path, checkpoint in zip(args.models, checkpoints, strict=True):
+            check_classes(checkpoint_classes(checkpoint), np.asarray(handle.attrs["classes"]), path, args.data)
+        names, _ = kind.resolve(handle, tuple(args.positions.split(",")), ())
+        _, answers, pairs = member_answers(kind, handle, names, [model_from_checkpoint(c) for c in checkpoints],
+                                           pick_runtime(), classes, True)
+    for path, answer in zip(args.models, answers, strict=True):
+        print(f"{path}: {(answer_classes(answer, classes) == pairs.label).mean():.4f}")
+    averaged = answer_classes(average_answers(answers), classes)
+    print(f"averaged ({len(answers)} networks, {len(pairs.label)} pairs): {(averaged == pairs.label).mean():.4f}")
 
 
 if __name__ == "__main__":

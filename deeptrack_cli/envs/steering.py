@@ -109,8 +109,9 @@ def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndar
         if not arc_is_clear(pose, v, float(candidate), room, others, clearance, horizon, robot_clearance):
             continue
         if prefer is None or prefer(float(candidate)):
-            return v, candidate if candidate is w else float(candidate)
-        fallback = float(candidate) if fallback is None else fallback
+            return v, float(candidate)
+        if fallback is None:
+            fallback = float(candidate)
     if fallback is not None:
         return v, fallback
     return 0.0, math.copysign(1.0, _open_side(pose, room, others))

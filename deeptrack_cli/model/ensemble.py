@@ -20,10 +20,13 @@ def average_answers(answers: list[dict[str, np.ndarray]]) -> dict[str, np.ndarra
     """The members' named outputs for the same pairs as one answer.
 
     Class logits become the logarithm of the mean class probability; any other output that
-    every member gives is averaged; an output some member lacks is left out.
+    every member gives is averaged; an output some member lacks is left out. One answer is
+    returned as it is.
     """
     if not answers:
         raise ValueError("no answers to average")
+    if len(answers) == 1:
+        return answers[0]  # one network's answer stands as it is
     shared = [name for name in answers[0] if all(name in answer for answer in answers)]
     averaged = {}
     for name in shared:
