@@ -100,3 +100,7 @@ def test_trajectories_wrap_into_rows_and_keep_their_title(tmp_path):
     image = cv2.imread(str(tmp_path / "t.png"))
     assert image.shape[:2] == (840, 1200)  # 3 columns x 2 rows of 4-inch panels at 100 dpi
     assert (image[:25] < 100).any()  # the title's dark pixels lie inside the figure's top
+    plot_trajectories({"expert": [episode]}, tmp_path / "one.png")  # one narrow panel: the title wraps
+    image = cv2.imread(str(tmp_path / "one.png"))
+    top = image[:60]
+    assert (top < 100).any() and (top[:, :4] > 200).all() and (top[:, -4:] > 200).all()  # not cut at the edges

@@ -2,12 +2,13 @@
 
 Panels wrap after ``COLUMNS`` so five policies do not squeeze into one row, each panel keeps
 equal metres on both axes by widening its limits (not by shrinking the box), and the figure's
-layout engine makes room for the title instead of cutting it.
+layout engine makes room for the title, wrapped to the figure's width, instead of cutting it.
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -21,6 +22,7 @@ from deeptrack_cli.files import atomic_path  # noqa: E402
 COLUMNS = 3  # panels per row
 PANEL_INCHES = 4.0
 TITLE = "paths from each episode's start, heading up the page (x: where the target was lost)"
+TITLE_CHARACTERS_PER_INCH = 12  # of the 10 pt title: it is wrapped to the figure's width, not cut at its edges
 
 
 def plot_trajectories(episodes: dict[str, list], path: Path) -> None:
@@ -54,7 +56,7 @@ def plot_trajectories(episodes: dict[str, list], path: Path) -> None:
             ax.legend(fontsize=8, loc="best")
     for ax in axes.flat[len(names):]:
         ax.set_visible(False)
-    fig.suptitle(TITLE, fontsize=10)
+    fig.suptitle(textwrap.fill(TITLE, int(PANEL_INCHES * columns * TITLE_CHARACTERS_PER_INCH)), fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
