@@ -223,7 +223,7 @@ def test_with_an_obstacle_right_ahead_the_expert_drives_round_it_closely_instead
     assert arc_is_clear(drive.pose, v, w, room, [], TIGHT_CLEARANCE, 1.0, 0.4)
 
 
-def test_the_view_rescue_keeps_a_way_on_only_among_the_commands_that_keep_the_target():
+def test_the_view_rescue_backs_off_from_a_drum_rather_than_turn_back_to_face_it():
     from deeptrack_cli.control.lookahead import (
         LOSS_AFTER,
         RESCUE_AFTER,
@@ -239,16 +239,29 @@ def test_the_view_rescue_keeps_a_way_on_only_among_the_commands_that_keep_the_ta
     room = Room(5.0, ((0.25, -0.45, 0.25),))  # a drum close on the right, the target behind it, out of view
     drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.2, 0.3]), 1.0, 1.0, 0.115)
     facing = np.array([[0.0, -1.0]])  # the turn on the spot back to the target leaves it facing the drum
-    law = np.array([0.4, -1.0])
-    # every command with a way on would keep the target out of view beyond the loss rule, so the
-    # rescue turns back to it, though that leaves it facing the drum
+    law = np.array([0.2, -1.0])  # near the standoff: slow enough to back off
     late = Scene2D(room, [], np.array([1.0, -2.2, -1.5]), (0.3, 0.0), math.radians(30.0), RESCUE_AFTER + 0.5)
     assert not leaves_a_way_on(facing, drive, late)[0]
     commands = candidates(law)
-    with_way = clear(commands, drive, late) & leaves_a_way_on(commands, drive, late)
+    forward = commands[:, 0] >= 0
+    # every forward command with a way on keeps the target out of view beyond the loss rule ...
+    with_way = clear(commands, drive, late) & leaves_a_way_on(commands, drive, late) & forward
     assert time_out_of_view(commands[with_way], drive, late).min() > LOSS_AFTER
+    # ... so the rescue backs off, keeping the target, to a pose with a way on that keeps it in view
     answer = plan(law, drive, late)
+    assert answer[0] < 0
     assert time_out_of_view(answer[None, :], drive, late)[0] <= LOSS_AFTER
+    assert leaves_a_way_on(answer[None, :], drive, late, in_view=True)[0]
+    assert (candidates(np.array([0.5, -1.0]))[:, 0] >= 0).all()  # a law driving on is not second-guessed backwards
+
+
+def test_backing_off_against_a_wall_stops_and_keeps_facing_the_target():
+    from deeptrack_cli.control.lookahead import Drive, Scene2D, steered
+
+    room = Room(5.0)
+    drive = Drive(np.array([-4.75, 0.0, 0.0]), np.zeros(2), 1.0, 1.0, 0.115)  # its back 0.07 m from the wall
+    scene = Scene2D(room, [], np.array([-3.0, 0.2, 0.0]), (0.0, 0.0), math.radians(30.0))
+    assert np.allclose(steered(np.array([-0.2, 0.1]), drive, scene), [0.0, 0.1])  # not a turn to the open side
 
 
 def test_the_rescue_prefers_keeping_the_target_then_a_way_on_then_the_cost():
@@ -262,6 +275,12 @@ def test_the_rescue_prefers_keeping_the_target_then_a_way_on_then_the_cost():
     assert choose(cost, ok, np.array([True, False, False, True]), keeps) == 1  # keeping beats a way on
     assert choose(cost, ok, way_on, np.zeros(4, bool)) == 0  # none keeps it: a way on, then the cost
     assert choose(cost, np.zeros(4, bool), way_on, keeps) == 0  # none clear: the cheapest
+    # a way on that keeps the target in view comes first of all
+    assert choose(cost, ok, way_on, keeps, None, np.array([False, True, False, False])) == 1
+    # passing closer (clear at the tight clearances only) to keep the target beats losing it
+    only_3_keeps = np.array([False, False, False, True])
+    assert choose(cost, ok, way_on, only_3_keeps, np.ones(4, bool)) == 3
+    assert choose(cost, ok, way_on, only_3_keeps) == 0
 
 
 def test_behind_an_obstacle_the_expert_steers_along_the_targets_trail():

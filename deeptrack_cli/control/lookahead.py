@@ -44,6 +44,8 @@ CHANGE_WEIGHT = 1.0  # per m/s or rad/s of change from the law's command
 TIGHT_CLEARANCE = 0.24
 TIGHT_ROBOT_CLEARANCE = 0.40
 WAY_ON_SPEED = 0.1  # m/s, of the forward arcs that show a rescue's end pose still has a way on
+BACK_SPEEDS = (-0.1, -0.2)  # m/s, the rescue's backing-off commands
+BACK_BELOW = 0.3  # m/s: backing off is tried only when the law's own speed is under this (near the standoff)
 
 
 @dataclass(frozen=True)
@@ -128,9 +130,11 @@ def time_out_of_view(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.n
 
 
 def candidates(law: np.ndarray) -> np.ndarray:
-    """(C, 2) the commands tried when the view is at stake: shares of the law's speed at every turn rate."""
+    """(C, 2) the commands tried when the view is at stake: shares of the law's speed at every turn rate, and
+    backing off slowly at every turn rate (room to turn past an obstacle that stands too close)."""
     turns = np.append(TURNS, law[1])
-    return np.array([(law[0] * share, w) for share in SPEED_SHARES for w in turns])
+    speeds = [law[0] * share for share in SPEED_SHARES] + (list(BACK_SPEEDS) if law[0] < BACK_BELOW else [])
+    return np.array([(v, w) for v in speeds for w in turns])
 
 
 def steered(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
@@ -147,7 +151,10 @@ def steered(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
                               robot_clearance))
 
     if law[0] <= 0:
-        return rule(float(law[0]))
+        answer = rule(float(law[0]))
+        # backing off with no clear way back: stop and keep turning as the law does (a turn on the spot sweeps
+        # nothing), rather than the rule's turn to the open side, which faces away from the target
+        return answer if answer[0] != 0 or law[0] == 0 else np.array([0.0, float(law[1])])
     for clearance, robot_clearance in ((FOLLOWER_CLEARANCE, FOLLOWER_ROBOT_CLEARANCE),
                                        (TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE)):
         for share in SPEED_SHARES[:-1]:
@@ -164,28 +171,55 @@ def plan(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
     if (scene.out_of_view < RESCUE_AFTER
             or time_out_of_view(steered_answer[None, :], drive, scene)[0] <= VIEW_BUDGET):
         return steered_answer
+    return rescue(law, drive, scene)
+
+
+def rescue(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
+    """The clear command that keeps the target out of view least, the law's command changed least (``choose``)."""
     commands = candidates(law)
     hidden = time_out_of_view(commands, drive, scene)
     cost = BUDGET_WEIGHT * np.clip(hidden - VIEW_BUDGET, 0.0, None) + CHANGE_WEIGHT * np.abs(commands - law).sum(axis=1)
+    way_on, way_in_view = ways_on(commands, drive, scene)
     ok = clear(commands, drive, scene)
-    return commands[choose(cost, ok, leaves_a_way_on(commands, drive, scene), hidden <= LOSS_AFTER)]
+    tight = clear(commands, drive, scene, TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE)
+    return commands[choose(cost, ok, way_on, hidden <= LOSS_AFTER, tight, way_in_view)]
 
 
-def choose(cost: np.ndarray, ok: np.ndarray, way_on: np.ndarray, keeps: np.ndarray) -> int:
+def choose(cost: np.ndarray, ok: np.ndarray, way_on: np.ndarray, keeps: np.ndarray,
+           tight: np.ndarray | None = None, way_in_view: np.ndarray | None = None) -> int:
     """The index of the cheapest clear command, preferring those that keep the target (out of view no
     longer than the loss rule allows) and, among those, the ones that leave a way on: a turn back that
-    leaves no way on beats one that keeps a way on and loses the target."""
-    for allowed in (ok & way_on & keeps, ok & keeps, ok & way_on, ok):
+    leaves no way on beats one that keeps a way on and loses the target. First of all come those
+    whose way on keeps the target in view (``way_in_view``: backing off from an obstacle that stands
+    too close, rather than turning back to face it); with ``tight`` (clear at the last resort's
+    clearances), a command that keeps the target only by passing closer comes before one that loses it."""
+    tight = ok if tight is None else tight
+    way_in_view = np.zeros_like(ok) if way_in_view is None else way_in_view
+    for allowed in (ok & way_in_view & keeps, ok & way_on & keeps, ok & keeps, tight & way_on & keeps,
+                    tight & keeps, ok & way_on, ok):
         if allowed.any():
             return int(np.argmin(np.where(allowed, cost, np.inf)))
     return int(np.argmin(cost))
 
 
-def leaves_a_way_on(commands: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
-    """(C,) whether, where each command ends after the view horizon, some slow forward arc keeps the tight
-    clearances: a turn back to a target behind an obstacle that leaves the follower facing it, with no
-    way round, is the last choice of the rescue, not the first."""
+def ways_on(commands: np.ndarray, drive: Drive, scene: Scene2D) -> tuple[np.ndarray, np.ndarray]:
+    """(C,) twice: whether, where each command ends after the view horizon, some slow forward arc keeps the
+    tight clearances (a turn back to a target behind an obstacle that leaves the follower facing it,
+    with no way round, is the last choice of the rescue, not the first); and whether such an arc also
+    ends, a second on, with the target's place at the horizon inside the field of view."""
     ends = paths(drive, commands, VIEW_HORIZON)[:, -1, :]
     probes = np.array([(WAY_ON_SPEED, w) for w in TURNS])
-    return np.array([clear(probes, Drive(end, np.zeros(2), drive.w_max, drive.accel, drive.half_track), scene,
-                           TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE).any() for end in ends])
+    target = target_path(scene, VIEW_HORIZON)[-1]
+    way_on, in_view = np.zeros(len(ends), dtype=bool), np.zeros(len(ends), dtype=bool)
+    for k, end in enumerate(ends):
+        ok = clear(probes, Drive(end, np.zeros(2), drive.w_max, drive.accel, drive.half_track), scene,
+                   TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE)
+        bearing = math.atan2(target[1] - end[1], target[0] - end[0]) - (end[2] + probes[:, 1] * FOLLOWER_HORIZON)
+        seen = np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) < scene.half_fov - VIEW_EDGE
+        way_on[k], in_view[k] = ok.any(), (ok & seen).any()
+    return way_on, in_view
+
+
+def leaves_a_way_on(commands: np.ndarray, drive: Drive, scene: Scene2D, in_view: bool = False) -> np.ndarray:
+    """(C,) ``ways_on``'s first answer, or with ``in_view`` its second."""
+    return ways_on(commands, drive, scene)[1 if in_view else 0]
