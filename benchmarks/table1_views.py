@@ -8,9 +8,12 @@ them into `OUT/views_fK.pt`; and scores the fold's pairs as `deeptrack evaluate`
 checkpoint (each member decodes the pairs its own way, answers mirror-averaged, class
 probabilities averaged). Each member alone, the average, per-position accuracy, v and w RMSE
 go to `OUT/table1_views.json`, merged fold by fold, so an
-interrupted run loses at most the fold it was in. docs/training.md ("Two networks, one per view"):
+interrupted run loses at most the fold it was in. `--members` picks other networks (the same two
+at a second seed: `cos14s1`, `wincos14s1`) and `--tag` names their ensembles and table.
+docs/training.md ("Two networks per fold, five folds"):
 
     python benchmarks/table1_views.py --data data/deeptrack.h5 --out runs
+    python benchmarks/table1_views.py --members cos14,cos14s1,wincos14 --tag views3
 """
 
 from __future__ import annotations
@@ -34,7 +37,9 @@ from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.evaluate import member_answers
 
 COMMON = ["--preset", "cpu", "--lr-shape", "cosine"]
-MEMBERS = {"cos14": [], "wincos14": ["--window", "0.5", "--window-fit", "4", "--window-coords"]}
+WINDOW = ["--window", "0.5", "--window-fit", "4", "--window-coords"]
+# the networks a fold's ensemble may hold, by run-folder name: the whole band and the window, each at two seeds
+MEMBERS = {"cos14": [], "wincos14": WINDOW, "cos14s1": ["--seed", "1"], "wincos14s1": [*WINDOW, "--seed", "1"]}
 EPOCHS = 14  # the cpu preset's
 
 
@@ -83,23 +88,27 @@ def main() -> None:
     parser.add_argument("--split-seed", type=int, default=0)
     parser.add_argument("--only", default="", help="comma-separated fold numbers (1-based); empty: all")
     parser.add_argument("--no-train", action="store_true", help="score the folds whose members are finished only")
+    parser.add_argument("--members", default="cos14,wincos14", help=f"comma-separated, of {', '.join(MEMBERS)}")
+    parser.add_argument("--tag", default="views", help="names the ensembles (OUT/TAG_fK.pt) and the table "
+                        "(OUT/table1_TAG.json)")
     args = parser.parse_args()
+    members = {name: MEMBERS[name] for name in args.members.split(",")}
     out = Path(args.out)
     kind = dataset_kind(args.data)
     with kind.open(args.data) as handle:
         info = kind.info(handle)
         folds = split_for(kind.groups(handle), info.fingerprint, args.data, None, args.folds, args.split_seed)["folds"]
-    table_file = out / "table1_views.json"
+    table_file = out / f"table1_{args.tag}.json"
     table = json.loads(table_file.read_text()) if table_file.is_file() else {}
     wanted = [int(k) for k in args.only.split(",") if k] or list(range(1, len(folds) + 1))
     for k in wanted:
         positions = folds[k - 1]
-        folders = [out / f"{name}_f{k}" for name in MEMBERS]
+        folders = [out / f"{name}_f{k}" for name in members]
         if args.no_train and not all(map(finished, folders)):
             continue
-        seconds = [train_member(args.data, f, positions, extra) for f, extra in zip(folders, MEMBERS.values(),
+        seconds = [train_member(args.data, f, positions, extra) for f, extra in zip(folders, members.values(),
                                                                                     strict=True)]
-        model = write_ensemble([f / "weights" / "last.pt" for f in folders], out / f"views_f{k}.pt")
+        model = write_ensemble([f / "weights" / "last.pt" for f in folders], out / f"{args.tag}_f{k}.pt")
         table[str(k)] = {**score_fold(model, args.data, positions), "model": str(model),
                          "train_seconds_here": seconds, "dataset_fingerprint": info.fingerprint}
         write_json(table_file, table)
