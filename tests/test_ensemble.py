@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import h5py
 import numpy as np
@@ -204,6 +205,13 @@ def test_bad_combinations_of_runs_are_one_line(two_cross_validations, learnable_
     (other / "fold_2" / "fold_result.json").unlink()
     unfinished = run("combine", "--runs", f"{whole},{other}", "--out", tmp_path / "x")
     assert_one_line_error(unfinished, "unfinished folds (2)", "--resume")
+    mirrored = tmp_path / "mirrored"
+    shutil.copytree(window, mirrored)
+    stored = json.loads((mirrored / "config.json").read_text())
+    stored["cv"]["test_mirror"] = not stored["cv"]["test_mirror"]
+    (mirrored / "config.json").write_text(json.dumps(stored))
+    scored_otherwise = run("combine", "--runs", f"{whole},{mirrored}", "--out", tmp_path / "x")
+    assert_one_line_error(scored_otherwise, "test_mirror", "scored the same way")
     not_cv = run("combine", "--runs", f"{whole},{model.parent.parent}", "--out", tmp_path / "x")
     assert_one_line_error(not_cv, "not a cross-validation folder")
     assert not (tmp_path / "x").exists()

@@ -44,6 +44,9 @@ def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int
         if other["folds"] != folds or other["fingerprint"] != stored[0]["fingerprint"]:
             raise UserInputError(f"{run} was cross-validated on another split or dataset than {config.runs[0]}; "
                                  "combine runs of the same dataset and split")
+        if other["cv"].test_mirror != cv.test_mirror:
+            raise UserInputError(f"{run} scored its folds with test_mirror {other['cv'].test_mirror}, "
+                                 f"{config.runs[0]} with {cv.test_mirror}; combine runs scored the same way")
     kind = dataset_kind(cv.train.data)
     if kind.name != PAIRS:
         raise UserInputError(f"{config.runs[0]} cross-validated a continuous dataset; --runs combines Table 1 "
