@@ -231,10 +231,13 @@ def test_the_view_rescue_backs_off_from_a_drum_rather_than_turn_back_to_face_it(
         Scene2D,
         candidates,
         clear,
-        leaves_a_way_on,
         plan,
         time_out_of_view,
+        ways_on,
     )
+
+    def leaves_a_way_on(commands, drive, scene, in_view=False):
+        return ways_on(commands, drive, scene)[1 if in_view else 0]
 
     room = Room(5.0, ((0.25, -0.45, 0.25),))  # a drum close on the right, the target behind it, out of view
     drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.2, 0.3]), 1.0, 1.0, 0.115)

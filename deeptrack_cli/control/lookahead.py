@@ -9,9 +9,10 @@ longer than the loss rule allows. So the expert predicts ``VIEW_HORIZON`` second
 driving its steered command) and, when the target would be out of the field of view for longer
 than ``VIEW_BUDGET`` (the time it is already out, the predicted ticks out, and the turn back at
 the horizon's end), it drives instead the clear command — any share of the law's speed down to
-a turn on the spot, at any turn rate — with the least cost: the time out of view beyond the
-budget first, then the change from the law's command. A round base turning on the spot sweeps
-nothing, so a stopped follower always has an answer that keeps the target in view.
+a turn on the spot, or, near the standoff, backing off slowly, at any turn rate — with the least
+cost: the time out of view beyond the budget first, then the change from the law's command
+(``choose`` says which commands come first). A round base turning on the spot sweeps nothing, so
+a stopped follower always has an answer that keeps the target in view.
 """
 
 from __future__ import annotations
@@ -219,7 +220,3 @@ def ways_on(commands: np.ndarray, drive: Drive, scene: Scene2D) -> tuple[np.ndar
         way_on[k], in_view[k] = ok.any(), (ok & seen).any()
     return way_on, in_view
 
-
-def leaves_a_way_on(commands: np.ndarray, drive: Drive, scene: Scene2D, in_view: bool = False) -> np.ndarray:
-    """(C,) ``ways_on``'s first answer, or with ``in_view`` its second."""
-    return ways_on(commands, drive, scene)[1 if in_view else 0]
