@@ -155,7 +155,7 @@ def steered(law: np.ndarray, drive: Drive, scene: Scene2D) -> np.ndarray:
         answer = rule(float(law[0]))
         # backing off with no clear way back: stop and keep turning as the law does (a turn on the spot sweeps
         # nothing), rather than the rule's turn to the open side, which faces away from the target
-        return answer if answer[0] != 0 or law[0] == 0 else np.array([0.0, float(law[1])])
+        return answer if answer[0] != 0 else np.array([0.0, float(law[1])])
     for clearance, robot_clearance in ((FOLLOWER_CLEARANCE, FOLLOWER_ROBOT_CLEARANCE),
                                        (TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE)):
         for share in SPEED_SHARES[:-1]:
@@ -219,4 +219,3 @@ def ways_on(commands: np.ndarray, drive: Drive, scene: Scene2D) -> tuple[np.ndar
         seen = np.abs(np.arctan2(np.sin(bearing), np.cos(bearing))) < scene.half_fov - VIEW_EDGE
         way_on[k], in_view[k] = ok.any(), (ok & seen).any()
     return way_on, in_view
-
