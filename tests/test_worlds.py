@@ -379,3 +379,28 @@ def test_a_boxed_in_distractor_keeps_turning_one_way_until_it_can_drive():
     assert pilot._keep_turning(0.3, (0.3, -0.2)) == (0.3, -0.2)  # an arc is clear: it drives
     assert pilot._keep_turning(0.3, (0.0, -1.0)) == (0.0, -1.0)  # boxed in again: a fresh start
     assert pilot._keep_turning(0.0, (0.0, 0.5)) == (0.0, 0.5)  # a turn it asked for is not a box
+
+
+def test_many_turn_rates_are_checked_at_once_as_each_alone():
+    from deeptrack_cli.envs.steering import TURN_CANDIDATES, arc, arc_is_clear, arcs, clear_turns
+    room = Room(2.5, ((1.0, 0.4, 0.3), (-0.5, 1.2, 0.5)))
+    others = [np.array([1.2, -0.6]), np.array([-0.4, -0.3])]
+    pose = np.array([0.0, -1.5, 1.0])
+    turns = np.array([0.0, *TURN_CANDIDATES])
+    together = clear_turns(pose, 0.4, turns, room, others, 0.45, 1.5, [0.6, 0.9])
+    alone = [arc_is_clear(pose, 0.4, float(w), room, others, 0.45, 1.5, [0.6, 0.9]) for w in turns]
+    assert together.tolist() == alone and 0 < together.sum() < len(turns)  # some clear, some not
+    assert all(np.array_equal(arcs(pose, 0.4, turns, 1.5)[k], arc(pose, 0.4, float(w), 1.5))
+               for k, w in enumerate(turns))
+
+
+def test_a_drawn_rooms_floor_is_cut_into_cells_covering_the_room_with_the_untiled_texture():
+    from deeptrack_cli.sim.arena import _floor_cells
+    vertices, indices, uvs = _floor_cells(5.0, 10, 6.0, 2.0)
+    points = np.array(vertices)
+    assert points[:, 0].min() == -5.0 and points[:, 0].max() == 5.0 and len(indices) == 10 * 10 * 6
+    # the texture falls where it falls on the untiled floor (corner 6 m out at UV 0, 2 m a repeat)
+    assert np.allclose(np.array(uvs), (points[:, :2] + 6.0) / 2.0)
+    triangles = points[np.array(indices).reshape(-1, 3)][:, :, :2]
+    area = 0.5 * np.abs(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])).sum()
+    assert area == pytest.approx(100.0)  # the cells cover the room once, with no gap

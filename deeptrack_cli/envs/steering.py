@@ -66,14 +66,23 @@ class Room:
 
 def arc(pose: np.ndarray, v: float, w: float, horizon: float) -> np.ndarray:
     """Points (N, 2) a unicycle at ``pose`` passes driving (v, w) for ``horizon`` seconds."""
+    return arcs(pose, v, np.array([w], dtype=np.float64), horizon)[0]
+
+
+def arcs(pose: np.ndarray, v: float, turns: np.ndarray, horizon: float) -> np.ndarray:
+    """``arc`` for every turn rate of ``turns`` (K,) at once: (K, N, 2)."""
     t = np.arange(ARC_STEP, horizon + 1e-9, ARC_STEP)
-    yaw = pose[2] + w * t
-    if abs(w) < 1e-6:
-        xs, ys = pose[0] + v * t * math.cos(pose[2]), pose[1] + v * t * math.sin(pose[2])
-    else:
-        xs = pose[0] + v / w * (np.sin(yaw) - math.sin(pose[2]))
-        ys = pose[1] - v / w * (np.cos(yaw) - math.cos(pose[2]))
-    return np.stack([xs, ys], axis=1)
+    points = np.empty((len(turns), len(t), 2))
+    cos, sin = math.cos(pose[2]), math.sin(pose[2])
+    straight = np.abs(turns) < 1e-6
+    points[straight, :, 0] = pose[0] + v * t * cos
+    points[straight, :, 1] = pose[1] + v * t * sin
+    if not straight.all():
+        w = turns[~straight][:, None]
+        yaw = pose[2] + w * t
+        points[~straight, :, 0] = pose[0] + v / w * (np.sin(yaw) - sin)
+        points[~straight, :, 1] = pose[1] - v / w * (np.cos(yaw) - cos)
+    return points
 
 
 def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
@@ -82,16 +91,22 @@ def arc_is_clear(pose: np.ndarray, v: float, w: float, room: Room, others: list[
     """The arc keeps its clearances, or, for a robot already closer than them, comes no closer.
 
     ``robot_clearance`` is one figure for every robot of ``others`` or one per robot."""
+    turns = np.array([w], dtype=np.float64)
+    return bool(clear_turns(pose, v, turns, room, others, clearance, horizon, robot_clearance)[0])
+
+
+def clear_turns(pose: np.ndarray, v: float, turns: np.ndarray, room: Room, others: list[np.ndarray],
+                clearance: float = CLEARANCE, horizon: float = HORIZON,
+                robot_clearance: float | list[float] = ROBOT_CLEARANCE) -> np.ndarray:
+    """``arc_is_clear`` for every turn rate of ``turns`` (K,) at once: (K,) bool."""
     wall_limit = min(clearance, room.clearance(pose[0], pose[1]))
     per_robot = robot_clearance if isinstance(robot_clearance, list) else [robot_clearance] * len(others)
-    robot_limits = [min(limit, math.hypot(pose[0] - o[0], pose[1] - o[1]))
-                    for o, limit in zip(others, per_robot, strict=True)]
-    for x, y in arc(pose, v, w, horizon):
-        if room.clearance(x, y) < wall_limit:
-            return False
-        if any(math.hypot(x - o[0], y - o[1]) < limit for o, limit in zip(others, robot_limits, strict=True)):
-            return False
-    return True
+    points = arcs(pose, v, turns, horizon)
+    clear = (room.clearances(points) >= wall_limit).all(axis=1)
+    for o, limit in zip(others, per_robot, strict=True):
+        limit = min(limit, math.hypot(pose[0] - o[0], pose[1] - o[1]))
+        clear &= (np.hypot(points[..., 0] - o[0], points[..., 1] - o[1]) >= limit).all(axis=1)
+    return clear
 
 
 def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndarray],
@@ -105,9 +120,9 @@ def steer(pose: np.ndarray, v: float, w: float, room: Room, others: list[np.ndar
     if v == 0:
         return v, w
     fallback = None
-    for candidate in [w, *sorted(TURN_CANDIDATES, key=lambda c: abs(c - w))]:
-        if not arc_is_clear(pose, v, float(candidate), room, others, clearance, horizon, robot_clearance):
-            continue
+    candidates = np.array([w, *sorted(TURN_CANDIDATES, key=lambda c: abs(c - w))], dtype=np.float64)
+    clear = clear_turns(pose, v, candidates, room, others, clearance, horizon, robot_clearance)
+    for candidate in candidates[clear]:
         if prefer is None or prefer(float(candidate)):
             return v, float(candidate)
         if fallback is None:

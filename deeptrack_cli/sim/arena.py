@@ -20,7 +20,8 @@ def build_arena(client: int, config: ArenaConfig, solid_walls: bool = False) -> 
     rng = np.random.default_rng(config.texture_seed)
     folder = textures.texture_folder()
     try:
-        bodies = [_floor(client, config, textures.write_png(textures.floor_texture(rng), folder, "floor.png"))]
+        floor_png = textures.write_png(textures.floor_texture(rng), folder, "floor.png")
+        bodies = [_floor(client, config, floor_png, tiled=solid_walls)]
         half = config.size / 2
         seg = config.size / config.wall_segments
         thickness = 0.1
@@ -42,16 +43,24 @@ def build_arena(client: int, config: ArenaConfig, solid_walls: bool = False) -> 
     return bodies
 
 
-def _floor(client: int, config: ArenaConfig, texture_png: str, tile_m: float = 2.0) -> int:
-    """A flat mesh whose texture repeats every ``tile_m`` metres (the renderer wraps UVs)."""
+def _floor(client: int, config: ArenaConfig, texture_png: str, tile_m: float = 2.0, tiled: bool = False) -> int:
+    """A flat mesh whose texture repeats every ``tile_m`` metres (the renderer wraps UVs).
+
+    ``tiled`` (a drawn world, whose solid walls hide what lies beyond them): the floor stops at the
+    walls and is cut into 1 m cells. The CPU renderer scans every pixel of a triangle's bounding box,
+    so two triangles reaching past the walls cost it about 0.7 ms a 160x120 frame more than small
+    cells covering only the room; the texture falls on the same places either way. The empty world
+    keeps its two triangles, so its frames stay as they were.
+    """
     half = config.size / 2 + 1.0
     reps = 2 * half / tile_m
+    if tiled:
+        vertices, indices, uvs = _floor_cells(config.size / 2, int(round(config.size)), half, tile_m)
+    else:
+        vertices = [[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]]
+        indices, uvs = [0, 1, 2, 0, 2, 3], [[0, 0], [reps, 0], [reps, reps], [0, reps]]
     visual = p.createVisualShape(
-        p.GEOM_MESH,
-        vertices=[[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]],
-        indices=[0, 1, 2, 0, 2, 3],
-        uvs=[[0, 0], [reps, 0], [reps, reps], [0, reps]],
-        normals=[[0, 0, 1]] * 4,
+        p.GEOM_MESH, vertices=vertices, indices=indices, uvs=uvs, normals=[[0, 0, 1]] * len(vertices),
         physicsClientId=client,
     )
     collision = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client)
@@ -60,6 +69,20 @@ def _floor(client: int, config: ArenaConfig, texture_png: str, tile_m: float = 2
                         rgbaColor=[1, 1, 1, 1], physicsClientId=client)
     p.changeDynamics(body, -1, lateralFriction=1.0, physicsClientId=client)
     return body
+
+
+def _floor_cells(half: float, cells: int, uv_origin: float, tile_m: float) -> tuple[list, list, list]:
+    """Vertices, triangle indices and UVs of a square of side 2 * ``half`` cut into ``cells`` x ``cells``
+    squares; the UVs those points have on the untiled floor (its corner ``uv_origin`` m out is UV 0)."""
+    side = np.linspace(-half, half, cells + 1)
+    vertices = [[float(x), float(y), 0.0] for y in side for x in side]
+    uvs = [[(x + uv_origin) / tile_m, (y + uv_origin) / tile_m] for x, y, _ in vertices]
+    indices = []
+    for row in range(cells):
+        for col in range(cells):
+            a = row * (cells + 1) + col
+            indices += [a, a + 1, a + cells + 2, a, a + cells + 2, a + cells + 1]
+    return vertices, indices, uvs
 
 
 def _wall(client: int, center: tuple, extents: tuple, height: float, texture_png: str, solid: bool) -> int:

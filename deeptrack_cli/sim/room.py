@@ -26,11 +26,19 @@ class RoomLook:
         return dataclasses.replace(arena, texture_seed=self.texture_seed, light_direction=self.light_direction)
 
     def expose(self, rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """The camera's frame of ``rgb``: exposure gain and sensor noise, rounded back to uint8."""
-        image = rgb.astype(np.float32) * self.exposure
+        """The camera's frame of ``rgb``: exposure gain and sensor noise, rounded back to uint8.
+
+        Drawn in float32 and in place: this runs on every frame of a drawn world (half the time of
+        float64 noise at 160x120)."""
+        image = rgb.astype(np.float32)
+        image *= np.float32(self.exposure)
         if self.noise_std > 0:
-            image += rng.normal(0.0, self.noise_std, rgb.shape).astype(np.float32)
-        return np.clip(np.rint(image), 0, 255).astype(np.uint8)
+            noise = rng.standard_normal(rgb.shape, dtype=np.float32)
+            noise *= np.float32(self.noise_std)
+            image += noise
+        np.rint(image, out=image)
+        np.clip(image, 0, 255, out=image)
+        return image.astype(np.uint8)
 
 
 def draw_room(rng: np.random.Generator) -> RoomLook:
