@@ -404,3 +404,35 @@ def test_a_drawn_rooms_floor_is_cut_into_cells_covering_the_room_with_the_untile
     triangles = points[np.array(indices).reshape(-1, 3)][:, :, :2]
     area = 0.5 * np.abs(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])).sum()
     assert area == pytest.approx(100.0)  # the cells cover the room once, with no gap
+
+
+def test_the_longest_time_out_of_view_goes_on_from_before_the_plan():
+    from deeptrack_cli.control.detour import longest_out_of_view
+    out = np.array([[True, True, False, True, True, True, False], [False] * 7, [True] * 7])
+    assert longest_out_of_view(out, 0.5) == pytest.approx([0.7, 0.5, 1.2])  # 0.5 + 2 ticks, then 3 ticks
+
+
+def test_a_stall_is_standing_still_for_the_whole_stall_time():
+    from deeptrack_cli.control.detour import STALL_SECONDS, Stall
+    stall = Stall(0.1)
+    ticks = int(round(STALL_SECONDS / 0.1))
+    step = 0.1 / ticks  # m a tick: 0.1 m over the stall time
+    assert not any(stall.add(np.array([step * k, 0.0, 0.0])) for k in range(ticks))  # not yet long enough
+    assert stall.add(np.array([step * ticks, 0.0, 0.0]))  # it stood
+    assert not stall.add(np.array([0.5, 0.0, 0.0]))  # moved
+
+
+def test_beside_a_drum_that_hides_the_target_the_detour_gets_round_where_the_look_ahead_turns_on_the_spot():
+    from deeptrack_cli.control.detour import FIRST_SECONDS, detour
+    from deeptrack_cli.control.lookahead import TIGHT_CLEARANCE, Drive, Scene2D, paths, plan
+    # the geometry of a lost benchmark episode: the follower 0.36 m from a drum's edge, the target walking
+    # west behind it along the north wall
+    room = Room(5.0, ((3.05, 3.07, 0.48),))
+    drive = Drive(np.array([3.55, 2.39, 1.4]), np.zeros(2), 1.0, 1.0, 0.115)
+    scene = Scene2D(room, [], np.array([2.41, 4.27, -2.86]), (0.35, 0.0), math.radians(30.0), 0.6)
+    law = np.array([0.3, 0.9])
+    assert plan(law, drive, scene)[0] == 0  # one command ahead: a turn on the spot
+    command = detour(drive, scene, 2.56)
+    assert command is not None and command[0] != 0  # two ahead: it moves
+    first = paths(drive, command[None, :], FIRST_SECONDS)[0, :, :2]
+    assert room.clearances(first).min() >= TIGHT_CLEARANCE - 1e-9

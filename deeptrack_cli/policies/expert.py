@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from deeptrack_cli.control.detour import Stall, detour
 from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
 from deeptrack_cli.control.trail import Trail
@@ -41,6 +42,8 @@ class ExpertPolicy(Policy):
     def reset(self) -> None:
         self.last_in_view = 0.0  # s, when the target was last inside the field of view
         self.trail = Trail()  # the target's places, and where to steer while the way to it is blocked
+        self.stall = Stall(1.0 / self.context.camera_hz)
+        self.detouring = False  # planning two commands ahead (control/detour.py) until the target shows again
 
     def act(self, observation, info) -> Action:
         truth = Truth.of(info)
@@ -67,6 +70,14 @@ class ExpertPolicy(Policy):
         if abs(truth.bearing) < half_fov:
             self.last_in_view = float(info["time_s"])
         scene = Scene2D(room, list(robots), target, steered, half_fov, float(info["time_s"]) - self.last_in_view)
+        shown = abs(truth.bearing) < half_fov and bool(room.sight_is_clear(follower[:2], target[:2]))
+        stalled = self.stall.add(follower)
+        self.detouring = not shown and (self.detouring or (stalled and truth.distance > self.context.standoff))
+        if self.detouring:
+            command = detour(drive, scene, self.context.standoff)
+            if command is not None:
+                return self.limited(*command)
+            self.detouring = False
         return self.limited(*plan(law, drive, scene))
 
 
