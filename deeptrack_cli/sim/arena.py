@@ -10,6 +10,8 @@ from deeptrack_cli.configs.sim import ArenaConfig
 from deeptrack_cli.sim import textures
 from deeptrack_cli.sim.bullet import p
 
+MAX_FLOOR_CELLS = 20  # per side of a drawn room's floor
+
 
 def build_arena(client: int, config: ArenaConfig, solid_walls: bool = False) -> list[int]:
     """Create the room in ``client``; returns the body ids (floor first).
@@ -55,7 +57,8 @@ def _floor(client: int, config: ArenaConfig, texture_png: str, tile_m: float = 2
     half = config.size / 2 + 1.0
     reps = 2 * half / tile_m
     if tiled:
-        vertices, indices, uvs = _floor_cells(config.size / 2, int(round(config.size)), half, tile_m)
+        cells = min(int(round(config.size)), MAX_FLOOR_CELLS)  # 1 m cells, coarser in a room over 20 m
+        vertices, indices, uvs = _floor_cells(config.size / 2, cells, half, tile_m)
     else:
         vertices = [[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]]
         indices, uvs = [0, 1, 2, 0, 2, 3], [[0, 0], [reps, 0], [reps, reps], [0, reps]]
