@@ -402,7 +402,8 @@ def test_a_drawn_rooms_floor_is_cut_into_cells_covering_the_room_with_the_untile
     # the texture falls where it falls on the untiled floor (corner 6 m out at UV 0, 2 m a repeat)
     assert np.allclose(np.array(uvs), (points[:, :2] + 6.0) / 2.0)
     triangles = points[np.array(indices).reshape(-1, 3)][:, :, :2]
-    area = 0.5 * np.abs(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])).sum()
+    a, b = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()
     assert area == pytest.approx(100.0)  # the cells cover the room once, with no gap
 
 
