@@ -19,6 +19,8 @@ look-ahead gets round on its own within a few seconds more often than not.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from deeptrack_cli.control.lookahead import (
@@ -29,6 +31,7 @@ from deeptrack_cli.control.lookahead import (
     VIEW_EDGE,
     Drive,
     Scene2D,
+    keeps_clear,
     paths,
     target_path,
 )
@@ -63,11 +66,7 @@ def detour(drive: Drive, scene: Scene2D, standoff: float) -> np.ndarray | None:
     poses = plans(drive)
     shape = poses.shape[:2]
     points = poses[..., :2]
-    here = drive.pose[:2]
-    ok = (scene.room.clearances(points) >= min(TIGHT_CLEARANCE, float(scene.room.clearances(here[None])[0]))).all(-1)
-    for robot in scene.robots:
-        limit = min(TIGHT_ROBOT_CLEARANCE, float(np.hypot(*(here - robot))))
-        ok &= (np.hypot(points[..., 0] - robot[0], points[..., 1] - robot[1]) >= limit).all(-1)
+    ok = keeps_clear(points, drive.pose[:2], scene, TIGHT_CLEARANCE, TIGHT_ROBOT_CLEARANCE)
     target = target_path(scene, FIRST_SECONDS + SECOND_SECONDS)  # (T, 2)
     offset = target[None, None] - points
     distance = np.hypot(offset[..., 0], offset[..., 1])
@@ -99,13 +98,12 @@ class Stall:
     """Whether the follower has stood still for ``STALL_SECONDS`` (its last places, one a frame)."""
 
     def __init__(self, period: float) -> None:
-        self.size = int(round(STALL_SECONDS / period)) + 1
-        self.places: list[np.ndarray] = []
+        self.places: deque[np.ndarray] = deque(maxlen=int(round(STALL_SECONDS / period)) + 1)
 
     def add(self, place: np.ndarray) -> bool:
         """Record ``place``; True when every place of the last ``STALL_SECONDS`` is within ``STALL_METRES``."""
-        self.places = [*self.places[-(self.size - 1):], np.asarray(place[:2], dtype=np.float64)]
-        if len(self.places) < self.size:
+        self.places.append(np.asarray(place[:2], dtype=np.float64))
+        if len(self.places) < self.places.maxlen:
             return False
         kept = np.array(self.places)
         return bool((np.hypot(*(kept - kept[-1]).T) <= STALL_METRES).all())

@@ -98,13 +98,21 @@ def clear(commands: np.ndarray, drive: Drive, scene: Scene2D, clearance: float =
     """(C,) whether each command's arc keeps the follower's clearances over its horizon, or, for a follower
     already closer than one, comes no closer (``steering.arc_is_clear``'s rule, for many arcs at once)."""
     points = paths(drive, commands, FOLLOWER_HORIZON, ramp=False)[..., :2]
-    here = drive.pose[:2]
+    ok = keeps_clear(points, drive.pose[:2], scene, clearance, robot_clearance)
+    return ok | (commands[:, 0] == 0)  # turning on the spot sweeps nothing
+
+
+def keeps_clear(points: np.ndarray, here: np.ndarray, scene: Scene2D, clearance: float,
+                robot_clearance: float) -> np.ndarray:
+    """(...,) whether each path of ``points`` (..., T, 2) from ``here`` keeps ``clearance`` from walls and
+    obstacles and ``robot_clearance`` from the distractors, or, where ``here`` is already closer to one,
+    comes no closer."""
     wall_limit = min(clearance, float(scene.room.clearances(here[None, :])[0]))
-    ok = (scene.room.clearances(points) >= wall_limit).all(axis=1)
+    ok = (scene.room.clearances(points) >= wall_limit).all(axis=-1)
     for robot in scene.robots:
         limit = min(robot_clearance, float(np.hypot(*(here - robot))))
-        ok &= (np.hypot(points[..., 0] - robot[0], points[..., 1] - robot[1]) >= limit).all(axis=1)
-    return ok | (commands[:, 0] == 0)  # turning on the spot sweeps nothing
+        ok &= (np.hypot(points[..., 0] - robot[0], points[..., 1] - robot[1]) >= limit).all(axis=-1)
+    return ok
 
 
 def target_path(scene: Scene2D, horizon: float) -> np.ndarray:
