@@ -219,9 +219,53 @@ def test_bad_window_options_are_one_line(tiny_dataset, tiny_episodes, tmp_path):
     negative = CliRunner().invoke(app, ["train", "--data", str(tiny_dataset), *FAST, "--window", "0.5",
                                         "--window-fit", "-1", "--out", str(out)])
     assert_one_line_error(negative, "--window-fit -1", "0..20")
-    continuous = CliRunner().invoke(app, ["train", "--data", str(tiny_episodes), "--preset", "follower-tiny",
-                                          "--window", "0.5", "--out", str(out)])
-    assert_one_line_error(continuous, "--window 0.5", "pair dataset")
+    hinted = CliRunner().invoke(app, ["train", "--data", str(tiny_episodes), "--preset", "follower-tiny",
+                                      "--window", "0.5", "--window-coords", "--target-hint", "--out", str(out)])
+    assert_one_line_error(hinted, "--target-hint and --window 0.5", "leave one out")
     assert not out.exists()
     with pytest.raises(UserInputError, match="needs a window"):
         TrainConfig(data=str(tiny_dataset), window_context=True).network_config(4, "pairs")
+
+
+def test_a_follower_trains_on_windowed_pairs_and_the_follower_applies_its_window(tiny_episodes, tmp_path):
+    from deeptrack_cli.follower import Follower
+    from deeptrack_cli.train.pairs import load_episode_pairs
+
+    spec, gap = WindowSpec(0.5, coords=True), 2
+    with h5py.File(tiny_episodes, "r") as handle:
+        names = sorted(handle["episodes"])
+        classes = np.asarray(handle.attrs["classes"])
+        pairs = load_episode_pairs(handle, names, 32, gap, classes, window=spec)
+        whole = load_episode_pairs(handle, names, 32, gap, classes)
+        raw = handle["episodes"][names[0]]["frames"][()]
+    # the same pairs, with the same truth; each pair's two images cut with the window of its first frame
+    assert len(pairs) == len(whole) and np.array_equal(pairs.pose, whole.pose)
+    assert pairs.view == (32, (0.0, 1.0), spec) and whole.placed is None and whole.fallbacks == 0
+    assert pairs.placed.sum() > 0 and pairs.fallbacks == int((~pairs.placed).sum())
+    for k in (0, 5):
+        expected1, expected2, placed = cut_pair(raw[k], raw[k + gap], 32, spec=spec)
+        batch = pairs.batch(np.array([k]))
+        np.testing.assert_array_equal(batch.image1[0], expected1)
+        np.testing.assert_array_equal(batch.image2[0], expected2)
+        assert pairs.placed[k] == placed
+    assert pairs.where(pairs.episode == names[1]).fallbacks == int((~pairs.placed[pairs.episode == names[1]]).sum())
+
+    out = tmp_path / "run"
+    result = CliRunner().invoke(app, ["train", "--data", str(tiny_episodes), "--preset", "follower-tiny",
+                                      "--batch-size", "8", "--threads", "1", "--epochs", "1", "--window", "0.5",
+                                      "--window-coords", "--val-positions", names[-1], "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    window = json.loads((out / "config.json").read_text())["window"]
+    assert window["fraction"] == 0.5 and window["coords"] and 0 <= window["fallback_pairs"] <= window["pairs"]
+    model = model_from_checkpoint(load_checkpoint(out / "weights" / "best.pt"))
+    assert model.config.window == 0.5 and model.config.window_coords and model.config.own_velocity_input
+    # the closed loop's follower cuts the frames as training did: its first reading is the network's
+    # answer to the pair cut by the window of the first frame
+    follower = Follower.load(out / "weights" / "best.pt", standoff=1.5)
+    follower.act(raw[0], 0.0, (0.0, 0.0))
+    follower.act(raw[1], 0.5, (0.0, 0.0))
+    image1, image2, _ = network_pair(raw[0], raw[1], model.config)
+    expected = predict(follower.predictor.model, image1[None], image2[None], follower.predictor.runtime,
+                       own_velocity=np.zeros((1, 2), np.float32))
+    assert follower.reading is not None
+    assert follower.reading.target.distance == pytest.approx(float(expected["pose"][0, 0]), rel=1e-4)

@@ -58,8 +58,8 @@ class TrainConfig:
     # (regression; its class is the nearest one) or both; on a continuous one also 'pose', 'visible',
     # 'free_range' (how far the floor is free, bin by bin: the follower's way round obstacles)
     heads: tuple[str, ...] = ()
-    # pair data: a square window cut from both frames around the target in I1, its side this fraction
-    # of the frame's height, resized to the input (0: none, the band of rows resized; None: the preset's)
+    # a square window cut from both frames around the target in I1, its side this fraction of the
+    # frame's height, resized to the input (0: none, the band of rows resized; None: the preset's)
     window: float | None = None
     window_context: bool | None = None  # with a window: the whole band too, as three more channels (None: the preset's)
     # with a window: where in the frame each of its pixels lies, as two more channels, so the network
@@ -153,13 +153,13 @@ class TrainConfig:
         if per_frame and not coords:
             raise UserInputError("--window-per-frame needs --window-coords: with a window per frame only the "
                                  "coordinates say where each was cut")
-        if window and kind != PAIRS_KIND:
-            raise UserInputError(f"--window {window} applies to a pair dataset; the follower's continuous data "
-                                 "is read whole (leave --window out)")
         hint = network.target_hint if self.target_hint is None else self.target_hint
         if hint and kind == PAIRS_KIND:
             raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
                                  "has no track to expect the target from (leave --target-hint out)")
+        if hint and window:
+            raise UserInputError(f"--target-hint and --window {window} do not go together (the hint is a band of "
+                                 "the whole frame's columns); leave one out")
         return dataclasses.replace(network, window=window, window_context=context, window_coords=coords,
                                    window_fit=fit, window_per_frame=per_frame, target_hint=hint)
 

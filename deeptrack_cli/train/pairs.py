@@ -131,6 +131,10 @@ class EpisodePairs:
     # (N,) another robot stands in the second frame's view close to the visible target's bearing
     # (``crowded_pairs``): the moments where a look-alike can be read instead; False without distractors
     crowded: np.ndarray | None = None
+    # how the frames were cut around the target (model/window.py); with a window ``frames`` holds each
+    # pair's two cut images (a frame is cut differently in each pair it belongs to), not the frames
+    window: WindowSpec = NO_WINDOW
+    placed: np.ndarray | None = None  # (N,) with a window: it was placed (else the pair fell back to the band)
 
     def __len__(self) -> int:
         return len(self.first)
@@ -141,14 +145,20 @@ class EpisodePairs:
 
     @property
     def view(self) -> tuple:
-        """(size, rows, window spec): the follower's frames are resized whole (no window)."""
-        return self.input_size, tuple(self.rows), NO_WINDOW
+        """(size, rows, window spec), as a network config names it."""
+        return self.input_size, tuple(self.rows), self.window
+
+    @property
+    def fallbacks(self) -> int:
+        """Pairs decoded without a window because the detector found no target in the first frame."""
+        return 0 if self.placed is None else int((~self.placed).sum())
 
     def where(self, keep: np.ndarray) -> EpisodePairs:
+        kept = {name: None if getattr(self, name) is None else getattr(self, name)[keep]
+                for name in ("free_range", "crowded", "placed")}
         return EpisodePairs(self.frames, *(getattr(self, name)[keep] for name in (
             "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "label", "episode")),
-                            self.rows, None if self.free_range is None else self.free_range[keep],
-                            None if self.crowded is None else self.crowded[keep])
+                            self.rows, kept["free_range"], kept["crowded"], self.window, kept["placed"])
 
     def subset(self, episodes: list[str]) -> EpisodePairs:
         return self.where(np.isin(self.episode, episodes))
@@ -167,27 +177,41 @@ class EpisodePairs:
 
 def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ticks: int, classes: np.ndarray,
                        on_progress: Callable[[int, int], None] | None = None, *,
-                       rows: tuple[float, float] = FULL_ROWS) -> EpisodePairs:
+                       rows: tuple[float, float] = FULL_ROWS, window: WindowSpec = NO_WINDOW) -> EpisodePairs:
+    """The pairs of ``episodes``, ``gap_ticks`` frames apart, decoded as a network of that view takes
+    them: each frame resized once, or with a window each pair's two frames cut by the window placed
+    from its first (model/window.py)."""
     group = handle[EPISODES_GROUP]
-    total = sum(group[name][FRAMES].shape[0] for name in episodes)
-    frames = np.empty((total, size, size, 3), np.uint8)
+    counts = [group[name][FRAMES].shape[0] for name in episodes]
+    total = sum(counts)
+    stored = total if not window.fraction else 2 * sum(max(n - gap_ticks, 0) for n in counts)
+    frames = np.empty((stored, size, size, window.channels), np.uint8)
     parts: dict[str, list[np.ndarray]] = {key: [] for key in (
         "first", "second", "pose", "velocity", "own_velocity", "visible", "visible_first", "episode", "free_range",
-        "crowded")}
-    row = 0
-    for name in episodes:
+        "crowded", "placed")}
+    row, done = 0, 0
+    for name, n in zip(episodes, counts, strict=True):
         episode = group[name]
-        n = episode[FRAMES].shape[0]
-        for i in range(n):
-            frames[row + i] = resize_square(episode[FRAMES][i], size, rows)
-        if on_progress:
-            on_progress(row + n, total)
         second = np.arange(gap_ticks, n)
         first = second - gap_ticks
+        if window.fraction:
+            placed = _cut_episode_pairs(episode[FRAMES][()], first, second, frames[row:row + 2 * len(second)],
+                                        size, rows, window)
+            parts["first"].append(row + np.arange(len(second)))
+            parts["second"].append(row + len(second) + np.arange(len(second)))
+            parts["placed"].append(placed)
+            row += 2 * len(second)
+        else:
+            for i in range(n):
+                frames[row + i] = resize_square(episode[FRAMES][i], size, rows)
+            parts["first"].append(row + first)
+            parts["second"].append(row + second)
+            row += n
+        done += n
+        if on_progress:
+            on_progress(done, total)
         rel = episode["target_relative"][()].astype(np.float64)
         visible = episode["visible"][()].astype(bool)
-        parts["first"].append(row + first)
-        parts["second"].append(row + second)
         parts["pose"].append(np.stack([np.hypot(rel[second, 0], rel[second, 1]),
                                        np.arctan2(rel[second, 1], rel[second, 0]), rel[second, 2]], axis=1))
         parts["velocity"].append(_interval_means(episode["target_velocity"][()], first, gap_ticks))
@@ -200,7 +224,6 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
                                    else truth[second])
         others = episode[DISTRACTORS][()][second] if DISTRACTORS in episode else np.zeros((len(second), 0, 3))
         parts["crowded"].append(crowded_pairs(parts["pose"][-1], visible[second], others))
-        row += n
     joined = {key: np.concatenate(value) if value else np.zeros(0) for key, value in parts.items()}
     velocity = joined["velocity"].reshape(-1, 2).astype(np.float32)
     label = nearest_class(np.asarray(classes), velocity).astype(np.int64) if len(velocity) else np.zeros(0, np.int64)
@@ -209,7 +232,18 @@ def load_episode_pairs(handle: h5py.File, episodes: list[str], size: int, gap_ti
                         joined["own_velocity"].reshape(-1, 2).astype(np.float32), joined["visible"].astype(bool),
                         joined["visible_first"].astype(bool), label, joined["episode"].astype(str), tuple(rows),
                         joined["free_range"].reshape(-1, FREE_RANGE_BINS).astype(np.float32),
-                        joined["crowded"].astype(bool))
+                        joined["crowded"].astype(bool), window,
+                        joined["placed"].astype(bool) if window.fraction else None)
+
+
+def _cut_episode_pairs(raw: np.ndarray, first: np.ndarray, second: np.ndarray, out: np.ndarray, size: int,
+                       rows: tuple[float, float], window: WindowSpec) -> np.ndarray:
+    """Cut each pair's frames of one episode (``raw`` (F, H, W, 3)) into ``out``: the first images, then
+    the second ones, in pair order; returns (N,) whether each pair's window was placed."""
+    placed = np.zeros(len(first), bool)
+    for k, (i, j) in enumerate(zip(first, second, strict=True)):
+        out[k], out[len(first) + k], placed[k] = cut_pair(raw[i], raw[j], size, rows, window)
+    return placed
 
 
 CROWDED_BEARING_DEG = 10.0  # another robot this close in bearing to the target makes a pair crowded

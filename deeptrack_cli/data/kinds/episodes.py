@@ -87,7 +87,7 @@ class EpisodeKind(DatasetKind):
         from deeptrack_cli.train.pairs import load_episode_pairs
 
         return load_episode_pairs(handle, names, network.input_size, gap_ticks, np.asarray(handle.attrs["classes"]),
-                                  on_progress, rows=network.input_rows)
+                                  on_progress, rows=network.input_rows, window=network.window_spec)
 
     def fit(self, config, train, val, info, folder, resume=False, on_progress=None):
         from deeptrack_cli.train.follower import fit_follower
