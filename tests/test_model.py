@@ -29,11 +29,12 @@ def test_paper_preset_shapes_layer_by_layer():
 def test_every_preset_gives_one_logit_per_class(name):
     config = preset_config(name, 5)
     model = DeepTrackNet(config).eval()
-    x = torch.randint(0, 255, (2, 3, config.input_size, config.input_size), dtype=torch.uint8)
+    x = torch.randint(0, 255, (2, config.channels, config.input_size, config.input_size), dtype=torch.uint8)
     own = torch.zeros((2, 2)) if config.own_velocity_input else None
     outputs = model(x, x, own)
     assert set(outputs) == set(model.output_names)
-    assert set(outputs) == ({CLASS_LOGITS} if name in ("paper", "cpu", "quick", "tiny") else set(config.heads))
+    class_only = ("paper", "cpu", "cpu-window", "quick", "tiny")
+    assert set(outputs) == ({CLASS_LOGITS} if name in class_only else set(config.heads))
     out = outputs[CLASS_LOGITS]
     assert out.shape == (2, 5) and torch.isfinite(out).all()
 

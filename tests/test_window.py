@@ -269,3 +269,16 @@ def test_a_follower_trains_on_windowed_pairs_and_the_follower_applies_its_window
                        own_velocity=np.zeros((1, 2), np.float32))
     assert follower.reading is not None
     assert follower.reading.target.distance == pytest.approx(float(expected["pose"][0, 0]), rel=1e-4)
+
+
+def test_the_cpu_window_preset_looks_closer_with_the_measured_recipe(tiny_dataset):
+    config = TrainConfig(data=str(tiny_dataset), preset="cpu-window")
+    network = config.network_config(8, "pairs")
+    window = (network.window, network.window_fit, network.window_coords, network.window_context)
+    assert window == (0.5, 4.0, True, False)
+    assert network.input_size == 128 and network.channels == 5
+    resolved = config.resolved()
+    assert resolved.lr_shape == "cosine" and resolved.epochs == 14 and resolved.optimizer == "adamw"
+    # its options still override it
+    assert TrainConfig(data=str(tiny_dataset), preset="cpu-window", window=0.0, window_fit=0.0,
+                       window_coords=False).network_config(8, "pairs").window == 0.0

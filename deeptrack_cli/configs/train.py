@@ -24,7 +24,7 @@ class TrainConfig:
 
     data: str = "data/deeptrack.h5"  # dataset made by `deeptrack collect`
     out: str = "runs/train"  # run folder, never overwritten unless resuming
-    # network and schedule preset: 'cpu', 'paper', 'quick', 'tiny', or for continuous data
+    # network and schedule preset: 'cpu', 'cpu-window', 'paper', 'quick', 'tiny', or for continuous data
     # 'follower' and 'follower-tiny' (None: 'cpu' for a pair dataset, 'follower' for a continuous one)
     preset: str | None = None
     # positions (episodes, in a continuous dataset) to train on; empty: all but the validation ones
