@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import TrainConfig
@@ -38,10 +40,18 @@ def figures(root: Path) -> tuple:
     return cv["accuracy_per_fold"], json.dumps(tracked["episodes"], sort_keys=True)
 
 
-def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory) -> tuple[Path, list, tuple]:
+    """One tiny reproduce run: its folder, the stages it ran and its figures as first made (a test may
+    change the folder afterwards; the figures stay those of the uninterrupted first run)."""
+    out = tmp_path_factory.mktemp("reproduce") / "run"
     seen = []
     reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: seen.append((name, skipped)))
+    return out, seen, figures(out)
+
+
+def test_every_stage_then_the_report_then_a_skipping_rerun(reference_run):
+    out, seen, first = reference_run
     assert [name for name, _ in seen] == ["collect", "split", "baseline", "cv", "train", "track_classes"]
     assert not any(skipped for _, skipped in seen)
     report = write_report(out).read_text()
@@ -60,7 +70,7 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
     assert "| paper |" not in table1  # the paper's row needs its 5 folds
     assert "| baseline (no learning) |" in table1 and "| baseline, v (m/s) |" in table1  # on the same folds
     assert (out / "report.html").read_text().count("data:image/png;base64,") == len(images)
-    first = figures(out)
+    assert figures(out) == first
     again = []
     reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: again.append((name, skipped)))
     assert all(skipped for _, skipped in again)
@@ -79,9 +89,7 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(tmp_path):
     assert stages["track_classes"]["config"]["model_digest"] == model_digest(out / "final" / "weights" / "last.pt")
 
 
-def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path):
-    reference = tmp_path / "reference"
-    reproduce(tiny_reproduce(reference))
+def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path, reference_run):
     out = tmp_path / "killed"
     script = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from pathlib import Path; "
               "from tests.test_reproduce import tiny_reproduce; from deeptrack_cli.reproduce.pipeline import "
@@ -98,7 +106,7 @@ def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path):
     stages = []
     reproduce(tiny_reproduce(out), on_stage=lambda name, skipped: stages.append((name, skipped)))
     assert dict(stages)["collect"] and dict(stages)["split"] and not dict(stages)["cv"]
-    assert figures(out) == figures(reference)
+    assert figures(out) == reference_run[2]
 
 
 def test_reproduce_cli_replays_a_config_file_into_new_folders(tmp_path, monkeypatch):
