@@ -30,6 +30,11 @@ class Preset:
         return ModelConfig(num_classes=num_classes, **self.network)
 
 
+CPU_NETWORK = {"input_size": 128, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
+               "merge_batchnorm": True, "dropout": 0.0, "input_rows": (0.2, 0.9)}
+CPU_SCHEDULE = {"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
+                "weight_decay": 0.01, "label_softness": 0.1}
+
 PRESETS: dict[str, Preset] = {
     "paper": Preset(
         network={"input_size": 472, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
@@ -37,22 +42,12 @@ PRESETS: dict[str, Preset] = {
         schedule={"optimizer": "sgd", "lr_start": 0.01, "lr_end": 0.0001, "epochs": 1, "iterations": 30000,
                   "weight_decay": 5e-4, "label_softness": 0.0},
     ),
-    "cpu": Preset(
-        network={"input_size": 128, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
-                 "merge_batchnorm": True, "dropout": 0.0, "input_rows": (0.2, 0.9)},
-        schedule={"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
-                  "weight_decay": 0.01, "label_softness": 0.1},
-    ),
+    "cpu": Preset(network=CPU_NETWORK, schedule=CPU_SCHEDULE),
     # The 'cpu' network looking closer (docs/training.md, "Looking closer"): a window of half the
     # frame's height, at least 4x the target's, around the target in I1, with its frame coordinates,
     # and the rate along a cosine; the five folds read 0.936 (the 'cpu' preset 0.929), evener.
-    "cpu-window": Preset(
-        network={"input_size": 128, "branch_channels": (32, 64, 64), "merge_channels": 128, "fc_hidden": (512, 128),
-                 "merge_batchnorm": True, "dropout": 0.0, "input_rows": (0.2, 0.9), "window": 0.5,
-                 "window_fit": 4.0, "window_coords": True},
-        schedule={"optimizer": "adamw", "lr_start": 1e-3, "lr_end": 1e-5, "epochs": 14, "iterations": 0,
-                  "weight_decay": 0.01, "label_softness": 0.1, "lr_shape": "cosine"},
-    ),
+    "cpu-window": Preset(network={**CPU_NETWORK, "window": 0.5, "window_fit": 4.0, "window_coords": True},
+                         schedule={**CPU_SCHEDULE, "lr_shape": "cosine"}),
     # For `deeptrack reproduce --quick`: sized by measurement so a 5-minute run on two cores
     # learns the task (README, "The quick run"); 64 px inputs, a quarter to half the cpu preset's widths.
     "quick": Preset(
