@@ -10,7 +10,9 @@ continuous` runs, each resumable in runs/bench-worlds/<world>/<run>:
 
 - `short`: --episodes (30) x --seconds (120) of the follower (--model), the follower without
   association (the ablation), the expert (privileged ceiling), the visual servo and still;
-- `empty_model`: the same episodes of the follower trained in the empty world only (--empty-model);
+- `empty_model`: the same episodes of the follower trained in the empty world only (--empty-model;
+  skipped when it is --model's own file, as today, when no worlds follower has shipped and
+  models/follower.pt is the empty world's: the `short` follower row is then that row);
 - `long`: --long-episodes (10) x --long-seconds (600) of the follower (another seed).
 
 The episodes are seed --seed's (0; the long rows seed + 1): their rooms come from the track
@@ -49,6 +51,8 @@ def run_world(world: str, args: argparse.Namespace) -> dict:
         "long": dict(policies=("follower",), model=args.model, episodes=args.long_episodes,
                      seconds=args.long_seconds, seed=args.seed + 1),
     }
+    if same_model(args):
+        del runs["empty_model"]  # the same episodes of the same network: the short run's follower row
     figures = {}
     for name, settings in runs.items():
         if settings["episodes"] < 1:
@@ -60,18 +64,28 @@ def run_world(world: str, args: argparse.Namespace) -> dict:
         lost = {policy: dict(Counter(row["lost_reason"] for row in rows if row["lost_reason"]))
                 for policy, rows in result.episodes.items()}
         figures[name] = {"episodes": settings["episodes"], "seconds": settings["seconds"], "seed": settings["seed"],
-                         "summary": result.summary, "lost": lost, "timing": result.timing}
+                         "model": settings["model"], "summary": result.summary, "lost": lost, "timing": result.timing}
+        if name != "empty_model" and same_model(args):
+            figures[name]["model_trained_in"] = "empty"
         print(f"{world} {name}: done in {result.timing.get('wall_seconds', 0):.0f} s", flush=True)
     return figures
+
+
+def same_model(args: argparse.Namespace) -> bool:
+    """Whether --empty-model is --model's own file (no worlds follower has shipped yet)."""
+    return Path(args.model).resolve() == Path(args.empty_model).resolve()
 
 
 def table_rows(world_figures: dict) -> list[tuple[str, dict, dict, str]]:
     """(row name, summary, lost reasons, run) for every row of a world's table."""
     rows = []
     short = world_figures.get("short")
+    names = dict(ROW_NAMES)
+    if short and short.get("model_trained_in") == "empty":
+        names["follower"] = "follower, trained in empty only"
     if short:
         for policy in short["summary"]:
-            rows.append((ROW_NAMES.get(policy, policy), short["summary"][policy], short["lost"].get(policy, {}),
+            rows.append((names.get(policy, policy), short["summary"][policy], short["lost"].get(policy, {}),
                          "short"))
     if "empty_model" in world_figures:
         run = world_figures["empty_model"]
@@ -112,8 +126,9 @@ def main() -> None:
     parser.add_argument("--long-seconds", type=float, default=600.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--model", default="models/follower.pt", help="the follower trained in every world")
-    parser.add_argument("--empty-model", default="models/follower-empty.pt",
-                        help="the follower trained in the empty world only")
+    parser.add_argument("--empty-model", default="",
+                        help="the follower trained in the empty world only (default models/follower-empty.pt, "
+                             "or --model itself while no worlds follower has shipped)")
     parser.add_argument("--out", type=Path, default=Path("runs/bench-worlds"))
     parser.add_argument("--json", type=Path, default=RESULTS)
     parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
@@ -124,6 +139,9 @@ def main() -> None:
     if args.markdown:
         print(markdown_tables(json.loads(args.json.read_text())))
         return
+    if not args.empty_model:
+        kept = Path("models/follower-empty.pt")
+        args.empty_model = str(kept) if kept.is_file() else args.model
     for flag, path in (("--model", args.model), ("--empty-model", args.empty_model)):
         if not Path(path).is_file():
             sys.exit(f"{flag} {path} does not exist; the follower trained in the empty world only is today's "
