@@ -16,19 +16,18 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _measure import run_measured  # noqa: E402
+from _options import add_backend_options  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--positions", type=int, default=20)
     parser.add_argument("--pairs", type=int, default=8000)
-    parser.add_argument("--workers", type=int, default=0)
     parser.add_argument("--image-size", default="640x480")
     parser.add_argument("--step-seconds", type=float, default=None)
     parser.add_argument("--out", default="data/benchmark.h5")
     parser.add_argument("--json", type=Path, default=None, help="also write the figures here")
-    parser.add_argument("--backend", default="local", help="'local' processes or 'ray' tasks (see docs/cluster.md)")
-    parser.add_argument("--ray-address", default="", help="--backend ray: '' a local instance, 'auto', ray://HOST:PORT")
+    add_backend_options(parser)
     args = parser.parse_args()
 
     out = Path(args.out)

@@ -17,13 +17,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
+import sys
 from pathlib import Path
 
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.provenance import provenance
 from deeptrack_cli.track.continuous.session import format_servo_table
 from deeptrack_cli.track.session import track
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _options import add_backend_options, machine  # noqa: E402
 
 SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go")
 RESULTS = Path(__file__).resolve().parent / "results" / "continuous.json"
@@ -39,14 +42,12 @@ def main() -> None:
     parser.add_argument("--policies", default="", help="comma-separated policies (default: track's)")
     parser.add_argument("--model", default=None, help="checkpoint for the follower and model policies")
     parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
-    parser.add_argument("--workers", type=int, default=0, help="processes (or a local Ray instance's CPUs); 0: all")
-    parser.add_argument("--backend", default="local", help="'local' processes or 'ray' tasks (see docs/cluster.md)")
-    parser.add_argument("--ray-address", default="", help="--backend ray: '' a local instance, 'auto', ray://HOST:PORT")
+    add_backend_options(parser)
     args = parser.parse_args()
     if args.markdown:
         print(markdown_tables(json.loads(args.json.read_text())))
         return
-    figures = {"machine": f"{platform.processor() or platform.machine()}, {_cores()} cores",
+    figures = {"machine": machine(),
                "provenance": provenance(), "episodes": args.episodes, "seconds": args.seconds, "scenarios": {}}
     for scenario in args.scenarios.split(","):
         folder = args.out / scenario
@@ -84,11 +85,6 @@ def markdown_tables(figures: dict) -> str:
         lines.append("")
     return "\n".join(lines)
 
-
-def _cores() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0))
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 from collections import Counter
 from pathlib import Path
@@ -34,6 +33,9 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.world import WORLDS
 from deeptrack_cli.provenance import provenance
 from deeptrack_cli.track.session import track
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _options import add_backend_options, machine  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "worlds.json"
 SHORT_POLICIES = ("follower", "follower-no-association", "expert", "visual-servo", "still")
@@ -132,9 +134,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/bench-worlds"))
     parser.add_argument("--json", type=Path, default=RESULTS)
     parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
-    parser.add_argument("--workers", type=int, default=0, help="processes (or a local Ray instance's CPUs); 0: all")
-    parser.add_argument("--backend", default="local", help="'local' processes or 'ray' tasks (see docs/cluster.md)")
-    parser.add_argument("--ray-address", default="", help="--backend ray: '' a local instance, 'auto', ray://HOST:PORT")
+    add_backend_options(parser)
     args = parser.parse_args()
     if args.markdown:
         print(markdown_tables(json.loads(args.json.read_text())))
@@ -146,7 +146,7 @@ def main() -> None:
         if not Path(path).is_file():
             sys.exit(f"{flag} {path} does not exist; the follower trained in the empty world only is today's "
                      "models/follower.pt, kept as models/follower-empty.pt when the worlds follower ships")
-    figures = {"machine": f"{platform.processor() or platform.machine()}, {_cores()} cores",
+    figures = {"machine": machine(),
                "provenance": provenance(), "worlds": {}}
     for world in args.worlds.split(","):
         figures["worlds"][world] = run_world(world, args)
@@ -155,11 +155,6 @@ def main() -> None:
     print(markdown_tables(figures))
     print(f"wrote {args.json}")
 
-
-def _cores() -> int:
-    import os
-
-    return os.cpu_count() or 1
 
 
 if __name__ == "__main__":
