@@ -86,6 +86,5 @@ def markdown_tables(figures: dict) -> str:
     return "\n".join(lines)
 
 
-
 if __name__ == "__main__":
     main()

@@ -156,6 +156,5 @@ def main() -> None:
     print(f"wrote {args.json}")
 
 
-
 if __name__ == "__main__":
     main()
