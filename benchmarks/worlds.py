@@ -53,7 +53,8 @@ def run_world(world: str, args: argparse.Namespace) -> dict:
         "long": dict(policies=("follower",), model=args.model, episodes=args.long_episodes,
                      seconds=args.long_seconds, seed=args.seed + 1),
     }
-    if same_model(args):
+    empty_only = same_model(args)
+    if empty_only:
         del runs["empty_model"]  # the same episodes of the same network: the short run's follower row
     figures = {}
     for name, settings in runs.items():
@@ -67,8 +68,8 @@ def run_world(world: str, args: argparse.Namespace) -> dict:
                 for policy, rows in result.episodes.items()}
         figures[name] = {"episodes": settings["episodes"], "seconds": settings["seconds"], "seed": settings["seed"],
                          "model": settings["model"], "summary": result.summary, "lost": lost, "timing": result.timing}
-        if name != "empty_model" and same_model(args):
-            figures[name]["model_trained_in"] = "empty"
+        if name == "short" and empty_only:
+            figures[name]["model_trained_in"] = "empty"  # names its follower row (table_rows)
         print(f"{world} {name}: done in {result.timing.get('wall_seconds', 0):.0f} s", flush=True)
     return figures
 
@@ -82,10 +83,10 @@ def table_rows(world_figures: dict) -> list[tuple[str, dict, dict, str]]:
     """(row name, summary, lost reasons, run) for every row of a world's table."""
     rows = []
     short = world_figures.get("short")
-    names = dict(ROW_NAMES)
-    if short and short.get("model_trained_in") == "empty":
-        names["follower"] = "follower, trained in empty only"
     if short:
+        names = dict(ROW_NAMES)
+        if short.get("model_trained_in") == "empty":
+            names["follower"] = "follower, trained in empty only"
         for policy in short["summary"]:
             rows.append((names.get(policy, policy), short["summary"][policy], short["lost"].get(policy, {}),
                          "short"))
