@@ -1,0 +1,57 @@
+"""Which sighting is which track's: the gate's cost of every pair, and the optimal assignment within the gate.
+
+A frame shows several look-alike robots, so each sighting is not simply given to the nearest
+track: taken greedily, nearest first, a sighting between two tracks can go to the wrong one and
+leave the other with nothing near enough. The cost of a pair is the association's gate
+(control/association.py): the squared Mahalanobis distance in (distance, bearing) between the
+track's predicted position and the sighting, over the spread of both; ``assign`` minimises the
+total cost with ``scipy.optimize.linear_sum_assignment``, a pair beyond the gate never being
+assigned. ``box_overlap`` (intersection over union) matches a target chosen by its box.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from deeptrack_cli.perception.record import Box
+
+FORBIDDEN = 1e9  # the cost put on a pair beyond the gate: the assignment takes one only when nothing else is left
+
+
+def gate_costs(track_polar: np.ndarray, track_covariances: np.ndarray, sighting_polar: np.ndarray,
+               sighting_covariances: np.ndarray) -> np.ndarray:
+    """(K, N) squared Mahalanobis distances nu' (P_k + R_n)^-1 nu of N sightings from K tracks' predictions.
+
+    ``track_polar`` (K, 2) and ``sighting_polar`` (N, 2) are (distance m, bearing rad); the covariances
+    (K, 2, 2) and (N, 2, 2) are over the same; the bearing's difference is wrapped to (-pi, pi].
+    """
+    nu = sighting_polar[None, :, :] - track_polar[:, None, :]
+    nu[..., 1] = np.remainder(nu[..., 1] + np.pi, 2 * np.pi) - np.pi
+    spread = track_covariances[:, None] + sighting_covariances[None, :]
+    a, b, c, d = spread[..., 0, 0], spread[..., 0, 1], spread[..., 1, 0], spread[..., 1, 1]
+    n0, n1 = nu[..., 0], nu[..., 1]
+    return (d * n0 ** 2 - (b + c) * n0 * n1 + a * n1 ** 2) / (a * d - b * c)
+
+
+def assign(costs: np.ndarray, gate: float) -> list[tuple[int, int]]:
+    """The (row, column) pairs of least total cost, each row and column at most once, none beyond ``gate``.
+
+    Pairs beyond the gate (or not finite) cost ``FORBIDDEN``, so the assignment first matches as many
+    pairs inside the gate as it can, at the least cost among those; forbidden pairs it had to take are dropped.
+    """
+    if costs.size == 0:
+        return []
+    inside = np.isfinite(costs) & (costs <= gate)
+    rows, columns = linear_sum_assignment(np.where(inside, costs, FORBIDDEN))
+    return [(int(r), int(c)) for r, c in zip(rows, columns, strict=True) if inside[r, c]]
+
+
+def box_overlap(first: Box, second: Box) -> float:
+    """Intersection over union of two (x, y, width, height) boxes, 0 when they do not meet."""
+    x0, y0 = max(first[0], second[0]), max(first[1], second[1])
+    x1 = min(first[0] + first[2], second[0] + second[2])
+    y1 = min(first[1] + first[3], second[1] + second[3])
+    meet = max(x1 - x0, 0.0) * max(y1 - y0, 0.0)
+    union = first[2] * first[3] + second[2] * second[3] - meet
+    return meet / union if union > 0 else 0.0

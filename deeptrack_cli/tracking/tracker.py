@@ -1,0 +1,172 @@
+"""A tracker of every robot in view, and of the one the follower follows among them.
+
+The follower's association (control/association.py) keeps one filter, of the target, and asks
+each frame which reading is the target's. Among look-alike robots that is not enough: a
+distractor that crosses the target's line of sight takes the target's place unless the
+distractor is tracked too. This tracker keeps one track per robot (track.py: the target
+filter's coordinated-turn Kalman filter in the follower's odometry frame) and, each frame:
+
+1. drives the follower by its own velocity and predicts every track;
+2. assigns the frame's sightings to tracks with an optimal assignment inside the gate
+   (assignment.py), in two stages as ByteTrack does: the confident sightings against every
+   track, then the weak ones against the tracks still unmatched, so a robot half hidden (a weak
+   sighting) keeps its track while a weak false alarm starts none;
+3. corrects each matched track, starts a tentative track from each unmatched confident sighting
+   (confirmed after ``confirm_hits`` matches) and ends the tracks unmatched for too long.
+
+The target is chosen once, in the first frame with sightings after ``reset`` (the robot nearest
+the image's centre, or a ``TargetChoice``), and never switches on purpose: ``target`` is that one
+track until it ends, and then ``target_lost``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from deeptrack_cli.perception.record import Perception, Sighting
+from deeptrack_cli.tracking.assignment import assign, box_overlap, gate_costs
+from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.track import Odometry, Track, process_noise, to_polar, turn_jacobians, turn_many
+
+Pairs = list[tuple[Track, Sighting]]
+
+
+class Tracker:
+    """Every robot's track in the follower's odometry frame, the follower's own pose there, and the target."""
+
+    def __init__(self, config: TrackerConfig = TrackerConfig()):
+        self.config = config
+        self.reset()
+
+    def reset(self, target: TargetChoice | None = None) -> None:
+        """Forget every track and the follower's pose; the next frame with sightings chooses the target."""
+        self.odometry = Odometry()
+        self._tracks: list[Track] = []
+        self._next_id = 1
+        self._choice = target if target is not None else TargetChoice()
+        self._choosing = True
+        self.target: Track | None = None
+        self.target_lost = False  # the target's track has ended (it is not chosen again)
+        self.target_matched = False  # whether the target's track took a sighting in the latest frame
+
+    @property
+    def tracks(self) -> list[Track]:
+        """The confirmed tracks (the target's among them once chosen)."""
+        return [track for track in self._tracks if track.confirmed]
+
+    @property
+    def all_tracks(self) -> list[Track]:
+        """Every live track, the tentative ones too."""
+        return list(self._tracks)
+
+    def step(self, perception: Perception, own_velocity: tuple[float, float], dt: float) -> None:
+        """Take one frame: the follower drove ``own_velocity`` (v m/s, w rad/s) for ``dt`` s since the last."""
+        self._predict(own_velocity, dt)
+        confident = [s for s in perception.robots if s.score >= self.config.high_score]
+        weak = [s for s in perception.robots if self.config.low_score <= s.score < self.config.high_score]
+        matched, unmatched_confident, unmatched_tracks = self._match(confident, self._tracks)
+        matched += self._match(weak, unmatched_tracks)[0]
+        for track, sighting in matched:
+            track.take(sighting, self.config)
+        born = [(self._start(sighting), sighting) for sighting in unmatched_confident]
+        if self._choosing:
+            self._choose_target(matched + born)
+        self._end_stale()
+        self.target_matched = self.target is not None and self.target.matched
+
+    def _predict(self, own_velocity: tuple[float, float], dt: float) -> None:
+        for track in self._tracks:
+            track.matched = False
+        if dt <= 0:
+            return
+        self.odometry.drive(float(own_velocity[0]), float(own_velocity[1]), dt)
+        if not self._tracks:
+            return
+        states = np.stack([track.state for track in self._tracks])
+        covariances = np.stack([track.covariance for track in self._tracks])
+        jacobians = turn_jacobians(states, dt)
+        covariances = jacobians @ covariances @ jacobians.transpose(0, 2, 1) + process_noise(
+            dt, self.config.accel, self.config.turn_accel)
+        for track, state, covariance in zip(self._tracks, turn_many(states, dt), covariances, strict=True):
+            track.state, track.covariance = state, covariance
+            track.since_matched += dt
+
+    def _match(self, sightings: Sequence[Sighting],
+               tracks: Sequence[Track]) -> tuple[Pairs, list[Sighting], list[Track]]:
+        """(matched pairs, sightings left, tracks left) of an optimal assignment inside the gate."""
+        if not sightings or not tracks:
+            return [], list(sightings), list(tracks)
+        pairs = assign(self._costs(sightings, tracks), self.config.gate)
+        taken_tracks, taken_sightings = {t for t, _ in pairs}, {s for _, s in pairs}
+        return ([(tracks[t], sightings[s]) for t, s in pairs],
+                [s for k, s in enumerate(sightings) if k not in taken_sightings],
+                [t for k, t in enumerate(tracks) if k not in taken_tracks])
+
+    def _costs(self, sightings: Sequence[Sighting], tracks: Sequence[Track]) -> np.ndarray:
+        positions = self.odometry.to_follower(np.stack([track.state[:2] for track in tracks]))
+        distance, bearing, track_cov = to_polar(positions, self.odometry,
+                                                np.stack([track.covariance[:2, :2] for track in tracks]))
+        places = np.array([[s.forward, s.left] for s in sightings])
+        sighting_distance = np.hypot(places[:, 0], places[:, 1])
+        range_sd = self.config.range_m + self.config.range_fraction * sighting_distance
+        sighting_cov = np.zeros((len(sightings), 2, 2))
+        sighting_cov[:, 0, 0] = range_sd ** 2
+        sighting_cov[:, 1, 1] = math.radians(self.config.bearing_deg) ** 2
+        return gate_costs(np.stack([distance, bearing], axis=1), track_cov,
+                          np.stack([sighting_distance, np.arctan2(places[:, 1], places[:, 0])], axis=1),
+                          sighting_cov)
+
+    def _start(self, sighting: Sighting) -> Track:
+        track = Track.start(self._next_id, sighting, self.odometry, self.config)
+        self._next_id += 1
+        self._tracks.append(track)
+        return track
+
+    def _choose_target(self, candidates: Pairs) -> None:
+        """The target among this frame's sightings that are in a track (none chosen while none fits)."""
+        if self._choice.box is not None:
+            boxed = [(box_overlap(self._choice.box, s.box), t) for t, s in candidates if s.box is not None]
+            chosen = max(boxed, key=lambda pair: pair[0], default=(0.0, None))
+            track = chosen[1] if chosen[0] > 0 else None
+        else:
+            aim = self._choice.bearing if self._choice.bearing is not None else 0.0
+            track = min(candidates, key=lambda pair: abs(math.remainder(pair[1].bearing - aim, math.tau)),
+                        default=(None, None))[0]
+        if track is not None:
+            track.confirmed = True  # the follower follows it at once
+            self.target, self._choosing = track, False
+
+    def _end_stale(self) -> None:
+        live = [track for track in self._tracks if track.since_matched < self._end_after(track) - 1e-9]
+        if self.target is not None and self.target not in live:
+            self.target, self.target_lost = None, True
+        self._tracks = live
+
+    def _end_after(self, track: Track) -> float:
+        if track is self.target:
+            return self.config.target_end_after_seconds
+        if track.confirmed:
+            return self.config.end_after_seconds
+        return self.config.tentative_end_after_seconds
+
+    def predict_paths(self, tracks: Sequence[Track], horizon_s: float, step_s: float) -> np.ndarray:
+        """(K, T, 2) each track's (forward, left) at step_s, 2 step_s, ... T step_s (T = round(horizon_s /
+        step_s)) on its coordinated turn, its turn rate fading as exp(-t / turn_decay_seconds), in the
+        follower's current frame with the follower taken as still (a planner adds its own motion)."""
+        if step_s <= 0 or horizon_s < 0:
+            raise ValueError(f"predict_paths needs step_s > 0 and horizon_s >= 0, got step_s={step_s}, "
+                             f"horizon_s={horizon_s}")
+        steps = round(horizon_s / step_s)
+        paths = np.zeros((len(tracks), steps, 2))
+        if not tracks:
+            return paths
+        states = np.stack([track.state for track in tracks])
+        turn_rates = states[:, 4].copy()
+        for k in range(steps):
+            states[:, 4] = turn_rates * math.exp(-(k + 0.5) * step_s / self.config.turn_decay_seconds)
+            states = turn_many(states, step_s)
+            paths[:, k] = states[:, :2]
+        return self.odometry.to_follower(paths)
