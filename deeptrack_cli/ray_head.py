@@ -11,6 +11,13 @@ A small shell loop in the same group watches the driver and kills the group when
 is gone, so a driver killed at any moment leaves no Ray processes behind; it does the same when
 the head itself exits, so a head that fails to start is reported at once. This module does not
 import Ray: the CLI calls ``start_early`` before it imports anything heavy.
+
+Recent Ray runs with token authentication by default, and ``ray start --head`` refuses to start
+without a token (``RAY_AUTH_TOKEN``, ``RAY_AUTH_TOKEN_PATH`` or ``~/.ray/auth_token``); only
+``ray.init`` makes one, so on a machine that never ran Ray the head would not start. The head
+therefore gets a token of its own in ``RAY_AUTH_TOKEN``, made for it and written nowhere, and the
+driver joins with the same one (deeptrack_cli.ray_jobs). Nothing else joins a one-node instance,
+so it need not be the user's token; a Ray without token authentication ignores it.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import atexit
 import contextlib
 import importlib.util
 import os
+import secrets
 import signal
 import socket
 import subprocess
@@ -29,6 +37,8 @@ from pathlib import Path
 from deeptrack_cli.configs.backend import RAY
 
 WATCH_SECONDS = 0.5  # how often the watcher looks for the driver
+TOKEN_VARIABLE = "RAY_AUTH_TOKEN"  # Ray reads a token here before RAY_AUTH_TOKEN_PATH and ~/.ray/auth_token
+TOKEN_PATH_VARIABLE = "RAY_AUTH_TOKEN_PATH"
 _early: LocalHead | None = None
 
 
@@ -50,7 +60,8 @@ class LocalHead:
                    f"while kill -0 {os.getpid()} 2>/dev/null && kill -0 $head 2>/dev/null; do sleep {WATCH_SECONDS};"
                    " done\n"
                    "kill -9 0\n")
-        environment = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+        self.token = secrets.token_hex(32)  # this head's own (the module's docstring), as long as Ray's own
+        environment = {**token_environment(self.token), "RAY_USAGE_STATS_ENABLED": "0"}
         self.process = subprocess.Popen(["/bin/sh", "-c", watcher], start_new_session=True, env=environment,
                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
@@ -71,6 +82,14 @@ class LocalHead:
             os.killpg(self.process.pid, signal.SIGKILL)
         self.process.wait()
         self.log.unlink(missing_ok=True)
+
+
+def token_environment(token: str) -> dict[str, str]:
+    """This process's environment with ``token`` as Ray's only token source (a file RAY_AUTH_TOKEN_PATH
+    names would be a second one, and an unreadable one an error)."""
+    environment = {**os.environ, TOKEN_VARIABLE: token}
+    environment.pop(TOKEN_PATH_VARIABLE, None)
+    return environment
 
 
 def can_start_head() -> bool:

@@ -10,11 +10,17 @@ node mounts at the same path. Before the first job, one probe task on every node
 the driver wrote there, and a node that cannot is refused; every job checks the folder again,
 for nodes that join later. A Ray instance the command started itself is this machine alone,
 so it skips the probe. Progress messages come back through a small actor.
+
+Tokens (Ray with token authentication): a head this command starts has a token of its own
+(deeptrack_cli.ray_head), which the driver joins with; a cluster named by ``--ray-address`` is
+joined with the token Ray finds on this machine (RAY_AUTH_TOKEN, RAY_AUTH_TOKEN_PATH or
+``~/.ray/auth_token``), and where it finds none or a wrong one the command says so in one line.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import secrets
 import socket
 import time
@@ -24,7 +30,7 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import RAY
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.ray_head import LocalHead, can_start_head, take_head
+from deeptrack_cli.ray_head import TOKEN_PATH_VARIABLE, TOKEN_VARIABLE, LocalHead, can_start_head, take_head
 from deeptrack_cli.workers import set_sink
 
 INSTALL_HINT = "pip install -e '.[ray]' (or pip install 'deeptrack-cli[ray]')"
@@ -32,6 +38,8 @@ RETRIES = 3  # runs of a job after its worker died
 FLUSH_SECONDS = 0.5  # a job sends its progress messages in batches this far apart
 PROBE_NAME = ".ray-shared-probe"
 HEAD_START_SECONDS = 60.0  # the longest a local instance may take to accept the driver
+DEFAULT_TOKEN_FILE = Path("~/.ray/auth_token")  # where Ray looks for a token last (and ray.init writes one)
+_user_token: dict[str, str | None] | None = None  # Ray's token variables as they were before a head's replaced them
 
 
 def import_ray():
@@ -80,17 +88,21 @@ class RayBackend:
         if not address and can_start_head():  # new, even beside a running cluster
             head = take_head(cpus)
             try:
+                _use_token(head.token)
                 _join_head(ray, head, settings)
             except BaseException:
                 head.stop()
                 raise
             return cls(ray, started=True, head=head)
+        _use_token(None)  # the user's own token (a cluster's), not one a head of an earlier call left set
         try:
             if address:
                 ray.init(address=address, **settings)
             else:
-                ray.init(address="local", num_cpus=cpus or None, **settings)
-        except ConnectionError as err:
+                ray.init(address="local", num_cpus=cpus or None, **settings)  # makes a token where none is
+        except ConnectionError as err:  # Ray's AuthenticationError is a ConnectionError
+            if _is_token_error(ray, err):
+                raise UserInputError(missing_token_message(address)) from None
             raise UserInputError(f"cannot join the Ray cluster at --ray-address {address} ({err}); start one with "
                                  "`ray start --head`, or leave --ray-address empty for a local instance") from None
         return cls(ray, started=True)
@@ -199,6 +211,55 @@ def _run_job(function: Callable, args: tuple, inbox, shared: str | None) -> Any:
             ray.get(inbox.put.remote(batch))
 
 
+def _has_local_token() -> bool:
+    """Whether this machine has a token source Ray would read (not whether it is the right token)."""
+    if os.environ.get(TOKEN_VARIABLE):
+        return True
+    return Path(os.environ.get(TOKEN_PATH_VARIABLE) or DEFAULT_TOKEN_FILE).expanduser().is_file()
+
+
+def missing_token_message(address: str) -> str:
+    """The one line for a cluster that refused this machine's token, or the lack of one."""
+    why = "this machine's token is not the cluster's" if _has_local_token() else "this machine has none"
+    return (f"the Ray cluster at --ray-address {address} needs its auth token and {why}; copy the output of "
+            "`ray get-auth-token` on its head node into ~/.ray/auth_token here (or set RAY_AUTH_TOKEN to it, or "
+            "RAY_AUTH_TOKEN_PATH to a file holding it), or set RAY_AUTH_MODE=disabled if the cluster runs without "
+            "tokens")
+
+
+def _is_token_error(ray, err: BaseException) -> bool:
+    """A token refused or missing (Ray before token authentication has no such error)."""
+    auth_error = getattr(ray.exceptions, "AuthenticationError", None)
+    return auth_error is not None and isinstance(err, auth_error)
+
+
+def _use_token(token: str | None) -> None:
+    """Make ``token`` this process's Ray token, or with None the user's token sources as they were,
+    before ``ray.init`` (Ray is not running in this process then).
+
+    Ray reads the token once and caches it, so the cache is dropped here. A head's token stays
+    set after its instance is gone, agreeing with that cache, until the next connect sets another.
+    """
+    global _user_token
+    if token is None and _user_token is None:
+        return  # nothing of ours was set
+    if _user_token is None:
+        _user_token = {name: os.environ.get(name) for name in (TOKEN_VARIABLE, TOKEN_PATH_VARIABLE)}
+    values = {TOKEN_VARIABLE: token, TOKEN_PATH_VARIABLE: None} if token is not None else _user_token
+    for name, value in values.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
+    if token is None:
+        _user_token = None
+    try:
+        from ray._raylet import AuthenticationTokenLoader
+    except ImportError:  # a Ray without token authentication
+        return
+    AuthenticationTokenLoader.instance().reset_cache()
+
+
 def _join_head(ray, head: LocalHead, settings: dict) -> None:
     """Connect to a head this command started, waiting while it comes up."""
     deadline = time.monotonic() + HEAD_START_SECONDS
@@ -206,7 +267,11 @@ def _join_head(ray, head: LocalHead, settings: dict) -> None:
         try:
             ray.init(address=head.address, **settings)
             return
-        except ConnectionError:
+        except ConnectionError as err:
+            if _is_token_error(ray, err):  # not one to wait out
+                raise UserInputError("the local Ray instance refused the token made for it; report it with the "
+                                     "output of `ray --version`, or join a running one with --ray-address auto"
+                                     ) from None
             failure = head.failure()
             if failure is not None or time.monotonic() > deadline:
                 why = failure or f"no answer in {HEAD_START_SECONDS:.0f} s"

@@ -1,5 +1,6 @@
 """The Ray instance a command starts for itself: a head in its own process group, gone when the
-command ends, and gone when the command is killed."""
+command ends, and gone when the command is killed; it starts in a fresh home, where Ray has never
+run (no ``~/.ray/auth_token``), and leaves no token there."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import textwrap
 import time
 
 import pytest
+
+from tests.ray_env import fresh_ray_env
 
 pytest.importorskip("ray")
 pytestmark = pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads the processes from /proc")
@@ -32,6 +35,13 @@ DRIVER = textwrap.dedent("""
         if sys.argv[1] == "hang":
             time.sleep(600)
 """)
+
+
+@pytest.fixture(autouse=True)
+def fresh_home(tmp_path, monkeypatch):
+    with fresh_ray_env(monkeypatch, tmp_path / "home"):
+        yield
+    assert not (tmp_path / "home" / ".ray" / "auth_token").exists()  # the head's token is written nowhere
 
 
 def group_alive(group: int) -> bool:
