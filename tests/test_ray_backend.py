@@ -5,6 +5,9 @@ config fields and the provenance; closed-loop episodes equal the local ones but 
 figures; a worker killed in the middle of a job is retried and the file equals an uninterrupted
 run's, and so does the file a killed driver's collection resumes to. Bad backend input is one
 line and exit code 2, nothing written.
+
+The instance has a fresh home and Ray temp folder, and every test another fresh home, so a
+command a test starts finds no token (``~/.ray/auth_token``) the instance's ``ray.init`` made.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from deeptrack_cli.track.continuous.session import track_continuous
 from deeptrack_cli.track.session import track
 from deeptrack_cli.workers import report
 from tests.conftest import TINY_H, TINY_W, tiny_config
+from tests.ray_env import fresh_ray_env
 from tests.test_collect_cli import assert_one_line_error
 from tests.test_continuous import _same_but_timing, servo
 from tests.test_track import tiny_track
@@ -40,12 +44,23 @@ TINY = ["--image-size", f"{TINY_W}x{TINY_H}", "--workers", "1"]
 
 
 @pytest.fixture(scope="module")
-def ray_instance():
-    """One local Ray instance of 2 CPUs for this module's tests, shut down after them."""
+def ray_instance(tmp_path_factory):
+    """One local Ray instance of 2 CPUs for this module's tests, in a fresh home, shut down after them."""
     ray = pytest.importorskip("ray")
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
+    with pytest.MonkeyPatch.context() as monkeypatch, \
+            fresh_ray_env(monkeypatch, tmp_path_factory.mktemp("ray-home")) as temp:
+        ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, _temp_dir=str(temp))
+        try:
+            yield ray
+        finally:
+            ray.shutdown()
+
+
+@pytest.fixture(autouse=True)
+def fresh_home(tmp_path_factory, monkeypatch):
+    """A fresh home for every test (not under tmp_path, which some tests check is left empty)."""
+    with fresh_ray_env(monkeypatch, tmp_path_factory.mktemp("home")):
+        yield
 
 
 def file_contents(path) -> dict:
