@@ -168,6 +168,19 @@ def test_a_robot_hidden_for_one_and_a_half_seconds_is_coasted_and_found_again_wi
     assert np.allclose(tracker.target.position(), start + velocity * 49 * DT, atol=0.05)
 
 
+def test_a_robot_that_turns_while_hidden_is_found_by_the_gate_its_process_noise_widened():
+    precise = TrackerConfig(range_m=0.02, range_fraction=0.0, bearing_deg=0.5)  # the gate is the track's spread
+    tracker = Tracker(precise)
+    pose, robot = np.zeros(3), np.array([3.0, -1.0, math.pi / 2])
+    for k in range(40):
+        turn = 0.0 if k < 20 else 0.6  # straight while seen, then a turn it begins out of view
+        robot = drive_arc(robot, 0.5, turn, DT)
+        sighting = seen(pose, robot[:2], heading=robot[2], velocity=(0.5, turn))
+        tracker.step(frame(k, *(() if 20 <= k < 35 else (sighting,))), (0.0, 0.0), DT)
+        assert tracker.target_matched == (not 20 <= k < 35), k
+    assert [track.id for track in tracker.all_tracks] == [1]
+
+
 def test_weak_sightings_extend_a_track_but_never_start_one():
     tracker = Tracker()
     for k in range(10):

@@ -11,6 +11,8 @@ assigned. ``box_overlap`` (intersection over union) matches a target chosen by i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -45,6 +47,18 @@ def assign(costs: np.ndarray, gate: float) -> list[tuple[int, int]]:
     inside = np.isfinite(costs) & (costs <= gate)
     rows, columns = linear_sum_assignment(np.where(inside, costs, FORBIDDEN))
     return [(int(r), int(c)) for r, c in zip(rows, columns, strict=True) if inside[r, c]]
+
+
+def assign_in_two_stages(costs: np.ndarray, confident: Sequence[int], weak: Sequence[int],
+                         gate: float) -> list[tuple[int, int]]:
+    """(row, column) pairs of ``costs`` (K tracks by N sightings) as ByteTrack assigns them: the ``confident``
+    columns against every row first, then the ``weak`` columns against the rows left unmatched."""
+    first = [(row, confident[k]) for row, k in assign(costs[:, list(confident)], gate)]
+    if not weak:
+        return first
+    left = [row for row in range(costs.shape[0]) if row not in {r for r, _ in first}]
+    second = [(left[r], weak[k]) for r, k in assign(costs[np.ix_(left, list(weak))], gate)]
+    return first + second
 
 
 def box_overlap(first: Box, second: Box) -> float:

@@ -97,11 +97,6 @@ class TrackerConfig:
             raise ValueError(f"TrackerConfig.confirm_hits = {self.confirm_hits!r} is outside the allowed range "
                              "of whole numbers [1, inf)")
 
-    def sighting_covariance(self, distance: float) -> tuple[float, float]:
-        """(range variance m^2, bearing variance rad^2) of a sighting at ``distance`` m."""
-        sd_range = self.range_m + self.range_fraction * max(distance, 0.0)
-        return sd_range ** 2, math.radians(self.bearing_deg) ** 2
-
 
 @dataclass(frozen=True)
 class TargetChoice:

@@ -16,7 +16,9 @@ where its track has carried it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -25,6 +27,7 @@ from deeptrack_cli.perception.record import Sighting
 from deeptrack_cli.tracking.config import TrackerConfig
 
 STRAIGHT_ANGLE = 1e-6  # rad: a turn of less than this in one step is taken straight (as the target filter's _turn)
+POSITION, MOTION, WHOLE = slice(0, 2), slice(2, 5), slice(0, 5)  # parts of the state [x, y, vx, vy, w]
 
 
 def rotation(theta: float) -> np.ndarray:
@@ -49,52 +52,71 @@ class Odometry:
         return self.pose[:2] + rotation(self.pose[2]) @ np.array([forward, left])
 
 
-def _turn_terms(w: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """sin(w dt)/w, (1 - cos(w dt))/w, cos(w dt), sin(w dt) per state (their straight limits where w dt ~ 0)."""
+def _turn_terms(w: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
+    """Per state: sin(w dt)/w, (1 - cos(w dt))/w, their derivatives in w, cos(w dt) and sin(w dt) (the straight
+    limits where w dt ~ 0, as the target filter's _turn takes them)."""
     angle = w * dt
+    c, s = np.cos(angle), np.sin(angle)
     straight = np.abs(angle) < STRAIGHT_ANGLE
+    if not straight.any():  # the usual case: no masks to pay for
+        sin_term, cos_term = s / w, (1 - c) / w
+        return sin_term, cos_term, (dt * c - sin_term) / w, (dt * s - cos_term) / w, c, s
     safe_w = np.where(straight, 1.0, w)
-    sin_term = np.where(straight, dt, np.sin(angle) / safe_w)
-    cos_term = np.where(straight, 0.0, (1 - np.cos(angle)) / safe_w)
-    return sin_term, cos_term, np.cos(angle), np.sin(angle)
+    sin_term = np.where(straight, dt, s / safe_w)
+    cos_term = np.where(straight, 0.0, (1 - c) / safe_w)
+    d_sin_term = np.where(straight, 0.0, (dt * c - sin_term) / safe_w)
+    d_cos_term = np.where(straight, dt ** 2 / 2, (dt * s - cos_term) / safe_w)
+    return sin_term, cos_term, d_sin_term, d_cos_term, c, s
 
 
-def turn_many(states: np.ndarray, dt: float | np.ndarray) -> np.ndarray:
-    """(K, 5) states after ``dt`` on their turns: the target filter's ``_turn``, row by row."""
+def _turned(states: np.ndarray, terms: tuple[np.ndarray, ...]) -> np.ndarray:
     x, y, vx, vy, w = states.T
-    sin_term, cos_term, c, s = _turn_terms(w, dt)
+    sin_term, cos_term, _, _, c, s = terms
     return np.stack([x + sin_term * vx - cos_term * vy, y + cos_term * vx + sin_term * vy,
                      c * vx - s * vy, s * vx + c * vy, w], axis=1)
 
 
+def _jacobians(states: np.ndarray, dt: float, terms: tuple[np.ndarray, ...]) -> np.ndarray:
+    vx, vy = states[:, 2], states[:, 3]
+    sin_term, cos_term, d_sin_term, d_cos_term, c, s = terms
+    one, zero = np.ones(len(states)), np.zeros(len(states))
+    return np.array([[one, zero, sin_term, -cos_term, d_sin_term * vx - d_cos_term * vy],
+                     [zero, one, cos_term, sin_term, d_cos_term * vx + d_sin_term * vy],
+                     [zero, zero, c, -s, -dt * (s * vx + c * vy)],
+                     [zero, zero, s, c, dt * (c * vx - s * vy)],
+                     [zero, zero, zero, zero, one]]).transpose(2, 0, 1)
+
+
+def turn_many(states: np.ndarray, dt: float) -> np.ndarray:
+    """(K, 5) states after ``dt`` on their turns: the target filter's ``_turn``, row by row."""
+    return _turned(states, _turn_terms(states[:, 4], dt))
+
+
 def turn_jacobians(states: np.ndarray, dt: float) -> np.ndarray:
     """(K, 5, 5) d turn_many / d state, in closed form (the target filter differences its _turn numerically)."""
-    _, _, vx, vy, w = states.T
-    sin_term, cos_term, c, s = _turn_terms(w, dt)
-    straight = np.abs(w * dt) < STRAIGHT_ANGLE
-    safe_w = np.where(straight, 1.0, w)
-    d_sin_term = np.where(straight, 0.0, (dt * c - sin_term) / safe_w)  # d/dw of sin(w dt)/w
-    d_cos_term = np.where(straight, dt ** 2 / 2, (dt * s - cos_term) / safe_w)  # d/dw of (1 - cos(w dt))/w
-    jacobians = np.zeros((len(states), 5, 5))
-    jacobians[:, 0, 0] = jacobians[:, 1, 1] = jacobians[:, 4, 4] = 1.0
-    jacobians[:, 0, 2], jacobians[:, 0, 3] = sin_term, -cos_term
-    jacobians[:, 1, 2], jacobians[:, 1, 3] = cos_term, sin_term
-    jacobians[:, 2, 2], jacobians[:, 2, 3], jacobians[:, 3, 2], jacobians[:, 3, 3] = c, -s, s, c
-    jacobians[:, 0, 4] = d_sin_term * vx - d_cos_term * vy
-    jacobians[:, 1, 4] = d_cos_term * vx + d_sin_term * vy
-    jacobians[:, 2, 4] = -dt * (s * vx + c * vy)
-    jacobians[:, 3, 4] = dt * (c * vx - s * vy)
-    return jacobians
+    return _jacobians(states, dt, _turn_terms(states[:, 4], dt))
 
 
+@lru_cache(maxsize=16)
 def process_noise(dt: float, accel: float, turn_accel: float) -> np.ndarray:
-    """(5, 5) white-noise acceleration on x and y, angular acceleration on w (the target filter's)."""
+    """(5, 5) white-noise acceleration on x and y, angular acceleration on w (the target filter's); read-only,
+    kept for the few frame intervals a tracker sees."""
     block = accel ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
     process = np.zeros((5, 5))
     process[np.ix_([0, 2], [0, 2])] = block
     process[np.ix_([1, 3], [1, 3])] = block
     process[4, 4] = (turn_accel * dt) ** 2
+    process.flags.writeable = False
     return process
+
+
+def predict_many(states: np.ndarray, covariances: np.ndarray, dt: float, accel: float,
+                 turn_accel: float) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 5) states and (K, 5, 5) covariances after ``dt`` on their turns (the extended Kalman prediction)."""
+    terms = _turn_terms(states[:, 4], dt)
+    jacobians = _jacobians(states, dt, terms)
+    covariances = jacobians @ covariances @ jacobians.transpose(0, 2, 1) + process_noise(dt, accel, turn_accel)
+    return _turned(states, terms), covariances
 
 
 def to_polar(follower_points: np.ndarray, odometry: Odometry,
@@ -110,25 +132,79 @@ def to_polar(follower_points: np.ndarray, odometry: Odometry,
     return distance, np.arctan2(left, forward), carried @ covariances @ carried.transpose(0, 2, 1)
 
 
-def sighting_measurement(sighting: Sighting, odometry: Odometry,
-                         config: TrackerConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(observe, measured, noise) of one sighting in the odometry frame: its position (range noise along the
-    line of sight, bearing noise across it), and its velocity vector and turn rate where it carries them."""
-    distance, bearing = sighting.distance, sighting.bearing
-    range_var, bearing_var = config.sighting_covariance(distance)
-    sight = rotation(odometry.pose[2] + bearing)
-    position = odometry.pose[:2] + sight[:, 0] * distance
-    position_noise = sight @ np.diag([range_var, distance ** 2 * bearing_var]) @ sight.T
-    if sighting.heading is None or sighting.velocity is None:
-        return np.eye(5)[:2], position, position_noise
-    speed, turn_rate = sighting.velocity
-    along = rotation(odometry.pose[2] + sighting.heading)
-    across_sd = max(abs(speed), config.min_speed) * math.radians(config.heading_deg)
-    noise = np.zeros((5, 5))
-    noise[:2, :2] = position_noise
-    noise[2:4, 2:4] = along @ np.diag([config.speed_sd ** 2, across_sd ** 2]) @ along.T
-    noise[4, 4] = config.turn_rate_sd ** 2
-    return np.eye(5), np.concatenate([position, along[:, 0] * speed, [turn_rate]]), noise
+def _spread(c: float, s: float, along_var: float, across_var: float) -> tuple[tuple[float, float], ...]:
+    """The 2x2 covariance with ``along_var`` along the unit direction (c, s) and ``across_var`` across it."""
+    cross = (along_var - across_var) * c * s
+    return (along_var * c * c + across_var * s * s, cross), (cross, along_var * s * s + across_var * c * c)
+
+
+def sighting_positions(sightings: Sequence[Sighting], odometry: Odometry,
+                       config: TrackerConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 2) positions of M sightings in the odometry frame and their (M, 2, 2) spread: range noise along
+    the line of sight, bearing noise across it (as the target filter's). A handful a frame: plain floats."""
+    x, y, theta = odometry.pose.tolist()
+    bearing_rad = math.radians(config.bearing_deg)
+    positions, noises = [], []
+    for sighting in sightings:
+        distance = sighting.distance
+        sight = theta + sighting.bearing
+        c, s = math.cos(sight), math.sin(sight)
+        positions.append((x + distance * c, y + distance * s))
+        noises.append(_spread(c, s, (config.range_m + config.range_fraction * distance) ** 2,
+                              (distance * bearing_rad) ** 2))
+    return np.array(positions).reshape(-1, 2), np.array(noises).reshape(-1, 2, 2)
+
+
+def sighting_motions(sightings: Sequence[Sighting], odometry: Odometry,
+                     config: TrackerConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) [vx, vy, w] of M sightings that carry a heading and a velocity, in the odometry frame, and their
+    (M, 3, 3) spread: speed noise along the heading, heading noise across it, turn-rate noise."""
+    theta = float(odometry.pose[2])
+    heading_rad, turn_var = math.radians(config.heading_deg), config.turn_rate_sd ** 2
+    motions, noises = [], []
+    for sighting in sightings:
+        speed, turn_rate = sighting.velocity
+        c, s = math.cos(theta + sighting.heading), math.sin(theta + sighting.heading)
+        motions.append((speed * c, speed * s, turn_rate))
+        (a, b), (_, d) = _spread(c, s, config.speed_sd ** 2, (max(abs(speed), config.min_speed) * heading_rad) ** 2)
+        noises.append(((a, b, 0.0), (b, d, 0.0), (0.0, 0.0, turn_var)))
+    return np.array(motions).reshape(-1, 3), np.array(noises).reshape(-1, 3, 3)
+
+
+def carries_motion(sighting: Sighting) -> bool:
+    return sighting.heading is not None and sighting.velocity is not None
+
+
+def correct_part(states: np.ndarray, covariances: np.ndarray, measured: np.ndarray, noise: np.ndarray,
+                 part: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The Kalman update of M filters at once for a measurement of the states' ``part`` (the position, the
+    velocity and turn rate, or the whole state), with (M, m, m) ``noise``."""
+    innovation_cov = covariances[:, part, part] + noise
+    gains = np.linalg.solve(innovation_cov, covariances[:, part, :]).transpose(0, 2, 1)
+    states = states + (gains @ (measured - states[:, part])[..., None])[..., 0]
+    return states, covariances - gains @ covariances[:, part, :]
+
+
+def correct(states: np.ndarray, covariances: np.ndarray, sightings: Sequence[Sighting], odometry: Odometry,
+            config: TrackerConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 5) states and (M, 5, 5) covariances corrected with one sighting each: its position, and its velocity
+    vector and turn rate where it carries them (one update of the whole state, as a frame's sightings usually
+    come from one source, all with motion or all without)."""
+    states, covariances = states.copy(), covariances.copy()
+    positions, position_noise = sighting_positions(sightings, odometry, config)
+    moving = [k for k, sighting in enumerate(sightings) if carries_motion(sighting)]
+    fixed = [k for k, sighting in enumerate(sightings) if not carries_motion(sighting)]
+    if fixed:
+        states[fixed], covariances[fixed] = correct_part(states[fixed], covariances[fixed], positions[fixed],
+                                                         position_noise[fixed], POSITION)
+    if moving:
+        motion, motion_noise = sighting_motions([sightings[k] for k in moving], odometry, config)
+        noise = np.zeros((len(moving), 5, 5))
+        noise[:, POSITION, POSITION], noise[:, MOTION, MOTION] = position_noise[moving], motion_noise
+        states[moving], covariances[moving] = correct_part(states[moving], covariances[moving],
+                                                           np.concatenate([positions[moving], motion], axis=1),
+                                                           noise, WHOLE)
+    return states, covariances
 
 
 @dataclass(eq=False)
@@ -149,33 +225,25 @@ class Track:
     def start(cls, track_id: int, sighting: Sighting, odometry: Odometry, config: TrackerConfig) -> Track:
         """A tentative track from one sighting: unknown motion is zero with a wide spread, then corrected
         with the sighting's velocity and turn rate where it carries them."""
-        observe, measured, noise = sighting_measurement(sighting, odometry, config)
-        state = np.zeros(5)
-        state[:2] = measured[:2]
+        positions, position_noise = sighting_positions([sighting], odometry, config)
+        state = np.concatenate([positions[0], np.zeros(3)])
         covariance = np.diag([0.0, 0.0, config.birth_speed_sd ** 2, config.birth_speed_sd ** 2,
                               config.birth_turn_rate_sd ** 2])
-        covariance[:2, :2] = noise[:2, :2]
-        track = cls(track_id, state, covariance, odometry, confirmed=config.confirm_hits <= 1,
-                    last_identity=sighting.identity)
-        if len(measured) == 5:
-            track._correct(observe[2:], measured[2:], noise[2:, 2:])
-        return track
+        covariance[:2, :2] = position_noise[0]
+        if carries_motion(sighting):
+            states, covariances = correct_part(state[None], covariance[None],
+                                               *sighting_motions([sighting], odometry, config), MOTION)
+            state, covariance = states[0], covariances[0]
+        return cls(track_id, state, covariance, odometry, confirmed=config.confirm_hits <= 1,
+                   last_identity=sighting.identity)
 
-    def take(self, sighting: Sighting, config: TrackerConfig) -> None:
-        """Correct the filter with a sighting matched to this track, and count the match."""
-        self._correct(*sighting_measurement(sighting, self.odometry, config))
+    def count_match(self, sighting: Sighting, config: TrackerConfig) -> None:
+        """Count a sighting this track took (its filter corrected with it: ``correct``)."""
         self.hits += 1
         self.since_matched = 0.0
         self.matched = True
         self.confirmed = self.confirmed or self.hits >= config.confirm_hits
         self.last_identity = sighting.identity
-
-    def _correct(self, observe: np.ndarray, measured: np.ndarray, noise: np.ndarray) -> None:
-        """The Kalman update for a measurement ``observe @ state`` (the target filter's)."""
-        innovation_cov = observe @ self.covariance @ observe.T + noise
-        gain = np.linalg.solve(innovation_cov, observe @ self.covariance).T
-        self.state = self.state + gain @ (measured - observe @ self.state)
-        self.covariance = (np.eye(5) - gain @ observe) @ self.covariance
 
     def position(self) -> np.ndarray:
         """(forward, left) m in the follower's current frame."""

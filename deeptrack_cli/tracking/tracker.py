@@ -27,9 +27,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from deeptrack_cli.perception.record import Perception, Sighting
-from deeptrack_cli.tracking.assignment import assign, box_overlap, gate_costs
+from deeptrack_cli.tracking.assignment import assign_in_two_stages, box_overlap, gate_costs
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
-from deeptrack_cli.tracking.track import Odometry, Track, process_noise, to_polar, turn_jacobians, turn_many
+from deeptrack_cli.tracking.track import Odometry, Track, correct, predict_many, to_polar, turn_many
 
 Pairs = list[tuple[Track, Sighting]]
 
@@ -64,60 +64,53 @@ class Tracker:
 
     def step(self, perception: Perception, own_velocity: tuple[float, float], dt: float) -> None:
         """Take one frame: the follower drove ``own_velocity`` (v m/s, w rad/s) for ``dt`` s since the last."""
-        self._predict(own_velocity, dt)
-        confident = [s for s in perception.robots if s.score >= self.config.high_score]
-        weak = [s for s in perception.robots if self.config.low_score <= s.score < self.config.high_score]
-        matched, unmatched_confident, unmatched_tracks = self._match(confident, self._tracks)
-        matched += self._match(weak, unmatched_tracks)[0]
-        for track, sighting in matched:
-            track.take(sighting, self.config)
-        born = [(self._start(sighting), sighting) for sighting in unmatched_confident]
+        if dt > 0:
+            self.odometry.drive(float(own_velocity[0]), float(own_velocity[1]), dt)
+        sightings = [s for s in perception.robots if s.score >= self.config.low_score]
+        confident = [n for n, s in enumerate(sightings) if s.score >= self.config.high_score]
+        weak = [n for n, s in enumerate(sightings) if s.score < self.config.high_score]
+        pairs = self._update_tracks(sightings, confident, weak, dt)
+        taken = {n for _, n in pairs}
+        born = [(self._start(sightings[n]), sightings[n]) for n in confident if n not in taken]
         if self._choosing:
-            self._choose_target(matched + born)
+            self._choose_target([(self._tracks[k], sightings[n]) for k, n in pairs] + born)
         self._end_stale()
         self.target_matched = self.target is not None and self.target.matched
 
-    def _predict(self, own_velocity: tuple[float, float], dt: float) -> None:
-        for track in self._tracks:
-            track.matched = False
-        if dt <= 0:
-            return
-        self.odometry.drive(float(own_velocity[0]), float(own_velocity[1]), dt)
+    def _update_tracks(self, sightings: list[Sighting], confident: list[int], weak: list[int],
+                       dt: float) -> list[tuple[int, int]]:
+        """Predict every track by ``dt``, assign it the frame's sightings and correct it with the one it took;
+        the (track index, sighting index) pairs matched. The tracks' filters go through as one array."""
         if not self._tracks:
-            return
+            return []
         states = np.stack([track.state for track in self._tracks])
         covariances = np.stack([track.covariance for track in self._tracks])
-        jacobians = turn_jacobians(states, dt)
-        covariances = jacobians @ covariances @ jacobians.transpose(0, 2, 1) + process_noise(
-            dt, self.config.accel, self.config.turn_accel)
-        for track, state, covariance in zip(self._tracks, turn_many(states, dt), covariances, strict=True):
-            track.state, track.covariance = state, covariance
-            track.since_matched += dt
+        if dt > 0:
+            states, covariances = predict_many(states, covariances, dt, self.config.accel, self.config.turn_accel)
+        pairs = []
+        if sightings:
+            costs = self._costs(states, covariances, sightings)
+            pairs = assign_in_two_stages(costs, confident, weak, self.config.gate)
+        if pairs:
+            rows = [k for k, _ in pairs]
+            states[rows], covariances[rows] = correct(states[rows], covariances[rows],
+                                                      [sightings[n] for _, n in pairs], self.odometry, self.config)
+        for track, state, covariance in zip(self._tracks, states, covariances, strict=True):
+            track.state, track.covariance, track.matched = state, covariance, False
+            track.since_matched += max(dt, 0.0)
+        for k, n in pairs:
+            self._tracks[k].count_match(sightings[n], self.config)
+        return pairs
 
-    def _match(self, sightings: Sequence[Sighting],
-               tracks: Sequence[Track]) -> tuple[Pairs, list[Sighting], list[Track]]:
-        """(matched pairs, sightings left, tracks left) of an optimal assignment inside the gate."""
-        if not sightings or not tracks:
-            return [], list(sightings), list(tracks)
-        pairs = assign(self._costs(sightings, tracks), self.config.gate)
-        taken_tracks, taken_sightings = {t for t, _ in pairs}, {s for _, s in pairs}
-        return ([(tracks[t], sightings[s]) for t, s in pairs],
-                [s for k, s in enumerate(sightings) if k not in taken_sightings],
-                [t for k, t in enumerate(tracks) if k not in taken_tracks])
-
-    def _costs(self, sightings: Sequence[Sighting], tracks: Sequence[Track]) -> np.ndarray:
-        positions = self.odometry.to_follower(np.stack([track.state[:2] for track in tracks]))
-        distance, bearing, track_cov = to_polar(positions, self.odometry,
-                                                np.stack([track.covariance[:2, :2] for track in tracks]))
-        places = np.array([[s.forward, s.left] for s in sightings])
-        sighting_distance = np.hypot(places[:, 0], places[:, 1])
-        range_sd = self.config.range_m + self.config.range_fraction * sighting_distance
+    def _costs(self, states: np.ndarray, covariances: np.ndarray, sightings: list[Sighting]) -> np.ndarray:
+        """(K, N) the gate's squared Mahalanobis distance of every sighting from every track's prediction."""
+        distance, bearing, track_cov = to_polar(self.odometry.to_follower(states[:, :2]), self.odometry,
+                                                covariances[:, :2, :2])
+        polar = np.array([(s.distance, s.bearing) for s in sightings])
         sighting_cov = np.zeros((len(sightings), 2, 2))
-        sighting_cov[:, 0, 0] = range_sd ** 2
+        sighting_cov[:, 0, 0] = (self.config.range_m + self.config.range_fraction * polar[:, 0]) ** 2
         sighting_cov[:, 1, 1] = math.radians(self.config.bearing_deg) ** 2
-        return gate_costs(np.stack([distance, bearing], axis=1), track_cov,
-                          np.stack([sighting_distance, np.arctan2(places[:, 1], places[:, 0])], axis=1),
-                          sighting_cov)
+        return gate_costs(np.stack([distance, bearing], axis=1), track_cov, polar, sighting_cov)
 
     def _start(self, sighting: Sighting) -> Track:
         track = Track.start(self._next_id, sighting, self.odometry, self.config)
