@@ -279,6 +279,7 @@ def test_a_target_choice_inside_the_frame_and_view_passes_and_both_at_once_is_re
     ({"target_end_after_seconds": 1.0}, "target_end_after_seconds = 1.0"),
     ({"bearing_deg": float("nan")}, "bearing_deg = nan"),
     ({"turn_decay_seconds": 0.0}, "turn_decay_seconds = 0.0"),
+    ({"accel": "fast"}, "accel = 'fast'"),
 ])
 def test_the_config_refuses_bad_values_in_one_line_naming_the_field_and_its_range(changes, fragment):
     with pytest.raises(ValueError) as refused:

@@ -45,8 +45,8 @@ def _range_text(low: float, high: float, low_allowed: bool) -> str:
 
 
 def _check_range(name: str, value: float, low: float, high: float, low_allowed: bool) -> None:
-    above_low = value >= low if low_allowed else value > low
-    if not (isinstance(value, int | float) and not math.isnan(value) and above_low and value <= high):
+    number = isinstance(value, int | float) and not isinstance(value, bool) and not math.isnan(value)
+    if not (number and (value >= low if low_allowed else value > low) and value <= high):
         raise ValueError(f"TrackerConfig.{name} = {value!r} is outside the allowed range "
                          f"{_range_text(low, high, low_allowed)}")
 

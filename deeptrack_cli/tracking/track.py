@@ -48,9 +48,6 @@ class Odometry:
         """(..., 2) odometry-frame points as (forward, left) in the follower's current frame."""
         return (points - self.pose[:2]) @ rotation(self.pose[2])
 
-    def to_odometry(self, forward: float, left: float) -> np.ndarray:
-        return self.pose[:2] + rotation(self.pose[2]) @ np.array([forward, left])
-
 
 def _turn_terms(w: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
     """Per state: sin(w dt)/w, (1 - cos(w dt))/w, their derivatives in w, cos(w dt) and sin(w dt) (the straight
@@ -182,7 +179,8 @@ def correct_part(states: np.ndarray, covariances: np.ndarray, measured: np.ndarr
     innovation_cov = covariances[:, part, part] + noise
     gains = np.linalg.solve(innovation_cov, covariances[:, part, :]).transpose(0, 2, 1)
     states = states + (gains @ (measured - states[:, part])[..., None])[..., 0]
-    return states, covariances - gains @ covariances[:, part, :]
+    covariances = covariances - gains @ covariances[:, part, :]
+    return states, (covariances + covariances.transpose(0, 2, 1)) / 2  # kept symmetric over many updates
 
 
 def correct(states: np.ndarray, covariances: np.ndarray, sightings: Sequence[Sighting], odometry: Odometry,
