@@ -34,10 +34,13 @@ import numpy as np
 from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.episode import LossRules, ServoEpisode, WorldEpisode, loss, record_tick, tracking_reward
 from deeptrack_cli.envs.follow_spec import FollowSpec
+from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
 from deeptrack_cli.envs.world import ServoWorld
 from deeptrack_cli.envs.worlds import draw_world
+from deeptrack_cli.perception.record import FreeFloor, Perception
+from deeptrack_cli.perception.truth import truth_perception
 from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 
@@ -114,7 +117,9 @@ class FollowEnv(SceneEnv):
     def _observe(self) -> None:
         """Capture the frame, record the tick's truth and judge the loss rules."""
         self.time = self.world.time - self.t0
-        self.image, self.mask = self.world.capture()
+        self.image, ids = self.world.capture()
+        self.mask = ids == self.world.scene.target.body
+        self.perception = self._perceive(ids)
         self.rel = self.world.relative()
         self.visible = bool(self.mask.any())
         self.target_command = self.plan.motion.at(self.time)
@@ -133,6 +138,13 @@ class FollowEnv(SceneEnv):
                 self.episode.aims.append(None)
             self.episode.lost_time = self.episode.time[-1] if self.episode.lost_reason else None
             self.episode.relocations = self.world.relocations
+
+    def _perceive(self, ids: np.ndarray) -> Perception:
+        """The frame's truth as a perception record: every robot whose own pixels it shows, the true free floor."""
+        hfov = self.follow_spec.sim.camera.hfov_deg
+        scan = self.world.free_range(hfov)
+        floor = None if scan is None else FreeFloor(bin_bearings(hfov, len(scan)), scan)
+        return truth_perception(self.world.time - self.t0, ids, self.world.true_robots(), floor)
 
     def _in_view(self) -> bool:
         """Whether the target counts as in view for the loss rules.
@@ -157,6 +169,7 @@ class FollowEnv(SceneEnv):
                 "target_velocity": np.array(self.target_command), "visible": self.visible,
                 "standoff_m": self.plan.standoff, "lost_reason": self.episode.lost_reason,
                 "collided_with": self.hit, "distractors_relative": self.distractors.copy(),
+                "perception": self.perception,
                 **self.world.surroundings()}
 
     def _reward(self) -> float:

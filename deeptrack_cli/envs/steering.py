@@ -52,6 +52,17 @@ class Room:
             free = np.minimum(free, np.hypot(points[..., 0] - ox, points[..., 1] - oy) - radius)
         return free
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The floor's lowest and highest corner (x, y each)."""
+        return np.array([-self.half, -self.half]), np.array([self.half, self.half])
+
+    def within(self, low: np.ndarray, high: np.ndarray, reach: float) -> Room:
+        """The same walls with only the obstacles whose edge comes within ``reach`` of the box [low, high]
+        (x, y each): what a question about points inside that box needs (the planner asks many)."""
+        kept = tuple(o for o in self.obstacles if o[0] + o[2] + reach >= low[0] and o[0] - o[2] - reach <= high[0]
+                     and o[1] + o[2] + reach >= low[1] and o[1] - o[2] - reach <= high[1])
+        return Room(self.half, kept)
+
     def sight_is_clear(self, eyes: np.ndarray, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Whether no obstacle (grown by ``margin``) stands between each eye and its point, both (..., 2)."""
         segment = points - eyes

@@ -18,6 +18,7 @@ from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.steering import steer_target
 from deeptrack_cli.envs.worlds import DrawnWorld
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.perception.truth import TrueRobot
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.pose import relative
@@ -52,6 +53,7 @@ class ServoWorld:
         self.reach = reach  # m, room either robot must have before the next check
         self.unroll = np.eye(3)  # actual world -> unrolled frame
         self.relocations = 0
+        self.driving: dict[int, tuple[float, float]] = {}  # body id -> the (v, w) it was last commanded
 
     @property
     def period(self) -> float:
@@ -67,8 +69,16 @@ class ServoWorld:
         self.unroll = np.eye(3)
 
     def capture(self) -> tuple[np.ndarray, np.ndarray]:
-        """The follower's view and the target's mask in it."""
-        return self.scene.capture()
+        """The follower's view and the body id of every pixel of it (``Scene.capture_ids``)."""
+        return self.scene.capture_ids()
+
+    def true_robots(self) -> list[TrueRobot]:
+        """The target (identity 0) and the distractors (1, 2, ...) as the simulator knows them, seen from the
+        follower, each with the command it drives."""
+        scene = self.scene
+        follower = scene.follower.pose()
+        return [TrueRobot(k, robot.body, relative(follower, robot.pose()), self.driving.get(robot.body, (0.0, 0.0)))
+                for k, robot in enumerate((scene.target, *scene.distractors))]
 
     def relative(self) -> np.ndarray:
         """The target seen from the follower: [forward, left, heading difference]."""
@@ -91,7 +101,9 @@ class ServoWorld:
         scene = self.scene
         return {"follower_pose": scene.follower.pose(), "room": self.drawn.room, "robot": scene.config.robot,
                 "distractors_xy": [robot.pose()[:2] for robot in scene.distractors],
-                "obstacles": self.drawn.layout.obstacles, "target_pose": scene.target.pose()}
+                "obstacles": self.drawn.layout.obstacles, "target_pose": scene.target.pose(),
+                "distractor_poses": [robot.pose() for robot in scene.distractors],
+                "driving": [self.driving.get(robot.body, (0.0, 0.0)) for robot in (scene.target, *scene.distractors)]}
 
     def free_range(self, hfov_deg: float) -> np.ndarray | None:
         """The true free-range scan of the follower's view (envs/free_range.py); None in the empty world."""
@@ -121,6 +133,7 @@ class ServoWorld:
             self._command_distractors()
         self.scene.command(self.scene.follower, float(follower_command[0]), float(follower_command[1]))
         self.scene.command(self.scene.target, v, w)
+        self.driving[self.scene.target.body] = (float(v), float(w))
         self.scene.advance(self.substeps / self.scene.config.physics_hz)
 
     def _steered_target(self, command: np.ndarray) -> tuple[float, float]:
@@ -136,7 +149,9 @@ class ServoWorld:
         poses = [robot.pose() for robot in scene.distractors]
         for k, (robot, pilot) in enumerate(zip(scene.distractors, self.pilots, strict=True)):
             others = [pose[:2] for j, pose in enumerate(poses) if j != k]
-            scene.command(robot, *pilot.command(poses[k], follower, target, others, self.period))
+            command = pilot.command(poses[k], follower, target, others, self.period)
+            scene.command(robot, *command)
+            self.driving[robot.body] = (float(command[0]), float(command[1]))
 
     def _keep_room(self) -> None:
         sim = self.scene.config

@@ -46,6 +46,7 @@ class PolicyContext:
     camera_hz: int = 0  # continuous: camera and controller rate
     standoff: float | None = None  # continuous: m, the distance to keep (a set-point every follower is given)
     limits: FollowerLimits | None = None  # continuous: what the follower may be sent
+    distance_band: float = 0.75  # continuous: the target is lost when |d - standoff| > band * standoff
     start_distance: float = 0.0  # stop-and-go: m, target from follower at the start
     v_range: tuple[float, float] = (0.0, 0.0)  # stop-and-go: the class ranges that bound an answer
     w_range: tuple[float, float] = (0.0, 0.0)

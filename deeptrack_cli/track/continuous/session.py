@@ -66,7 +66,7 @@ def policy_context(spec: FollowSpec, model_path: str | None) -> PolicyContext:
     """What a continuous policy is made with; ``rollout`` sets each episode's standoff."""
     return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
                          step_seconds=spec.step_seconds, model_path=model_path, camera_hz=spec.camera_hz,
-                         limits=spec.limits)
+                         limits=spec.limits, distance_band=spec.distance_band)
 
 
 def start_ranges(config: TrackConfig) -> dict[str, list[float]]:

@@ -1,0 +1,67 @@
+"""The planner's settings: its horizon, the commands it samples and the weights of its costs."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Every constant of the planner (planner.py), checked when made."""
+
+    first_seconds: float = 1.0  # s, the first command of a sequence is held this long ...
+    second_seconds: float = 2.0  # s, ... then the second: at least 3 s rolled out in all
+    step_seconds: float = 0.1  # s between the points a rollout is scored at during its first command ...
+    second_step_seconds: float = 0.2  # s ... and during its second
+    first_speeds: int = 5  # forward speeds of the first command, evenly over the follower's range
+    first_turns: int = 9  # turn rates of the first command, evenly over +-w_max
+    second_speeds: int = 3
+    second_turns: int = 5
+    robot_radius: float = 0.18  # m, the follower's footprint
+    collision_margin: float = 0.05  # m a rollout must keep beyond touching a wall, obstacle or robot
+    clearance: float = 0.45  # m, base centre to the nearest wall or obstacle edge below which clearance costs
+    robot_clearance: float = 0.7  # m, base centre to another robot's centre below which closeness costs
+    view_margin_deg: float = 5.0  # the target counts as leaving the view this far inside its edge
+    band_share: float = 0.8  # of the loss rule's distance band: beyond it the distance costs as a loss
+    fade_seconds: float = 2.5  # how fast a later point's cost fades (the target's prediction grows uncertain)
+    view_weight: float = 20.0  # per rad^2 beyond the view's edge, a second
+    hidden_weight: float = 6.0  # per second the target is hidden behind an obstacle
+    bearing_weight: float = 2.0  # per rad^2 of the target's bearing, a second (keep it centred)
+    distance_weight: float = 8.0  # per (share of the standoff)^2, a second
+    terminal_weight: float = 6.0  # per (share of the standoff)^2 of the floor distance to the target at the end
+    geodesic_cell: float = 0.2  # m, the cells of the floor distance (geodesic.py)
+    band_weight: float = 40.0  # per second beyond the distance band
+    clearance_weight: float = 30.0  # per m^2 inside the clearance, a second
+    robot_weight: float = 20.0  # per m^2 inside the robot clearance, a second
+    effort_weight: float = 0.05  # per (m/s)^2 and (rad/s)^2, a second
+    change_weight: float = 0.5  # per (m/s)^2 and (rad/s)^2 of change from the command driven now
+    collision_cost: float = 1.0e4  # a rollout that touches anything
+
+    def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ValueError(f"planner {item.name} {value!r} is not a finite number")
+        positive = ("geodesic_cell", "first_seconds", "second_seconds", "step_seconds", "second_step_seconds",
+                    "robot_radius", "fade_seconds")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"planner {name} {getattr(self, name)} must be positive")
+        for name in ("first_speeds", "first_turns", "second_speeds", "second_turns"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or not 1 <= value <= 41:
+                raise ValueError(f"planner {name} {value!r} is outside 1..41 (a whole number)")
+        if self.first_seconds + self.second_seconds < 3.0 - 1e-9:
+            raise ValueError(f"planner horizon {self.first_seconds + self.second_seconds:g} s is under 3 s; "
+                             "raise first_seconds or second_seconds")
+        if self.step_seconds > self.first_seconds or self.second_step_seconds > self.second_seconds:
+            raise ValueError(f"planner steps ({self.step_seconds:g}, {self.second_step_seconds:g} s) are longer than "
+                             f"their commands ({self.first_seconds:g}, {self.second_seconds:g} s); shorten them")
+        if not 0 <= self.view_margin_deg < 30:
+            raise ValueError(f"planner view_margin_deg {self.view_margin_deg} is outside 0..30")
+        if not 0 < self.band_share <= 1:
+            raise ValueError(f"planner band_share {self.band_share} is outside (0, 1]")
+        for item in fields(self):
+            if item.name.endswith(("_weight", "_cost", "margin", "clearance")) and getattr(self, item.name) < 0:
+                raise ValueError(f"planner {item.name} {getattr(self, item.name)} must not be negative")

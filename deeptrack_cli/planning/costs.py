@@ -1,0 +1,114 @@
+"""What a rollout costs: the loss rules as costs, the clearances, and the effort.
+
+Each term is summed over the rollout's points, a point ``t`` s ahead weighted by
+exp(-t / fade_seconds) times its step (so a term reads "per second", and later points, whose
+predicted target is less sure, count less):
+
+- the view: how far the target's bearing goes beyond the field of view's edge (the loss rule
+  ends an episode after 2 s out of view), and the time it is hidden behind an obstacle (the
+  tracker then only coasts on its prediction);
+- the distance: its error as a share of the standoff, and the time it is beyond the band the
+  loss rule allows (by ``band_share``);
+- the clearance to walls and obstacles, and to the other robots (their predicted paths), below
+  which closeness costs; touching anything (the footprint plus ``collision_margin``) costs
+  ``collision_cost``, more the sooner it comes;
+- the effort (in ``path_costs``), and the change from the command driven now (``command_costs``).
+
+A rollout is scored in parts (its first command's points, then its second's), so the planner
+scores each first command once however many second commands follow it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deeptrack_cli.planning.config import PlannerConfig
+from deeptrack_cli.planning.geodesic import GeodesicField
+from deeptrack_cli.planning.scene import PlanScene
+
+
+@dataclass(frozen=True)
+class PartCost:
+    """The cost of some points of each rollout: the sum of the per-second terms, and the collision term."""
+
+    total: np.ndarray  # (N,)
+    collision: np.ndarray  # (N,) max over the points of touching x fade (0: touches nothing)
+
+    def __add__(self, other: PartCost) -> PartCost:
+        return PartCost(self.total + other.total, np.maximum(self.collision, other.collision))
+
+    def take(self, index: np.ndarray) -> PartCost:
+        return PartCost(self.total[index], self.collision[index])
+
+    def value(self, config: PlannerConfig) -> np.ndarray:
+        return self.total + config.collision_cost * self.collision
+
+
+def command_costs(config: PlannerConfig, velocity: np.ndarray, first: np.ndarray) -> np.ndarray:
+    """(N,) the cost of changing from the command driven now to each first command (N, 2)."""
+    return config.change_weight * ((first - velocity) ** 2).sum(axis=-1)
+
+
+def path_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray, poses: np.ndarray,
+               velocities: np.ndarray, target: np.ndarray | None, others: np.ndarray) -> PartCost:
+    """The cost of rollout points ``poses`` (N, T, 3) at ``times`` (T,), each ``steps`` (T,) s long, against the
+    target's and the other robots' predicted places at the same times (``target`` (T, 2), ``others`` (K, T, 2))."""
+    fade = np.exp(-times / config.fade_seconds)
+    weight = fade * steps
+    xy = poses[..., :2]
+    total = config.effort_weight * ((velocities ** 2).sum(axis=-1) * weight).sum(axis=1)
+    touch = np.zeros(xy.shape[:2], dtype=bool)
+    local = _local_map(scene, xy, target)
+    if target is not None:
+        cost, near = _target_costs(config, scene, xy, poses[..., 2], weight, target, local)
+        total += cost
+        touch |= near
+    if local is not None:
+        free = local.clearances(xy)  # (N, T)
+        total += config.clearance_weight * (np.maximum(config.clearance - free, 0.0) ** 2 * weight).sum(axis=1)
+        touch |= free < config.robot_radius + config.collision_margin
+    if len(others):
+        gaps = np.hypot(xy[:, None, :, 0] - others[None, ..., 0], xy[:, None, :, 1] - others[None, ..., 1])
+        total += config.robot_weight * (np.maximum(config.robot_clearance - gaps, 0.0) ** 2 * weight).sum(axis=(1, 2))
+        touch |= (gaps < 2 * config.robot_radius + config.collision_margin).any(axis=1)
+    return PartCost(total, (touch * fade).max(axis=1))
+
+
+def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField | None,
+                   ends: np.ndarray) -> np.ndarray:
+    """(N,) the cost-to-go of each rollout's end place (N, 2): how far its floor distance to the target's
+    predicted end place is from the standoff (0 without a map or a target)."""
+    if field is None or scene.target is None:
+        return np.zeros(len(ends))
+    error = np.minimum((field.distance(ends) - scene.standoff) / scene.standoff, 3.0)
+    return config.terminal_weight * error ** 2
+
+
+def _local_map(scene: PlanScene, xy: np.ndarray, target: np.ndarray | None):
+    """The map cut to what these points (and the lines of sight from them to the target) can reach."""
+    if scene.map is None:
+        return None
+    points = xy.reshape(-1, 2) if target is None else np.concatenate([xy.reshape(-1, 2), target])
+    return scene.map.within(points.min(axis=0), points.max(axis=0), 1.0)
+
+
+def _target_costs(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: np.ndarray, weight: np.ndarray,
+                  target: np.ndarray, local) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) the view's and the distance's costs of each rollout, and (N, T) where it touches the target."""
+    rel = target[None] - xy  # (N, T, 2)
+    distance = np.hypot(rel[..., 0], rel[..., 1])
+    bearing = np.mod(np.arctan2(rel[..., 1], rel[..., 0]) - yaw + math.pi, 2 * math.pi) - math.pi
+    out = np.maximum(np.abs(bearing) - (scene.half_fov - math.radians(config.view_margin_deg)), 0.0)
+    cost = config.view_weight * ((out + out ** 2) * weight).sum(axis=1)
+    cost += config.bearing_weight * (bearing ** 2 * weight).sum(axis=1)
+    error = (distance - scene.standoff) / scene.standoff
+    cost += config.distance_weight * (error ** 2 * weight).sum(axis=1)
+    beyond = np.abs(error) > config.band_share * scene.distance_band
+    cost += config.band_weight * (beyond * weight).sum(axis=1)
+    if local is not None and local.obstacles:
+        hidden = ~local.sight_is_clear(xy, np.broadcast_to(target, xy.shape))
+        cost += config.hidden_weight * (hidden * weight).sum(axis=1)
+    return cost, distance < 2 * config.robot_radius + config.collision_margin

@@ -1,0 +1,79 @@
+"""How far a place is from the target by the floor, round walls and obstacles: the planner's cost-to-go.
+
+A rollout of a few seconds cannot see that the way to a target behind an obstacle starts by
+driving away from it; a distance along the free floor can. The map is cut into square cells,
+a cell is free when its centre keeps the footprint clear of walls and obstacles, and the
+free cells are a graph (eight neighbours each); the distance from the target's cell to every
+other is one Dijkstra pass (``scipy.sparse.csgraph``). The graph is built once per map; the
+distances once per target cell.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from deeptrack_cli.planning.scene import ClearanceMap
+
+UNREACHABLE = 1.0e3  # m, the distance given to a place no free path reaches
+
+
+class GeodesicField:
+    """Distances along the free floor of one map from one goal at a time."""
+
+    def __init__(self, map: ClearanceMap, low: np.ndarray, high: np.ndarray, cell: float, free_above: float):
+        self.map, self.cell = map, cell
+        self.low = np.asarray(low, dtype=np.float64)
+        self.shape = tuple(int(math.ceil(s)) for s in (np.asarray(high) - self.low) / cell)
+        ix, iy = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]), indexing="ij")
+        centres = self.low + (np.stack([ix, iy], axis=-1) + 0.5) * cell
+        self.free = map.clearances(centres) >= free_above
+        self.graph = _grid_graph(self.free, cell)
+        self.goal: int | None = None
+        self.distances = np.full(self.free.size, UNREACHABLE)
+
+    def cell_of(self, points: np.ndarray) -> np.ndarray:
+        """(...,) the flat index of the cell holding each point (..., 2), clipped to the grid."""
+        index = np.floor((points - self.low) / self.cell).astype(np.int64)
+        ix = np.clip(index[..., 0], 0, self.shape[0] - 1)
+        iy = np.clip(index[..., 1], 0, self.shape[1] - 1)
+        return ix * self.shape[1] + iy
+
+    def aim_at(self, goal: np.ndarray) -> None:
+        """Measure every distance from ``goal`` (2,) (from the nearest free cell when its own is not free)."""
+        cell = int(self.cell_of(np.asarray(goal, dtype=np.float64)))
+        if not self.free.flat[cell]:
+            free = np.flatnonzero(self.free.ravel())
+            if not len(free):
+                self.goal, self.distances = None, np.full(self.free.size, UNREACHABLE)
+                return
+            centres = self.low + (np.stack(np.unravel_index(free, self.shape), axis=-1) + 0.5) * self.cell
+            cell = int(free[np.argmin(np.hypot(*(centres - goal).T))])
+        if cell == self.goal:
+            return
+        self.goal = cell
+        distances = dijkstra(self.graph, indices=cell)
+        self.distances = np.where(np.isfinite(distances), distances, UNREACHABLE)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(...,) the floor distance from the goal to each point (..., 2)."""
+        return self.distances[self.cell_of(points)]
+
+
+def _grid_graph(free: np.ndarray, cell: float):
+    """The free cells' graph: an edge to each free neighbour of eight, its length the centres' distance."""
+    nx, ny = free.shape
+    index = np.arange(free.size).reshape(free.shape)
+    rows, cols, lengths = [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = index[max(0, -dx):nx - max(0, dx), max(0, -dy):ny - max(0, dy)]
+        b = index[max(0, dx):nx + min(0, dx) or None, max(0, dy):ny + min(0, dy) or None]
+        both = free.ravel()[a.ravel()] & free.ravel()[b.ravel()]
+        rows += [a.ravel()[both], b.ravel()[both]]
+        cols += [b.ravel()[both], a.ravel()[both]]
+        lengths += [np.full(2 * int(both.sum()), cell * math.hypot(dx, dy))]
+    return coo_matrix((np.concatenate(lengths), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(free.size, free.size)).tocsr()

@@ -1,0 +1,121 @@
+"""The planner: its lattice and rollouts, its costs, and closed loops on a constructed floor."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from deeptrack_cli.control.target_filter import drive_arc
+from deeptrack_cli.envs.steering import Room
+from deeptrack_cli.planning.config import PlannerConfig
+from deeptrack_cli.planning.geodesic import GeodesicField
+from deeptrack_cli.planning.planner import Planner, lattice, turn_path
+from deeptrack_cli.planning.scene import Drive, PlanScene
+
+DRIVE = Drive(v_min=-0.2, v_max=0.7, w_max=1.0, wheel_accel=1.0, half_track=0.115)
+HALF_FOV = math.radians(30)
+
+
+def scene(pose, target_path, room=None, others=None, velocity=(0.0, 0.0), standoff=1.5, law=None) -> PlanScene:
+    others = np.zeros((0, len(target_path), 2)) if others is None else others
+    return PlanScene(np.asarray(pose, dtype=np.float64), np.asarray(velocity, dtype=np.float64), standoff, 0.75,
+                     HALF_FOV, target_path, others, room, law)
+
+
+def test_lattice_spans_the_limits_and_holds_stop_and_back_off():
+    sequences = lattice(PlannerConfig(), DRIVE)
+    first = np.unique(sequences[:, 0], axis=0)
+    assert first[:, 0].min() == pytest.approx(-0.2) and first[:, 0].max() == pytest.approx(0.7)
+    assert np.abs(first[:, 1]).max() == pytest.approx(1.0)
+    assert any(np.allclose(c, [0.0, 0.0]) for c in first)
+    assert len(sequences) == len(first) * len(np.unique(sequences[:, 1], axis=0))
+
+
+def test_rollout_ramps_within_the_wheel_limit_and_drives_the_arc():
+    planner = Planner(DRIVE)
+    poses, velocities = planner.rollout(np.zeros((1, 3)), np.zeros((1, 2)), np.array([[0.5, 0.0], [0.0, 1.0]]),
+                                        planner.first_times, planner.steps[:len(planner.first_times)])
+    dv = np.diff(np.concatenate([np.zeros((2, 1, 2)), velocities], axis=1), axis=1)
+    assert np.abs(dv[..., 0]).max() <= DRIVE.wheel_accel * 0.1 + 1e-9  # 1 m/s^2 over 0.1 s steps
+    assert velocities[0, -1, 0] == pytest.approx(0.5)  # reached within 0.5 s
+    # straight: 0.5 s ramping (0.125 m) then 0.5 s at 0.5 m/s (0.25 m)
+    assert poses[0, -1, 0] == pytest.approx(0.375, abs=1e-6) and poses[0, -1, 1] == pytest.approx(0.0)
+    assert np.allclose(poses[1, :, :2], 0.0)  # a turn on the spot goes nowhere
+    assert poses[1, -1, 2] > 0.8
+
+
+def test_turn_path_is_a_straight_line_at_its_speed_and_a_circle_when_turning():
+    times = np.array([1.0, 2.0])
+    assert np.allclose(turn_path(np.zeros(2), 0.0, 0.5, 0.0, times), [[0.5, 0.0], [1.0, 0.0]])
+    half, full = turn_path(np.zeros(2), 0.0, 0.5, 0.5, np.array([2 * math.pi, 4 * math.pi]))  # radius 1 m
+    assert np.allclose(half, [0.0, 2.0], atol=1e-3) and np.allclose(full, 0.0, atol=1e-3)
+
+
+def test_open_floor_drives_towards_a_target_beyond_the_standoff_and_keeps_it_centred():
+    planner = Planner(DRIVE)
+    target = turn_path(np.array([3.0, 1.0]), 0.0, 0.3, 0.0, planner.times)  # 18 deg to the left
+    plan = planner.plan(scene([0.0, 0.0, 0.0], target))
+    assert plan.command[0] > 0.2 and plan.command[1] > 0  # forward, turning left towards it
+    assert not plan.collides
+
+
+def test_never_drives_a_sequence_into_a_wall():
+    """Driving fast at a wall 0.6 m ahead with the target beside it: every tick's plan keeps clear."""
+    room = Room(2.0)
+    planner = Planner(DRIVE)
+    pose, velocity = np.array([1.0, -1.2, math.pi / 2]), np.array([0.6, 0.0])
+    for _ in range(40):
+        target = np.broadcast_to([1.6, 1.7], (len(planner.times), 2))
+        plan = planner.plan(scene(pose, target, room, velocity=velocity, standoff=1.0))
+        assert not plan.collides
+        assert room.clearances(plan.path[:, :2]).min() >= DRIVE_RADIUS
+        velocity = plan.command
+        pose = drive_arc(pose, *velocity, 0.1)
+        assert room.clearance(*pose[:2]) >= DRIVE_RADIUS
+
+
+DRIVE_RADIUS = PlannerConfig().robot_radius
+
+
+def test_geodesic_field_goes_round_an_obstacle():
+    room = Room(5.0, ((0.0, 0.0, 1.0),))
+    field = GeodesicField(room, *room.bounds(), 0.2, 0.23)
+    field.aim_at(np.array([2.0, 0.0]))
+    straight, behind = field.distance(np.array([[3.0, 0.0], [-2.0, 0.0]]))
+    assert straight == pytest.approx(1.0, abs=0.2)
+    assert behind > 4.5  # round the disc, not through it (4 m straight)
+
+
+def test_keeps_a_target_in_view_round_a_box():
+    """The target drives round a pillar; the follower, planning on the room, keeps it in view and never
+    touches the pillar (a loop on the planner's own kinematics)."""
+    room = Room(6.0, ((0.0, 1.5, 0.5),))
+    planner = Planner(DRIVE)
+    pose, velocity = np.array([-2.0, 0.0, 0.0]), np.zeros(2)
+    target_pose = np.array([-0.5, 0.0, 0.0])
+    out_of_view, worst_out = 0.0, 0.0
+    for tick in range(300):  # 30 s: along the pillar's south side, then north round its east side
+        turn = 0.0 if tick < 20 else 0.22
+        path = turn_path(target_pose[:2], target_pose[2], 0.3, turn, planner.times)
+        law = np.array([0.3, turn])
+        plan = planner.plan(scene(pose, path, room, velocity=velocity, standoff=1.5, law=law))
+        velocity = plan.command
+        pose = drive_arc(pose, *velocity, 0.1)
+        target_pose = drive_arc(target_pose, 0.3, turn, 0.1)
+        assert room.clearance(*pose[:2]) >= DRIVE_RADIUS
+        rel = target_pose[:2] - pose[:2]
+        bearing = math.remainder(math.atan2(rel[1], rel[0]) - pose[2], math.tau)
+        out_of_view = out_of_view + 0.1 if abs(bearing) > HALF_FOV else 0.0
+        worst_out = max(worst_out, out_of_view)
+        assert abs(math.hypot(*rel) - 1.5) < 0.75 * 1.5  # within the distance band
+    assert worst_out < 1.0
+
+
+@pytest.mark.parametrize("change", [{"first_seconds": 0.5, "second_seconds": 1.0}, {"step_seconds": 0.0},
+                                    {"first_turns": 0}, {"view_weight": -1.0}, {"band_share": 1.5},
+                                    {"second_step_seconds": 5.0}, {"clearance": math.nan}, {"first_speeds": 2.5}])
+def test_config_refuses_values_out_of_range(change):
+    with pytest.raises(ValueError, match="planner"):
+        PlannerConfig(**change)
