@@ -35,8 +35,9 @@ def test_lattice_spans_the_limits_and_holds_stop_and_back_off():
 
 def test_rollout_ramps_within_the_wheel_limit_and_drives_the_arc():
     planner = Planner(DRIVE)
+    times = 0.1 * np.arange(1, 11)
     poses, velocities = planner.rollout(np.zeros((1, 3)), np.zeros((1, 2)), np.array([[0.5, 0.0], [0.0, 1.0]]),
-                                        planner.first_times, planner.steps[:len(planner.first_times)])
+                                        times, np.full(10, 0.1))
     dv = np.diff(np.concatenate([np.zeros((2, 1, 2)), velocities], axis=1), axis=1)
     assert np.abs(dv[..., 0]).max() <= DRIVE.wheel_accel * 0.1 + 1e-9  # 1 m/s^2 over 0.1 s steps
     assert velocities[0, -1, 0] == pytest.approx(0.5)  # reached within 0.5 s

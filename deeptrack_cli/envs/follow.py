@@ -63,11 +63,13 @@ class FollowEnv(SceneEnv):
         self.plan: ServoPlan | None = None
         self.answer = None  # what the policy answered to the current frame (``annotate``)
         self.marks: tuple[MarkedBox, ...] = ()  # ... and the boxes it wants drawn
+        self.start_box: tuple[float, float, float, float] | None = None  # the target's box in the first frame
 
     @property
-    def task(self) -> dict[str, float]:
-        """The episode's set-point every follower is given: the standoff to keep."""
-        return {"standoff": self.plan.standoff}
+    def task(self) -> dict[str, Any]:
+        """What every follower is given at an episode's start: the standoff to keep, and which robot of the first
+        frame is the one to follow (its image box, None when it does not show), as a person points it out."""
+        return {"standoff": self.plan.standoff, "target_box": self.start_box}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -91,6 +93,8 @@ class FollowEnv(SceneEnv):
         self.own = np.zeros(2)
         self.answer, self.marks = None, ()
         self._observe()
+        target = self.perception.target
+        self.start_box = None if target is None else target.box
         return self._observation(), self._info()
 
     def step(self, action):

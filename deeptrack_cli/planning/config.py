@@ -10,8 +10,9 @@ from dataclasses import dataclass, fields
 class PlannerConfig:
     """Every constant of the planner (planner.py), checked when made."""
 
-    first_seconds: float = 1.0  # s, the first command of a sequence is held this long ...
-    second_seconds: float = 2.0  # s, ... then the second: at least 3 s rolled out in all
+    first_seconds: float = 0.5  # s, the first command of a sequence is held this long ...
+    second_seconds: float = 2.5  # s, ... then the second: at least 3 s rolled out in all
+    turn_first_longest: float = 2.0  # s: sequences that turn on the spot 1 s, 1.5 s, ... this long, then drive
     step_seconds: float = 0.1  # s between the points a rollout is scored at during its first command ...
     second_step_seconds: float = 0.2  # s ... and during its second
     first_speeds: int = 5  # forward speeds of the first command, evenly over the follower's range
@@ -52,6 +53,8 @@ class PlannerConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or not 1 <= value <= 41:
                 raise ValueError(f"planner {name} {value!r} is outside 1..41 (a whole number)")
+        if not 0 <= self.turn_first_longest <= self.first_seconds + self.second_seconds:
+            raise ValueError(f"planner turn_first_longest {self.turn_first_longest} is outside 0..the horizon")
         if self.first_seconds + self.second_seconds < 3.0 - 1e-9:
             raise ValueError(f"planner horizon {self.first_seconds + self.second_seconds:g} s is under 3 s; "
                              "raise first_seconds or second_seconds")

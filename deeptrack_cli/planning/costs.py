@@ -55,26 +55,26 @@ def command_costs(config: PlannerConfig, velocity: np.ndarray, first: np.ndarray
 def path_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray, poses: np.ndarray,
                velocities: np.ndarray, target: np.ndarray | None, others: np.ndarray) -> PartCost:
     """The cost of rollout points ``poses`` (N, T, 3) at ``times`` (T,), each ``steps`` (T,) s long, against the
-    target's and the other robots' predicted places at the same times (``target`` (T, 2), ``others`` (K, T, 2))."""
+    target's and the other robots' predicted places at the same times (``target`` (T, 2), ``others`` (K, T, 2)).
+
+    Every term is added into one (N, T) array of costs per second, summed once (the planner's time is in
+    array passes, not arithmetic)."""
     fade = np.exp(-times / config.fade_seconds)
-    weight = fade * steps
     xy = poses[..., :2]
-    total = config.effort_weight * ((velocities ** 2).sum(axis=-1) * weight).sum(axis=1)
+    rate = config.effort_weight * (velocities ** 2).sum(axis=-1)  # (N, T) cost per second at each point
     touch = np.zeros(xy.shape[:2], dtype=bool)
     local = _local_map(scene, xy, target)
     if target is not None:
-        cost, near = _target_costs(config, scene, xy, poses[..., 2], weight, target, local)
-        total += cost
-        touch |= near
+        rate += _target_rate(config, scene, xy, poses[..., 2], target, local, touch)
     if local is not None:
         free = local.clearances(xy)  # (N, T)
-        total += config.clearance_weight * (np.maximum(config.clearance - free, 0.0) ** 2 * weight).sum(axis=1)
+        rate += config.clearance_weight * np.maximum(config.clearance - free, 0.0) ** 2
         touch |= free < config.robot_radius + config.collision_margin
-    if len(others):
-        gaps = np.hypot(xy[:, None, :, 0] - others[None, ..., 0], xy[:, None, :, 1] - others[None, ..., 1])
-        total += config.robot_weight * (np.maximum(config.robot_clearance - gaps, 0.0) ** 2 * weight).sum(axis=(1, 2))
-        touch |= (gaps < 2 * config.robot_radius + config.collision_margin).any(axis=1)
-    return PartCost(total, (touch * fade).max(axis=1))
+    for other in others:
+        gaps = np.hypot(xy[..., 0] - other[:, 0], xy[..., 1] - other[:, 1])
+        rate += config.robot_weight * np.maximum(config.robot_clearance - gaps, 0.0) ** 2
+        touch |= gaps < 2 * config.robot_radius + config.collision_margin
+    return PartCost(rate @ (fade * steps), (touch * fade).max(axis=1))
 
 
 def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField | None,
@@ -95,20 +95,19 @@ def _local_map(scene: PlanScene, xy: np.ndarray, target: np.ndarray | None):
     return scene.map.within(points.min(axis=0), points.max(axis=0), 1.0)
 
 
-def _target_costs(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: np.ndarray, weight: np.ndarray,
-                  target: np.ndarray, local) -> tuple[np.ndarray, np.ndarray]:
-    """(N,) the view's and the distance's costs of each rollout, and (N, T) where it touches the target."""
+def _target_rate(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: np.ndarray, target: np.ndarray,
+                 local, touch: np.ndarray) -> np.ndarray:
+    """(N, T) the view's and the distance's cost per second at each point; marks in ``touch`` where the
+    follower would touch the target."""
     rel = target[None] - xy  # (N, T, 2)
     distance = np.hypot(rel[..., 0], rel[..., 1])
-    bearing = np.mod(np.arctan2(rel[..., 1], rel[..., 0]) - yaw + math.pi, 2 * math.pi) - math.pi
-    out = np.maximum(np.abs(bearing) - (scene.half_fov - math.radians(config.view_margin_deg)), 0.0)
-    cost = config.view_weight * ((out + out ** 2) * weight).sum(axis=1)
-    cost += config.bearing_weight * (bearing ** 2 * weight).sum(axis=1)
+    bearing = np.abs(np.mod(np.arctan2(rel[..., 1], rel[..., 0]) - yaw + math.pi, 2 * math.pi) - math.pi)
+    out = np.maximum(bearing - (scene.half_fov - math.radians(config.view_margin_deg)), 0.0)
     error = (distance - scene.standoff) / scene.standoff
-    cost += config.distance_weight * (error ** 2 * weight).sum(axis=1)
-    beyond = np.abs(error) > config.band_share * scene.distance_band
-    cost += config.band_weight * (beyond * weight).sum(axis=1)
+    rate = config.view_weight * (out + out ** 2) + config.bearing_weight * bearing ** 2 \
+        + config.distance_weight * error ** 2
+    rate += config.band_weight * (np.abs(error) > config.band_share * scene.distance_band)
     if local is not None and local.obstacles:
-        hidden = ~local.sight_is_clear(xy, np.broadcast_to(target, xy.shape))
-        cost += config.hidden_weight * (hidden * weight).sum(axis=1)
-    return cost, distance < 2 * config.robot_radius + config.collision_margin
+        rate += config.hidden_weight * ~local.sight_is_clear(xy, np.broadcast_to(target, xy.shape))
+    touch |= distance < 2 * config.robot_radius + config.collision_margin
+    return rate

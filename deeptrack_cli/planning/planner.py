@@ -54,6 +54,10 @@ class Planner:
     def __init__(self, drive: Drive, config: PlannerConfig = PlannerConfig()):
         self.drive, self.config = drive, config
         self.sequences = lattice(config, drive)
+        # the lattice repeats each first command once for every second one (``lattice``)
+        self.firsts = self.sequences[::len(np.unique(self.sequences[:, 1], axis=0)), 0]
+        self.first_of = np.repeat(np.arange(len(self.firsts)), len(self.sequences) // len(self.firsts))
+        self.turn_sequences, self.turn_switch = turn_first_sequences(config, drive, self.sequences)
         first = config.step_seconds * np.arange(1, int(round(config.first_seconds / config.step_seconds)) + 1)
         second = config.first_seconds + config.second_step_seconds * np.arange(
             1, int(round(config.second_seconds / config.second_step_seconds)) + 1)
@@ -83,8 +87,8 @@ class Planner:
         sequences = np.concatenate([self.sequences, np.asarray(extras).reshape(-1, 2, 2)]) if extras \
             else self.sequences
         velocity = np.asarray(scene.velocity, dtype=np.float64)
-        firsts, which = np.unique(sequences[:, 0], axis=0, return_inverse=True)
-        which = which.reshape(-1)
+        firsts = np.concatenate([self.firsts, sequences[len(self.sequences):, 0]])
+        which = np.concatenate([self.first_of, len(self.firsts) + np.arange(len(extras))])
         n1 = len(self.first_times)
         early = self._part(scene, self.first_times, self.steps[:n1], scene.pose[None], velocity[None], firsts,
                            slice(0, n1))
@@ -94,11 +98,40 @@ class Planner:
         cost = (early[0].take(which) + late[0]).value(self.config) + command_costs(self.config, velocity,
                                                                                    sequences[:, 0])
         cost += terminal_costs(self.config, scene, self._field(scene), late[1][:, -1, :2])
+        turns, turn_cost, turn_paths, turn_collides = self._turn_first(scene, velocity)
         best = int(np.argmin(cost))
+        if len(turns) and turn_cost.min() < cost[best]:
+            k = int(np.argmin(turn_cost))
+            self.previous = None  # a turn first is not held again as a lattice sequence
+            return Plan(turns[k, 0].copy(), turns[k].copy(), turn_paths[k], float(turn_cost[k]),
+                        bool(turn_collides.all()))
         self.previous = sequences[best].copy()
         path = np.concatenate([early[1][which[best]], late[1][best]])
         collides = (early[0].collision[which] > 0) | (late[0].collision > 0)
-        return Plan(sequences[best, 0].copy(), sequences[best].copy(), path, float(cost[best]), bool(collides.all()))
+        return Plan(sequences[best, 0].copy(), sequences[best].copy(), path, float(cost[best]),
+                    bool(collides.all() and turn_collides.all()))
+
+    def _turn_first(self, scene: PlanScene, velocity: np.ndarray):
+        """The sequences that turn on the spot for longer than the lattice's first command before driving
+        one of its second commands (beside an obstacle the way on may start with a turn of 60 degrees or
+        more): their sequences (E, 2, 2), costs, paths (E, T, 3) and whether each touches anything."""
+        if not len(self.turn_sequences):
+            return self.turn_sequences, np.zeros(0), np.zeros((0, len(self.times), 3)), np.zeros(0, dtype=bool)
+        poses, velocities = self.switched_rollout(scene.pose, velocity, self.turn_sequences, self.turn_switch)
+        cost = path_costs(self.config, scene, self.times, self.steps, poses, velocities, scene.target, scene.others)
+        total = cost.value(self.config) + command_costs(self.config, velocity, self.turn_sequences[:, 0])
+        total += terminal_costs(self.config, scene, self._field(scene), poses[:, -1, :2])
+        return self.turn_sequences, total, poses, cost.collision > 0
+
+    def switched_rollout(self, pose: np.ndarray, velocity: np.ndarray, sequences: np.ndarray,
+                         switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(E, T, 3) poses and (E, T, 2) velocities at ``self.times`` of sequences whose first command is held
+        ``switch`` (E,) s each, from ``pose`` (3,) at ``velocity`` (2,)."""
+        first = ramped(velocity[None], sequences[:, 0], self.times, self.drive)
+        at_switch = ramped(velocity[None], sequences[:, 0], switch[:, None], self.drive)[:, 0]
+        second = ramped(at_switch, sequences[:, 1], np.maximum(self.times[None] - switch[:, None], 0.0), self.drive)
+        velocities = np.where((self.times[None] <= switch[:, None])[..., None], first, second)
+        return self._integrate(np.broadcast_to(pose, (len(sequences), 3)), velocity[None], velocities, self.steps)
 
     def _part(self, scene: PlanScene, times: np.ndarray, steps: np.ndarray, pose: np.ndarray, velocity: np.ndarray,
               commands: np.ndarray, points: slice, offset: float = 0.0):
@@ -124,8 +157,14 @@ class Planner:
 
         Both wheels ramp to a new command together, linearly, over the time the wheel with the larger
         change needs at the acceleration limit (as ``sim/robot.py`` drives them)."""
-        velocities = ramped(velocity, commands, times, self.drive)
-        start = np.broadcast_to(velocity[:, None, :], (len(commands), 1, 2))
+        return self._integrate(pose, velocity, ramped(velocity, commands, times, self.drive), steps)
+
+    @staticmethod
+    def _integrate(pose: np.ndarray, velocity: np.ndarray, velocities: np.ndarray,
+                   steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Poses (N, T, 3) from ``pose`` (N or 1, 3) along ``velocities`` (N, T, 2), the velocity ramping linearly
+        inside each step from the one before (``velocity`` (N or 1, 2) before the first)."""
+        start = np.broadcast_to(velocity[:, None, :], (len(velocities), 1, 2))
         mean = (np.concatenate([start, velocities[:, :-1]], axis=1) + velocities) / 2  # linear inside a step
         turn = mean[..., 1] * steps
         yaw = pose[:, 2:3] + np.cumsum(turn, axis=1)
@@ -136,14 +175,50 @@ class Planner:
         return np.stack([x, y, yaw], axis=-1), velocities
 
 
+def turn_first_sequences(config: PlannerConfig, drive: Drive, sequences: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(E, 2, 2) sequences that turn on the spot (at half and at the whole turn-rate limit, either way) for
+    each of 1 s, 1.5 s, ... ``turn_first_longest`` s, then drive each second command of the lattice; and (E,)
+    how long each turns."""
+    holds = np.arange(1.0, config.turn_first_longest + 1e-9, 0.5)
+    holds = holds[holds > config.first_seconds]
+    rates = np.array([-1.0, -0.5, 0.5, 1.0]) * drive.w_max
+    seconds = np.unique(sequences[:, 1], axis=0)
+    first = np.stack([np.zeros_like(rates), rates], axis=-1)
+    combos = [(f, s2, hold) for hold in holds for f in first for s2 in seconds]
+    if not combos:
+        return np.zeros((0, 2, 2)), np.zeros(0)
+    return np.array([[f, s2] for f, s2, _ in combos]), np.array([hold for *_, hold in combos])
+
+
+class Wheels:
+    """What the follower's wheels drive now, from the commands it sent: each ramps as the robot's do.
+
+    The command sent last is not the speed driven (the wheels take up to 0.7 s to reach it), and a
+    rollout that starts from the command brakes too late beside an obstacle; the robot's odometry
+    would tell it, and so does the same ramp the rollouts use."""
+
+    def __init__(self, drive: Drive):
+        self.drive = drive
+        self.reset()
+
+    def reset(self) -> None:
+        self.velocity = np.zeros(2)  # (v, w): the robots start at rest
+
+    def advance(self, command: np.ndarray, seconds: float) -> np.ndarray:
+        """The velocity after ramping ``seconds`` towards ``command`` (the command sent for the last tick)."""
+        command = np.asarray(command, dtype=np.float64)
+        self.velocity = ramped(self.velocity[None], command[None], np.array([seconds]), self.drive)[0, 0]
+        return self.velocity
+
+
 def ramped(start: np.ndarray, command: np.ndarray, times: np.ndarray, drive: Drive) -> np.ndarray:
-    """(N, len(times), 2) the velocity ``times`` s after the wheels begin ramping from ``start`` (N or 1, 2)
+    """(N, T, 2) the velocity ``times`` (T,) or (N, T) s after the wheels begin ramping from ``start`` (N or 1, 2)
     to ``command`` (N, 2)."""
     change = command - start
     wheel_change = np.maximum(np.abs(change[:, 0] - change[:, 1] * drive.half_track),
                               np.abs(change[:, 0] + change[:, 1] * drive.half_track))
     duration = np.maximum(wheel_change / drive.wheel_accel, 1e-9)
-    share = np.minimum(times[None, :] / duration[:, None], 1.0)
+    share = np.minimum(np.atleast_2d(times) / duration[:, None], 1.0)
     return start[:, None, :] + share[..., None] * change[:, None, :]
 
 

@@ -47,6 +47,8 @@ class PolicyContext:
     standoff: float | None = None  # continuous: m, the distance to keep (a set-point every follower is given)
     limits: FollowerLimits | None = None  # continuous: what the follower may be sent
     distance_band: float = 0.75  # continuous: the target is lost when |d - standoff| > band * standoff
+    # continuous: (x, y, w, h) px of the target in the episode's first frame (which robot to follow); None: not shown
+    target_box: tuple[float, float, float, float] | None = None
     start_distance: float = 0.0  # stop-and-go: m, target from follower at the start
     v_range: tuple[float, float] = (0.0, 0.0)  # stop-and-go: the class ranges that bound an answer
     w_range: tuple[float, float] = (0.0, 0.0)

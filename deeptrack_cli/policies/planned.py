@@ -1,5 +1,11 @@
 """Followers that drive by the planner (``planning/``): the expert's pipeline and its ablations.
 
+``planner-expert`` is the pipeline on the simulator's truth: the truth's perception record
+(every robot whose own pixels are in the frame) -> the tracker of every robot (``tracking/``)
+-> the planner on the room's map, the target's track and the other tracks. It knows only what
+its camera shows, perfectly: a robot hidden behind an obstacle is coasted by its track, one that
+never came into view is unknown. The learned follower runs the same tracker and planner on its
+own perception record and its own map, so the gap between them is perception alone.
 ``planner-oracle`` plans on the whole truth: the target's and every other robot's pose and
 command (predicted along their turns), and the room. ``planner-target-only`` plans on the
 target's truth alone, with no map and no other robots: what the map and the other robots are
@@ -13,12 +19,15 @@ import math
 
 import numpy as np
 
-from deeptrack_cli.control.law import TargetEstimate, follow
+from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.planning.planner import Planner, turn_path
+from deeptrack_cli.planning.planner import Planner, Wheels, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
-from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, Truth, aim_at, register
+from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, Truth, aim_at, register
+from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.tracker import Tracker
 
+PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
 TURN_FADE = 2.0  # s: a robot's predicted turn rate fades as exp(-t / TURN_FADE)
 
 
@@ -41,6 +50,7 @@ class PlannedPolicy(Policy):
     def reset(self) -> None:
         if self.planner is not None:
             self.planner.reset()
+            self.wheels.reset()
         self.last_plan = None
 
     def _planner(self, info) -> Planner:
@@ -48,7 +58,12 @@ class PlannedPolicy(Policy):
             robot, limits = info["robot"], self.context.limits
             drive = Drive(limits.v_min, limits.v_max, limits.w_max, robot.max_wheel_accel, robot.wheel_separation / 2)
             self.planner = Planner(drive, self.config)
+            self.wheels = Wheels(drive)
         return self.planner
+
+    def driven(self, observation) -> np.ndarray:
+        """The velocity the wheels drive at this frame (the last command, ramped: ``Wheels``)."""
+        return self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
 
     def act(self, observation, info) -> Action:
         truth = Truth.of(info)
@@ -65,12 +80,58 @@ class PlannedPolicy(Policy):
             others = np.array([turn_path(p[:2], p[2], dv, dw, planner.times, TURN_FADE)
                                for p, (dv, dw) in zip(info["distractor_poses"], info["driving"][1:], strict=True)
                                ]).reshape(-1, len(planner.times), 2)
-        scene = PlanScene(pose, np.asarray(observation["own_velocity"], dtype=np.float64), self.context.standoff,
+        scene = PlanScene(pose, self.driven(observation), self.context.standoff,
                           self.context.distance_band, math.radians(self.context.camera.hfov_deg) / 2,
                           turn_path(target[:2], target[2], v, w, planner.times, TURN_FADE), others,
                           info["room"] if self.uses_map else None, law)
         self.last_plan = planner.plan(scene)
         return Action(self.limited(*self.last_plan.command), aim=aim)
+
+
+def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(..., 2) points given in the follower's frame (forward, left) at ``pose`` [x, y, yaw], in the map frame."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.stack([pose[0] + c * points[..., 0] - s * points[..., 1],
+                     pose[1] + s * points[..., 0] + c * points[..., 1]], axis=-1)
+
+
+@register("planner-expert")
+class PlannerExpertPolicy(PlannedPolicy):
+    """truth perception -> tracker -> planner (the module's text)."""
+
+    tracker_config = TrackerConfig(target_end_after_seconds=30.0, confirm_hits=1)
+
+    def reset(self) -> None:
+        super().reset()
+        self.tracker = Tracker(self.tracker_config)
+        box = self.context.target_box
+        self.tracker.reset(None if box is None else TargetChoice(box=box))
+        self.last_time: float | None = None
+
+    def act(self, observation, info) -> Action:
+        if "room" not in info:  # nothing to plan round: the law on the truth, as the expert always drove there
+            return super().act(observation, info)
+        perception = info["perception"]
+        dt = 0.0 if self.last_time is None else perception.time - self.last_time
+        planner = self._planner(info)
+        own = self.driven(observation)
+        self.tracker.step(perception, tuple(own), dt)
+        self.last_time = perception.time
+        target = self.tracker.target
+        if target is None:  # never seen (or its track ended): turn on the spot to look for it
+            return Action(self.limited(0.0, SEARCH_TURN), aim=NO_AIM)
+        pose = np.asarray(info["follower_pose"], dtype=np.float64)
+        others = [track for track in self.tracker.tracks if track is not target]
+        paths = self.tracker.predict_paths([target, *others], float(planner.times[-1]), PATH_STEP)
+        picked = to_map(pose, paths[:, np.rint(planner.times / PATH_STEP).astype(int) - 1])
+        forward, left = target.position()
+        estimate = TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), target.heading(),
+                                  target.speed())
+        law = self.limited(*follow(estimate, self.context.standoff))
+        scene = PlanScene(pose, own, self.context.standoff, self.context.distance_band,
+                          math.radians(self.context.camera.hfov_deg) / 2, picked[0], picked[1:], info["room"], law)
+        self.last_plan = planner.plan(scene)
+        return Action(self.limited(*self.last_plan.command), aim=(float(forward), float(left)))
 
 
 @register("planner-oracle")
