@@ -47,7 +47,7 @@ class Room:
 
     def clearances(self, points: np.ndarray) -> np.ndarray:
         """``clearance`` of every point of ``points`` (..., 2) at once."""
-        free = self.half - np.abs(points).max(axis=-1)
+        free = self.half - np.maximum(np.abs(points[..., 0]), np.abs(points[..., 1]))  # no reduce over 2 values
         for ox, oy, radius in self.obstacles:
             free = np.minimum(free, np.hypot(points[..., 0] - ox, points[..., 1] - oy) - radius)
         return free
@@ -66,7 +66,7 @@ class Room:
     def sight_is_clear(self, eyes: np.ndarray, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Whether no obstacle (grown by ``margin``) stands between each eye and its point, both (..., 2)."""
         segment = points - eyes
-        length2 = np.maximum((segment ** 2).sum(axis=-1), 1e-12)
+        length2 = np.maximum(segment[..., 0] ** 2 + segment[..., 1] ** 2, 1e-12)
         clear = np.ones(segment.shape[:-1], dtype=bool)
         for ox, oy, radius in self.obstacles:
             u = np.clip(((ox - eyes[..., 0]) * segment[..., 0] + (oy - eyes[..., 1]) * segment[..., 1]) / length2, 0, 1)

@@ -14,7 +14,7 @@ class PlannerConfig:
     second_seconds: float = 2.5  # s, ... then the second: at least 3 s rolled out in all
     turn_first_longest: float = 2.0  # s: sequences that turn on the spot 1 s, 1.5 s, ... this long, then drive
     step_seconds: float = 0.1  # s between the points a rollout is scored at during its first command ...
-    second_step_seconds: float = 0.2  # s ... and during its second
+    second_step_seconds: float = 0.25  # s ... and during its second
     first_speeds: int = 5  # forward speeds of the first command, evenly over the follower's range
     first_turns: int = 9  # turn rates of the first command, evenly over +-w_max
     second_speeds: int = 3

@@ -49,21 +49,23 @@ class PartCost:
 
 def command_costs(config: PlannerConfig, velocity: np.ndarray, first: np.ndarray) -> np.ndarray:
     """(N,) the cost of changing from the command driven now to each first command (N, 2)."""
-    return config.change_weight * ((first - velocity) ** 2).sum(axis=-1)
+    change = first - velocity
+    return config.change_weight * (change[:, 0] ** 2 + change[:, 1] ** 2)
 
 
 def path_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray, poses: np.ndarray,
-               velocities: np.ndarray, target: np.ndarray | None, others: np.ndarray) -> PartCost:
+               velocities: np.ndarray, target: np.ndarray | None, others: np.ndarray, speed: float) -> PartCost:
     """The cost of rollout points ``poses`` (N, T, 3) at ``times`` (T,), each ``steps`` (T,) s long, against the
-    target's and the other robots' predicted places at the same times (``target`` (T, 2), ``others`` (K, T, 2)).
+    target's and the other robots' predicted places at the same times (``target`` (T, 2), ``others`` (K, T, 2));
+    ``speed`` m/s, the fastest the follower drives (so how far from its place the points can be).
 
     Every term is added into one (N, T) array of costs per second, summed once (the planner's time is in
     array passes, not arithmetic)."""
     fade = np.exp(-times / config.fade_seconds)
     xy = poses[..., :2]
-    rate = config.effort_weight * (velocities ** 2).sum(axis=-1)  # (N, T) cost per second at each point
+    rate = config.effort_weight * (velocities[..., 0] ** 2 + velocities[..., 1] ** 2)  # (N, T) cost per second
     touch = np.zeros(xy.shape[:2], dtype=bool)
-    local = _local_map(scene, xy, target)
+    local = _local_map(scene, speed * float(times[-1]) + 0.1, target)
     if target is not None:
         rate += _target_rate(config, scene, xy, poses[..., 2], target, local, touch)
     if local is not None:
@@ -87,12 +89,15 @@ def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField
     return config.terminal_weight * error ** 2
 
 
-def _local_map(scene: PlanScene, xy: np.ndarray, target: np.ndarray | None):
-    """The map cut to what these points (and the lines of sight from them to the target) can reach."""
+def _local_map(scene: PlanScene, reach: float, target: np.ndarray | None):
+    """The map cut to what points within ``reach`` of the follower's place, and the lines of sight from them to the
+    target, can meet: a box from the follower's place, with no pass over the points themselves."""
     if scene.map is None:
         return None
-    points = xy.reshape(-1, 2) if target is None else np.concatenate([xy.reshape(-1, 2), target])
-    return scene.map.within(points.min(axis=0), points.max(axis=0), 1.0)
+    low, high = scene.pose[:2] - reach, scene.pose[:2] + reach
+    if target is not None:
+        low, high = np.minimum(low, target.min(axis=0)), np.maximum(high, target.max(axis=0))
+    return scene.map.within(low, high, 1.0)
 
 
 def _target_rate(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: np.ndarray, target: np.ndarray,

@@ -15,6 +15,7 @@ Everything is vectorised over the sequences: one tick is a few array passes over
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -24,6 +25,8 @@ from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.costs import command_costs, path_costs, terminal_costs
 from deeptrack_cli.planning.geodesic import GeodesicField
 from deeptrack_cli.planning.scene import Drive, PlanScene
+
+REAL = np.float32  # the rollouts' and the costs' precision: centimetres over a few metres, at half float64's time
 
 
 @dataclass(frozen=True)
@@ -53,17 +56,21 @@ def lattice(config: PlannerConfig, drive: Drive) -> np.ndarray:
 class Planner:
     def __init__(self, drive: Drive, config: PlannerConfig = PlannerConfig()):
         self.drive, self.config = drive, config
+        self.top_speed = max(drive.v_max, -drive.v_min)  # m/s: how far from its place a rollout can reach
         self.sequences = lattice(config, drive)
         # the lattice repeats each first command once for every second one (``lattice``)
         self.firsts = self.sequences[::len(np.unique(self.sequences[:, 1], axis=0)), 0]
         self.first_of = np.repeat(np.arange(len(self.firsts)), len(self.sequences) // len(self.firsts))
         self.turn_sequences, self.turn_switch = turn_first_sequences(config, drive, self.sequences)
+        self.sequences, self.firsts = self.sequences.astype(REAL), self.firsts.astype(REAL)
+        self.turn_sequences, self.turn_switch = self.turn_sequences.astype(REAL), self.turn_switch.astype(REAL)
         first = config.step_seconds * np.arange(1, int(round(config.first_seconds / config.step_seconds)) + 1)
         second = config.first_seconds + config.second_step_seconds * np.arange(
             1, int(round(config.second_seconds / config.second_step_seconds)) + 1)
         self.first_times, self.second_times = first, second
         self.times = np.concatenate([first, second])  # (T,) s after now: where the robots' paths are asked for
-        self.steps = np.diff(np.concatenate([[0.0], self.times]))
+        self.steps = np.diff(np.concatenate([[0.0], self.times])).astype(REAL)
+        self.times, self.first_times, self.second_times = (t.astype(REAL) for t in (self.times, first, second))
         self.reset()
 
     def reset(self) -> None:
@@ -83,10 +90,13 @@ class Planner:
 
     def plan(self, scene: PlanScene) -> Plan:
         """The cheapest sequence's first command for ``scene``."""
+        scene = dataclasses.replace(scene, pose=np.asarray(scene.pose, REAL), velocity=np.asarray(scene.velocity, REAL),
+                                    target=None if scene.target is None else np.asarray(scene.target, REAL),
+                                    others=np.asarray(scene.others, REAL))
         extras = [seq for seq in (self._held(scene.law), self.previous) if seq is not None]
         sequences = np.concatenate([self.sequences, np.asarray(extras).reshape(-1, 2, 2)]) if extras \
             else self.sequences
-        velocity = np.asarray(scene.velocity, dtype=np.float64)
+        velocity = scene.velocity
         firsts = np.concatenate([self.firsts, sequences[len(self.sequences):, 0]])
         which = np.concatenate([self.first_of, len(self.firsts) + np.arange(len(extras))])
         n1 = len(self.first_times)
@@ -118,7 +128,8 @@ class Planner:
         if not len(self.turn_sequences):
             return self.turn_sequences, np.zeros(0), np.zeros((0, len(self.times), 3)), np.zeros(0, dtype=bool)
         poses, velocities = self.switched_rollout(scene.pose, velocity, self.turn_sequences, self.turn_switch)
-        cost = path_costs(self.config, scene, self.times, self.steps, poses, velocities, scene.target, scene.others)
+        cost = path_costs(self.config, scene, self.times, self.steps, poses, velocities, scene.target, scene.others,
+                          self.top_speed)
         total = cost.value(self.config) + command_costs(self.config, velocity, self.turn_sequences[:, 0])
         total += terminal_costs(self.config, scene, self._field(scene), poses[:, -1, :2])
         return self.turn_sequences, total, poses, cost.collision > 0
@@ -140,14 +151,14 @@ class Planner:
         poses, velocities = self.rollout(pose, velocity, commands, times, steps)
         target = None if scene.target is None else scene.target[points]
         others = scene.others[:, points] if len(scene.others) else scene.others
-        cost = path_costs(self.config, scene, times + offset, steps, poses, velocities, target, others)
+        cost = path_costs(self.config, scene, times + offset, steps, poses, velocities, target, others, self.top_speed)
         return cost, poses, velocities
 
     def _held(self, law: np.ndarray | None) -> np.ndarray | None:
         if law is None:
             return None
         law = np.array([np.clip(law[0], self.drive.v_min, self.drive.v_max),
-                        np.clip(law[1], -self.drive.w_max, self.drive.w_max)], dtype=np.float64)
+                        np.clip(law[1], -self.drive.w_max, self.drive.w_max)], dtype=REAL)
         return np.stack([law, law])
 
     def rollout(self, pose: np.ndarray, velocity: np.ndarray, commands: np.ndarray, times: np.ndarray,
