@@ -7,7 +7,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from deeptrack_cli.configs.backend import LOCAL, check_backend
-from deeptrack_cli.configs.checks import require, require_choice, require_finite
+from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
+from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.configs.world import WorldConfig
 
 MODES = ("stop-and-go", "continuous")
@@ -73,9 +74,15 @@ class TrackConfig:
     obstacles: int | None = None  # continuous: boxes and pillars in the room (default: the world's)
     distractors: int | None = None  # continuous: other robots driving their own paths (default: the world's)
     distractor_look: str | None = None  # continuous: 'same' (look-alikes) or 'other' (default: the world's)
+    # continuous: the planner's settings as KEY=VALUE,... over its defaults (planning/config.py), for the
+    # planner-* policies
+    planner: str = ""
+    # continuous: the tracker's settings as KEY=VALUE,... over its defaults (tracking/config.py), for planner-expert
+    tracker: str = ""
 
     def __post_init__(self) -> None:
         require_finite(self)
+        require_seeds(self)
         check_backend(self.backend, self.ray_address)
         require_choice(self.mode, MODES, "--mode")
         # the mode's defaults, written into the config so a run folder shows what ran
@@ -125,6 +132,8 @@ class TrackConfig:
         require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
         require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
         self.world_config  # noqa: B018  (the world's own checks)
+        planner_config(self.planner)
+        tracker_config(self.tracker)
         if self.image_size is not None:
             from deeptrack_cli.configs.collect import parse_image_size
 

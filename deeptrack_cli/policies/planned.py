@@ -15,12 +15,12 @@ drives the follower law on its estimate, as the expert always has there.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
-from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.planner import Planner, Wheels, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, Truth, aim_at, register
@@ -41,9 +41,9 @@ class PlannedPolicy(Policy):
     uses_map = True
     uses_others = True
 
-    def __init__(self, context: PolicyContext, config: PlannerConfig = PlannerConfig()):
+    def __init__(self, context: PolicyContext):
         super().__init__(context)
-        self.config = config
+        self.config = context.planner
         self.planner: Planner | None = None
         self.last_plan = None
 
@@ -88,6 +88,18 @@ class PlannedPolicy(Policy):
         return Action(self.limited(*self.last_plan.command), aim=aim)
 
 
+def expert_tracker(settings: TrackerConfig) -> TrackerConfig:
+    """The expert's tracker: the truth's sightings are never false, so a track is confirmed by its first and
+    the target's is kept 30 s unseen, unless the run's settings say otherwise (their defaults are a
+    detector's)."""
+    defaults, changes = TrackerConfig(), {}
+    if settings.confirm_hits == defaults.confirm_hits:
+        changes["confirm_hits"] = 1
+    if settings.target_end_after_seconds == defaults.target_end_after_seconds:
+        changes["target_end_after_seconds"] = 30.0
+    return dataclasses.replace(settings, **changes)
+
+
 def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(..., 2) points given in the follower's frame (forward, left) at ``pose`` [x, y, yaw], in the map frame."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -99,13 +111,15 @@ def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
 class PlannerExpertPolicy(PlannedPolicy):
     """truth perception -> tracker -> planner (the module's text)."""
 
-    tracker_config = TrackerConfig(target_end_after_seconds=30.0, confirm_hits=1)
-
     def reset(self) -> None:
         super().reset()
-        self.tracker = Tracker(self.tracker_config)
+        self.tracker = Tracker(expert_tracker(self.context.tracker))
         box = self.context.target_box
-        self.tracker.reset(None if box is None else TargetChoice(box=box))
+        choice = None if box is None else TargetChoice(box=box)
+        if choice is not None:
+            camera = self.context.camera
+            choice.check(camera.width, camera.height, camera.hfov_deg)
+        self.tracker.reset(choice)
         self.last_time: float | None = None
 
     def act(self, observation, info) -> Action:

@@ -22,6 +22,7 @@ import numpy as np
 from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.backend import BACKEND_FIELDS
 from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.episode import ServoEpisode
 from deeptrack_cli.envs.follow import FollowEnv
@@ -62,11 +63,14 @@ class ServoSetup:
     spec: FollowSpec
 
 
-def policy_context(spec: FollowSpec, model_path: str | None) -> PolicyContext:
-    """What a continuous policy is made with; ``rollout`` sets each episode's standoff."""
+def policy_context(spec: FollowSpec, model_path: str | None, config: TrackConfig | None = None) -> PolicyContext:
+    """What a continuous policy is made with (the planner's and the tracker's settings from ``config``);
+    ``rollout`` sets each episode's standoff and target box."""
+    pipeline = {} if config is None else {"planner": planner_config(config.planner),
+                                          "tracker": tracker_config(config.tracker)}
     return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
                          step_seconds=spec.step_seconds, model_path=model_path, camera_hz=spec.camera_hz,
-                         limits=spec.limits, distance_band=spec.distance_band)
+                         limits=spec.limits, distance_band=spec.distance_band, **pipeline)
 
 
 def start_ranges(config: TrackConfig) -> dict[str, list[float]]:
@@ -81,7 +85,7 @@ def track_continuous(config: TrackConfig, collect: CollectConfig, resume: bool =
     check_policy_names(config.policies, CONTINUOUS)
     setup = ServoSetup(config, track_spec(config, collect))
     for name in config.policies:  # a missing or unfit checkpoint is refused before any work
-        REGISTRY[name].check_setup(policy_context(setup.spec, config.model))
+        REGISTRY[name].check_setup(policy_context(setup.spec, config.model, config))
     sections = {"track": config.to_dict(), "collect": collect.to_dict(), "sim": dataclasses.asdict(setup.spec.sim),
                 "start_ranges": start_ranges(config)}
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
@@ -138,7 +142,7 @@ def _run_missing(setup: ServoSetup, folder: Path, todo: list[tuple[str, int]],
 
 def run_servo_chunk(setup: ServoSetup, policy_name: str, indices: list[int], folder: Path) -> None:
     """Episodes of one policy (a job), each in a fresh scene, saved and ``report``ed when done."""
-    policy = make_policy(policy_name, policy_context(setup.spec, setup.config.model))
+    policy = make_policy(policy_name, policy_context(setup.spec, setup.config.model, setup.config))
     if "torch" in sys.modules and in_worker():
         sys.modules["torch"].set_num_threads(1)  # one core a worker
     env = FollowEnv(setup.spec, render_mode="rgb_array" if setup.config.video else None)
