@@ -15,7 +15,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.paths import check_outputs
 
 
 def ensure_parent(path: str | Path) -> Path:
@@ -25,22 +25,12 @@ def ensure_parent(path: str | Path) -> Path:
     return path
 
 
-def check_output_file(path: str | Path, overwrite: bool, flag: str = "--out") -> Path:
-    """``path`` as a file a command may write: not a folder, under folders (made or makeable), writable.
-
-    An existing file is refused unless ``overwrite``; nothing is created here.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise UserInputError(f"{flag} {path} is a folder; name a file in it, e.g. {path / 'follower.onnx'}")
-    if path.exists() and not overwrite:
-        raise UserInputError(f"{flag} {path} exists; pass --overwrite to replace it or choose another {flag}")
-    parent = next((p for p in path.parents if p.exists()), Path("."))
-    if not parent.is_dir():
-        raise UserInputError(f"{flag} {path}: {parent} is a file, not a folder; choose another {flag}")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise UserInputError(f"{flag} {path}: folder {parent} is not writable; choose another {flag}")
-    return path
+def check_output_file(path: str | Path, overwrite: bool, flag: str = "--out", inputs: dict | None = None) -> Path:
+    """``path`` as a file a command may write: not a folder, under folders (made or makeable), writable,
+    none of ``inputs`` (deeptrack_cli.paths.check_outputs). An existing file is refused unless ``overwrite``;
+    nothing is created here."""
+    check_outputs({flag: path}, inputs, overwrite)
+    return Path(path)
 
 
 def writer_tag() -> str:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.provenance import provenance
 
 CONFIG_FILE = "config.json"
@@ -31,6 +32,7 @@ def check_run_folder(out: str | Path, resume: bool) -> None:
 
     Nothing is created here: every rank of a torchrun training checks before rank 0 makes it.
     """
+    check_outputs({}, folders={"--out": out})  # an empty name, a file on the way, a folder not writable
     out = Path(out)
     if out.exists() and not resume:
         raise UserInputError(f"run folder {out} exists; pass --resume to continue it or choose another --out")

@@ -17,6 +17,7 @@ from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.domain.classes import load_class_file, shipped_tables
 from deeptrack_cli.errors import damaged_file
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.ray_head import start_early
 
 # the stages are imported inside the commands (torch, pybullet: some 2 s), so that `--help` is
@@ -96,6 +97,8 @@ def info_command(
     A continuous dataset (`collect --mode continuous`): episodes, frames, the spread of the
     target's relative pose and velocity, scenarios, how episodes ended.
     """
+    with user_errors():
+        check_outputs({"--gallery": gallery}, {"the dataset info reads": file}, images=("--gallery",))
     kind = dataset_kind(file)
     with user_errors(), kind.open_to_inspect(file) as handle, damaged_file(file, kind.repair):
         summary = kind.summarize(handle)

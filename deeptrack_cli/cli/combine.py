@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import typer
 
 from deeptrack_cli.cli.common import user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import CombineConfig
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.paths import check_outputs
 
 
 @config_command(CombineConfig, "combine", field_options(CombineConfig))
@@ -34,7 +33,6 @@ def combine_command(
 
         if not config.models:
             raise UserInputError("give --models A.pt,B.pt (checkpoints) or --runs RUN,RUN (cross-validations)")
-        if Path(config.destination).exists() and not config.overwrite:
-            raise UserInputError(f"{config.destination} exists; pass --overwrite to replace it, or another --out")
+        check_outputs({"--out": config.destination}, {"--models": config.models}, config.overwrite)
         path = write_ensemble(list(config.models), config.destination)
     typer.echo(f"wrote {path}: {len(config.models)} networks, their class probabilities averaged")

@@ -8,6 +8,7 @@ from deeptrack_cli.cli.common import user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import ExportConfig
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.paths import check_outputs
 
 
 @config_command(ExportConfig, "export", field_options(ExportConfig))
@@ -20,8 +21,9 @@ def export_command(source: ConfigSource) -> None:
         config = source.build()
         if not config.model:
             raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/follower.pt")
+        check_outputs({"--out": config.out}, {"--model": config.model}, config.overwrite)
         model = model_from_checkpoint(load_checkpoint(config.model))
-        path = export_onnx(model, config.out, config.overwrite)
+        path = export_onnx(model, config.out, config.overwrite, source=config.model)
     wrapped = PhysicalUnits(model)
     typer.echo(f"wrote {path}: inputs {', '.join(wrapped.input_names)} "
                f"({model.config.input_size}x{model.config.input_size} uint8 RGB, NCHW); "

@@ -15,6 +15,7 @@ from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.ray_head import start_early
 
 # torch is imported inside the commands that need it: `collect` workers re-import this
@@ -37,6 +38,7 @@ def split_command(source: ConfigSource) -> None:
     """Cut the dataset's positions into folds and write them to a split file."""
     with user_errors():
         config = source.build()
+        check_outputs({"--out": config.out}, {"--data": config.data})
         kind = dataset_kind(config.data)
         with kind.open(config.data) as handle:
             payload = split_payload(kind.groups(handle), config.folds, config.seed, config.data,
@@ -169,6 +171,9 @@ def evaluate_command(source: ConfigSource) -> None:
         config = source.build()
         if not config.model:
             raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/paper-cpu.pt")
+        check_outputs({"--json": config.json, "--gallery": config.gallery, "--confusion": config.confusion,
+                       "--scatter": config.scatter}, {"--model": config.model, "--data": config.data},
+                      images=("--gallery",), plots=("--confusion", "--scatter"))
         kind = dataset_kind(config.data)
         result = kind.evaluate(config)
     typer.echo(kind.format_evaluation(result, config))

@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from deeptrack_cli.configs.checks import require
+from deeptrack_cli.configs.checks import require, require_seeds
 
 
 @dataclass(frozen=True)
@@ -20,6 +20,7 @@ class BaselineConfig:
     out: str = "runs/baseline"  # run folder, never overwritten
 
     def __post_init__(self) -> None:
+        require_seeds(self)
         require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
 
     def to_dict(self) -> dict[str, Any]:

@@ -43,3 +43,16 @@ def _floats(value: Any) -> Iterable[float]:
     elif isinstance(value, tuple | list):
         for item in value:
             yield from _floats(item)
+
+
+SEED_MAX = 2**63 - 1  # the largest seed every stage's generators and an HDF5 attribute can hold
+
+
+def require_seeds(config: Any) -> None:
+    """Every seed of ``config``'s own fields (``seed``, ``*_seed``) is a whole number from 0 to 2**63 - 1."""
+    for f in dataclasses.fields(config):
+        if f.name == "seed" or f.name.endswith("_seed"):
+            value = getattr(config, f.name)
+            ok = isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= SEED_MAX
+            require(ok, f"--{f.name.replace('_', '-')} {value} is not a seed; give a whole number from 0 to "
+                        f"{SEED_MAX} (2**63 - 1)")

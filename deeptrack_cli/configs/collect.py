@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from deeptrack_cli.configs.backend import BACKEND_FIELDS, LOCAL, check_backend
-from deeptrack_cli.configs.checks import require, require_choice, require_finite
+from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.configs.world import WorldConfig, store_world
@@ -60,6 +60,7 @@ class CollectConfig:
 
     def __post_init__(self) -> None:
         require_finite(self)
+        require_seeds(self)
         require_choice(self.mode, COLLECT_MODES, "--mode")
         require(self.pairs >= 1, f"--pairs must be at least 1, got {self.pairs}")
         require(self.positions >= 1, f"--positions must be at least 1, got {self.positions}")

@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from deeptrack_cli.configs.checks import require
+from deeptrack_cli.configs.checks import require, require_seeds
 from deeptrack_cli.configs.collect import CollectConfig, continuous_collect_config, with_image_size
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
@@ -47,6 +47,7 @@ class ReproduceConfig:
         mode="continuous", policies=WORLD_POLICIES, episodes=20))
 
     def __post_init__(self) -> None:
+        require_seeds(self)
         require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
         require(self.folds <= self.collect.positions,
                 f"--folds {self.folds} is more than the {self.collect.positions} positions")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from deeptrack_cli.configs.checks import require, require_finite
+from deeptrack_cli.configs.checks import require, require_finite, require_seeds
 
 MIN_IMAGE_WIDTH = 32
 MIN_IMAGE_HEIGHT = 24
@@ -82,6 +82,7 @@ class ArenaConfig:
 
     def __post_init__(self) -> None:
         require_finite(self)
+        require_seeds(self)
         require(6.0 <= self.size <= 100.0, f"arena size {self.size} m is outside 6..100 m")
         require(self.wall_height > 0, f"arena wall height {self.wall_height} m must be positive")
         require(1 <= self.wall_segments <= 100, f"arena wall segments {self.wall_segments} is outside 1..100")

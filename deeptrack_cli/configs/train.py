@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from deeptrack_cli.configs.backend import LOCAL, check_backend
-from deeptrack_cli.configs.checks import require, require_choice, require_finite
+from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
 from deeptrack_cli.configs.world import WORLDS, WorldConfig, store_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.config import ModelConfig
@@ -81,6 +81,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         require_finite(self)
+        require_seeds(self)
         if self.preset is not None:
             get_preset(self.preset)  # an unknown name is an error naming the known ones
         require(1 <= self.gap_ticks <= 50, f"--gap-ticks {self.gap_ticks} is outside 1..50")
@@ -203,6 +204,7 @@ class CVConfig:
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
 
     def __post_init__(self) -> None:
+        require_seeds(self)
         require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
         require(self.jobs >= 1, f"--jobs must be at least 1, got {self.jobs}")
         check_backend(self.backend, self.ray_address)
@@ -221,6 +223,7 @@ class SplitConfig:
     out: str = "splits.json"  # split file to write (its folders are created)
 
     def __post_init__(self) -> None:
+        require_seeds(self)
         require(self.folds >= 2, f"--folds must be at least 2, got {self.folds}")
 
     def to_dict(self) -> dict[str, Any]:
@@ -310,6 +313,7 @@ class DaggerConfig:
 
     def __post_init__(self) -> None:
         require_finite(self)
+        require_seeds(self)
         require(self.rounds >= 0 and self.episodes >= 1 and self.round_epochs >= 1 and self.eval_episodes >= 1,
                 "--rounds must be 0 or more; --episodes, --round-epochs, --eval-episodes at least 1")
         require(0 <= self.expert_share <= 1, f"--expert-share {self.expert_share} is outside 0..1")

@@ -35,6 +35,7 @@ from deeptrack_cli.data.shards import (
 from deeptrack_cli.envs.pair_world import PairWorld
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, temporary_beside, write_json
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.sim.obstacles import check_obstacle_count
 from deeptrack_cli.workers import Backend, report, run_in_workers
 
@@ -49,14 +50,26 @@ class CollectResult:
 
 
 def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
-    """Collect the dataset ``config`` describes, continuing an interrupted run of it."""
+    """Collect the dataset ``config`` describes, continuing an interrupted run of it.
+
+    The output is checked before anything is drawn or written; a collection that fails before it
+    finished a single shard leaves no parts folder behind to block the corrected command.
+    """
+    classes_file = config.classes_file if config.classes_file and Path(config.classes_file).is_file() else None
+    check_outputs({"--out": config.out}, {"--classes": classes_file})
     check_world(config)
     out = Path(config.out)
     ensure_parent(out)
     if out.exists() and _existing_matches(out, config):
         return CollectResult(out, 0, config.continuous.episodes if config.mode == "continuous" else config.positions)
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
-        return _collect(config, out, backend, on_progress)
+        try:
+            return _collect(config, out, backend, on_progress)
+        except Exception:
+            parts = parts_folder(out)
+            if parts.is_dir() and not _holds_finished_work(parts):
+                shutil.rmtree(parts, ignore_errors=True)
+            raise
 
 
 def _collect(config: CollectConfig, out: Path, backend: Backend, on_progress: ProgressCallback | None
@@ -113,10 +126,22 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
     raise UserInputError(f"{out} exists and is {what}; pass --overwrite to replace it or choose another --out")
 
 
+def _holds_finished_work(parts: Path) -> bool:
+    """Whether ``parts`` holds a finished shard (of a position or an episode): work a restart would lose."""
+    for path in parts.glob("*.h5"):
+        try:
+            with h5py.File(path, "r") as handle:
+                if handle.attrs.get("complete", False):
+                    return True
+        except OSError:
+            continue
+    return False
+
+
 def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
     stored = read_parts_config(parts)
     if parts.exists() and not same_content(stored, config):
-        if not config.overwrite:
+        if not config.overwrite and _holds_finished_work(parts):
             raise UserInputError(
                 f"{parts} holds an unfinished collection with another config; "
                 "run that command again to finish it, or pass --overwrite to start over"

@@ -9,7 +9,6 @@ with the new table (labels of a velocity within float32 rounding of a class bord
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +24,7 @@ from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.domain.classes import load_class_file, nearest_class, shipped_tables, validate_table
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_hdf5
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.provenance import provenance
 
 ProgressCallback = Callable[[int, int], None]  # (positions done, positions in all)
@@ -50,7 +50,9 @@ def relabel(config: RelabelConfig, on_progress: ProgressCallback | None = None) 
     if not config.out:
         raise UserInputError("--out is missing; pass the file to write, e.g. --out data/deeptrack-grid16.h5")
     data, out = Path(config.data), Path(config.out)
-    _check_output(data, out, config.overwrite)
+    classes = config.classes if Path(config.classes).is_file() else None
+    check_outputs({"--out": out}, {"the dataset being relabelled": data,
+                                   "--classes": classes}, config.overwrite)
     table = load_class_file(config.classes)
     _check_source(data)
     with open_pairs(data) as src:
@@ -75,17 +77,6 @@ def relabel(config: RelabelConfig, on_progress: ProgressCallback | None = None) 
                     on_progress(done, len(names))
             fingerprint = dataset_fingerprint(dst)
     return RelabelResult(out, int(histogram.sum()), histogram, fingerprint)
-
-
-def _check_output(data: Path, out: Path, overwrite: bool) -> None:
-    """Refuse an --out that is the source, a folder, or (without --overwrite) an existing file."""
-    if out.resolve() == data.resolve() or (out.exists() and data.exists() and os.path.samefile(out, data)):
-        raise UserInputError(f"--out {out} is the dataset being relabelled; choose another --out "
-                             "(relabel never replaces its source)")
-    if out.is_dir():
-        raise UserInputError(f"--out {out} is a folder; pass the .h5 file to write")
-    if out.exists() and not overwrite:
-        raise UserInputError(f"{out} exists; pass --overwrite to replace it or choose another --out")
 
 
 def _check_source(data: Path) -> None:

@@ -82,9 +82,11 @@ def example_inputs(model: DeepTrackNet, batch: int = 1) -> tuple[torch.Tensor, .
     return (images, images.clone(), *own, *hint)
 
 
-def export_onnx(model: DeepTrackNet, path: str | Path, overwrite: bool = False) -> Path:
-    """Write ``model`` as ONNX (batch size free) to ``path``, atomically; an existing file only with ``overwrite``."""
-    check_output_file(path, overwrite)
+def export_onnx(model: DeepTrackNet, path: str | Path, overwrite: bool = False, source: str | Path | None = None
+                ) -> Path:
+    """Write ``model`` as ONNX (batch size free) to ``path``, atomically; an existing file only with ``overwrite``,
+    never ``source`` (the checkpoint it was read from)."""
+    check_output_file(path, overwrite, inputs={"--model": source})
     try:
         import onnx  # noqa: F401  (torch's exporter needs it; say so before it fails deep inside)
         import onnxscript  # noqa: F401

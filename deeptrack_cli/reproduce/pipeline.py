@@ -26,10 +26,10 @@ from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import open_pairs, summarize
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
-from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import model_digest
 from deeptrack_cli.monitor import StageMonitor
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.presets import preset_config
 from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
@@ -127,9 +127,8 @@ def _json(obj) -> dict:
 def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | None = None,
               progress: Callable[[str], Callable] | None = None) -> Path:
     """Run every stage of ``config`` under ``config.out``; returns the folder."""
+    check_outputs({}, {"--data": config.data}, folders={"--out": config.out})  # before anything is made
     root = Path(config.out)
-    if root.exists() and not root.is_dir():
-        raise UserInputError(f"{root} is a file, not a run folder; choose another --out")
     paths = Paths(root)
     paths.data.parent.mkdir(parents=True, exist_ok=True)  # with the run folder and its parents
     book = StageBook(root)

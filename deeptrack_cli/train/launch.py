@@ -40,7 +40,9 @@ def check_launch(config: TrainConfig, nproc: int, resume: bool, kind: DatasetKin
     resolved = config.resolved(kind.name)
     with kind.open(resolved.data) as handle:
         train_names, _ = kind.resolve(handle, resolved.train_positions, resolved.val_positions)
-        resolved.network_config(len(kind.info(handle).classes), kind.name)  # the network's options
+        info = kind.info(handle)
+        resolved.network_config(len(info.classes), kind.name)  # the network's options
+        kind.check_start(resolved, info, resume)  # the preset, --init, a --resume's settings
     distributed.check_world(len(train_names), resolved.batch_size, kind.unit, ranks=nproc, flag=NPROC_FLAG)
     check_run_folder(resolved.out, resume)
 

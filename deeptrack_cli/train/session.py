@@ -7,11 +7,13 @@ follower on whole episodes. The recipe is the dataset kind's (``deeptrack_cli.da
 from __future__ import annotations
 
 import dataclasses
+import shutil
 from collections.abc import Callable
+from pathlib import Path
 
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
-from deeptrack_cli.runs import write_config
+from deeptrack_cli.runs import WEIGHTS, write_config
 from deeptrack_cli.train import distributed
 from deeptrack_cli.train.trainer import TrainResult
 
@@ -24,11 +26,25 @@ def train_model(config: TrainConfig, resume: bool = False, on_decode: Callable |
     """
     kind = kind or dataset_kind(config.data)
     config = config.resolved(kind.name)
+    made_here = not Path(config.out).exists()
+    try:
+        return _train(config, resume, on_decode, on_progress, kind)
+    except Exception:
+        # a run refused or failed before its first epoch was saved leaves no folder to block the next command
+        folder = Path(config.out)
+        if made_here and distributed.is_main() and folder.is_dir() and not (folder / WEIGHTS / "last.pt").exists():
+            shutil.rmtree(folder, ignore_errors=True)
+        raise
+
+
+def _train(config: TrainConfig, resume: bool, on_decode: Callable | None, on_progress: Callable | None,
+           kind: DatasetKind) -> TrainResult:
     with kind.open(config.data) as handle:
         info = kind.info(handle)
         train_names, val_names = kind.resolve(handle, config.train_positions, config.val_positions)
         distributed.check_world(len(train_names), config.batch_size, kind.unit)  # under torchrun
         network = config.network_config(len(info.classes), kind.name)  # its options checked before any write
+        kind.check_start(config, info, resume)  # the preset, --init, a --resume's settings: before any write
         folder = distributed.open_shared_run_folder(config.out, resume)
         pairs = kind.decode(handle, train_names + val_names, network, config.gap_ticks, on_decode)
     if distributed.is_main():  # under torchrun rank 0 alone writes the run folder

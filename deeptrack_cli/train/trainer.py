@@ -222,13 +222,25 @@ HINTED_WEIGHTS = ("branch1.0.weight", "branch2.0.weight", "hidden.1.weight")  # 
 RUN_ONLY_FIELDS = ("threads", "out", "data")
 
 
-def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, scheduler,
-                fingerprint: str | None = None) -> list[dict]:
-    """Load ``last``'s weights, optimizer and schedule into the run; its history so far.
+def check_start(config: TrainConfig, dataset: DatasetInfo, kind: str, resume: bool = False,
+                recipe: Recipe | None = None) -> None:
+    """What ``fit`` would refuse at its start, checked before the run folder or its config.json is written:
+    the preset against the data (the recipe's check), ``--init``'s checkpoint, and a ``--resume``'s settings
+    against the ones weights/last.pt was trained with. A refused command so leaves the folder as it was."""
+    recipe = recipe or PAPER
+    config = config.resolved(kind)
+    model_config = with_camera(config.network_config(len(dataset.classes), kind), dataset)
+    recipe.check(config, model_config)
+    if config.init:
+        _start_from(config, model_config, DeepTrackNet(model_config))
+    last = Path(config.out) / WEIGHTS / "last.pt"
+    if resume and last.is_file():
+        check_resume(last, config, model_config, dataset.fingerprint)
 
-    Only the same training continues: every option but the run-only ones must match, and the
-    dataset (moved or not) must be the one it started on.
-    """
+
+def check_resume(last: Path, config: TrainConfig, model_config: ModelConfig, fingerprint: str | None = None) -> dict:
+    """``last``'s checkpoint when the run may continue from it: every option but the run-only ones must match,
+    the dataset (moved or not) must be the one it started on, and the network the one ``config`` builds."""
     state = load_checkpoint(last)
     changed = changed_settings(state.get("train_config") or {}, config.to_dict(), RUN_ONLY_FIELDS)
     if fingerprint is not None and state.get("dataset_fingerprint") not in (None, fingerprint):
@@ -236,9 +248,19 @@ def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, sc
     if changed:
         raise UserInputError(f"{last} was trained with other settings ({', '.join(changed)}); resume with "
                              "the same ones, or remove the run folder or choose another --out to train afresh")
-    if ModelConfig.from_dict(dict(state.get("model_config", {}))) != model.config:
+    if ModelConfig.from_dict(dict(state.get("model_config", {}))) != model_config:
         raise UserInputError(f"{last} is another network than preset {config.preset!r} builds now; "
                              "remove the run folder or choose another --out to train afresh")
+    return state
+
+
+def resume_from(last: Path, config: TrainConfig, model: nn.Module, optimizer, scheduler,
+                fingerprint: str | None = None) -> list[dict]:
+    """Load ``last``'s weights, optimizer and schedule into the run; its history so far.
+
+    Only the same training continues (``check_resume``).
+    """
+    state = check_resume(last, config, model.config, fingerprint)
     model.load_state_dict(state["state_dict"])
     optimizer.load_state_dict(state["optimizer"])
     scheduler.load_state_dict(state["scheduler"])

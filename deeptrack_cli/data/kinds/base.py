@@ -112,6 +112,11 @@ class DatasetKind(ABC):
         """This kind's training recipe over ``train``, validated on ``val`` (None: no validation groups)."""
 
     @abstractmethod
+    def check_start(self, config, info: DatasetInfo, resume: bool = False) -> None:
+        """What ``fit`` would refuse at its start (the preset, --init, a --resume's settings), checked before
+        the run folder is made or written to."""
+
+    @abstractmethod
     def after_fit(self, result, val, info: DatasetInfo, config, folder: Path) -> None:
         """What a finished `train` draws in its run folder."""
 

@@ -94,6 +94,12 @@ class EpisodeKind(DatasetKind):
 
         return fit_follower(config, train, val, info, folder, resume=resume, on_progress=on_progress)
 
+    def check_start(self, config, info: DatasetInfo, resume: bool = False) -> None:
+        from deeptrack_cli.train.follower import FOLLOWER
+        from deeptrack_cli.train.trainer import check_start
+
+        check_start(config, info, self.name, resume, FOLLOWER)
+
     def after_fit(self, result, val, info: DatasetInfo, config, folder: Path) -> None:
         from deeptrack_cli.viz.curves import plot_follower_curves
 

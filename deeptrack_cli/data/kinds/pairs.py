@@ -96,6 +96,11 @@ class PairKind(DatasetKind):
 
         return fit(config, train, val, info, folder, resume=resume, on_progress=on_progress)
 
+    def check_start(self, config, info: DatasetInfo, resume: bool = False) -> None:
+        from deeptrack_cli.train.trainer import check_start
+
+        check_start(config, info, self.name, resume)
+
     def after_fit(self, result, val, info: DatasetInfo, config, folder: Path) -> None:
         """Curves, and the last epoch's answered against commanded velocity on the validation positions.
 
