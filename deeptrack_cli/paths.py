@@ -41,11 +41,14 @@ def check_outputs(outputs: Paths, inputs: Paths | None = None, overwrite: bool |
     """
     files = _named(outputs)
     dirs = _named(folders or {})
-    sources = [(flag, path) for flag, path in _named(inputs or {}) if path.strip()]
+    sources = [(flag, path) for flag, path in _named(inputs or {}) if path.strip() and "\x00" not in path]
     for flag, path in files + dirs:
         if not str(path).strip():
             raise UserInputError(f"{flag} is empty; name the {'folder' if (flag, path) in dirs else 'file'} "
                                  f"to write, or leave {flag} out for the default")
+        if "\x00" in str(path):
+            raise UserInputError(f"{flag} {_quoted(path)!r} holds a NUL character, which no file name may; "
+                                 f"choose another {flag}")
     for flag, path in files + dirs:
         for source, read in sources:
             if _same(Path(path), Path(read)):
@@ -116,7 +119,7 @@ def _same(a: Path, b: Path) -> bool:
         if a.resolve() == b.resolve():
             return True
         return a.exists() and b.exists() and os.path.samefile(a, b)
-    except OSError:
+    except (OSError, ValueError):
         return False
 
 
@@ -124,7 +127,7 @@ def _inside(a: Path, b: Path) -> bool:
     """One path below the other (a file written inside another output's folder, or into a file)."""
     try:
         a, b = a.resolve(), b.resolve()
-    except OSError:
+    except (OSError, ValueError):
         return False
     return a in b.parents or b in a.parents
 

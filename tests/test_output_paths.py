@@ -73,10 +73,12 @@ def work(tiny_dataset, tmp_path) -> Path:
     ("an input spelled otherwise", ["is the file --data reads"]),
     ("an input through a link", ["is the file --data reads"]),
     ("two outputs on one path", ["--json and --confusion are both"]),
+    ("an output inside another", ["lie one inside the other"]),
     ("a folder", ["is a folder", "name a file in it"]),
     ("under a file", ["is a file, not a folder"]),
     ("empty", ["--out is empty"]),
     ("blank", ["--out is empty"]),
+    ("a NUL character", ["holds a NUL character"]),
     ("exists without --overwrite", ["exists; pass --overwrite"]),
     ("a run folder that is a file", ["is a file, not a folder"]),
     ("not an image", ["names no image format"]),
@@ -94,6 +96,8 @@ def test_check_outputs_refuses(case, words, tmp_path):
         outputs = {"--out": tmp_path / "link.h5"}
     elif case == "two outputs on one path":
         outputs = {"--json": tmp_path / "x.png", "--confusion": tmp_path / "x.png"}
+    elif case == "an output inside another":
+        outputs = {"--json": tmp_path / "a.json", "--gallery": tmp_path / "a.json" / "g.png"}
     elif case == "a folder":
         outputs = {"--out": tmp_path}
     elif case == "under a file":
@@ -102,6 +106,8 @@ def test_check_outputs_refuses(case, words, tmp_path):
         outputs = {"--out": ""}
     elif case == "blank":
         outputs = {"--out": "  "}
+    elif case == "a NUL character":
+        outputs = {"--out": f"{tmp_path}/a\x00b.json"}
     elif case == "exists without --overwrite":
         (tmp_path / "o.json").write_text("{}")
         overwrite = False
