@@ -335,3 +335,18 @@ def test_a_predicted_turn_fades_with_turn_decay_seconds():
         ends[decay] = tracker.predict_paths(tracker.tracks, horizon_s=2 * math.pi, step_s=0.05)[0, -1]
     assert np.allclose(ends[math.inf], (2.0, 0.0), atol=0.02)  # one whole circle of radius 0.5 m
     assert np.linalg.norm(ends[0.5] - (2.0, 0.0)) > 1.0  # the fading turn straightens out
+
+
+def test_a_hidden_robot_s_turn_fades_as_it_coasts_and_a_seen_one_s_does_not():
+    """A robot seen turning then hidden is coasted on a turn that fades (a robot seldom circles for long)."""
+    config = TrackerConfig(turn_decay_seconds=1.0)
+    tracker = Tracker(config)
+    pose, robot = np.zeros(3), np.array([3.0, 0.0, math.pi / 2])
+    for k in range(30):
+        robot = drive_arc(robot, 0.4, 0.8, DT)
+        tracker.step(frame(k, seen(pose, robot[:2], heading=robot[2], velocity=(0.4, 0.8))), (0.0, 0.0), DT)
+    seen_rate = tracker.target.turn_rate
+    assert seen_rate == pytest.approx(0.8, abs=0.05)
+    for k in range(30, 50):  # 2 s hidden
+        tracker.step(frame(k), (0.0, 0.0), DT)
+    assert abs(tracker.target.turn_rate) < seen_rate * math.exp(-1.5)  # about exp(-2) of it

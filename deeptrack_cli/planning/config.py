@@ -21,19 +21,21 @@ class PlannerConfig:
     second_turns: int = 5
     robot_radius: float = 0.18  # m, the follower's footprint
     collision_margin: float = 0.05  # m a rollout must keep beyond touching a wall, obstacle or robot
-    clearance: float = 0.45  # m, base centre to the nearest wall or obstacle edge below which clearance costs
+    clearance: float = 0.55  # m, base centre to the nearest wall or obstacle edge below which clearance costs
     robot_clearance: float = 0.7  # m, base centre to another robot's centre below which closeness costs
     view_margin_deg: float = 5.0  # the target counts as leaving the view this far inside its edge
     band_share: float = 0.8  # of the loss rule's distance band: beyond it the distance costs as a loss
     fade_seconds: float = 2.5  # how fast a later point's cost fades (the target's prediction grows uncertain)
     view_weight: float = 20.0  # per rad^2 beyond the view's edge, a second
+    view_budget: float = 0.8  # share of the loss rule's time out of view a rollout may keep the target out
+    lost_weight: float = 60.0  # per second of a first run out of view beyond that budget
     hidden_weight: float = 6.0  # per second the target is hidden behind an obstacle
     bearing_weight: float = 2.0  # per rad^2 of the target's bearing, a second (keep it centred)
     distance_weight: float = 8.0  # per (share of the standoff)^2, a second
     terminal_weight: float = 6.0  # per (share of the standoff)^2 of the floor distance to the target at the end
     geodesic_cell: float = 0.2  # m, the cells of the floor distance (geodesic.py)
     band_weight: float = 40.0  # per second beyond the distance band
-    clearance_weight: float = 30.0  # per m^2 inside the clearance, a second
+    clearance_weight: float = 60.0  # per m^2 inside the clearance, a second
     robot_weight: float = 20.0  # per m^2 inside the robot clearance, a second
     effort_weight: float = 0.05  # per (m/s)^2 and (rad/s)^2, a second
     change_weight: float = 0.5  # per (m/s)^2 and (rad/s)^2 of change from the command driven now
@@ -63,6 +65,8 @@ class PlannerConfig:
                              f"their commands ({self.first_seconds:g}, {self.second_seconds:g} s); shorten them")
         if not 0 <= self.view_margin_deg < 30:
             raise ValueError(f"planner view_margin_deg {self.view_margin_deg} is outside 0..30")
+        if not 0 < self.view_budget <= 1:
+            raise ValueError(f"planner view_budget {self.view_budget} is outside (0, 1]")
         if not 0 < self.band_share <= 1:
             raise ValueError(f"planner band_share {self.band_share} is outside (0, 1]")
         for item in fields(self):

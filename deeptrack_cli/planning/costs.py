@@ -36,12 +36,15 @@ class PartCost:
 
     total: np.ndarray  # (N,)
     collision: np.ndarray  # (N,) max over the points of touching x fade (0: touches nothing)
+    out: np.ndarray  # (N, T) whether the target is outside the field of view at each point (all False without one)
 
     def __add__(self, other: PartCost) -> PartCost:
-        return PartCost(self.total + other.total, np.maximum(self.collision, other.collision))
+        """The cost of these points followed by ``other``'s."""
+        return PartCost(self.total + other.total, np.maximum(self.collision, other.collision),
+                        np.concatenate([self.out, other.out], axis=1))
 
     def take(self, index: np.ndarray) -> PartCost:
-        return PartCost(self.total[index], self.collision[index])
+        return PartCost(self.total[index], self.collision[index], self.out[index])
 
     def value(self, config: PlannerConfig) -> np.ndarray:
         return self.total + config.collision_cost * self.collision
@@ -65,9 +68,10 @@ def path_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps
     xy = poses[..., :2]
     rate = config.effort_weight * (velocities[..., 0] ** 2 + velocities[..., 1] ** 2)  # (N, T) cost per second
     touch = np.zeros(xy.shape[:2], dtype=bool)
+    out = np.zeros(xy.shape[:2], dtype=bool)
     local = _local_map(scene, speed * float(times[-1]) + 0.1, target)
     if target is not None:
-        rate += _target_rate(config, scene, xy, poses[..., 2], target, local, touch)
+        rate += _target_rate(config, scene, xy, poses[..., 2], target, local, touch, out)
     if local is not None:
         free = local.clearances(xy)  # (N, T)
         rate += config.clearance_weight * np.maximum(config.clearance - free, 0.0) ** 2
@@ -76,7 +80,20 @@ def path_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps
         gaps = np.hypot(xy[..., 0] - other[:, 0], xy[..., 1] - other[:, 1])
         rate += config.robot_weight * np.maximum(config.robot_clearance - gaps, 0.0) ** 2
         touch |= gaps < 2 * config.robot_radius + config.collision_margin
-    return PartCost(rate @ (fade * steps), (touch * fade).max(axis=1))
+    return PartCost(rate @ (fade * steps), (touch * fade).max(axis=1), out)
+
+
+def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray,
+               out: np.ndarray) -> np.ndarray:
+    """(N,) what each rollout costs for keeping the target out of view so long, counting the time it is out
+    already (``scene.out_of_view_seconds``), that the loss rule would end the episode: every point of the first
+    run out of view past ``view_budget`` of ``scene.lost_seconds`` costs ``lost_weight`` a second."""
+    if scene.target is None or not out.any():
+        return np.zeros(len(out))
+    first_in = np.where(out.all(axis=1), out.shape[1], np.argmin(out, axis=1))
+    still_out = np.arange(out.shape[1])[None] < first_in[:, None]
+    over = still_out & (scene.out_of_view_seconds + times > config.view_budget * scene.lost_seconds)[None]
+    return config.lost_weight * (over @ (np.exp(-times / config.fade_seconds) * steps))
 
 
 def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField | None,
@@ -101,9 +118,9 @@ def _local_map(scene: PlanScene, reach: float, target: np.ndarray | None):
 
 
 def _target_rate(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: np.ndarray, target: np.ndarray,
-                 local, touch: np.ndarray) -> np.ndarray:
+                 local, touch: np.ndarray, out_of_view: np.ndarray) -> np.ndarray:
     """(N, T) the view's and the distance's cost per second at each point; marks in ``touch`` where the
-    follower would touch the target."""
+    follower would touch the target and in ``out_of_view`` where it would not have it in its field of view."""
     rel = target[None] - xy  # (N, T, 2)
     distance = np.hypot(rel[..., 0], rel[..., 1])
     bearing = np.abs(np.mod(np.arctan2(rel[..., 1], rel[..., 0]) - yaw + math.pi, 2 * math.pi) - math.pi)
@@ -115,4 +132,5 @@ def _target_rate(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: n
     if local is not None and local.obstacles:
         rate += config.hidden_weight * ~local.sight_is_clear(xy, np.broadcast_to(target, xy.shape))
     touch |= distance < 2 * config.robot_radius + config.collision_margin
+    out_of_view |= bearing > scene.half_fov
     return rate

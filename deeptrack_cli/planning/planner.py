@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.planning.costs import command_costs, path_costs, terminal_costs
+from deeptrack_cli.planning.costs import command_costs, lost_costs, path_costs, terminal_costs
 from deeptrack_cli.planning.geodesic import GeodesicField
 from deeptrack_cli.planning.scene import Drive, PlanScene
 
@@ -105,9 +105,10 @@ class Planner:
         end_pose, end_velocity = early[1][which, -1], early[2][which, -1]
         late = self._part(scene, self.second_times - self.config.first_seconds, self.steps[n1:], end_pose,
                           end_velocity, sequences[:, 1], slice(n1, None), offset=self.config.first_seconds)
-        cost = (early[0].take(which) + late[0]).value(self.config) + command_costs(self.config, velocity,
-                                                                                   sequences[:, 0])
+        whole = early[0].take(which) + late[0]
+        cost = whole.value(self.config) + command_costs(self.config, velocity, sequences[:, 0])
         cost += terminal_costs(self.config, scene, self._field(scene), late[1][:, -1, :2])
+        cost += lost_costs(self.config, scene, self.times, self.steps, whole.out)
         turns, turn_cost, turn_paths, turn_collides = self._turn_first(scene, velocity)
         best = int(np.argmin(cost))
         if len(turns) and turn_cost.min() < cost[best]:
@@ -132,6 +133,7 @@ class Planner:
                           self.top_speed)
         total = cost.value(self.config) + command_costs(self.config, velocity, self.turn_sequences[:, 0])
         total += terminal_costs(self.config, scene, self._field(scene), poses[:, -1, :2])
+        total += lost_costs(self.config, scene, self.times, self.steps, cost.out)
         return self.turn_sequences, total, poses, cost.collision > 0
 
     def switched_rollout(self, pose: np.ndarray, velocity: np.ndarray, sequences: np.ndarray,

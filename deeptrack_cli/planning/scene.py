@@ -54,6 +54,8 @@ class PlanScene:
     others: np.ndarray  # (K, T, 2) where the other robots will be
     map: ClearanceMap | None = None  # None: open floor
     law: np.ndarray | None = None  # (2,) the follower law's command, tried beside the lattice
+    out_of_view_seconds: float = 0.0  # s the target has been outside the field of view until now
+    lost_seconds: float = 2.0  # s out of view after which the target counts as lost
 
     def __post_init__(self) -> None:
         if self.standoff <= 0 or not np.isfinite(self.standoff):

@@ -49,6 +49,7 @@ class PolicyContext:
     standoff: float | None = None  # continuous: m, the distance to keep (a set-point every follower is given)
     limits: FollowerLimits | None = None  # continuous: what the follower may be sent
     distance_band: float = 0.75  # continuous: the target is lost when |d - standoff| > band * standoff
+    lost_seconds: float = 2.0  # continuous: ... or when it has been out of view longer than this
     # continuous: (x, y, w, h) px of the target in the episode's first frame (which robot to follow); None: not shown
     target_box: tuple[float, float, float, float] | None = None
     planner: PlannerConfig = PlannerConfig()  # continuous: the planner-* policies' settings

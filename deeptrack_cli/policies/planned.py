@@ -52,6 +52,13 @@ class PlannedPolicy(Policy):
             self.planner.reset()
             self.wheels.reset()
         self.last_plan = None
+        self.out_of_view = 0.0  # s the target has been outside the field of view (as the follower reckons it)
+
+    def count_out_of_view(self, bearing: float) -> float:
+        """The time the target has been out of the field of view, with this frame's bearing of it."""
+        out = abs(bearing) > math.radians(self.context.camera.hfov_deg) / 2
+        self.out_of_view = self.out_of_view + 1.0 / self.context.camera_hz if out else 0.0
+        return self.out_of_view
 
     def _planner(self, info) -> Planner:
         if self.planner is None:
@@ -83,7 +90,8 @@ class PlannedPolicy(Policy):
         scene = PlanScene(pose, self.driven(observation), self.context.standoff,
                           self.context.distance_band, math.radians(self.context.camera.hfov_deg) / 2,
                           turn_path(target[:2], target[2], v, w, planner.times, TURN_FADE), others,
-                          info["room"] if self.uses_map else None, law)
+                          info["room"] if self.uses_map else None, law, self.count_out_of_view(truth.bearing),
+                          self.context.lost_seconds)
         self.last_plan = planner.plan(scene)
         return Action(self.limited(*self.last_plan.command), aim=aim)
 
@@ -143,7 +151,8 @@ class PlannerExpertPolicy(PlannedPolicy):
                                   target.speed())
         law = self.limited(*follow(estimate, self.context.standoff))
         scene = PlanScene(pose, own, self.context.standoff, self.context.distance_band,
-                          math.radians(self.context.camera.hfov_deg) / 2, picked[0], picked[1:], info["room"], law)
+                          math.radians(self.context.camera.hfov_deg) / 2, picked[0], picked[1:], info["room"], law,
+                          self.count_out_of_view(estimate.bearing), self.context.lost_seconds)
         self.last_plan = planner.plan(scene)
         return Action(self.limited(*self.last_plan.command), aim=(float(forward), float(left)))
 

@@ -87,6 +87,9 @@ class Tracker:
         covariances = np.stack([track.covariance for track in self._tracks])
         if dt > 0:
             states, covariances = predict_many(states, covariances, dt, self.config.accel, self.config.turn_accel)
+            unseen = np.array([track.since_matched > 0 for track in self._tracks])
+            if unseen.any():  # coasting: a robot seldom circles for long (the paths' fade, as it goes)
+                states[unseen, 4] *= math.exp(-dt / self.config.turn_decay_seconds)
         pairs = []
         if sightings:
             costs = self._costs(states, covariances, sightings)

@@ -36,7 +36,8 @@ DRIVER_STREAM = 2
 def driver_context(spec: FollowSpec, standoff: float) -> PolicyContext:
     return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
                          step_seconds=spec.step_seconds, camera_hz=spec.camera_hz, standoff=standoff,
-                         limits=spec.limits, distance_band=spec.distance_band)
+                         limits=spec.limits, distance_band=spec.distance_band,
+                         lost_seconds=spec.lost_seconds)
 
 
 def make_driver(config: CollectConfig, index: int, context: PolicyContext):

@@ -70,7 +70,8 @@ def policy_context(spec: FollowSpec, model_path: str | None, config: TrackConfig
                                           "tracker": tracker_config(config.tracker)}
     return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
                          step_seconds=spec.step_seconds, model_path=model_path, camera_hz=spec.camera_hz,
-                         limits=spec.limits, distance_band=spec.distance_band, **pipeline)
+                         limits=spec.limits, distance_band=spec.distance_band,
+                         lost_seconds=spec.lost_seconds, **pipeline)
 
 
 def start_ranges(config: TrackConfig) -> dict[str, list[float]]:
