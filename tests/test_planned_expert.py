@@ -23,15 +23,15 @@ def run(world: str, policy_name: str, seed: int, episode: int):
 
 
 @pytest.mark.parametrize("world", ["single", "distracted", "ambiguous"])
-def test_the_planner_expert_keeps_short_episodes_in_every_drawn_world(world):
+def test_the_expert_keeps_short_episodes_in_every_drawn_world(world):
     for episode in range(2):
-        record, policy = run(world, "planner-expert", 7, episode)
+        record, policy = run(world, "expert", 7, episode)
         assert record.lost_reason is None, f"{world} episode {episode} lost: {record.lost_reason}"
         assert policy.tracker.target is not None and policy.tracker.target.last_identity == 0  # never misled
 
 
 def test_the_planner_policies_drive_the_law_in_the_empty_world_as_the_expert_does():
-    records = [run("empty", name, 3, 0)[0] for name in ("expert", "planner-expert", "planner-oracle")]
+    records = [run("empty", name, 3, 0)[0] for name in ("expert", "planner-oracle", "planner-target-only")]
     for other in records[1:]:
         assert np.array_equal(np.array(other.follower_command), np.array(records[0].follower_command))
 
@@ -60,7 +60,7 @@ def test_a_planner_or_tracker_setting_out_of_range_is_one_line_and_writes_nothin
 
     out = tmp_path / "run"
     result = CliRunner().invoke(app, ["track", "--mode", "continuous", "--world", "single", "--policies",
-                                      "planner-expert", "--episodes", "1", "--seconds", "2", "--out", str(out),
+                                      "expert", "--episodes", "1", "--seconds", "2", "--out", str(out),
                                       *option])
     assert result.exit_code == 2
     lines = [line for line in result.output.splitlines() if line.strip()]
@@ -74,7 +74,7 @@ def test_the_run_s_settings_reach_the_planner_and_the_tracker():
     env = gym.make("deeptrack/Follow-v0", world="single", **SHORT)
     config = TrackConfig(mode="continuous", world="single", planner="first_turns=3,view_weight=5",
                          tracker="gate=9.21")
-    policy = make_policy("planner-expert", policy_context(env.unwrapped.follow_spec, None, config))
+    policy = make_policy("expert", policy_context(env.unwrapped.follow_spec, None, config))
     record = rollout(env, policy, seed=7, episode=0)
     assert policy.config.first_turns == 3 and policy.config.view_weight == 5.0
     assert len(np.unique(policy.planner.sequences[:, 0, 1])) == 3
@@ -86,7 +86,7 @@ def test_the_run_s_settings_reach_the_planner_and_the_tracker():
 def test_a_target_box_outside_the_frame_is_refused_at_reset():
     env = gym.make("deeptrack/Follow-v0", world="single", **SHORT)
     context = policy_context(env.unwrapped.follow_spec, None).replace(target_box=(70.0, 10.0, 20.0, 10.0))
-    policy = make_policy("planner-expert", context)
+    policy = make_policy("expert", context)
     with pytest.raises(ValueError, match="outside the frame"):
         policy.reset()
     env.close()

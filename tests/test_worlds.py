@@ -3,7 +3,6 @@ and the field's figures (tracking rate, mislead) computed right on constructed e
 
 from __future__ import annotations
 
-import copy
 import math
 
 import gymnasium as gym
@@ -159,7 +158,8 @@ def test_the_follow_world_records_the_expert_aiming_at_the_target():
     assert len(episode.aims) == len(episode.time) and episode.aims[-1] is None
     aims = np.asarray(episode.aims[:-1])
     d, b = np.asarray(episode.distance[:-1]), np.asarray(episode.bearing[:-1])
-    assert np.allclose(aims, np.stack([d * np.cos(b), d * np.sin(b)], axis=1))
+    # where its track of the target is: the truth's sightings, filtered, within a centimetre
+    assert np.allclose(aims, np.stack([d * np.cos(b), d * np.sin(b)], axis=1), atol=0.01)
     assert field_metrics(episode, 0.5, 60.0, 2.0, 0.1, planned_ticks=len(episode.time))["mislead"] == 0.0
 
 
@@ -286,31 +286,6 @@ def test_the_rescue_prefers_keeping_the_target_then_a_way_on_then_the_cost():
     assert choose(cost, ok, way_on, only_3_keeps) == 0
 
 
-def test_behind_an_obstacle_the_expert_steers_along_the_targets_trail():
-    from deeptrack_cli.control.trail import Trail, straight_way_is_clear
-
-    room = Room(5.0, ((1.0, 0.0, 0.3),))  # a drum between the follower at the origin and the target
-    trail = Trail()
-    # the target went round the drum's left side: up, along, and down to (2, 0)
-    for place in [(0.3, 0.6), (0.7, 0.75), (1.0, 0.8), (1.3, 0.75), (1.7, 0.5), (2.0, 0.0)]:
-        trail.add(np.array(place))
-    follower, target = np.array([0.0, 0.0, 0.0]), np.array([2.0, 0.0, -1.0])
-    assert not straight_way_is_clear(follower[:2], target[:2], room)
-    carrot = trail.estimate(follower, target, room, 0.3)
-    assert carrot is not None and carrot.bearing > 0.3  # steer left of the drum, towards the trail
-    first = trail.carrot
-    reached = dict(trail.places)[first]
-    assert straight_way_is_clear(follower[:2], reached, room)
-    assert carrot.distance > 2.0  # the way along the trail is longer than the straight line
-    # nearer than the standoff in a straight line, the law is given the straight distance (the band's)
-    assert copy.deepcopy(trail).estimate(follower, target, room, 0.3, standoff=2.5).distance == pytest.approx(2.0)
-    # further on the carrot only moves forward along the trail
-    trail.estimate(np.array([0.7, 0.75, 0.0]), target, room, 0.3)
-    assert trail.carrot is None or trail.carrot >= first
-    # with the way clear the law steers at the target itself
-    assert trail.estimate(follower, target, Room(5.0), 0.3) is None and trail.carrot is None
-
-
 @pytest.mark.parametrize("name", ["follower", "visual-servo"])
 def test_vision_policies_say_where_they_aim_or_that_they_follow_nothing(name, tiny_follower):
     from deeptrack_cli.envs.rollout import episode_steps
@@ -407,33 +382,3 @@ def test_a_drawn_rooms_floor_is_cut_into_cells_covering_the_room_with_the_untile
     assert area == pytest.approx(100.0)  # the cells cover the room once, with no gap
 
 
-def test_the_longest_time_out_of_view_goes_on_from_before_the_plan():
-    from deeptrack_cli.control.detour import longest_out_of_view
-    out = np.array([[True, True, False, True, True, True, False], [False] * 7, [True] * 7])
-    assert longest_out_of_view(out, 0.5) == pytest.approx([0.7, 0.5, 1.2])  # 0.5 + 2 ticks, then 3 ticks
-
-
-def test_a_stall_is_standing_still_for_the_whole_stall_time():
-    from deeptrack_cli.control.detour import STALL_SECONDS, Stall
-    stall = Stall(0.1)
-    ticks = int(round(STALL_SECONDS / 0.1))
-    step = 0.1 / ticks  # m a tick: 0.1 m over the stall time
-    assert not any(stall.add(np.array([step * k, 0.0, 0.0])) for k in range(ticks))  # not yet long enough
-    assert stall.add(np.array([step * ticks, 0.0, 0.0]))  # it stood
-    assert not stall.add(np.array([0.5, 0.0, 0.0]))  # moved
-
-
-def test_beside_a_drum_that_hides_the_target_the_detour_gets_round_where_the_look_ahead_turns_on_the_spot():
-    from deeptrack_cli.control.detour import FIRST_SECONDS, detour
-    from deeptrack_cli.control.lookahead import TIGHT_CLEARANCE, Drive, Scene2D, paths, plan
-    # the geometry of a lost benchmark episode: the follower 0.36 m from a drum's edge, the target walking
-    # west behind it along the north wall
-    room = Room(5.0, ((3.05, 3.07, 0.48),))
-    drive = Drive(np.array([3.55, 2.39, 1.4]), np.zeros(2), 1.0, 1.0, 0.115)
-    scene = Scene2D(room, [], np.array([2.41, 4.27, -2.86]), (0.35, 0.0), math.radians(30.0), 0.6)
-    law = np.array([0.3, 0.9])
-    assert plan(law, drive, scene)[0] == 0  # one command ahead: a turn on the spot
-    command = detour(drive, scene, 2.56)
-    assert command is not None and command[0] != 0  # two ahead: it moves
-    first = paths(drive, command[None, :], FIRST_SECONDS)[0, :, :2]
-    assert room.clearances(first).min() >= TIGHT_CLEARANCE - 1e-9

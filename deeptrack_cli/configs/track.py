@@ -77,7 +77,7 @@ class TrackConfig:
     # continuous: the planner's settings as KEY=VALUE,... over its defaults (planning/config.py), for the
     # planner-* policies
     planner: str = ""
-    # continuous: the tracker's settings as KEY=VALUE,... over its defaults (tracking/config.py), for planner-expert
+    # continuous: the tracker's settings as KEY=VALUE,... over its defaults (tracking/config.py), for the expert
     tracker: str = ""
 
     def __post_init__(self) -> None:

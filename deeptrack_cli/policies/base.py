@@ -53,7 +53,7 @@ class PolicyContext:
     # continuous: (x, y, w, h) px of the target in the episode's first frame (which robot to follow); None: not shown
     target_box: tuple[float, float, float, float] | None = None
     planner: PlannerConfig = PlannerConfig()  # continuous: the planner-* policies' settings
-    tracker: TrackerConfig = TrackerConfig()  # continuous: planner-expert's tracker's settings (over its own)
+    tracker: TrackerConfig = TrackerConfig()  # continuous: the expert's tracker's settings (over its own)
     start_distance: float = 0.0  # stop-and-go: m, target from follower at the start
     v_range: tuple[float, float] = (0.0, 0.0)  # stop-and-go: the class ranges that bound an answer
     w_range: tuple[float, float] = (0.0, 0.0)

@@ -21,7 +21,7 @@ from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.control.law import follow
 from deeptrack_cli.envs.steering import FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE, steer
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, Truth
-from deeptrack_cli.policies.expert import estimate_of
+from deeptrack_cli.policies.planned import truth_estimate
 
 EXCURSION_V = (0.0, 0.5)  # m/s, an excursion's speed range
 EXCURSION_W = 0.8  # rad/s, an excursion's turn rate range, either way
@@ -44,7 +44,7 @@ class PerturbedExpert(Policy):
         self.truths.append(Truth.of(info))
         velocity = self._excursion()
         if velocity is None:
-            velocity = np.array(follow(estimate_of(self.truths[0]), self.context.standoff))
+            velocity = np.array(follow(truth_estimate(self.truths[0]), self.context.standoff))
             velocity += self.rng.normal(0.0, [self.settings.noise_v, self.settings.noise_w])
         if "room" in info:  # a drawn world: perturbed, yet clear of walls, obstacles and robots, as the expert
             v, w = (float(x) for x in self.limited(*velocity))

@@ -1,6 +1,6 @@
-"""Followers that drive by the planner (``planning/``): the expert's pipeline and its ablations.
+"""The expert, and every follower that drives by the planner (``planning/``): the pipeline and its ablations.
 
-``planner-expert`` is the pipeline on the simulator's truth: the truth's perception record
+``expert`` is the pipeline on the simulator's truth: the truth's perception record
 (every robot whose own pixels are in the frame) -> the tracker of every robot (``tracking/``)
 -> the planner on the room's map, the target's track and the other tracks. It knows only what
 its camera shows, perfectly: a robot hidden behind an obstacle is coasted by its track, one that
@@ -10,7 +10,10 @@ own perception record and its own map, so the gap between them is perception alo
 command (predicted along their turns), and the room. ``planner-target-only`` plans on the
 target's truth alone, with no map and no other robots: what the map and the other robots are
 worth to the planner. In the empty world there is nothing to plan round, and every one of them
-drives the follower law on its estimate, as the expert always has there.
+drives the follower law (``control/law.py``) on the truth, as the expert always has there.
+``pose-feedback`` is the expert with the law's feedback only, v = k_d (d - d*), w = k_b b (no
+velocity feed-forward): what the target's velocity adds (``copy``, in copy.py, sends the
+target's velocity alone).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ class PlannedPolicy(Policy):
     privileged = True
     uses_map = True
     uses_others = True
+    feed_forward = True  # the law's velocity feed-forward
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
@@ -75,7 +79,7 @@ class PlannedPolicy(Policy):
     def act(self, observation, info) -> Action:
         truth = Truth.of(info)
         aim = aim_at(truth.distance, truth.bearing)
-        law = self.limited(*follow(truth_estimate(truth), self.context.standoff))
+        law = self.limited(*follow(truth_estimate(truth), self.context.standoff, self.feed_forward))
         if "room" not in info:
             return Action(law, aim=aim)
         planner = self._planner(info)
@@ -115,8 +119,8 @@ def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
                      pose[1] + s * points[..., 0] + c * points[..., 1]], axis=-1)
 
 
-@register("planner-expert")
-class PlannerExpertPolicy(PlannedPolicy):
+@register("expert")
+class ExpertPolicy(PlannedPolicy):
     """truth perception -> tracker -> planner (the module's text)."""
 
     def reset(self) -> None:
@@ -149,7 +153,7 @@ class PlannerExpertPolicy(PlannedPolicy):
         forward, left = target.position()
         estimate = TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), target.heading(),
                                   target.speed())
-        law = self.limited(*follow(estimate, self.context.standoff))
+        law = self.limited(*follow(estimate, self.context.standoff, self.feed_forward))
         scene = PlanScene(pose, own, self.context.standoff, self.context.distance_band,
                           math.radians(self.context.camera.hfov_deg) / 2, picked[0], picked[1:], info["room"], law,
                           self.count_out_of_view(estimate.bearing), self.context.lost_seconds)
@@ -166,3 +170,8 @@ class PlannerOraclePolicy(PlannedPolicy):
 class PlannerTargetOnlyPolicy(PlannedPolicy):
     uses_map = False
     uses_others = False
+
+
+@register("pose-feedback")
+class PoseFeedbackPolicy(ExpertPolicy):
+    feed_forward = False
