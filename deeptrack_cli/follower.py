@@ -84,6 +84,7 @@ GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the t
 # |v| m/s and |w| rad/s an own velocity may have: well past any ground robot's, short of the
 # magnitudes at which the network's float32 input or the filter's odometry would overflow
 OWN_VELOCITY_LIMIT = (20.0, 50.0)
+STANDOFF_RANGE = (0.5, 5.0)  # m, the distance ``Follower.load`` may be told to keep (track's --standoff)
 MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
 # association (docs/worlds.md; set, not yet tuned: the shipped network's readings in the drawn
 # rooms decide more than these): how long it drives on the prediction alone before it drops the
@@ -130,7 +131,14 @@ class Follower:
         whatever the free-range scans show. The detector reads frames as the checkpoint's camera
         (field of view, mounting height) took them.
         """
-        checkpoint = load_checkpoint(path)
+        if not isinstance(path, str | Path):
+            raise ValueError(f"path must be a checkpoint file's name (str or Path), got {type(path).__name__}")
+        standoff = _checked_standoff(standoff)
+        for name, value in (("feed_forward", feed_forward), ("filtered", filtered), ("associate", associate),
+                            ("avoid", avoid)):
+            if not isinstance(value, bool):
+                raise ValueError(f"{name} must be True or False, got {value!r:.40}")
+        checkpoint = load_checkpoint(path)  # every field checked there (model/checkpoint.py)
         heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
         missing = [head for head in NEEDED if head not in heads]
         if checkpoint.get("kind") != "follower" or missing:
@@ -206,7 +214,10 @@ class Follower:
     def _checked_time(self, t) -> float:
         if isinstance(t, bool) or not isinstance(t, numbers.Real):
             raise ValueError(f"t must be a number of seconds, got {type(t).__name__}")
-        t = float(t)
+        try:
+            t = float(t)
+        except OverflowError:
+            raise ValueError("t must be finite, got a number too large for a float") from None
         if not math.isfinite(t):
             raise ValueError(f"t must be finite, got {t}")
         if self.last_time is not None and t <= self.last_time:
@@ -332,9 +343,28 @@ class Follower:
         return every_robot(frame, dataclasses.replace(self.camera, width=width, height=height))
 
 
+def _checked_standoff(standoff) -> float | None:
+    """None (keep the distance the target is first seen at), or a distance in ``STANDOFF_RANGE`` m."""
+    if standoff is None:
+        return None
+    if isinstance(standoff, bool) or not isinstance(standoff, numbers.Real):
+        raise ValueError(f"standoff must be a distance in m (or None), got {type(standoff).__name__}")
+    low, high = STANDOFF_RANGE
+    try:
+        distance = float(standoff)
+    except OverflowError:
+        raise ValueError(f"standoff is too large for a float; give a distance from {low} to {high} m") from None
+    if not low <= distance <= high:  # NaN fails it too
+        raise ValueError(f"standoff {distance} m is outside {low}..{high} (None: keep the distance the target "
+                         "is first seen at)")
+    return distance
+
+
 def _checked_free_range(free_range) -> np.ndarray:
     try:
         scan = np.asarray(free_range, dtype=np.float64)
+    except OverflowError:
+        raise ValueError("free_range must be finite, got a number too large for a float") from None
     except (TypeError, ValueError):
         raise ValueError(f"free_range must be {FREE_RANGE_BINS} numbers (m), got {free_range!r:.80}") from None
     if scan.shape != (FREE_RANGE_BINS,):
@@ -347,6 +377,8 @@ def _checked_free_range(free_range) -> np.ndarray:
 def _checked_own_velocity(own_velocity) -> np.ndarray:
     try:
         own = np.asarray(own_velocity, dtype=np.float64)
+    except OverflowError:
+        raise ValueError("own_velocity must be finite, got a number too large for a float") from None
     except (TypeError, ValueError):
         raise ValueError(f"own_velocity must be two numbers [v, w], got {own_velocity!r:.80}") from None
     if own.shape != (2,):

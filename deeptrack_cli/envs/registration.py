@@ -9,10 +9,13 @@ module in the id, ``gymnasium.make("deeptrack_cli:deeptrack/Follow-v0")``.
 
 from __future__ import annotations
 
+import reprlib
+import typing
 from typing import Any
 
 import gymnasium as gym
 
+from deeptrack_cli.configs.checks import kind_problem
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.errors import UserInputError
 
@@ -30,8 +33,18 @@ def world_config(mode: str, known: tuple[str, ...], options: dict[str, Any]) -> 
     unknown = sorted(set(options) - set(known))
     if unknown:
         raise UserInputError(f"unknown keyword {unknown[0]!r} for the {mode} environment; known: {', '.join(known)}")
+    hints = typing.get_type_hints(TrackConfig)
+    for key, value in options.items():  # each of its kind first: TrackConfig's rules take its values as typed
+        wanted = kind_problem(value, hints[key])
+        if wanted:
+            raise UserInputError(f"keyword {key}={reprlib.repr(value)} of the {mode} environment must be {wanted}"
+                                 f"{' (or None)' if _optional(hints[key]) else ''}")
     values = {key: tuple(value) if isinstance(value, list) else value for key, value in options.items()}
     return TrackConfig(mode=mode, **values)
+
+
+def _optional(hint: Any) -> bool:
+    return type(None) in typing.get_args(hint)
 
 
 def make_follow_env(render_mode: str | None = None, **options: Any):

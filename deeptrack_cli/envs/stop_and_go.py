@@ -117,6 +117,7 @@ def with_overrides(plan: EpisodePlan, options: dict[str, Any]) -> EpisodePlan:
 
 class StopAndGoEnv(SceneEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    reset_options = ("episode", "placement", "start", "commands")
 
     def __init__(self, spec: StopAndGoSpec, render_mode: str | None = None):
         super().__init__(render_mode)
@@ -132,6 +133,7 @@ class StopAndGoEnv(SceneEnv):
         return {"start_distance": self.start_distance}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self.checked_reset(seed, options)
         super().reset(seed=seed)
         self.next_episode(seed, options, self.stop_and_go_spec.seed)
         self.plan = with_overrides(episode_plan(self.stop_and_go_spec, self.seed_value, self.index), options or {})

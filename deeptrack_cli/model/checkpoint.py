@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
+import typing
 import warnings
 import zipfile
 from collections.abc import Mapping
@@ -19,9 +20,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.configs.checks import kind_problem
+from deeptrack_cli.errors import UserInputError, one_line
 from deeptrack_cli.files import atomic_path
-from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
+from deeptrack_cli.model.network import (
+    ACTIVATIONS,
+    CLASS_LOGITS,
+    FULL_ROWS,
+    HEAD_SIZES,
+    DeepTrackNet,
+    ModelConfig,
+)
 from deeptrack_cli.version import __version__
 
 CHECKPOINT_FORMAT = "deeptrack-checkpoint"
@@ -29,6 +38,13 @@ CHECKPOINT_VERSION = 1
 REQUIRED_KEYS = ("model_config", "state_dict", "classes")
 ENSEMBLE_KIND = "ensemble"  # "kind" of a checkpoint holding several pair networks in "members"
 ENSEMBLE_KEYS = ("members", "classes")
+FOLLOWER_KIND = "follower"  # "kind" of a checkpoint trained on a continuous dataset (the Follower's)
+FOLLOWER_KEYS = ("gap_ticks", "collect_config", "train_config")  # what a follower checkpoint carries besides
+GAP_TICKS = (1, 50)  # a follower's pair is two frames this many camera periods apart (train's --gap-ticks)
+# the network's sizes a checkpoint may name: past these a file would build a network of
+# gigabytes (or fail to build one) before it answered anything
+MAX_INPUT_SIZE = 2048  # px
+MAX_WIDTH = 16384  # channels of a convolution, units of a fully connected layer, classes
 
 
 def save_checkpoint(path: Path, model: DeepTrackNet, **extra) -> None:
@@ -70,9 +86,10 @@ def load_checkpoint(path: str | Path) -> dict:
     required = ENSEMBLE_KEYS if payload.get("kind") == ENSEMBLE_KIND else REQUIRED_KEYS
     missing = [key for key in required if key not in payload]
     if missing:
-        raise UserInputError(f"checkpoint {path} lacks {', '.join(missing)}; it is damaged or from another "
-                             "tool, train it again")
+        raise UserInputError(f"checkpoint {path} ({made_by(payload)}) lacks {', '.join(missing)}; it is damaged "
+                             "or from another tool, train it again")
     payload["_path"] = str(path)
+    check_fields(payload)
     if payload.get("kind") == ENSEMBLE_KIND:
         check_members(payload)
     else:
@@ -99,6 +116,7 @@ def check_members(payload: dict) -> None:
             fault = ", ".join(missing) or member.get("kind")
             raise UserInputError(f"{member['_path']} is not a pair network ({fault}); make the ensemble again "
                                  "with `deeptrack combine`")
+        check_fields(member)
         check_contents(member)
         own = checkpoint_classes(member)
         if own.shape != classes.shape or not np.allclose(own, classes):
@@ -109,9 +127,89 @@ def check_members(payload: dict) -> None:
                              "`deeptrack combine`")
 
 
+def made_by(payload: dict) -> str:
+    """What made the checkpoint, as far as it says: the package and version that wrote it."""
+    version = payload.get("package_version")
+    return f"made by deeptrack {one_line(version)[:40]}" if isinstance(version, str) else "made by an unknown tool"
+
+
+def _shown(value: object) -> str:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**20:
+        return f"a {len(str(abs(value)))}-digit number"
+    return one_line(repr(value))[:60]
+
+
+def _refuse(payload: dict, field: str, value: object, expected: str) -> None:
+    shown = "missing" if value is _MISSING else f"{_shown(value)}"
+    _refused(payload, f"{field} is {shown}, expected {expected}")
+
+
+def _refused(payload: dict, fault: str) -> None:
+    where = payload.get("_path", "the checkpoint")
+    raise UserInputError(f"{where} ({made_by(payload)}): {fault}; it is damaged or from another tool, train it "
+                         "again with `deeptrack train`")
+
+
+_MISSING = object()
+
+
+def _whole(value: object, low: int, high: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+def check_fields(payload: dict) -> None:
+    """Every field a checkpoint's readers take, checked for presence, kind and range before any is used.
+
+    What rebuilds the network (``model_config``, ``state_dict``, ``classes``, ``collect_config``) is
+    checked by ``check_contents``; this checks the rest, and what a follower must carry besides
+    (``gap_ticks``, its ``collect_config`` with the camera rate, its ``train_config``). Each fault is
+    one ``UserInputError`` (a ``ValueError``) naming the field and what made the file.
+    """
+    version = payload.get("version", _MISSING)
+    if not _whole(version, 1, CHECKPOINT_VERSION):
+        _refuse(payload, "version", version, f"a whole number from 1 to {CHECKPOINT_VERSION}")
+    for field in ("package_version", "preset", "dataset_fingerprint"):
+        value = payload.get(field)
+        if value is not None and not isinstance(value, str):
+            _refuse(payload, field, value, "a string (or none)")
+    kind = payload.get("kind")
+    if kind not in (None, FOLLOWER_KIND, ENSEMBLE_KIND):
+        _refuse(payload, "kind", kind, f"none (a pair network), {FOLLOWER_KIND!r} or {ENSEMBLE_KIND!r}")
+    if kind == FOLLOWER_KIND:
+        for field in FOLLOWER_KEYS:
+            if field not in payload or payload[field] is None:
+                _refuse(payload, field, _MISSING, f"it in a {FOLLOWER_KIND} checkpoint")
+    if "gap_ticks" in payload and not _whole(payload["gap_ticks"], *GAP_TICKS):
+        _refuse(payload, "gap_ticks", payload["gap_ticks"], f"a whole number of camera periods from {GAP_TICKS[0]} "
+                f"to {GAP_TICKS[1]}")
+    for field in ("collect_config", "train_config"):
+        value = payload.get(field)
+        if value is not None and not isinstance(value, dict):
+            _refuse(payload, field, value, "a table of settings (a dict)")
+    if payload.get("train_config") is not None:
+        from deeptrack_cli.configs.loader import config_from_dict  # configs import model modules
+        from deeptrack_cli.configs.train import TrainConfig
+
+        try:
+            config_from_dict(TrainConfig, payload["train_config"], "train_config")
+        except UserInputError as err:
+            fault = _first_line(err).removeprefix("train_config: ").split("; ")[0][:120]
+            _refused(payload, f"train_config is not train's settings ({fault})")
+    if "epoch" in payload and not _whole(payload["epoch"], 0, 10**9):
+        _refuse(payload, "epoch", payload["epoch"], "a whole number of epochs, 0 or more")
+    if "history" in payload and not isinstance(payload["history"], list):
+        _refuse(payload, "history", payload["history"], "a list of epochs")
+    if "input_size" in payload and not _whole(payload["input_size"], 1, MAX_INPUT_SIZE):
+        _refuse(payload, "input_size", payload["input_size"], f"a whole number of px from 1 to {MAX_INPUT_SIZE}")
+    files = payload.get("member_files")
+    if files is not None and not (isinstance(files, list) and all(isinstance(f, str) for f in files)):
+        _refuse(payload, "member_files", files, "a list of file names")
+
+
 def _fitting_config(payload: dict, where: str) -> ModelConfig:
     """The checkpoint's network config, once its weights' names and shapes are known to fit it."""
     config = _model_config(payload)
+    where = f"{where} ({made_by(payload)})"
     problems = _weight_problems(payload["state_dict"], config)
     if problems:
         raise UserInputError(f"{where}: its weights do not fit its model_config ({problems}); train it again")
@@ -125,8 +223,10 @@ def check_contents(payload: dict) -> ModelConfig:
     names and shapes; the class table must have a row per output, and a stored collect
     config (the closed loop rebuilds its scene from it) must build and agree with the table.
     """
-    where = payload.get("_path", "the checkpoint")
-    config = _fitting_config(payload, where)
+    config = _fitting_config(payload, payload.get("_path", "the checkpoint"))
+    where = f"{payload.get('_path', 'the checkpoint')} ({made_by(payload)})"
+    if payload.get("input_size", config.input_size) != config.input_size:
+        _refuse(payload, "input_size", payload["input_size"], f"model_config's input_size ({config.input_size})")
     classes = checkpoint_classes(payload)
     if len(classes) != config.num_classes:
         raise UserInputError(f"{where}: its class table has {len(classes)} rows but the network {config.num_classes} "
@@ -155,13 +255,50 @@ def _model_config(payload: dict) -> ModelConfig:
     """The checkpoint's ModelConfig, checked to build a network (on the meta device)."""
     where = payload.get("_path", "the checkpoint")
     try:
+        _check_model_fields(payload["model_config"])
         config = ModelConfig.from_dict(payload["model_config"])
         with torch.device("meta"):
             DeepTrackNet(config)
-    except (TypeError, KeyError, ValueError, RuntimeError, AttributeError) as err:
-        raise UserInputError(f"{where}: its model_config does not build a network ({_first_line(err)}); "
-                             "train it again") from None
+    except (TypeError, KeyError, ValueError, RuntimeError, AttributeError, OverflowError) as err:
+        raise UserInputError(f"{where} ({made_by(payload)}): its model_config does not build a network "
+                             f"({_first_line(err)}); train it again") from None
     return config
+
+
+def _model_ranges() -> dict[str, tuple[float, float]]:
+    """The range of each number of ModelConfig a checkpoint may hold (the rest are DeepTrackNet's checks)."""
+    return {"input_size": (1, MAX_INPUT_SIZE), "num_classes": (2, MAX_WIDTH),
+            "branch_channels": (1, MAX_WIDTH), "merge_channels": (1, MAX_WIDTH), "fc_hidden": (1, MAX_WIDTH),
+            "dropout": (0.0, 1.0), "window": (0.0, 1.0), "window_fit": (0.0, 20.0), "hint_hfov_deg": (1.0, 179.0)}
+
+
+def _check_model_fields(data: object) -> None:
+    """Each field of a stored model_config of its kind and in its range; a ValueError naming it."""
+    if not isinstance(data, dict):
+        raise ValueError(f"a table of the network's settings, not a {type(data).__name__}")
+    hints = typing.get_type_hints(ModelConfig)
+    ranges = _model_ranges()
+    for name, value in data.items():
+        if name not in hints:
+            continue  # an unknown field: ModelConfig.from_dict names it
+        wanted = kind_problem(value, hints[name])
+        if wanted:
+            raise ValueError(f"model_config.{name} is {_shown(value)}, expected {wanted}")
+        if name in ranges:
+            low, high = ranges[name]
+            numbers = value if isinstance(value, tuple | list) else (value,)
+            if not all(low <= x <= high for x in numbers):
+                raise ValueError(f"model_config.{name} is {_shown(value)}, outside {low}..{high}")
+    rows = data.get("input_rows", FULL_ROWS)
+    if not 0.0 <= rows[0] < rows[1] <= 1.0:
+        raise ValueError(f"model_config.input_rows is {_shown(rows)}, not a band of the frame (0 <= top < bottom <= 1)")
+    if data.get("activation", "relu") not in ACTIVATIONS:
+        raise ValueError(f"model_config.activation is {_shown(data['activation'])}, not one of "
+                         f"{', '.join(ACTIVATIONS)}")
+    unknown = [head for head in data.get("heads", (CLASS_LOGITS,)) if head not in (CLASS_LOGITS, *HEAD_SIZES)]
+    if unknown or not data.get("heads", (CLASS_LOGITS,)):
+        raise ValueError(f"model_config.heads is {_shown(data['heads'])}, expected some of "
+                         f"{', '.join((CLASS_LOGITS, *HEAD_SIZES))}")
 
 
 def _weight_problems(state: object, config: ModelConfig) -> str:

@@ -108,6 +108,9 @@ def evaluate_pairs(kind: DatasetKind, model_path: str, data: str, positions: tup
                    scatter: str | None = None, test_mirror: bool = False) -> Evaluation:
     """Run ``model_path`` on the pair dataset ``data`` (all positions unless given); write what is asked for."""
     checkpoint = load_checkpoint(model_path)
+    if checkpoint.get("kind") == "follower":
+        raise UserInputError(f"{model_path} is a follower checkpoint; a pair dataset evaluates a pair network: "
+                             "evaluate the follower on a continuous dataset (`deeptrack collect --mode continuous`)")
     models = models_from_checkpoint(checkpoint)  # an ensemble's members each see the pairs their own way
     classes = checkpoint_classes(checkpoint)
     runtime = pick_runtime()

@@ -22,6 +22,10 @@ UNIT = "episode"
 def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=None,
                      backend: Backend | None = None) -> tuple[int, int]:
     """Record the missing episodes into ``parts``, merge them into ``out``; (recorded, resumed)."""
+    if config.continuous.driver_model:  # a bad checkpoint is one line now, not a fault in a worker
+        from deeptrack_cli.follower import Follower  # torch, only with a learned driver
+
+        Follower.load(config.continuous.driver_model)
     count = config.continuous.episodes
     done = finished_positions(parts, count, UNIT)
     todo = [k for k in range(count) if k not in done]
