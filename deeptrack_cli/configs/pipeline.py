@@ -34,17 +34,17 @@ def parse_settings(text: str, flag: str) -> dict[str, float]:
     return settings
 
 
-def _build(cls: type, text: str, flag: str) -> Any:
+def _build(cls: type, text: str, flag: str, base: Any = None) -> Any:
     settings = parse_settings(text, flag)
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(settings) - known)
     if unknown:
         raise UserInputError(f"{flag} {unknown[0]!r} is not a setting; use one of {', '.join(sorted(known))}")
-    defaults = cls()
+    defaults = cls() if base is None else base
     typed = {key: float(value) if isinstance(getattr(defaults, key), float) else value
              for key, value in settings.items()}
     try:
-        return cls(**typed)
+        return dataclasses.replace(defaults, **typed)
     except ValueError as error:
         raise UserInputError(f"{flag}: {error}; give a value in range or leave it out for the default") from None
 
@@ -54,6 +54,6 @@ def planner_config(text: str) -> PlannerConfig:
     return _build(PlannerConfig, text, "--planner")
 
 
-def tracker_config(text: str) -> TrackerConfig:
-    """``--tracker``'s settings over the tracker's defaults."""
-    return _build(TrackerConfig, text, "--tracker")
+def tracker_config(text: str, base: TrackerConfig | None = None) -> TrackerConfig:
+    """``--tracker``'s settings over ``base`` (the tracker's defaults unless given)."""
+    return _build(TrackerConfig, text, "--tracker", base)

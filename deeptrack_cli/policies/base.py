@@ -25,7 +25,6 @@ from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.policies.registry import Registry
-from deeptrack_cli.tracking.config import TrackerConfig
 
 STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
 NO_AIM = (math.nan, math.nan)  # Action.aim of a policy that says where it aims, at a frame it follows nothing
@@ -53,7 +52,7 @@ class PolicyContext:
     # continuous: (x, y, w, h) px of the target in the episode's first frame (which robot to follow); None: not shown
     target_box: tuple[float, float, float, float] | None = None
     planner: PlannerConfig = PlannerConfig()  # continuous: the planner-* policies' settings
-    tracker: TrackerConfig = TrackerConfig()  # continuous: the expert's tracker's settings (over its own)
+    tracker: str = ""  # continuous: the run's tracker settings, KEY=VALUE,... over the policy's own tracker defaults
     start_distance: float = 0.0  # stop-and-go: m, target from follower at the start
     v_range: tuple[float, float] = (0.0, 0.0)  # stop-and-go: the class ranges that bound an answer
     w_range: tuple[float, float] = (0.0, 0.0)

@@ -18,11 +18,11 @@ target's velocity alone).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
+from deeptrack_cli.configs.pipeline import tracker_config
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.planning.planner import Planner, Wheels, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
@@ -100,16 +100,9 @@ class PlannedPolicy(Policy):
         return Action(self.limited(*self.last_plan.command), aim=aim)
 
 
-def expert_tracker(settings: TrackerConfig) -> TrackerConfig:
-    """The expert's tracker: the truth's sightings are never false, so a track is confirmed by its first and
-    the target's is kept 30 s unseen, unless the run's settings say otherwise (their defaults are a
-    detector's)."""
-    defaults, changes = TrackerConfig(), {}
-    if settings.confirm_hits == defaults.confirm_hits:
-        changes["confirm_hits"] = 1
-    if settings.target_end_after_seconds == defaults.target_end_after_seconds:
-        changes["target_end_after_seconds"] = 30.0
-    return dataclasses.replace(settings, **changes)
+# the expert's tracker: the truth's sightings are never false, so a track is confirmed by its first, and the
+# target's is kept 30 s unseen (the tracker's own defaults are a detector's); a run's --tracker goes over these
+EXPERT_TRACKER = TrackerConfig(confirm_hits=1, target_end_after_seconds=30.0)
 
 
 def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -125,7 +118,7 @@ class ExpertPolicy(PlannedPolicy):
 
     def reset(self) -> None:
         super().reset()
-        self.tracker = Tracker(expert_tracker(self.context.tracker))
+        self.tracker = Tracker(tracker_config(self.context.tracker, EXPERT_TRACKER))
         box = self.context.target_box
         choice = None if box is None else TargetChoice(box=box)
         if choice is not None:

@@ -22,7 +22,7 @@ import numpy as np
 from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.backend import BACKEND_FIELDS
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.configs.pipeline import planner_config, tracker_config
+from deeptrack_cli.configs.pipeline import planner_config
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.episode import ServoEpisode
 from deeptrack_cli.envs.follow import FollowEnv
@@ -66,8 +66,7 @@ class ServoSetup:
 def policy_context(spec: FollowSpec, model_path: str | None, config: TrackConfig | None = None) -> PolicyContext:
     """What a continuous policy is made with (the planner's and the tracker's settings from ``config``);
     ``rollout`` sets each episode's standoff and target box."""
-    pipeline = {} if config is None else {"planner": planner_config(config.planner),
-                                          "tracker": tracker_config(config.tracker)}
+    pipeline = {} if config is None else {"planner": planner_config(config.planner), "tracker": config.tracker}
     return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
                          step_seconds=spec.step_seconds, model_path=model_path, camera_hz=spec.camera_hz,
                          limits=spec.limits, distance_band=spec.distance_band,
