@@ -517,3 +517,17 @@ def test_scenario_rows_outside_the_ranges_name_their_line(tmp_path):
     path.write_text("0.2, 0.0\n\n0.2, 0.9\n")
     with pytest.raises(UserInputError, match=r"scenario file .*s\.txt, line 3: \[0\.2, 0\.9\] is outside"):
         load_scenario_file(path, (0.0, 0.5), (-0.3, 0.3))
+
+
+@pytest.mark.parametrize("option, words", [
+    (["--follow-worlds", "mars"], "--follow-worlds 'mars' is unknown"),
+    (["--scenarios", "nosuch"], "--scenarios 'nosuch' is unknown"),
+    (["--follow-scenarios", "spiral"], "--follow-scenarios 'spiral' is unknown"),
+])
+def test_reproduce_refuses_an_unknown_choice_before_any_stage_runs(option, words, tmp_path):
+    out = tmp_path / "r"
+    result = run("reproduce", "--quick", "--out", out, *option)
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("Error:") and words in lines[0]
+    assert not out.exists()

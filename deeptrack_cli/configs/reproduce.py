@@ -6,10 +6,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
-from deeptrack_cli.configs.checks import require, require_seeds
+from deeptrack_cli.configs.checks import require, require_choice, require_seeds
 from deeptrack_cli.configs.collect import CollectConfig, continuous_collect_config, with_image_size
-from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.track import CONTINUOUS_SCENARIOS, SCENARIOS, TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
+from deeptrack_cli.configs.world import WORLDS
 
 FOLLOW_POLICIES = ("follower", "follower-no-ff", "expert", "pose-feedback", "copy", "visual-servo", "still")
 # the harder worlds' rows: the follower, the expert (privileged ceiling), the learning-free servo, standing still
@@ -52,6 +53,13 @@ class ReproduceConfig:
         require(self.folds <= self.collect.positions,
                 f"--folds {self.folds} is more than the {self.collect.positions} positions")
         require(self.cv_jobs >= 1, f"--cv-jobs must be at least 1, got {self.cv_jobs}")
+        # every named choice checked before the first stage runs (not after hours of collection)
+        for name in self.scenarios:
+            require_choice(name, tuple(s for s in SCENARIOS if s != "file"), "--scenarios", " in stop-and-go mode")
+        for name in self.follow_scenarios:
+            require_choice(name, tuple(s for s in CONTINUOUS_SCENARIOS if s != "file"), "--follow-scenarios")
+        for name in self.follow_worlds:
+            require_choice(name, tuple(WORLDS), "--follow-worlds")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
