@@ -19,6 +19,7 @@ from deeptrack_cli.follower import Follower, FollowerState
 from deeptrack_cli.model.checkpoint import load_checkpoint
 from tests.conftest import TINY_H, TINY_W
 from tests.test_follower_input import GOOD, running_follower
+from tests.test_hardening import one_line
 
 CHECKPOINT_CASES = 60  # hypothesis examples of the checkpoint property (docs/testing.md)
 STEP_CASES = 60  # ... and of the environment's step property
@@ -68,15 +69,6 @@ def run(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
-def assert_one_line_exit_2(result, *words):
-    assert result.exit_code == 2, result.output
-    assert isinstance(result.exception, SystemExit), result.exception
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("Error:"), result.stderr
-    for word in words:
-        assert word in lines[0], lines[0]
-
-
 @pytest.mark.parametrize("case", ["missing", "a-string", "negative"])
 def test_a_bad_gap_ticks_is_one_line_in_every_command(tiny_follower, tmp_path, case):
     path = resaved(tiny_follower, tmp_path / "bad.pt", "gap_ticks", GAP_TICKS_CASES[case])
@@ -89,13 +81,13 @@ def test_a_bad_gap_ticks_is_one_line_in_every_command(tiny_follower, tmp_path, c
         "export": ["export", "--model", path, "--out", tmp_path / "m.onnx"],
     }
     for name, args in commands.items():
-        assert_one_line_exit_2(run(*args), str(path), "gap_ticks"), name
+        one_line(run(*args), str(path), "gap_ticks"), name
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.pt"]
 
 
 def test_evaluate_of_a_follower_on_a_pair_dataset_is_refused(tiny_follower, tiny_dataset, tmp_path):
     result = run("evaluate", "--model", tiny_follower, "--data", tiny_dataset, "--json", tmp_path / "e.json")
-    assert_one_line_exit_2(result, "is a follower checkpoint", "continuous dataset")
+    one_line(result, "is a follower checkpoint", "continuous dataset")
     assert not (tmp_path / "e.json").exists()
 
 

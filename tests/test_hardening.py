@@ -35,6 +35,7 @@ def one_line(result, *words: str) -> str:
     assert len(lines) == 1 and lines[0].startswith("Error:"), result.stderr
     for word in words:
         assert word in lines[0], lines[0]
+    assert "Traceback" not in result.output
     return lines[0]
 
 

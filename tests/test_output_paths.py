@@ -32,6 +32,7 @@ from deeptrack_cli.files import write_json
 from deeptrack_cli.paths import check_outputs
 from tests.conftest import TINY_H, TINY_W, tiny_config
 from tests.test_bad_input import snapshot
+from tests.test_hardening import one_line
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,18 +43,6 @@ FAST = ["--preset", "tiny", "--batch-size", "8", "--threads", "1", "--epochs", "
 
 def run(*args):
     return runner.invoke(app, [str(a) for a in args])
-
-
-def one_line(result, *words: str) -> str:
-    """Exit 2 and exactly one 'Error:' line on stderr, holding ``words``; no traceback."""
-    assert result.exit_code == 2, result.output
-    assert isinstance(result.exception, SystemExit), result.exception
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("Error:"), result.stderr
-    for word in words:
-        assert word in lines[0], lines[0]
-    assert "Traceback" not in result.output
-    return lines[0]
 
 
 @pytest.fixture

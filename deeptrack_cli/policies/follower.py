@@ -23,7 +23,6 @@ import math
 import numpy as np
 
 from deeptrack_cli.control.association import DETECTOR
-from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
@@ -129,8 +128,5 @@ class FollowerOnTrueFreeRange(FollowerPolicy):
     privileged = True
 
     def free_range(self, info) -> np.ndarray | None:
-        if "room" not in info:  # the empty world: nothing to go round
-            return None
-        robots = [*info["distractors_xy"], info["target_pose"][:2]]
-        return free_ranges(info["follower_pose"], info["room"].half, info["obstacles"], robots,
-                           self.context.camera.hfov_deg)
+        floor = info["perception"].free_floor  # the truth's scan of this frame (None in the empty world)
+        return None if floor is None else floor.ranges

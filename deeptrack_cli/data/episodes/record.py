@@ -64,9 +64,9 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
 
         def keep(world: FollowEnv, _action) -> None:
             append_row(handle[FRAMES], world.image)
-            scan = world.world.free_range(spec.sim.camera.hfov_deg)
-            if scan is not None:
-                scans.append(scan)
+            floor = world.perception.free_floor  # the frame's true scan, as the environment perceived it
+            if floor is not None:
+                scans.append(floor.ranges)
             if on_frame is not None:
                 on_frame(index)
 
