@@ -99,10 +99,11 @@ class ServoWorld:
         if self.drawn is None:
             return {}
         scene = self.scene
+        poses = [robot.pose() for robot in scene.distractors]  # one query a robot, for both keys
         return {"follower_pose": scene.follower.pose(), "room": self.drawn.room, "robot": scene.config.robot,
-                "distractors_xy": [robot.pose()[:2] for robot in scene.distractors],
+                "distractors_xy": [pose[:2] for pose in poses],
                 "obstacles": self.drawn.layout.obstacles, "target_pose": scene.target.pose(),
-                "distractor_poses": [robot.pose() for robot in scene.distractors],
+                "distractor_poses": poses,
                 "driving": [self.driving.get(robot.body, (0.0, 0.0)) for robot in (scene.target, *scene.distractors)]}
 
     def free_range(self, hfov_deg: float) -> np.ndarray | None:
