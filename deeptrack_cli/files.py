@@ -10,6 +10,7 @@ import contextlib
 import csv
 import json
 import os
+import re
 import secrets
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -33,6 +34,9 @@ def check_output_file(path: str | Path, overwrite: bool, flag: str = "--out", in
     return Path(path)
 
 
+WRITER_TAG = re.compile(r"\.(\d+)-[0-9a-f]{8}\.tmp")
+
+
 def writer_tag() -> str:
     """A name part no other writer uses: the same file written by two processes at once (a job
     retried on another machine while the first run still goes) never shares a temporary file."""
@@ -42,6 +46,36 @@ def writer_tag() -> str:
 def temporary_beside(path: Path) -> Path:
     """``path``'s temporary name for this writer; every such name ends in '.tmp'."""
     return path.with_name(f"{path.name}.{writer_tag()}.tmp")
+
+
+def remove_stale_temporaries(path: str | Path) -> list[Path]:
+    """Delete the temporary files of ``path`` left by writers that no longer run (killed mid-write).
+
+    A temporary name carries its writer's process id (``writer_tag``); one whose process still runs
+    is another writer at work and is kept. Returns what was removed.
+    """
+    path = Path(path)
+    removed = []
+    patterns = (f"{path.name}.*.tmp", f".{path.stem}.*.tmp{path.suffix}")
+    for candidate in {c for pattern in patterns for c in path.parent.glob(pattern)}:
+        if not _writer_runs(candidate.name):
+            candidate.unlink(missing_ok=True)
+            removed.append(candidate)
+    return removed
+
+
+def _writer_runs(name: str) -> bool:
+    """Whether the process named in a temporary file's writer tag (``<pid>-<hex>``) still runs."""
+    tag = WRITER_TAG.search(name)
+    if tag is None:
+        return True  # not a name this module made: left alone
+    try:
+        os.kill(int(tag.group(1)), 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
 
 
 @contextlib.contextmanager

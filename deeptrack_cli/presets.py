@@ -48,12 +48,13 @@ PRESETS: dict[str, Preset] = {
     # and the rate along a cosine; the five folds read 0.936 (the 'cpu' preset 0.929), evener.
     "cpu-window": Preset(network={**CPU_NETWORK, "window": 0.5, "window_fit": 4.0, "window_coords": True},
                          schedule={**CPU_SCHEDULE, "lr_shape": "cosine"}),
-    # For `deeptrack reproduce --quick`: sized by measurement so a 5-minute run on two cores
-    # learns the task (README, "The quick run"); 64 px inputs, a quarter to half the cpu preset's widths.
+    # For `deeptrack reproduce --quick`: sized by measurement so a 5-minute run on the slowest two cores
+    # (AVX2 only) learns the task (docs/results.md, "The quick run"); 64 px inputs, a quarter to half the
+    # cpu preset's widths.
     "quick": Preset(
-        network={"input_size": 64, "branch_channels": (16, 16, 32), "merge_channels": 64, "fc_hidden": (256, 64),
+        network={"input_size": 64, "branch_channels": (8, 16, 32), "merge_channels": 64, "fc_hidden": (256, 64),
                  "merge_batchnorm": True, "dropout": 0.0},
-        schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-5, "epochs": 24, "iterations": 0,
+        schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-5, "epochs": 18, "iterations": 0,
                   "weight_decay": 0.01, "label_softness": 0.1},
     ),
     # The learned follower (continuous data): the target's velocity (class and [v, w]), its pose

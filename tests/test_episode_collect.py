@@ -106,6 +106,39 @@ def test_sigkilled_continuous_collection_resumes_to_the_uninterrupted_result(epi
     assert not parts_folder(out).exists()
 
 
+KILL_POINTS = {  # the call the collecting process dies at instead of making: (module, name, the path it is given)
+    "during the merge, before its rename": ("os", "replace", "out"),
+    "after the merge, before the shards are removed": ("shutil", "rmtree", "parts"),
+}
+
+
+@pytest.mark.parametrize("kill_point", list(KILL_POINTS))
+def test_a_collection_killed_around_its_merge_resumes_to_a_clean_folder(episodes_file, tmp_path, kill_point):
+    module, name, which = KILL_POINTS[kill_point]
+    out = tmp_path / "merged.h5"
+    target = str(out if which == "out" else parts_folder(out))
+    command = ["collect", "--mode", "continuous", "--episodes", "3", "--seconds", "3", *TINY, "--workers", "1",
+               "--out", str(out)]
+    script = (
+        f"import os, {module}\n"
+        f"real = {module}.{name}\n"
+        f"def dying(path, *args, **kwargs):\n"
+        f"    if str(args[0] if {name!r} == 'replace' else path) == {target!r}:\n"
+        f"        os._exit(9)\n"
+        f"    return real(path, *args, **kwargs)\n"
+        f"{module}.{name} = dying\n"
+        "from deeptrack_cli.cli.main import app\n"
+        f"app({command!r})\n"
+    )
+    killed = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert killed.returncode == 9, killed.stderr
+    leftovers = sorted(p.name for p in tmp_path.iterdir())
+    assert leftovers != [out.name], "the kill should leave a temporary file or the shards"
+    collect(episode_config(out))
+    assert_same_data(episodes_file, out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]
+
+
 def test_the_perturbed_driver_leaves_the_standoff_and_the_centre(tmp_path):
     out = tmp_path / "wide.h5"
     collect(episode_config(out, episodes=2, seconds=12.0, excursion_rate=0.5, scenarios=("uniform",)))

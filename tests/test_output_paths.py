@@ -354,3 +354,27 @@ def test_config_dataclasses_take_seeds_from_0_to_2_63_minus_1(make, name):
     for bad in (-1, SEED_MAX + 1, 1.5, True, "3"):
         with pytest.raises(UserInputError, match=f"{name} .* is not a seed"):
             make(bad)
+
+
+def test_a_failure_under_a_progress_bar_leaves_only_its_error_line(capsys):
+    """Point 8: the bar of work that fails part-way is taken down, so the one Error: line stands alone."""
+    from deeptrack_cli.cli.common import ProgressReporter
+
+    with pytest.raises(RuntimeError), ProgressReporter("collect", "pairs") as bar:
+        bar(3, 10)
+        raise RuntimeError("a worker failed")
+    assert capsys.readouterr().err == ""
+    with ProgressReporter("collect", "pairs") as bar:  # work that ends well still shows where it ended
+        bar(10, 10)
+    assert "10/10" in capsys.readouterr().err
+
+
+def test_opencv_warnings_are_not_printed_before_a_commands_error_line():
+    """Point 8: OpenCV's own warnings (a file it cannot read) stay silent under the command line."""
+    import subprocess
+    import sys
+
+    script = "import deeptrack_cli.cli.main, cv2; cv2.imread('/no/such/image.png'); cv2.VideoCapture('/no/such.mp4')"
+    quiet = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env={
+        key: value for key, value in os.environ.items() if key != "OPENCV_LOG_LEVEL"})
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr

@@ -17,7 +17,7 @@ import pytest
 from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.model.checkpoint import model_digest
+from deeptrack_cli.model.checkpoint import load_checkpoint, model_digest
 from deeptrack_cli.reproduce.pipeline import reproduce
 from deeptrack_cli.reproduce.report import SECTIONS, write_report
 from tests.conftest import tiny_config
@@ -87,6 +87,18 @@ def test_every_stage_then_the_report_then_a_skipping_rerun(reference_run):
     stages = json.loads((out / "stages.json").read_text())
     assert all(entry["finished"] for entry in stages.values())
     assert stages["track_classes"]["config"]["model_digest"] == model_digest(out / "final" / "weights" / "last.pt")
+    # the closed loop driven by the folds' networks as one: nothing trained again, the ensemble tracked
+    folds = dataclasses.replace(changed, final_model="folds")
+    combined = []
+    reproduce(folds, on_stage=lambda name, skipped: combined.append((name, skipped)))
+    assert dict(combined) == {"collect": True, "split": True, "baseline": True, "cv": True, "combine": False,
+                              "track_classes": False}
+    ensemble = load_checkpoint(out / "final" / "weights" / "last.pt")
+    assert ensemble["kind"] == "ensemble" and len(ensemble["members"]) == 2
+    assert not (out / "final" / "results.csv").exists()  # the trained final model's folder was replaced
+    tracked = json.loads((out / "track_classes" / "track.json").read_text())
+    assert "model" in tracked["summary"]
+    assert "the folds' networks answering as one" in write_report(out).read_text()
 
 
 def test_killed_mid_stage_then_started_again_gives_the_same_figures(tmp_path, reference_run):

@@ -98,8 +98,12 @@ class ProgressReporter:
     def __enter__(self) -> ProgressReporter:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         if self.started:
+            if exc_type is not None and exc_type is not KeyboardInterrupt:
+                self.progress.live.transient = True  # a failure's one Error: line stands alone: the bar is
+                self.progress.live.stop()  # taken down, without the blank line Progress.stop adds in a log
+                return
             self.progress.stop()
 
     def __call__(self, done: int, total: int, **fields: object) -> None:

@@ -56,9 +56,11 @@ def require_seeds(config: Any) -> None:
     for f in dataclasses.fields(config):
         if f.name == "seed" or f.name.endswith("_seed"):
             value = getattr(config, f.name)
-            ok = isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= SEED_MAX
+            ok = isinstance(value, numbers.Integral) and not isinstance(value, bool) and 0 <= value <= SEED_MAX
             require(ok, f"--{f.name.replace('_', '-')} {value} is not a seed; give a whole number from 0 to "
                         f"{SEED_MAX} (2**63 - 1)")
+            if type(value) is not int:  # a numpy integer: stored as the plain int JSON and HDF5 take
+                object.__setattr__(config, f.name, int(value))
 
 
 def kind_problem(value: Any, hint: Any) -> str | None:

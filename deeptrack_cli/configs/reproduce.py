@@ -12,6 +12,7 @@ from deeptrack_cli.configs.track import CONTINUOUS_SCENARIOS, SCENARIOS, TrackCo
 from deeptrack_cli.configs.train import DaggerConfig, TrainConfig
 from deeptrack_cli.configs.world import WORLDS
 
+FINAL_MODELS = ("train", "folds")
 FOLLOW_POLICIES = ("follower", "follower-no-ff", "expert", "pose-feedback", "copy", "visual-servo", "still")
 # the harder worlds' rows: the follower, the expert (privileged ceiling), the learning-free servo, standing still
 WORLD_POLICIES = ("follower", "expert", "visual-servo", "still")
@@ -29,6 +30,9 @@ class ReproduceConfig:
     # (two at a time train 1.15 times as fast as one on two cores: docs/benchmarks.md)
     cv_jobs: int = 2
     train: TrainConfig = field(default_factory=TrainConfig)
+    # the model the closed loop drives: 'train', one more network trained on every position; 'folds', the
+    # cross-validation's fold networks answering as one (averaged), nothing trained twice
+    final_model: str = "train"
     track: TrackConfig = field(default_factory=TrackConfig)
     scenarios: tuple[str, ...] = ("classes", "uniform")  # closed-loop target scenarios, comma-separated
     data: str | None = None  # an existing dataset to use instead of collecting one under out
@@ -53,6 +57,7 @@ class ReproduceConfig:
         require(self.folds <= self.collect.positions,
                 f"--folds {self.folds} is more than the {self.collect.positions} positions")
         require(self.cv_jobs >= 1, f"--cv-jobs must be at least 1, got {self.cv_jobs}")
+        require_choice(self.final_model, FINAL_MODELS, "--final-model")
         # every named choice checked before the first stage runs (not after hours of collection)
         for name in self.scenarios:
             require_choice(name, tuple(s for s in SCENARIOS if s != "file"), "--scenarios", " in stop-and-go mode")
@@ -66,16 +71,18 @@ class ReproduceConfig:
 
 
 def quick_config(out: str = "runs/quick") -> ReproduceConfig:
-    """The same pipeline scaled down to about 5 minutes on two cores, sized by measurement.
+    """The same pipeline scaled down to under 5 minutes on the slowest two cores, sized by measurement.
 
     All 20 placements with 120 pairs each, rendered at 160x120 with the physics at 50 Hz (the
     physics, not the renderer, is then most of the collection; drives stay within 7 mm of the
-    commanded arc), the `quick` preset's 64 px network for 24 epochs, 4 folds trained two at a
-    time, and short closed-loop runs. README, "The quick run", gives the figures behind each choice.
-    The continuous-following part is left out: the quick run is the paper's experiment.
+    commanded arc), the `quick` preset's 64 px network for 18 epochs, 4 folds trained two at a
+    time, and short closed-loop runs driven by the 4 folds' networks answering as one (no fifth
+    network trained on the same pairs). docs/results.md, "The quick run", gives the figures behind
+    each choice. The continuous-following part is left out: the quick run is the paper's experiment.
     """
     base = CollectConfig(positions=20, pairs=2400)
     sim = dataclasses.replace(with_image_size(base.sim, 160, 120), physics_hz=50)
     collect = dataclasses.replace(base, sim=sim)
     return ReproduceConfig(out=out, collect=collect, folds=4, cv_jobs=2, train=TrainConfig(preset="quick"),
+                           final_model="folds",
                            track=TrackConfig(episodes=6, steps=20), follow=False)

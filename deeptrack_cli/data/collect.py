@@ -34,7 +34,7 @@ from deeptrack_cli.data.shards import (
 )
 from deeptrack_cli.envs.pair_world import PairWorld
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.files import ensure_parent, temporary_beside, write_json
+from deeptrack_cli.files import ensure_parent, remove_stale_temporaries, temporary_beside, write_json
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.sim.obstacles import check_obstacle_count
 from deeptrack_cli.workers import Backend, report, run_in_workers
@@ -60,7 +60,9 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
     check_world(config)
     out = Path(config.out)
     ensure_parent(out)
+    remove_stale_temporaries(out)  # a run killed while it merged left its half-written file
     if out.exists() and _existing_matches(out, config):
+        _remove_finished_parts(out, config)  # a run killed after its merge, before it removed its shards
         return CollectResult(out, 0, config.continuous.episodes if config.mode == "continuous" else config.positions)
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
         try:
@@ -124,6 +126,13 @@ def _existing_matches(out: Path, config: CollectConfig) -> bool:
         return False
     what = "a collection with another config" if stored is not None else "not a deeptrack dataset"
     raise UserInputError(f"{out} exists and is {what}; pass --overwrite to replace it or choose another --out")
+
+
+def _remove_finished_parts(out: Path, config: CollectConfig) -> None:
+    """The shards of this collection once its merged file is complete: the file holds all they hold."""
+    parts = parts_folder(out)
+    if parts.is_dir() and same_content(read_parts_config(parts), config):
+        shutil.rmtree(parts, ignore_errors=True)
 
 
 def _holds_finished_work(parts: Path) -> bool:

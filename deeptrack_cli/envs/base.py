@@ -29,8 +29,9 @@ class SceneEnv(gym.Env):
     scene: Scene | None = None
     reset_options: tuple[str, ...] = ("episode",)  # the keys ``reset``'s options may hold
 
-    def checked_reset(self, seed: object, options: object) -> None:
+    def checked_reset(self, seed: object, options: object) -> int | None:
         """Refuse a bad ``seed`` or ``options`` before ``reset`` changes anything: a ValueError naming it.
+        Returns the seed as a plain int (a numpy integer is taken, as gymnasium's seeding does not).
 
         A seed is a whole number from 0 to 2**63 - 1 (as every stage's ``--seed``); options are a dict
         of ``reset_options``, whose ``episode`` is a whole number from 0 to 2**63 - 1.
@@ -38,8 +39,9 @@ class SceneEnv(gym.Env):
         if seed is not None and not _whole(seed, 0, SEED_MAX):
             raise ValueError(f"seed {_shown(seed)} is not a seed; give a whole number from 0 to {SEED_MAX} "
                              "(2**63 - 1), or None")
+        seed = None if seed is None else int(seed)
         if options is None:
-            return
+            return seed
         if not isinstance(options, Mapping):
             raise ValueError(f"options must be a dict (e.g. {{'episode': 3}}) or None, got {type(options).__name__} "
                              f"{_shown(options)}")
@@ -49,6 +51,7 @@ class SceneEnv(gym.Env):
         if "episode" in options and not _whole(options["episode"], 0, SEED_MAX):
             raise ValueError(f"options['episode'] {_shown(options['episode'])} is not an episode; give a whole "
                              f"number from 0 to {SEED_MAX}")
+        return seed
 
     def __init__(self, render_mode: str | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):

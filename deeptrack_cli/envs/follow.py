@@ -72,7 +72,7 @@ class FollowEnv(SceneEnv):
         return {"standoff": self.plan.standoff, "target_box": self.start_box}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        self.checked_reset(seed, options)
+        seed = self.checked_reset(seed, options)
         super().reset(seed=seed)
         spec = self.follow_spec
         self.next_episode(seed, options, spec.draw.seed)

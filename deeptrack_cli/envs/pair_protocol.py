@@ -74,6 +74,7 @@ class PairProtocolEnv(SceneEnv):
         return {"start_distance": math.hypot(*self.placement)}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        seed = self.checked_reset(seed, options)
         super().reset(seed=seed)
         self.position = int((options or {}).get("episode", 0))
         self.placement = self.config.placements()[self.position]

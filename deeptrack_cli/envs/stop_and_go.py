@@ -133,7 +133,7 @@ class StopAndGoEnv(SceneEnv):
         return {"start_distance": self.start_distance}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        self.checked_reset(seed, options)
+        seed = self.checked_reset(seed, options)
         super().reset(seed=seed)
         self.next_episode(seed, options, self.stop_and_go_spec.seed)
         self.plan = with_overrides(episode_plan(self.stop_and_go_spec, self.seed_value, self.index), options or {})

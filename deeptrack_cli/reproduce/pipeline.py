@@ -27,7 +27,7 @@ from deeptrack_cli.data.dataset import open_pairs, summarize
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.files import write_json
-from deeptrack_cli.model.checkpoint import model_digest
+from deeptrack_cli.model.checkpoint import model_digest, write_ensemble
 from deeptrack_cli.monitor import StageMonitor
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.presets import preset_config
@@ -97,6 +97,11 @@ class StageBook:
         """Whether the stage's output, if any, was made (or begun) with another config."""
         entry = self.stages.get(name)
         return bool(entry) and entry.get("config") != config
+
+    def forget(self, name: str) -> None:
+        """Drop a stage whose output another stage replaced, so it runs again when asked for."""
+        self.stages.pop(name, None)
+        write_json(self.path, self.stages)
 
     def start(self, name: str, config: dict) -> None:
         self.stages[name] = {"config": config, "finished": False}
@@ -179,10 +184,19 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     network = train.resolved().network_config(len(classes)).to_dict()  # a preset's may change
     stage("cv", {**cv.to_dict(), "network": network, "fingerprint": fingerprint},
           lambda: cross_validate(cv, resume=paths.cv.exists(), on_progress=report("cv")), paths.cv)
-    final = dataclasses.replace(train, out=str(paths.final))
-    stage("train", {**final.to_dict(), "network": network, "fingerprint": fingerprint},
-          lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")), paths.final)
     model = paths.final / "weights" / "last.pt"
+    other = "train" if config.final_model == "folds" else "combine"
+    if book.stages.get(other):  # the final folder holds the other way's model: made again from nothing
+        _remove(paths.final)
+        book.forget(other)
+    if config.final_model == "folds":
+        members = [paths.cv / f"fold_{k}" / "weights" / "last.pt" for k in range(1, config.folds + 1)]
+        stage("combine", {"members": [str(m) for m in members], "digests": [model_digest(m) for m in members]},
+              lambda: write_ensemble(members, model), paths.final)
+    else:
+        final = dataclasses.replace(train, out=str(paths.final))
+        stage("train", {**final.to_dict(), "network": network, "fingerprint": fingerprint},
+              lambda: train_model(final, resume=paths.final.exists(), on_progress=report("train")), paths.final)
     digest = model_digest(model)  # what the tracking stages drive: they rerun when it changes
     for scenario in config.scenarios:
         track_config = dataclasses.replace(config.track, model=str(model), data=str(data), scenario=scenario,

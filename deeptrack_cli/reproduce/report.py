@@ -162,8 +162,12 @@ def errors_section(root: Path) -> list[str]:
 
 
 def curves_section(root: Path) -> list[str]:
-    lines = ["## Training curves", "", "The final model, trained on every position:", "", "![final](final/curves.png)",
-             ""]
+    if (root / "final" / "curves.png").is_file():
+        lines = ["## Training curves", "", "The final model, trained on every position:", "",
+                 "![final](final/curves.png)", ""]
+    else:
+        lines = ["## Training curves", "", "The closed loop drives the folds' networks answering as one (each "
+                 "trained without its held-out positions, together on all of them):", ""]
     for fold in sorted(Paths(root).cv.glob("fold_*/curves.png")):
         lines += [f"![{fold.parent.name}]({fold.relative_to(root).as_posix()})"]
     return lines + [""]

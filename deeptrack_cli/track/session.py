@@ -19,6 +19,7 @@ from deeptrack_cli.envs.scene import scene_config
 from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec, stop_and_go_spec
 from deeptrack_cli.envs.stop_and_go_episode import Episode
 from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
 from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
 from deeptrack_cli.runs import open_run_folder, write_config
@@ -86,6 +87,8 @@ def run_policy_chunk(config: TrackConfig, spec: StopAndGoSpec, policy_name: str,
 def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int, int], None] | None = None
           ) -> TrackResult | ServoResult:
     """Run every policy of ``config`` on the same episodes and write the run folder."""
+    check_outputs({}, {"--model": config.model or None, "--data": config.data or None},
+                  folders={"--out": config.out})  # before a checkpoint or a dataset is read
     collect = scene_config(config.data, config.model, config.mode)
     if config.mode == "continuous":
         return track_continuous(config, collect, resume, on_progress)
