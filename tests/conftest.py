@@ -6,11 +6,16 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+import torch
 
 from deeptrack_cli.configs.collect import CollectConfig, with_image_size
 from deeptrack_cli.data.collect import collect
 
 TINY_W, TINY_H = 64, 48
+# the thread count the session's trained fixtures train with, whatever a test set before them: a thread
+# count moves a trained network's last bits, and which test first asks for a fixture is not fixed when
+# the suite runs in two workers (the pins were made from a fixture trained on one thread)
+FIXTURE_THREADS = 1
 
 
 def tiny_config(out: Path, **changes) -> CollectConfig:
@@ -61,8 +66,13 @@ def tiny_follower(tiny_episodes, tmp_path_factory) -> Path:
     from deeptrack_cli.train.session import train_model
 
     out = tmp_path_factory.mktemp("follower") / "run"
-    train_model(TrainConfig(data=str(tiny_episodes), out=str(out), preset="follower-tiny", epochs=3,
-                            val_positions=("2",), batch_size=8))
+    before = torch.get_num_threads()
+    torch.set_num_threads(FIXTURE_THREADS)
+    try:
+        train_model(TrainConfig(data=str(tiny_episodes), out=str(out), preset="follower-tiny", epochs=3,
+                                val_positions=("2",), batch_size=8))
+    finally:
+        torch.set_num_threads(before)
     return out / "weights" / "best.pt"
 
 

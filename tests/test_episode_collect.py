@@ -106,19 +106,8 @@ def test_sigkilled_continuous_collection_resumes_to_the_uninterrupted_result(epi
     assert not parts_folder(out).exists()
 
 
-KILL_POINTS = {  # the call the collecting process dies at instead of making: (module, name, the path it is given)
-    "during the merge, before its rename": ("os", "replace", "out"),
-    "after the merge, before the shards are removed": ("shutil", "rmtree", "parts"),
-}
-
-
-@pytest.mark.parametrize("kill_point", list(KILL_POINTS))
-def test_a_collection_killed_around_its_merge_resumes_to_a_clean_folder(episodes_file, tmp_path, kill_point):
-    module, name, which = KILL_POINTS[kill_point]
-    out = tmp_path / "merged.h5"
-    target = str(out if which == "out" else parts_folder(out))
-    command = ["collect", "--mode", "continuous", "--episodes", "3", "--seconds", "3", *TINY, "--workers", "1",
-               "--out", str(out)]
+def dying_collection(command: list[str], module: str, name: str, target: str) -> subprocess.CompletedProcess:
+    """``deeptrack`` run in a process that dies (exit 9) where it would call ``module.name`` on ``target``."""
     script = (
         f"import os, {module}\n"
         f"real = {module}.{name}\n"
@@ -130,10 +119,21 @@ def test_a_collection_killed_around_its_merge_resumes_to_a_clean_folder(episodes
         "from deeptrack_cli.cli.main import app\n"
         f"app({command!r})\n"
     )
-    killed = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+
+
+def test_a_collection_killed_around_its_merge_resumes_to_a_clean_folder(episodes_file, tmp_path):
+    out = tmp_path / "merged.h5"
+    command = ["collect", "--mode", "continuous", "--episodes", "3", "--seconds", "3", *TINY, "--workers", "1",
+               "--out", str(out)]
+    # killed during the merge, before the merged file's rename: its temporary file and the shards stay
+    killed = dying_collection(command, "os", "replace", str(out))
     assert killed.returncode == 9, killed.stderr
-    leftovers = sorted(p.name for p in tmp_path.iterdir())
-    assert leftovers != [out.name], "the kill should leave a temporary file or the shards"
+    assert not out.exists() and parts_folder(out).is_dir() and list(tmp_path.glob("merged.h5.*.tmp"))
+    # run again, killed after its merge, before it removed the shards: the dead writer's file is gone
+    killed = dying_collection(command, "shutil", "rmtree", str(parts_folder(out)))
+    assert killed.returncode == 9, killed.stderr
+    assert out.is_file() and parts_folder(out).is_dir() and not list(tmp_path.glob("*.tmp"))
     collect(episode_config(out))
     assert_same_data(episodes_file, out)
     assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]

@@ -53,7 +53,9 @@ def continuous_collection(out: Path) -> Path:
 
 
 def follower_run(out: Path, policies: tuple[str, ...], model: str | None) -> Path:
-    config = TrackConfig(mode="continuous", policies=policies, model=model, episodes=2, seconds=6.0, workers=1,
+    """Two workers: a run does not depend on their number (tests/test_continuous.py), and the model's
+    scene renders at the checkpoint's camera size, most of this file's time."""
+    config = TrackConfig(mode="continuous", policies=policies, model=model, episodes=2, seconds=6.0, workers=2,
                          out=str(out))
     return track(config).folder
 
