@@ -37,13 +37,14 @@ def pins(file_name: str) -> dict[str, str]:
     return mine
 
 
-def file_hash(path: Path, group_name: str, with_attrs: bool = False) -> str:
-    """Every dataset of every group under ``group_name`` (and, ``with_attrs``, every attribute), bytes as stored."""
+def file_hash(path: Path, group_name: str, with_attrs: bool = False, leave_out: tuple[str, ...] = ()) -> str:
+    """Every dataset of every group under ``group_name`` (and, ``with_attrs``, every attribute), bytes as stored;
+    ``leave_out``: datasets added to the format after the pin was made (the pin covers what the file held then)."""
     digest = hashlib.sha256()
     with h5py.File(path, "r") as handle:
         group = handle[group_name]
         for name in sorted(group):
-            for dataset in sorted(group[name]):
+            for dataset in sorted(set(group[name]) - set(leave_out)):
                 digest.update(f"{name}/{dataset}".encode())
                 digest.update(np.ascontiguousarray(group[name][dataset][()]).tobytes())
             if with_attrs:

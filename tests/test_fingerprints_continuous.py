@@ -18,6 +18,7 @@ from deeptrack_cli.configs.collect import CollectConfig, with_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.episodes.layout import LABEL_DATASETS
 from deeptrack_cli.track.continuous.store import episode_path, load_episode
 from deeptrack_cli.track.session import track
 from tests.pins import file_hash, pins
@@ -68,7 +69,9 @@ RUNS = {
 
 def test_a_continuous_collection_equals_the_pinned_one(tmp_path):
     recorded = continuous_collection(tmp_path / "follow.h5")
-    assert file_hash(recorded, "episodes", with_attrs=True) == pins(PIN_FILE)["collect_continuous"]
+    # the robot labels came after the pin: everything the file held before is unchanged, bit for bit
+    assert file_hash(recorded, "episodes", with_attrs=True, leave_out=LABEL_DATASETS) == \
+        pins(PIN_FILE)["collect_continuous"]
 
 
 @pytest.mark.parametrize("run", sorted(RUNS))

@@ -8,6 +8,7 @@ import csv
 import dataclasses
 import json
 import math
+import shutil
 
 import h5py
 import numpy as np
@@ -15,9 +16,10 @@ import pytest
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.world import WorldConfig, stored_world
 from deeptrack_cli.data.collect import collect, write_shard
-from deeptrack_cli.data.episodes.layout import DISTRACTORS
+from deeptrack_cli.data.episodes.layout import DISTRACTORS, ROBOT_COLUMNS, ROBOT_COUNTS, ROBOT_LABELS
 from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.data.episodes.record import write_episode_shard
 from deeptrack_cli.data.shards import CONFIG_NAME, parts_folder
@@ -135,6 +137,61 @@ def test_a_drawn_continuous_collection_is_the_same_every_time_and_keeps_its_dist
     result = runner.invoke(app, ["info", str(drawn_episodes), "--check"])
     assert result.exit_code == 0, result.output
     assert "world           ambiguous" in result.output
+
+
+def test_every_robot_seen_is_labelled_frame_by_frame(drawn_episodes, tmp_path):
+    """The labels of a detector (issue 42): each frame's robots from the segmentation, their place the truth's."""
+    hfov = math.radians(CameraConfig().hfov_deg)
+    distractors_seen = 0
+    with h5py.File(drawn_episodes, "r") as handle:
+        width, height = (int(v) for v in handle.attrs["image_size"])
+        for episode in handle["episodes"].values():
+            counts, rows = episode[ROBOT_COUNTS][()], episode[ROBOT_LABELS][()]
+            assert counts.shape == episode["visible"].shape and rows.shape == (counts.sum(), len(ROBOT_COLUMNS))
+            frame_of = np.repeat(np.arange(len(counts)), counts)
+            column = {name: rows[:, k] for k, name in enumerate(ROBOT_COLUMNS)}
+            target = column["identity"] == 0
+            # the target is labelled exactly in the frames that show its pixels, where the truth puts it
+            np.testing.assert_array_equal(np.isin(np.arange(len(counts)), frame_of[target]), episode["visible"][()])
+            truth = episode["target_relative"][()][frame_of[target]]
+            np.testing.assert_allclose(np.stack([column["forward"], column["left"]], 1)[target], truth[:, :2],
+                                       atol=1e-5)
+            # a distractor's row is that distractor's true place; none is labelled outside the field of view
+            others = episode[DISTRACTORS][()]
+            k = column["identity"][~target].astype(int) - 1
+            place = others[frame_of[~target], k, :2]
+            np.testing.assert_allclose(np.stack([column["forward"], column["left"]], 1)[~target], place, atol=1e-5)
+            bearings = np.abs(np.arctan2(rows[:, 7], rows[:, 6]))
+            assert np.all(bearings < hfov / 2 + math.radians(15))  # the body's edge may show past the centre's
+            assert np.all(column["pixels"] >= 1)
+            assert np.all(column["pixels"] <= column["box_width"] * column["box_height"])
+            assert np.all(column["box_x"] >= 0) and np.all(column["box_x"] + column["box_width"] <= width)
+            assert np.all(column["box_y"] >= 0) and np.all(column["box_y"] + column["box_height"] <= height)
+            distractors_seen += int((~target).sum())
+    assert distractors_seen, "the ambiguous world's look-alikes should be seen now and then"
+    result = runner.invoke(app, ["info", str(drawn_episodes)])
+    assert result.exit_code == 0 and "robot labels" in result.output and "distractors" in result.output
+
+
+def test_a_file_recorded_before_the_labels_still_reads_and_says_so(drawn_episodes, tmp_path):
+    older = tmp_path / "older.h5"
+    shutil.copy(drawn_episodes, older)
+    with h5py.File(older, "a") as handle:
+        for episode in handle["episodes"].values():
+            for name in (ROBOT_LABELS, ROBOT_COUNTS):
+                del episode[name]
+    result = runner.invoke(app, ["info", str(older), "--check"])
+    assert result.exit_code == 0, result.output
+    assert "robot labels    none (recorded before" in result.output
+    damaged = tmp_path / "damaged.h5"
+    shutil.copy(drawn_episodes, damaged)
+    with h5py.File(damaged, "a") as handle:
+        episode = next(iter(handle["episodes"].values()))
+        counts = episode[ROBOT_COUNTS][()]
+        del episode[ROBOT_COUNTS]
+        episode.create_dataset(ROBOT_COUNTS, data=counts + 1)
+    result = runner.invoke(app, ["info", str(damaged), "--check"])
+    assert result.exit_code != 0 and f"'{ROBOT_LABELS}' has shape" in result.output + result.stderr
 
 
 def test_a_collection_draws_its_rooms_from_its_own_stream():

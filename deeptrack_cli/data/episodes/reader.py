@@ -18,8 +18,12 @@ from deeptrack_cli.data.episodes.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
     FRAMES,
+    ROBOT_COLUMNS,
+    ROBOT_COUNTS,
+    ROBOT_LABELS,
     TICK_DATASETS,
     episodes_fingerprint,
+    has_robot_labels,
 )
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.viz.gallery import pair_tile, tile_grid
@@ -81,9 +85,42 @@ def structure_problems(handle: h5py.File) -> list[str]:
                 elif group[key].shape != (frames.shape[0], *shape):
                     problems.append(f"episode {name}: '{key}' has shape {group[key].shape}, "
                                     f"not {(frames.shape[0], *shape)}")
+            problems += label_problems(name, group, frames.shape[0])
         return problems
     except READ_ERRORS as err:
         return [f"it cannot be read ({type(err).__name__}: {str(err)[:100]})"]
+
+
+def label_problems(name: str, group: h5py.Group, frames: int) -> list[str]:
+    """The robot labels of one episode, where it keeps them: a count per frame, and as many rows as the counts say."""
+    if ROBOT_LABELS not in group and ROBOT_COUNTS not in group:
+        return []  # recorded before the labels were kept
+    if not has_robot_labels(group):
+        return [f"episode {name}: one of '{ROBOT_LABELS}' and '{ROBOT_COUNTS}' without the other"]
+    counts, rows = group[ROBOT_COUNTS], group[ROBOT_LABELS]
+    if counts.shape != (frames,):
+        return [f"episode {name}: '{ROBOT_COUNTS}' has shape {counts.shape}, not ({frames},)"]
+    if rows.ndim != 2 or rows.shape[1] != len(ROBOT_COLUMNS) or rows.shape[0] != int(np.sum(counts[()])):
+        return [f"episode {name}: '{ROBOT_LABELS}' has shape {rows.shape}, not ({int(np.sum(counts[()]))}, "
+                f"{len(ROBOT_COLUMNS)}) as '{ROBOT_COUNTS}' says"]
+    return []
+
+
+def robot_label_summary(group: h5py.Group) -> dict[str, float] | None:
+    """How many robots the episodes' labels hold: sightings, of the target and of distractors, and the share of
+    frames that show the target and that show a distractor; None when no episode keeps labels."""
+    labelled = [episode for episode in group.values() if has_robot_labels(episode)]
+    if not labelled:
+        return None
+    rows = np.concatenate([episode[ROBOT_LABELS][()] for episode in labelled])
+    counts = np.concatenate([episode[ROBOT_COUNTS][()] for episode in labelled])
+    frames = len(counts)
+    frame_of = np.repeat(np.arange(frames), counts)  # the frame (over all labelled episodes) of each row
+    target = rows[:, 0] == 0
+    return {"episodes": len(labelled), "frames": frames, "sightings": len(rows), "target": int(target.sum()),
+            "distractors": int((~target).sum()),
+            "frames_with_target": len(np.unique(frame_of[target])) / max(frames, 1),
+            "frames_with_distractor": len(np.unique(frame_of[~target])) / max(frames, 1)}
 
 
 @dataclass
@@ -100,6 +137,7 @@ class EpisodeSummary:
     end_reasons: dict[str, int]
     ranges: dict[str, tuple[float, float, float]]  # quantity -> (5th percentile, median, 95th)
     config: dict = field(default_factory=dict)
+    robot_labels: dict | None = None  # robot_label_summary: None for a file recorded before labels were kept
 
 
 def summarize_episodes(handle: h5py.File) -> EpisodeSummary:
@@ -123,7 +161,7 @@ def summarize_episodes(handle: h5py.File) -> EpisodeSummary:
         visible_fraction=float(visible.mean()) if len(visible) else math.nan,
         scenarios=dict(Counter(str(g.attrs["scenario"]) for g in group.values())),
         end_reasons=dict(Counter(str(g.attrs["end_reason"]) for g in group.values())),
-        ranges=ranges, config=root_config(handle),
+        ranges=ranges, config=root_config(handle), robot_labels=robot_label_summary(group),
     )
 
 
@@ -178,6 +216,7 @@ def format_episode_summary(s: EpisodeSummary) -> str:
         f"world           {stored_world(s.config).describe()}",
         f"scenarios       {', '.join(f'{k} {v}' for k, v in sorted(s.scenarios.items()))}",
         f"episode ends    {', '.join(f'{k} {v}' for k, v in sorted(s.end_reasons.items()))}",
+        f"robot labels    {_labels_line(s.robot_labels)}",
         "",
         "quantity         5 %   median     95 %",
     ]
@@ -185,3 +224,11 @@ def format_episode_summary(s: EpisodeSummary) -> str:
         lines.append(f"{name:<14}{lo:>7.2f}{mid:>9.2f}{hi:>9.2f}")
     lines += ["", "config", json.dumps(s.config, indent=2)]
     return "\n".join(lines)
+
+
+def _labels_line(labels: dict | None) -> str:
+    if labels is None:
+        return "none (recorded before every robot seen was kept; collect again for a detector's labels)"
+    return (f"{labels['sightings']} robots seen in {labels['frames']} frames: the target {labels['target']} "
+            f"({100 * labels['frames_with_target']:.1f} % of frames), distractors {labels['distractors']} "
+            f"({100 * labels['frames_with_distractor']:.1f} % of frames)")

@@ -18,6 +18,9 @@ from deeptrack_cli.data.episodes.layout import (
     DISTRACTORS,
     FRAMES,
     FREE_RANGE_TRUTH,
+    ROBOT_COLUMNS,
+    ROBOT_COUNTS,
+    ROBOT_LABELS,
     append_row,
     create_episode_datasets,
 )
@@ -26,6 +29,7 @@ from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.files import temporary_beside
+from deeptrack_cli.perception.record import Sighting
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
@@ -49,6 +53,11 @@ def make_driver(config: CollectConfig, index: int, context: PolicyContext):
     return PerturbedExpert(context, settings, rng)
 
 
+def label_row(robot: Sighting) -> tuple:
+    """One robot seen in a frame as a row of ROBOT_COLUMNS (the truth's sightings give every field)."""
+    return (robot.identity, *robot.box, robot.pixels, robot.forward, robot.left, robot.heading, *robot.velocity)
+
+
 def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
     """Record episode ``index`` into its shard (a fresh scene: it depends on nothing else)."""
     spec = recording_spec(config)
@@ -61,12 +70,14 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
         create_episode_datasets(handle, camera.height, camera.width, config.compression, config.compression_level)
 
         scans: list[np.ndarray] = []
+        labels: list[list[tuple]] = []
 
         def keep(world: FollowEnv, _action) -> None:
             append_row(handle[FRAMES], world.image)
             floor = world.perception.free_floor  # the frame's true scan, as the environment perceived it
             if floor is not None:
                 scans.append(floor.ranges)
+            labels.append([label_row(robot) for robot in world.perception.robots])
             if on_frame is not None:
                 on_frame(index)
 
@@ -91,6 +102,9 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
             handle.create_dataset(DISTRACTORS, data=np.asarray(others, dtype=np.float32))
         if scans:  # a drawn world's true free range of every frame, the labels of the free-range head
             handle.create_dataset(FREE_RANGE_TRUTH, data=np.asarray(scans, dtype=np.float32))
+        rows = [row for frame in labels for row in frame]
+        handle.create_dataset(ROBOT_LABELS, data=np.asarray(rows, dtype=np.float32).reshape(-1, len(ROBOT_COLUMNS)))
+        handle.create_dataset(ROBOT_COUNTS, data=np.array([len(frame) for frame in labels], dtype=np.int32))
         handle.attrs.update({"episode": index, "scenario": spec.draw_of(index).scenario, "standoff_m": plan.standoff,
                              "end_reason": episode.lost_reason or "end", "driver": driver.name,
                              "delay_ticks": getattr(driver, "delay_ticks", 0),
