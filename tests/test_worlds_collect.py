@@ -164,13 +164,14 @@ def test_every_robot_seen_is_labelled_frame_by_frame(drawn_episodes, tmp_path):
             bearings = np.abs(np.arctan2(rows[:, 7], rows[:, 6]))
             assert np.all(bearings < hfov / 2 + math.radians(15))  # the body's edge may show past the centre's
             assert np.all(column["pixels"] >= 1)
+            assert np.all((column["visible_share"] > 0) & (column["visible_share"] <= 1))
             assert np.all(column["pixels"] <= column["box_width"] * column["box_height"])
             assert np.all(column["box_x"] >= 0) and np.all(column["box_x"] + column["box_width"] <= width)
             assert np.all(column["box_y"] >= 0) and np.all(column["box_y"] + column["box_height"] <= height)
             distractors_seen += int((~target).sum())
     assert distractors_seen, "the ambiguous world's look-alikes should be seen now and then"
     result = runner.invoke(app, ["info", str(drawn_episodes)])
-    assert result.exit_code == 0 and "robot labels" in result.output and "distractors" in result.output
+    assert result.exit_code == 0 and "robot labels" in result.output and "partly hidden" in result.output
 
 
 def test_a_file_recorded_before_the_labels_still_reads_and_says_so(drawn_episodes, tmp_path):

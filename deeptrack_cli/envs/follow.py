@@ -123,6 +123,7 @@ class FollowEnv(SceneEnv):
         """Capture the frame, record the tick's truth and judge the loss rules."""
         self.time = self.world.time - self.t0
         self.image, ids = self.world.capture()
+        self.ids = ids  # the frame's body id per pixel: what a recorder of the labels reads occlusions from
         self.mask = ids == self.world.scene.target.body
         self.perception = self._perceive(ids)
         self.rel = self.world.relative()

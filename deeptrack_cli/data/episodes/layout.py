@@ -40,9 +40,10 @@ EPISODE_ATTRS = ("scenario", "standoff_m", "end_reason", "driver", "delay_ticks"
 # before these were kept have neither (``has_robot_labels``).
 ROBOT_LABELS = "robot_labels"
 ROBOT_COUNTS = "robot_counts"
-# identity 0 is the target, 1.. the distractors; the box in px; the place in m; heading rad; (v m/s, w rad/s)
+# identity 0 is the target, 1.. the distractors; the box in px; the place in m; heading rad; (v m/s, w rad/s);
+# visible_share: its pixels over those it would show with nothing in front of it (sim/silhouette.py)
 ROBOT_COLUMNS = ("identity", "box_x", "box_y", "box_width", "box_height", "pixels", "forward", "left", "heading",
-                 "v", "w")
+                 "v", "w", "visible_share")
 LABEL_DATASETS = (ROBOT_LABELS, ROBOT_COUNTS)
 
 

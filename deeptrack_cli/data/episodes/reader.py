@@ -29,6 +29,7 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.viz.gallery import pair_tile, tile_grid
 
 REPAIR = "collect it again with `deeptrack collect --mode continuous`"
+PARTLY_HIDDEN = 0.9  # a robot showing less than this share of itself counts as partly hidden in `info`
 
 
 def open_episodes(path: str | Path, every_episode: bool = True) -> h5py.File:
@@ -117,7 +118,9 @@ def robot_label_summary(group: h5py.Group) -> dict[str, float] | None:
     frames = len(counts)
     frame_of = np.repeat(np.arange(frames), counts)  # the frame (over all labelled episodes) of each row
     target = rows[:, 0] == 0
+    share = rows[:, ROBOT_COLUMNS.index("visible_share")] if rows.shape[1] == len(ROBOT_COLUMNS) else np.ones(0)
     return {"episodes": len(labelled), "frames": frames, "sightings": len(rows), "target": int(target.sum()),
+            "partly_hidden": int((share < PARTLY_HIDDEN).sum()),
             "distractors": int((~target).sum()),
             "frames_with_target": len(np.unique(frame_of[target])) / max(frames, 1),
             "frames_with_distractor": len(np.unique(frame_of[~target])) / max(frames, 1)}
@@ -231,4 +234,5 @@ def _labels_line(labels: dict | None) -> str:
         return "none (recorded before every robot seen was kept; collect again for a detector's labels)"
     return (f"{labels['sightings']} robots seen in {labels['frames']} frames: the target {labels['target']} "
             f"({100 * labels['frames_with_target']:.1f} % of frames), distractors {labels['distractors']} "
-            f"({100 * labels['frames_with_distractor']:.1f} % of frames)")
+            f"({100 * labels['frames_with_distractor']:.1f} % of frames); {labels['partly_hidden']} partly hidden "
+            f"(showing under {PARTLY_HIDDEN:.0%} of themselves)")

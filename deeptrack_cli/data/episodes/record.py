@@ -33,6 +33,7 @@ from deeptrack_cli.perception.record import Sighting
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
+from deeptrack_cli.sim.silhouette import Silhouettes, might_be_hidden, visible_share
 
 DRIVER_STREAM = 2
 
@@ -53,9 +54,21 @@ def make_driver(config: CollectConfig, index: int, context: PolicyContext):
     return PerturbedExpert(context, settings, rng)
 
 
-def label_row(robot: Sighting) -> tuple:
-    """One robot seen in a frame as a row of ROBOT_COLUMNS (the truth's sightings give every field)."""
-    return (robot.identity, *robot.box, robot.pixels, robot.forward, robot.left, robot.heading, *robot.velocity)
+def label_row(robot: Sighting, share: float) -> tuple:
+    """One robot seen in a frame as a row of ROBOT_COLUMNS (the truth's sightings give every field but the share)."""
+    return (robot.identity, *robot.box, robot.pixels, robot.forward, robot.left, robot.heading, *robot.velocity,
+            share)
+
+
+def share_of(world: FollowEnv, robot: Sighting, silhouettes: Silhouettes) -> float:
+    """The robot's visible share: 1 where no obstacle or other robot shows near it, else its pixels over those a
+    second render of it alone gives."""
+    scene = world.world.scene
+    bodies = [scene.target.body, *(d.body for d in scene.distractors)]
+    blockers = np.array([*scene.obstacles, *(b for k, b in enumerate(bodies) if k != robot.identity)])
+    if not len(blockers) or not might_be_hidden(world.ids, robot.box, blockers):
+        return 1.0
+    return visible_share(robot.pixels, silhouettes.unoccluded_pixels(robot.forward, robot.left, robot.heading))
 
 
 def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
@@ -71,13 +84,15 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
 
         scans: list[np.ndarray] = []
         labels: list[list[tuple]] = []
+        silhouettes = Silhouettes(spec.sim)
 
         def keep(world: FollowEnv, _action) -> None:
             append_row(handle[FRAMES], world.image)
             floor = world.perception.free_floor  # the frame's true scan, as the environment perceived it
             if floor is not None:
                 scans.append(floor.ranges)
-            labels.append([label_row(robot) for robot in world.perception.robots])
+            labels.append([label_row(robot, share_of(world, robot, silhouettes))
+                           for robot in world.perception.robots])
             if on_frame is not None:
                 on_frame(index)
 
@@ -86,6 +101,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
             episode = rollout(env, driver, episode=index, on_step=keep)
         finally:
             env.close()
+            silhouettes.close()
         follower, target = np.asarray(episode.follower_path), np.asarray(episode.target_path)
         columns = {
             "time": np.asarray(episode.time),
