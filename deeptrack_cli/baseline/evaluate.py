@@ -19,11 +19,11 @@ from deeptrack_cli.baseline.reading import PairReader
 from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.data.dataset import open_pairs, root_config
-from deeptrack_cli.data.kinds import PAIRS, dataset_kind
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.formats import PAIRS, file_kind_name
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.metrics import confusion_matrix, per_class
 from deeptrack_cli.train.table1 import (
@@ -84,7 +84,7 @@ class BaselineResult:
 
 def run_baseline(config: BaselineConfig, on_progress: Callable[[int, int], None] | None = None) -> BaselineResult:
     """Read every pair, score each fold, write the run folder; bad input fails before anything is written."""
-    if dataset_kind(config.data).name != PAIRS:
+    if file_kind_name(config.data) != PAIRS:
         raise UserInputError(f"{config.data} is a continuous dataset (episodes); the baseline reads a pair dataset "
                              "made by `deeptrack collect` without --mode continuous")
     if Path(config.out).exists():

@@ -10,6 +10,7 @@ from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
 from deeptrack_cli.configs.world import WORLDS, WorldConfig, store_world
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
 from deeptrack_cli.model.config import ModelConfig
 from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 
@@ -139,7 +140,7 @@ class TrainConfig:
 
         ``kind``: the dataset kind of ``data`` where the caller knows it already (else the file is asked).
         """
-        kind = kind or file_kind(self.data)
+        kind = kind or file_kind_name(self.data)
         network = preset_config(self.preset or DEFAULT_PRESETS[kind], num_classes, self.heads)
         window = network.window if self.window is None else self.window
         context = network.window_context if self.window_context is None else self.window_context
@@ -155,7 +156,7 @@ class TrainConfig:
             raise UserInputError("--window-per-frame needs --window-coords: with a window per frame only the "
                                  "coordinates say where each was cut")
         hint = network.target_hint if self.target_hint is None else self.target_hint
-        if hint and kind == PAIRS_KIND:
+        if hint and kind == PAIRS:
             raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
                                  "has no track to expect the target from (leave --target-hint out)")
         if hint and window:
@@ -168,19 +169,12 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
-def file_kind(data: str) -> str:
-    from deeptrack_cli.data.kinds.base import file_kind_name
-
-    return file_kind_name(data)
-
-
-PAIRS_KIND = "pairs"  # data.kinds.base.PAIRS, the kind a window applies to
-DEFAULT_PRESETS = {PAIRS_KIND: "cpu", "episodes": "follower"}  # dataset kind -> the preset it trains by default
+DEFAULT_PRESETS = {PAIRS: "cpu", EPISODES: "follower"}  # dataset kind -> the preset it trains by default
 
 
 def default_preset(data: str, kind: str | None = None) -> str:
     """'follower' for a continuous dataset, 'cpu' for anything else (a pair dataset, or no file yet)."""
-    return DEFAULT_PRESETS[kind or file_kind(data)]
+    return DEFAULT_PRESETS[kind or file_kind_name(data)]
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,9 @@ import json
 import h5py
 import numpy as np
 
-FORMAT_NAME = "deeptrack-pairs"
+from deeptrack_cli.formats import PAIRS_FORMAT
+
+FORMAT_NAME = PAIRS_FORMAT
 FORMAT_VERSION = 1
 POSITIONS_GROUP = "positions"
 

@@ -18,10 +18,11 @@ from pathlib import Path
 from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.train import CombineConfig, CVConfig
 from deeptrack_cli.data.kinds import dataset_kind
-from deeptrack_cli.data.kinds.base import FOLD_RESULT, PAIRS
+from deeptrack_cli.data.kinds.base import FOLD_RESULT
 from deeptrack_cli.data.kinds.pairs import PAIR_KIND, CVResult
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
+from deeptrack_cli.formats import PAIRS
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, models_from_checkpoint, write_ensemble
 from deeptrack_cli.model.ensemble import average_answers
 from deeptrack_cli.model.inference import answer_classes, answer_velocities

@@ -14,8 +14,9 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.data.layout import image_filter
+from deeptrack_cli.formats import EPISODES_FORMAT
 
-FORMAT_NAME = "deeptrack-episodes"
+FORMAT_NAME = EPISODES_FORMAT
 FORMAT_VERSION = 1
 EPISODES_GROUP = "episodes"
 FRAMES = "frames"

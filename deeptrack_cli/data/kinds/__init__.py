@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from deeptrack_cli.data.kinds.base import EPISODES, PAIRS, DatasetKind, file_kind_name
+from deeptrack_cli.data.kinds.base import DatasetKind
 from deeptrack_cli.data.kinds.episodes import EPISODE_KIND
 from deeptrack_cli.data.kinds.pairs import PAIR_KIND
+from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
 
 KINDS: dict[str, DatasetKind] = {PAIRS: PAIR_KIND, EPISODES: EPISODE_KIND}
 
@@ -16,4 +17,4 @@ def dataset_kind(path: str | Path) -> DatasetKind:
     return KINDS[file_kind_name(path)]
 
 
-__all__ = ["EPISODES", "KINDS", "PAIRS", "DatasetKind", "dataset_kind"]
+__all__ = ["KINDS", "DatasetKind", "dataset_kind"]

@@ -5,7 +5,7 @@ A pair dataset (`deeptrack collect`, grouped by position) and an episode dataset
 cross-validated, evaluated and summarised differently; each kind gives its own way once, in
 its own module, and the commands ask the file's kind and call it.
 
-This module names a kind without importing any: the config layer uses ``file_kind_name``.
+Which kind a file is, without importing any kind, is ``deeptrack_cli.formats.file_kind_name``.
 """
 
 from __future__ import annotations
@@ -20,11 +20,8 @@ from typing import Any
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
 from deeptrack_cli.errors import UserInputError
 
-PAIRS = "pairs"
-EPISODES = "episodes"
 FOLD_RESULT = "fold_result.json"  # each cross-validation fold's held-out result, in its folder
 
 
@@ -34,19 +31,6 @@ class DatasetInfo:
     fingerprint: str
     classes: np.ndarray  # (K, 2)
     collect_config: dict  # how the data was made: the closed loop rebuilds the same scene from it
-
-
-def file_kind_name(path: str | Path) -> str:
-    """'episodes' for an HDF5 file in the continuous format, 'pairs' for anything else.
-
-    A missing or unreadable file is a pair dataset here, so that opening it gives the pair
-    reader's clear error.
-    """
-    try:
-        with h5py.File(path, "r") as handle:
-            return EPISODES if handle.attrs.get("format") == EPISODES_FORMAT else PAIRS
-    except (OSError, ValueError):
-        return PAIRS
 
 
 class DatasetKind(ABC):

@@ -16,9 +16,10 @@ import numpy as np
 
 from deeptrack_cli.configs.world import stored_world
 from deeptrack_cli.data import dataset
-from deeptrack_cli.data.kinds.base import FOLD_RESULT, PAIRS, DatasetInfo, DatasetKind, folds_but
+from deeptrack_cli.data.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.files import write_csv, write_json
+from deeptrack_cli.formats import PAIRS
 from deeptrack_cli.train.table1 import (
     PAPER_MEAN,
     PAPER_TABLE1,
