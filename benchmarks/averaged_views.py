@@ -15,12 +15,12 @@ import argparse
 
 import numpy as np
 
-from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.ensemble import average_answers
 from deeptrack_cli.model.inference import answer_classes
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.evaluate import member_answers
+from deeptrack_cli.train.kinds import dataset_kind
 
 
 def main() -> None:

@@ -60,8 +60,8 @@ def reader_accuracy(data: dict, classes: np.ndarray, spread: tuple[float, float]
 
 
 def model_by_range(model: str, path: str, positions: list[str], data: dict, classes: np.ndarray) -> None:
-    from deeptrack_cli.data.kinds.pairs import PAIR_KIND
     from deeptrack_cli.train.evaluate import evaluate_pairs
+    from deeptrack_cli.train.kinds.pairs import PAIR_KIND
 
     result = evaluate_pairs(PAIR_KIND, model, path, tuple(positions), test_mirror=True)
     distance = np.hypot(*(data["target_pose_after"][:, :2] - data["follower_pose"][:, :2]).T)

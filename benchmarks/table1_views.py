@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, models_from_checkpoint, write_ensemble
@@ -35,6 +34,7 @@ from deeptrack_cli.model.ensemble import average_answers
 from deeptrack_cli.model.inference import answer_classes, answer_velocities, class_probabilities
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.evaluate import member_answers
+from deeptrack_cli.train.kinds import dataset_kind
 
 COMMON = ["--preset", "cpu", "--lr-shape", "cosine"]
 WINDOW = ["--window", "0.5", "--window-fit", "4", "--window-coords"]

@@ -39,12 +39,12 @@ import numpy as np
 from deeptrack_cli import presets
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
-from deeptrack_cli.data.kinds.pairs import PAIR_KIND
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import load_split
 from deeptrack_cli.model.inference import answer_classes, predict_mirror_averaged
 from deeptrack_cli.model.network import FULL_ROWS
 from deeptrack_cli.model.runtime import pick_runtime
+from deeptrack_cli.train.kinds.pairs import PAIR_KIND
 from deeptrack_cli.train.pairs import PairSet, load_pairs
 from deeptrack_cli.train.trainer import fit
 

@@ -81,7 +81,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_the_package_has_no_import_circle():
     graph = import_graph(PACKAGE)
-    assert len(graph) > 100 and "deeptrack_cli.data.kinds.base" in graph["deeptrack_cli.train.trainer"]
+    assert len(graph) > 100 and "deeptrack_cli.train.kinds.base" in graph["deeptrack_cli.train.trainer"]
     cycle = find_cycle(graph)
     assert cycle is None, "import circle: " + " -> ".join(cycle)
 

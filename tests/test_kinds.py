@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 
 from deeptrack_cli.configs.train import CVConfig, TrainConfig
-from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.formats import EPISODES, PAIRS
 from deeptrack_cli.train.cross_validation import cross_validate
+from deeptrack_cli.train.kinds import dataset_kind
 from tests.pins import pins
 from tests.test_kind_pins import PIN_FILE, digest
 

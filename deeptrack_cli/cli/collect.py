@@ -14,11 +14,11 @@ from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, 
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.configs.world import WorldConfig
-from deeptrack_cli.data.kinds import dataset_kind
 from deeptrack_cli.domain.classes import load_class_file, shipped_tables
 from deeptrack_cli.errors import damaged_file
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.ray_head import start_early
+from deeptrack_cli.train.kinds import dataset_kind
 
 # the stages are imported inside the commands (torch, pybullet: some 2 s), so that `--help` is
 # quick and a Ray instance a collection asks for starts while they import

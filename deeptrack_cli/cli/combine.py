@@ -22,8 +22,8 @@ def combine_command(
     with user_errors():
         config = source.build()
         if config.runs:
-            from deeptrack_cli.data.kinds.pairs import PAIR_KIND
             from deeptrack_cli.train.combine_cv import combine_cross_validations
+            from deeptrack_cli.train.kinds.pairs import PAIR_KIND
 
             result = combine_cross_validations(config, on_fold=lambda k, n: typer.echo(f"fold {k}/{n}", err=True),
                                                resume=resume)

@@ -11,12 +11,12 @@ from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
 from deeptrack_cli.configs.world import WorldConfig
-from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.ray_head import start_early
+from deeptrack_cli.train.kinds import DatasetKind, dataset_kind
 
 # torch is imported inside the commands that need it: `collect` workers re-import this
 # module when they start, and should not pay for torch.

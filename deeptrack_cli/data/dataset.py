@@ -1,4 +1,4 @@
-"""Reading a pair dataset: open with a clear error, summarise, and check its layout."""
+"""Reading a pair dataset: open with a clear error, summarise, check its layout, and a gallery of its classes."""
 
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ from deeptrack_cli.data.layout import (
 )
 from deeptrack_cli.domain.classes import mislabelled, nearest_class
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.viz.gallery import pair_tile, tile_grid
 
 REPAIR = "collect it again with `deeptrack collect`"
 READ_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError, AttributeError)
@@ -285,3 +286,27 @@ def _check_position(name: str, group: h5py.Group, classes: np.ndarray, config: d
         if key not in group.attrs:
             problems.append(f"position {name}: attribute {key} missing")
     return problems
+
+
+def class_gallery(handle: h5py.File, per_class: int = 2, seed: int = 0) -> np.ndarray:
+    """``per_class`` random pairs of every class, one row per class."""
+    classes = np.asarray(handle.attrs["classes"])
+    group = handle[POSITIONS_GROUP]
+    index = [(name, i, int(label)) for name in sorted(group) for i, label in enumerate(group[name]["label"][()])]
+    rng = np.random.default_rng(seed)
+    tiles = []
+    for k, (v, w) in enumerate(classes):
+        members = [entry for entry in index if entry[2] == k]
+        picks = rng.permutation(len(members))[:per_class]
+        for j in range(per_class):
+            if j < len(picks):
+                name, i, _ = members[picks[j]]
+                pos = group[name]
+                vel = pos["velocity"][i]
+                caption = f"class {k} [{v:.1f}, {w:+.1f}]  sent [{vel[0]:.2f}, {vel[1]:+.2f}]  position {name}"
+                tiles.append(pair_tile(pos["image1"][i], pos["image2"][i], caption))
+            else:
+                blank = np.full_like(tiles[0], 255) if tiles else None
+                if blank is not None:
+                    tiles.append(blank)
+    return tile_grid(tiles, per_class)

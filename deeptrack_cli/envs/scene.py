@@ -14,7 +14,7 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
     the paper's scene for stop-and-go, the continuous camera and physics rate for continuous.
     """
     if data:
-        from deeptrack_cli.data.kinds import dataset_kind  # its reader checks the file and names what is wrong
+        from deeptrack_cli.train.kinds import dataset_kind  # its reader checks the file and names what is wrong
 
         with dataset_kind(data).open(data) as handle:
             return collect_config_from_dict(json.loads(handle.attrs["config"]))

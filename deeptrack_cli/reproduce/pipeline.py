@@ -23,7 +23,7 @@ from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.collect import collect
-from deeptrack_cli.data.dataset import open_pairs, summarize
+from deeptrack_cli.data.dataset import class_gallery, open_pairs, summarize
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.files import write_json
@@ -35,7 +35,7 @@ from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.cross_validation import cross_validate
 from deeptrack_cli.train.session import train_model
-from deeptrack_cli.viz.gallery import class_gallery, save_rgb
+from deeptrack_cli.viz.gallery import save_rgb
 
 STAGES_FILE = "stages.json"
 

@@ -17,9 +17,6 @@ from pathlib import Path
 
 from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.train import CombineConfig, CVConfig
-from deeptrack_cli.data.kinds import dataset_kind
-from deeptrack_cli.data.kinds.base import FOLD_RESULT
-from deeptrack_cli.data.kinds.pairs import PAIR_KIND, CVResult
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.formats import PAIRS
@@ -29,6 +26,9 @@ from deeptrack_cli.model.inference import answer_classes, answer_velocities
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
 from deeptrack_cli.train.evaluate import member_answers
+from deeptrack_cli.train.kinds import dataset_kind
+from deeptrack_cli.train.kinds.base import FOLD_RESULT
+from deeptrack_cli.train.kinds.pairs import PAIR_KIND, CVResult
 
 
 def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int], None] | None = None,

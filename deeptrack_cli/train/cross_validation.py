@@ -2,7 +2,7 @@
 
 A pair dataset gives the paper's Table 1 (folds of whole positions); a continuous dataset the
 follower's heads on folds of whole episodes. What a fold trains and scores, and the tables
-made of the folds, are the kind's (``deeptrack_cli.data.kinds``); the split, the run folder,
+made of the folds, are the kind's (``deeptrack_cli.train.kinds``); the split, the run folder,
 resuming and training folds side by side are the same for both.
 """
 
@@ -17,15 +17,15 @@ from pathlib import Path
 from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.backend import BACKEND_FIELDS, RAY
 from deeptrack_cli.configs.train import CVConfig
-from deeptrack_cli.data.kinds import KINDS, DatasetKind, dataset_kind
-from deeptrack_cli.data.kinds.base import FOLD_RESULT, folds_but
-from deeptrack_cli.data.kinds.pairs import CVResult, format_table1
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import load_checkpoint
 from deeptrack_cli.model.network import ModelConfig
 from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
+from deeptrack_cli.train.kinds import KINDS, DatasetKind, dataset_kind
+from deeptrack_cli.train.kinds.base import FOLD_RESULT, folds_but
+from deeptrack_cli.train.kinds.pairs import CVResult, format_table1
 from deeptrack_cli.train.table1 import PAPER_MEAN
 from deeptrack_cli.train.trainer import RUN_ONLY_FIELDS as TRAIN_RUN_ONLY
 from deeptrack_cli.workers import Backend, report, run_in_workers

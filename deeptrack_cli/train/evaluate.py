@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from deeptrack_cli.data.kinds.base import DatasetKind
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import (
@@ -29,6 +28,7 @@ from deeptrack_cli.model.inference import answer_classes, answer_velocities, pre
 from deeptrack_cli.model.network import POSE, POSE_SCALE, VELOCITY, VELOCITY_SCALE
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.train.follower import follower_outputs, follower_tasks, validate_follower
+from deeptrack_cli.train.kinds.base import DatasetKind
 from deeptrack_cli.train.metrics import accuracy, confusion_matrix, per_class
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.viz.curves import plot_confusion

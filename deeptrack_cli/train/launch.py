@@ -17,10 +17,10 @@ import tempfile
 from pathlib import Path
 
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.data.kinds import DatasetKind
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.runs import check_run_folder
 from deeptrack_cli.train import distributed
+from deeptrack_cli.train.kinds import DatasetKind
 
 NPROC_FLAG = "--nproc"
 

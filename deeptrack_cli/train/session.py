@@ -1,7 +1,7 @@
 """`deeptrack train`: open the dataset, pick its groups, decode once, fit, write the run folder.
 
 A pair dataset trains the paper's network on positions; a continuous dataset trains the
-follower on whole episodes. The recipe is the dataset kind's (``deeptrack_cli.data.kinds``).
+follower on whole episodes. The recipe is the dataset kind's (``deeptrack_cli.train.kinds``).
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.data.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.runs import WEIGHTS, write_config
 from deeptrack_cli.train import distributed
+from deeptrack_cli.train.kinds import DatasetKind, dataset_kind
 from deeptrack_cli.train.trainer import TrainResult
 
 

@@ -14,7 +14,6 @@ import torch
 from torch import nn
 
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.data.kinds.base import DatasetInfo
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import is_ensemble, load_checkpoint, save_checkpoint
@@ -32,6 +31,7 @@ from deeptrack_cli.runs import WEIGHTS, changed_settings, write_results
 from deeptrack_cli.train import distributed
 from deeptrack_cli.train.follower_tasks import VelocityTask
 from deeptrack_cli.train.hints import simulated_hints
+from deeptrack_cli.train.kinds.base import DatasetInfo
 from deeptrack_cli.train.pairs import PairSet
 from deeptrack_cli.train.task import Batch, ClassTask, Task, mirror_batch
 

@@ -1,14 +1,15 @@
-"""Galleries of image pairs, I1 beside I2, like the paper's Figures 7 and 11."""
+"""Galleries of image pairs, I1 beside I2, like the paper's Figures 7 and 11: the tiles, the sheet, the PNG.
+
+Each dataset's own gallery is drawn by its reader with these (``data/dataset.py``, ``data/episodes/reader.py``).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import cv2
-import h5py
 import numpy as np
 
-from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_path
 
@@ -44,27 +45,3 @@ def save_rgb(path: str | Path, image: np.ndarray) -> None:
     with atomic_path(path) as tmp:
         if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
             raise UserInputError(f"could not write the image {path}; use a .png or .jpg name in a writable folder")
-
-
-def class_gallery(handle: h5py.File, per_class: int = 2, seed: int = 0) -> np.ndarray:
-    """``per_class`` random pairs of every class, one row per class."""
-    classes = np.asarray(handle.attrs["classes"])
-    group = handle[POSITIONS_GROUP]
-    index = [(name, i, int(label)) for name in sorted(group) for i, label in enumerate(group[name]["label"][()])]
-    rng = np.random.default_rng(seed)
-    tiles = []
-    for k, (v, w) in enumerate(classes):
-        members = [entry for entry in index if entry[2] == k]
-        picks = rng.permutation(len(members))[:per_class]
-        for j in range(per_class):
-            if j < len(picks):
-                name, i, _ = members[picks[j]]
-                pos = group[name]
-                vel = pos["velocity"][i]
-                caption = f"class {k} [{v:.1f}, {w:+.1f}]  sent [{vel[0]:.2f}, {vel[1]:+.2f}]  position {name}"
-                tiles.append(pair_tile(pos["image1"][i], pos["image2"][i], caption))
-            else:
-                blank = np.full_like(tiles[0], 255) if tiles else None
-                if blank is not None:
-                    tiles.append(blank)
-    return tile_grid(tiles, per_class)

@@ -16,10 +16,10 @@ import numpy as np
 
 from deeptrack_cli.configs.world import stored_world
 from deeptrack_cli.data import dataset
-from deeptrack_cli.data.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.formats import PAIRS
+from deeptrack_cli.train.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.train.table1 import (
     PAPER_MEAN,
     PAPER_TABLE1,
@@ -29,7 +29,6 @@ from deeptrack_cli.train.table1 import (
     table1_text,
     table_row,
 )
-from deeptrack_cli.viz.gallery import class_gallery
 
 if TYPE_CHECKING:
     from deeptrack_cli.train.evaluate import Evaluation
@@ -77,7 +76,7 @@ class PairKind(DatasetKind):
         return dataset.check(handle)
 
     def gallery(self, handle: h5py.File) -> np.ndarray:
-        return class_gallery(handle)
+        return dataset.class_gallery(handle)
 
     def format_summary(self, summary: dataset.DatasetSummary) -> str:
         return format_summary(summary)

@@ -20,9 +20,9 @@ import numpy as np
 
 from deeptrack_cli.data.episodes import reader
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, episodes_fingerprint
-from deeptrack_cli.data.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.formats import EPISODES
+from deeptrack_cli.train.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.train.table1 import csv_row, mean_and_std, table_header, table_row
 
 STORED_KIND = "continuous"  # what a run folder's config.json calls this kind of data
