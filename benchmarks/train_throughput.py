@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from deeptrack_cli.configs.presets import preset_config
 from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet
 from deeptrack_cli.model.runtime import Runtime, bf16_supported, pick_runtime, to_input
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.train.task import Batch, ClassTask
 from deeptrack_cli.train.trainer import train_step
 

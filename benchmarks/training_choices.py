@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli import presets
+from deeptrack_cli.configs import presets
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint

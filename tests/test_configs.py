@@ -12,11 +12,11 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.cli.options import field_comments, field_options
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.loader import config_from_dict
+from deeptrack_cli.configs.presets import PRESETS
 from deeptrack_cli.configs.reproduce import ReproduceConfig, quick_config
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import CVConfig, TrainConfig
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.presets import PRESETS
 from tests.test_collect_cli import assert_one_line_error
 
 STAGES = [

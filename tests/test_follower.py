@@ -11,6 +11,7 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.presets import preset_config
 from deeptrack_cli.control.law import TargetEstimate, follow
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.network import (
@@ -22,7 +23,6 @@ from deeptrack_cli.model.network import (
     VISIBLE_LOGIT,
     DeepTrackNet,
 )
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error
 

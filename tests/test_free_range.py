@@ -178,10 +178,10 @@ def test_a_follower_takes_a_scan_from_elsewhere_and_refuses_a_bad_one(tiny_follo
 
 
 def test_init_from_a_follower_without_the_free_range_head_keeps_every_other_weight(tmp_path):
+    from deeptrack_cli.configs.presets import preset_config
     from deeptrack_cli.configs.train import TrainConfig
     from deeptrack_cli.model.checkpoint import save_checkpoint
     from deeptrack_cli.model.network import DeepTrackNet
-    from deeptrack_cli.presets import preset_config
     from deeptrack_cli.train.trainer import _start_from
 
     with_head = preset_config("follower-tiny", 8)

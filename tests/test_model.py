@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
+from deeptrack_cli.configs.presets import PRESETS, preset_config
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.network import CLASS_LOGITS, DeepTrackNet, branch_output_size
-from deeptrack_cli.presets import PRESETS, preset_config
 
 
 def test_paper_preset_shapes_layer_by_layer():

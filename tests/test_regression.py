@@ -11,10 +11,10 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.presets import preset_config
 from deeptrack_cli.domain.classes import PAPER_CLASSES, nearest_class
 from deeptrack_cli.model.inference import answer_classes, answer_velocities
 from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, VELOCITY_SCALE, DeepTrackNet, ModelConfig, ScaledTanh
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.train.follower_tasks import VelocityTask
 from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error

@@ -11,10 +11,10 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.presets import preset_config
 from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.network import POSE, POSE_SCALE, DeepTrackNet, hint_band
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.train.hints import KNOWN_SHARE, simulated_hints, validation_hints
 from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error

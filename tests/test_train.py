@@ -222,7 +222,7 @@ def test_cv_resumes_at_the_fold_it_stopped_in(learnable_dataset, tmp_path):
 
 def test_cv_resumed_with_other_settings_is_refused(learnable_dataset, tmp_path, monkeypatch):
     """Folds finished under other settings must not be mixed into a new table."""
-    from deeptrack_cli import presets
+    from deeptrack_cli.configs import presets
 
     out = tmp_path / "cv"
     args = ["cv", "--data", learnable_dataset, "--folds", "2", "--epochs", "1", "--out", out, *FAST]
@@ -238,7 +238,7 @@ def test_cv_resumed_with_other_settings_is_refused(learnable_dataset, tmp_path, 
 
 
 def test_train_resumed_with_another_network_is_refused(learnable_dataset, tmp_path, monkeypatch):
-    from deeptrack_cli import presets
+    from deeptrack_cli.configs import presets
 
     args = ["train", "--data", learnable_dataset, "--epochs", "2", "--out", tmp_path / "run", *FAST]
     assert run(*args).exit_code == 0

@@ -12,10 +12,10 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.network import WindowSpec
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
-from deeptrack_cli.model.config import WindowSpec
 from deeptrack_cli.model.inference import PairPredictor, predict
 from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import pick_runtime

@@ -8,11 +8,11 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
+from deeptrack_cli.configs.network import ModelConfig
+from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 from deeptrack_cli.configs.world import WORLDS, WorldConfig, store_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
-from deeptrack_cli.model.config import ModelConfig
-from deeptrack_cli.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")

@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from deeptrack_cli.configs.network import FREE_RANGE_BINS as FREE_BINS
+from deeptrack_cli.configs.network import FREE_RANGE_SCALE as MAX_RANGE
 from deeptrack_cli.configs.sim import RobotConfig
-from deeptrack_cli.model.config import FREE_RANGE_BINS as FREE_BINS
-from deeptrack_cli.model.config import FREE_RANGE_SCALE as MAX_RANGE
 
 if TYPE_CHECKING:  # the follower reads scans without the simulator
     from deeptrack_cli.sim.obstacles import Obstacle

@@ -18,7 +18,7 @@ import math
 import torch
 from torch import nn
 
-from deeptrack_cli.model.config import (  # noqa: F401  (the network's names, where callers look for them)
+from deeptrack_cli.configs.network import (  # noqa: F401  (the network's names, where callers look for them)
     CLASS_LOGITS,
     FREE_RANGE,
     FREE_RANGE_BINS,

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from deeptrack_cli.model.config import COORD_CHANNELS, FULL_ROWS, NO_WINDOW, ModelConfig, WindowSpec
+from deeptrack_cli.configs.network import COORD_CHANNELS, FULL_ROWS, NO_WINDOW, ModelConfig, WindowSpec
 from deeptrack_cli.vision.detection import FLOOR_ROWS, MIN_ASPECT, MIN_FILL, find_boxes
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from deeptrack_cli.baseline.evaluate import run_baseline
 from deeptrack_cli.configs.baseline import BaselineConfig
+from deeptrack_cli.configs.presets import preset_config
 from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.collect import collect
@@ -30,7 +31,6 @@ from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import model_digest, write_ensemble
 from deeptrack_cli.monitor import StageMonitor
 from deeptrack_cli.paths import check_outputs
-from deeptrack_cli.presets import preset_config
 from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.cross_validation import cross_validate

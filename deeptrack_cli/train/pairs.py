@@ -21,12 +21,12 @@ from typing import ClassVar
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.network import NO_WINDOW, WindowSpec
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.episodes.layout import DISTRACTORS, EPISODES_GROUP, FRAMES, FREE_RANGE_TRUTH
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.formats import EPISODES, PAIRS
-from deeptrack_cli.model.config import NO_WINDOW, WindowSpec
 from deeptrack_cli.model.network import FREE_RANGE_BINS, FULL_ROWS
 from deeptrack_cli.model.window import cut_pair, resize_square
 from deeptrack_cli.train.task import Batch

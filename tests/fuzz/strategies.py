@@ -8,7 +8,7 @@ import os
 from hypothesis import strategies as st
 
 from deeptrack_cli.configs import collect, episodes, track, train
-from deeptrack_cli.presets import HEAD_NAMES, PRESETS
+from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS
 
 DEEP = os.environ.get("DEEPTRACK_FUZZ", "ci") == "deep"
 

@@ -12,8 +12,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from deeptrack_cli.configs.network import CLASS_LOGITS, FREE_RANGE, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.config import CLASS_LOGITS, FREE_RANGE, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
 
 FOLLOWER_HEADS = (CLASS_LOGITS, VELOCITY, POSE, VISIBLE_LOGIT, FREE_RANGE)
 # short names of the network's outputs, for --heads

@@ -1,11 +1,13 @@
 """What rebuilds the Deep-Track network, without torch: the names of its outputs, their units and
-``ModelConfig``, which every checkpoint carries. Configs and presets read this module, so the
-CLI can parse options without importing torch.
+``ModelConfig``, which every checkpoint carries. The network (``model/``) is built from it; the
+training config and the presets read it, so the CLI can parse options without importing torch.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+
+from deeptrack_cli.configs.loader import config_from_dict
 
 CLASS_LOGITS = "class_logits"  # (N, K): one logit per velocity class
 VELOCITY = "velocity"  # (N, 2): the target's [v, w], scaled by VELOCITY_SCALE
@@ -125,6 +127,4 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> ModelConfig:
-        from deeptrack_cli.configs.loader import config_from_dict
-
         return config_from_dict(cls, data, "model_config")
