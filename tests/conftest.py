@@ -78,7 +78,7 @@ def tiny_follower(tiny_episodes, tmp_path_factory) -> Path:
 
 def stop_and_go_spec_of(config):
     """The stop-and-go world `track` builds for ``config``."""
-    from deeptrack_cli.envs.scene import scene_config
     from deeptrack_cli.envs.stop_and_go import stop_and_go_spec
+    from deeptrack_cli.track.scene import scene_config
 
     return stop_and_go_spec(config, scene_config(config.data, config.model, config.mode))

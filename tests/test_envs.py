@@ -11,9 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import deeptrack_cli  # noqa: F401  (registers the environments)
-from deeptrack_cli.envs.registration import FOLLOW_ID, STOP_AND_GO_ID
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.policies import check_policy_names, known_policies
+from deeptrack_cli.track.registration import FOLLOW_ID, STOP_AND_GO_ID
 
 TINY = dict(image_size="64x48", seconds=3.0)
 
@@ -79,7 +79,7 @@ def test_same_seed_and_actions_give_the_same_frames_and_rewards_another_seed_ano
 def test_reset_draws_the_episodes_that_track_draws():
     from deeptrack_cli.configs.track import TrackConfig
     from deeptrack_cli.envs.follow_spec import track_spec
-    from deeptrack_cli.envs.scene import scene_config
+    from deeptrack_cli.track.scene import scene_config
 
     config = TrackConfig(mode="continuous", seed=4, **TINY)
     spec = track_spec(config, scene_config(None, None, "continuous"))

@@ -172,7 +172,7 @@ def test_the_follow_world_records_the_expert_aiming_at_the_target():
 def test_bad_world_options_get_one_line(options, words):
     with pytest.raises(UserInputError) as error:
         from deeptrack_cli.envs.follow_spec import track_spec
-        from deeptrack_cli.envs.scene import scene_config
+        from deeptrack_cli.track.scene import scene_config
 
         config = TrackConfig(mode="continuous", **options)
         track_spec(config, scene_config(None, None, "continuous"))

@@ -142,7 +142,7 @@ def test_a_collection_draws_its_rooms_from_its_own_stream():
     from deeptrack_cli.configs.track import TrackConfig
     from deeptrack_cli.envs.follow import FollowEnv
     from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, recording_spec, track_spec
-    from deeptrack_cli.envs.scene import scene_config
+    from deeptrack_cli.track.scene import scene_config
 
     recorded = recording_spec(dataclasses.replace(episode_config("unused"), world=AMBIGUOUS))
     track = TrackConfig(mode="continuous", world="ambiguous", image_size="64x48")

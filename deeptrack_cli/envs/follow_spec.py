@@ -53,7 +53,7 @@ def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
     """`track --mode continuous`'s world: the scene (with --image-size/--physics-hz), ranges and a scripted file.
 
     The scene is the one its episodes were recorded in (a continuous dataset's or a follower
-    checkpoint's, physics rate included), or the continuous default (envs.scene.scene_config).
+    checkpoint's, physics rate included), or the continuous default (track.scene.scene_config).
     """
     sim = collect.world_sim
     if config.image_size:

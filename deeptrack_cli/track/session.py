@@ -15,7 +15,6 @@ from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.rollout import rollout
-from deeptrack_cli.envs.scene import scene_config
 from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec, stop_and_go_spec
 from deeptrack_cli.envs.stop_and_go_episode import Episode
 from deeptrack_cli.files import write_csv, write_json
@@ -25,6 +24,7 @@ from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.track.continuous.session import ServoResult, track_continuous
 from deeptrack_cli.track.metrics import METRICS, episode_metrics, summarize
+from deeptrack_cli.track.scene import scene_config
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.trajectories import plot_trajectories
 from deeptrack_cli.workers import Backend, report, run_in_workers

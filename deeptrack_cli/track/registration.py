@@ -48,17 +48,19 @@ def _optional(hint: Any) -> bool:
 
 
 def make_follow_env(render_mode: str | None = None, **options: Any):
+    # the world's modules (OpenCV, the simulator's, the readers') load when one is made, not on `import deeptrack_cli`
     from deeptrack_cli.envs.follow import FollowEnv
     from deeptrack_cli.envs.follow_spec import track_spec
-    from deeptrack_cli.envs.scene import scene_config
+    from deeptrack_cli.track.scene import scene_config
 
     config = world_config("continuous", FOLLOW_OPTIONS, options)
     return FollowEnv(track_spec(config, scene_config(config.data, config.model, config.mode)), render_mode)
 
 
 def make_stop_and_go_env(render_mode: str | None = None, **options: Any):
-    from deeptrack_cli.envs.scene import scene_config
+    # the world's modules (OpenCV, the simulator's, the readers') load when one is made, not on `import deeptrack_cli`
     from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, stop_and_go_spec
+    from deeptrack_cli.track.scene import scene_config
 
     config = world_config("stop-and-go", STOP_AND_GO_OPTIONS, options)
     return StopAndGoEnv(stop_and_go_spec(config, scene_config(config.data, config.model, config.mode)), render_mode)
@@ -67,6 +69,6 @@ def make_stop_and_go_env(render_mode: str | None = None, **options: Any):
 def register_envs() -> None:
     """Register both ids once (importing ``deeptrack_cli`` calls this)."""
     if FOLLOW_ID not in gym.registry:
-        gym.register(FOLLOW_ID, entry_point="deeptrack_cli.envs.registration:make_follow_env")
+        gym.register(FOLLOW_ID, entry_point="deeptrack_cli.track.registration:make_follow_env")
     if STOP_AND_GO_ID not in gym.registry:
-        gym.register(STOP_AND_GO_ID, entry_point="deeptrack_cli.envs.registration:make_stop_and_go_env")
+        gym.register(STOP_AND_GO_ID, entry_point="deeptrack_cli.track.registration:make_stop_and_go_env")

@@ -5,6 +5,11 @@ from __future__ import annotations
 import json
 
 from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict, continuous_collect_config
+from deeptrack_cli.data.dataset import open_pairs
+from deeptrack_cli.data.episodes.reader import open_episodes
+from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
+
+OPENERS = {PAIRS: open_pairs, EPISODES: open_episodes}  # each reader checks its file and names what is wrong
 
 
 def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfig:
@@ -14,12 +19,10 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
     the paper's scene for stop-and-go, the continuous camera and physics rate for continuous.
     """
     if data:
-        from deeptrack_cli.train.kinds import dataset_kind  # its reader checks the file and names what is wrong
-
-        with dataset_kind(data).open(data) as handle:
+        with OPENERS[file_kind_name(data)](data) as handle:
             return collect_config_from_dict(json.loads(handle.attrs["config"]))
     if model:
-        from deeptrack_cli.model.checkpoint import load_checkpoint
+        from deeptrack_cli.model.checkpoint import load_checkpoint  # torch: only when a checkpoint gives the scene
 
         stored = load_checkpoint(model).get("collect_config")
         if stored:
