@@ -24,7 +24,7 @@ predicts the target, so that of two look-alikes it reads the one it has been fol
 told nothing while no track is kept, or without association.
 
 With ``avoid`` (the default) and a network with a free-range head (or a scan passed to ``act``),
-the law's command goes round what the camera shows (control/avoidance.py): the scans' hits of
+the law's command goes round what the camera shows (envs/avoidance.py): the scans' hits of
 the last seconds, moved by the follower's own odometry, and the expert's look-ahead on them.
 
 ``act`` is total: a call either answers a finite (v, w) or raises a ``ValueError`` naming what
@@ -60,9 +60,9 @@ from deeptrack_cli.control.association import (
     Prediction,
     associate,
 )
-from deeptrack_cli.control.avoidance import Surroundings
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
+from deeptrack_cli.envs.avoidance import Surroundings
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower_state import FollowerReading, FollowerState
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
@@ -113,7 +113,7 @@ class Follower:
         self.associate = associate and self.filter is not None
         self.camera, self.gate = camera, gate
         # the way round what the camera shows: kept hits of the free-range scans, from the network's
-        # free-range head or passed to ``act`` (control/avoidance.py)
+        # free-range head or passed to ``act`` (envs/avoidance.py)
         hfov = camera.hfov_deg if camera is not None else CameraConfig().hfov_deg
         self.reads_free_range = FREE_RANGE in predictor.heads
         self.surroundings = Surroundings(hfov, FREE_RANGE_BINS) if avoid else None

@@ -40,7 +40,7 @@ class FollowerState:
     last_accepted: float | None
     filter: tuple | None  # the filter's pose, state and covariance
     network_seconds: float
-    seen: tuple | None = None  # the kept free-range hits and their times (control/avoidance.py)
+    seen: tuple | None = None  # the kept free-range hits and their times (envs/avoidance.py)
 
     @classmethod
     def of(cls, follower: Any) -> FollowerState:

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from deeptrack_cli.control.avoidance import SeenPoints, Surroundings
 from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.episodes.layout import FREE_RANGE_TRUTH
+from deeptrack_cli.envs.avoidance import SeenPoints, Surroundings
 from deeptrack_cli.envs.free_range import MAX_RANGE, bin_bearings, free_ranges
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower

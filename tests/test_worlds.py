@@ -191,7 +191,7 @@ def test_the_cli_refuses_a_bad_world_with_exit_2(tmp_path):
 
 
 def test_the_expert_turns_back_to_a_target_the_steering_rule_would_keep_out_of_view():
-    from deeptrack_cli.control.lookahead import RESCUE_AFTER, VIEW_BUDGET, Drive, Scene2D, plan, time_out_of_view
+    from deeptrack_cli.envs.lookahead import RESCUE_AFTER, VIEW_BUDGET, Drive, Scene2D, plan, time_out_of_view
 
     room = Room(5.0, ((0.7, 0.3, 0.15),))  # a pillar ahead on the left, the target beyond it, out of view
     drive = Drive(np.array([0.0, 0.0, 0.0]), np.array([0.5, 0.0]), 1.0, 1.0, 0.115)
@@ -208,7 +208,7 @@ def test_the_expert_turns_back_to_a_target_the_steering_rule_would_keep_out_of_v
 
 
 def test_with_an_obstacle_right_ahead_the_expert_drives_round_it_closely_instead_of_facing_it():
-    from deeptrack_cli.control.lookahead import TIGHT_CLEARANCE, Drive, Scene2D, steered
+    from deeptrack_cli.envs.lookahead import TIGHT_CLEARANCE, Drive, Scene2D, steered
 
     ahead = (0.6 * math.cos(math.radians(20)), 0.6 * math.sin(math.radians(20)), 0.3)
     room = Room(5.0, (ahead,))  # 0.3 m of floor to a drum 20 degrees left of ahead, the target behind it
@@ -224,7 +224,7 @@ def test_with_an_obstacle_right_ahead_the_expert_drives_round_it_closely_instead
 
 
 def test_the_view_rescue_backs_off_from_a_drum_rather_than_turn_back_to_face_it():
-    from deeptrack_cli.control.lookahead import (
+    from deeptrack_cli.envs.lookahead import (
         LOSS_AFTER,
         RESCUE_AFTER,
         Drive,
@@ -259,7 +259,7 @@ def test_the_view_rescue_backs_off_from_a_drum_rather_than_turn_back_to_face_it(
 
 
 def test_backing_off_against_a_wall_stops_and_keeps_facing_the_target():
-    from deeptrack_cli.control.lookahead import Drive, Scene2D, steered
+    from deeptrack_cli.envs.lookahead import Drive, Scene2D, steered
 
     room = Room(5.0)
     drive = Drive(np.array([-4.75, 0.0, 0.0]), np.zeros(2), 1.0, 1.0, 0.115)  # its back 0.07 m from the wall
@@ -268,7 +268,7 @@ def test_backing_off_against_a_wall_stops_and_keeps_facing_the_target():
 
 
 def test_the_rescue_prefers_keeping_the_target_then_a_way_on_then_the_cost():
-    from deeptrack_cli.control.lookahead import choose
+    from deeptrack_cli.envs.lookahead import choose
 
     cost = np.array([1.0, 2.0, 3.0, 4.0])
     ok = np.array([True, True, True, False])

@@ -7,7 +7,7 @@ already passes to ``Follower.act``) for ``KEEP_SECONDS``, so a corner that has l
 while the follower turns is still there. A kept point that comes back into view is dropped
 when the new scan sees past it, and kept while something nearer hides it.
 
-The command is the privileged expert's rule (``control/lookahead.py``) on these points and on
+The command is the privileged expert's rule (``envs/lookahead.py``) on these points and on
 the follower's own estimate of the target: the law's command while its arc keeps clear, else
 the clear turn nearest it, and when that would keep the target out of view too long the clear
 command that brings it back soonest. No map, no localisation: points of the last seconds only.
@@ -22,9 +22,9 @@ import numpy as np
 
 from deeptrack_cli.configs.sim import RobotConfig
 from deeptrack_cli.control.law import TargetEstimate
-from deeptrack_cli.control.lookahead import Drive, Scene2D, plan
 from deeptrack_cli.control.target_filter import drive_arc
 from deeptrack_cli.envs.free_range import MAX_RANGE, ray_bearings
+from deeptrack_cli.envs.lookahead import Drive, Scene2D, plan
 
 KEEP_SECONDS = 3.0  # how long a point out of view is remembered
 FREE_MARGIN = 0.1  # m: a bin read this close to the cap is free; a kept point this much past a new hit is hidden
