@@ -6,6 +6,7 @@ import contextlib
 from collections.abc import Iterator
 
 from deeptrack_cli.configs.backend import LOCAL, RAY, check_backend
+from deeptrack_cli.ray_jobs import RayBackend
 from deeptrack_cli.workers import Backend, LocalBackend
 
 
@@ -22,7 +23,6 @@ def open_backend(backend: str = LOCAL, ray_address: str = "", cpus: int = 0) -> 
     if backend != RAY:
         yield LocalBackend()
         return
-    from deeptrack_cli.ray_jobs import RayBackend  # Ray is an optional extra
 
     ray_backend = RayBackend.connect(ray_address, cpus)
     try:

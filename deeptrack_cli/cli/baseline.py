@@ -12,6 +12,7 @@ from deeptrack_cli.configs.baseline import BaselineConfig
 @config_command(BaselineConfig, "baseline", field_options(BaselineConfig))
 def baseline_command(source: ConfigSource) -> None:
     """A baseline without learning: the velocity from the target's detected pose in I1 and I2, per fold as cv."""
+    # matplotlib and the reader's modules: when the command runs, so that --help is quick
     from deeptrack_cli.baseline.evaluate import format_baseline, run_baseline
 
     with user_errors():

@@ -14,11 +14,13 @@ from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, 
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.data.relabel import relabel
 from deeptrack_cli.domain.classes import load_class_file, shipped_tables
 from deeptrack_cli.errors import damaged_file
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.ray_head import start_early
 from deeptrack_cli.train.kinds import dataset_kind
+from deeptrack_cli.viz.gallery import save_rgb
 
 # the stages are imported inside the commands (torch, pybullet: some 2 s), so that `--help` is
 # quick and a Ray instance a collection asks for starts while they import
@@ -52,6 +54,7 @@ def collect_command(
             changes.update(classes=load_class_file(classes).tolist(), classes_file=classes)
         config = source.build(**changes)
         start_early(config.backend, config.ray_address, config.workers)
+        # torch, pybullet: after Ray's start, so that the two overlap (and --help is quick)
         from deeptrack_cli.data.collect import collect
 
         with ProgressReporter("collect", "episodes" if config.mode == "continuous" else "pairs") as progress:
@@ -74,8 +77,6 @@ def relabel_command(source: ConfigSource) -> None:
     as they are. The copy's class table and collect config name the new table, so its
     fingerprint differs and training, cv and info read the new classes.
     """
-    from deeptrack_cli.data.relabel import relabel
-
     with user_errors():
         config = source.build()
         with ProgressReporter("relabel", "positions") as progress:
@@ -104,8 +105,6 @@ def info_command(
         summary = kind.summarize(handle)
         problems = kind.check(handle) if check_file else []
         if gallery is not None:
-            from deeptrack_cli.viz.gallery import save_rgb
-
             save_rgb(gallery, kind.gallery(handle))
     if as_json:
         typer.echo(json.dumps(dataclasses.asdict(summary), default=lambda a: a.tolist(), indent=2))

@@ -9,6 +9,7 @@ from deeptrack_cli.cli.options import ConfigSource, config_command, field_option
 from deeptrack_cli.configs.train import CombineConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.paths import check_outputs
+from deeptrack_cli.train.kinds.pairs import PAIR_KIND
 
 
 @config_command(CombineConfig, "combine", field_options(CombineConfig))
@@ -22,13 +23,14 @@ def combine_command(
     with user_errors():
         config = source.build()
         if config.runs:
+            # torch: only when the command runs
             from deeptrack_cli.train.combine_cv import combine_cross_validations
-            from deeptrack_cli.train.kinds.pairs import PAIR_KIND
 
             result = combine_cross_validations(config, on_fold=lambda k, n: typer.echo(f"fold {k}/{n}", err=True),
                                                resume=resume)
             typer.echo(PAIR_KIND.format_cv(result))
             return
+        # torch: only when the command runs
         from deeptrack_cli.model.checkpoint import write_ensemble
 
         if not config.models:

@@ -14,6 +14,7 @@ from deeptrack_cli.paths import check_outputs
 @config_command(ExportConfig, "export", field_options(ExportConfig))
 def export_command(source: ConfigSource) -> None:
     """Write a checkpoint as ONNX: uint8 images (and the own velocity) in, outputs in m, rad, m/s."""
+    # torch: only when the command runs
     from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
     from deeptrack_cli.model.export import PhysicalUnits, export_onnx
 

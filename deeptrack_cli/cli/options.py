@@ -24,6 +24,7 @@ from typing import Any
 
 import typer
 
+from deeptrack_cli.cli.common import user_errors
 from deeptrack_cli.configs.loader import config_from_dict, read_config_file
 from deeptrack_cli.errors import UserInputError
 
@@ -169,8 +170,6 @@ def config_command(cls: type, section: str, options: list[FieldOption]) -> Calla
 
         @functools.wraps(command)
         def wrapper(**kwargs: Any) -> Any:
-            from deeptrack_cli.cli.common import user_errors
-
             config_file = kwargs.pop("config_file")
             given: dict[str, Any] = {}
             with user_errors():

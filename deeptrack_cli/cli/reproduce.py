@@ -18,6 +18,7 @@ def reproduce_command(
                                "(run folder runs/quick)."),
 ) -> None:
     """The paper's experiment end to end: collect, split, cv (Table 1), train, track, report.md."""
+    # torch, pybullet, matplotlib: only when the command runs
     from deeptrack_cli.reproduce.pipeline import reproduce
     from deeptrack_cli.reproduce.report import write_report
 

@@ -25,8 +25,9 @@ def track_command(
     with user_errors():
         config = source.build()
         start_early(config.backend, config.ray_address, config.workers)  # before the imports, to overlap them
+        # torch, pybullet, matplotlib: only when the command runs
         from deeptrack_cli.track.continuous.session import ServoResult, format_servo_table
-        from deeptrack_cli.track.session import format_table, track  # torch: only when tracking
+        from deeptrack_cli.track.session import format_table, track
 
         with ProgressReporter("track", "episodes") as progress:
             result = track(config, resume=resume, on_progress=progress)

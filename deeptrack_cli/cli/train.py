@@ -16,7 +16,9 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.ray_head import start_early
+from deeptrack_cli.train import distributed
 from deeptrack_cli.train.kinds import DatasetKind, dataset_kind
+from deeptrack_cli.train.launch import launch_ranks
 
 # torch is imported inside the commands that need it: `collect` workers re-import this
 # module when they start, and should not pay for torch.
@@ -94,7 +96,7 @@ def train_command(
 ) -> None:
     """Train one model; writes config.json, results.csv, weights/best.pt and last.pt, curves.png (and
     velocity_scatter.png, answered against commanded velocity, where positions are held out)."""
-    from deeptrack_cli.train import distributed
+    # torch: only when the command runs
     from deeptrack_cli.train.session import train_model
 
     if not distributed.is_main():  # under torchrun rank 0 alone prints
@@ -111,8 +113,6 @@ def train_command(
 
 def _launch(source: ConfigSource, split: Path | None, fold: int, resume: bool, nproc: int) -> None:
     """`train --nproc N`: the ranks started under torchrun once the config has passed their checks."""
-    from deeptrack_cli.train.launch import launch_ranks
-
     with user_errors():
         config, kind = _fold_config(source, split, fold)
         code = launch_ranks(config, nproc, resume, kind)
@@ -136,6 +136,7 @@ def _fold_config(source: ConfigSource, split: Path | None, fold: int) -> tuple[T
 def _train_quietly(source: ConfigSource, split: Path | None, fold: int, resume: bool) -> None:
     """A rank other than 0 under torchrun: the same training, no output; bad input exits 2 silently
     (rank 0 says why)."""
+    # torch: only when the command runs
     from deeptrack_cli.train.session import train_model
 
     try:
@@ -155,6 +156,7 @@ def cv_command(
     with user_errors():
         config = source.build()
         start_early(config.backend, config.ray_address, 0)  # before the imports, to overlap them
+        # torch: only when the command runs
         from deeptrack_cli.train.cross_validation import cross_validate
 
         kind = dataset_kind(config.train.data)
@@ -188,6 +190,7 @@ def dagger_command(
     with user_errors():
         config = source.build()
         start_early(config.backend, config.ray_address, config.workers)  # before the imports, to overlap them
+        # torch, pybullet: only when the command runs
         from deeptrack_cli.train.dagger import dagger
 
         result = dagger(config, resume=resume, on_stage=lambda text: typer.echo(text, err=True))

@@ -11,6 +11,7 @@ from typing import Any
 from deeptrack_cli.configs.backend import BACKEND_FIELDS, LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
+from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.configs.world import WorldConfig, store_world
 from deeptrack_cli.domain.classes import PAPER_CLASSES, validate_table
@@ -147,8 +148,6 @@ def parse_image_size(text: str) -> tuple[int, int]:
 
 def collect_config_from_dict(data: dict, source: str = "collect config") -> CollectConfig:
     """Rebuild a CollectConfig from its JSON form (a dataset's or a checkpoint's copy)."""
-    from deeptrack_cli.configs.loader import config_from_dict
-
     return config_from_dict(CollectConfig, data, source)
 
 

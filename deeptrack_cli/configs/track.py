@@ -8,6 +8,7 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
+from deeptrack_cli.configs.collect import parse_image_size
 from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.configs.world import WorldConfig
 
@@ -135,8 +136,6 @@ class TrackConfig:
         planner_config(self.planner)
         tracker_config(self.tracker)
         if self.image_size is not None:
-            from deeptrack_cli.configs.collect import parse_image_size
-
             parse_image_size(self.image_size)
 
     @property

@@ -13,6 +13,7 @@ import h5py
 
 from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig, same_content
+from deeptrack_cli.data.episodes.collect import collect_episodes
 from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
 from deeptrack_cli.data.layout import (
     FORMAT_NAME,
@@ -32,7 +33,9 @@ from deeptrack_cli.data.shards import (
     root_attrs,
     shard_path,
 )
+from deeptrack_cli.envs.follow_spec import recording_spec
 from deeptrack_cli.envs.pair_world import PairWorld
+from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, remove_stale_temporaries, temporary_beside, write_json
 from deeptrack_cli.paths import check_outputs
@@ -78,8 +81,6 @@ def _collect(config: CollectConfig, out: Path, backend: Backend, on_progress: Pr
              ) -> CollectResult:
     parts = _prepare_parts(parts_folder(out), config)
     if config.mode == "continuous":
-        from deeptrack_cli.data.episodes.collect import collect_episodes  # the continuous world, on demand
-
         recorded, resumed = collect_episodes(config, parts, out, on_progress, backend)
         return CollectResult(out, recorded, resumed)
     done = finished_positions(parts, config.positions)
@@ -101,9 +102,6 @@ def check_world(config: CollectConfig) -> None:
         return
     check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
     if config.mode == "continuous":
-        from deeptrack_cli.envs.follow_spec import recording_spec
-        from deeptrack_cli.envs.worlds import draw_world
-
         spec = recording_spec(config)
         for k in range(config.continuous.episodes):
             draw_world(spec.world, spec.sim, config.seed, k, spec.draw_of(k).stream, spec.plan(k).start_relative)

@@ -9,6 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.collect import collect_config_from_dict
 from deeptrack_cli.data.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -112,8 +113,6 @@ def structure_problems(handle: h5py.File) -> list[str]:
 
 
 def _structure_problems(handle: h5py.File) -> list[str]:
-    from deeptrack_cli.configs.collect import collect_config_from_dict  # configs import data modules
-
     problems, collect = [], None
     try:
         config = root_config(handle)

@@ -8,6 +8,7 @@ import json
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.formats import PAIRS_FORMAT
 
 FORMAT_NAME = PAIRS_FORMAT
@@ -56,8 +57,6 @@ def dataset_fingerprint(file: h5py.File) -> str:
     Run-only fields (the output path, the worker count) are left out, so a copied or moved
     file keeps its fingerprint and the split files made for it.
     """
-    from deeptrack_cli.configs.collect import content_fields  # configs import data modules
-
     content = content_fields(json.loads(file.attrs.get("config", "{}")))
     digest = hashlib.sha256(json.dumps(content, sort_keys=True).encode())
     group = file[POSITIONS_GROUP]

@@ -21,6 +21,9 @@ import numpy as np
 import torch
 
 from deeptrack_cli.configs.checks import kind_problem
+from deeptrack_cli.configs.collect import collect_config_from_dict
+from deeptrack_cli.configs.loader import config_from_dict
+from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError, one_line
 from deeptrack_cli.files import atomic_path
 from deeptrack_cli.model.network import (
@@ -187,9 +190,6 @@ def check_fields(payload: dict) -> None:
         if value is not None and not isinstance(value, dict):
             _refuse(payload, field, value, "a table of settings (a dict)")
     if payload.get("train_config") is not None:
-        from deeptrack_cli.configs.loader import config_from_dict  # configs import model modules
-        from deeptrack_cli.configs.train import TrainConfig
-
         try:
             config_from_dict(TrainConfig, payload["train_config"], "train_config")
         except UserInputError as err:
@@ -233,8 +233,6 @@ def check_contents(payload: dict) -> ModelConfig:
                              "outputs; train it again")
     stored = payload.get("collect_config")
     if stored is not None:
-        from deeptrack_cli.configs.collect import collect_config_from_dict  # configs import model modules
-
         try:
             collect = collect_config_from_dict(stored)
         except (ValueError, TypeError, KeyError, AttributeError) as err:  # UserInputError is a ValueError

@@ -20,6 +20,7 @@ import numpy as np
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.control.law import follow
 from deeptrack_cli.envs.steering import FOLLOWER_CLEARANCE, FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE, steer
+from deeptrack_cli.follower import Follower
 from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, Truth
 from deeptrack_cli.policies.planned import truth_estimate
 
@@ -78,8 +79,6 @@ class LearnedDriver(Policy):
 
     def __init__(self, context: PolicyContext, model_path: str):
         super().__init__(context)
-        from deeptrack_cli.follower import Follower  # torch, only for DAgger rounds
-
         self.follower = Follower.load(model_path, context.standoff)
 
     def reset(self) -> None:

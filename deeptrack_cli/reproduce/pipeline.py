@@ -25,6 +25,7 @@ from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.train import CVConfig
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.dataset import class_gallery, open_pairs, summarize
+from deeptrack_cli.data.episodes.reader import open_episodes, summarize_episodes
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_payload
 from deeptrack_cli.files import write_json
@@ -34,6 +35,7 @@ from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.provenance import git_commit, provenance
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.cross_validation import cross_validate
+from deeptrack_cli.train.dagger import dagger
 from deeptrack_cli.train.session import train_model
 from deeptrack_cli.viz.gallery import save_rgb
 
@@ -216,9 +218,6 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
 
 def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: Callable) -> None:
     """Continuous following: the perturbed expert's episodes, the follower's DAgger rounds, every policy."""
-    from deeptrack_cli.data.episodes.reader import open_episodes, summarize_episodes
-    from deeptrack_cli.train.dagger import dagger
-
     collect_config = dataclasses.replace(config.follow_collect, out=str(paths.follow_data))
     stage("follow_collect", collect_config.content_dict(), lambda: collect(collect_config, report("follow collect")))
     with open_episodes(paths.follow_data) as handle:

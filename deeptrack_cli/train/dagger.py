@@ -33,6 +33,7 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.checkpoint import write_release
 from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
+from deeptrack_cli.track.session import track
 from deeptrack_cli.train.session import train_model
 
 ROUND_SEED = 1000  # round r records with collect seed ROUND_SEED + r: episodes no other round has
@@ -146,8 +147,6 @@ def _train(config: DaggerConfig, data: str, out: Path, previous: str | None) -> 
 
 def _evaluate(config: DaggerConfig, model: str, stage: Path) -> dict:
     """The round's follower in every world of the run: each world's figures, and their means."""
-    from deeptrack_cli.track.session import track  # the continuous loop and its policies
-
     figures = {}
     for world in config.round_worlds:
         out = stage / _per_world("eval", world, config)

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from deeptrack_cli.configs.loader import config_from_dict
+from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.checkpoint import (
@@ -176,7 +178,4 @@ def evaluate_episodes(kind: DatasetKind, model_path: str, data: str, episodes: t
 
 
 def _weights(checkpoint: dict):
-    from deeptrack_cli.configs.loader import config_from_dict
-    from deeptrack_cli.configs.train import TrainConfig
-
     return config_from_dict(TrainConfig, dict(checkpoint["train_config"]), "train_config")

@@ -14,6 +14,7 @@ from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.episodes.layout import EPISODE_ATTRS, EPISODES_GROUP, FORMAT_NAME, FORMAT_VERSION, episode_name
 from deeptrack_cli.data.episodes.record import write_episode_shard
 from deeptrack_cli.data.shards import finished_positions, merge_shard_files, root_attrs, shard_path
+from deeptrack_cli.follower import Follower
 from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
 UNIT = "episode"
@@ -23,8 +24,6 @@ def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=
                      backend: Backend | None = None) -> tuple[int, int]:
     """Record the missing episodes into ``parts``, merge them into ``out``; (recorded, resumed)."""
     if config.continuous.driver_model:  # a bad checkpoint is one line now, not a fault in a worker
-        from deeptrack_cli.follower import Follower  # torch, only with a learned driver
-
         Follower.load(config.continuous.driver_model)
     count = config.continuous.episodes
     done = finished_positions(parts, count, UNIT)

@@ -13,6 +13,7 @@ import json
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.data.layout import image_filter
 from deeptrack_cli.formats import EPISODES_FORMAT
 
@@ -58,8 +59,6 @@ def append_row(dataset: h5py.Dataset, value) -> None:
 
 def episodes_fingerprint(file: h5py.File) -> str:
     """A short hash of the collect config and every episode's relative poses and velocities."""
-    from deeptrack_cli.configs.collect import content_fields
-
     content = content_fields(json.loads(file.attrs.get("config", "{}")))
     digest = hashlib.sha256(json.dumps(content, sort_keys=True).encode())
     group = file[EPISODES_GROUP]

@@ -22,6 +22,7 @@ from deeptrack_cli.data.episodes import reader
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, episodes_fingerprint
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.formats import EPISODES
+from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.train.table1 import csv_row, mean_and_std, table_header, table_row
 
@@ -85,23 +86,27 @@ class EpisodeKind(DatasetKind):
                 "classes": info.classes.tolist(), **groups}
 
     def decode(self, handle, names, network, gap_ticks, on_progress=None):
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.train.pairs import load_episode_pairs
 
         return load_episode_pairs(handle, names, network.input_size, gap_ticks, np.asarray(handle.attrs["classes"]),
                                   on_progress, rows=network.input_rows, window=network.window_spec)
 
     def fit(self, config, train, val, info, folder, resume=False, on_progress=None):
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.train.follower import fit_follower
 
         return fit_follower(config, train, val, info, folder, resume=resume, on_progress=on_progress)
 
     def check_start(self, config, info: DatasetInfo, resume: bool = False) -> None:
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.train.follower import FOLLOWER
         from deeptrack_cli.train.trainer import check_start
 
         check_start(config, info, self.name, resume, FOLLOWER)
 
     def after_fit(self, result, val, info: DatasetInfo, config, folder: Path) -> None:
+        # matplotlib: `info` and the CLI's start read this module without it
         from deeptrack_cli.viz.curves import plot_follower_curves
 
         plot_follower_curves(result.history, folder / "curves.png")
@@ -116,8 +121,8 @@ class EpisodeKind(DatasetKind):
 
     def train_fold(self, config, info, folds, k, train, test, folder, on_progress=None) -> None:
         """Train on the other folds without validation, score after the last epoch on fold ``k``."""
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.model.runtime import pick_runtime
-        from deeptrack_cli.runs import open_run_folder, write_config
         from deeptrack_cli.train.follower import follower_tasks, validate_follower
 
         fold_dir = open_run_folder(folder / f"fold_{k + 1}", resume=True)
@@ -155,6 +160,7 @@ class EpisodeKind(DatasetKind):
         return "\n".join(lines)
 
     def evaluate(self, config):
+        # torch, matplotlib: `info` and the CLI's start read this module without them
         from deeptrack_cli.train.evaluate import evaluate_episodes
 
         return evaluate_episodes(self, config.model, config.data, config.positions, config.json, config.scatter)

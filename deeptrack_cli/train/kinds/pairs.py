@@ -19,6 +19,7 @@ from deeptrack_cli.data import dataset
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.formats import PAIRS
+from deeptrack_cli.runs import open_run_folder
 from deeptrack_cli.train.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.train.table1 import (
     PAPER_MEAN,
@@ -86,17 +87,20 @@ class PairKind(DatasetKind):
                 "classes": info.classes.tolist(), **groups}
 
     def decode(self, handle, names, network, gap_ticks, on_progress=None):
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.train.pairs import load_pairs
 
         return load_pairs(handle, names, network.input_size, on_progress, rows=network.input_rows,
                           window=network.window_spec)
 
     def fit(self, config, train, val, info, folder, resume=False, on_progress=None):
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.train.trainer import fit
 
         return fit(config, train, val, info, folder, resume=resume, on_progress=on_progress)
 
     def check_start(self, config, info: DatasetInfo, resume: bool = False) -> None:
+        # torch: `info` and the CLI's start read this module without it
         from deeptrack_cli.train.trainer import check_start
 
         check_start(config, info, self.name, resume)
@@ -106,6 +110,7 @@ class PairKind(DatasetKind):
 
         The same single-view answers as the last row of results.csv, so the plot and the printed RMSE agree.
         """
+        # torch, matplotlib: `info` and the CLI's start read this module without them
         from deeptrack_cli.model.inference import answer_velocities, predict
         from deeptrack_cli.model.runtime import pick_runtime
         from deeptrack_cli.viz.curves import plot_curves
@@ -128,9 +133,9 @@ class PairKind(DatasetKind):
         """Train on the other folds (fold ``k`` the validation), score the last epoch's model on fold ``k``."""
         import torch
 
+        # torch, matplotlib: `info` and the CLI's start read this module without them
         from deeptrack_cli.model.inference import answer_classes, answer_velocities, predict, with_mirror_average
         from deeptrack_cli.model.runtime import pick_runtime
-        from deeptrack_cli.runs import open_run_folder
         from deeptrack_cli.viz.curves import plot_curves
 
         fold_dir = open_run_folder(folder / f"fold_{k + 1}", resume=True)
@@ -155,6 +160,7 @@ class PairKind(DatasetKind):
 
     def cv_result(self, config, info, groups, folds, folder, load) -> CVResult:
         """Table 1 from the folds' stored answers, the overall figures of every held-out pair, the gallery."""
+        # torch, matplotlib: `info` and the CLI's start read this module without them
         from deeptrack_cli.train.evaluate import misclassified_gallery, score
 
         pairs = load()
@@ -185,6 +191,7 @@ class PairKind(DatasetKind):
         return f"{format_table1(result)}\nwrote {result.folder}/{CV_FILES}"
 
     def evaluate(self, config):
+        # torch, matplotlib: `info` and the CLI's start read this module without them
         from deeptrack_cli.train.evaluate import evaluate_pairs
 
         return evaluate_pairs(self, config.model, config.data, config.positions, config.json, config.gallery,
@@ -204,6 +211,7 @@ class PairKind(DatasetKind):
 
 
 def _write_cv_outputs(result: CVResult, classes: np.ndarray) -> None:
+    # matplotlib: `info` and the CLI's start read this module without it
     from deeptrack_cli.viz.curves import plot_confusion
     from deeptrack_cli.viz.scatter import plot_velocity_scatter
 
