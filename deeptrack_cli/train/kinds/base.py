@@ -1,4 +1,4 @@
-"""What every dataset kind says of itself, and which kind a file is (read from its format attribute once).
+"""What every dataset kind says of itself: how it is opened, grouped, decoded, trained, scored and reported.
 
 A pair dataset (`deeptrack collect`, grouped by position) and an episode dataset
 (`collect --mode continuous`, grouped by episode) are opened, split, decoded, trained,
