@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import torch
 
-from deeptrack_cli.control.avoidance import SeenPoints, Surroundings
 from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.episodes.layout import FREE_RANGE_TRUTH
+from deeptrack_cli.envs.avoidance import SeenPoints, Surroundings
 from deeptrack_cli.envs.free_range import MAX_RANGE, bin_bearings, free_ranges
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
@@ -178,10 +178,10 @@ def test_a_follower_takes_a_scan_from_elsewhere_and_refuses_a_bad_one(tiny_follo
 
 
 def test_init_from_a_follower_without_the_free_range_head_keeps_every_other_weight(tmp_path):
+    from deeptrack_cli.configs.presets import preset_config
     from deeptrack_cli.configs.train import TrainConfig
     from deeptrack_cli.model.checkpoint import save_checkpoint
     from deeptrack_cli.model.network import DeepTrackNet
-    from deeptrack_cli.presets import preset_config
     from deeptrack_cli.train.trainer import _start_from
 
     with_head = preset_config("follower-tiny", 8)

@@ -13,9 +13,11 @@ import json
 import h5py
 import numpy as np
 
+from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.data.layout import image_filter
+from deeptrack_cli.formats import EPISODES_FORMAT
 
-FORMAT_NAME = "deeptrack-episodes"
+FORMAT_NAME = EPISODES_FORMAT
 FORMAT_VERSION = 1
 EPISODES_GROUP = "episodes"
 FRAMES = "frames"
@@ -72,8 +74,6 @@ def append_row(dataset: h5py.Dataset, value) -> None:
 
 def episodes_fingerprint(file: h5py.File) -> str:
     """A short hash of the collect config and every episode's relative poses and velocities."""
-    from deeptrack_cli.configs.collect import content_fields
-
     content = content_fields(json.loads(file.attrs.get("config", "{}")))
     digest = hashlib.sha256(json.dumps(content, sort_keys=True).encode())
     group = file[EPISODES_GROUP]
