@@ -86,9 +86,10 @@ def own_velocities(times: np.ndarray, poses: np.ndarray) -> np.ndarray:
     (the first frame's is zero): what its odometry would have told the tracker."""
     dt = np.diff(times)
     step = np.diff(poses[:, :2], axis=0)
-    heading = poses[:-1, 2] + np.diff(np.unwrap(poses[:, 2])) / 2
+    turn = np.diff(np.unwrap(poses[:, 2]))
+    heading = poses[:-1, 2] + turn / 2
     forward = step[:, 0] * np.cos(heading) + step[:, 1] * np.sin(heading)
-    velocities = np.stack([forward / dt, np.diff(np.unwrap(poses[:, 2])) / dt], axis=1)
+    velocities = np.stack([forward / dt, turn / dt], axis=1)
     return np.concatenate([np.zeros((1, 2)), velocities])
 
 

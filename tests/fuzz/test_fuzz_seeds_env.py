@@ -16,7 +16,7 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-import deeptrack_cli.envs  # noqa: F401  (registers deeptrack/Follow-v0)
+import deeptrack_cli  # noqa: F401  (importing the package registers deeptrack/Follow-v0)
 from deeptrack_cli.configs.baseline import BaselineConfig
 from deeptrack_cli.configs.checks import SEED_MAX
 from deeptrack_cli.configs.collect import CollectConfig
@@ -24,9 +24,9 @@ from deeptrack_cli.configs.reproduce import ReproduceConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, SplitConfig, TrainConfig
 from deeptrack_cli.errors import UserInputError
-from tests.conftest import TINY_H, TINY_W
+from tests import test_api_total
 from tests.fuzz.strategies import FLOATS, TEXT, examples
-from tests.test_api_total import state_of
+from tests.test_api_total import ENV, state_of
 
 CONFIGS = {  # config -> its seed fields, each with the option that sets it
     CollectConfig: {"seed": "--seed"}, TrainConfig: {"seed": "--seed"}, SplitConfig: {"seed": "--seed"},
@@ -59,7 +59,6 @@ def test_a_config_takes_a_seed_in_range_and_refuses_anything_else(config, choice
     assert CONFIGS[config][field] in text and "\n" not in text, text
 
 
-ENV = {"seconds": 2.0, "image_size": f"{TINY_W}x{TINY_H}"}
 ANY = st.one_of(FLOATS, st.integers(-(2**70), 2**70), TEXT, st.booleans(), st.none(), st.lists(FLOATS, max_size=3),
                 st.just({"a": 1}), st.complex_numbers(max_magnitude=10))
 GOOD = {"seconds": [1.0, 3], "camera_hz": [5, 10], "image_size": ["64x48", "80x60"], "seed": [0, 7],
@@ -94,14 +93,7 @@ def test_make_builds_a_working_environment_or_names_the_bad_keyword(keyword_valu
         env.close()
 
 
-@pytest.fixture(scope="module")
-def env():
-    env = gym.make("deeptrack/Follow-v0", **ENV).unwrapped
-    env.reset(seed=3, options={"episode": 1})
-    env.step(np.array([0.1, 0.0]))
-    yield env
-    env.close()
-
+env = test_api_total.env  # the module fixture test_api_total's reset tests start from, shared
 
 OPTIONS = st.one_of(st.none(), st.builds(lambda k: {"episode": k}, st.integers(0, 5)), ANY,
                     st.dictionaries(st.sampled_from(["episode", "epsiode", "target", 1]), ANY, max_size=2),

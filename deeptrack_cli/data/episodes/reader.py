@@ -118,7 +118,7 @@ def robot_label_summary(group: h5py.Group) -> dict[str, float] | None:
     frames = len(counts)
     frame_of = np.repeat(np.arange(frames), counts)  # the frame (over all labelled episodes) of each row
     target = rows[:, 0] == 0
-    share = rows[:, ROBOT_COLUMNS.index("visible_share")] if rows.shape[1] == len(ROBOT_COLUMNS) else np.ones(0)
+    share = rows[:, ROBOT_COLUMNS.index("visible_share")]  # label_problems has checked the columns on opening
     return {"episodes": len(labelled), "frames": frames, "sightings": len(rows), "target": int(target.sum()),
             "partly_hidden": int((share < PARTLY_HIDDEN).sum()),
             "distractors": int((~target).sum()),
