@@ -9,6 +9,7 @@ import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
+from deeptrack_cli.configs.presets import is_detector_preset
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
 from deeptrack_cli.configs.world import WorldConfig
 from deeptrack_cli.data.split import load_split, split_payload
@@ -104,10 +105,29 @@ def train_command(
     if nproc != 1:
         return _launch(source, split, fold, resume, nproc)
     with user_errors():
+        config = source.build()
+    if is_detector_preset(config.preset):
+        return _train_detector(config, resume, split)
+    with user_errors():
         config, kind = _fold_config(source, split, fold)
         with StageProgress() as bar:
             result = train_model(config, resume=resume, on_decode=bar.decode, on_progress=bar.train, kind=kind)
     typer.echo(kind.train_summary(result))
+    typer.echo(f"run folder {result.folder}")
+
+
+def _train_detector(config: TrainConfig, resume: bool, split: Path | None) -> None:
+    """`train --preset detector`: the robot detector on one or more recordings' robot labels."""
+    # torch: only when the command runs
+    from deeptrack_cli.train.detector import train_detector, train_summary
+
+    with user_errors():
+        if split is not None:
+            raise UserInputError("--split applies to a pair network or a follower; a detector holds out the "
+                                 "episodes named by --val-positions (in every recording)")
+        with StageProgress() as bar:
+            result = train_detector(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
+    typer.echo(train_summary(result))
     typer.echo(f"run folder {result.folder}")
 
 
@@ -173,12 +193,40 @@ def evaluate_command(source: ConfigSource) -> None:
         config = source.build()
         if not config.model:
             raise UserInputError("--model is missing; pass a checkpoint, e.g. --model models/paper-cpu.pt")
+        if is_detector_checkpoint(config.model):
+            return _evaluate_detector(config)
         check_outputs({"--json": config.json, "--gallery": config.gallery, "--confusion": config.confusion,
                        "--scatter": config.scatter}, {"--model": config.model, "--data": config.data},
                       images=("--gallery",), plots=("--confusion", "--scatter"))
         kind = dataset_kind(config.data)
         result = kind.evaluate(config)
     typer.echo(kind.format_evaluation(result, config))
+
+
+def is_detector_checkpoint(model: str) -> bool:
+    # torch: only when the command runs
+    from deeptrack_cli.model.checkpoint import DETECTOR_KIND, checkpoint_kind
+
+    check_outputs({}, {"--model": model})
+    return checkpoint_kind(model) == DETECTOR_KIND
+
+
+def _evaluate_detector(config: EvaluateConfig) -> None:
+    """`evaluate` of a robot detector on one or more recordings (docs/cli.md)."""
+    # torch: only when the command runs
+    from deeptrack_cli.train.detector_data import data_files
+    from deeptrack_cli.train.detector_eval import evaluate_detector, format_detector_evaluation
+
+    unused = [flag for flag, value in (("--gallery", config.gallery), ("--confusion", config.confusion),
+                                       ("--scatter", config.scatter), ("--positions", config.positions)) if value]
+    if unused:
+        raise UserInputError(f"{unused[0]} applies to a pair network or a follower; a detector is scored on every "
+                             "frame of --data (leave it out)")
+    check_outputs({"--json": config.json}, {f"--data {path}": str(path) for path in data_files(config.data)}
+                  | ({"--network": config.network} if config.network else {}))
+    with ProgressReporter("detect", "frames") as bar:
+        result = evaluate_detector(config.model, config.data, config.json, config.network, config.opencv, bar)
+    typer.echo(format_detector_evaluation(result))
 
 
 @config_command(DaggerConfig, "dagger", DAGGER_OPTIONS)

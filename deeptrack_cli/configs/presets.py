@@ -12,6 +12,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from deeptrack_cli.configs.detector import DetectorConfig
 from deeptrack_cli.configs.network import CLASS_LOGITS, FREE_RANGE, POSE, VELOCITY, VISIBLE_LOGIT, ModelConfig
 from deeptrack_cli.errors import UserInputError
 
@@ -25,8 +26,12 @@ HEAD_NAMES = {"class": CLASS_LOGITS, "velocity": VELOCITY, "pose": POSE, "visibl
 class Preset:
     network: dict[str, Any]  # ModelConfig fields but num_classes
     schedule: dict[str, Any] = field(default_factory=dict)  # TrainConfig fields left unset take these
+    detector: dict[str, Any] | None = None  # a robot detector's preset: DetectorConfig fields (no pair network)
 
     def model_config(self, num_classes: int) -> ModelConfig:
+        if self.detector is not None:
+            raise UserInputError("a detector preset trains the robot detector, not a pair network or a follower; "
+                                 "give it one or more continuous recordings with robot labels")
         return ModelConfig(num_classes=num_classes, **self.network)
 
 
@@ -71,6 +76,14 @@ PRESETS: dict[str, Preset] = {
         schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-4, "epochs": 6, "iterations": 0,
                   "weight_decay": 0.0, "label_softness": 0.1},
     ),
+    # The robot detector (configs/detector.py) on continuous recordings' robot labels, sized by
+    # measurement to answer a 160x120 frame within 5 ms on one core (docs/training.md, "The detector").
+    "detector": Preset(network={}, detector={"channels": (16, 32, 48, 64), "head_channels": 32},
+                       schedule={"optimizer": "adamw", "lr_start": 2e-3, "lr_end": 2e-5, "lr_shape": "cosine",
+                                 "epochs": 10, "iterations": 0, "weight_decay": 1e-4, "label_softness": 0.0}),
+    "detector-tiny": Preset(network={}, detector={"channels": (8, 8, 16, 16), "head_channels": 8},
+                            schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-4, "epochs": 2,
+                                      "iterations": 0, "weight_decay": 0.0, "label_softness": 0.0}),
     "tiny": Preset(
         network={"input_size": 48, "branch_channels": (8, 16, 16), "merge_channels": 32, "fc_hidden": (64, 32),
                  "merge_batchnorm": True, "dropout": 0.0},
@@ -78,6 +91,19 @@ PRESETS: dict[str, Preset] = {
                   "weight_decay": 5e-4, "label_softness": 0.0},
     ),
 }
+
+
+def is_detector_preset(name: str | None) -> bool:
+    return name is not None and name in PRESETS and PRESETS[name].detector is not None
+
+
+def detector_config(name: str) -> DetectorConfig:
+    """The detector preset ``name`` builds, at the default frame size (training puts the recordings' in)."""
+    preset = get_preset(name)
+    if preset.detector is None:
+        raise UserInputError(f"preset {name!r} is not a detector's; use one of "
+                             f"{', '.join(n for n in PRESETS if is_detector_preset(n))}")
+    return DetectorConfig(**preset.detector)
 
 
 def get_preset(name: str) -> Preset:

@@ -26,7 +26,8 @@ class TrainConfig:
     data: str = "data/deeptrack.h5"  # dataset made by `deeptrack collect`
     out: str = "runs/train"  # run folder, never overwritten unless resuming
     # network and schedule preset: 'cpu', 'cpu-window', 'paper', 'quick', 'tiny', or for continuous data
-    # 'follower' and 'follower-tiny' (None: 'cpu' for a pair dataset, 'follower' for a continuous one)
+    # 'follower' and 'follower-tiny', or 'detector' and 'detector-tiny' (the robot detector, on one or
+    # more continuous recordings joined by commas) (None: 'cpu' for a pair dataset, 'follower' for a continuous one)
     preset: str | None = None
     # positions (episodes, in a continuous dataset) to train on; empty: all but the validation ones
     train_positions: tuple[str, ...] = ()
@@ -79,6 +80,9 @@ class TrainConfig:
     # continuous data: each pair with another robot in view beside the target (within 10 degrees)
     # is taken this many times an epoch, so the rare moments a look-alike can be read instead weigh more
     crowded_repeats: int = 1
+    # a detector (--preset detector): train and validate on every this-many-th frame of the recordings
+    # (1: all; at 10 Hz neighbouring frames are nearly the same picture)
+    frame_step: int = 1
 
     def __post_init__(self) -> None:
         require_finite(self)
@@ -108,6 +112,7 @@ class TrainConfig:
                 f"--lr-shape {self.lr_shape!r} is unknown; use one of {', '.join(LR_SHAPES)}")
         require(self.optimizer is None or self.optimizer in OPTIMIZERS,
                 f"--optimizer {self.optimizer!r} is unknown; use one of {', '.join(OPTIMIZERS)}")
+        require(1 <= self.frame_step <= 100, f"--frame-step {self.frame_step} is outside 1..100")
         require(1 <= self.crowded_repeats <= 100, f"--crowded-repeats {self.crowded_repeats} is outside 1..100")
         require(self.window is None or 0.0 <= self.window <= 1.0,
                 f"--window {self.window} is not a fraction of the frame's height; use 0 (no window) to 1")
@@ -236,6 +241,10 @@ class EvaluateConfig:
     confusion: str | None = None  # write the confusion matrix as a PNG here
     scatter: str | None = None  # write the answers against the truth (the commanded velocity; the heads) as a PNG here
     test_mirror: bool = True  # pair data: average each pair's answer with its mirrored pair's (test-time augmentation)
+    # a robot detector (--data: one or more recordings joined by commas): today's single-target network (a
+    # follower checkpoint, e.g. models/follower.pt) scored beside it on the same recordings
+    network: str | None = None
+    opencv: bool = True  # a robot detector: the OpenCV detector scored beside it on the same frames
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -41,6 +41,7 @@ CHECKPOINT_VERSION = 1
 REQUIRED_KEYS = ("model_config", "state_dict", "classes")
 ENSEMBLE_KIND = "ensemble"  # "kind" of a checkpoint holding several pair networks in "members"
 ENSEMBLE_KEYS = ("members", "classes")
+DETECTOR_KIND = "detector"  # "kind" of a robot detector's checkpoint (model/detector_checkpoint.py)
 FOLLOWER_KIND = "follower"  # "kind" of a checkpoint trained on a continuous dataset (the Follower's)
 FOLLOWER_KEYS = ("gap_ticks", "collect_config", "train_config")  # what a follower checkpoint carries besides
 GAP_TICKS = (1, 50)  # a follower's pair is two frames this many camera periods apart (train's --gap-ticks)
@@ -61,8 +62,8 @@ def save_checkpoint(path: Path, model: DeepTrackNet, **extra) -> None:
         torch.save(payload, tmp)
 
 
-def load_checkpoint(path: str | Path) -> dict:
-    """The checkpoint's contents, loaded with ``weights_only=True``; refuses anything else."""
+def read_payload(path: str | Path) -> dict:
+    """A deeptrack checkpoint file's dict, loaded with ``weights_only=True``, unchecked beyond its format."""
     path = Path(path)
     if path.is_dir():
         raise UserInputError(f"checkpoint {path} is a folder, not a checkpoint file; pass the .pt file in it, "
@@ -86,12 +87,29 @@ def load_checkpoint(path: str | Path) -> dict:
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise UserInputError(f"{path} is a torch file but not a deeptrack checkpoint; pass a .pt made by "
                              "`deeptrack train`")
+    payload["_path"] = str(path)
+    return payload
+
+
+def checkpoint_kind(path: str | Path) -> str | None:
+    """What a checkpoint holds: None (a pair network), FOLLOWER_KIND, ENSEMBLE_KIND or DETECTOR_KIND."""
+    return read_payload(path).get("kind")
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """A network's checkpoint (a pair network, a follower or an ensemble), loaded with ``weights_only=True``
+    and every field checked; refuses anything else (a robot detector: ``model.detector_checkpoint``)."""
+    path = Path(path)
+    payload = read_payload(path)
+    if payload.get("kind") == DETECTOR_KIND:
+        raise UserInputError(f"{path} is a robot detector, not a pair network or a follower; give it to "
+                             "`deeptrack evaluate` or `deeptrack export`, or pass a network made by `deeptrack train` "
+                             "on pairs or with --preset follower")
     required = ENSEMBLE_KEYS if payload.get("kind") == ENSEMBLE_KIND else REQUIRED_KEYS
     missing = [key for key in required if key not in payload]
     if missing:
         raise UserInputError(f"checkpoint {path} ({made_by(payload)}) lacks {', '.join(missing)}; it is damaged "
                              "or from another tool, train it again")
-    payload["_path"] = str(path)
     check_fields(payload)
     if payload.get("kind") == ENSEMBLE_KIND:
         check_members(payload)
@@ -176,8 +194,9 @@ def check_fields(payload: dict) -> None:
         if value is not None and not isinstance(value, str):
             _refuse(payload, field, value, "a string (or none)")
     kind = payload.get("kind")
-    if kind not in (None, FOLLOWER_KIND, ENSEMBLE_KIND):
-        _refuse(payload, "kind", kind, f"none (a pair network), {FOLLOWER_KIND!r} or {ENSEMBLE_KIND!r}")
+    if kind not in (None, FOLLOWER_KIND, ENSEMBLE_KIND, DETECTOR_KIND):
+        _refuse(payload, "kind", kind, f"none (a pair network), {FOLLOWER_KIND!r}, {ENSEMBLE_KIND!r} or "
+                f"{DETECTOR_KIND!r}")
     if kind == FOLLOWER_KIND:
         for field in FOLLOWER_KEYS:
             if field not in payload or payload[field] is None:

@@ -93,20 +93,22 @@ def own_velocities(times: np.ndarray, poses: np.ndarray) -> np.ndarray:
     return np.concatenate([np.zeros((1, 2)), velocities])
 
 
-def replay(tracker, times: np.ndarray, poses: np.ndarray, frames: list[tuple]) -> list[FrameIdentities]:
+def replay(tracker, times: np.ndarray, poses: np.ndarray, frames: list[tuple],
+           truth: list[tuple] | None = None) -> list[FrameIdentities]:
     """Run ``tracker`` (reset first) over an episode's frames: ``frames[t]`` the sightings of frame t, ``poses``
-    (T, 3) the follower's, ``times`` (T,) s. Each frame's truth is the sightings with identities; its
-    hypotheses the tracker's output after it: the confirmed tracks that took a sighting in that frame (as
-    ByteTrack reports; a track coasting through an occlusion is a prediction, not a detection)."""
+    (T, 3) the follower's, ``times`` (T,) s. Each frame's truth is ``truth[t]``'s sightings with identities
+    (by default the frame's own: the truth perceiver's); its hypotheses the tracker's output after it: the
+    confirmed tracks that took a sighting in that frame (as ByteTrack reports; a track coasting through an
+    occlusion is a prediction, not a detection)."""
     tracker.reset()
     out = []
     velocities = own_velocities(np.asarray(times, float), np.asarray(poses, float))
     previous = float(times[0])
-    for time, velocity, sightings in zip(times, velocities, frames, strict=True):
+    for t, (time, velocity, sightings) in enumerate(zip(times, velocities, frames, strict=True)):
         tracker.step(Perception(float(time), tuple(sightings)), (float(velocity[0]), float(velocity[1])),
                      float(time) - previous)
         previous = float(time)
-        seen = [s for s in sightings if s.identity is not None]
+        seen = [s for s in (sightings if truth is None else truth[t]) if s.identity is not None]
         tracks = [track for track in tracker.tracks if track.matched]  # coasting tracks are predictions, not output
         out.append(FrameIdentities(np.array([s.identity for s in seen], int),
                                    np.array([[s.forward, s.left] for s in seen]).reshape(-1, 2),

@@ -56,6 +56,27 @@ def plot_follower_curves(history: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+def plot_detector_curves(history: list[dict], path: Path) -> None:
+    """The detector's loss, and its held-out average precision and recall where it has held-out frames."""
+    epochs = [row["epoch"] for row in history]
+    fig, (ax_loss, ax_found) = plt.subplots(1, 2, figsize=(10, 4))
+    ax_loss.plot(epochs, [r["train_loss"] for r in history], "o-", label="train")
+    if not all(math.isnan(r["val_loss"]) for r in history):
+        ax_loss.plot(epochs, [r["val_loss"] for r in history], "s-", label="held out")
+        ax_found.plot(epochs, [r["val_ap50"] for r in history], "s-", label="AP at IoU 0.5")
+        ax_found.plot(epochs, [r["val_recall"] for r in history], "^-", label="recall")
+    ax_loss.set(xlabel="epoch", ylabel="loss (every head)", title="loss")
+    ax_found.set(xlabel="epoch", title="held-out robots found", ylim=(0, 1))
+    for ax in (ax_loss, ax_found):
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend()
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+
+
 def plot_confusion(matrix: np.ndarray, classes: np.ndarray, path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     rows = matrix.sum(axis=1, keepdims=True)
