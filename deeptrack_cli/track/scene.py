@@ -22,9 +22,12 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
         with OPENERS[file_kind_name(data)](data) as handle:
             return collect_config_from_dict(json.loads(handle.attrs["config"]))
     if model:
-        from deeptrack_cli.model.checkpoint import load_checkpoint  # torch: only when a checkpoint gives the scene
+        # torch: only when a checkpoint gives the scene
+        from deeptrack_cli.model.checkpoint import DETECTOR_KIND, checkpoint_kind, load_checkpoint
+        from deeptrack_cli.model.detector_checkpoint import load_detector_payload
 
-        stored = load_checkpoint(model).get("collect_config")
+        detector = checkpoint_kind(model) == DETECTOR_KIND
+        stored = (load_detector_payload(model) if detector else load_checkpoint(model)).get("collect_config")
         if stored:
             return collect_config_from_dict(stored)
     return continuous_collect_config() if mode == "continuous" else CollectConfig()

@@ -1,0 +1,109 @@
+"""The follower's own map: the hits of its free-floor scans, kept in its odometry frame, as the planner's map.
+
+A follower has no room plan. Each frame its perception gives a free-floor scan (how far the floor
+is free bin by bin across the field of view, perception/record.py's ``FreeFloor``); where a bin
+ends short of the scan's reach something stands there, and that hit is kept as a point in the
+odometry frame (the follower's own motion integrated: no localisation). A kept point that comes
+back into view is dropped when the new scan sees past it, and one out of view is forgotten after
+``keep_seconds``. ``snapshot`` gives the planner one tick's map: the points drawn into a grid
+around the follower whose distance transform answers ``clearances`` and whose sampled segments
+answer ``sight_is_clear``; the floor beyond what was seen counts as free.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+KEEP_SECONDS = 4.0  # s a point out of view is remembered
+FREE_MARGIN = 0.1  # m: a bin read this close to its reach is open; a kept point this far past a new hit is seen through
+CELL = 0.05  # m, the distance grid's cells
+REACH = 4.0  # m: the grid spans this far from the follower either way
+SIGHT_SAMPLES = 12  # points a line of sight is checked at
+HIT_RADIUS = 0.1  # m: a line of sight passing nearer a kept hit than this is blocked (hits lie a scan bin apart)
+
+
+def rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+class ScanMap:
+    """The kept scan hits (module text); ``see`` each frame, ``snapshot`` for the planner."""
+
+    def __init__(self, reach: float, keep_seconds: float = KEEP_SECONDS):
+        if not reach > FREE_MARGIN or not keep_seconds > 0:
+            raise ValueError(f"scan map reach {reach} m must exceed {FREE_MARGIN} m and keep_seconds "
+                             f"{keep_seconds} must be positive")
+        self.scan_reach, self.keep_seconds = reach, keep_seconds
+        self.reset()
+
+    def reset(self) -> None:
+        self.points = np.zeros((0, 2))  # odometry frame
+        self.times = np.zeros(0)
+
+    def see(self, pose: np.ndarray, bearings: np.ndarray, ranges: np.ndarray, time: float) -> None:
+        """Take the scan ``ranges`` (m) along ``bearings`` (rad, left to right) seen from ``pose`` [x, y, yaw]."""
+        pose = np.asarray(pose, dtype=np.float64)
+        ranges = np.clip(np.asarray(ranges, dtype=np.float64), 0.0, self.scan_reach)
+        bearings = np.asarray(bearings, dtype=np.float64)
+        keep = self.times > time - self.keep_seconds
+        if len(self.points) and len(bearings) > 1:
+            local = (self.points - pose[:2]) @ rotation(pose[2])  # into the follower's frame
+            bearing, distance = np.arctan2(local[:, 1], local[:, 0]), np.hypot(local[:, 0], local[:, 1])
+            half_bin = abs(bearings[0] - bearings[1]) / 2
+            inside = (bearing <= bearings.max() + half_bin) & (bearing >= bearings.min() - half_bin)
+            nearest = np.abs(bearing[:, None] - bearings[None, :]).argmin(axis=1)
+            keep &= ~inside | (distance <= ranges[nearest] + FREE_MARGIN)
+        hits = ranges < self.scan_reach - FREE_MARGIN
+        local = np.stack([ranges[hits] * np.cos(bearings[hits]), ranges[hits] * np.sin(bearings[hits])], axis=1)
+        new = pose[:2] + local @ rotation(pose[2]).T
+        self.points = np.concatenate([self.points[keep], new])
+        self.times = np.concatenate([self.times[keep], np.full(len(new), float(time))])
+
+    def snapshot(self, centre: np.ndarray) -> PointMap:
+        return PointMap(self.points, np.asarray(centre, dtype=np.float64)[:2])
+
+
+class PointMap:
+    """One tick's map for the planner (planning/scene.py's ``ClearanceMap``), around ``centre``."""
+
+    def __init__(self, points: np.ndarray, centre: np.ndarray, reach: float = REACH):
+        self.points, self.centre, self.reach = points, centre, reach
+        self.low = centre - reach
+        self.size = int(round(2 * reach / CELL))
+        free = np.full((self.size, self.size), 255, np.uint8)
+        cells = np.floor((points - self.low) / CELL).astype(np.int64)
+        inside = ((cells >= 0) & (cells < self.size)).all(axis=1)
+        free[cells[inside, 1], cells[inside, 0]] = 0
+        if inside.any():
+            self.field = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_5) * CELL - CELL * math.sqrt(2) / 2
+        else:
+            self.field = np.full((self.size, self.size), reach, np.float32)
+
+    @property
+    def obstacles(self) -> bool:
+        """Whether anything may block a line of sight (the planner skips the test on open floor)."""
+        return len(self.points) > 0
+
+    def clearances(self, points: np.ndarray) -> np.ndarray:
+        """(...,) m from each point to the nearest kept hit; beyond the grid, the grid's reach (open floor)."""
+        cells = np.floor((points - self.low) / CELL).astype(np.int64)
+        inside = ((cells >= 0) & (cells < self.size)).all(axis=-1)
+        read = self.field[np.clip(cells[..., 1], 0, self.size - 1), np.clip(cells[..., 0], 0, self.size - 1)]
+        return np.where(inside, read, self.reach).astype(np.float64)
+
+    def sight_is_clear(self, eyes: np.ndarray, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether no kept hit comes within ``margin`` of the segment from each eye to its point (sampled)."""
+        share = (np.arange(1, SIGHT_SAMPLES) / SIGHT_SAMPLES)[:, None]
+        eyes, points = np.broadcast_arrays(eyes, points)
+        samples = eyes[..., None, :] + share * (points - eyes)[..., None, :]
+        return (self.clearances(samples) > margin + HIT_RADIUS).all(axis=-1)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.low.copy(), self.low + self.size * CELL
+
+    def within(self, low: np.ndarray, high: np.ndarray, reach: float) -> PointMap:
+        return self

@@ -1,0 +1,153 @@
+"""The follower on the pipeline: the robot detector -> the tracker of every robot -> the planner on its own map.
+
+``detector-follower`` sees only its camera. Each frame the detector (``model/detector.py``) gives
+every robot it finds and the free floor ahead as one perception record; the tracker (the
+expert's, at its defaults for a detector: a track is confirmed by three sightings) keeps one
+track per robot, carried by the follower's own motion; the target's track is the one that starts
+on the box the episode points out. The planner is the expert's, on a map the follower builds from
+its own free-floor scans in its odometry frame (``planning/scan_map.py``): what separates it from
+the expert is perception alone. ``detector-follower-no-map`` plans with no map (open floor): what
+the follower's own map is worth.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import torch
+
+from deeptrack_cli.configs.pipeline import tracker_config
+from deeptrack_cli.configs.sim import RobotConfig
+from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
+from deeptrack_cli.control.target_filter import drive_arc
+from deeptrack_cli.envs.overlay import MarkedBox
+from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.model.detector import decode, frames_input, free_floor_ranges
+from deeptrack_cli.model.detector_checkpoint import load_detector
+from deeptrack_cli.perception.record import FreeFloor, Perception
+from deeptrack_cli.planning.planner import Planner, Wheels
+from deeptrack_cli.planning.scan_map import ScanMap
+from deeptrack_cli.planning.scene import Drive, PlanScene
+from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.planned import PATH_STEP, to_map
+from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.tracker import Tracker
+
+ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
+
+
+def column_bearings_of(width: int, hfov_deg: float, bins: int) -> np.ndarray:
+    """(bins,) the centre bearing of each free-floor bin, rad, left to right."""
+    half = math.radians(hfov_deg) / 2
+    edges = np.linspace(half, -half, bins + 1)
+    return (edges[:-1] + edges[1:]) / 2
+
+
+@register("detector-follower")
+class DetectorFollowerPolicy(Policy):
+    modes = frozenset({CONTINUOUS})
+    needs_model = True
+    uses_map = True
+    uses_tracker = True
+
+    def __init__(self, context: PolicyContext):
+        super().__init__(context)
+        self.model, _ = self.load(context)
+        limits = context.limits
+        self.drive = Drive(limits.v_min, limits.v_max, limits.w_max, ROBOT.max_wheel_accel,
+                           ROBOT.wheel_separation / 2)
+        self.planner = Planner(self.drive, context.planner)
+        self.wheels = Wheels(self.drive)
+        config = self.model.config
+        self.bearings = column_bearings_of(config.width, config.hfov_deg, config.free_floor_bins)
+        self.map = ScanMap(config.free_floor_scale)
+        self.network_seconds = 0.0
+
+    @classmethod
+    def load(cls, context: PolicyContext):
+        if not context.model_path:
+            raise UserInputError(f"policy {cls.name!r} needs --model with a robot detector (`deeptrack train "
+                                 "--preset detector`, or models/detector.pt)")
+        model, payload = load_detector(context.model_path)
+        camera = context.camera
+        if (camera.width, camera.height) != (model.config.width, model.config.height):
+            raise UserInputError(f"{context.model_path} reads {model.config.width}x{model.config.height} frames, the "
+                                 f"run's camera gives {camera.width}x{camera.height}; run with --image-size "
+                                 f"{model.config.width}x{model.config.height}")
+        return model, payload
+
+    @classmethod
+    def check_setup(cls, context: PolicyContext) -> None:
+        cls.load(context)
+
+    def reset(self) -> None:
+        self.tracker = Tracker(tracker_config(self.context.tracker, TrackerConfig()))
+        box = self.context.target_box
+        self.tracker.reset(None if box is None else TargetChoice(box=box))
+        self.planner.reset()
+        self.wheels.reset()
+        self.map.reset()
+        self.pose = np.zeros(3)  # odometry: the own motion integrated from the episode's start
+        self.last_time: float | None = None
+        self.out_of_view = 0.0
+        self.perception: Perception | None = None
+        self.previous: np.ndarray | None = None
+
+    def perceive(self, image: np.ndarray, now: float) -> Perception:
+        started = time.perf_counter()
+        previous = self.previous if self.previous is not None else image
+        frames = frames_input(image[None], previous[None] if self.model.config.frames == 2 else None)
+        with torch.inference_mode():
+            outputs = {name: value.numpy() for name, value in self.model(frames).items()}
+        self.network_seconds += time.perf_counter() - started
+        self.previous = image
+        robots = decode(outputs, self.model.config, threshold=self.tracker.config.low_score)[0]
+        floor = FreeFloor(self.bearings, free_floor_ranges(outputs, self.model.config)[0])
+        return Perception(now, robots, floor)
+
+    def act(self, observation, info) -> Action:
+        now = float(observation["time"][0])
+        dt = 0.0 if self.last_time is None else now - self.last_time
+        self.last_time = now
+        own = self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
+        if dt > 0:
+            self.pose = np.asarray(drive_arc(self.pose, float(own[0]), float(own[1]), dt), dtype=np.float64)
+        self.perception = self.perceive(observation["image"], now)
+        self.map.see(self.pose, self.perception.free_floor.bearings, self.perception.free_floor.ranges, now)
+        self.tracker.step(self.perception, tuple(own), dt)
+        target = self.tracker.target
+        if target is None:
+            return Action(self.limited(0.0, SEARCH_TURN), aim=NO_AIM, note="looking for the target")
+        forward, left = target.position()
+        estimate = TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), target.heading(),
+                                  target.speed())
+        half_fov = math.radians(self.context.camera.hfov_deg) / 2
+        self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > half_fov else 0.0
+        law = self.limited(*follow(estimate, self.context.standoff, True))
+        others = [track for track in self.tracker.tracks if track is not target and track.confirmed]
+        paths = self.tracker.predict_paths([target, *others], float(self.planner.times[-1]), PATH_STEP)
+        picked = to_map(self.pose, paths[:, np.rint(self.planner.times / PATH_STEP).astype(int) - 1])
+        scene = PlanScene(self.pose, own, self.context.standoff, self.context.distance_band, half_fov, picked[0],
+                          picked[1:], self.map.snapshot(self.pose) if self.uses_map else None, law,
+                          self.out_of_view, self.context.lost_seconds)
+        plan = self.planner.plan(scene)
+        note = f"d {estimate.distance:.2f} b {math.degrees(estimate.bearing):+.0f} tracks {len(self.tracker.tracks)}"
+        return Action(self.limited(*plan.command), aim=(float(forward), float(left)), note=note)
+
+    def video_marks(self) -> tuple[MarkedBox, ...]:
+        """Every robot the detector found this frame; the one nearest the target's track, when it took one, thick."""
+        if self.perception is None or not self.perception.robots:
+            return ()
+        target = self.tracker.target
+        taken = -1
+        if target is not None and target.matched:
+            taken = int(np.argmin(np.hypot(*(self.perception.places() - target.position()).T)))
+        return tuple(MarkedBox(tuple(float(v) for v in s.box), "target" if k == taken else "other",
+                               followed=k == taken) for k, s in enumerate(self.perception.robots) if s.box is not None)
+
+
+@register("detector-follower-no-map")
+class DetectorFollowerWithoutMap(DetectorFollowerPolicy):
+    uses_map = False
