@@ -56,7 +56,7 @@ class ScanMap:
             half_bin = abs(bearings[0] - bearings[1]) / 2
             inside = (bearing <= bearings.max() + half_bin) & (bearing >= bearings.min() - half_bin)
             nearest = np.abs(bearing[:, None] - bearings[None, :]).argmin(axis=1)
-            keep &= ~inside | (distance <= ranges[nearest] + FREE_MARGIN)
+            keep &= ~inside | (distance > ranges[nearest] + FREE_MARGIN)  # hidden behind a nearer hit
         hits = ranges < self.scan_reach - FREE_MARGIN
         local = np.stack([ranges[hits] * np.cos(bearings[hits]), ranges[hits] * np.sin(bearings[hits])], axis=1)
         new = pose[:2] + local @ rotation(pose[2]).T

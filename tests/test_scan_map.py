@@ -1,0 +1,52 @@
+"""The follower's own map from its free-floor scans: hits kept in the odometry frame, seen through, forgotten."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from deeptrack_cli.planning.scan_map import PointMap, ScanMap
+
+BEARINGS = np.radians(np.linspace(27.5, -27.5, 12))  # twelve 5-degree bins, left to right
+
+
+def test_a_wall_ahead_is_kept_where_it_stands_and_blocks_the_sight_past_it():
+    scans = ScanMap(reach=3.0)
+    scans.see(np.zeros(3), BEARINGS, np.full(12, 1.0), 0.0)
+    room = scans.snapshot(np.zeros(3))
+    nearest = 1.0  # the grid's answer is never more than the true clearance, and at most two cells less
+    assert nearest - 0.1 <= room.clearances(np.array([[0.0, 0.0]]))[0] <= nearest
+    assert not room.sight_is_clear(np.zeros(2), np.array([2.0, 0.0]))
+    assert room.sight_is_clear(np.zeros(2), np.array([0.6, 0.0]))
+    # the follower drives 0.5 m on: the hits stay where they were in the odometry frame
+    moved = scans.snapshot(np.array([0.5, 0.0, 0.0]))
+    assert 0.4 <= moved.clearances(np.array([[0.5, 0.0]]))[0] <= 0.5
+
+
+def test_an_open_scan_sees_through_old_hits_and_those_out_of_view_are_forgotten_in_time():
+    scans = ScanMap(reach=3.0, keep_seconds=2.0)
+    scans.see(np.zeros(3), BEARINGS, np.full(12, 1.0), 0.0)
+    kept = len(scans.points)
+    scans.see(np.array([0.0, 0.0, math.pi]), BEARINGS, np.full(12, 3.0), 0.5)  # turned round: the hits are behind
+    assert len(scans.points) == kept
+    scans.see(np.zeros(3), BEARINGS, np.full(12, 3.0), 1.0)  # facing them again, the floor is free past them
+    assert len(scans.points) == 0
+    scans.see(np.zeros(3), BEARINGS, np.full(12, 1.0), 1.5)
+    scans.see(np.array([0.0, 0.0, math.pi]), BEARINGS, np.full(12, 3.0), 4.0)  # out of view longer than kept
+    assert len(scans.points) == 0
+
+
+def test_open_floor_answers_the_reach_and_blocks_nothing():
+    room = PointMap(np.zeros((0, 2)), np.zeros(2))
+    assert not room.obstacles
+    assert room.clearances(np.zeros((3, 2))).tolist() == [room.reach] * 3
+    assert room.sight_is_clear(np.zeros((4, 2)), np.ones((4, 2))).all()
+    low, high = room.bounds()
+    assert np.allclose(low, -room.reach) and np.allclose(high, room.reach)
+
+
+def test_a_bad_reach_is_refused():
+    with pytest.raises(ValueError, match="reach"):
+        ScanMap(reach=0.05)
