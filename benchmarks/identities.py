@@ -22,7 +22,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, ROBOT_COLUMNS, ROBOT_COUNTS, ROBOT_LABELS
+from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, ROBOT_COUNTS, ROBOT_LABELS
+from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.perception.record import TRUTH
 from deeptrack_cli.policies.planned import EXPERT_TRACKER
 from deeptrack_cli.provenance import git_commit

@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.data.layout import PAIR_LABEL_DATASETS
 from tests.conftest import TINY_H, TINY_W
 
 runner = CliRunner()
@@ -140,3 +141,26 @@ def test_check_fails_on_a_wrong_label_and_a_missing_position(tiny_dataset, tmp_p
     assert result.exit_code == 1
     assert "missing positions: 02" in result.output
     assert "labels differ from the nearest class" in result.output
+
+
+def test_info_counts_the_robot_labels_or_says_the_file_has_none(tiny_dataset, tmp_path):
+    info = run("info", tiny_dataset, "--check")
+    assert info.exit_code == 0, info.output
+    assert "robot labels    18 robots seen in 18 frames: the target 18" in info.output
+    assert "0 partly hidden" in info.output
+    older = tmp_path / "older.h5"
+    shutil.copy(tiny_dataset, older)
+    with h5py.File(older, "r+") as f:
+        for group in f["positions"].values():
+            for name in PAIR_LABEL_DATASETS:
+                del group[name]
+    info = run("info", older, "--check")
+    assert info.exit_code == 0, info.output
+    assert "robot labels    none (recorded before" in info.output and "check: ok" in info.output
+    damaged = tmp_path / "damaged.h5"
+    shutil.copy(tiny_dataset, damaged)
+    with h5py.File(damaged, "r+") as f:
+        counts = f["positions/01/robot_counts2"][()]
+        del f["positions/01/robot_counts2"]
+        f["positions/01/robot_counts2"] = counts + 1
+    assert_one_line_error(run("info", damaged), "position 01: 'robot_labels2' has shape")

@@ -15,6 +15,7 @@ from deeptrack_cli.configs.collect import CollectConfig, with_image_size
 from deeptrack_cli.configs.sim import ArenaConfig, RobotConfig, SimConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.collect import collect
+from deeptrack_cli.data.layout import PAIR_LABEL_DATASETS
 from deeptrack_cli.sim.pose import arc_endpoint, relative, wrap_angle
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import NoRoomError, find_room, pair_has_room, relocate_pair
@@ -32,7 +33,8 @@ def small_collection(tmp_path_factory) -> Path:
 
 
 def test_collection_equals_the_one_made_before_the_world_layer(small_collection):
-    assert file_hash(small_collection, "positions") == pins("stop_and_go_fingerprints.json")["collect"]
+    hashed = file_hash(small_collection, "positions", leave_out=PAIR_LABEL_DATASETS)  # the labels came after the pin
+    assert hashed == pins("stop_and_go_fingerprints.json")["collect"]
 
 
 @pytest.mark.parametrize("scenario", ["classes", "uniform"])

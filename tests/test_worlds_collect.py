@@ -19,12 +19,17 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.world import WorldConfig, stored_world
 from deeptrack_cli.data.collect import collect, write_shard
-from deeptrack_cli.data.episodes.layout import DISTRACTORS, ROBOT_COLUMNS, ROBOT_COUNTS, ROBOT_LABELS
+from deeptrack_cli.data.episodes.layout import DISTRACTORS, ROBOT_COUNTS, ROBOT_LABELS
 from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.data.episodes.record import write_episode_shard
+from deeptrack_cli.data.layout import PAIR_LABELS
+from deeptrack_cli.data.protocol import frame_labels
+from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.data.shards import CONFIG_NAME, parts_folder
+from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
 from deeptrack_cli.envs.pair_world import PAIR_CLEARANCE, ROBOT_KEEP, PairWorld, clearances
 from deeptrack_cli.files import write_json
+from deeptrack_cli.sim.silhouette import Silhouettes
 from tests.conftest import tiny_config
 from tests.test_collect import assert_same_data as assert_same_pairs
 from tests.test_collect_cli import assert_one_line_error
@@ -109,6 +114,46 @@ def test_distractors_drive_through_the_pair_protocol_and_never_touch_the_pair():
     env.close()
     assert moved[0] > 1.0  # they drive their own paths
     assert nearest[0] > ROBOT_KEEP - 0.15  # and keep away from both robots (touching is 0.36 m)
+
+
+def test_each_pair_frame_labels_the_robots_whose_pixels_it_shows():
+    """In a drawn world with distractors: a robot of the scene is labelled in a frame of the pair exactly when
+    its own pixels are in that frame, so none out of the field of view is; the target with identity 0."""
+    config = tiny_config("unused", positions=1, pairs=8, world=WorldConfig("ambiguous", distractors=4))
+    hfov = math.radians(config.sim.camera.hfov_deg)
+    env, silhouettes = PairProtocolEnv(config), Silhouettes(config.sim)
+    env.reset(seed=0, options={"episode": 0})
+    unseen, distractors_seen = 0, 0
+    for _ in range(config.pairs_per_position):
+        step = env.pair
+        for ids, robots in ((step.ids1, step.robots1), (step.ids2, step.robots2)):
+            rows = np.asarray(frame_labels(env.scene, ids, robots, silhouettes)).reshape(-1, len(ROBOT_COLUMNS))
+            shown = [robot.identity for robot in robots if (ids == robot.body).any()]
+            assert rows[:, 0].tolist() == shown and robots[0].identity == 0 and robots[0].body == env.scene.target.body
+            outside = [robot for robot in robots if abs(math.atan2(robot.relative[1], robot.relative[0]))
+                       > hfov / 2 + math.radians(15)]  # the body's edge may show past its centre's bearing
+            assert not {robot.identity for robot in outside} & set(shown)
+            unseen += len(outside)
+            distractors_seen += int((rows[:, 0] > 0).sum())
+        env.step(env.command)
+    env.close()
+    silhouettes.close()
+    assert unseen and distractors_seen, "four distractors should stand both outside and inside the view"
+
+
+def test_a_drawn_pair_collection_keeps_its_robot_labels(drawn_pairs):
+    with h5py.File(drawn_pairs, "r") as handle:
+        width, height = (int(v) for v in handle.attrs["image_size"])
+        for group in handle["positions"].values():
+            for labels, counts in PAIR_LABELS:
+                rows, per_pair = group[labels][()], group[counts][()]
+                assert per_pair.shape == group["label"].shape and rows.shape == (per_pair.sum(), len(ROBOT_COLUMNS))
+                column = {name: rows[:, k] for k, name in enumerate(ROBOT_COLUMNS)}
+                assert np.all((column["visible_share"] > 0) & (column["visible_share"] <= 1))
+                assert np.all(column["box_x"] >= 0) and np.all(column["box_x"] + column["box_width"] <= width)
+                assert np.all(column["box_y"] >= 0) and np.all(column["box_y"] + column["box_height"] <= height)
+    result = runner.invoke(app, ["info", str(drawn_pairs)])
+    assert result.exit_code == 0 and "robot labels    " in result.output and "partly hidden" in result.output
 
 
 def test_a_resumed_drawn_pair_collection_equals_an_uninterrupted_one(drawn_pairs, tmp_path):

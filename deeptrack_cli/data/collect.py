@@ -18,12 +18,14 @@ from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
 from deeptrack_cli.data.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
+    PAIR_LABELS,
     POSITIONS_GROUP,
     TABLE_DATASETS,
     create_pair_datasets,
     position_name,
 )
 from deeptrack_cli.data.protocol import collect_pairs
+from deeptrack_cli.data.robot_labels import write_labels
 from deeptrack_cli.data.shards import (
     CONFIG_NAME,
     finished_positions,
@@ -199,13 +201,18 @@ def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None)
         create_pair_datasets(handle, count, camera.height, camera.width,
                              config.compression, config.compression_level)
         handle.attrs.update({"position": position, "forward_m": forward, "lateral_m": lateral})
+        robots: tuple[list, list] = ([], [])  # each frame's label rows, pair after pair
         for i, record in enumerate(collect_pairs(config, position)):
             handle["image1"][i] = record.image1
             handle["image2"][i] = record.image2
             for name in TABLE_DATASETS:
                 handle[name][i] = getattr(record, name)
+            robots[0].append(record.robot_labels1)
+            robots[1].append(record.robot_labels2)
             if on_pair is not None:
                 on_pair(position)
+        for (labels, counts), frames in zip(PAIR_LABELS, robots, strict=True):
+            write_labels(handle, labels, counts, frames)
         handle.attrs["complete"] = True
     os.replace(tmp, final)
     return final

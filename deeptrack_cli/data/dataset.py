@@ -15,11 +15,14 @@ from deeptrack_cli.data.layout import (
     FORMAT_VERSION,
     IMAGE_DATASETS,
     PAIR_DATASETS,
+    PAIR_LABELS,
     POSITIONS_GROUP,
     TABLE_DATASETS,
     dataset_fingerprint,
+    has_pair_labels,
     position_name,
 )
+from deeptrack_cli.data.robot_labels import label_problems, label_summary
 from deeptrack_cli.domain.classes import mislabelled, nearest_class
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.viz.gallery import pair_tile, tile_grid
@@ -194,12 +197,20 @@ def _position_structure(name: str, group, classes: np.ndarray | None, size: tupl
         if group[d].shape[1:] != shape or group[d].dtype.kind not in kinds:
             want = "(N" + "".join(f", {n}" for n in shape) + ")"
             problems.append(f"position {name}: {d} is {group[d].shape} {group[d].dtype}, expected {want} {dtype}")
+    problems = problems or _label_structure(name, group)
     if problems or classes is None:
         return problems
     labels = group["label"][()]
     if len(labels) and (labels.min() < 0 or labels.max() >= len(classes)):
         problems.append(f"position {name} has labels outside 0..{len(classes) - 1} (the class table's rows)")
     return problems
+
+
+def _label_structure(name: str, group: h5py.Group) -> list[str]:
+    """Both frames' robot labels of a position, where it keeps them: a count per pair, as many rows as they say."""
+    pairs = group["label"].shape[0]
+    return [problem for labels, counts in PAIR_LABELS
+            for problem in label_problems(f"position {name}", group, labels, counts, pairs)]
 
 
 @dataclass
@@ -216,6 +227,19 @@ class DatasetSummary:
     seed: int
     config: dict
     fingerprint: str
+    robot_labels: dict | None = None  # pair_label_summary: None for a file collected before labels were kept
+
+
+def pair_label_summary(group: h5py.Group) -> dict[str, float] | None:
+    """How many robots the positions' labels hold over both frames of every pair (``label_summary``) and in how
+    many positions; None when no position keeps labels."""
+    labelled = [position for position in group.values() if has_pair_labels(position)]
+    if not labelled:
+        return None
+    tables = [(position[labels][()], position[counts][()]) for position in labelled for labels, counts in PAIR_LABELS]
+    rows = np.concatenate([rows for rows, _ in tables])
+    counts = np.concatenate([counts for _, counts in tables])
+    return {"positions": len(labelled), **label_summary(rows, counts)}
 
 
 def summarize(handle: h5py.File) -> DatasetSummary:
@@ -235,7 +259,7 @@ def summarize(handle: h5py.File) -> DatasetSummary:
         path=handle.filename, positions=len(per_position), pairs=total, image_size=(width, height),
         classes=classes, histogram=sum(per_position.values()), per_position=per_position,
         placements=placements, visible_fraction=visible / max(total, 1), seed=int(handle.attrs["seed"]),
-        config=root_config(handle), fingerprint=dataset_fingerprint(handle),
+        config=root_config(handle), fingerprint=dataset_fingerprint(handle), robot_labels=pair_label_summary(group),
     )
 
 

@@ -9,6 +9,7 @@ import h5py
 import numpy as np
 
 from deeptrack_cli.configs.collect import content_fields
+from deeptrack_cli.data.robot_labels import has_labels
 from deeptrack_cli.formats import PAIRS_FORMAT
 
 FORMAT_NAME = PAIRS_FORMAT
@@ -26,6 +27,16 @@ TABLE_DATASETS: dict[str, tuple[tuple[int, ...], str]] = {
     "target_visible": ((), "bool"),
 }
 PAIR_DATASETS = IMAGE_DATASETS + tuple(TABLE_DATASETS)
+# every robot each frame of a pair shows (image1, image2), in the table of data/robot_labels.py: per pair how many
+# robots the frame shows, and one row per robot seen, pair after pair. Files collected before these were kept have
+# none (``has_pair_labels``); the fingerprint leaves them out, so a file keeps it with or without them.
+PAIR_LABELS = (("robot_labels1", "robot_counts1"), ("robot_labels2", "robot_counts2"))  # (labels, counts) a frame
+PAIR_LABEL_DATASETS = tuple(name for frame in PAIR_LABELS for name in frame)
+
+
+def has_pair_labels(group: h5py.Group) -> bool:
+    """Whether a position keeps every robot seen in both frames of each pair (older files do not)."""
+    return all(has_labels(group, labels, counts) for labels, counts in PAIR_LABELS)
 
 
 def position_name(index: int) -> str:

@@ -6,16 +6,20 @@ The protocol itself is an environment (``envs.pair_protocol``); collecting is ru
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.data.robot_labels import label_row
 from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
 from deeptrack_cli.envs.rollout import episode_steps
+from deeptrack_cli.perception.truth import TrueRobot, truth_perception
 from deeptrack_cli.policies import make_policy
 from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.silhouette import Silhouettes, share_of
 
 
 @dataclass
@@ -30,6 +34,8 @@ class PairRecord:
     target_pose_before: np.ndarray
     target_pose_after: np.ndarray
     target_visible: bool  # the target's mask in I2 is not empty
+    robot_labels1: list[tuple]  # every robot I1 shows, one row of data/robot_labels.py's columns each
+    robot_labels2: list[tuple]  # ... and I2
 
 
 def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
@@ -38,6 +44,7 @@ def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
     A fresh scene, so the result depends on nothing else.
     """
     env = PairProtocolEnv(config)
+    silhouettes = Silhouettes(config.sim)
     context = PolicyContext(mode=STOP_AND_GO, camera=config.sim.camera, classes=np.asarray(config.classes),
                             step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range)
     try:
@@ -49,6 +56,18 @@ def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
                 image1=step.image1, image2=step.image2, label=world.true_class, velocity=world.command,
                 follower_pose=step.follower_pose, target_pose_before=world.target_before,
                 target_pose_after=step.target_after, target_visible=bool(step.target_mask.any()),
+                robot_labels1=frame_labels(world.scene, step.ids1, step.robots1, silhouettes),
+                robot_labels2=frame_labels(world.scene, step.ids2, step.robots2, silhouettes),
             )
     finally:
         env.close()
+        silhouettes.close()
+
+
+def frame_labels(scene: Scene, ids: np.ndarray, robots: Sequence[TrueRobot], silhouettes: Silhouettes
+                 ) -> list[tuple]:
+    """Every robot whose own pixels one frame of a pair shows, as label rows: the truth's record of the frame
+    (``ids``: its body id per pixel; ``robots``: the scene's robots as they stood for it) with each one's visible
+    share. Only places and body ids are read from ``scene``, so a pair's first frame is labelled after its second."""
+    seen = truth_perception(0.0, ids, robots).robots
+    return [label_row(robot, share_of(scene, ids, robot, silhouettes)) for robot in seen]

@@ -20,6 +20,7 @@ protocol is the paper's, with what a furnished room adds:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -29,7 +30,7 @@ from deeptrack_cli.envs.distractors import DistractorPilot
 from deeptrack_cli.envs.steering import Room, arc
 from deeptrack_cli.envs.worlds import draw_world, line_is_clear
 from deeptrack_cli.sim.scene import Layout, Scene
-from deeptrack_cli.sim.world import PLACEMENT_TRIES, NoRoomError, ProtocolStep, place_relative
+from deeptrack_cli.sim.world import PLACEMENT_TRIES, Driving, NoRoomError, ProtocolStep, place_relative, scene_robots
 
 PAIR_STREAM = (100, 1)  # a pair collection's rooms: apart from a continuous collection's (100,) and a benchmark's ()
 PAIR_CLEARANCE = 0.35  # m, base centre to a wall or an obstacle's edge, for both robots and their arcs
@@ -107,31 +108,48 @@ class PairWorld:
 
     def target_half(self, scene: Scene, command: np.ndarray, seconds: float) -> ProtocolStep:
         """Steps 1-3 of the protocol with the distractors driving: capture I1; the target drives ``command``
-        exactly (as ``Scene.drive`` does: v t covered, then at rest) while they drive their paths; capture I2."""
+        exactly (as ``Scene.drive`` does: v t covered, then at rest) while they drive their paths; capture I2.
+        The robots of I1 drive the commands they start the step with, those of I2 the last they drove before
+        the stop (every robot stands still in both frames)."""
         follower = scene.follower.pose()
-        image1, _ = scene.capture()
-        kept = self.pair_points(follower, command)
+        image1, ids1 = scene.capture_ids()
+        before = scene_robots(scene)
+        first, last = self._drive_step(scene, command, seconds, self.pair_points(follower, command))
+        target_after = scene.target.pose()
+        image2, ids2 = scene.capture_ids()
+        robots1 = tuple(dataclasses.replace(robot, velocity=first.get(robot.body, (0.0, 0.0))) for robot in before)
+        return ProtocolStep(image1, image2, ids2 == scene.target.body, follower, target_after, ids1, ids2, robots1,
+                            scene_robots(scene, last))
+
+    def _drive_step(self, scene: Scene, command: np.ndarray, seconds: float, kept: np.ndarray
+                    ) -> tuple[Driving, Driving]:
+        """The target drives ``command`` for ``seconds`` while the distractors' pilots answer, then every robot
+        stops and settles; the commands of the step's first and of its last pilot period."""
         dt = scene.dt
-        scene.command(scene.target, float(command[0]), float(command[1]))
+        v, w = float(command[0]), float(command[1])
+        scene.command(scene.target, v, w)
         ramp = scene.target.seconds_to_rest()
         moving = int(round(seconds / dt))
         chunk = max(int(round(PILOT_PERIOD / dt)), 1)
+        first: dict[int, tuple[float, float]] | None = None
+        last = {scene.target.body: (v, w)}
         for done in range(0, moving, chunk):
-            self._command_distractors(scene, kept)
+            last = {scene.target.body: (v, w), **self._command_distractors(scene, kept)}
+            first = last if first is None else first
             scene.advance(min(chunk, moving - done) * dt)
         for robot in (scene.target, *scene.distractors):
             scene.command(robot, 0.0, 0.0)
         stopping = max([int(round((seconds + ramp) / dt)) - moving,
                         *(int(math.ceil(robot.seconds_to_rest() / dt)) for robot in scene.distractors)])
         scene.advance((stopping + int(round(scene.config.settle_seconds / dt))) * dt)
-        target_after = scene.target.pose()
-        image2, mask = scene.capture()
-        return ProtocolStep(image1, image2, mask, follower, target_after)
+        return (last if first is None else first), last
 
-    def _command_distractors(self, scene: Scene, kept: np.ndarray) -> None:
-        """Each distractor's pilot answers; one whose arc would come nearer the pair than ROBOT_KEEP stops."""
+    def _command_distractors(self, scene: Scene, kept: np.ndarray) -> dict[int, tuple[float, float]]:
+        """Each distractor's pilot answers; one whose arc would come nearer the pair than ROBOT_KEEP stops. What
+        each was commanded, by body id."""
         follower, target = scene.follower.pose(), scene.target.pose()
         poses = [robot.pose() for robot in scene.distractors]
+        commanded = {}
         for k, (robot, pilot) in enumerate(zip(scene.distractors, self.pilots, strict=True)):
             others = [pose[:2] for j, pose in enumerate(poses) if j != k]
             v, w = pilot.command(poses[k], follower, target, others, PILOT_PERIOD)
@@ -139,3 +157,5 @@ class PairWorld:
             if v != 0 and nearest(arc(poses[k], v, w, VETO_HORIZON), kept) < limit:
                 v, w = 0.0, 0.0
             scene.command(robot, v, w)
+            commanded[robot.body] = (float(v), float(w))
+        return commanded

@@ -23,7 +23,7 @@ from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.scene import Scene
-from deeptrack_cli.sim.world import NoRoomError, pair_has_room, relocate_pair
+from deeptrack_cli.sim.world import NoRoomError, pair_has_room, relocate_pair, scene_robots
 
 RELOCATE_TRAVEL = (2.0, 1.0, 0.5)  # m of room sought after a relocation, most first
 ROOM_REACH = 0.3  # m, room either robot must keep before the pair is relocated
@@ -75,10 +75,7 @@ class ServoWorld:
     def true_robots(self) -> list[TrueRobot]:
         """The target (identity 0) and the distractors (1, 2, ...) as the simulator knows them, seen from the
         follower, each with the command it drives."""
-        scene = self.scene
-        follower = scene.follower.pose()
-        return [TrueRobot(k, robot.body, relative(follower, robot.pose()), self.driving.get(robot.body, (0.0, 0.0)))
-                for k, robot in enumerate((scene.target, *scene.distractors))]
+        return list(scene_robots(self.scene, self.driving))
 
     def relative(self) -> np.ndarray:
         """The target seen from the follower: [forward, left, heading difference]."""

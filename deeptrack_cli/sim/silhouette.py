@@ -13,9 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.perception.record import Sighting
 from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.camera import Camera
 from deeptrack_cli.sim.robot import Robot
+from deeptrack_cli.sim.scene import Scene
 
 ORIGIN = np.zeros(3)  # the follower's pose in the silhouette client: places are relative to it
 
@@ -60,3 +62,15 @@ def visible_share(pixels: int, unoccluded: int) -> float:
     """A robot's own pixels over those it shows alone, at most 1 (the two renders differ by a few pixels at
     the wheels, where the scene's robot sinks a millimetre into the floor)."""
     return min(pixels / unoccluded, 1.0) if unoccluded > 0 else 1.0
+
+
+def share_of(scene: Scene, ids: np.ndarray, robot: Sighting, silhouettes: Silhouettes) -> float:
+    """The visible share of a robot seen in a frame of ``scene`` (``ids``: the frame's body id per pixel; the
+    robot's identity is 0 for the target, k for distractor k): 1 where no obstacle or other robot shows near it,
+    else its pixels over those a second render of it alone gives. Both recorders of robot labels, the pair and
+    the continuous one, call it."""
+    bodies = [scene.target.body, *(d.body for d in scene.distractors)]
+    blockers = np.array([*scene.obstacles, *(b for k, b in enumerate(bodies) if k != robot.identity)])
+    if not len(blockers) or not might_be_hidden(ids, robot.box, blockers):
+        return 1.0
+    return visible_share(robot.pixels, silhouettes.unoccluded_pixels(robot.forward, robot.left, robot.heading))

@@ -8,13 +8,14 @@ same way in both (docs/protocol.md §7).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from deeptrack_cli.configs.sim import ArenaConfig, RobotConfig
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.perception.truth import TrueRobot
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.pose import compose, relative
 from deeptrack_cli.sim.scene import Scene
@@ -89,19 +90,40 @@ class ProtocolStep:
     target_mask: np.ndarray  # (H, W) bool, the target's pixels in image2
     follower_pose: np.ndarray  # where the follower stood for both frames
     target_after: np.ndarray  # the target's pose at image2
+    ids1: np.ndarray | None = None  # (H, W) the body id of every pixel of image1
+    ids2: np.ndarray | None = None  # ... of image2
+    # every robot of the scene (the target first, then the distractors) as it stood at image1 and at image2
+    robots1: tuple[TrueRobot, ...] = ()
+    robots2: tuple[TrueRobot, ...] = ()
+
+
+Driving = Mapping[int, tuple[float, float]]  # body id -> the (v, w) it drives
+
+
+def scene_robots(scene: Scene, driving: Driving | None = None) -> tuple[TrueRobot, ...]:
+    """The target (identity 0) and the distractors (1, 2, ...) as they stand now, seen from the follower, each
+    with the (v, w) ``driving`` gives its body (at rest when it gives none)."""
+    follower = scene.follower.pose()
+    driving = driving or {}
+    return tuple(TrueRobot(k, robot.body, relative(follower, robot.pose()), driving.get(robot.body, (0.0, 0.0)))
+                 for k, robot in enumerate((scene.target, *scene.distractors)))
 
 
 Answer = Callable[[np.ndarray, np.ndarray, np.ndarray], "np.ndarray | None"]  # (I1, I2, mask) -> (v, w)
 
 
 def target_half(scene: Scene, command: np.ndarray, seconds: float) -> ProtocolStep:
-    """Steps 1-3 of the protocol: capture I1; the target drives ``command``; capture I2."""
+    """Steps 1-3 of the protocol: capture I1; the target drives ``command``; capture I2. In both frames'
+    robots the target drives ``command`` (what moves it between them; it stands still in both)."""
     follower_pose = scene.follower.pose()
-    image1, _ = scene.capture()
+    image1, ids1 = scene.capture_ids()
+    driving = {scene.target.body: (float(command[0]), float(command[1]))}
+    robots1 = scene_robots(scene, driving)
     scene.drive(scene.target, *command, seconds)
     target_after = scene.target.pose()
-    image2, mask = scene.capture()
-    return ProtocolStep(image1, image2, mask, follower_pose, target_after)
+    image2, ids2 = scene.capture_ids()
+    return ProtocolStep(image1, image2, ids2 == scene.target.body, follower_pose, target_after, ids1, ids2, robots1,
+                        scene_robots(scene, driving))
 
 
 def follower_half(scene: Scene, reply: np.ndarray | None, seconds: float) -> None:

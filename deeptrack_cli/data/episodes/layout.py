@@ -15,6 +15,7 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.data.layout import image_filter
+from deeptrack_cli.data.robot_labels import has_labels
 from deeptrack_cli.formats import EPISODES_FORMAT
 
 FORMAT_NAME = EPISODES_FORMAT
@@ -37,21 +38,17 @@ DISTRACTORS = "distractor_relative"
 # the labels of the follower's free-range head (envs/free_range.py)
 FREE_RANGE_TRUTH = "free_range"
 EPISODE_ATTRS = ("scenario", "standoff_m", "end_reason", "driver", "delay_ticks")
-# every robot the camera sees in each frame, from the segmentation (perception/truth.py): one row per robot seen,
-# frame after frame, and per frame how many rows it has; the labels of a detector of every robot. Files recorded
-# before these were kept have neither (``has_robot_labels``).
+# every robot the camera sees in each frame, from the segmentation (perception/truth.py): one row per robot seen
+# (the columns of data/robot_labels.py), frame after frame, and per frame how many rows it has; the labels of a
+# detector of every robot. Files recorded before these were kept have neither (``has_robot_labels``).
 ROBOT_LABELS = "robot_labels"
 ROBOT_COUNTS = "robot_counts"
-# identity 0 is the target, 1.. the distractors; the box in px; the place in m; heading rad; (v m/s, w rad/s);
-# visible_share: its pixels over those it would show with nothing in front of it (sim/silhouette.py)
-ROBOT_COLUMNS = ("identity", "box_x", "box_y", "box_width", "box_height", "pixels", "forward", "left", "heading",
-                 "v", "w", "visible_share")
 LABEL_DATASETS = (ROBOT_LABELS, ROBOT_COUNTS)
 
 
 def has_robot_labels(group: h5py.Group) -> bool:
     """Whether an episode keeps every robot seen in each frame (episodes recorded before they were kept do not)."""
-    return ROBOT_LABELS in group and ROBOT_COUNTS in group
+    return has_labels(group, ROBOT_LABELS, ROBOT_COUNTS)
 
 
 def episode_name(index: int) -> str:

@@ -18,18 +18,17 @@ from deeptrack_cli.data.episodes.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
     FRAMES,
-    ROBOT_COLUMNS,
     ROBOT_COUNTS,
     ROBOT_LABELS,
     TICK_DATASETS,
     episodes_fingerprint,
     has_robot_labels,
 )
+from deeptrack_cli.data.robot_labels import label_problems, label_summary, labels_line
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.viz.gallery import pair_tile, tile_grid
 
 REPAIR = "collect it again with `deeptrack collect --mode continuous`"
-PARTLY_HIDDEN = 0.9  # a robot showing less than this share of itself counts as partly hidden in `info`
 
 
 def open_episodes(path: str | Path, every_episode: bool = True) -> h5py.File:
@@ -86,44 +85,21 @@ def structure_problems(handle: h5py.File) -> list[str]:
                 elif group[key].shape != (frames.shape[0], *shape):
                     problems.append(f"episode {name}: '{key}' has shape {group[key].shape}, "
                                     f"not {(frames.shape[0], *shape)}")
-            problems += label_problems(name, group, frames.shape[0])
+            problems += label_problems(f"episode {name}", group, ROBOT_LABELS, ROBOT_COUNTS, frames.shape[0])
         return problems
     except READ_ERRORS as err:
         return [f"it cannot be read ({type(err).__name__}: {str(err)[:100]})"]
 
 
-def label_problems(name: str, group: h5py.Group, frames: int) -> list[str]:
-    """The robot labels of one episode, where it keeps them: a count per frame, and as many rows as the counts say."""
-    if ROBOT_LABELS not in group and ROBOT_COUNTS not in group:
-        return []  # recorded before the labels were kept
-    if not has_robot_labels(group):
-        return [f"episode {name}: one of '{ROBOT_LABELS}' and '{ROBOT_COUNTS}' without the other"]
-    counts, rows = group[ROBOT_COUNTS], group[ROBOT_LABELS]
-    if counts.shape != (frames,):
-        return [f"episode {name}: '{ROBOT_COUNTS}' has shape {counts.shape}, not ({frames},)"]
-    if rows.ndim != 2 or rows.shape[1] != len(ROBOT_COLUMNS) or rows.shape[0] != int(np.sum(counts[()])):
-        return [f"episode {name}: '{ROBOT_LABELS}' has shape {rows.shape}, not ({int(np.sum(counts[()]))}, "
-                f"{len(ROBOT_COLUMNS)}) as '{ROBOT_COUNTS}' says"]
-    return []
-
-
 def robot_label_summary(group: h5py.Group) -> dict[str, float] | None:
-    """How many robots the episodes' labels hold: sightings, of the target and of distractors, and the share of
-    frames that show the target and that show a distractor; None when no episode keeps labels."""
+    """How many robots the episodes' labels hold (``label_summary``) and in how many episodes; None when no
+    episode keeps labels."""
     labelled = [episode for episode in group.values() if has_robot_labels(episode)]
     if not labelled:
         return None
     rows = np.concatenate([episode[ROBOT_LABELS][()] for episode in labelled])
     counts = np.concatenate([episode[ROBOT_COUNTS][()] for episode in labelled])
-    frames = len(counts)
-    frame_of = np.repeat(np.arange(frames), counts)  # the frame (over all labelled episodes) of each row
-    target = rows[:, 0] == 0
-    share = rows[:, ROBOT_COLUMNS.index("visible_share")]  # label_problems has checked the columns on opening
-    return {"episodes": len(labelled), "frames": frames, "sightings": len(rows), "target": int(target.sum()),
-            "partly_hidden": int((share < PARTLY_HIDDEN).sum()),
-            "distractors": int((~target).sum()),
-            "frames_with_target": len(np.unique(frame_of[target])) / max(frames, 1),
-            "frames_with_distractor": len(np.unique(frame_of[~target])) / max(frames, 1)}
+    return {"episodes": len(labelled), **label_summary(rows, counts)}
 
 
 @dataclass
@@ -219,7 +195,7 @@ def format_episode_summary(s: EpisodeSummary) -> str:
         f"world           {stored_world(s.config).describe()}",
         f"scenarios       {', '.join(f'{k} {v}' for k, v in sorted(s.scenarios.items()))}",
         f"episode ends    {', '.join(f'{k} {v}' for k, v in sorted(s.end_reasons.items()))}",
-        f"robot labels    {_labels_line(s.robot_labels)}",
+        f"robot labels    {labels_line(s.robot_labels)}",
         "",
         "quantity         5 %   median     95 %",
     ]
@@ -227,12 +203,3 @@ def format_episode_summary(s: EpisodeSummary) -> str:
         lines.append(f"{name:<14}{lo:>7.2f}{mid:>9.2f}{hi:>9.2f}")
     lines += ["", "config", json.dumps(s.config, indent=2)]
     return "\n".join(lines)
-
-
-def _labels_line(labels: dict | None) -> str:
-    if labels is None:
-        return "none (recorded before every robot seen was kept; collect again for a detector's labels)"
-    return (f"{labels['sightings']} robots seen in {labels['frames']} frames: the target {labels['target']} "
-            f"({100 * labels['frames_with_target']:.1f} % of frames), distractors {labels['distractors']} "
-            f"({100 * labels['frames_with_distractor']:.1f} % of frames); {labels['partly_hidden']} partly hidden "
-            f"(showing under {PARTLY_HIDDEN:.0%} of themselves)")

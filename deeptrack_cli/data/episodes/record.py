@@ -18,22 +18,21 @@ from deeptrack_cli.data.episodes.layout import (
     DISTRACTORS,
     FRAMES,
     FREE_RANGE_TRUTH,
-    ROBOT_COLUMNS,
     ROBOT_COUNTS,
     ROBOT_LABELS,
     append_row,
     create_episode_datasets,
 )
+from deeptrack_cli.data.robot_labels import label_row, write_labels
 from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.files import temporary_beside
-from deeptrack_cli.perception.record import Sighting
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
-from deeptrack_cli.sim.silhouette import Silhouettes, might_be_hidden, visible_share
+from deeptrack_cli.sim.silhouette import Silhouettes, share_of
 
 DRIVER_STREAM = 2
 
@@ -52,23 +51,6 @@ def make_driver(config: CollectConfig, index: int, context: PolicyContext):
     if settings.driver_model and rng.random() >= settings.expert_share:
         return LearnedDriver(context, settings.driver_model)
     return PerturbedExpert(context, settings, rng)
-
-
-def label_row(robot: Sighting, share: float) -> tuple:
-    """One robot seen in a frame as a row of ROBOT_COLUMNS (the truth's sightings give every field but the share)."""
-    return (robot.identity, *robot.box, robot.pixels, robot.forward, robot.left, robot.heading, *robot.velocity,
-            share)
-
-
-def share_of(world: FollowEnv, robot: Sighting, silhouettes: Silhouettes) -> float:
-    """The robot's visible share: 1 where no obstacle or other robot shows near it, else its pixels over those a
-    second render of it alone gives."""
-    scene = world.world.scene
-    bodies = [scene.target.body, *(d.body for d in scene.distractors)]
-    blockers = np.array([*scene.obstacles, *(b for k, b in enumerate(bodies) if k != robot.identity)])
-    if not len(blockers) or not might_be_hidden(world.ids, robot.box, blockers):
-        return 1.0
-    return visible_share(robot.pixels, silhouettes.unoccluded_pixels(robot.forward, robot.left, robot.heading))
 
 
 def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
@@ -91,7 +73,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
             floor = world.perception.free_floor  # the frame's true scan, as the environment perceived it
             if floor is not None:
                 scans.append(floor.ranges)
-            labels.append([label_row(robot, share_of(world, robot, silhouettes))
+            labels.append([label_row(robot, share_of(world.world.scene, world.ids, robot, silhouettes))
                            for robot in world.perception.robots])
             if on_frame is not None:
                 on_frame(index)
@@ -118,9 +100,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
             handle.create_dataset(DISTRACTORS, data=np.asarray(others, dtype=np.float32))
         if scans:  # a drawn world's true free range of every frame, the labels of the free-range head
             handle.create_dataset(FREE_RANGE_TRUTH, data=np.asarray(scans, dtype=np.float32))
-        rows = [row for frame in labels for row in frame]
-        handle.create_dataset(ROBOT_LABELS, data=np.asarray(rows, dtype=np.float32).reshape(-1, len(ROBOT_COLUMNS)))
-        handle.create_dataset(ROBOT_COUNTS, data=np.array([len(frame) for frame in labels], dtype=np.int32))
+        write_labels(handle, ROBOT_LABELS, ROBOT_COUNTS, labels)
         handle.attrs.update({"episode": index, "scenario": spec.draw_of(index).scenario, "standoff_m": plan.standoff,
                              "end_reason": episode.lost_reason or "end", "driver": driver.name,
                              "delay_ticks": getattr(driver, "delay_ticks", 0),

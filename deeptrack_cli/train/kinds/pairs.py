@@ -17,6 +17,7 @@ import numpy as np
 from deeptrack_cli.configs.world import stored_world
 from deeptrack_cli.data import dataset
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
+from deeptrack_cli.data.robot_labels import labels_line
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.formats import PAIRS
 from deeptrack_cli.runs import open_run_folder
@@ -263,6 +264,7 @@ def format_summary(s: dataset.DatasetSummary) -> str:
         f"sampling        {s.config.get('sampling')}",
         f"world           {stored_world(s.config).describe()}",
         f"visible         {100 * s.visible_fraction:.2f} % of pairs show the target in I2",
+        f"robot labels    {labels_line(s.robot_labels)}",
         "",
         "class  v (m/s)  w (rad/s)  pairs   share",
     ]
