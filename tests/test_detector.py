@@ -15,7 +15,8 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.detector import FREE_FLOOR, HEADING, HEATMAP, MOTION, OFFSET, PLACE, SIZE, DetectorConfig
-from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, ROBOT_COLUMNS, ROBOT_COUNTS, ROBOT_LABELS
+from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, ROBOT_COUNTS, ROBOT_LABELS
+from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import load_checkpoint
 from deeptrack_cli.model.detector import RobotDetector, decode, frames_input, peaks

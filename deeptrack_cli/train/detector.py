@@ -33,7 +33,7 @@ from deeptrack_cli.configs.detector import (
 )
 from deeptrack_cli.configs.presets import detector_config
 from deeptrack_cli.configs.train import TrainConfig
-from deeptrack_cli.data.episodes.layout import ROBOT_COLUMNS
+from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector import RobotDetector, decode, frames_input
 from deeptrack_cli.model.detector_checkpoint import detector_config_of, load_detector_payload, save_detector

@@ -26,12 +26,12 @@ from deeptrack_cli.data.episodes.layout import (
     EPISODES_GROUP,
     FRAMES,
     FREE_RANGE_TRUTH,
-    ROBOT_COLUMNS,
     ROBOT_COUNTS,
     ROBOT_LABELS,
     episodes_fingerprint,
     has_robot_labels,
 )
+from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector import column_bearings
 from deeptrack_cli.perception.scores import pixels_at

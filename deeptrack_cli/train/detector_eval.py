@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
-from deeptrack_cli.data.episodes.layout import ROBOT_COLUMNS
+from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
 from deeptrack_cli.model.detector import SCORE_THRESHOLD, decode, free_floor_ranges
