@@ -72,3 +72,13 @@ def test_episodes_are_scored_apart_though_their_identities_repeat():
     other = [FrameIdentities(np.array([0, 1]), crossing(t), np.array([3, 4]), crossing(t)) for t in range(10)]
     figures = identity_figures([one, other])  # robot 0 of each episode is its own robot
     assert figures.frames == 20 and figures.idf1 == pytest.approx(1.0) and figures.id_switches == 0
+
+
+def test_motion_errors_compare_each_robot_with_the_track_nearest_it():
+    from deeptrack_cli.tracking.identities import motion_errors
+
+    frame = FrameIdentities(np.array([0, 1]), crossing(0), np.array([7]), crossing(0)[:1] + 0.1,
+                            np.array([[0.3, 0.1], [0.2, 0.0]]), np.array([[0.4, 0.1]]))
+    errors = motion_errors([[frame]])
+    assert errors["pairs"] == 1  # the second robot has no track within the gate
+    assert errors["speed_rmse"] == pytest.approx(0.1) and errors["turn_rmse"] == pytest.approx(0.0)

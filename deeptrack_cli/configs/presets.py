@@ -81,6 +81,12 @@ PRESETS: dict[str, Preset] = {
     "detector": Preset(network={}, detector={"channels": (16, 32, 48, 64), "head_channels": 32},
                        schedule={"optimizer": "adamw", "lr_start": 2e-3, "lr_end": 2e-5, "lr_shape": "cosine",
                                  "epochs": 10, "iterations": 0, "weight_decay": 1e-4, "label_softness": 0.0}),
+    # The same detector on two adjacent frames (the paper's two streams), with a head of each robot's own
+    # velocity: measured against the tracker's own estimate from positions (docs/training.md, "The detector").
+    "detector-motion": Preset(network={}, detector={"frames": 2, "channels": (16, 32, 48, 64), "head_channels": 32},
+                              schedule={"optimizer": "adamw", "lr_start": 2e-3, "lr_end": 2e-5, "lr_shape": "cosine",
+                                        "epochs": 10, "iterations": 0, "weight_decay": 1e-4,
+                                        "label_softness": 0.0}),
     "detector-tiny": Preset(network={}, detector={"channels": (8, 8, 16, 16), "head_channels": 8},
                             schedule={"optimizer": "adamw", "lr_start": 3e-3, "lr_end": 3e-4, "epochs": 2,
                                       "iterations": 0, "weight_decay": 0.0, "label_softness": 0.0}),

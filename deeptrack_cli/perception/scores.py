@@ -174,8 +174,10 @@ def detection_figures(frames: Iterable[tuple[tuple[Sighting, ...], tuple[Sightin
 def _add_errors(errors: dict[str, list], detection: Sighting, truth: Sighting, world: str) -> None:
     heading = (math.nan if detection.heading is None or truth.heading is None
                else float(wrapped(detection.heading - truth.heading)))
+    motion = ((math.nan, math.nan) if detection.velocity is None or truth.velocity is None
+              else (detection.velocity[0] - truth.velocity[0], detection.velocity[1] - truth.velocity[1]))
     row = (detection.distance - truth.distance, float(wrapped(detection.bearing - truth.bearing)), heading,
-           truth.distance)
+           truth.distance, *motion)
     role = "target" if truth.identity == TARGET_IDENTITY else "distractor"
     for group in ("all", role, distance_bin(truth.distance), f"world {world}"):
         errors[group].append(row)
@@ -183,12 +185,14 @@ def _add_errors(errors: dict[str, list], detection: Sighting, truth: Sighting, w
 
 def _error_figures(rows: list[tuple]) -> dict[str, float]:
     values = np.asarray(rows, float)
-    distance_error, bearing_error, heading_error, distance = values.T
-    known = np.isfinite(heading_error)
+    distance_error, bearing_error, heading_error, distance, v_error, w_error = values.T
+    known, moving = np.isfinite(heading_error), np.isfinite(v_error)
     return {"matched": len(values), "distance_mae_m": float(np.abs(distance_error).mean()),
             "distance_within_goal": float(within_distance_goal(distance_error, distance).mean()),
             "bearing_mae_deg": float(np.degrees(np.abs(bearing_error)).mean()),
-            "heading_mae_deg": float(np.degrees(np.abs(heading_error[known])).mean()) if known.any() else math.nan}
+            "heading_mae_deg": float(np.degrees(np.abs(heading_error[known])).mean()) if known.any() else math.nan,
+            "v_rmse": float(np.sqrt((v_error[moving] ** 2).mean())) if moving.any() else math.nan,
+            "w_rmse": float(np.sqrt((w_error[moving] ** 2).mean())) if moving.any() else math.nan}
 
 
 def scan_errors(predicted: np.ndarray, truth: np.ndarray) -> dict[str, list[float] | float]:

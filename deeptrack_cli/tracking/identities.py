@@ -10,6 +10,7 @@ before): for a follower, being misled starts with one of those.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -29,6 +30,8 @@ class FrameIdentities:
     truth_places: np.ndarray  # (N, 2) forward, left
     track_ids: np.ndarray  # (M,) int
     track_places: np.ndarray  # (M, 2)
+    truth_motions: np.ndarray | None = None  # (N, 2) each robot's own (v m/s, w rad/s), where known
+    track_motions: np.ndarray | None = None  # (M, 2) each track's estimate of its robot's (speed, turn rate)
 
 
 @dataclass(frozen=True)
@@ -113,5 +116,27 @@ def replay(tracker, times: np.ndarray, poses: np.ndarray, frames: list[tuple],
         out.append(FrameIdentities(np.array([s.identity for s in seen], int),
                                    np.array([[s.forward, s.left] for s in seen]).reshape(-1, 2),
                                    np.array([t.id for t in tracks], int),
-                                   np.array([t.position() for t in tracks]).reshape(-1, 2)))
+                                   np.array([t.position() for t in tracks]).reshape(-1, 2),
+                                   np.array([s.velocity or (math.nan, math.nan) for s in seen], float).reshape(-1, 2),
+                                   np.array([[t.speed(), t.turn_rate] for t in tracks], float).reshape(-1, 2)))
     return out
+
+
+def motion_errors(episodes: Iterable[Iterable[FrameIdentities]], gate_m: float = GATE_M) -> dict[str, float]:
+    """How well the tracks know their robots' own motion: RMSE of speed (m/s) and turn rate (rad/s) of each
+    robot against the track nearest it within ``gate_m`` (a robot with no track so near is left out)."""
+    errors = []
+    for frames in episodes:
+        for frame in frames:
+            if frame.truth_motions is None or not len(frame.track_places) or not len(frame.truth_places):
+                continue
+            gaps = np.hypot(*(frame.truth_places[:, None, :] - frame.track_places[None, :, :]).transpose(2, 0, 1))
+            nearest = gaps.argmin(axis=1)
+            near = gaps[np.arange(len(nearest)), nearest] <= gate_m
+            errors.append(frame.track_motions[nearest[near]] - frame.truth_motions[near])
+    values = np.concatenate(errors) if errors else np.zeros((0, 2))
+    values = values[np.isfinite(values).all(axis=1)]
+    if not len(values):
+        return {"pairs": 0, "speed_rmse": math.nan, "turn_rmse": math.nan}
+    return {"pairs": len(values), "speed_rmse": float(np.sqrt((values[:, 0] ** 2).mean())),
+            "turn_rmse": float(np.sqrt((values[:, 1] ** 2).mean()))}

@@ -29,7 +29,7 @@ from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Sighting
 from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, pixels_at, scan_errors
 from deeptrack_cli.tracking.config import TrackerConfig
-from deeptrack_cli.tracking.identities import identity_figures, replay, sightings_of_rows
+from deeptrack_cli.tracking.identities import identity_figures, motion_errors, replay, sightings_of_rows
 from deeptrack_cli.tracking.tracker import Tracker
 from deeptrack_cli.train.detector import EVALUATION_CHUNK, answer
 from deeptrack_cli.train.detector_data import (
@@ -96,7 +96,8 @@ def identities(data: DetectionFrames, found: list[tuple], truth: list[tuple], op
                               [found[n] for n in frames], [truth[n] for n in frames]))
     figures = identity_figures(replays)
     seconds = recorded_seconds(data)
-    return {**figures.__dict__, "target_switches_per_10_min": figures.per_minutes(seconds)}
+    return {**figures.__dict__, "target_switches_per_10_min": figures.per_minutes(seconds),
+            "track_motion": motion_errors(replays)}
 
 
 def recorded_seconds(data: DetectionFrames) -> float:
@@ -191,9 +192,11 @@ def format_detector_evaluation(result: DetectorEvaluation) -> str:
                              f"false a frame, AP50 {values['ap50']:.3f}")
         ids = figures.get("identities")
         if ids:
+            motion = ids["track_motion"]
             lines.append(f"{name:9s} through the tracker: IDF1 {ids['idf1']:.3f}, {ids['id_switches']} ID switches, "
                          f"the target's {ids['target_switches']} ({ids['target_switches_per_10_min']:.2f} per 10 min), "
-                         f"MOTA {ids['mota']:.3f}")
+                         f"MOTA {ids['mota']:.3f}; the tracks' own motion off by {motion['speed_rmse']:.3f} m/s, "
+                         f"{motion['turn_rmse']:.3f} rad/s (RMSE)")
         if name == "network":
             for path, values in figures.items():
                 lines.append(f"network   {Path(path).name}: target distance {values['distance_mae_m']:.3f} m, "
