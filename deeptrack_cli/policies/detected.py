@@ -18,10 +18,12 @@ import time
 import numpy as np
 import torch
 
+from deeptrack_cli.configs.network import FREE_RANGE_BINS, FREE_RANGE_SCALE
 from deeptrack_cli.configs.pipeline import tracker_config
 from deeptrack_cli.configs.sim import RobotConfig
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import drive_arc
+from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector import decode, frames_input, free_floor_ranges
@@ -38,13 +40,6 @@ from deeptrack_cli.tracking.tracker import Tracker
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
 
 
-def column_bearings_of(width: int, hfov_deg: float, bins: int) -> np.ndarray:
-    """(bins,) the centre bearing of each free-floor bin, rad, left to right."""
-    half = math.radians(hfov_deg) / 2
-    edges = np.linspace(half, -half, bins + 1)
-    return (edges[:-1] + edges[1:]) / 2
-
-
 @register("detector-follower")
 class DetectorFollowerPolicy(Policy):
     modes = frozenset({CONTINUOUS})
@@ -55,15 +50,17 @@ class DetectorFollowerPolicy(Policy):
     def __init__(self, context: PolicyContext):
         super().__init__(context)
         self.model, _ = self.load(context)
+        self.network_seconds = 0.0
+        self._wheels_and_planner(context, self.model.config.free_floor_scale, self.model.config.free_floor_bins)
+
+    def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int) -> None:
         limits = context.limits
         self.drive = Drive(limits.v_min, limits.v_max, limits.w_max, ROBOT.max_wheel_accel,
                            ROBOT.wheel_separation / 2)
         self.planner = Planner(self.drive, context.planner)
         self.wheels = Wheels(self.drive)
-        config = self.model.config
-        self.bearings = column_bearings_of(config.width, config.hfov_deg, config.free_floor_bins)
-        self.map = ScanMap(config.free_floor_scale)
-        self.network_seconds = 0.0
+        self.bearings = bin_bearings(context.camera.hfov_deg, bins)
+        self.map = ScanMap(reach)
 
     @classmethod
     def load(cls, context: PolicyContext):
@@ -95,7 +92,9 @@ class DetectorFollowerPolicy(Policy):
         self.perception: Perception | None = None
         self.previous: np.ndarray | None = None
 
-    def perceive(self, image: np.ndarray, now: float) -> Perception:
+    def perceive(self, observation, info, now: float) -> Perception:
+        """This frame's record from the detector (the frame and, for a two-frame detector, the one before it)."""
+        image = observation["image"]
         started = time.perf_counter()
         previous = self.previous if self.previous is not None else image
         frames = frames_input(image[None], previous[None] if self.model.config.frames == 2 else None)
@@ -114,7 +113,7 @@ class DetectorFollowerPolicy(Policy):
         own = self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
         if dt > 0:
             self.pose = np.asarray(drive_arc(self.pose, float(own[0]), float(own[1]), dt), dtype=np.float64)
-        self.perception = self.perceive(observation["image"], now)
+        self.perception = self.perceive(observation, info, now)
         self.map.see(self.pose, self.perception.free_floor.bearings, self.perception.free_floor.ranges, now)
         self.tracker.step(self.perception, tuple(own), dt)
         target = self.tracker.target
@@ -151,3 +150,26 @@ class DetectorFollowerPolicy(Policy):
 @register("detector-follower-no-map")
 class DetectorFollowerWithoutMap(DetectorFollowerPolicy):
     uses_map = False
+
+
+@register("detector-follower-true-perception")
+class DetectorFollowerOnTruth(DetectorFollowerPolicy):
+    """The same follower on the truth's perception record (every robot in view, the true free-floor scan) in
+    place of the detector's: what perfect perception would give it, with its own odometry and map."""
+
+    privileged = True
+    needs_model = False
+
+    @classmethod
+    def load(cls, context: PolicyContext):
+        return None, {}
+
+    def __init__(self, context: PolicyContext):
+        Policy.__init__(self, context)
+        self.network_seconds = 0.0
+        self._wheels_and_planner(context, FREE_RANGE_SCALE, FREE_RANGE_BINS)
+
+    def perceive(self, observation, info, now: float) -> Perception:
+        truth = info["perception"]
+        floor = truth.free_floor or FreeFloor(self.bearings, np.full(len(self.bearings), FREE_RANGE_SCALE))
+        return Perception(now, truth.robots, floor)
