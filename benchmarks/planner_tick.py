@@ -54,6 +54,14 @@ def scenes(count: int, planner: Planner, rooms: int) -> list[PlanScene]:
     return out
 
 
+def make_planner() -> Planner:
+    """The default planner on the follower's wheels."""
+    robot = RobotConfig()
+    drive = Drive(FOLLOWER_V_RANGE[0], FOLLOWER_V_RANGE[1], FOLLOWER_W_MAX, robot.max_wheel_accel,
+                  robot.wheel_separation / 2)
+    return Planner(drive, PlannerConfig())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenes", type=int, default=500)
@@ -61,10 +69,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads (the planner is numpy element-wise)")
     args = parser.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", str(args.threads))
-    robot, config = RobotConfig(), PlannerConfig()
-    drive = Drive(FOLLOWER_V_RANGE[0], FOLLOWER_V_RANGE[1], FOLLOWER_W_MAX, robot.max_wheel_accel,
-                  robot.wheel_separation / 2)
-    planner = Planner(drive, config)
+    planner = make_planner()
     cases = scenes(args.scenes, planner, args.rooms)
     for case in cases[:20]:  # warm up (the rooms' floor graphs are built on first use)
         planner.plan(case)

@@ -1,7 +1,9 @@
-"""The planner: its lattice and rollouts, its costs, and closed loops on a constructed floor."""
+"""The planner: its lattice and rollouts, its costs, its flat points and their culled tests, and closed loops on a
+constructed floor."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,8 +12,10 @@ import pytest
 from deeptrack_cli.control.target_filter import drive_arc
 from deeptrack_cli.envs.steering import Room
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.planning.geodesic import GeodesicField
-from deeptrack_cli.planning.planner import Planner, lattice, turn_path
+from deeptrack_cli.planning.costs import _wrapped
+from deeptrack_cli.planning.discs import Rows, clearances, hidden
+from deeptrack_cli.planning.geodesic import UNREACHABLE, GeodesicField
+from deeptrack_cli.planning.planner import Planner, Wheels, lattice, ramped, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
 
 DRIVE = Drive(v_min=-0.2, v_max=0.7, w_max=1.0, wheel_accel=1.0, half_track=0.115)
@@ -87,6 +91,93 @@ def test_geodesic_field_goes_round_an_obstacle():
     straight, behind = field.distance(np.array([[3.0, 0.0], [-2.0, 0.0]]))
     assert straight == pytest.approx(1.0, abs=0.2)
     assert behind > 4.5  # round the disc, not through it (4 m straight)
+
+
+def test_geodesic_distances_within_a_reach_are_the_whole_pass_s():
+    room = Room(5.0, ((0.0, 0.0, 1.0), (2.5, -2.0, 0.6)))
+    whole, near = (GeodesicField(room, *room.bounds(), 0.2, 0.23) for _ in range(2))
+    for goal in ([2.0, 0.0], [-3.1, 2.2], [0.0, -3.5]):
+        whole.aim_at(np.array(goal))
+        near.aim_at(np.array(goal), 3.0)
+        inside = whole.distances <= 3.0
+        assert np.array_equal(near.distances[inside], whole.distances[inside])
+        assert np.all(near.distances[~inside] == UNREACHABLE)
+
+
+def reference_rollout(pose, velocity, velocities, steps):
+    """The rollout as the planner computed it before its points were flat, sequence by sequence (N, T)."""
+    start = np.broadcast_to(velocity[:, None, :], (len(velocities), 1, 2))
+    mean = (np.concatenate([start, velocities[:, :-1]], axis=1) + velocities) / 2
+    turn = mean[..., 1] * steps
+    yaw = pose[:, 2:3] + np.cumsum(turn, axis=1)
+    heading = yaw - turn / 2
+    travel = mean[..., 0] * steps
+    x = pose[:, 0:1] + np.cumsum(travel * np.cos(heading), axis=1)
+    y = pose[:, 1:2] + np.cumsum(travel * np.sin(heading), axis=1)
+    return np.stack([x, y, yaw], axis=-1)
+
+
+def test_the_flat_points_are_each_sequence_rolled_out_alone_bit_for_bit():
+    planner = Planner(DRIVE)
+    target = turn_path(np.array([2.0, 1.0]), 0.5, 0.3, 0.2, planner.times)
+    plan_scene = scene([0.3, -0.2, 0.4], target, Room(4.0), velocity=(0.35, -0.4), law=np.array([0.3, 0.1]))
+    real = dataclasses.replace(plan_scene, pose=plan_scene.pose.astype(np.float32),
+                               velocity=plan_scene.velocity.astype(np.float32), target=target.astype(np.float32))
+    sequences, layout = planner._sequences(real.law)
+    points = planner._roll(real, sequences, layout)
+    pose, velocity, n1 = real.pose[None], real.velocity[None], len(planner.first_times)
+    first = ramped(velocity, sequences[:, 0], planner.first_times, DRIVE)
+    early = reference_rollout(pose, velocity, first, planner.steps[:n1])
+    second = ramped(first[:, -1], sequences[:, 1], planner.second_times - planner.config.first_seconds, DRIVE)
+    late = reference_rollout(early[:, -1], first[:, -1], second, planner.steps[n1:])
+    assert np.array_equal(points.poses(layout.lattice_index), np.concatenate([early, late], axis=1))
+    turns, switch = planner.turn_sequences, planner.turn_switch
+    turning = ramped(velocity, turns[:, 0], planner.times, DRIVE)
+    at_switch = ramped(velocity, turns[:, 0], switch[:, None], DRIVE)[:, 0]
+    driving = ramped(at_switch, turns[:, 1], np.maximum(planner.times[None] - switch[:, None], 0.0), DRIVE)
+    velocities = np.where((planner.times[None] <= switch[:, None])[..., None], turning, driving)
+    expected = reference_rollout(np.broadcast_to(pose, (len(turns), 3)), velocity, velocities, planner.steps)
+    assert np.array_equal(points.poses(layout.turn_index), expected)
+
+
+def test_the_culled_room_answers_as_the_room_where_it_matters():
+    """Clearances under the reach asked for and hidden sight lines, row by row of points, are the room's own."""
+    room = Room(6.0, ((0.0, 0.0, 0.5), (1.5, 1.5, 0.3), (-2.0, 1.0, 0.4)))
+    rng = np.random.default_rng(5)
+    lengths = np.array([40, 1, 300, 120, 7, 60])
+    centres = np.array([[0.6, 0.2], [3.5, -3.5], [-2.0, 1.5], [5.5, 0.0], [-3.5, -3.0], [1.0, 1.0]])
+    xy = np.concatenate([c + rng.normal(0, 0.3, (n, 2)) for c, n in zip(centres, lengths, strict=True)])
+    xy = xy.astype(np.float32).T
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    rows = Rows.of(xy[0], xy[1], starts, lengths)
+    index, free = clearances(room, xy, rows, 0.55)
+    truth = room.clearances(xy.T)
+    assert (free < 0.55).any() and len(index) < xy.shape[1]
+    assert np.array_equal(free[free < 0.55], truth[index][free < 0.55])
+    assert np.all(np.delete(truth, index[free < 0.55]) >= 0.55)
+    looked_at = np.repeat(rng.uniform(-3.0, 3.0, (len(lengths), 2)).astype(np.float32), lengths, axis=0).T
+    ends = rows.with_points(*(looked_at[:, starts]))
+    blocked = hidden(room, xy[0], xy[1], looked_at - xy, ends)
+    assert blocked.any() and np.array_equal(blocked, ~room.sight_is_clear(xy.T, looked_at.T))
+
+
+def test_the_quick_wrap_is_np_mod():
+    period = np.float32(2 * math.pi)
+    turns = np.concatenate([np.random.default_rng(2).uniform(-period, 2 * period, 100_000).astype(np.float32),
+                            np.array([-period, 0.0, -0.0, period, np.nextafter(period, 0), np.nextafter(-period, 0)],
+                                     dtype=np.float32)])
+    assert np.array_equal(_wrapped(turns.copy()), np.mod(turns, 2 * math.pi))
+    beyond = np.array([5 * math.pi, -7.0], dtype=np.float32)
+    assert np.array_equal(_wrapped(beyond.copy()), np.mod(beyond, 2 * math.pi))
+
+
+def test_the_wheels_ramp_as_ramped_does():
+    wheels, velocity = Wheels(DRIVE), np.zeros(2)
+    for command in ([0.6, 0.0], [0.6, 1.0], np.float32([-0.2, -0.7]), [0.0, 0.0]):
+        for seconds in (0.1, 0.1, 0.35):
+            velocity = ramped(velocity[None], np.asarray(command, dtype=np.float64)[None], np.array([seconds]),
+                              DRIVE)[0, 0]
+            assert np.array_equal(wheels.advance(command, seconds), velocity)
 
 
 def test_keeps_a_target_in_view_round_a_box():

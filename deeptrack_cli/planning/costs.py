@@ -12,10 +12,10 @@ predicted target is less sure, count less):
 - the clearance to walls and obstacles, and to the other robots (their predicted paths), below
   which closeness costs; touching anything (the footprint plus ``collision_margin``) costs
   ``collision_cost``, more the sooner it comes;
-- the effort (in ``path_costs``), and the change from the command driven now (``command_costs``).
+- the effort (in ``point_costs``), and the change from the command driven now (``command_costs``).
 
-A rollout is scored in parts (its first command's points, then its second's), so the planner
-scores each first command once however many second commands follow it.
+Each rolled-out place is scored once however many sequences pass it (points.py: the lattice's
+first commands, the turns on the spot), and its cost gathered into every sequence's sum.
 """
 
 from __future__ import annotations
@@ -26,28 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.planning.geodesic import GeodesicField
+from deeptrack_cli.planning.discs import SLACK, DiscRoom, Rows, clearances, hidden, is_disc_room
+from deeptrack_cli.planning.geodesic import UNREACHABLE, GeodesicField
+from deeptrack_cli.planning.points import Block, Layout, Points
 from deeptrack_cli.planning.scene import PlanScene
 
-
-@dataclass(frozen=True)
-class PartCost:
-    """The cost of some points of each rollout: the sum of the per-second terms, and the collision term."""
-
-    total: np.ndarray  # (N,)
-    collision: np.ndarray  # (N,) max over the points of touching x fade (0: touches nothing)
-    out: np.ndarray  # (N, T) whether the target is outside the field of view at each point (all False without one)
-
-    def __add__(self, other: PartCost) -> PartCost:
-        """The cost of these points followed by ``other``'s."""
-        return PartCost(self.total + other.total, np.maximum(self.collision, other.collision),
-                        np.concatenate([self.out, other.out], axis=1))
-
-    def take(self, index: np.ndarray) -> PartCost:
-        return PartCost(self.total[index], self.collision[index], self.out[index])
-
-    def value(self, config: PlannerConfig) -> np.ndarray:
-        return self.total + config.collision_cost * self.collision
+TERMINAL_ERROR = 3.0  # standoffs: the most a rollout's end place can miss the standoff by, in the terminal cost
 
 
 def command_costs(config: PlannerConfig, velocity: np.ndarray, first: np.ndarray) -> np.ndarray:
@@ -56,31 +40,67 @@ def command_costs(config: PlannerConfig, velocity: np.ndarray, first: np.ndarray
     return config.change_weight * (change[:, 0] ** 2 + change[:, 1] ** 2)
 
 
-def path_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray, poses: np.ndarray,
-               velocities: np.ndarray, target: np.ndarray | None, others: np.ndarray, speed: float) -> PartCost:
-    """The cost of rollout points ``poses`` (N, T, 3) at ``times`` (T,), each ``steps`` (T,) s long, against the
-    target's and the other robots' predicted places at the same times (``target`` (T, 2), ``others`` (K, T, 2));
-    ``speed`` m/s, the fastest the follower drives (so how far from its place the points can be).
+@dataclass(frozen=True)
+class PointCosts:
+    """Every rollout point's cost per second, and whether the follower touches anything or has the target out of
+    view there (each (P,), the flat points of points.py)."""
 
-    Every term is added into one (N, T) array of costs per second, summed once (the planner's time is in
-    array passes, not arithmetic)."""
-    fade = np.exp(-times / config.fade_seconds)
-    xy = poses[..., :2]
-    rate = config.effort_weight * (velocities[..., 0] ** 2 + velocities[..., 1] ** 2)  # (N, T) cost per second
-    touch = np.zeros(xy.shape[:2], dtype=bool)
-    out = np.zeros(xy.shape[:2], dtype=bool)
-    local = _local_map(scene, speed * float(times[-1]) + 0.1, target)
-    if target is not None:
-        rate += _target_rate(config, scene, xy, poses[..., 2], target, local, touch, out)
-    if local is not None:
-        free = local.clearances(xy)  # (N, T)
-        rate += config.clearance_weight * np.maximum(config.clearance - free, 0.0) ** 2
-        touch |= free < config.robot_radius + config.collision_margin
-    for other in others:
-        gaps = np.hypot(xy[..., 0] - other[:, 0], xy[..., 1] - other[:, 1])
-        rate += config.robot_weight * np.maximum(config.robot_clearance - gaps, 0.0) ** 2
-        touch |= gaps < 2 * config.robot_radius + config.collision_margin
-    return PartCost(rate @ (fade * steps), (touch * fade).max(axis=1), out)
+    rate: np.ndarray
+    touch: np.ndarray
+    out: np.ndarray
+
+    def part(self, block: Block, weights: np.ndarray, fade: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) the summed cost and (N,) the collision term of each column of ``block``, each point's cost weighted
+        ``weights`` (T,) (its fade times its step) and its touching ``fade`` (T,)."""
+        return self.sums(self.rate[block.start:block.end].reshape(block.rows, -1).T, weights), \
+            (self.touch[block.start:block.end].reshape(block.rows, -1) * fade[:, None]).max(axis=0)
+
+    def gathered(self, index: np.ndarray, weights: np.ndarray, fade: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``part`` of the sequences whose points ``index`` (N, T) names."""
+        return self.sums(self.rate[index], weights), (self.touch[index] * fade).max(axis=1)
+
+    @staticmethod
+    def sums(rates: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """(N,) the weighted sums of ``rates`` (N, T), one C-ordered matrix times a vector (as BLAS sums them)."""
+        return np.ascontiguousarray(rates) @ weights
+
+    def lost(self, config: PlannerConfig, scene: PlanScene, index: np.ndarray, times: np.ndarray,
+             steps: np.ndarray) -> np.ndarray | float:
+        """``lost_costs`` of the sequences whose points ``index`` (N, T) names (0.0 when none starts out of view)."""
+        if not self.out[index[:, 0]].any():
+            return 0.0
+        return lost_costs(config, scene, times, steps, self.out[index])
+
+
+@dataclass(frozen=True)
+class _Map:
+    """The scene's map as the costs ask it: the room and its rows of points when it is a ``DiscRoom`` (discs.py),
+    and ``reach``, how far from the follower's place a point can be (to cut any other map)."""
+
+    room: DiscRoom | None
+    rows: Rows | None
+    reach: float
+
+
+def point_costs(config: PlannerConfig, scene: PlanScene, points: Points, layout: Layout, reach: float) -> PointCosts:
+    """The cost per second at every point of ``points`` against the target's and the other robots' predicted
+    places at its time and against the map; ``reach`` m, how far from the follower's place a point can be.
+
+    The terms are added at each point in one order (the effort, the target's, the map's, each robot's), so a
+    point costs the same bit for bit wherever its sequence is scored."""
+    rate = config.effort_weight * (points.v ** 2 + points.w ** 2)
+    touch = np.zeros(layout.size, dtype=bool)
+    out = np.zeros(layout.size, dtype=bool)
+    room = scene.map if is_disc_room(scene.map) else None
+    floor = _Map(room, None if room is None else Rows.of(points.x, points.y, layout.row_start, layout.row_length),
+               reach)
+    if scene.target is not None:
+        rate += _target_rate(config, scene, points, layout, floor, touch, out)
+    if scene.map is not None:
+        _map_rate(config, scene, points, floor, rate, touch)
+    if len(scene.others):
+        _robot_rate(config, scene.others, points, layout, rate, touch)
+    return PointCosts(rate, touch, out)
 
 
 def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray,
@@ -88,7 +108,7 @@ def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps
     """(N,) what each rollout costs for keeping the target out of view so long, counting the time it is out
     already (``scene.out_of_view_seconds``), that the loss rule would end the episode: every point of the first
     run out of view past ``view_budget`` of ``scene.lost_seconds`` costs ``lost_weight`` a second."""
-    if scene.target is None or not out.any():
+    if scene.target is None or not out[:, 0].any():  # a first run out of view starts at the first point
         return np.zeros(len(out))
     first_in = np.where(out.all(axis=1), out.shape[1], np.argmin(out, axis=1))
     still_out = np.arange(out.shape[1])[None] < first_in[:, None]
@@ -99,38 +119,112 @@ def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps
 def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField | None,
                    ends: np.ndarray) -> np.ndarray:
     """(N,) the cost-to-go of each rollout's end place (N, 2): how far its floor distance to the target's
-    predicted end place is from the standoff (0 without a map or a target)."""
+    predicted end place is from the standoff (0 without a map or a target), at most ``TERMINAL_ERROR`` standoffs."""
     if field is None or scene.target is None:
         return np.zeros(len(ends))
-    error = np.minimum((field.distance(ends) - scene.standoff) / scene.standoff, 3.0)
+    error = np.minimum((field.distance(ends) - scene.standoff) / scene.standoff, TERMINAL_ERROR)
     return config.terminal_weight * error ** 2
 
 
-def _local_map(scene: PlanScene, reach: float, target: np.ndarray | None):
+def terminal_reach(scene: PlanScene) -> float:
+    """m, the floor distance beyond which every place's terminal error is ``TERMINAL_ERROR`` (with a margin far
+    above float64's roundings): the floor distances need not be measured farther."""
+    reach = (TERMINAL_ERROR + 1.0) * scene.standoff * (1.0 + 1e-9) + 1e-6
+    return reach if reach < UNREACHABLE / 2 else math.inf
+
+
+def _local_map(scene: PlanScene, reach: float):
     """The map cut to what points within ``reach`` of the follower's place, and the lines of sight from them to the
     target, can meet: a box from the follower's place, with no pass over the points themselves."""
-    if scene.map is None:
-        return None
     low, high = scene.pose[:2] - reach, scene.pose[:2] + reach
-    if target is not None:
-        low, high = np.minimum(low, target.min(axis=0)), np.maximum(high, target.max(axis=0))
+    if scene.target is not None:
+        low, high = np.minimum(low, scene.target.min(axis=0)), np.maximum(high, scene.target.max(axis=0))
     return scene.map.within(low, high, 1.0)
 
 
-def _target_rate(config: PlannerConfig, scene: PlanScene, xy: np.ndarray, yaw: np.ndarray, target: np.ndarray,
-                 local, touch: np.ndarray, out_of_view: np.ndarray) -> np.ndarray:
-    """(N, T) the view's and the distance's cost per second at each point; marks in ``touch`` where the
+def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout: Layout, floor: _Map,
+                 touch: np.ndarray, out_of_view: np.ndarray) -> np.ndarray:
+    """(P,) the view's and the distance's cost per second at each point; marks in ``touch`` where the
     follower would touch the target and in ``out_of_view`` where it would not have it in its field of view."""
-    rel = target[None] - xy  # (N, T, 2)
-    distance = np.hypot(rel[..., 0], rel[..., 1])
-    bearing = np.abs(np.mod(np.arctan2(rel[..., 1], rel[..., 0]) - yaw + math.pi, 2 * math.pi) - math.pi)
+    target = _at_points(scene.target.T, layout)  # (2, P): its place at each point's time
+    rel = target - points.q[:2]
+    distance = np.hypot(rel[0], rel[1])
+    bearing = np.abs(_wrapped(np.arctan2(rel[1], rel[0]) - points.yaw + math.pi) - math.pi)
     out = np.maximum(bearing - (scene.half_fov - math.radians(config.view_margin_deg)), 0.0)
     error = (distance - scene.standoff) / scene.standoff
     rate = config.view_weight * (out + out ** 2) + config.bearing_weight * bearing ** 2 \
         + config.distance_weight * error ** 2
-    rate += config.band_weight * (np.abs(error) > config.band_share * scene.distance_band)
-    if local is not None and local.obstacles:
-        rate += config.hidden_weight * ~local.sight_is_clear(xy, np.broadcast_to(target, xy.shape))
+    rate += _step(config.band_weight, np.abs(error) > config.band_share * scene.distance_band)
+    if scene.map is not None:
+        blocked = _hidden(scene, points, layout, floor, target, rel)
+        if blocked is not None:
+            rate += _step(config.hidden_weight, blocked)
     touch |= distance < 2 * config.robot_radius + config.collision_margin
     out_of_view |= bearing > scene.half_fov
     return rate
+
+
+def _at_points(paths: np.ndarray, layout: Layout) -> np.ndarray:
+    """(..., P) the places ``paths`` (..., T) at each point's time."""
+    return np.repeat(paths[..., layout.row_time], layout.row_length, axis=-1)
+
+
+def _step(weight: float, where: np.ndarray) -> np.ndarray:
+    """``weight * where`` (float64) to add to a cost that is not negative: as float32 when the weight is one (the
+    sum then rounds to the same float32 either way), which adds at float32's speed."""
+    single = np.float32(weight)
+    return where * single if float(single) == weight else weight * where
+
+
+def _wrapped(turn: np.ndarray) -> np.ndarray:
+    """``np.mod(turn, 2 pi)``, value for value; for float32 turns within [-2 pi, 4 pi) by one masked add or subtract
+    (np.mod's remainder is exact there), several times faster."""
+    period = np.float32(2 * math.pi)
+    if turn.dtype != np.float32 or not len(turn) or turn.min() < -period or turn.max() >= 2 * period:
+        return np.mod(turn, 2 * math.pi)
+    np.subtract(turn, period, out=turn, where=turn >= period)
+    np.add(turn, period, out=turn, where=turn < 0)
+    return turn
+
+
+def _hidden(scene: PlanScene, points: Points, layout: Layout, floor: _Map, target: np.ndarray,
+            rel: np.ndarray) -> np.ndarray | None:
+    """(P,) whether an obstacle hides the target from each point (None: nothing can); ``target`` (2, P) its place
+    at each point's time and ``rel`` (2, P) the segment from the point to it."""
+    if floor.room is not None:
+        if not floor.room.obstacles:
+            return None
+        targets = floor.rows.with_points(scene.target[layout.row_time, 0], scene.target[layout.row_time, 1])
+        return hidden(floor.room, points.x, points.y, rel, targets)
+    local = _local_map(scene, floor.reach)
+    if not local.obstacles:
+        return None
+    return ~local.sight_is_clear(points.q[:2].T, target.T)
+
+
+def _map_rate(config: PlannerConfig, scene: PlanScene, points: Points, floor: _Map, rate: np.ndarray,
+              touch: np.ndarray) -> None:
+    """Adds each point's clearance cost to ``rate`` and marks in ``touch`` where it touches a wall or obstacle."""
+    if floor.room is not None:
+        index, free = clearances(floor.room, points.q, floor.rows,
+                                 max(config.clearance, config.robot_radius + config.collision_margin))
+    else:
+        index = slice(None)
+        free = _local_map(scene, floor.reach).clearances(points.q[:2].T)
+    rate[index] += config.clearance_weight * np.maximum(config.clearance - free, 0.0) ** 2
+    touch[index] |= free < config.robot_radius + config.collision_margin
+
+
+def _robot_rate(config: PlannerConfig, others: np.ndarray, points: Points, layout: Layout, rate: np.ndarray,
+                touch: np.ndarray) -> None:
+    """Adds each point's closeness cost to each robot predicted at ``others`` (K, T, 2) to ``rate``, one robot
+    after another, and marks in ``touch`` where the follower would touch one. Only the points that may come
+    within the clearance are measured (their squared distance is within float32's roundings of the true)."""
+    keep = max(config.robot_clearance, 2 * config.robot_radius + config.collision_margin) + SLACK
+    apart = points.q[None, :2] - _at_points(others.transpose(0, 2, 1), layout)  # (K, 2, P)
+    near = apart[:, 0] ** 2 + apart[:, 1] ** 2 < keep ** 2
+    for k in range(len(others)):
+        index = np.flatnonzero(near[k])
+        gaps = np.hypot(apart[k, 0, index], apart[k, 1, index])
+        rate[index] += config.robot_weight * np.maximum(config.robot_clearance - gaps, 0.0) ** 2
+        touch[index] |= gaps < 2 * config.robot_radius + config.collision_margin

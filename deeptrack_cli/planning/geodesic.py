@@ -4,8 +4,8 @@ A rollout of a few seconds cannot see that the way to a target behind an obstacl
 driving away from it; a distance along the free floor can. The map is cut into square cells,
 a cell is free when its centre keeps the footprint clear of walls and obstacles, and the
 free cells are a graph (eight neighbours each); the distance from the target's cell to every
-other is one Dijkstra pass (``scipy.sparse.csgraph``). The graph is built once per map; the
-distances once per target cell.
+other is one Dijkstra pass (``scipy.sparse.csgraph``), stopped where farther distances no longer
+change the cost. The graph is built once per map; the distances once per target cell.
 """
 
 from __future__ import annotations
@@ -33,17 +33,19 @@ class GeodesicField:
         self.free = map.clearances(centres) >= free_above
         self.graph = _grid_graph(self.free, cell)
         self.goal: int | None = None
+        self.within = math.inf  # m: farther distances than this read as UNREACHABLE
         self.distances = np.full(self.free.size, UNREACHABLE)
 
     def cell_of(self, points: np.ndarray) -> np.ndarray:
         """(...,) the flat index of the cell holding each point (..., 2), clipped to the grid."""
         index = np.floor((points - self.low) / self.cell).astype(np.int64)
-        ix = np.clip(index[..., 0], 0, self.shape[0] - 1)
-        iy = np.clip(index[..., 1], 0, self.shape[1] - 1)
+        ix = np.minimum(np.maximum(index[..., 0], 0), self.shape[0] - 1)  # np.clip, without its wrapper's time
+        iy = np.minimum(np.maximum(index[..., 1], 0), self.shape[1] - 1)
         return ix * self.shape[1] + iy
 
-    def aim_at(self, goal: np.ndarray) -> None:
-        """Measure every distance from ``goal`` (2,) (from the nearest free cell when its own is not free)."""
+    def aim_at(self, goal: np.ndarray, within: float = math.inf) -> None:
+        """Measure every distance from ``goal`` (2,) (from the nearest free cell when its own is not free) up to
+        ``within`` m (farther ones read as UNREACHABLE; every distance up to it is the same as without it)."""
         cell = int(self.cell_of(np.asarray(goal, dtype=np.float64)))
         if not self.free.flat[cell]:
             free = np.flatnonzero(self.free.ravel())
@@ -52,10 +54,10 @@ class GeodesicField:
                 return
             centres = self.low + (np.stack(np.unravel_index(free, self.shape), axis=-1) + 0.5) * self.cell
             cell = int(free[np.argmin(np.hypot(*(centres - goal).T))])
-        if cell == self.goal:
+        if cell == self.goal and self.within >= within:
             return
-        self.goal = cell
-        distances = dijkstra(self.graph, indices=cell)
+        self.goal, self.within = cell, within
+        distances = dijkstra(self.graph, indices=cell, limit=within)
         self.distances = np.where(np.isfinite(distances), distances, UNREACHABLE)
 
     def distance(self, points: np.ndarray) -> np.ndarray:

@@ -9,8 +9,10 @@ command is driven, and the next tick starts from it. The same planner drives the
 map the room's truth, its robots the truth's tracks) and the learned follower (its map built
 from its own scans, its robots its own tracks), so the gap between them is perception alone.
 
-Everything is vectorised over the sequences: one tick is a few array passes over
-(sequences x steps) points (``benchmarks/planner_tick.py`` says how long).
+Everything is vectorised over the sequences, and each place is rolled out and scored once however
+many sequences pass it (points.py): one tick is a few array passes over its points
+(``benchmarks/planner_tick.py`` says how long, ``benchmarks/planner_answers.py`` that a change
+decides the same).
 """
 
 from __future__ import annotations
@@ -22,11 +24,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.planning.costs import command_costs, lost_costs, path_costs, terminal_costs
+from deeptrack_cli.planning.costs import (
+    PointCosts,
+    command_costs,
+    point_costs,
+    terminal_costs,
+    terminal_reach,
+)
 from deeptrack_cli.planning.geodesic import GeodesicField
+from deeptrack_cli.planning.points import REAL, Block, Layout, Points, TurnShape, integrate, layout, ramp
 from deeptrack_cli.planning.scene import Drive, PlanScene
 
-REAL = np.float32  # the rollouts' and the costs' precision: centimetres over a few metres, at half float64's time
+TURN_RATES = (-1.0, -0.5, 0.5, 1.0)  # of the turn-rate limit: the turns on the spot that sequences turn first by
 
 
 @dataclass(frozen=True)
@@ -71,7 +80,28 @@ class Planner:
         self.times = np.concatenate([first, second])  # (T,) s after now: where the robots' paths are asked for
         self.steps = np.diff(np.concatenate([[0.0], self.times])).astype(REAL)
         self.times, self.first_times, self.second_times = (t.astype(REAL) for t in (self.times, first, second))
+        self.reach = self.top_speed * float(self.times[-1]) + 0.1  # m from its place a rollout's points can be
+        self._weigh()
+        self.turns = self._turn_shape()
+        self.layouts: dict[int, Layout] = {}  # by the number of extra sequences (the law's, the last tick's)
         self.reset()
+
+    def _weigh(self) -> None:
+        """Each point's fade and its weight (fade times step) in the first command's, the second's and the whole
+        rollout's sums, as each part's times give them."""
+        n1, fade = len(self.first_times), self.config.fade_seconds
+        self.late_times = self.second_times - self.config.first_seconds  # s from the second command's start
+        self.fades = tuple(np.exp(-times / fade) for times in
+                           (self.first_times + 0.0, self.late_times + self.config.first_seconds, self.times))
+        self.weights = tuple(f * s for f, s in zip(self.fades, (self.steps[:n1], self.steps[n1:], self.steps),
+                                                   strict=True))
+
+    def _turn_shape(self) -> TurnShape | None:
+        if not len(self.turn_sequences):
+            return None
+        firsts, first_of = np.unique(self.turn_sequences[:, 0], axis=0, return_inverse=True)
+        shared = int(np.count_nonzero(self.times <= self.turn_switch.min()))
+        return TurnShape(firsts, first_of.reshape(-1), shared)
 
     def reset(self) -> None:
         self.previous: np.ndarray | None = None  # the last tick's chosen sequence
@@ -85,7 +115,7 @@ class Planner:
             low, high = scene.map.bounds()
             self.field = GeodesicField(scene.map, low, high, self.config.geodesic_cell,
                                        self.config.robot_radius + self.config.collision_margin)
-        self.field.aim_at(scene.target[-1])
+        self.field.aim_at(scene.target[-1], terminal_reach(scene))
         return self.field
 
     def plan(self, scene: PlanScene) -> Plan:
@@ -93,99 +123,120 @@ class Planner:
         scene = dataclasses.replace(scene, pose=np.asarray(scene.pose, REAL), velocity=np.asarray(scene.velocity, REAL),
                                     target=None if scene.target is None else np.asarray(scene.target, REAL),
                                     others=np.asarray(scene.others, REAL))
-        extras = [seq for seq in (self._held(scene.law), self.previous) if seq is not None]
-        sequences = np.concatenate([self.sequences, np.asarray(extras).reshape(-1, 2, 2)]) if extras \
-            else self.sequences
-        velocity = scene.velocity
-        firsts = np.concatenate([self.firsts, sequences[len(self.sequences):, 0]])
-        which = np.concatenate([self.first_of, len(self.firsts) + np.arange(len(extras))])
-        n1 = len(self.first_times)
-        early = self._part(scene, self.first_times, self.steps[:n1], scene.pose[None], velocity[None], firsts,
-                           slice(0, n1))
-        end_pose, end_velocity = early[1][which, -1], early[2][which, -1]
-        late = self._part(scene, self.second_times - self.config.first_seconds, self.steps[n1:], end_pose,
-                          end_velocity, sequences[:, 1], slice(n1, None), offset=self.config.first_seconds)
-        whole = early[0].take(which) + late[0]
-        cost = whole.value(self.config) + command_costs(self.config, velocity, sequences[:, 0])
-        cost += terminal_costs(self.config, scene, self._field(scene), late[1][:, -1, :2])
-        cost += lost_costs(self.config, scene, self.times, self.steps, whole.out)
-        turns, turn_cost, turn_paths, turn_collides = self._turn_first(scene, velocity)
+        sequences, layout = self._sequences(scene.law)
+        points = self._roll(scene, sequences, layout)
+        costs = point_costs(self.config, scene, points, layout, self.reach)
+        field = self._field(scene)
+        cost, collides = self._lattice_costs(scene, sequences, layout, points, costs, field)
+        turn_cost, turn_collides = self._turn_costs(scene, layout, points, costs, field)
         best = int(np.argmin(cost))
-        if len(turns) and turn_cost.min() < cost[best]:
+        if len(turn_cost) and turn_cost.min() < cost[best]:
             k = int(np.argmin(turn_cost))
             self.previous = None  # a turn first is not held again as a lattice sequence
-            return Plan(turns[k, 0].copy(), turns[k].copy(), turn_paths[k], float(turn_cost[k]),
-                        bool(turn_collides.all()))
+            return Plan(self.turn_sequences[k, 0].copy(), self.turn_sequences[k].copy(),
+                        points.poses(layout.turn_index[k]), float(turn_cost[k]), bool(turn_collides.all()))
         self.previous = sequences[best].copy()
-        path = np.concatenate([early[1][which[best]], late[1][best]])
-        collides = (early[0].collision[which] > 0) | (late[0].collision > 0)
-        return Plan(sequences[best, 0].copy(), sequences[best].copy(), path, float(cost[best]),
-                    bool(collides.all() and turn_collides.all()))
+        return Plan(sequences[best, 0].copy(), sequences[best].copy(), points.poses(layout.lattice_index[best]),
+                    float(cost[best]), bool(collides.all() and turn_collides.all()))
 
-    def _turn_first(self, scene: PlanScene, velocity: np.ndarray):
+    def _sequences(self, law: np.ndarray | None) -> tuple[np.ndarray, Layout]:
+        """(N, 2, 2) the lattice, then the law's command held and the last tick's choice; their points' layout."""
+        extras = [seq for seq in (self._held(law), self.previous) if seq is not None]
+        sequences = np.concatenate([self.sequences, np.asarray(extras).reshape(-1, 2, 2)]) if extras \
+            else self.sequences
+        if len(extras) not in self.layouts:
+            which = np.concatenate([self.first_of, len(self.firsts) + np.arange(len(extras))])
+            self.layouts[len(extras)] = layout(len(self.firsts) + len(extras), which, len(self.first_times),
+                                               len(self.times), self.turns)
+        return sequences, self.layouts[len(extras)]
+
+    def _roll(self, scene: PlanScene, sequences: np.ndarray, layout: Layout) -> Points:
+        """Every point of the tick: each first command and each turn on the spot from the follower's place, each
+        second command from its first's end, and the sequences that turn first from their turn's."""
+        points = Points.empty(layout.size)
+        pose, velocity = scene.pose[:, None], scene.velocity[:, None]
+        commands = np.concatenate([self.firsts, sequences[len(self.sequences):, 0]]
+                                  + ([] if self.turns is None else [self.turns.firsts]))
+        sums = self._drive(points, layout.start, pose, velocity, commands, self.times[:, None], self.steps)
+        start, n1 = points.rows(layout.start), len(self.first_times)
+        end = np.take(start[:, n1 - 1], layout.which, axis=1)  # (5, N): each sequence's place and velocity
+        self._drive(points, layout.late, end[:3], end[3:], sequences[:, 1], self.late_times[:, None],
+                    self.steps[n1:])
+        if layout.suffix is not None:
+            columns = layout.firsts + self.turns.first_of
+            self._roll_turns(points, layout.suffix, pose, velocity, np.take(start[3:, -1], columns, axis=1),
+                             np.take(sums[:, -1], columns, axis=1))
+        return points
+
+    def _drive(self, points: Points, block: Block, pose: np.ndarray, velocity: np.ndarray, commands: np.ndarray,
+               times: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """Rolls ``block`` out from ``pose`` (3, 1 or columns) at ``velocity`` (2, 1 or columns) towards
+        ``commands``, ``times`` (rows or more, 1) s into the ramp, ``steps`` (rows or more,) s each; returns the
+        running sums (``integrate``)."""
+        q = points.rows(block)
+        ramp(velocity, commands, times[:block.rows], self.drive, out=q[3:])
+        return integrate(pose, velocity, q[3:], steps[:block.rows], q[:3])
+
+    def _roll_turns(self, points: Points, block: Block, pose: np.ndarray, velocity: np.ndarray, before: np.ndarray,
+                    carry: np.ndarray) -> None:
+        """The sequences that turn first, on from the shortest hold (their turn's velocity ``before`` and running
+        sums ``carry`` there): turning until their own hold and driving their second command after (as
+        ``where`` picks them)."""
+        times, hold = self.times[block.first_time:, None], self.turn_switch[None]
+        on = points.rows(block)
+        turning = ramp(velocity, self.turn_sequences[:, 0], times, self.drive)
+        at_hold = ramp(velocity, self.turn_sequences[:, 0], hold, self.drive)[:, 0]
+        driving = ramp(at_hold, self.turn_sequences[:, 1], np.maximum(times - hold, 0.0), self.drive)
+        np.copyto(on[3:], np.where(times <= hold, turning, driving))
+        integrate(pose, before, on[3:], self.steps[block.first_time:], on[:3], carry)
+
+    def _lattice_costs(self, scene: PlanScene, sequences: np.ndarray, layout: Layout, points: Points,
+                       costs: PointCosts, field: GeodesicField | None) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) each lattice sequence's cost and (N,) whether it touches anything."""
+        early_total, early_collision = costs.gathered(layout.early_index, self.weights[0], self.fades[0])
+        late_total, late_collision = costs.part(layout.late, self.weights[1], self.fades[1])
+        which = layout.which
+        collision = np.maximum(early_collision[which], late_collision)
+        cost = early_total[which] + late_total + self.config.collision_cost * collision \
+            + command_costs(self.config, scene.velocity, sequences[:, 0])
+        ends = layout.lattice_index[:, -1]
+        cost += terminal_costs(self.config, scene, field, np.stack([points.x[ends], points.y[ends]], axis=-1))
+        cost += costs.lost(self.config, scene, layout.lattice_index, self.times, self.steps)
+        return cost, (early_collision[which] > 0) | (late_collision > 0)
+
+    def _turn_costs(self, scene: PlanScene, layout: Layout, points: Points, costs: PointCosts,
+                    field: GeodesicField | None) -> tuple[np.ndarray, np.ndarray]:
         """The sequences that turn on the spot for longer than the lattice's first command before driving
         one of its second commands (beside an obstacle the way on may start with a turn of 60 degrees or
-        more): their sequences (E, 2, 2), costs, paths (E, T, 3) and whether each touches anything."""
-        if not len(self.turn_sequences):
-            return self.turn_sequences, np.zeros(0), np.zeros((0, len(self.times), 3)), np.zeros(0, dtype=bool)
-        poses, velocities = self.switched_rollout(scene.pose, velocity, self.turn_sequences, self.turn_switch)
-        cost = path_costs(self.config, scene, self.times, self.steps, poses, velocities, scene.target, scene.others,
-                          self.top_speed)
-        total = cost.value(self.config) + command_costs(self.config, velocity, self.turn_sequences[:, 0])
-        total += terminal_costs(self.config, scene, self._field(scene), poses[:, -1, :2])
-        total += lost_costs(self.config, scene, self.times, self.steps, cost.out)
-        return self.turn_sequences, total, poses, cost.collision > 0
-
-    def switched_rollout(self, pose: np.ndarray, velocity: np.ndarray, sequences: np.ndarray,
-                         switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(E, T, 3) poses and (E, T, 2) velocities at ``self.times`` of sequences whose first command is held
-        ``switch`` (E,) s each, from ``pose`` (3,) at ``velocity`` (2,)."""
-        first = ramped(velocity[None], sequences[:, 0], self.times, self.drive)
-        at_switch = ramped(velocity[None], sequences[:, 0], switch[:, None], self.drive)[:, 0]
-        second = ramped(at_switch, sequences[:, 1], np.maximum(self.times[None] - switch[:, None], 0.0), self.drive)
-        velocities = np.where((self.times[None] <= switch[:, None])[..., None], first, second)
-        return self._integrate(np.broadcast_to(pose, (len(sequences), 3)), velocity[None], velocities, self.steps)
-
-    def _part(self, scene: PlanScene, times: np.ndarray, steps: np.ndarray, pose: np.ndarray, velocity: np.ndarray,
-              commands: np.ndarray, points: slice, offset: float = 0.0):
-        """One command of every rollout: (its cost, poses (N, T, 3), velocities (N, T, 2)), from ``pose`` (N or 1, 3)
-        driving ``velocity`` (N or 1, 2), ``times`` counted from the command's start."""
-        poses, velocities = self.rollout(pose, velocity, commands, times, steps)
-        target = None if scene.target is None else scene.target[points]
-        others = scene.others[:, points] if len(scene.others) else scene.others
-        cost = path_costs(self.config, scene, times + offset, steps, poses, velocities, target, others, self.top_speed)
-        return cost, poses, velocities
+        more): (E,) their costs and (E,) whether each touches anything."""
+        if layout.suffix is None:
+            return np.zeros(0), np.zeros(0, dtype=bool)
+        total, collision = costs.gathered(layout.turn_index, self.weights[2], self.fades[2])
+        cost = total + self.config.collision_cost * collision \
+            + command_costs(self.config, scene.velocity, self.turn_sequences[:, 0])
+        ends = layout.turn_index[:, -1]
+        cost += terminal_costs(self.config, scene, field, np.stack([points.x[ends], points.y[ends]], axis=-1))
+        cost += costs.lost(self.config, scene, layout.turn_index, self.times, self.steps)
+        return cost, collision > 0
 
     def _held(self, law: np.ndarray | None) -> np.ndarray | None:
         if law is None:
             return None
-        law = np.array([np.clip(law[0], self.drive.v_min, self.drive.v_max),
-                        np.clip(law[1], -self.drive.w_max, self.drive.w_max)], dtype=REAL)
-        return np.stack([law, law])
+        v = min(max(law[0], self.drive.v_min), self.drive.v_max)  # np.clip's value, without its call
+        w = min(max(law[1], -self.drive.w_max), self.drive.w_max)
+        return np.array([[v, w], [v, w]], dtype=REAL)
 
     def rollout(self, pose: np.ndarray, velocity: np.ndarray, commands: np.ndarray, times: np.ndarray,
                 steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, T, 3) poses and (N, T, 2) velocities ``times`` s after starting from ``pose`` (N or 1, 3) at
-        ``velocity`` (N or 1, 2) towards ``commands`` (N, 2); ``steps`` (T,) the time each point closes.
+        """(N, T, 3) poses and (N, T, 2) velocities ``times`` (T,) or (N, T) s after starting from ``pose`` (N or 1, 3)
+        at ``velocity`` (N or 1, 2) towards ``commands`` (N, 2); ``steps`` (T,) the time each point closes.
 
         Both wheels ramp to a new command together, linearly, over the time the wheel with the larger
         change needs at the acceleration limit (as ``sim/robot.py`` drives them)."""
-        return self._integrate(pose, velocity, ramped(velocity, commands, times, self.drive), steps)
-
-    @staticmethod
-    def _integrate(pose: np.ndarray, velocity: np.ndarray, velocities: np.ndarray,
-                   steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Poses (N, T, 3) from ``pose`` (N or 1, 3) along ``velocities`` (N, T, 2), the velocity ramping linearly
-        inside each step from the one before (``velocity`` (N or 1, 2) before the first)."""
-        start = np.broadcast_to(velocity[:, None, :], (len(velocities), 1, 2))
-        mean = (np.concatenate([start, velocities[:, :-1]], axis=1) + velocities) / 2  # linear inside a step
-        turn = mean[..., 1] * steps
-        yaw = pose[:, 2:3] + np.cumsum(turn, axis=1)
-        heading = yaw - turn / 2  # the heading at the step's middle
-        travel = mean[..., 0] * steps
-        x = pose[:, 0:1] + np.cumsum(travel * np.cos(heading), axis=1)
-        y = pose[:, 1:2] + np.cumsum(travel * np.sin(heading), axis=1)
-        return np.stack([x, y, yaw], axis=-1), velocities
+        velocities = ramp(velocity.T, commands, np.atleast_2d(times).T, self.drive)
+        poses = np.empty((3, *velocities.shape[1:]), dtype=np.result_type(pose, velocities))
+        integrate(pose.T, velocity.T, velocities, steps, poses)
+        return poses.transpose(2, 1, 0), velocities.transpose(2, 1, 0)
 
 
 def turn_first_sequences(config: PlannerConfig, drive: Drive, sequences: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -194,7 +245,7 @@ def turn_first_sequences(config: PlannerConfig, drive: Drive, sequences: np.ndar
     how long each turns."""
     holds = np.arange(1.0, config.turn_first_longest + 1e-9, 0.5)
     holds = holds[holds > config.first_seconds]
-    rates = np.array([-1.0, -0.5, 0.5, 1.0]) * drive.w_max
+    rates = np.array(TURN_RATES) * drive.w_max
     seconds = np.unique(sequences[:, 1], axis=0)
     first = np.stack([np.zeros_like(rates), rates], axis=-1)
     combos = [(f, s2, hold) for hold in holds for f in first for s2 in seconds]
@@ -219,8 +270,11 @@ class Wheels:
 
     def advance(self, command: np.ndarray, seconds: float) -> np.ndarray:
         """The velocity after ramping ``seconds`` towards ``command`` (the command sent for the last tick)."""
-        command = np.asarray(command, dtype=np.float64)
-        self.velocity = ramped(self.velocity[None], command[None], np.array([seconds]), self.drive)[0, 0]
+        v, w = (float(c) for c in self.velocity)
+        dv, dw = float(command[0]) - v, float(command[1]) - w  # ``ramped`` in float64 scalars, value for value
+        wheel = max(abs(dv - dw * self.drive.half_track), abs(dv + dw * self.drive.half_track))
+        share = min(float(seconds) / max(wheel / self.drive.wheel_accel, 1e-9), 1.0)
+        self.velocity = np.array([v + share * dv, w + share * dw])
         return self.velocity
 
 
