@@ -10,6 +10,7 @@ measured, by the room's own formulas (``envs/steering.py``'s ``Room.clearances``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Protocol, TypeGuard
 
 import numpy as np
@@ -66,8 +67,14 @@ def near_discs(room: DiscRoom, rows: Rows, reach: float) -> np.ndarray:
     """(R, K) whether a row's box comes within ``reach`` (plus ``SLACK``) of each obstacle's edge."""
     if not room.obstacles:
         return np.zeros((len(rows.low_x), 0), dtype=bool)
-    discs = np.asarray(room.obstacles, dtype=np.float64)
-    return rows.gap(discs[:, 0], discs[:, 1]) - discs[:, 2] < reach + SLACK
+    discs = _discs(room.obstacles)
+    return rows.gap(discs[0], discs[1]) - discs[2] < reach + SLACK
+
+
+@lru_cache(maxsize=64)
+def _discs(obstacles: tuple[tuple[float, float, float], ...]) -> np.ndarray:
+    """(3, K) the obstacles' x, y and radius (a room's obstacles do not change: made once per room)."""
+    return np.asarray(obstacles, dtype=np.float64).T.copy()
 
 
 def clearances(room: DiscRoom, points: np.ndarray, rows: Rows, reach: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,8 +86,8 @@ def clearances(room: DiscRoom, points: np.ndarray, rows: Rows, reach: float) -> 
     index = rows.points(kept)
     xs, ys = np.take(points[:2], index, axis=1)
     free = room.half - np.maximum(np.abs(xs), np.abs(ys))
-    for k, (ox, oy, radius) in enumerate(room.obstacles):
-        if near[:, k].any():
+    for k, ((ox, oy, radius), measured) in enumerate(zip(room.obstacles, near.any(axis=0), strict=True)):
+        if measured:
             at = np.flatnonzero(np.repeat(near[kept, k], rows.row_length[kept]))
             free[at] = np.minimum(free[at], np.hypot(xs[at] - ox, ys[at] - oy) - radius)
     return index, free
@@ -92,8 +99,8 @@ def hidden(room: DiscRoom, x: np.ndarray, y: np.ndarray, segments: np.ndarray, r
     (2, P), as ``~Room.sight_is_clear`` gives it; ``rows`` boxes must hold the segments' ends too."""
     blocked = np.zeros(len(x), dtype=bool)
     near = near_discs(room, rows, margin)
-    for k, (ox, oy, radius) in enumerate(room.obstacles):
-        if near[:, k].any():
+    for k, ((ox, oy, radius), measured) in enumerate(zip(room.obstacles, near.any(axis=0), strict=True)):
+        if measured:
             at = rows.points(near[:, k])
             sx, sy = np.take(segments, at, axis=1)
             blocked[at] |= ~_sight_is_clear(x[at], y[at], sx, sy, ox, oy, radius + margin)
