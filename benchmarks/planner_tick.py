@@ -8,7 +8,8 @@ free floor, the target 1-3 m ahead inside the field of view and two other robots
 driving its own turn; the planner plans it as in the closed loop (the law's command beside its
 lattice, the floor distances of the room built once and aimed at the target each tick). Prints
 the mean, the median and the 99th percentile milliseconds a tick. The goal is at most 3 ms a tick
-on one core (issue 41): run it with nothing else on the machine.
+on one core (issue 41): run it with nothing else on the machine. ``planner_answers.py`` checks that a
+change that makes it faster decides the same on these scenes.
 """
 
 from __future__ import annotations
