@@ -8,7 +8,8 @@ free floor, the target 1-3 m ahead inside the field of view and two other robots
 driving its own turn; the planner plans it as in the closed loop (the law's command beside its
 lattice, the floor distances of the room built once and aimed at the target each tick). Prints
 the mean, the median and the 99th percentile milliseconds a tick. The goal is at most 3 ms a tick
-on one core (issue 41): run it with nothing else on the machine.
+on one core (issue 41): run it with nothing else on the machine. ``planner_answers.py`` checks that a
+change that makes it faster decides the same on these scenes.
 """
 
 from __future__ import annotations
@@ -54,6 +55,14 @@ def scenes(count: int, planner: Planner, rooms: int) -> list[PlanScene]:
     return out
 
 
+def make_planner() -> Planner:
+    """The default planner on the follower's wheels."""
+    robot = RobotConfig()
+    drive = Drive(FOLLOWER_V_RANGE[0], FOLLOWER_V_RANGE[1], FOLLOWER_W_MAX, robot.max_wheel_accel,
+                  robot.wheel_separation / 2)
+    return Planner(drive, PlannerConfig())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenes", type=int, default=500)
@@ -61,10 +70,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads (the planner is numpy element-wise)")
     args = parser.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", str(args.threads))
-    robot, config = RobotConfig(), PlannerConfig()
-    drive = Drive(FOLLOWER_V_RANGE[0], FOLLOWER_V_RANGE[1], FOLLOWER_W_MAX, robot.max_wheel_accel,
-                  robot.wheel_separation / 2)
-    planner = Planner(drive, config)
+    planner = make_planner()
     cases = scenes(args.scenes, planner, args.rooms)
     for case in cases[:20]:  # warm up (the rooms' floor graphs are built on first use)
         planner.plan(case)
