@@ -28,6 +28,7 @@ from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.planner import Planner, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
+from deeptrack_cli.streams import BENCHMARK
 
 TUNING_SEED = 1000
 
@@ -36,7 +37,7 @@ def scenes(count: int, planner: Planner, rooms: int) -> list[PlanScene]:
     """``count`` scenes over ``rooms`` drawn rooms of the tuning seed."""
     rng = np.random.default_rng(TUNING_SEED)
     sim, world = SimConfig(), WorldConfig(world="ambiguous")
-    drawn = [draw_world(world, sim, TUNING_SEED, k, (), np.array([2.0, 0.0, 0.0])).room for k in range(rooms)]
+    drawn = [draw_world(world, sim, TUNING_SEED, k, BENCHMARK, np.array([2.0, 0.0, 0.0])).room for k in range(rooms)]
     out = []
     while len(out) < count:
         room = drawn[len(out) * rooms // count]  # scenes of one room in a row, as in an episode

@@ -103,7 +103,7 @@ def run(model: str, seconds: float, scenario: str, seed: int) -> dict:
     env = FollowEnv(spec)
     started = time.perf_counter()
     try:
-        episode = rollout(env, policy, seed=seed, episode=0, on_step=log)
+        episode = rollout(env, policy, episode=0, on_step=log)
     finally:
         env.close()
     wall = time.perf_counter() - started

@@ -56,7 +56,7 @@ def run_world(world: str, args: argparse.Namespace) -> dict[str, float]:
     try:
         for k in range(args.episodes):
             started = time.perf_counter()
-            episode = rollout(env, policy, seed=args.seed, episode=k)
+            episode = rollout(env, policy, episode=k)
             wall += time.perf_counter() - started
             ticks += len(episode.time)
     finally:

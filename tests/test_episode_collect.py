@@ -75,10 +75,11 @@ def test_layout_every_frame_with_its_truth(episodes_file):
 def test_recorded_episodes_never_repeat_tracked_ones(episodes_file):
     from deeptrack_cli.envs.follow_spec import recording_spec
     from deeptrack_cli.envs.plans import servo_plan
+    from deeptrack_cli.streams import BENCHMARK
 
     spec = recording_spec(episode_config("unused"))
     recorded = spec.plan(0)
-    tracked = servo_plan(dataclasses.replace(spec.draw_of(0), stream=()), spec.sim, spec.setting, 0)
+    tracked = servo_plan(dataclasses.replace(spec.draw_of(0), stream=BENCHMARK), spec.sim, spec.setting, 0)
     assert not np.allclose(recorded.start_relative, tracked.start_relative)
 
 

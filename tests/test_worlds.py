@@ -18,6 +18,7 @@ from deeptrack_cli.envs.steering import Room, steer
 from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.obstacles import most_obstacles
+from deeptrack_cli.streams import BENCHMARK, CONTINUOUS_COLLECTION
 from deeptrack_cli.track.continuous.field_metrics import field_metrics
 
 TINY = dict(image_size="64x48", seconds=6.0)
@@ -30,19 +31,19 @@ def env_of(world: str, **options):
 
 def test_a_world_is_drawn_from_its_seed_and_episode():
     sim = SimConfig()
-    a, b = (draw_world(WorldConfig("ambiguous"), sim, 3, 5, (), REL) for _ in range(2))
+    a, b = (draw_world(WorldConfig("ambiguous"), sim, 3, 5, BENCHMARK, REL) for _ in range(2))
     assert a.layout.look == b.layout.look and a.layout.obstacles == b.layout.obstacles
     assert all(np.array_equal(x, y) for x, y in zip(a.layout.distractors, b.layout.distractors, strict=True))
     assert np.array_equal(a.follower_start, b.follower_start) and a.pilot_seeds == b.pilot_seeds
-    other = draw_world(WorldConfig("ambiguous"), sim, 3, 6, (), REL)
+    other = draw_world(WorldConfig("ambiguous"), sim, 3, 6, BENCHMARK, REL)
     assert other.layout.look != a.layout.look and other.layout.obstacles != a.layout.obstacles
-    collected = draw_world(WorldConfig("ambiguous"), sim, 3, 5, (100,), REL)  # a collection's stream
+    collected = draw_world(WorldConfig("ambiguous"), sim, 3, 5, CONTINUOUS_COLLECTION, REL)  # a collection's stream
     assert collected.layout.look != a.layout.look
 
 
 @pytest.mark.parametrize("episode", range(12))
 def test_objects_never_start_overlapping_and_the_target_starts_in_view(episode):
-    drawn = draw_world(WorldConfig("ambiguous", obstacles=8, distractors=3), SimConfig(), 0, episode, (), REL)
+    drawn = draw_world(WorldConfig("ambiguous", obstacles=8, distractors=3), SimConfig(), 0, episode, BENCHMARK, REL)
     obstacles = drawn.layout.obstacles
     for i, a in enumerate(obstacles):
         for b in obstacles[i + 1:]:

@@ -244,13 +244,14 @@ def test_a_collection_draws_its_rooms_from_its_own_stream():
     """Episode k of seed s in a collection is never the room `track --seed s` runs its episode k in."""
     from deeptrack_cli.configs.track import TrackConfig
     from deeptrack_cli.envs.follow import FollowEnv
-    from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, recording_spec, track_spec
+    from deeptrack_cli.envs.follow_spec import recording_spec, track_spec
+    from deeptrack_cli.streams import BENCHMARK, CONTINUOUS_COLLECTION
     from deeptrack_cli.track.scene import scene_config
 
     recorded = recording_spec(dataclasses.replace(episode_config("unused"), world=AMBIGUOUS))
     track = TrackConfig(mode="continuous", world="ambiguous", image_size="64x48")
     tracked = track_spec(track, scene_config(None, None, "continuous"))
-    assert recorded.draw.stream == COLLECT_STREAM and tracked.draw.stream == ()
+    assert recorded.draw.stream == CONTINUOUS_COLLECTION and tracked.draw.stream == BENCHMARK
     a, b = FollowEnv(recorded), FollowEnv(tracked)
     for episode in range(3):
         first_a, _ = a.reset(seed=0, options={"episode": episode})

@@ -106,7 +106,8 @@ def check_world(config: CollectConfig) -> None:
     if config.mode == "continuous":
         spec = recording_spec(config)
         for k in range(config.continuous.episodes):
-            draw_world(spec.world, spec.sim, config.seed, k, spec.draw_of(k).stream, spec.plan(k).start_relative)
+            draw = spec.draw_of(k)
+            draw_world(spec.world, spec.sim, draw.seed, k, draw.stream, spec.plan(k).start_relative)
         return
     for position, placement in enumerate(config.placements()):
         PairWorld(config, position, placement, config.seed)

@@ -25,6 +25,7 @@ from deeptrack_cli.data.layout import (
 from deeptrack_cli.data.robot_labels import label_problems, label_summary
 from deeptrack_cli.domain.classes import mislabelled, nearest_class
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.streams import stream
 from deeptrack_cli.viz.gallery import pair_tile, tile_grid
 
 REPAIR = "collect it again with `deeptrack collect`"
@@ -316,7 +317,7 @@ def class_gallery(handle: h5py.File, per_class: int = 2, seed: int = 0) -> np.nd
     classes = np.asarray(handle.attrs["classes"])
     group = handle[POSITIONS_GROUP]
     index = [(name, i, int(label)) for name in sorted(group) for i, label in enumerate(group[name]["label"][()])]
-    rng = np.random.default_rng(seed)
+    rng = stream(seed)
     tiles = []
     for k, (v, w) in enumerate(classes):
         members = [entry for entry in index if entry[2] == k]

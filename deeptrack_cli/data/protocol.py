@@ -48,7 +48,7 @@ def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
     context = PolicyContext(mode=STOP_AND_GO, camera=config.sim.camera, classes=np.asarray(config.classes),
                             step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range)
     try:
-        for world, answer in episode_steps(env, make_policy("copy", context), seed=config.seed, episode=position):
+        for world, answer in episode_steps(env, make_policy("copy", context), episode=position):
             if answer is None:
                 break
             step = world.pair

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.streams import stream
 
 SPLIT_FORMAT = "deeptrack-split"
 
@@ -19,7 +20,7 @@ def make_folds(positions: list[str], folds: int, seed: int) -> list[list[str]]:
     if folds > len(positions):
         raise UserInputError(f"--folds {folds} is more than the {len(positions)} positions of the dataset; "
                              f"use at most {len(positions)}")
-    order = np.random.default_rng(seed).permutation(len(positions))
+    order = stream(seed).permutation(len(positions))
     return [sorted(positions[i] for i in chunk) for chunk in np.array_split(order, folds)]
 
 

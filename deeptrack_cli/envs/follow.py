@@ -36,7 +36,7 @@ from deeptrack_cli.envs.episode import LossRules, ServoEpisode, WorldEpisode, lo
 from deeptrack_cli.envs.follow_spec import FollowSpec
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
-from deeptrack_cli.envs.plans import ServoPlan, relocation_rng
+from deeptrack_cli.envs.plans import ServoPlan, relocation_rng, servo_plan
 from deeptrack_cli.envs.world import ServoWorld
 from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.perception.record import FreeFloor, Perception
@@ -76,9 +76,9 @@ class FollowEnv(SceneEnv):
         super().reset(seed=seed)
         spec = self.follow_spec
         self.next_episode(seed, options, spec.draw.seed)
-        self.plan = spec.plan(self.index, self.seed_value)
-        draw = spec.draw_of(self.index, self.seed_value)
-        drawn = None if spec.world.is_empty else draw_world(spec.world, spec.sim, self.seed_value, self.index,
+        draw = spec.draw_of(self.index, self.seed_value)  # every draw below reads its seed from here
+        self.plan = servo_plan(draw, spec.sim, spec.setting, self.index)
+        drawn = None if spec.world.is_empty else draw_world(spec.world, spec.sim, draw.seed, self.index,
                                                             draw.stream, self.plan.start_relative)
         self.open_scene(spec.sim, drawn.layout if drawn else None)
         self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach, drawn,

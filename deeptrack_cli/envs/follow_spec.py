@@ -21,8 +21,7 @@ from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, serv
 from deeptrack_cli.envs.world import ROOM_REACH, camera_substeps
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.obstacles import check_obstacle_count
-
-COLLECT_STREAM = (100,)  # recorded episodes never coincide with `track`'s (seed, episode) streams
+from deeptrack_cli.streams import CONTINUOUS_COLLECTION
 
 
 @dataclass(frozen=True)
@@ -40,13 +39,15 @@ class FollowSpec:
     world: WorldConfig = WorldConfig()  # the empty room, or a room drawn per episode with objects
 
     def draw_of(self, index: int, seed: int | None = None) -> EpisodeDraw:
+        """Episode ``index``'s draw, of the spec's seed; ``seed`` only for a gymnasium ``reset(seed=s)``
+        that names another (deeptrack's own runs never do: their seed is the spec's)."""
         draw = self.draw if seed is None else dataclasses.replace(self.draw, seed=seed)
         if self.scenarios:
             draw = dataclasses.replace(draw, scenario=self.scenarios[index % len(self.scenarios)])
         return draw
 
-    def plan(self, index: int, seed: int | None = None) -> ServoPlan:
-        return servo_plan(self.draw_of(index, seed), self.sim, self.setting, index)
+    def plan(self, index: int) -> ServoPlan:
+        return servo_plan(self.draw_of(index), self.sim, self.setting, index)
 
 
 def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
@@ -79,7 +80,7 @@ def recording_spec(config: CollectConfig) -> FollowSpec:
     in the collection's world (a drawn one's rooms from the collection's stream too)."""
     s = config.continuous
     draw = EpisodeDraw(config.seed, s.scenarios[0], s.seconds, s.hold_seconds, s.start_distance,
-                       s.start_bearing_deg, s.start_heading_deg, stream=COLLECT_STREAM)
+                       s.start_bearing_deg, s.start_heading_deg, stream=CONTINUOUS_COLLECTION)
     setting = TargetSetting(tuple(config.v_range), tuple(config.w_range), np.asarray(config.classes))
     check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
     return FollowSpec(config.world_sim, s.camera_hz, setting, draw, s.distance_band, s.lost_seconds,

@@ -26,11 +26,12 @@ from deeptrack_cli.envs.pair_world import PairWorld
 from deeptrack_cli.envs.stop_and_go import pair_spaces
 from deeptrack_cli.sim.pose import compose, relative
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, target_half
+from deeptrack_cli.streams import PAIR_POSITION, stream
 
 
 def position_rng(seed: int, position: int) -> np.random.Generator:
     """The random stream of one position: independent of which worker runs it, or when."""
-    return np.random.default_rng([seed, position])
+    return stream(seed, position, PAIR_POSITION)
 
 
 def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarray:

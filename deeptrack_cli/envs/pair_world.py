@@ -1,8 +1,8 @@
 """The paper's pair protocol in a drawn world: a room with obstacles and other robots around the pair.
 
 `collect --world NAME` (pair mode) draws one room per position, from the position's room stream
-``(seed, position, *PAIR_STREAM, 3)``: its look, its obstacles and its distractors, which are
-never a benchmark's (streams without 100) nor a continuous collection's (stream 100 alone). The
+``(seed, position, PAIR_COLLECTION, ROOM)`` (deeptrack_cli/streams.py): its look, its obstacles and its
+distractors, which are never a benchmark's nor a continuous collection's. The
 protocol is the paper's, with what a furnished room adds:
 
 - **Where the pair stands.** Before every pair the target's command is drawn first; the pair
@@ -31,8 +31,8 @@ from deeptrack_cli.envs.steering import Room, arc
 from deeptrack_cli.envs.worlds import draw_world, line_is_clear
 from deeptrack_cli.sim.scene import Layout, Scene
 from deeptrack_cli.sim.world import PLACEMENT_TRIES, Driving, NoRoomError, ProtocolStep, place_relative, scene_robots
+from deeptrack_cli.streams import PAIR_COLLECTION, stream
 
-PAIR_STREAM = (100, 1)  # a pair collection's rooms: apart from a continuous collection's (100,) and a benchmark's ()
 PAIR_CLEARANCE = 0.35  # m, base centre to a wall or an obstacle's edge, for both robots and their arcs
 ROBOT_KEEP = 0.6  # m, base centre to base centre: how near a distractor comes to the pair and its arcs
 PILOT_PERIOD = 0.1  # s, how often a distractor's pilot answers while the target drives
@@ -65,9 +65,9 @@ class PairWorld:
     def __init__(self, config: CollectConfig, position: int, placement: tuple[float, float], seed: int):
         self.config = config
         self.rel = np.array([placement[0], placement[1], 0.0])
-        self.drawn = draw_world(config.world, config.sim, seed, position, PAIR_STREAM, self.rel)
+        self.drawn = draw_world(config.world, config.sim, seed, position, PAIR_COLLECTION, self.rel)
         self.room = self.drawn.room
-        self.pilots = [DistractorPilot(np.random.default_rng(s), self.room) for s in self.drawn.pilot_seeds]
+        self.pilots = [DistractorPilot(stream(s), self.room) for s in self.drawn.pilot_seeds]
 
     @property
     def layout(self) -> Layout:

@@ -1,8 +1,8 @@
 """What starts a continuous episode: the same for every policy.
 
-Every episode is drawn from its own stream ``(seed, episode)``: the start placement, the
-standoff and the target's motion do not depend on the policy, the worker count or the order
-episodes run in.
+Every episode is drawn from its own stream ``(seed, episode, use, PLAN)`` (deeptrack_cli/streams.py):
+the start placement, the standoff and the target's motion do not depend on the policy, the worker
+count or the order episodes run in.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from deeptrack_cli.envs.motion import (
     uniform_draw,
 )
 from deeptrack_cli.sim.world import find_room, place_relative
+from deeptrack_cli.streams import BENCHMARK, PLAN, RELOCATION, Stream, stream
 
 START_ROOM = 2.0  # m, room either robot has to drive before the first relocation
 
@@ -52,8 +53,9 @@ class EpisodeDraw:
     """What an episode's start and target motion are drawn from.
 
     ``stream`` keeps apart the episodes of different uses: `track` draws episode k of seed s
-    from the stream (s, k), a continuous collection from (s, k, 100), so no recorded training
-    episode is ever one that `track` reports, whatever the seeds.
+    from the stream (s, k) (``BENCHMARK``), a continuous collection from (s, k, 100)
+    (``CONTINUOUS_COLLECTION``), so no recorded training episode is ever one that `track`
+    reports, whatever the seeds.
     """
 
     seed: int
@@ -64,7 +66,7 @@ class EpisodeDraw:
     start_bearing_deg: float
     start_heading_deg: float
     standoff: float | None = None  # None: the start distance
-    stream: tuple[int, ...] = ()
+    stream: Stream = BENCHMARK
 
     @classmethod
     def of_track(cls, config: TrackConfig) -> EpisodeDraw:
@@ -73,7 +75,7 @@ class EpisodeDraw:
 
 
 def servo_plan(draw: EpisodeDraw, sim: SimConfig, setting: TargetSetting, index: int) -> ServoPlan:
-    rng = np.random.default_rng([draw.seed, index, *draw.stream])
+    rng = stream(draw.seed, index, draw.stream, PLAN)
     distance = float(rng.uniform(*draw.start_distance))
     bearing = math.radians(rng.uniform(-draw.start_bearing_deg, draw.start_bearing_deg))
     heading = math.radians(rng.uniform(-draw.start_heading_deg, draw.start_heading_deg))
@@ -95,4 +97,4 @@ def target_motion(draw: EpisodeDraw, setting: TargetSetting, rng: np.random.Gene
 
 def relocation_rng(draw: EpisodeDraw, index: int) -> np.random.Generator:
     """The episode's stream for relocations (apart from the plan's, so a plan never shifts)."""
-    return np.random.default_rng([draw.seed, index, *draw.stream, 1])
+    return stream(draw.seed, index, draw.stream, RELOCATION)

@@ -40,6 +40,7 @@ from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, relocate_pair, target_half
+from deeptrack_cli.streams import STOP_AND_GO, stream
 from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 
@@ -77,7 +78,7 @@ class EpisodePlan:
 def episode_plan(spec: StopAndGoSpec, seed: int, episode: int) -> EpisodePlan:
     """The placement, start pose and target commands of one episode."""
     collect = spec.collect
-    rng = np.random.default_rng([seed, episode])
+    rng = stream(seed, episode, STOP_AND_GO)
     placements = collect.placements()
     placement = placements[int(rng.integers(len(placements)))]
     start = find_room(rng, collect.sim.arena, collect.sim.robot, np.array([*placement, 0.0]), 0.0,

@@ -24,6 +24,7 @@ from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import NoRoomError, pair_has_room, relocate_pair, scene_robots
+from deeptrack_cli.streams import stream
 
 RELOCATE_TRAVEL = (2.0, 1.0, 0.5)  # m of room sought after a relocation, most first
 ROOM_REACH = 0.3  # m, room either robot must keep before the pair is relocated
@@ -46,7 +47,7 @@ class ServoWorld:
         self.scene, self.drawn = scene, drawn
         self.standoff = standoff  # m, the follower's set-point: a drawn world's target keeps clear of it by a share
         seeds = drawn.pilot_seeds if drawn else ()
-        self.pilots = [DistractorPilot(np.random.default_rng(seed), drawn.room) for seed in seeds]
+        self.pilots = [DistractorPilot(stream(seed), drawn.room) for seed in seeds]
         self.camera_hz = camera_hz
         self.substeps = camera_substeps(scene.config.physics_hz, camera_hz)
         self.rng = rng

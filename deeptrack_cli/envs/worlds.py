@@ -1,9 +1,9 @@
 """A drawn world for one episode: its room, obstacles, other robots and a start where everyone has room.
 
-Everything is drawn from the episode's room stream ``(seed, episode, *stream, ROOM_STREAM)``,
-apart from the plan's and the relocation's streams, so the start distance, standoff and the
-target's motion stay those of the same episode in the empty world, and a collection's rooms
-(stream 100) are never a benchmark's.
+Everything is drawn from the episode's room stream ``(seed, episode, use, ROOM)``
+(deeptrack_cli/streams.py), apart from the plan's and the relocation's streams, so the start
+distance, standoff and the target's motion stay those of the same episode in the empty world,
+and a collection's rooms are never a benchmark's.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from deeptrack_cli.sim.obstacles import lay_out
 from deeptrack_cli.sim.room import draw_room
 from deeptrack_cli.sim.scene import Layout
 from deeptrack_cli.sim.world import place_relative
+from deeptrack_cli.streams import ROOM, Stream, stream
 
-ROOM_STREAM = 3
 START_TRIES = 2000  # draws of a start before the room is said to have none
 START_CLEARANCE = 0.6  # m, from a wall or an obstacle's edge, for every robot at the start
 DISTRACTOR_SPACING = 1.5  # m, a distractor starts at least this far from every other robot
@@ -37,15 +37,12 @@ class DrawnWorld:
     pilot_seeds: tuple[int, ...]
 
 
-def room_rng(seed: int, index: int, stream: tuple[int, ...]) -> np.random.Generator:
-    return np.random.default_rng([seed, index, *stream, ROOM_STREAM])
-
-
-def draw_world(world: WorldConfig, sim: SimConfig, seed: int, index: int, stream: tuple[int, ...],
+def draw_world(world: WorldConfig, sim: SimConfig, seed: int, index: int, use: Stream,
                start_relative: np.ndarray) -> DrawnWorld:
-    """The room of episode ``index``; the pair starts at ``start_relative`` (the plan's) with the target in view."""
+    """The room of episode ``index`` of ``use``; the pair starts at ``start_relative`` (the plan's) with the
+    target in view."""
     kind = world.kind
-    rng = room_rng(seed, index, stream)
+    rng = stream(seed, index, use, ROOM)
     look = draw_room(rng)
     obstacles = tuple(lay_out(rng, sim.arena, kind.obstacles))
     room = Room(sim.arena.size / 2, tuple((o.x, o.y, o.radius) for o in obstacles))

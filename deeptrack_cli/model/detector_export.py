@@ -19,6 +19,7 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_path, check_output_file
 from deeptrack_cli.model.detector import RobotDetector, frames_input
 from deeptrack_cli.model.export import _exporter_quiet
+from deeptrack_cli.streams import stream
 
 TOLERANCE = 1e-4
 
@@ -38,8 +39,7 @@ class CameraFrames(nn.Module):
 
 def example_frames(model: RobotDetector, batch: int = 2, seed: int = 0) -> np.ndarray:
     config = model.config
-    return np.random.default_rng(seed).integers(0, 256, (batch, config.height, config.width, 3 * config.frames),
-                                                dtype=np.uint8)
+    return stream(seed).integers(0, 256, (batch, config.height, config.width, 3 * config.frames), dtype=np.uint8)
 
 
 def export_detector(model: RobotDetector, path: str | Path, overwrite: bool = False,

@@ -9,6 +9,7 @@ import numpy as np
 from deeptrack_cli.configs.sim import ArenaConfig
 from deeptrack_cli.sim import textures
 from deeptrack_cli.sim.bullet import p
+from deeptrack_cli.streams import stream
 
 MAX_FLOOR_CELLS = 20  # per side of a drawn room's floor
 
@@ -19,7 +20,7 @@ def build_arena(client: int, config: ArenaConfig, solid_walls: bool = False) -> 
     ``solid_walls``: the walls get collision shapes (worlds without relocation, where a robot
     can drive into one); otherwise they are visual only.
     """
-    rng = np.random.default_rng(config.texture_seed)
+    rng = stream(config.texture_seed)
     folder = textures.texture_folder()
     try:
         floor_png = textures.write_png(textures.floor_texture(rng), folder, "floor.png")

@@ -15,6 +15,7 @@ from deeptrack_cli.sim.obstacles import Obstacle, build_obstacles
 from deeptrack_cli.sim.pose import compose
 from deeptrack_cli.sim.robot import Robot
 from deeptrack_cli.sim.room import RoomLook
+from deeptrack_cli.streams import stream
 
 TARGET_TINT = (0.30, 0.30, 0.33, 1.0)
 OTHER_TINTS = ((0.75, 0.25, 0.2, 1.0), (0.2, 0.4, 0.8, 1.0), (0.85, 0.85, 0.82, 1.0), (0.3, 0.65, 0.35, 1.0),
@@ -55,7 +56,7 @@ class Scene:
             for k, pose in enumerate(layout.distractors if layout else ())]
         self.steps = 0  # physics steps run since the scene was made
         self.camera = Camera(self.client, config.camera, arena)
-        self.noise = np.random.default_rng(layout.noise_seed) if layout else None
+        self.noise = stream(layout.noise_seed) if layout else None
 
     def __enter__(self) -> Scene:
         return self

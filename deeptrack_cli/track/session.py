@@ -69,7 +69,7 @@ def run_policy_chunk(config: TrackConfig, spec: StopAndGoSpec, policy_name: str,
         for index in episodes:
             video = FrameVideo(folder / f"video_{policy_name}.mp4", VIDEO_FPS) if config.video and index == 0 else None
             network_before, started = policy.network_seconds, time.perf_counter()
-            episode = rollout(env, policy, seed=config.seed, episode=index,
+            episode = rollout(env, policy, episode=index,
                               on_step=(lambda world, _action, video=video: video.add(world.render())) if video
                               else None)
             seconds = time.perf_counter() - started

@@ -33,12 +33,11 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.model.checkpoint import write_release
 from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
+from deeptrack_cli.streams import dagger_seed
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.session import train_model
 
-ROUND_SEED = 1000  # round r records with collect seed ROUND_SEED + r: episodes no other round has
 RUN_ONLY_FIELDS = ("out", "workers", "train.threads")  # where and how fast a run goes, not what it finds
-WORLD_SEED_STEP = 100  # with several worlds, world i records from seed ROUND_SEED + r + 100 i
 EVAL_FIGURES = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg")
 
 
@@ -110,13 +109,13 @@ def _say(on_stage, text: str) -> None:
 def recording_config(config: DaggerConfig, first: CollectConfig, model: str | None, r: int, out: Path,
                      world: WorldConfig | None = None) -> CollectConfig:
     """Round ``r``'s recording in ``world`` (the run's first world by default): the first dataset's collection,
-    driven by ``model``. The i-th of several worlds records from seed ROUND_SEED + r + 100 i, so no two worlds
-    draw the same plans and rooms."""
+    driven by ``model``. The i-th of several worlds records from seed 1000 + r + 100 i (``streams.dagger_seed``),
+    so no two worlds draw the same plans and rooms."""
     worlds = config.round_worlds
     world = worlds[0] if world is None else world
     settings = dataclasses.replace(first.continuous, episodes=config.episodes, seconds=config.seconds,
                                    driver_model=model, expert_share=config.expert_share)
-    return dataclasses.replace(first, continuous=settings, seed=ROUND_SEED + r + WORLD_SEED_STEP * worlds.index(world),
+    return dataclasses.replace(first, continuous=settings, seed=dagger_seed(r, worlds.index(world)),
                                out=str(out), world=world, workers=config.workers, backend=config.backend,
                                ray_address=config.ray_address, overwrite=False)
 

@@ -41,6 +41,7 @@ from deeptrack_cli.model.runtime import Runtime, pick_runtime
 from deeptrack_cli.perception.record import TRUTH
 from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, pixels_at
 from deeptrack_cli.runs import WEIGHTS, changed_settings, open_run_folder, write_config, write_results
+from deeptrack_cli.streams import EPOCH, stream, torch_seed
 from deeptrack_cli.tracking.identities import sightings_of_rows
 from deeptrack_cli.train.detector_data import (
     DetectionFrames,
@@ -150,10 +151,10 @@ def train_step(model, optimizer, data: DetectionFrames, indices: np.ndarray, fli
 
 def _epoch(model, optimizer, scheduler, data, train_idx, config: TrainConfig, runtime, epoch, step, total_steps,
            on_progress) -> tuple[float, int]:
-    rng = np.random.default_rng([config.seed, epoch])
+    rng = stream(config.seed, epoch, EPOCH)
     order = train_idx[rng.permutation(len(train_idx))]
     flips = rng.random(len(order)) < 0.5 if config.mirror else np.zeros(len(order), bool)
-    torch.manual_seed(config.seed * 100_003 + epoch)
+    torch.manual_seed(torch_seed(config.seed, epoch))
     model.train()
     loss_sum, seen, started = 0.0, 0, time.monotonic()
     starts = batch_starts(len(order), config.batch_size)  # a last batch of one frame joins the one before

@@ -14,11 +14,12 @@ import math
 
 import numpy as np
 
+from deeptrack_cli.streams import VALIDATION_HINTS, stream
+
 KNOWN_SHARE = 0.85
 WIDE_SHARE = 0.2  # of the known hints, those with the wide errors
 BEARING_SD = (math.radians(2.0), math.radians(8.0))  # rad, (most, wide)
 DISTANCE_LOG_SD = (0.15, 0.3)  # the distance's factor exp(N(0, sd)), (most, wide)
-VALIDATION_SEED = 20251  # the held-out pairs' hints are the same at every epoch
 
 
 def simulated_hints(pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -35,4 +36,4 @@ def simulated_hints(pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 def validation_hints(pose: np.ndarray) -> np.ndarray:
     """The held-out pairs' hints: drawn as in training, from a fixed seed."""
-    return simulated_hints(pose, np.random.default_rng(VALIDATION_SEED))
+    return simulated_hints(pose, stream(VALIDATION_HINTS))

@@ -28,6 +28,7 @@ from deeptrack_cli.model.inference import (
 from deeptrack_cli.model.network import CLASS_LOGITS, VELOCITY, DeepTrackNet, ModelConfig
 from deeptrack_cli.model.runtime import Runtime, pick_runtime, to_input
 from deeptrack_cli.runs import WEIGHTS, changed_settings, write_results
+from deeptrack_cli.streams import EPOCH, HINTS, stream, torch_seed
 from deeptrack_cli.train import distributed
 from deeptrack_cli.train.follower_tasks import VelocityTask
 from deeptrack_cli.train.hints import simulated_hints
@@ -331,9 +332,9 @@ def _train_epoch(model, optimizer, scheduler, tasks: list[Task], pairs, entries:
     gets target hints drawn from the truth (train/hints.py), seeded too. ``coords``: the images
     carry the window's frame coordinates, which the mirror flips (model/window.py).
     """
-    rng = np.random.default_rng([config.seed, epoch])
-    hints = np.random.default_rng([config.seed, epoch, 1, distributed.rank()]) if hinted else None
-    torch.manual_seed(config.seed * 100_003 + epoch + 7919 * distributed.rank())
+    rng = stream(config.seed, epoch, EPOCH)
+    hints = stream(config.seed, epoch, HINTS, distributed.rank()) if hinted else None
+    torch.manual_seed(torch_seed(config.seed, epoch, distributed.rank()))
     order = rng.permutation(len(entries))
     flips = rng.random(len(entries)) < 0.5 if config.mirror else np.zeros(len(entries), bool)
     order = distributed.shard(order)

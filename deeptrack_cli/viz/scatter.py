@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from deeptrack_cli.files import atomic_path  # noqa: E402
+from deeptrack_cli.streams import FIGURE_SAMPLE, stream  # noqa: E402
 
 Panel = tuple[str, np.ndarray, np.ndarray]  # title, truth, answer
 
@@ -18,7 +19,7 @@ Panel = tuple[str, np.ndarray, np.ndarray]  # title, truth, answer
 def plot_scatter(panels: list[Panel], path: Path, points: int = 3000, truth_label: str = "true") -> None:
     """A sample of ``points`` answers against the truth per panel, with the diagonal."""
     count = len(panels[0][1])
-    rng = np.random.default_rng(0)
+    rng = stream(FIGURE_SAMPLE)
     pick = rng.choice(count, size=min(points, count), replace=False) if count else np.zeros(0, int)
     fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.8), squeeze=False)
     for ax, (title, truth, answer) in zip(axes[0], panels, strict=True):

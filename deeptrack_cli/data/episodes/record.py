@@ -26,15 +26,14 @@ from deeptrack_cli.data.episodes.layout import (
 from deeptrack_cli.data.robot_labels import label_row, write_labels
 from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
-from deeptrack_cli.envs.follow_spec import COLLECT_STREAM, FollowSpec, recording_spec
+from deeptrack_cli.envs.follow_spec import FollowSpec, recording_spec
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.files import temporary_beside
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.silhouette import Silhouettes, share_of
-
-DRIVER_STREAM = 2
+from deeptrack_cli.streams import CONTINUOUS_COLLECTION, DRIVER, stream
 
 
 def driver_context(spec: FollowSpec, standoff: float) -> PolicyContext:
@@ -47,7 +46,7 @@ def driver_context(spec: FollowSpec, standoff: float) -> PolicyContext:
 def make_driver(config: CollectConfig, index: int, context: PolicyContext):
     """The perturbed expert, or with ``driver_model`` the learned follower on all but a share of episodes."""
     settings = config.continuous
-    rng = np.random.default_rng([config.seed, index, *COLLECT_STREAM, DRIVER_STREAM])
+    rng = stream(config.seed, index, CONTINUOUS_COLLECTION, DRIVER)
     if settings.driver_model and rng.random() >= settings.expert_share:
         return LearnedDriver(context, settings.driver_model)
     return PerturbedExpert(context, settings, rng)

@@ -171,7 +171,7 @@ def _run_one(setup: ServoSetup, env: FollowEnv, policy, index: int, video_folder
     video = FrameVideo(video_folder / f"video_{policy.name}.mp4", setup.config.camera_hz) \
         if setup.config.video and video_folder else None
     started = time.perf_counter()
-    episode = rollout(env, policy, seed=setup.config.seed, episode=index,
+    episode = rollout(env, policy, episode=index,
                       on_step=(lambda world, _action: video.add(world.render())) if video else None)
     seconds = time.perf_counter() - started
     if video:
