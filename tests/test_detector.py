@@ -82,6 +82,21 @@ def test_the_targets_decode_back_to_the_labels(flip):
         assert got.source == DETECTOR
 
 
+def test_two_peaks_on_one_robot_are_one_detection_and_two_robots_side_by_side_are_two():
+    """Two robots cannot stand nearer than SAME_ROBOT_M on the floor: a second peak there is the same robot."""
+    robots = [label(0, (40, 50, 30, 28), 900, 1.0, 0.2), label(1, (70, 50, 30, 28), 900, 1.0, -0.2)]
+    targets = batch_targets(frames_of([robots]), np.array([0]), np.array([False]), CONFIG)
+    outputs = perfect_outputs(targets, CONFIG)
+    assert len(decode(outputs, CONFIG)[0]) == 2  # 0.4 m apart: two robots
+    b, r, c = targets.where[0]
+    outputs[HEATMAP][b, 0, r, c + 3] = 3.0  # a second peak three cells beside the first robot's ...
+    for name in (OFFSET, SIZE, PLACE, HEADING):
+        outputs[name][b, :, r, c + 3] = outputs[name][b, :, r, c]
+    outputs[PLACE][b, 1, r, c + 3] += np.radians(12 * 60 / 160) / 0.05  # ... read at the same place (12 px on)
+    found = decode(outputs, CONFIG)[0]
+    assert len(found) == 2
+
+
 def test_a_sliver_of_a_robot_is_neither_asked_for_nor_punished():
     data = frames_of([[label(0, (0, 50, 3, 5), 12, 2.0, 1.0)]])
     targets = batch_targets(data, np.array([0]), np.array([False]), CONFIG)

@@ -37,6 +37,9 @@ from deeptrack_cli.perception.record import DETECTOR, Sighting
 HEATMAP_PRIOR = 0.05  # the heatmap starts out answering this chance of a centre everywhere
 SCORE_THRESHOLD = 0.3  # a peak weaker than this is no detection
 MOST_ROBOTS = 16  # peaks kept per frame
+# m: two robots' centres cannot be nearer on the floor than this (a TurtleBot-2 is 0.36 m across), so of two
+# detections nearer than it the weaker is the same robot seen twice (a near robot's wide heatmap has several peaks)
+SAME_ROBOT_M = 0.3
 FLOOR_CHANNELS = 8  # the stride-8 map is narrowed to these before the free-floor head reads it whole
 
 
@@ -127,8 +130,12 @@ def _frame_robots(outputs: dict[str, np.ndarray], n: int, heat: np.ndarray, conf
     distance = np.exp(np.clip(place[0], -3, 3))
     bearing = column_bearings(config, x) + place[1] * BEARING_SCALE
     angle = np.arctan2(heading[0], heading[1])
-    robots = []
-    for k in range(len(found)):
+    robots, kept = [], []
+    places = np.stack([distance * np.cos(bearing), distance * np.sin(bearing)], axis=1)
+    for k in range(len(found)):  # strongest first
+        if kept and np.hypot(*(places[kept] - places[k]).T).min() < SAME_ROBOT_M:
+            continue
+        kept.append(k)
         velocity = None if motion is None else (float(motion[0, k] * MOTION_SCALE[0]),
                                                 float(motion[1, k] * MOTION_SCALE[1]))
         box = (float(x[k] - size[0, k] / 2), float(y[k] - size[1, k] / 2), float(size[0, k]), float(size[1, k]))

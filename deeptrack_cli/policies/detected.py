@@ -2,7 +2,8 @@
 
 ``detector-follower`` sees only its camera. Each frame the detector (``model/detector.py``) gives
 every robot it finds and the free floor ahead as one perception record; the tracker (the
-expert's, at its defaults for a detector: a track is confirmed by three sightings) keeps one
+expert's, with the detector's settings: a track is confirmed by three sightings, sightings under
+0.2 are not taken) keeps one
 track per robot, carried by the follower's own motion; the target's track is the one that starts
 on the box the episode points out. The planner is the expert's, on a map the follower builds from
 its own free-floor scans in its odometry frame (``planning/scan_map.py``): what separates it from
@@ -34,7 +35,7 @@ from deeptrack_cli.planning.scan_map import ScanMap
 from deeptrack_cli.planning.scene import Drive, PlanScene
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.planned import PATH_STEP, to_map
-from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
 from deeptrack_cli.tracking.tracker import Tracker
 
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
@@ -80,7 +81,7 @@ class DetectorFollowerPolicy(Policy):
         cls.load(context)
 
     def reset(self) -> None:
-        self.tracker = Tracker(tracker_config(self.context.tracker, TrackerConfig()))
+        self.tracker = Tracker(tracker_config(self.context.tracker, DETECTOR_TRACKER))
         box = self.context.target_box
         self.tracker.reset(None if box is None else TargetChoice(box=box))
         self.planner.reset()

@@ -130,3 +130,10 @@ class TargetChoice:
             if w <= 0 or h <= 0 or x < 0 or y < 0 or x + w > width or y + h > height:
                 raise ValueError(f"TargetChoice.box = {self.box} is outside the frame: x, y >= 0, width and height "
                                  f"> 0, x + width <= {width}, y + height <= {height}")
+
+
+# The tracker on the robot detector's output (model/detector.py): its sightings under 0.2 are mostly second peaks
+# beside a robot already found, so they are not taken even to extend a track. Chosen on the tuning seed 1000's
+# `ambiguous` recording (8 episodes x 60 s: the target's ID switches 2 at the default 0.1, 1 at 0.2, 14 at 0.3;
+# docs/training.md, "The robot detector"); the detector-follower and `evaluate` of a detector use it.
+DETECTOR_TRACKER = TrackerConfig(low_score=0.2)

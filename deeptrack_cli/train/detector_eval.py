@@ -28,7 +28,7 @@ from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Sighting
 from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, pixels_at, scan_errors
-from deeptrack_cli.tracking.config import TrackerConfig
+from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TrackerConfig
 from deeptrack_cli.tracking.identities import identity_figures, motion_errors, replay, sightings_of_rows
 from deeptrack_cli.tracking.tracker import Tracker
 from deeptrack_cli.train.detector import EVALUATION_CHUNK, answer
@@ -44,7 +44,6 @@ from deeptrack_cli.train.detector_data import (
 from deeptrack_cli.vision.detection import every_robot
 
 AP_SCORE = 0.05  # detections this weak still count towards the average precision's curve
-EVALUATION_TRACKER = TrackerConfig()  # the pipeline's tracker at its defaults
 
 
 @dataclass
@@ -85,14 +84,14 @@ def truth_sightings(data: DetectionFrames) -> list[tuple[Sighting, ...]]:
     return [sightings_of_rows(data.robots(n), TRUTH, ROBOT_COLUMNS) for n in range(len(data))]
 
 
-def identities(data: DetectionFrames, found: list[tuple], truth: list[tuple], operating: float) -> dict:
-    """The tracker on ``found`` (those at or above the tracker's weak score) over whole episodes."""
+def identities(data: DetectionFrames, found: list[tuple], truth: list[tuple], config: TrackerConfig) -> dict:
+    """The tracker (of ``config``) on ``found`` over whole episodes."""
     replays = []
     for episode in range(len(data.episodes)):
         frames = np.flatnonzero(data.episode == episode)
         if not len(frames):
             continue
-        replays.append(replay(Tracker(EVALUATION_TRACKER), data.time[frames], data.follower_pose[frames],
+        replays.append(replay(Tracker(config), data.time[frames], data.follower_pose[frames],
                               [found[n] for n in frames], [truth[n] for n in frames]))
     figures = identity_figures(replays)
     seconds = recorded_seconds(data)
@@ -134,12 +133,12 @@ def evaluate_detector(model_path: str, data: str, json_path: str | None = None, 
     truth = truth_sightings(frames)
     found, floors = detector_sightings(model, frames, on_progress)
     result = DetectorEvaluation(len(frames), recorded_seconds(frames), recordings=frames.files)
-    result.sources["detector"] = _source_figures(frames, found, truth, SCORE_THRESHOLD)
+    result.sources["detector"] = _source_figures(frames, found, truth, SCORE_THRESHOLD, DETECTOR_TRACKER)
     result.free_floor = scan_errors(floors, frames.free_floor)
     if opencv:
         seen = opencv_sightings(frames, recording_camera(paths[0]))
-        result.sources["opencv"] = _source_figures(frames, seen, truth, 1.0)
-    result.sources["truth"] = {"identities": identities(frames, truth, truth, 1.0)}
+        result.sources["opencv"] = _source_figures(frames, seen, truth, 1.0, TrackerConfig())
+    result.sources["truth"] = {"identities": identities(frames, truth, truth, TrackerConfig())}
     if network:
         result.sources["network"] = _network_figures(network, paths)
     if json_path:
@@ -147,16 +146,17 @@ def evaluate_detector(model_path: str, data: str, json_path: str | None = None, 
     return result
 
 
-def _source_figures(data: DetectionFrames, found: list[tuple], truth: list[tuple], operating: float) -> dict:
+def _source_figures(data: DetectionFrames, found: list[tuple], truth: list[tuple], operating: float,
+                    tracker: TrackerConfig) -> dict:
     worlds = [data.world_of(n) for n in range(len(data))]
     height, width = data.frames.shape[1:3]
     figures = detection_figures(zip(found, truth, worlds, strict=True), operating,
                                 pixels_at(LEAST_PIXELS, width, height)).as_dict()
-    kept = [tuple(d for d in frame if d.score >= min(operating, EVALUATION_TRACKER.low_score)) for frame in found]
+    kept = [tuple(d for d in frame if d.score >= min(operating, tracker.low_score)) for frame in found]
     least = pixels_at(LEAST_PIXELS, width, height)
     return {**figures, "target": target_errors([tuple(d for d in f if d.score >= operating) for f in found], truth,
                                                least),
-            "identities": identities(data, kept, truth, operating)}
+            "identities": identities(data, kept, truth, tracker)}
 
 
 def _network_figures(network: str, paths: list[Path]) -> dict:
