@@ -25,7 +25,7 @@ def test_paper_preset_shapes_layer_by_layer():
     assert model(x, x)[CLASS_LOGITS].shape == (1, 8)
 
 
-@pytest.mark.parametrize("name", sorted(PRESETS))
+@pytest.mark.parametrize("name", sorted(name for name in PRESETS if PRESETS[name].detector is None))
 def test_every_preset_gives_one_logit_per_class(name):
     config = preset_config(name, 5)
     model = DeepTrackNet(config).eval()
@@ -110,3 +110,16 @@ def test_the_model_digest_follows_the_answers_not_the_bookkeeping(tmp_path):
     assert model_digest(tmp_path / "c.pt") != model_digest(tmp_path / "a.pt")
     save_checkpoint(tmp_path / "d.pt", model, classes=classes + 0.01, history=[{"epoch": 1}])
     assert model_digest(tmp_path / "d.pt") != model_digest(tmp_path / "c.pt")
+
+
+@pytest.mark.parametrize("name", sorted(name for name in PRESETS if PRESETS[name].detector is not None))
+def test_every_detector_preset_builds_its_detector_and_no_pair_network(name):
+    from deeptrack_cli.configs.presets import detector_config
+    from deeptrack_cli.errors import UserInputError
+    from deeptrack_cli.model.detector import RobotDetector
+
+    config = detector_config(name)
+    frames = torch.zeros((1, 3 * config.frames, config.height, config.width))
+    assert set(RobotDetector(config).eval()(frames)) == set(config.outputs)
+    with pytest.raises(UserInputError, match="detector preset"):
+        preset_config(name, 5)

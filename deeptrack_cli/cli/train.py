@@ -204,11 +204,15 @@ def evaluate_command(source: ConfigSource) -> None:
 
 
 def is_detector_checkpoint(model: str) -> bool:
+    """Whether --model is a robot detector's checkpoint; any file that is not a readable checkpoint is left to
+    the network's path, which names what is wrong with it in its own order (outputs, then inputs)."""
     # torch: only when the command runs
     from deeptrack_cli.model.checkpoint import DETECTOR_KIND, checkpoint_kind
 
-    check_outputs({}, {"--model": model})
-    return checkpoint_kind(model) == DETECTOR_KIND
+    try:
+        return checkpoint_kind(model) == DETECTOR_KIND
+    except UserInputError:
+        return False
 
 
 def _evaluate_detector(config: EvaluateConfig) -> None:
