@@ -16,17 +16,9 @@ from deeptrack_cli.model.detector_checkpoint import save_detector
 from deeptrack_cli.policies import make_policy
 from deeptrack_cli.track.continuous.session import policy_context
 from tests.test_collect_cli import assert_one_line_error
+from tests.test_planned_expert import run
 
-SHORT = dict(image_size="80x60", seconds=10.0)
 runner = CliRunner()
-
-
-def run(world: str, policy_name: str, seed: int, episode: int, model: str | None = None):
-    env = gym.make("deeptrack/Follow-v0", world=world, **SHORT)
-    policy = make_policy(policy_name, policy_context(env.unwrapped.follow_spec, model))
-    record = rollout(env, policy, seed=seed, episode=episode)
-    env.close()
-    return record, policy
 
 
 @pytest.mark.parametrize("world", ["single", "distracted", "ambiguous"])

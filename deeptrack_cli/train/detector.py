@@ -91,7 +91,7 @@ def detector_loss(outputs: dict[str, torch.Tensor], targets: DetectionTargets) -
         if name not in outputs:
             continue
         answered = outputs[name].float()[b, :, r, c]  # (P, 2)
-        wanted = torch.from_numpy(getattr(targets, name if name != MOTION else "motion"))
+        wanted = torch.from_numpy(getattr(targets, name))  # DetectionTargets names its fields as the outputs
         parts[name] = torch.nn.functional.l1_loss(answered, wanted) if len(wanted) else answered.sum() * 0.0
     floor = torch.from_numpy(targets.free_floor)
     known = torch.isfinite(floor)
@@ -136,7 +136,7 @@ def validate_detector(model: RobotDetector, data: DetectionFrames, indices: np.n
 
 def train_step(model, optimizer, data: DetectionFrames, indices: np.ndarray, flips: np.ndarray,
                runtime: Runtime) -> tuple[float, dict]:
-    config = model.config if isinstance(model, RobotDetector) else model.module.config
+    config = model.config
     images = batch_images(data, indices, flips, config.frames)
     targets = batch_targets(data, indices, flips, config)
     frames = frames_input(images[..., :3], images[..., 3:] if config.frames == 2 else None)
