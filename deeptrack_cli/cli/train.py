@@ -53,10 +53,10 @@ def split_command(source: ConfigSource) -> None:
 
 
 class StageProgress:
-    """One bar on stderr for decoding, then training (epoch, loss and pairs/s shown)."""
+    """One bar on stderr for decoding, then training (epoch, loss and pairs, or a detector's frames, a second)."""
 
-    def __init__(self) -> None:
-        self.reporter = ProgressReporter("decode", "pairs")
+    def __init__(self, unit: str = "pairs") -> None:
+        self.reporter = ProgressReporter("decode", unit)
         self.stage = "decode"
 
     def __enter__(self) -> StageProgress:
@@ -125,7 +125,7 @@ def _train_detector(config: TrainConfig, resume: bool, split: Path | None) -> No
         if split is not None:
             raise UserInputError("--split applies to a pair network or a follower; a detector holds out the "
                                  "episodes named by --val-positions (in every recording)")
-        with StageProgress() as bar:
+        with StageProgress("frames") as bar:
             result = train_detector(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
     typer.echo(train_summary(result))
     typer.echo(f"run folder {result.folder}")
