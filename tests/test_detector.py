@@ -234,6 +234,8 @@ def test_evaluate_scores_the_detector_beside_opencv_and_the_truth(tiny_detector,
     assert set(payload["sources"]) == {"detector", "opencv", "truth"}
     assert payload["sources"]["truth"]["identities"]["idf1"] == pytest.approx(1.0)
     assert 0.0 <= payload["sources"]["detector"]["recall"] <= 1.0
+    own = payload["sources"]["detector"]["identities"]["target_track"]
+    assert own["episodes"] == 3 and own["frames_misled"] == 0  # the empty world has no distractor to take
 
 
 def test_the_export_answers_as_torch_does(tiny_detector, tmp_path):

@@ -12,6 +12,7 @@ identities), and, where given, today's single-target network (its reading of the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,10 +27,16 @@ from deeptrack_cli.files import write_json
 from deeptrack_cli.model.detector import SCORE_THRESHOLD, decode, free_floor_ranges
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.model.runtime import pick_runtime
-from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Sighting
-from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, pixels_at, scan_errors
-from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TrackerConfig
-from deeptrack_cli.tracking.identities import identity_figures, motion_errors, replay, sightings_of_rows
+from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Perception, Sighting
+from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, match_frame, pixels_at, scan_errors
+from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.identities import (
+    identity_figures,
+    motion_errors,
+    own_velocities,
+    replay,
+    sightings_of_rows,
+)
 from deeptrack_cli.tracking.tracker import Tracker
 from deeptrack_cli.train.detector import EVALUATION_CHUNK, answer
 from deeptrack_cli.train.detector_data import (
@@ -99,6 +106,42 @@ def identities(data: DetectionFrames, found: list[tuple], truth: list[tuple], co
             "track_motion": motion_errors(replays)}
 
 
+def with_identities(found: tuple[Sighting, ...], truth: tuple[Sighting, ...]) -> tuple[Sighting, ...]:
+    """The detections, each given the identity of the true robot it matches (IoU 0.5; none where it matches none),
+    so the tracker's target track says whose detections it took."""
+    match = match_frame(found, truth, least_pixels=0)
+    return tuple(dataclasses.replace(d, identity=None if k < 0 else truth[k].identity)
+                 for d, k in zip(found, match.truth_of, strict=True))
+
+
+def target_track_misled(data: DetectionFrames, found: list[tuple], truth: list[tuple], config: TrackerConfig) -> dict:
+    """The follower's own count of being misled: the target's track (started on the robot whose box the episode's
+    first labelled frame shows for the target) taking a distractor's detection; frames and episodes where it did."""
+    frames_misled, episodes_misled, frames = 0, 0, 0
+    for episode in range(len(data.episodes)):
+        indices = np.flatnonzero(data.episode == episode)
+        first = next((n for n in indices if any(t.identity == TARGET_IDENTITY for t in truth[n])), None)
+        if first is None:
+            continue
+        box = next(t.box for t in truth[first] if t.identity == TARGET_IDENTITY)
+        tracker = Tracker(config)
+        tracker.reset(TargetChoice(box=box))
+        velocities = own_velocities(data.time[indices], data.follower_pose[indices])
+        previous, misled = float(data.time[indices[0]]), 0
+        for n, velocity in zip(indices, velocities, strict=True):
+            tracker.step(Perception(float(data.time[n]), with_identities(found[n], truth[n])),
+                         (float(velocity[0]), float(velocity[1])), float(data.time[n]) - previous)
+            previous = float(data.time[n])
+            target = tracker.target
+            misled += int(target is not None and target.matched and target.last_identity not in (None,
+                                                                                               TARGET_IDENTITY))
+        frames += len(indices)
+        frames_misled += misled
+        episodes_misled += int(misled > 0)
+    return {"frames": frames, "frames_misled": frames_misled, "episodes": len(data.episodes),
+            "episodes_misled": episodes_misled}
+
+
 def recorded_seconds(data: DetectionFrames) -> float:
     return float(sum(np.ptp(data.time[data.episode == e]) for e in range(len(data.episodes))
                      if (data.episode == e).any()))
@@ -156,7 +199,8 @@ def _source_figures(data: DetectionFrames, found: list[tuple], truth: list[tuple
     least = pixels_at(LEAST_PIXELS, width, height)
     return {**figures, "target": target_errors([tuple(d for d in f if d.score >= operating) for f in found], truth,
                                                least),
-            "identities": identities(data, kept, truth, tracker)}
+            "identities": {**identities(data, kept, truth, tracker),
+                           "target_track": target_track_misled(data, kept, truth, tracker)}}
 
 
 def _network_figures(network: str, paths: list[Path]) -> dict:
@@ -193,10 +237,15 @@ def format_detector_evaluation(result: DetectorEvaluation) -> str:
         ids = figures.get("identities")
         if ids:
             motion = ids["track_motion"]
+            own = ids.get("target_track")
             lines.append(f"{name:9s} through the tracker: IDF1 {ids['idf1']:.3f}, {ids['id_switches']} ID switches, "
                          f"the target's {ids['target_switches']} ({ids['target_switches_per_10_min']:.2f} per 10 min), "
                          f"MOTA {ids['mota']:.3f}; the tracks' own motion off by {motion['speed_rmse']:.3f} m/s, "
                          f"{motion['turn_rmse']:.3f} rad/s (RMSE)")
+            if own:
+                lines.append(f"          the target's own track took a distractor's detection in "
+                             f"{own['frames_misled']} frames of {own['frames']}, in {own['episodes_misled']} of "
+                             f"{own['episodes']} episodes")
         if name == "network":
             for path, values in figures.items():
                 lines.append(f"network   {Path(path).name}: target distance {values['distance_mae_m']:.3f} m, "
