@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from deeptrack_cli.model.detector import decode, frames_input, parameter_count
+from deeptrack_cli.model.detector import answer, decode, parameter_count
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.provenance import git_commit
 
@@ -63,9 +63,7 @@ def main() -> None:
                                                dtype=np.uint8)
 
     def with_torch(batch: np.ndarray) -> dict[str, np.ndarray]:
-        with torch.inference_mode():
-            out = model(frames_input(batch[..., :3], batch[..., 3:] if config.frames == 2 else None))
-        return {name: value.numpy() for name, value in out.items()}
+        return answer(model, batch)
 
     results = {"machine": machine(), "commit": git_commit(), "model": str(args.model),
                "parameters": parameter_count(model), "frame": f"{config.width}x{config.height}",

@@ -292,7 +292,7 @@ def test_the_detector_answers_every_head_at_its_size():
     model = RobotDetector(DetectorConfig(frames=2, channels=(8, 8, 16, 16), head_channels=8)).eval()
     frames = np.zeros((3, 120, 160, 3), np.uint8)
     with torch.inference_mode():
-        out = model(frames_input(frames, frames))
+        out = model(frames_input(np.concatenate([frames, frames], axis=3)))
     assert out[HEATMAP].shape == (3, 1, 30, 40) and out[MOTION].shape == (3, 2, 30, 40)
     assert out[FREE_FLOOR].shape == (3, 12) and math.isclose(float(torch.sigmoid(out[HEATMAP]).mean()), 0.05,
                                                               rel_tol=0.2)

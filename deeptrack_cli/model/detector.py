@@ -12,6 +12,7 @@ perception record every follower reads (perception/record.py). Knows nothing of 
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -32,6 +33,7 @@ from deeptrack_cli.configs.detector import (
     SIZE,
     DetectorConfig,
 )
+from deeptrack_cli.model.runtime import Runtime
 from deeptrack_cli.perception.record import DETECTOR, Sighting
 
 HEATMAP_PRIOR = 0.05  # the heatmap starts out answering this chance of a centre everywhere
@@ -86,10 +88,21 @@ class RobotDetector(nn.Module):
         return out
 
 
-def frames_input(frames: np.ndarray, previous: np.ndarray | None = None) -> torch.Tensor:
-    """(N, H, W, 3) uint8 frames (and, for a two-frame detector, the frames before them) -> the detector's input."""
-    stacked = frames if previous is None else np.concatenate([frames, previous], axis=3)
-    return torch.from_numpy(np.ascontiguousarray(stacked)).permute(0, 3, 1, 2).float().div_(255.0)
+def frames_input(images: np.ndarray) -> torch.Tensor:
+    """(N, H, W, 3 x frames) uint8 images (a two-frame detector's: each frame with the one before it stacked on
+    the channels) -> the detector's input, NCHW float in 0..1."""
+    return torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float().div_(255.0)
+
+
+def answer(model: RobotDetector, images: np.ndarray, runtime: Runtime | None = None) -> dict[str, np.ndarray]:
+    """The detector's answers (numpy float32) for (N, H, W, 3 x frames) uint8 images, on ``runtime``'s device and
+    precision (None: the CPU in fp32, as a robot's follower runs it)."""
+    with torch.inference_mode(), (runtime.autocast() if runtime else contextlib.nullcontext()):
+        frames = frames_input(images)
+        if runtime is not None:
+            frames = frames.to(runtime.device).contiguous(memory_format=torch.channels_last)
+        out = model(frames)
+    return {name: value.float().cpu().numpy() for name, value in out.items()}
 
 
 def column_bearings(config: DetectorConfig, x: np.ndarray) -> np.ndarray:

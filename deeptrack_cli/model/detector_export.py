@@ -17,8 +17,8 @@ from torch import nn
 
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_path, check_output_file
-from deeptrack_cli.model.detector import RobotDetector, frames_input
-from deeptrack_cli.model.export import _exporter_quiet
+from deeptrack_cli.model.detector import RobotDetector, answer
+from deeptrack_cli.model.export import _exporter_quiet, require_exporter
 from deeptrack_cli.streams import stream
 
 TOLERANCE = 1e-4
@@ -47,12 +47,8 @@ def export_detector(model: RobotDetector, path: str | Path, overwrite: bool = Fa
     """Write ``model`` as ONNX (batch size free) to ``path``, atomically, once onnxruntime answers as torch does;
     the path and the largest difference seen."""
     check_output_file(path, overwrite, inputs={"--model": source})
-    try:
-        import onnx  # noqa: F401  (torch's exporter needs it; say so before it fails deep inside)
-        import onnxruntime
-        import onnxscript  # noqa: F401
-    except ImportError:
-        raise UserInputError("ONNX export needs onnx, onnxscript and onnxruntime: pip install -e '.[export]'") from None
+    require_exporter("onnxruntime")
+    import onnxruntime  # installed: checked above
     wrapped = CameraFrames(model).eval()
     frames = example_frames(model)
     try:
@@ -73,8 +69,7 @@ def export_detector(model: RobotDetector, path: str | Path, overwrite: bool = Fa
 
 
 def _largest_difference(model: RobotDetector, graph: str, frames: np.ndarray, onnxruntime) -> float:
-    with torch.inference_mode():
-        want = model.eval()(frames_input(frames[..., :3], frames[..., 3:] if model.config.frames == 2 else None))
+    want = answer(model.eval(), frames)
     session = onnxruntime.InferenceSession(graph, providers=["CPUExecutionProvider"])
     got = dict(zip([o.name for o in session.get_outputs()], session.run(None, {"frames": frames}), strict=True))
-    return max(float(np.abs(got[name] - want[name].numpy()).max()) for name in model.config.outputs)
+    return max(float(np.abs(got[name] - want[name]).max()) for name in model.config.outputs)

@@ -13,6 +13,7 @@ probability, ``class_logits`` as they are.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import io
 import logging
 import warnings
@@ -82,16 +83,22 @@ def example_inputs(model: DeepTrackNet, batch: int = 1) -> tuple[torch.Tensor, .
     return (images, images.clone(), *own, *hint)
 
 
+def require_exporter(*more: str) -> None:
+    """Refuse in one line when a module torch's ONNX exporter needs (onnx, onnxscript), or one of ``more``
+    (onnxruntime, to check a graph), is not installed: say so before the export fails deep inside."""
+    names = ("onnx", "onnxscript", *more)
+    missing = [name for name in names if importlib.util.find_spec(name) is None]
+    if missing:
+        raise UserInputError(f"ONNX export needs {', '.join(names)} ({', '.join(missing)} missing): "
+                             "pip install -e '.[export]'")
+
+
 def export_onnx(model: DeepTrackNet, path: str | Path, overwrite: bool = False, source: str | Path | None = None
                 ) -> Path:
     """Write ``model`` as ONNX (batch size free) to ``path``, atomically; an existing file only with ``overwrite``,
     never ``source`` (the checkpoint it was read from)."""
     check_output_file(path, overwrite, inputs={"--model": source})
-    try:
-        import onnx  # noqa: F401  (torch's exporter needs it; say so before it fails deep inside)
-        import onnxscript  # noqa: F401
-    except ImportError:
-        raise UserInputError("ONNX export needs onnx and onnxscript: pip install -e '.[export]'") from None
+    require_exporter()
     wrapped = PhysicalUnits(model).eval()
     inputs = example_inputs(model)
     batch = torch.export.Dim("batch")

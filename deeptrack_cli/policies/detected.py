@@ -17,24 +17,22 @@ import math
 import time
 
 import numpy as np
-import torch
 
 from deeptrack_cli.configs.network import FREE_RANGE_BINS, FREE_RANGE_SCALE
 from deeptrack_cli.configs.pipeline import tracker_config
 from deeptrack_cli.configs.sim import RobotConfig
-from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
-from deeptrack_cli.control.target_filter import drive_arc
+from deeptrack_cli.control.law import SEARCH_TURN, follow
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.detector import decode, frames_input, free_floor_ranges
+from deeptrack_cli.model.detector import answer, decode, free_floor_ranges
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.planning.planner import Planner, Wheels
 from deeptrack_cli.planning.scan_map import ScanMap
 from deeptrack_cli.planning.scene import Drive, PlanScene
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
-from deeptrack_cli.policies.planned import PATH_STEP, to_map
+from deeptrack_cli.policies.planned import track_estimate, tracked_futures
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
 from deeptrack_cli.tracking.tracker import Tracker
 
@@ -46,7 +44,6 @@ class DetectorFollowerPolicy(Policy):
     modes = frozenset({CONTINUOUS})
     needs_model = True
     uses_map = True
-    uses_tracker = True
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
@@ -87,7 +84,6 @@ class DetectorFollowerPolicy(Policy):
         self.planner.reset()
         self.wheels.reset()
         self.map.reset()
-        self.pose = np.zeros(3)  # odometry: the own motion integrated from the episode's start
         self.last_time: float | None = None
         self.out_of_view = 0.0
         self.perception: Perception | None = None
@@ -97,10 +93,11 @@ class DetectorFollowerPolicy(Policy):
         """This frame's record from the detector (the frame and, for a two-frame detector, the one before it)."""
         image = observation["image"]
         started = time.perf_counter()
-        previous = self.previous if self.previous is not None else image
-        frames = frames_input(image[None], previous[None] if self.model.config.frames == 2 else None)
-        with torch.inference_mode():
-            outputs = {name: value.numpy() for name, value in self.model(frames).items()}
+        if self.model.config.frames == 2:
+            images = np.concatenate([image, image if self.previous is None else self.previous], axis=2)
+        else:
+            images = image
+        outputs = answer(self.model, images[None])
         self.network_seconds += time.perf_counter() - started
         self.previous = image
         robots = decode(outputs, self.model.config, threshold=self.tracker.config.low_score)[0]
@@ -112,28 +109,24 @@ class DetectorFollowerPolicy(Policy):
         dt = 0.0 if self.last_time is None else now - self.last_time
         self.last_time = now
         own = self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
-        if dt > 0:
-            self.pose = np.asarray(drive_arc(self.pose, float(own[0]), float(own[1]), dt), dtype=np.float64)
         self.perception = self.perceive(observation, info, now)
-        self.map.see(self.pose, self.perception.free_floor.bearings, self.perception.free_floor.ranges, now)
         self.tracker.step(self.perception, tuple(own), dt)
+        pose = self.tracker.odometry.pose  # the own motion integrated since the episode began: the map's frame
+        self.map.see(pose, self.perception.free_floor.bearings, self.perception.free_floor.ranges, now)
         target = self.tracker.target
         if target is None:
             return Action(self.limited(0.0, SEARCH_TURN), aim=NO_AIM, note="looking for the target")
-        forward, left = target.position()
-        estimate = TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), target.heading(),
-                                  target.speed())
+        estimate = track_estimate(target)
         half_fov = math.radians(self.context.camera.hfov_deg) / 2
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > half_fov else 0.0
         law = self.limited(*follow(estimate, self.context.standoff, True))
-        others = [track for track in self.tracker.tracks if track is not target and track.confirmed]
-        paths = self.tracker.predict_paths([target, *others], float(self.planner.times[-1]), PATH_STEP)
-        picked = to_map(self.pose, paths[:, np.rint(self.planner.times / PATH_STEP).astype(int) - 1])
-        scene = PlanScene(self.pose, own, self.context.standoff, self.context.distance_band, half_fov, picked[0],
-                          picked[1:], self.map.snapshot(self.pose) if self.uses_map else None, law,
-                          self.out_of_view, self.context.lost_seconds)
+        target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
+        scene = PlanScene(pose, own, self.context.standoff, self.context.distance_band, half_fov, target_path,
+                          others, self.map.snapshot(pose) if self.uses_map else None, law, self.out_of_view,
+                          self.context.lost_seconds)
         plan = self.planner.plan(scene)
         note = f"d {estimate.distance:.2f} b {math.degrees(estimate.bearing):+.0f} tracks {len(self.tracker.tracks)}"
+        forward, left = target.position()
         return Action(self.limited(*plan.command), aim=(float(forward), float(left)), note=note)
 
     def video_marks(self) -> tuple[MarkedBox, ...]:

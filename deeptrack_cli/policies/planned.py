@@ -112,6 +112,21 @@ def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
                      pose[1] + s * points[..., 0] + c * points[..., 1]], axis=-1)
 
 
+def track_estimate(track) -> TargetEstimate:
+    """What the follower law drives on, from a track: distance, bearing, heading and speed of its robot."""
+    forward, left = track.position()
+    return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), track.heading(), track.speed())
+
+
+def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 2) where the target's track and (K, T, 2) where every other confirmed track will be at the planner's
+    ``times``, in the map frame of the follower's ``pose``."""
+    others = [track for track in tracker.tracks if track is not target]
+    paths = tracker.predict_paths([target, *others], float(times[-1]), PATH_STEP)
+    picked = to_map(pose, paths[:, np.rint(times / PATH_STEP).astype(int) - 1])
+    return picked[0], picked[1:]
+
+
 @register("expert")
 class ExpertPolicy(PlannedPolicy):
     """truth perception -> tracker -> planner (the module's text)."""
@@ -140,16 +155,13 @@ class ExpertPolicy(PlannedPolicy):
         if target is None:  # never seen (or its track ended): turn on the spot to look for it
             return Action(self.limited(0.0, SEARCH_TURN), aim=NO_AIM)
         pose = np.asarray(info["follower_pose"], dtype=np.float64)
-        others = [track for track in self.tracker.tracks if track is not target]
-        paths = self.tracker.predict_paths([target, *others], float(planner.times[-1]), PATH_STEP)
-        picked = to_map(pose, paths[:, np.rint(planner.times / PATH_STEP).astype(int) - 1])
-        forward, left = target.position()
-        estimate = TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), target.heading(),
-                                  target.speed())
+        target_path, others = tracked_futures(self.tracker, target, planner.times, pose)
+        estimate = track_estimate(target)
         law = self.limited(*follow(estimate, self.context.standoff, self.feed_forward))
         scene = PlanScene(pose, own, self.context.standoff, self.context.distance_band,
-                          math.radians(self.context.camera.hfov_deg) / 2, picked[0], picked[1:], info["room"], law,
+                          math.radians(self.context.camera.hfov_deg) / 2, target_path, others, info["room"], law,
                           self.count_out_of_view(estimate.bearing), self.context.lost_seconds)
+        forward, left = target.position()
         self.last_plan = planner.plan(scene)
         return Action(self.limited(*self.last_plan.command), aim=(float(forward), float(left)))
 

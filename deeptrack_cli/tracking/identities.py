@@ -18,6 +18,7 @@ import motmetrics
 import numpy as np
 
 from deeptrack_cli.perception.record import TARGET_IDENTITY, Perception, Sighting
+from deeptrack_cli.tracking.config import TargetChoice
 
 GATE_M = 0.5  # m: a track farther than this from a robot's true place is not that robot
 
@@ -32,6 +33,9 @@ class FrameIdentities:
     track_places: np.ndarray  # (M, 2)
     truth_motions: np.ndarray | None = None  # (N, 2) each robot's own (v m/s, w rad/s), where known
     track_motions: np.ndarray | None = None  # (M, 2) each track's estimate of its robot's (speed, turn rate)
+    # the identity of the sighting the tracker's target track took in this frame (None: it took none, or the
+    # sighting carried no identity)
+    target_took: int | None = None
 
 
 @dataclass(frozen=True)
@@ -97,13 +101,14 @@ def own_velocities(times: np.ndarray, poses: np.ndarray) -> np.ndarray:
 
 
 def replay(tracker, times: np.ndarray, poses: np.ndarray, frames: list[tuple],
-           truth: list[tuple] | None = None) -> list[FrameIdentities]:
+           truth: list[tuple] | None = None, target: TargetChoice | None = None) -> list[FrameIdentities]:
     """Run ``tracker`` (reset first) over an episode's frames: ``frames[t]`` the sightings of frame t, ``poses``
     (T, 3) the follower's, ``times`` (T,) s. Each frame's truth is ``truth[t]``'s sightings with identities
     (by default the frame's own: the truth perceiver's); its hypotheses the tracker's output after it: the
     confirmed tracks that took a sighting in that frame (as ByteTrack reports; a track coasting through an
-    occlusion is a prediction, not a detection)."""
-    tracker.reset()
+    occlusion is a prediction, not a detection). ``target``: which robot of the first frame the tracker's
+    target track starts on (by default the one nearest the image centre)."""
+    tracker.reset(target)
     out = []
     velocities = own_velocities(np.asarray(times, float), np.asarray(poses, float))
     previous = float(times[0])
@@ -118,8 +123,14 @@ def replay(tracker, times: np.ndarray, poses: np.ndarray, frames: list[tuple],
                                    np.array([t.id for t in tracks], int),
                                    np.array([t.position() for t in tracks]).reshape(-1, 2),
                                    np.array([s.velocity or (math.nan, math.nan) for s in seen], float).reshape(-1, 2),
-                                   np.array([[t.speed(), t.turn_rate] for t in tracks], float).reshape(-1, 2)))
+                                   np.array([[t.speed(), t.turn_rate] for t in tracks], float).reshape(-1, 2),
+                                   _target_took(tracker)))
     return out
+
+
+def _target_took(tracker) -> int | None:
+    target = tracker.target
+    return target.last_identity if target is not None and target.matched else None
 
 
 def motion_errors(episodes: Iterable[Iterable[FrameIdentities]], gate_m: float = GATE_M) -> dict[str, float]:

@@ -35,7 +35,7 @@ from deeptrack_cli.configs.presets import detector_config
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.model.detector import RobotDetector, decode, frames_input
+from deeptrack_cli.model.detector import RobotDetector, answer, decode, frames_input
 from deeptrack_cli.model.detector_checkpoint import detector_config_of, load_detector_payload, save_detector
 from deeptrack_cli.model.runtime import Runtime, pick_runtime
 from deeptrack_cli.perception.record import TRUTH
@@ -102,14 +102,6 @@ def detector_loss(outputs: dict[str, torch.Tensor], targets: DetectionTargets) -
     return total, {name: float(value.detach()) for name, value in parts.items()}
 
 
-def answer(model: RobotDetector, images: np.ndarray, runtime: Runtime) -> dict[str, np.ndarray]:
-    """The detector's answers (numpy) for (B, H, W, 3 x frames) uint8 images."""
-    with torch.inference_mode(), runtime.autocast():
-        frames = frames_input(images[..., :3], images[..., 3:] if images.shape[-1] > 3 else None)
-        out = model(frames.to(runtime.device).contiguous(memory_format=torch.channels_last))
-    return {name: value.float().cpu().numpy() for name, value in out.items()}
-
-
 def validate_detector(model: RobotDetector, data: DetectionFrames, indices: np.ndarray,
                       runtime: Runtime) -> dict[str, float]:
     """The held-out loss, average precision, recall and false positives a frame (nan without held-out frames)."""
@@ -139,7 +131,7 @@ def train_step(model, optimizer, data: DetectionFrames, indices: np.ndarray, fli
     config = model.config
     images = batch_images(data, indices, flips, config.frames)
     targets = batch_targets(data, indices, flips, config)
-    frames = frames_input(images[..., :3], images[..., 3:] if config.frames == 2 else None)
+    frames = frames_input(images)
     with runtime.autocast():
         outputs = model(frames.to(runtime.device).contiguous(memory_format=torch.channels_last))
     loss, parts = detector_loss(outputs, targets)

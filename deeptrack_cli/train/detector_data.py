@@ -4,7 +4,7 @@ A recording keeps, per frame, every robot the camera saw (``robot_labels``, data
 and, in a drawn world, the true free-floor scan; several recordings (one per world) are read as
 one set. The targets are CenterNet's: a Gaussian at each robot's box centre on the stride-4 map
 (exactly 1 at its cell) and, at that cell, the box, place, heading and velocity. A robot showing
-fewer than ``LEAST_PIXELS`` pixels is neither a robot to find nor background: its Gaussian peaks
+fewer than ``LEAST_ASKED_PIXELS`` pixels is neither a robot to find nor background: its Gaussian peaks
 just under 1, so the heatmap's loss neither asks for it nor punishes finding it.
 """
 
@@ -36,7 +36,7 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector import column_bearings
 from deeptrack_cli.perception.scores import pixels_at
 
-LEAST_PIXELS = 20  # at 160x120: a robot showing fewer pixels is not asked for (nor punished)
+LEAST_ASKED_PIXELS = 20  # at 160x120: a robot showing fewer pixels is not asked for (nor punished)
 COLUMN = {name: k for k, name in enumerate(ROBOT_COLUMNS)}
 
 
@@ -75,26 +75,28 @@ class DetectionFrames:
     def select(self, episode_names: tuple[str, ...]) -> np.ndarray:
         """(N,) bool: the frames of the episodes named (by number or name, in every recording)."""
         wanted = {f"{int(name):04d}" if str(name).isdigit() else str(name) for name in episode_names}
-        chosen = np.array([self.episodes[e][1] in wanted for e in self.episode], bool)
-        return chosen
+        return np.array([self.episodes[e][1] in wanted for e in self.episode], bool)
 
 
 def recording_world(handle: h5py.File) -> str:
     return json.loads(handle.attrs.get("config", "{}")).get("world", {}).get("world", "empty")
 
 
+def stored_camera(handle: h5py.File) -> dict:
+    """The camera settings a recording's config stores."""
+    return json.loads(handle.attrs.get("config", "{}")).get("sim", {}).get("camera", {})
+
+
 def camera_of(handle: h5py.File) -> tuple[int, int, float]:
     """(width, height, hfov_deg) of a recording's camera."""
     width, height = (int(v) for v in handle.attrs["image_size"])
-    camera = json.loads(handle.attrs.get("config", "{}")).get("sim", {}).get("camera", {})
-    return width, height, float(camera.get("hfov_deg", 60.0))
+    return width, height, float(stored_camera(handle).get("hfov_deg", 60.0))
 
 
 def recording_camera(path: Path) -> CameraConfig:
     """The camera a recording was made with, as its config stores it."""
     with reader.open_episodes(path) as handle:
-        stored = json.loads(handle.attrs.get("config", "{}")).get("sim", {}).get("camera", {})
-    return config_from_dict(CameraConfig, stored, "camera")
+        return config_from_dict(CameraConfig, stored_camera(handle), "camera")
 
 
 def check_recordings(paths: list[Path]) -> tuple[int, int, float]:
@@ -227,7 +229,7 @@ def _add_robot(robot: np.ndarray, b: int, heat: np.ndarray, xs: np.ndarray, ys: 
     col, row = min(int(cx), heat.shape[1] - 1), min(int(cy), heat.shape[0] - 1)
     sigma = max(0.6, float(np.sqrt(width * height)) / s / 6)
     gaussian = np.exp(-((xs - col) ** 2 + (ys - row) ** 2) / (2 * sigma**2))
-    if robot[COLUMN["pixels"]] < pixels_at(LEAST_PIXELS, config.width, config.height):  # neither asked nor punished
+    if robot[COLUMN["pixels"]] < pixels_at(LEAST_ASKED_PIXELS, config.width, config.height):  # not asked, not punished
         np.maximum(heat, 0.99 * gaussian, out=heat)
         return
     np.maximum(heat, gaussian, out=heat)

@@ -24,21 +24,20 @@ from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
-from deeptrack_cli.model.detector import SCORE_THRESHOLD, decode, free_floor_ranges
+from deeptrack_cli.model.detector import SCORE_THRESHOLD, answer, decode, free_floor_ranges
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.model.runtime import pick_runtime
-from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Perception, Sighting
+from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Sighting
 from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, match_frame, pixels_at, scan_errors
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.identities import (
     identity_figures,
     motion_errors,
-    own_velocities,
     replay,
     sightings_of_rows,
 )
 from deeptrack_cli.tracking.tracker import Tracker
-from deeptrack_cli.train.detector import EVALUATION_CHUNK, answer
+from deeptrack_cli.train.detector import EVALUATION_CHUNK
 from deeptrack_cli.train.detector_data import (
     DetectionFrames,
     batch_images,
@@ -124,17 +123,10 @@ def target_track_misled(data: DetectionFrames, found: list[tuple], truth: list[t
         if first is None:
             continue
         box = next(t.box for t in truth[first] if t.identity == TARGET_IDENTITY)
-        tracker = Tracker(config)
-        tracker.reset(TargetChoice(box=box))
-        velocities = own_velocities(data.time[indices], data.follower_pose[indices])
-        previous, misled = float(data.time[indices[0]]), 0
-        for n, velocity in zip(indices, velocities, strict=True):
-            tracker.step(Perception(float(data.time[n]), with_identities(found[n], truth[n])),
-                         (float(velocity[0]), float(velocity[1])), float(data.time[n]) - previous)
-            previous = float(data.time[n])
-            target = tracker.target
-            misled += int(target is not None and target.matched and target.last_identity not in (None,
-                                                                                               TARGET_IDENTITY))
+        replayed = replay(Tracker(config), data.time[indices], data.follower_pose[indices],
+                          [with_identities(found[n], truth[n]) for n in indices], [truth[n] for n in indices],
+                          TargetChoice(box=box))
+        misled = sum(frame.target_took not in (None, TARGET_IDENTITY) for frame in replayed)
         frames += len(indices)
         frames_misled += misled
         episodes_misled += int(misled > 0)
@@ -193,10 +185,9 @@ def _source_figures(data: DetectionFrames, found: list[tuple], truth: list[tuple
                     tracker: TrackerConfig) -> dict:
     worlds = [data.world_of(n) for n in range(len(data))]
     height, width = data.frames.shape[1:3]
-    figures = detection_figures(zip(found, truth, worlds, strict=True), operating,
-                                pixels_at(LEAST_PIXELS, width, height)).as_dict()
-    kept = [tuple(d for d in frame if d.score >= min(operating, tracker.low_score)) for frame in found]
     least = pixels_at(LEAST_PIXELS, width, height)
+    figures = detection_figures(zip(found, truth, worlds, strict=True), operating, least).as_dict()
+    kept = [tuple(d for d in frame if d.score >= min(operating, tracker.low_score)) for frame in found]
     return {**figures, "target": target_errors([tuple(d for d in f if d.score >= operating) for f in found], truth,
                                                least),
             "identities": {**identities(data, kept, truth, tracker),
