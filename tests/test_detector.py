@@ -281,6 +281,13 @@ def test_a_frame_size_the_detector_cannot_read_is_refused(tiny_episodes, tmp_pat
     assert not out.exists()
 
 
+def test_a_detector_preset_refuses_data_parallel_training_in_one_line(tiny_episodes, tmp_path):
+    result = runner.invoke(app, ["train", "--preset", "detector-tiny", "--data", str(tiny_episodes), "--out",
+                                 str(tmp_path / "run"), "--nproc", "2"])
+    assert_one_line_error(result, "--nproc applies to")
+    assert not (tmp_path / "run").exists()
+
+
 def test_a_detector_preset_refuses_a_pair_dataset(tiny_dataset, tmp_path):
     result = runner.invoke(app, ["train", "--preset", "detector-tiny", "--data", str(tiny_dataset), "--out",
                                  str(tmp_path / "run")])

@@ -102,12 +102,12 @@ def train_command(
 
     if not distributed.is_main():  # under torchrun rank 0 alone prints
         return _train_quietly(source, split, fold, resume)
-    if nproc != 1:
-        return _launch(source, split, fold, resume, nproc)
     with user_errors():
         config = source.build()
     if is_detector_preset(config.preset):
-        return _train_detector(config, resume, split)
+        return _train_detector(config, resume, split, nproc)
+    if nproc != 1:
+        return _launch(source, split, fold, resume, nproc)
     with user_errors():
         config, kind = _fold_config(source, split, fold)
         with StageProgress() as bar:
@@ -116,7 +116,7 @@ def train_command(
     typer.echo(f"run folder {result.folder}")
 
 
-def _train_detector(config: TrainConfig, resume: bool, split: Path | None) -> None:
+def _train_detector(config: TrainConfig, resume: bool, split: Path | None, nproc: int) -> None:
     """`train --preset detector`: the robot detector on one or more recordings' robot labels."""
     # torch: only when the command runs
     from deeptrack_cli.train.detector import train_detector, train_summary
@@ -125,6 +125,9 @@ def _train_detector(config: TrainConfig, resume: bool, split: Path | None) -> No
         if split is not None:
             raise UserInputError("--split applies to a pair network or a follower; a detector holds out the "
                                  "episodes named by --val-positions (in every recording)")
+        if nproc != 1:
+            raise UserInputError("--nproc applies to a pair network or a follower; a detector trains in one process "
+                                 "(leave --nproc out)")
         with StageProgress("frames") as bar:
             result = train_detector(config, resume=resume, on_decode=bar.decode, on_progress=bar.train)
     typer.echo(train_summary(result))
