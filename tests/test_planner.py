@@ -14,7 +14,7 @@ from deeptrack_cli.envs.steering import Room
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.costs import _wrapped
 from deeptrack_cli.planning.discs import Rows, clearances, hidden
-from deeptrack_cli.planning.geodesic import UNREACHABLE, GeodesicField
+from deeptrack_cli.planning.geodesic import UNREACHABLE, GeodesicField, ViewField
 from deeptrack_cli.planning.planner import Planner, Wheels, lattice, ramped, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
 
@@ -91,6 +91,21 @@ def test_geodesic_field_goes_round_an_obstacle():
     straight, behind = field.distance(np.array([[3.0, 0.0], [-2.0, 0.0]]))
     assert straight == pytest.approx(1.0, abs=0.2)
     assert behind > 4.5  # round the disc, not through it (4 m straight)
+
+
+def test_view_field_leads_from_behind_an_obstacle_to_a_place_that_sees_the_goal():
+    room = Room(5.0, ((0.0, 0.0, 1.0),))
+    field = GeodesicField(room, *room.bounds(), 0.2, 0.23)
+    view = ViewField(field)
+    view.aim_at(np.array([2.0, 0.0]), 1.0, 2.0)
+    sees, too_far, behind = view.distance(np.array([[2.0, 1.5], [2.0, 3.5], [-1.3, 0.0]]))
+    assert sees == 0.0  # 1.5 m from the goal, nothing between
+    assert too_far == pytest.approx(1.5, abs=0.3)  # in sight but 3.5 m off: 1.5 m to the ring's edge
+    # behind the disc the goal is hidden: the way is round the disc to where the ring comes into sight
+    assert 1.0 < behind < UNREACHABLE
+    assert behind < field.distance(np.array([-1.3, 0.0]))  # nearer than the goal itself
+    view.aim_at(np.array([2.0, 0.0]), 0.3, 0.5)  # a narrower ring: measured again, its cells at 0
+    assert view.distance(np.array([2.3, 0.1])) == 0.0 and view.distance(np.array([2.0, 1.5])) > 0.9
 
 
 def test_geodesic_distances_within_a_reach_are_the_whole_pass_s():

@@ -34,6 +34,8 @@ class PlannerConfig:
     distance_weight: float = 8.0  # per (share of the standoff)^2, a second
     terminal_weight: float = 6.0  # per (share of the standoff)^2 of the floor distance to the target at the end
     geodesic_cell: float = 0.2  # m, the cells of the floor distance (geodesic.py)
+    view_terminal_weight: float = 0.0  # per (share of the standoff)^2 of the floor distance at the end to a view
+    view_band: float = 0.5  # a view: a place that sees the target from within this share of the standoff of it
     band_weight: float = 40.0  # per second beyond the distance band
     clearance_weight: float = 60.0  # per m^2 inside the clearance, a second
     robot_weight: float = 20.0  # per m^2 inside the robot clearance, a second
@@ -67,6 +69,8 @@ class PlannerConfig:
             raise ValueError(f"planner view_margin_deg {self.view_margin_deg} is outside 0..30")
         if not 0 < self.view_budget <= 1:
             raise ValueError(f"planner view_budget {self.view_budget} is outside (0, 1]")
+        if not 0 < self.view_band < 1:
+            raise ValueError(f"planner view_band {self.view_band} is outside (0, 1)")
         if not 0 < self.band_share <= 1:
             raise ValueError(f"planner band_share {self.band_share} is outside (0, 1]")
         for item in fields(self):

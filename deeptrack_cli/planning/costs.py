@@ -27,7 +27,7 @@ import numpy as np
 
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.discs import SLACK, DiscRoom, Rows, clearances, hidden, is_disc_room
-from deeptrack_cli.planning.geodesic import UNREACHABLE, GeodesicField
+from deeptrack_cli.planning.geodesic import UNREACHABLE, GeodesicField, ViewField
 from deeptrack_cli.planning.points import Block, Layout, Points
 from deeptrack_cli.planning.scene import PlanScene
 
@@ -117,13 +117,17 @@ def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps
 
 
 def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField | None,
-                   ends: np.ndarray) -> np.ndarray:
+                   ends: np.ndarray, view: ViewField | None = None) -> np.ndarray:
     """(N,) the cost-to-go of each rollout's end place (N, 2): how far its floor distance to the target's
-    predicted end place is from the standoff (0 without a map or a target), at most ``TERMINAL_ERROR`` standoffs."""
+    predicted end place is from the standoff (0 without a map or a target), at most ``TERMINAL_ERROR`` standoffs;
+    with a ``view``, plus the floor distance to the nearest place that sees the target, in standoffs."""
     if field is None or scene.target is None:
         return np.zeros(len(ends))
     error = np.minimum((field.distance(ends) - scene.standoff) / scene.standoff, TERMINAL_ERROR)
-    return config.terminal_weight * error ** 2
+    cost = config.terminal_weight * error ** 2
+    if view is not None and config.view_terminal_weight > 0:
+        cost += config.view_terminal_weight * np.minimum(view.distance(ends) / scene.standoff, TERMINAL_ERROR) ** 2
+    return cost
 
 
 def terminal_reach(scene: PlanScene) -> float:

@@ -6,6 +6,11 @@ a cell is free when its centre keeps the footprint clear of walls and obstacles,
 free cells are a graph (eight neighbours each); the distance from the target's cell to every
 other is one Dijkstra pass (``scipy.sparse.csgraph``), stopped where farther distances no longer
 change the cost. The graph is built once per map; the distances once per target cell.
+
+Beside the distance to the target, ``ViewField`` measures the distance to the nearest place that
+sees it: a free cell within the distance band with a clear line of sight. Beside an obstacle that
+hides the target, the way to such a place may first hide it longer, and a few seconds of rollout
+see only that; the distance to the nearest view says the way is worth it.
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ class GeodesicField:
             if not len(free):
                 self.goal, self.distances = None, np.full(self.free.size, UNREACHABLE)
                 return
-            centres = self.low + (np.stack(np.unravel_index(free, self.shape), axis=-1) + 0.5) * self.cell
+            centres = self.centres(free)
             cell = int(free[np.argmin(np.hypot(*(centres - goal).T))])
         if cell == self.goal and self.within >= within:
             return
@@ -63,6 +68,43 @@ class GeodesicField:
     def distance(self, points: np.ndarray) -> np.ndarray:
         """(...,) the floor distance from the goal to each point (..., 2)."""
         return self.distances[self.cell_of(points)]
+
+    def centres(self, cells: np.ndarray) -> np.ndarray:
+        """(N, 2) the centres of the flat ``cells`` (N,)."""
+        return self.low + (np.stack(np.unravel_index(cells, self.shape), axis=-1) + 0.5) * self.cell
+
+
+class ViewField:
+    """Floor distances from the places that see a goal: free cells within ``near``..``far`` m of it in a straight
+    line, with nothing between them and it. Shares a ``GeodesicField``'s cells and graph."""
+
+    def __init__(self, floor: GeodesicField):
+        self.floor = floor
+        self.key: tuple | None = None
+        self.distances = np.full(floor.free.size, UNREACHABLE)
+
+    def aim_at(self, goal: np.ndarray, near: float, far: float, within: float = math.inf) -> None:
+        """Measure every distance to the nearest cell that sees ``goal`` (2,) from ``near``..``far`` m, up to
+        ``within`` m (farther ones read as UNREACHABLE). Measured again only when the goal's cell changes."""
+        goal = np.asarray(goal, dtype=np.float64)
+        key = (int(self.floor.cell_of(goal)), near, far, within)
+        if key == self.key:
+            return
+        self.key = key
+        free = np.flatnonzero(self.floor.free.ravel())
+        centres = self.floor.centres(free)
+        apart = np.hypot(*(centres - goal).T)
+        ring = (apart >= near) & (apart <= far)
+        views = free[ring][self.floor.map.sight_is_clear(centres[ring], np.broadcast_to(goal, centres[ring].shape))]
+        if not len(views):
+            self.distances = np.full(self.floor.free.size, UNREACHABLE)
+            return
+        distances = dijkstra(self.floor.graph, indices=views, limit=within, min_only=True)
+        self.distances = np.where(np.isfinite(distances), distances, UNREACHABLE)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(...,) the floor distance from each point (..., 2) to the nearest place that sees the goal."""
+        return self.distances[self.floor.cell_of(points)]
 
 
 def _grid_graph(free: np.ndarray, cell: float):

@@ -31,7 +31,7 @@ from deeptrack_cli.planning.costs import (
     terminal_costs,
     terminal_reach,
 )
-from deeptrack_cli.planning.geodesic import GeodesicField
+from deeptrack_cli.planning.geodesic import GeodesicField, ViewField
 from deeptrack_cli.planning.points import REAL, Block, Layout, Points, TurnShape, integrate, layout, ramp
 from deeptrack_cli.planning.scene import Drive, PlanScene
 
@@ -106,6 +106,7 @@ class Planner:
     def reset(self) -> None:
         self.previous: np.ndarray | None = None  # the last tick's chosen sequence
         self.field: GeodesicField | None = None  # the floor distances of the map planned on last
+        self.view: ViewField | None = None  # the floor distances to the places that see the target, on that map
 
     def _field(self, scene: PlanScene) -> GeodesicField | None:
         """The floor distances to the target's predicted end place, on the scene's map (built once per map)."""
@@ -115,7 +116,11 @@ class Planner:
             low, high = scene.map.bounds()
             self.field = GeodesicField(scene.map, low, high, self.config.geodesic_cell,
                                        self.config.robot_radius + self.config.collision_margin)
+            self.view = ViewField(self.field) if self.config.view_terminal_weight > 0 else None
         self.field.aim_at(scene.target[-1], terminal_reach(scene))
+        if self.view is not None:
+            band = self.config.view_band * scene.standoff
+            self.view.aim_at(scene.target[-1], scene.standoff - band, scene.standoff + band, terminal_reach(scene))
         return self.field
 
     def plan(self, scene: PlanScene) -> Plan:
@@ -200,7 +205,8 @@ class Planner:
         cost = early_total[which] + late_total + self.config.collision_cost * collision \
             + command_costs(self.config, scene.velocity, sequences[:, 0])
         ends = layout.lattice_index[:, -1]
-        cost += terminal_costs(self.config, scene, field, np.stack([points.x[ends], points.y[ends]], axis=-1))
+        cost += terminal_costs(self.config, scene, field, np.stack([points.x[ends], points.y[ends]], axis=-1),
+                               self.view)
         cost += costs.lost(self.config, scene, layout.lattice_index, self.times, self.steps)
         return cost, (early_collision[which] > 0) | (late_collision > 0)
 
@@ -215,7 +221,8 @@ class Planner:
         cost = total + self.config.collision_cost * collision \
             + command_costs(self.config, scene.velocity, self.turn_sequences[:, 0])
         ends = layout.turn_index[:, -1]
-        cost += terminal_costs(self.config, scene, field, np.stack([points.x[ends], points.y[ends]], axis=-1))
+        cost += terminal_costs(self.config, scene, field, np.stack([points.x[ends], points.y[ends]], axis=-1),
+                               self.view)
         cost += costs.lost(self.config, scene, layout.turn_index, self.times, self.steps)
         return cost, collision > 0
 

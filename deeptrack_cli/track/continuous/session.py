@@ -34,6 +34,7 @@ from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
 from deeptrack_cli.track.continuous.field_metrics import FIELD_METRICS, field_metrics
+from deeptrack_cli.track.continuous.losses import draw_losses
 from deeptrack_cli.track.continuous.metrics import METRICS, episode_metrics
 from deeptrack_cli.track.continuous.store import episode_path, load_episode, save_episode
 from deeptrack_cli.track.metrics import summarize as summarize_metrics
@@ -203,6 +204,7 @@ def _write_outputs(setup: ServoSetup, folder: Path, wall: float, ran: int) -> Se
                           "mislead_time_s", "standoff_m", "relocations"])
     plot_trajectories({name: eps[:config.trajectories] for name, eps in drawn.items()}, folder / "trajectories.png")
     plot_errors(drawn, config.seconds, folder / "errors.png")
+    draw_losses(setup.spec, folder, drawn)
     return ServoResult(folder, summary, rows, timing, start_ranges(config))
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.envs.episode import ServoEpisode
+from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode
 from deeptrack_cli.files import atomic_path
 
 
@@ -25,6 +25,8 @@ def save_episode(path: Path, episode: ServoEpisode, row: dict) -> None:
         "follower_path": np.asarray(episode.follower_path).reshape(-1, 3),
         "target_path": np.asarray(episode.target_path).reshape(-1, 3),
     }
+    if isinstance(episode, WorldEpisode) and episode.distractors:  # (T, K, 3) [forward, left, heading] per tick
+        arrays["distractors"] = np.stack([np.asarray(d).reshape(-1, 3) for d in episode.distractors])
     with atomic_path(path) as tmp, open(tmp, "wb") as handle:
         np.savez(handle, row=np.array(json.dumps(row)), **arrays)
 
@@ -32,12 +34,16 @@ def save_episode(path: Path, episode: ServoEpisode, row: dict) -> None:
 def load_episode(path: Path) -> tuple[ServoEpisode, dict]:
     with np.load(path) as data:
         row = json.loads(str(data["row"]))
-        episode = ServoEpisode(
+        kind, extra = ServoEpisode, {}
+        if "distractors" in data.files:
+            kind, extra = WorldEpisode, {"distractors": list(data["distractors"]),
+                                         "collided_with": row.get("collided_with") or None}
+        episode = kind(
             standoff=row["standoff_m"], time=list(data["time"]), distance=list(data["distance"]),
             bearing=list(data["bearing"]), visible=list(data["visible"]),
             target_command=list(data["target_command"]), follower_command=list(data["follower_command"]),
             follower_path=list(data["follower_path"]), target_path=list(data["target_path"]),
-            lost_reason=row["lost_reason"] or None, relocations=row["relocations"],
+            lost_reason=row["lost_reason"] or None, relocations=row["relocations"], **extra,
         )
     episode.lost_time = episode.time[-1] if episode.lost_reason else None
     return episode, row
