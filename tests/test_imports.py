@@ -138,6 +138,7 @@ LAYERS: list[set[str]] = [
     {"sim/", "vision/"},
     {"model/"},
     {"envs/", "follower_state.py"},
+    {"pipeline.py"},
     {"follower.py"},
     {"policies/"},
     {"data/"},

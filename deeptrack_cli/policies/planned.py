@@ -24,13 +24,13 @@ import numpy as np
 
 from deeptrack_cli.configs.pipeline import tracker_config
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
+from deeptrack_cli.pipeline import track_estimate, tracked_futures
 from deeptrack_cli.planning.planner import Planner, Wheels, turn_path
 from deeptrack_cli.planning.scene import Drive, PlanScene
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, Truth, aim_at, register
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.tracker import Tracker
 
-PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
 TURN_FADE = 2.0  # s: a robot's predicted turn rate fades as exp(-t / TURN_FADE)
 
 
@@ -103,28 +103,6 @@ class PlannedPolicy(Policy):
 # the expert's tracker: the truth's sightings are never false, so a track is confirmed by its first, and the
 # target's is kept 30 s unseen (the tracker's own defaults are a detector's); a run's --tracker goes over these
 EXPERT_TRACKER = TrackerConfig(confirm_hits=1, target_end_after_seconds=30.0)
-
-
-def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(..., 2) points given in the follower's frame (forward, left) at ``pose`` [x, y, yaw], in the map frame."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.stack([pose[0] + c * points[..., 0] - s * points[..., 1],
-                     pose[1] + s * points[..., 0] + c * points[..., 1]], axis=-1)
-
-
-def track_estimate(track) -> TargetEstimate:
-    """What the follower law drives on, from a track: distance, bearing, heading and speed of its robot."""
-    forward, left = track.position()
-    return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), track.heading(), track.speed())
-
-
-def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(T, 2) where the target's track and (K, T, 2) where every other confirmed track will be at the planner's
-    ``times``, in the map frame of the follower's ``pose``."""
-    others = [track for track in tracker.tracks if track is not target]
-    paths = tracker.predict_paths([target, *others], float(times[-1]), PATH_STEP)
-    picked = to_map(pose, paths[:, np.rint(times / PATH_STEP).astype(int) - 1])
-    return picked[0], picked[1:]
 
 
 @register("expert")

@@ -1,0 +1,132 @@
+"""The follower's pipeline, with no simulator: a perception record -> the tracker -> the planner on its own map.
+
+One ``Pipeline`` drives the ``detector-follower`` policies in the simulator and the ``Follower`` API
+on a robot alike. Each frame it is given a perception record (``perceive``: the robot detector's
+robots and free-floor scan, or the truth's for the privileged ablation) and the velocity the
+follower drives now; the tracker (tracking/) keeps one track per robot, carried by that motion in
+the follower's odometry frame, and the target's track is the one that started on the robot it was
+pointed at; the free-floor scans build the map (planning/scan_map.py) in the same frame; the
+planner (planning/) drives the best of its rolled-out sequences against the target's and the other
+tracks' predicted paths. Until the target has a track it turns on the spot to look for it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from deeptrack_cli.configs.sim import RobotConfig
+from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
+from deeptrack_cli.envs.free_range import bin_bearings
+from deeptrack_cli.envs.limits import FollowerLimits
+from deeptrack_cli.model.detector import RobotDetector, answer, decode, free_floor_ranges
+from deeptrack_cli.perception.record import FreeFloor, Perception
+from deeptrack_cli.planning.config import PlannerConfig
+from deeptrack_cli.planning.planner import Planner
+from deeptrack_cli.planning.scan_map import ScanMap
+from deeptrack_cli.planning.scene import Drive, PlanScene
+from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.tracker import Tracker
+
+ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
+PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
+
+
+def follower_drive(limits: FollowerLimits) -> Drive:
+    """The follower's wheels within ``limits``, at the TurtleBot-2's acceleration and track."""
+    return Drive(limits.v_min, limits.v_max, limits.w_max, ROBOT.max_wheel_accel, ROBOT.wheel_separation / 2)
+
+
+def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(..., 2) points given in the follower's frame (forward, left) at ``pose`` [x, y, yaw], in the map frame."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.stack([pose[0] + c * points[..., 0] - s * points[..., 1],
+                     pose[1] + s * points[..., 0] + c * points[..., 1]], axis=-1)
+
+
+def track_estimate(track) -> TargetEstimate:
+    """What the follower law drives on, from a track: distance, bearing, heading and speed of its robot."""
+    forward, left = track.position()
+    return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), track.heading(), track.speed())
+
+
+def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 2) where the target's track and (K, T, 2) where every other confirmed track will be at the planner's
+    ``times``, in the map frame of the follower's ``pose``."""
+    others = [track for track in tracker.tracks if track is not target]
+    paths = tracker.predict_paths([target, *others], float(times[-1]), PATH_STEP)
+    picked = to_map(pose, paths[:, np.rint(times / PATH_STEP).astype(int) - 1])
+    return picked[0], picked[1:]
+
+
+def detected(model: RobotDetector, image: np.ndarray, before: np.ndarray | None, now: float, threshold: float,
+             bearings: np.ndarray) -> Perception:
+    """The detector's record of one RGB frame (H, W, 3) uint8 at the detector's size: every robot scored at least
+    ``threshold`` and the free floor along ``bearings``; a two-frame detector also reads ``before`` (the frame
+    itself again when there is none yet)."""
+    images = image
+    if model.config.frames == 2:
+        images = np.concatenate([image, image if before is None else before], axis=2)
+    outputs = answer(model, images[None])
+    robots = decode(outputs, model.config, threshold=threshold)[0]
+    return Perception(now, robots, FreeFloor(bearings, free_floor_ranges(outputs, model.config)[0]))
+
+
+@dataclass(frozen=True)
+class Answer:
+    """One frame's decision: the command, where the target's track puts it (None: no target yet) and a note."""
+
+    command: np.ndarray  # (2,) (v, w) within the limits
+    aim: tuple[float, float] | None  # (forward, left) m
+    note: str
+
+
+class Pipeline:
+    """The tracker, the scan map and the planner of one follower (the module's text)."""
+
+    def __init__(self, limits: FollowerLimits, hfov_deg: float, scan_reach: float, scan_bins: int,
+                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True):
+        self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
+        self.drive = follower_drive(limits)
+        self.planner = Planner(self.drive, planner)
+        self.half_fov = math.radians(hfov_deg) / 2
+        self.bearings = bin_bearings(hfov_deg, scan_bins)
+        self.map = ScanMap(scan_reach)
+        self.reset()
+
+    def reset(self, target: TargetChoice | None = None) -> None:
+        """Forget every track, the map and the odometry; ``target`` says which robot of the first frame to follow
+        (by default the one nearest the image's centre)."""
+        self.tracker = Tracker(self.tracker_config)
+        self.tracker.reset(target)
+        self.planner.reset()
+        self.map.reset()
+        self.last_time: float | None = None
+        self.out_of_view = 0.0  # s the target's track has been outside the field of view
+
+    def step(self, perception: Perception, own: np.ndarray, standoff: float, distance_band: float,
+             lost_seconds: float) -> Answer:
+        """The command for this frame's ``perception``, the follower driving ``own`` (v, w) now; the standoff to
+        keep and the loss rule's band and time (what the planner keeps clear of)."""
+        now = perception.time
+        dt = 0.0 if self.last_time is None else now - self.last_time
+        self.last_time = now
+        self.tracker.step(perception, tuple(own), dt)
+        pose = self.tracker.odometry.pose  # the own motion integrated since the reset: the map's frame
+        if perception.free_floor is not None:
+            self.map.see(pose, perception.free_floor.bearings, perception.free_floor.ranges, now)
+        target = self.tracker.target
+        if target is None:
+            return Answer(self.limits.clip(0.0, SEARCH_TURN), None, "looking for the target")
+        estimate = track_estimate(target)
+        self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
+        law = self.limits.clip(*follow(estimate, standoff, True))
+        target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
+        scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,
+                          self.map.snapshot(pose) if self.uses_map else None, law, self.out_of_view, lost_seconds)
+        plan = self.planner.plan(scene)
+        note = f"d {estimate.distance:.2f} b {math.degrees(estimate.bearing):+.0f} tracks {len(self.tracker.tracks)}"
+        forward, left = target.position()
+        return Answer(self.limits.clip(*plan.command), (float(forward), float(left)), note)
