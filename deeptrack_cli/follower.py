@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 from collections import deque
 from pathlib import Path
 
@@ -64,8 +63,15 @@ from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
 from deeptrack_cli.envs.avoidance import Surroundings
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.follower_inputs import (
+    checked_free_range,
+    checked_own_velocity,
+    checked_rgb,
+    checked_standoff,
+    checked_time,
+)
 from deeptrack_cli.follower_state import FollowerReading, FollowerState
-from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
+from deeptrack_cli.model.checkpoint import DETECTOR_KIND, checkpoint_kind, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.model.network import (
     FREE_RANGE,
@@ -77,14 +83,11 @@ from deeptrack_cli.model.network import (
     VELOCITY_SCALE,
     VISIBLE_LOGIT,
 )
+from deeptrack_cli.pipeline_follower import PipelineFollower
 from deeptrack_cli.vision.detection import Sighting, every_robot
 
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
 GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the trained gap apart
-# |v| m/s and |w| rad/s an own velocity may have: well past any ground robot's, short of the
-# magnitudes at which the network's float32 input or the filter's odometry would overflow
-OWN_VELOCITY_LIMIT = (20.0, 50.0)
-STANDOFF_RANGE = (0.5, 5.0)  # m, the distance ``Follower.load`` may be told to keep (track's --standoff)
 MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
 # association (docs/worlds.md; set, not yet tuned: the shipped network's readings in the drawn
 # rooms decide more than these): how long it drives on the prediction alone before it drops the
@@ -121,8 +124,11 @@ class Follower:
 
     @classmethod
     def load(cls, path: str | Path, standoff: float | None = None, feed_forward: bool = True,
-             filtered: bool = True, associate: bool = True, avoid: bool = True) -> Follower:
-        """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset).
+             filtered: bool = True, associate: bool = True, avoid: bool = True) -> Follower | PipelineFollower:
+        """The follower in checkpoint ``path`` (made by `deeptrack train` on a continuous dataset); a robot
+        detector's checkpoint (`deeptrack train --preset detector`, models/detector.pt) gives the pipeline
+        follower on it (``pipeline_follower.py``: detector -> tracker -> planner; ``avoid=False`` plans on open
+        floor, the other switches are the pair network's and must keep their defaults).
 
         ``feed_forward=False`` drops the target's velocity from the law; ``filtered=False`` drives
         each reading as it comes, without the Kalman filter over time (and so without association,
@@ -133,11 +139,16 @@ class Follower:
         """
         if not isinstance(path, str | Path):
             raise ValueError(f"path must be a checkpoint file's name (str or Path), got {type(path).__name__}")
-        standoff = _checked_standoff(standoff)
+        standoff = checked_standoff(standoff)
         for name, value in (("feed_forward", feed_forward), ("filtered", filtered), ("associate", associate),
                             ("avoid", avoid)):
             if not isinstance(value, bool):
                 raise ValueError(f"{name} must be True or False, got {value!r:.40}")
+        if checkpoint_kind(path) == DETECTOR_KIND:
+            if not (feed_forward and filtered and associate):
+                raise ValueError("feed_forward, filtered and associate are the pair network's follower's; a robot "
+                                 "detector's follower always tracks every robot: leave them True")
+            return PipelineFollower.load(path, standoff, uses_map=avoid)
         checkpoint = load_checkpoint(path)  # every field checked there (model/checkpoint.py)
         heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
         missing = [head for head in NEEDED if head not in heads]
@@ -183,8 +194,8 @@ class Follower:
         """
         frame = self._checked_frame(frame)
         t = self._checked_time(t)
-        own_now = _checked_own_velocity(own_velocity)
-        scan = None if free_range is None else _checked_free_range(free_range)
+        own_now = checked_own_velocity(own_velocity)
+        scan = None if free_range is None else checked_free_range(free_range)
         saved = FollowerState.of(self)
         try:
             answer = self._step(frame, t, own_now, scan)
@@ -197,13 +208,7 @@ class Follower:
         return answer
 
     def _checked_frame(self, frame) -> np.ndarray:
-        if not isinstance(frame, np.ndarray):
-            raise ValueError(f"expected a numpy uint8 RGB frame (H, W, 3), got {type(frame).__name__}")
-        if frame.ndim != 3 or frame.shape[2] != 3:
-            raise ValueError(f"expected an RGB frame (H, W, 3), got shape {frame.shape}")
-        if frame.dtype != np.uint8:
-            raise ValueError(f"expected a uint8 frame (0..255), got {frame.dtype}; convert it, e.g. "
-                             "(frame * 255).round().astype(np.uint8) for a float frame in 0..1")
+        checked_rgb(frame)
         low, high = self.predictor.input_rows
         rows = round(high * frame.shape[0]) - round(low * frame.shape[0])
         if min(rows, frame.shape[1]) < MIN_FRAME_SIDE:
@@ -212,18 +217,7 @@ class Follower:
         return frame
 
     def _checked_time(self, t) -> float:
-        if isinstance(t, bool) or not isinstance(t, numbers.Real):
-            raise ValueError(f"t must be a number of seconds, got {type(t).__name__}")
-        try:
-            t = float(t)
-        except OverflowError:
-            raise ValueError("t must be finite, got a number too large for a float") from None
-        if not math.isfinite(t):
-            raise ValueError(f"t must be finite, got {t}")
-        if self.last_time is not None and t <= self.last_time:
-            raise ValueError(f"t={t} is not after the previous frame's t={self.last_time}; "
-                             "call reset() first for a new episode (a replayed recording restarts its clock)")
-        return t
+        return checked_time(t, self.last_time)
 
     def _step(self, frame: np.ndarray, t: float, own_now: np.ndarray, scan: np.ndarray | None) -> tuple[float, float]:
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
@@ -341,51 +335,3 @@ class Follower:
         if self.camera is None or width < MIN_IMAGE_WIDTH or height < MIN_IMAGE_HEIGHT:
             return []
         return every_robot(frame, dataclasses.replace(self.camera, width=width, height=height))
-
-
-def _checked_standoff(standoff) -> float | None:
-    """None (keep the distance the target is first seen at), or a distance in ``STANDOFF_RANGE`` m."""
-    if standoff is None:
-        return None
-    if isinstance(standoff, bool) or not isinstance(standoff, numbers.Real):
-        raise ValueError(f"standoff must be a distance in m (or None), got {type(standoff).__name__}")
-    low, high = STANDOFF_RANGE
-    try:
-        distance = float(standoff)
-    except OverflowError:
-        raise ValueError(f"standoff is too large for a float; give a distance from {low} to {high} m") from None
-    if not low <= distance <= high:  # NaN fails it too
-        raise ValueError(f"standoff {distance} m is outside {low}..{high} (None: keep the distance the target "
-                         "is first seen at)")
-    return distance
-
-
-def _checked_free_range(free_range) -> np.ndarray:
-    try:
-        scan = np.asarray(free_range, dtype=np.float64)
-    except OverflowError:
-        raise ValueError("free_range must be finite, got a number too large for a float") from None
-    except (TypeError, ValueError):
-        raise ValueError(f"free_range must be {FREE_RANGE_BINS} numbers (m), got {free_range!r:.80}") from None
-    if scan.shape != (FREE_RANGE_BINS,):
-        raise ValueError(f"free_range must be {FREE_RANGE_BINS} ranges in m, left to right, got shape {scan.shape}")
-    if not np.isfinite(scan).all() or (scan < 0).any():
-        raise ValueError(f"free_range must be finite and not negative, got {scan.tolist()}")
-    return scan
-
-
-def _checked_own_velocity(own_velocity) -> np.ndarray:
-    try:
-        own = np.asarray(own_velocity, dtype=np.float64)
-    except OverflowError:
-        raise ValueError("own_velocity must be finite, got a number too large for a float") from None
-    except (TypeError, ValueError):
-        raise ValueError(f"own_velocity must be two numbers [v, w], got {own_velocity!r:.80}") from None
-    if own.shape != (2,):
-        raise ValueError(f"own_velocity must be two numbers [v m/s, w rad/s], got shape {own.shape}")
-    if not np.isfinite(own).all():
-        raise ValueError(f"own_velocity must be finite, got {own.tolist()}")
-    if abs(own[0]) > OWN_VELOCITY_LIMIT[0] or abs(own[1]) > OWN_VELOCITY_LIMIT[1]:
-        raise ValueError(f"own_velocity {own.tolist()} is beyond |v| <= {OWN_VELOCITY_LIMIT[0]} m/s, "
-                         f"|w| <= {OWN_VELOCITY_LIMIT[1]} rad/s; send the odometry in m/s and rad/s")
-    return own

@@ -12,6 +12,7 @@ tracks' predicted paths. Until the target has a track it turns on the spot to lo
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -105,11 +106,22 @@ class Pipeline:
         self.map.reset()
         self.last_time: float | None = None
         self.out_of_view = 0.0  # s the target's track has been outside the field of view
+        self.first_distance: float | None = None  # m, the target's when its track was first there
 
-    def step(self, perception: Perception, own: np.ndarray, standoff: float, distance_band: float,
+    def snapshot(self) -> tuple:
+        """Everything ``step`` changes, to ``restore`` after a refused call."""
+        return (copy.deepcopy(self.tracker), self.map.points.copy(), self.map.times.copy(), self.planner.previous,
+                self.planner.field, self.planner.view, self.last_time, self.out_of_view, self.first_distance)
+
+    def restore(self, saved: tuple) -> None:
+        (self.tracker, self.map.points, self.map.times, self.planner.previous, self.planner.field,
+         self.planner.view, self.last_time, self.out_of_view, self.first_distance) = saved
+
+    def step(self, perception: Perception, own: np.ndarray, standoff: float | None, distance_band: float,
              lost_seconds: float) -> Answer:
         """The command for this frame's ``perception``, the follower driving ``own`` (v, w) now; the standoff to
-        keep and the loss rule's band and time (what the planner keeps clear of)."""
+        keep (None: the distance the target's track was first at) and the loss rule's band and time (what the
+        planner keeps clear of)."""
         now = perception.time
         dt = 0.0 if self.last_time is None else now - self.last_time
         self.last_time = now
@@ -121,6 +133,9 @@ class Pipeline:
         if target is None:
             return Answer(self.limits.clip(0.0, SEARCH_TURN), None, "looking for the target")
         estimate = track_estimate(target)
+        if self.first_distance is None:
+            self.first_distance = estimate.distance
+        standoff = self.first_distance if standoff is None else standoff
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
         law = self.limits.clip(*follow(estimate, standoff, True))
         target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
