@@ -20,6 +20,7 @@ the problem and leaves the follower exactly as it was.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import cv2
@@ -71,6 +72,7 @@ class PipelineFollower:
         self.last_time: float | None = None
         self.previous: np.ndarray | None = None  # the last frame, for a two-frame detector
         self.last_answer = None  # the pipeline's last ``Answer`` (its aim and note, for a video)
+        self.last_seconds = (0.0, 0.0)  # s the last call spent perceiving, and tracking and planning
 
     @property
     def tracker(self):
@@ -83,9 +85,12 @@ class PipelineFollower:
         own = checked_own_velocity(own_velocity)
         saved = self.pipeline.snapshot()
         try:
+            started = time.perf_counter()
             perception = detected(self.model, image, self.previous, t, self.tracker.config.low_score,
                                   self.pipeline.bearings)
+            perceived = time.perf_counter()
             answer = self.pipeline.step(perception, own, self.standoff, DISTANCE_BAND, LOST_SECONDS)
+            seconds = (perceived - started, time.perf_counter() - perceived)
             v, w = (float(value) for value in answer.command)
             if not (math.isfinite(v) and math.isfinite(w)):
                 raise ValueError(f"the frame at t={t} led to a non-finite command (own_velocity {own.tolist()}); "
@@ -93,7 +98,7 @@ class PipelineFollower:
         except BaseException:
             self.pipeline.restore(saved)
             raise
-        self.last_time, self.previous, self.last_answer = t, image, answer
+        self.last_time, self.previous, self.last_answer, self.last_seconds = t, image, answer, seconds
         return v, w
 
     def _resized(self, frame: np.ndarray) -> np.ndarray:

@@ -82,6 +82,7 @@ class PointMap:
             self.field = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_5) * CELL - CELL * math.sqrt(2) / 2
         else:
             self.field = np.full((self.size, self.size), reach, np.float32)
+        self._clear: dict[float, np.ndarray] = {}  # by the clearance a sight line must keep: each cell's answer
 
     @property
     def obstacles(self) -> bool:
@@ -96,11 +97,24 @@ class PointMap:
         return np.where(inside, read, self.reach).astype(np.float64)
 
     def sight_is_clear(self, eyes: np.ndarray, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
-        """Whether no kept hit comes within ``margin`` of the segment from each eye to its point (sampled)."""
-        share = (np.arange(1, SIGHT_SAMPLES) / SIGHT_SAMPLES)[:, None]
+        """Whether no kept hit comes within ``margin`` of the segment from each eye to its point (sampled): each
+        sample's ``clearances`` above ``margin + HIT_RADIUS``, read from a grid of that answer per cell (its border
+        the answer beyond the grid). The samples are placed in float32 cells: a planner asks thousands a tick."""
+        share = (np.arange(1, SIGHT_SAMPLES, dtype=np.float32) / SIGHT_SAMPLES)[:, None]
+        eyes, points = (((np.asarray(q, dtype=np.float64) - self.low) / CELL).astype(np.float32)
+                        for q in (eyes, points))
         eyes, points = np.broadcast_arrays(eyes, points)
-        samples = eyes[..., None, :] + share * (points - eyes)[..., None, :]
-        return (self.clearances(samples) > margin + HIT_RADIUS).all(axis=-1)
+        cells = np.floor(eyes[..., None, :] + share * (points - eyes)[..., None, :]).astype(np.int64) + 1
+        np.clip(cells, 0, self.size + 1, out=cells)
+        return self._clear_grid(margin + HIT_RADIUS)[cells[..., 1], cells[..., 0]].all(axis=-1)
+
+    def _clear_grid(self, above: float) -> np.ndarray:
+        """(size + 2, size + 2) whether each cell's clearance is above ``above`` m, bordered by the answer beyond."""
+        if above not in self._clear:
+            grid = np.full((self.size + 2, self.size + 2), self.reach > above)
+            grid[1:-1, 1:-1] = self.field.astype(np.float64) > above
+            self._clear[above] = grid
+        return self._clear[above]
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self.low.copy(), self.low + self.size * CELL
