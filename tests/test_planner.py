@@ -108,6 +108,23 @@ def test_view_field_leads_from_behind_an_obstacle_to_a_place_that_sees_the_goal(
     assert view.distance(np.array([2.3, 0.1])) == 0.0 and view.distance(np.array([2.0, 1.5])) > 0.9
 
 
+def test_robots_taken_out_of_the_floor_send_the_distance_round_them():
+    room = Room(5.0, ())
+    field = GeodesicField(room, *room.bounds(), 0.2, 0.23)
+    field.aim_at(np.array([2.0, 0.0]))
+    open_floor = field.distance(np.array([-2.0, 0.0]))
+    wall_of_robots = np.array([[0.0, y] for y in np.arange(-4.8, 4.81, 0.3) if abs(y) > 0.5])
+    field.aim_at(np.array([2.0, 0.0]), blocked=field.cells_near(wall_of_robots, 0.41))
+    through_gap = field.distance(np.array([-2.0, 0.0]))
+    assert through_gap == pytest.approx(open_floor, abs=0.3)  # the gap at y = 0 is open
+    gapless = np.array([[0.0, y] for y in np.arange(-4.8, 4.81, 0.3)])
+    field.aim_at(np.array([2.0, 0.0]), blocked=field.cells_near(gapless, 0.41))
+    assert field.distance(np.array([-2.0, 0.0])) == UNREACHABLE  # robots across the room: no way through
+    field.aim_at(np.array([2.0, 0.0]))  # the robots gone: the straight way again
+    assert field.distance(np.array([-2.0, 0.0])) == open_floor
+    assert len(field.cells_near(np.zeros((0, 2)), 0.41)) == 0
+
+
 def test_geodesic_distances_within_a_reach_are_the_whole_pass_s():
     room = Room(5.0, ((0.0, 0.0, 1.0), (2.5, -2.0, 0.6)))
     whole, near = (GeodesicField(room, *room.bounds(), 0.2, 0.23) for _ in range(2))

@@ -35,6 +35,7 @@ class PlannerConfig:
     terminal_weight: float = 6.0  # per (share of the standoff)^2 of the floor distance to the target at the end
     geodesic_cell: float = 0.2  # m, the cells of the floor distance (geodesic.py)
     view_terminal_weight: float = 0.0  # per (share of the standoff)^2 of the floor distance at the end to a view
+    robot_block_radius: float = 0.0  # m: the floor distances go round the other robots' places this far (0: not)
     view_band: float = 0.5  # a view: a place that sees the target from within this share of the standoff of it
     band_weight: float = 40.0  # per second beyond the distance band
     clearance_weight: float = 60.0  # per m^2 inside the clearance, a second

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, diags
 from scipy.sparse.csgraph import dijkstra
 
 from deeptrack_cli.planning.scene import ClearanceMap
@@ -38,6 +38,7 @@ class GeodesicField:
         self.free = map.clearances(centres) >= free_above
         self.graph = _grid_graph(self.free, cell)
         self.goal: int | None = None
+        self.blocked_key: bytes | None = None
         self.within = math.inf  # m: farther distances than this read as UNREACHABLE
         self.distances = np.full(self.free.size, UNREACHABLE)
 
@@ -48,26 +49,54 @@ class GeodesicField:
         iy = np.minimum(np.maximum(index[..., 1], 0), self.shape[1] - 1)
         return ix * self.shape[1] + iy
 
-    def aim_at(self, goal: np.ndarray, within: float = math.inf) -> None:
+    def aim_at(self, goal: np.ndarray, within: float = math.inf, blocked: np.ndarray | None = None) -> None:
         """Measure every distance from ``goal`` (2,) (from the nearest free cell when its own is not free) up to
-        ``within`` m (farther ones read as UNREACHABLE; every distance up to it is the same as without it)."""
+        ``within`` m (farther ones read as UNREACHABLE; every distance up to it is the same as without it);
+        ``blocked`` (C,) flat cells taken out of the floor for this goal (robots standing there)."""
         cell = int(self.cell_of(np.asarray(goal, dtype=np.float64)))
-        if not self.free.flat[cell]:
-            free = np.flatnonzero(self.free.ravel())
+        free_now = self.free
+        if blocked is not None and len(blocked):
+            free_now = self.free.copy()
+            free_now.flat[blocked] = False
+        if not free_now.flat[cell]:
+            free = np.flatnonzero(free_now.ravel())
             if not len(free):
                 self.goal, self.distances = None, np.full(self.free.size, UNREACHABLE)
                 return
             centres = self.centres(free)
             cell = int(free[np.argmin(np.hypot(*(centres - goal).T))])
-        if cell == self.goal and self.within >= within:
+        key = None if blocked is None or not len(blocked) else np.unique(blocked).tobytes()
+        if cell == self.goal and self.within >= within and key == self.blocked_key:
             return
-        self.goal, self.within = cell, within
-        distances = dijkstra(self.graph, indices=cell, limit=within)
+        self.goal, self.within, self.blocked_key = cell, within, key
+        graph = self.graph
+        if key is not None:
+            keep = diags(free_now.ravel().astype(np.float64))
+            graph = (keep @ self.graph @ keep).tocsr()
+            graph.eliminate_zeros()
+        distances = dijkstra(graph, indices=cell, limit=within)
         self.distances = np.where(np.isfinite(distances), distances, UNREACHABLE)
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """(...,) the floor distance from the goal to each point (..., 2)."""
         return self.distances[self.cell_of(points)]
+
+    def cells_near(self, places: np.ndarray, radius: float) -> np.ndarray:
+        """The flat cells whose centres lie within ``radius`` m of any of ``places`` (K, 2)."""
+        if not len(places) or radius <= 0:
+            return np.zeros(0, np.int64)
+        reach = int(math.ceil(radius / self.cell))
+        offsets = np.arange(-reach, reach + 1)
+        found = []
+        for place in np.asarray(places, dtype=np.float64):
+            index = np.floor((place - self.low) / self.cell).astype(np.int64)
+            ix, iy = np.meshgrid(index[0] + offsets, index[1] + offsets, indexing="ij")
+            ok = (ix >= 0) & (ix < self.shape[0]) & (iy >= 0) & (iy < self.shape[1])
+            ix, iy = ix[ok], iy[ok]
+            centres = self.low + (np.stack([ix, iy], axis=-1) + 0.5) * self.cell
+            near = np.hypot(*(centres - place).T) <= radius
+            found.append(ix[near] * self.shape[1] + iy[near])
+        return np.unique(np.concatenate(found))
 
     def centres(self, cells: np.ndarray) -> np.ndarray:
         """(N, 2) the centres of the flat ``cells`` (N,)."""

@@ -117,7 +117,10 @@ class Planner:
             self.field = GeodesicField(scene.map, low, high, self.config.geodesic_cell,
                                        self.config.robot_radius + self.config.collision_margin)
             self.view = ViewField(self.field) if self.config.view_terminal_weight > 0 else None
-        self.field.aim_at(scene.target[-1], terminal_reach(scene))
+        blocked = None
+        if self.config.robot_block_radius > 0 and len(scene.others):
+            blocked = self.field.cells_near(scene.others[:, 0], self.config.robot_block_radius)
+        self.field.aim_at(scene.target[-1], terminal_reach(scene), blocked)
         if self.view is not None:
             band = self.config.view_band * scene.standoff
             self.view.aim_at(scene.target[-1], scene.standoff - band, scene.standoff + band, terminal_reach(scene))
