@@ -16,9 +16,10 @@ see only that; the distance to the nearest view says the way is worth it.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
-from scipy.sparse import coo_matrix, diags
+from scipy.sparse import csr_matrix, diags
 from scipy.sparse.csgraph import dijkstra
 
 from deeptrack_cli.planning.scene import ClearanceMap
@@ -137,16 +138,31 @@ class ViewField:
 
 
 def _grid_graph(free: np.ndarray, cell: float):
-    """The free cells' graph: an edge to each free neighbour of eight, its length the centres' distance."""
-    nx, ny = free.shape
-    index = np.arange(free.size).reshape(free.shape)
+    """The free cells' graph: an edge to each free neighbour of eight, its length the centres' distance. The
+    grid's every edge is listed once per shape (``_grid_edges``, sorted by row) and the free ones kept, so the
+    sparse matrix is made without sorting (a follower's own map makes one every tick)."""
+    rows, cols, lengths = _grid_edges(free.shape, cell)
+    flat = free.ravel()
+    both = flat[rows] & flat[cols]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows[both], minlength=free.size))])
+    return csr_matrix((lengths[both], cols[both], indptr), shape=(free.size, free.size))
+
+
+@lru_cache(maxsize=8)
+def _grid_edges(shape: tuple[int, int], cell: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every edge of a ``shape`` grid of eight neighbours, both ways, as (rows, columns, lengths) sorted by row
+    and column."""
+    nx, ny = shape
+    index = np.arange(nx * ny).reshape(shape)
     rows, cols, lengths = [], [], []
     for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
-        a = index[max(0, -dx):nx - max(0, dx), max(0, -dy):ny - max(0, dy)]
-        b = index[max(0, dx):nx + min(0, dx) or None, max(0, dy):ny + min(0, dy) or None]
-        both = free.ravel()[a.ravel()] & free.ravel()[b.ravel()]
-        rows += [a.ravel()[both], b.ravel()[both]]
-        cols += [b.ravel()[both], a.ravel()[both]]
-        lengths += [np.full(2 * int(both.sum()), cell * math.hypot(dx, dy))]
-    return coo_matrix((np.concatenate(lengths), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(free.size, free.size)).tocsr()
+        a = index[max(0, -dx):nx - max(0, dx), max(0, -dy):ny - max(0, dy)].ravel()
+        b = index[max(0, dx):nx + min(0, dx) or None, max(0, dy):ny + min(0, dy) or None].ravel()
+        rows += [a, b]
+        cols += [b, a]
+        lengths += [np.full(2 * len(a), cell * math.hypot(dx, dy))]
+    rows, cols, lengths = np.concatenate(rows), np.concatenate(cols), np.concatenate(lengths)
+    order = np.lexsort((cols, rows))
+    for array in (rows, cols, lengths):
+        array.flags.writeable = False
+    return rows[order], cols[order], lengths[order]
