@@ -63,7 +63,8 @@ class PipelineFollower:
         return cls(model, standoff, uses_map)
 
     def reset(self, target: TargetChoice | None = None) -> None:
-        """Forget every track, the map and the time (a new episode); ``target`` picks the robot to follow."""
+        """Forget every track, the map and the time (a new episode); ``target`` picks the robot to follow: a bearing,
+        or a box in px of the detector's frame (``size``: frames of another size are resized to it first)."""
         if target is not None:
             if not isinstance(target, TargetChoice):
                 raise ValueError(f"target must be a TargetChoice (a box or a bearing), got {type(target).__name__}")
