@@ -65,13 +65,18 @@ def checked_standoff(standoff) -> float | None:
     return distance
 
 
-def checked_free_range(free_range) -> np.ndarray:
+def _floats(value, name: str, wanted: str) -> np.ndarray:
+    """``value`` as a float64 array, or a ``ValueError`` saying ``name`` must be ``wanted``."""
     try:
-        scan = np.asarray(free_range, dtype=np.float64)
+        return np.asarray(value, dtype=np.float64)
     except OverflowError:
-        raise ValueError("free_range must be finite, got a number too large for a float") from None
+        raise ValueError(f"{name} must be finite, got a number too large for a float") from None
     except (TypeError, ValueError):
-        raise ValueError(f"free_range must be {FREE_RANGE_BINS} numbers (m), got {free_range!r:.80}") from None
+        raise ValueError(f"{name} must be {wanted}, got {value!r:.80}") from None
+
+
+def checked_free_range(free_range) -> np.ndarray:
+    scan = _floats(free_range, "free_range", f"{FREE_RANGE_BINS} numbers (m)")
     if scan.shape != (FREE_RANGE_BINS,):
         raise ValueError(f"free_range must be {FREE_RANGE_BINS} ranges in m, left to right, got shape {scan.shape}")
     if not np.isfinite(scan).all() or (scan < 0).any():
@@ -80,12 +85,7 @@ def checked_free_range(free_range) -> np.ndarray:
 
 
 def checked_own_velocity(own_velocity) -> np.ndarray:
-    try:
-        own = np.asarray(own_velocity, dtype=np.float64)
-    except OverflowError:
-        raise ValueError("own_velocity must be finite, got a number too large for a float") from None
-    except (TypeError, ValueError):
-        raise ValueError(f"own_velocity must be two numbers [v, w], got {own_velocity!r:.80}") from None
+    own = _floats(own_velocity, "own_velocity", "two numbers [v, w]")
     if own.shape != (2,):
         raise ValueError(f"own_velocity must be two numbers [v m/s, w rad/s], got shape {own.shape}")
     if not np.isfinite(own).all():

@@ -35,9 +35,9 @@ ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulat
 PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
 
 
-def follower_drive(limits: FollowerLimits) -> Drive:
-    """The follower's wheels within ``limits``, at the TurtleBot-2's acceleration and track."""
-    return Drive(limits.v_min, limits.v_max, limits.w_max, ROBOT.max_wheel_accel, ROBOT.wheel_separation / 2)
+def follower_drive(limits: FollowerLimits, robot: RobotConfig = ROBOT) -> Drive:
+    """The follower's wheels within ``limits``, at ``robot``'s acceleration and track (a TurtleBot-2's)."""
+    return Drive(limits.v_min, limits.v_max, limits.w_max, robot.max_wheel_accel, robot.wheel_separation / 2)
 
 
 def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:

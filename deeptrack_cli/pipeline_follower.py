@@ -70,7 +70,6 @@ class PipelineFollower:
                 raise ValueError(f"target must be a TargetChoice (a box or a bearing), got {type(target).__name__}")
             target.check(*self.size, self.model.config.hfov_deg)
         self.pipeline.reset(target)
-        self.last_time: float | None = None
         self.previous: np.ndarray | None = None  # the last frame, for a two-frame detector
         self.last_answer = None  # the pipeline's last ``Answer`` (its aim and note, for a video)
         self.last_seconds = (0.0, 0.0)  # s the last call spent perceiving, and tracking and planning
@@ -78,6 +77,11 @@ class PipelineFollower:
     @property
     def tracker(self):
         return self.pipeline.tracker
+
+    @property
+    def last_time(self) -> float | None:
+        """s, the last frame's time (the pipeline's clock, put back with it when a call is refused)."""
+        return self.pipeline.last_time
 
     def act(self, frame: np.ndarray, t: float, own_velocity=(0.0, 0.0)) -> tuple[float, float]:
         """(v, w) to send now for the RGB ``frame`` taken at ``t`` s, the robot driving ``own_velocity`` [v, w]."""
@@ -99,7 +103,7 @@ class PipelineFollower:
         except BaseException:
             self.pipeline.restore(saved)
             raise
-        self.last_time, self.previous, self.last_answer, self.last_seconds = t, image, answer, seconds
+        self.previous, self.last_answer, self.last_seconds = image, answer, seconds
         return v, w
 
     def _resized(self, frame: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.sparse import csr_matrix, diags
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from deeptrack_cli.planning.scene import ClearanceMap
@@ -70,11 +70,7 @@ class GeodesicField:
         if cell == self.goal and self.within >= within and key == self.blocked_key:
             return
         self.goal, self.within, self.blocked_key = cell, within, key
-        graph = self.graph
-        if key is not None:
-            keep = diags(free_now.ravel().astype(np.float64))
-            graph = (keep @ self.graph @ keep).tocsr()
-            graph.eliminate_zeros()
+        graph = self.graph if key is None else _grid_graph(free_now, self.cell)
         distances = dijkstra(graph, indices=cell, limit=within)
         self.distances = np.where(np.isfinite(distances), distances, UNREACHABLE)
 
@@ -93,10 +89,8 @@ class GeodesicField:
             index = np.floor((place - self.low) / self.cell).astype(np.int64)
             ix, iy = np.meshgrid(index[0] + offsets, index[1] + offsets, indexing="ij")
             ok = (ix >= 0) & (ix < self.shape[0]) & (iy >= 0) & (iy < self.shape[1])
-            ix, iy = ix[ok], iy[ok]
-            centres = self.low + (np.stack([ix, iy], axis=-1) + 0.5) * self.cell
-            near = np.hypot(*(centres - place).T) <= radius
-            found.append(ix[near] * self.shape[1] + iy[near])
+            cells = ix[ok] * self.shape[1] + iy[ok]
+            found.append(cells[np.hypot(*(self.centres(cells) - place).T) <= radius])
         return np.unique(np.concatenate(found))
 
     def centres(self, cells: np.ndarray) -> np.ndarray:

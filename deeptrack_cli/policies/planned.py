@@ -24,9 +24,9 @@ import numpy as np
 
 from deeptrack_cli.configs.pipeline import tracker_config
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
-from deeptrack_cli.pipeline import track_estimate, tracked_futures
+from deeptrack_cli.pipeline import follower_drive, track_estimate, tracked_futures
 from deeptrack_cli.planning.planner import Planner, Wheels, turn_path
-from deeptrack_cli.planning.scene import Drive, PlanScene
+from deeptrack_cli.planning.scene import PlanScene
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, Truth, aim_at, register
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.tracker import Tracker
@@ -66,8 +66,7 @@ class PlannedPolicy(Policy):
 
     def _planner(self, info) -> Planner:
         if self.planner is None:
-            robot, limits = info["robot"], self.context.limits
-            drive = Drive(limits.v_min, limits.v_max, limits.w_max, robot.max_wheel_accel, robot.wheel_separation / 2)
+            drive = follower_drive(self.context.limits, info["robot"])
             self.planner = Planner(drive, self.config)
             self.wheels = Wheels(drive)
         return self.planner

@@ -29,7 +29,7 @@ import numpy as np
 from deeptrack_cli.perception.record import Perception, Sighting
 from deeptrack_cli.tracking.assignment import assign_in_two_stages, box_overlap, gate_costs
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
-from deeptrack_cli.tracking.track import STRAIGHT_ANGLE, Odometry, Track, correct, predict_many, to_polar
+from deeptrack_cli.tracking.track import Odometry, Track, _turn_terms, correct, predict_many, to_polar
 
 Pairs = list[tuple[Track, Sighting]]
 
@@ -163,14 +163,10 @@ class Tracker:
         x, y, vx, vy, w = (states[:, k:k + 1] for k in range(5))
         fade = np.exp(-(np.arange(steps) + 0.5) * step_s / self.config.turn_decay_seconds)
         rates = w * fade[None]  # (K, T): each step's turn rate, taken at its middle
-        angle = rates * step_s
-        before = np.concatenate([np.zeros((len(tracks), 1)), np.cumsum(angle, axis=1)[:, :-1]], axis=1)
+        before = np.concatenate([np.zeros((len(tracks), 1)), np.cumsum(rates * step_s, axis=1)[:, :-1]], axis=1)
         c, s = np.cos(before), np.sin(before)
         vx, vy = c * vx - s * vy, s * vx + c * vy  # the velocity at each step's start
-        straight = np.abs(angle) < STRAIGHT_ANGLE
-        safe = np.where(straight, 1.0, rates)
-        sin_term = np.where(straight, step_s, np.sin(angle) / safe)
-        cos_term = np.where(straight, 0.0, (1 - np.cos(angle)) / safe)
+        sin_term, cos_term = _turn_terms(rates, step_s)[:2]  # each step's arc, as the filter's prediction takes it
         paths[..., 0] = x + np.cumsum(sin_term * vx - cos_term * vy, axis=1)
         paths[..., 1] = y + np.cumsum(cos_term * vx + sin_term * vy, axis=1)
         return self.odometry.to_follower(paths)
