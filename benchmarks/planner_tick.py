@@ -24,7 +24,7 @@ import numpy as np
 
 from deeptrack_cli.configs.sim import RobotConfig, SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.planner import Planner, turn_path
@@ -37,7 +37,7 @@ TUNING_SEED = 1000
 def scenes(count: int, planner: Planner, rooms: int) -> list[PlanScene]:
     """``count`` scenes over ``rooms`` drawn rooms of the tuning seed."""
     rng = np.random.default_rng(TUNING_SEED)
-    sim, world = SimConfig(), WorldConfig(world="ambiguous")
+    sim, world = SimConfig(), WorldSpec(world="ambiguous")
     drawn = [draw_world(world, sim, TUNING_SEED, k, BENCHMARK, np.array([2.0, 0.0, 0.0])).room for k in range(rooms)]
     out = []
     while len(out) < count:

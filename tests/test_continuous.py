@@ -13,14 +13,17 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.collect import continuous_collect_config, with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.envs.episode import LossRules, ServoEpisode, loss
 from deeptrack_cli.envs.motion import scripted_motion
 from deeptrack_cli.envs.plans import EpisodeDraw, TargetSetting, servo_plan
 from deeptrack_cli.envs.world import ServoWorld
+from deeptrack_cli.envs.worlds import World, build_world
 from deeptrack_cli.policies.history import Frame, FrameBuffer
 from deeptrack_cli.sim.pose import arc_endpoint, relative
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import relocate_pair
+from deeptrack_cli.streams import BENCHMARK
 from deeptrack_cli.track.continuous.session import track_continuous
 from deeptrack_cli.track.continuous.store import episode_path
 from tests.test_collect_cli import assert_one_line_error
@@ -53,11 +56,18 @@ def unicycle(motion, seconds: float, dt: float = 0.01) -> np.ndarray:
     return np.array([x, y, yaw])
 
 
+def empty_world(sim, follower, target) -> World:
+    """The empty world with the pair at ``follower`` and ``target``."""
+    follower, target = np.array(follower), np.array(target)
+    return build_world(WorldSpec(), sim, 0, 0, BENCHMARK, relative(follower, target), (follower, target))
+
+
 def test_both_robots_move_at_once_each_by_its_own_arc():
     sim = tiny_sim()
     with Scene(sim) as scene:
-        world = ServoWorld(scene, 10, np.random.default_rng(0), reach=0.3)
-        world.start(np.array([-2.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.5]))
+        world = ServoWorld(scene, empty_world(sim, [-2.0, 0.0, 0.0], [0.0, 1.0, 0.5]), 10, np.random.default_rng(0),
+                           reach=0.3)
+        world.start()
         follower0, target0 = scene.follower.pose(), scene.target.pose()
         for _ in range(20):  # 2 s
             world.tick(np.array([0.3, 0.2]), np.array([0.2, -0.3]))
@@ -72,8 +82,9 @@ def test_both_robots_move_at_once_each_by_its_own_arc():
 def test_relocating_a_moving_pair_keeps_its_motion_and_relative_pose():
     sim = tiny_sim()
     with Scene(sim) as scene:
-        world = ServoWorld(scene, 10, np.random.default_rng(0), reach=0.3)
-        world.start(np.array([0.0, 0.0, 0.0]), np.array([1.5, 0.0, 0.0]))
+        world = ServoWorld(scene, empty_world(sim, [0.0, 0.0, 0.0], [1.5, 0.0, 0.0]), 10, np.random.default_rng(0),
+                           reach=0.3)
+        world.start()
         for _ in range(10):
             world.tick(np.array([0.3, 0.0]), np.array([0.3, 0.0]))
         before = relative(scene.follower.pose(), scene.target.pose())

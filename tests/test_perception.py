@@ -55,7 +55,7 @@ def _wide_obstacle_room(env) -> tuple[object, object]:
     """Reset drawn rooms until one has an obstacle at least 0.3 m in half-width; that obstacle and the room."""
     for seed in range(50):
         env.reset(seed=seed)
-        room, obstacles = env.unwrapped.world.drawn.room, env.unwrapped.world.drawn.layout.obstacles
+        room, obstacles = env.unwrapped.world.world.room, env.unwrapped.world.world.layout.obstacles
         wide = [o for o in obstacles if min(o.half) >= 0.3]
         if wide:
             return wide[0], room

@@ -12,7 +12,7 @@ import pytest
 import deeptrack_cli  # noqa: F401
 from deeptrack_cli.configs.sim import ArenaConfig, SimConfig
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec, fold_world
 from deeptrack_cli.envs.episode import WorldEpisode
 from deeptrack_cli.envs.steering import Room, steer
 from deeptrack_cli.envs.worlds import draw_world
@@ -31,19 +31,19 @@ def env_of(world: str, **options):
 
 def test_a_world_is_drawn_from_its_seed_and_episode():
     sim = SimConfig()
-    a, b = (draw_world(WorldConfig("ambiguous"), sim, 3, 5, BENCHMARK, REL) for _ in range(2))
+    a, b = (draw_world(WorldSpec("ambiguous"), sim, 3, 5, BENCHMARK, REL) for _ in range(2))
     assert a.layout.look == b.layout.look and a.layout.obstacles == b.layout.obstacles
     assert all(np.array_equal(x, y) for x, y in zip(a.layout.distractors, b.layout.distractors, strict=True))
     assert np.array_equal(a.follower_start, b.follower_start) and a.pilot_seeds == b.pilot_seeds
-    other = draw_world(WorldConfig("ambiguous"), sim, 3, 6, BENCHMARK, REL)
+    other = draw_world(WorldSpec("ambiguous"), sim, 3, 6, BENCHMARK, REL)
     assert other.layout.look != a.layout.look and other.layout.obstacles != a.layout.obstacles
-    collected = draw_world(WorldConfig("ambiguous"), sim, 3, 5, CONTINUOUS_COLLECTION, REL)  # a collection's stream
+    collected = draw_world(WorldSpec("ambiguous"), sim, 3, 5, CONTINUOUS_COLLECTION, REL)  # a collection's stream
     assert collected.layout.look != a.layout.look
 
 
 @pytest.mark.parametrize("episode", range(12))
 def test_objects_never_start_overlapping_and_the_target_starts_in_view(episode):
-    drawn = draw_world(WorldConfig("ambiguous", obstacles=8, distractors=3), SimConfig(), 0, episode, BENCHMARK, REL)
+    drawn = draw_world(WorldSpec("ambiguous", obstacles=8, distractors=3), SimConfig(), 0, episode, BENCHMARK, REL)
     obstacles = drawn.layout.obstacles
     for i, a in enumerate(obstacles):
         for b in obstacles[i + 1:]:
@@ -82,7 +82,7 @@ def test_the_target_stays_in_the_room_and_out_of_obstacles_without_teleports():
     world = env.unwrapped
     for episode in range(3):
         record = rollout(env, Still(policy_context(world.follow_spec, None)), seed=1, episode=episode)
-        room = world.world.drawn.room
+        room = world.world.world.room
         path = np.asarray(record.target_path)
         assert world.world.relocations == 0
         assert all(room.clearance(x, y) > 0.15 for x, y, _ in path)  # the base (0.18 m) never inside a wall or box
@@ -175,7 +175,7 @@ def test_bad_world_options_get_one_line(options, words):
         from deeptrack_cli.envs.follow_spec import track_spec
         from deeptrack_cli.track.scene import scene_config
 
-        config = TrackConfig(mode="continuous", **options)
+        config = TrackConfig(mode="continuous", world=fold_world(options)["world"])
         track_spec(config, scene_config(None, None, "continuous"))
     assert all(word in str(error.value) for word in words) and "\n" not in str(error.value)
 

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.sim import CameraConfig
-from deeptrack_cli.configs.world import WorldConfig, stored_world
+from deeptrack_cli.configs.world import WorldSpec, stored_world
 from deeptrack_cli.data.collect import collect, write_shard
 from deeptrack_cli.data.episodes.layout import DISTRACTORS, ROBOT_COUNTS, ROBOT_LABELS
 from deeptrack_cli.data.episodes.reader import open_episodes
@@ -27,7 +27,7 @@ from deeptrack_cli.data.protocol import frame_labels
 from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
 from deeptrack_cli.data.shards import CONFIG_NAME, parts_folder
 from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
-from deeptrack_cli.envs.pair_world import PAIR_CLEARANCE, ROBOT_KEEP, PairWorld, clearances
+from deeptrack_cli.envs.pair_world import PAIR_CLEARANCE, ROBOT_KEEP, clearances, pair_world
 from deeptrack_cli.files import write_json
 from deeptrack_cli.sim.silhouette import Silhouettes
 from tests.conftest import tiny_config
@@ -37,7 +37,7 @@ from tests.test_episode_collect import assert_same_data as assert_same_episodes
 from tests.test_episode_collect import episode_config
 
 runner = CliRunner()
-AMBIGUOUS = WorldConfig("ambiguous")
+AMBIGUOUS = WorldSpec("ambiguous")
 
 
 def pair_config(out, **changes):
@@ -81,8 +81,8 @@ def test_a_drawn_pair_collection_is_the_same_every_time_and_names_its_world(draw
 def test_drawn_placements_never_overlap_obstacles(drawn_pairs):
     config = pair_config("unused")
     with h5py.File(drawn_pairs, "r") as handle:
-        for position, placement in enumerate(config.placements()):
-            room = PairWorld(config, position, placement, config.seed).room
+        for position in range(config.positions):
+            room = pair_world(config, position, config.seed).room
             group = handle[f"positions/{position:02d}"]
             for name in ("follower_pose", "target_pose_before", "target_pose_after"):
                 poses = group[name][()].astype(np.float64)
@@ -93,7 +93,7 @@ def test_drawn_placements_never_overlap_obstacles(drawn_pairs):
 def test_distractors_drive_through_the_pair_protocol_and_never_touch_the_pair():
     from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
 
-    config = tiny_config("unused", positions=1, pairs=8, world=WorldConfig("ambiguous", distractors=4))
+    config = tiny_config("unused", positions=1, pairs=8, world=WorldSpec("ambiguous", distractors=4))
     env = PairProtocolEnv(config)
     env.reset(seed=3, options={"episode": 0})
     scene, nearest, moved = env.scene, [math.inf], [0.0]
@@ -119,7 +119,7 @@ def test_distractors_drive_through_the_pair_protocol_and_never_touch_the_pair():
 def test_each_pair_frame_labels_the_robots_whose_pixels_it_shows():
     """In a drawn world with distractors: a robot of the scene is labelled in a frame of the pair exactly when
     its own pixels are in that frame, so none out of the field of view is; the target with identity 0."""
-    config = tiny_config("unused", positions=1, pairs=8, world=WorldConfig("ambiguous", distractors=4))
+    config = tiny_config("unused", positions=1, pairs=8, world=WorldSpec("ambiguous", distractors=4))
     hfov = math.radians(config.sim.camera.hfov_deg)
     env, silhouettes = PairProtocolEnv(config), Silhouettes(config.sim)
     env.reset(seed=0, options={"episode": 0})
@@ -256,8 +256,8 @@ def test_a_collection_draws_its_rooms_from_its_own_stream():
     for episode in range(3):
         first_a, _ = a.reset(seed=0, options={"episode": episode})
         first_b, _ = b.reset(seed=0, options={"episode": episode})
-        assert a.world.drawn.layout.look != b.world.drawn.layout.look
-        assert a.world.drawn.layout.obstacles != b.world.drawn.layout.obstacles
+        assert a.world.world.layout.look != b.world.world.layout.look
+        assert a.world.world.layout.obstacles != b.world.world.layout.obstacles
         assert not np.array_equal(first_a["image"], first_b["image"])
     a.close()
     b.close()
@@ -290,10 +290,10 @@ def test_dagger_records_and_evaluates_in_the_world_named(tiny_episodes, tmp_path
     out = tmp_path / "d"
     result = _tiny_dagger(tiny_episodes, out, "--world", "single", "--obstacles", "3")
     assert result.exit_code == 0, result.output
-    world = WorldConfig("single", obstacles=3)
+    world = WorldSpec("single", obstacles=3)
     assert stored_world(stored_config(out / "round_1" / "episodes.h5")) == world
     evaluated = json.loads((out / "round_1" / "eval" / "config.json").read_text())["track"]
-    assert (evaluated["world"], evaluated["obstacles"]) == ("single", 3)
+    assert WorldSpec.of(evaluated["world"]) == world
     assert stored_world(json.loads((out / "config.json").read_text())["dagger"]) == world
 
 
@@ -302,14 +302,14 @@ def test_dagger_with_several_worlds_records_and_judges_each_round_in_every_one(t
     result = _tiny_dagger(tiny_episodes, out, "--worlds", "single,empty")
     assert result.exit_code == 0, result.output
     single, empty = out / "round_1" / "episodes_single.h5", out / "round_1" / "episodes_empty.h5"
-    assert stored_world(stored_config(single)) == WorldConfig("single")
-    assert stored_world(stored_config(empty)) == WorldConfig()
+    assert stored_world(stored_config(single)) == WorldSpec("single")
+    assert stored_world(stored_config(empty)) == WorldSpec()
     assert stored_config(single)["seed"] != stored_config(empty)["seed"]  # each world its own plans and rooms
     with open_episodes(tiny_episodes) as first, open_episodes(out / "round_1" / "aggregate.h5") as aggregate:
         assert len(aggregate["episodes"]) == len(first["episodes"]) + 2  # the first file's and one of each world
     for r in (0, 1):
         evaluated = json.loads((out / f"round_{r}" / "eval_single" / "config.json").read_text())["track"]
-        assert evaluated["world"] == "single"
+        assert WorldSpec.of(evaluated["world"]) == WorldSpec("single")
         assert (out / f"round_{r}" / "eval_empty" / "track.json").is_file()
     rows = list(csv.DictReader((out / "rounds.csv").open()))
     for row in rows:

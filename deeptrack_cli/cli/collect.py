@@ -13,7 +13,7 @@ from deeptrack_cli.cli.options import ConfigSource, config_command, field_option
 from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.data.relabel import relabel
 from deeptrack_cli.domain.classes import load_class_file, shipped_tables
 from deeptrack_cli.errors import damaged_file
@@ -26,7 +26,7 @@ from deeptrack_cli.viz.gallery import save_rgb
 # quick and a Ray instance a collection asks for starts while they import
 
 OPTIONS = field_options(CollectConfig, skip=("classes", "classes_file")) + field_options(
-    EpisodeSettings, prefix=("continuous",)) + field_options(WorldConfig, prefix=("world",))
+    EpisodeSettings, prefix=("continuous",)) + field_options(WorldSpec, prefix=("world",))
 
 
 @config_command(CollectConfig, "collect", OPTIONS)

@@ -7,9 +7,11 @@ import typer
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.ray_head import start_early
 
-OPTIONS = field_options(TrackConfig, flags={"policies": ("--policy", "--policies")})
+OPTIONS = field_options(TrackConfig, flags={"policies": ("--policy", "--policies")}) + field_options(
+    WorldSpec, prefix=("world",))
 
 
 @config_command(TrackConfig, "track", OPTIONS)

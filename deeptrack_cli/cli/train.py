@@ -11,7 +11,7 @@ from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
 from deeptrack_cli.configs.presets import is_detector_preset
 from deeptrack_cli.configs.train import CVConfig, DaggerConfig, EvaluateConfig, SplitConfig, TrainConfig
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.data.split import load_split, split_payload
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
@@ -31,7 +31,7 @@ CV_OPTIONS = field_options(CVConfig) + field_options(TrainConfig, prefix=("train
 
 QUIET_RANK_GRACE_SECONDS = 2.0  # a refused rank other than 0 waits this long before it exits
 
-DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(WorldConfig, prefix=("world",)) + field_options(
+DAGGER_OPTIONS = field_options(DaggerConfig) + field_options(WorldSpec, prefix=("world",)) + field_options(
     TrainConfig, prefix=("train",), skip=("train.data", "train.out", "train.train_positions", "train.val_positions",
                                           "train.init", "train.epochs"))
 

@@ -13,7 +13,7 @@ from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
 from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
-from deeptrack_cli.configs.world import WorldConfig, store_world
+from deeptrack_cli.configs.world import WorldSpec, store_world
 from deeptrack_cli.domain.classes import PAPER_CLASSES, validate_table
 from deeptrack_cli.domain.placements import choose_placements, placement_grid
 from deeptrack_cli.errors import UserInputError
@@ -56,7 +56,7 @@ class CollectConfig:
     mode: str = "pairs"
     continuous: EpisodeSettings = field(default_factory=EpisodeSettings)
     # the world the pairs or episodes are recorded in (--world, --obstacles, --distractors, --distractor-look)
-    world: WorldConfig = field(default_factory=WorldConfig)
+    world: WorldSpec = field(default_factory=WorldSpec)
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:

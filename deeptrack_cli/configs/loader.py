@@ -32,6 +32,9 @@ def config_from_dict(cls: type[T], data: dict[str, Any], source: str = "config")
     """``cls`` built from ``data``; fields it leaves out take their defaults, unknown ones are an error."""
     if not isinstance(data, dict):
         raise UserInputError(f"{source}: expected a JSON object of {cls.__name__} fields, got {type(data).__name__}")
+    upgrade = getattr(cls, "upgrade_stored", None)  # a config whose stored form changed reads its older one too
+    if upgrade is not None:
+        data = upgrade(data)
     try:
         return dacite.from_dict(cls, data, config=DACITE)
     except dacite.UnexpectedDataError as err:

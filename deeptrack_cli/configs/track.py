@@ -10,7 +10,7 @@ from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
 from deeptrack_cli.configs.collect import parse_image_size
 from deeptrack_cli.configs.pipeline import planner_config, tracker_config
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec, fold_world
 
 MODES = ("stop-and-go", "continuous")
 SCENARIOS = ("classes", "uniform", "file")  # stop-and-go
@@ -69,19 +69,19 @@ class TrackConfig:
     physics_hz: int | None = None  # continuous: physics rate, Hz (default: the dataset's or checkpoint's; 50 without)
     follower_v_range: tuple[float, float] = FOLLOWER_V_RANGE  # continuous: what the follower may be sent, m/s
     follower_w_max: float = FOLLOWER_W_MAX  # continuous: the follower's turn rate limit either way, rad/s
-    # continuous: empty (one fixed room, today's), single (a room drawn per episode, with obstacles),
-    # distracted (and two robots that look different), ambiguous (and two look-alikes of the target)
-    world: str = "empty"
-    obstacles: int | None = None  # continuous: boxes and pillars in the room (default: the world's)
-    distractors: int | None = None  # continuous: other robots driving their own paths (default: the world's)
-    distractor_look: str | None = None  # continuous: 'same' (look-alikes) or 'other' (default: the world's)
+    # continuous: the world the episodes run in (--world, --obstacles, --distractors, --distractor-look)
+    world: WorldSpec = dataclasses.field(default_factory=WorldSpec)
     # continuous: the planner's settings as KEY=VALUE,... over its defaults (planning/config.py), for the
     # planner-* policies
     planner: str = ""
     # continuous: the tracker's settings as KEY=VALUE,... over its defaults (tracking/config.py), for the expert
     tracker: str = ""
 
+    upgrade_stored = staticmethod(fold_world)  # a config.json of the flat world form, before WorldSpec
+
     def __post_init__(self) -> None:
+        if not isinstance(self.world, WorldSpec):  # a name or the stored form, as the environment's keyword takes
+            object.__setattr__(self, "world", WorldSpec.of(self.world))
         require_finite(self)
         require_seeds(self)
         check_backend(self.backend, self.ray_address)
@@ -95,8 +95,8 @@ class TrackConfig:
         if self.mode == "continuous":
             self._check_continuous()
             return
-        require(self.world_config.is_empty,
-                f"--world {self.world} and the object options run in --mode continuous only")
+        require(self.world == WorldSpec(),
+                f"--world {self.world.world} and the object options run in --mode continuous only")
         require(self.steps >= 1, f"--steps must be at least 1, got {self.steps}")
         require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
         require_choice(self.scenario, SCENARIOS, "--scenario", " in stop-and-go mode")
@@ -132,16 +132,10 @@ class TrackConfig:
         require(self.follower_w_max > 0, f"--follower-w-max must be positive, got {self.follower_w_max}")
         require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
         require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
-        self.world_config  # noqa: B018  (the world's own checks)
         planner_config(self.planner)
         tracker_config(self.tracker)
         if self.image_size is not None:
             parse_image_size(self.image_size)
-
-    @property
-    def world_config(self) -> WorldConfig:
-        """The world by name with the object options' overrides (checked)."""
-        return WorldConfig(self.world, self.obstacles, self.distractors, self.distractor_look)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -10,7 +10,7 @@ from deeptrack_cli.configs.backend import LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
 from deeptrack_cli.configs.network import ModelConfig
 from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
-from deeptrack_cli.configs.world import WORLDS, WorldConfig, store_world
+from deeptrack_cli.configs.world import WORLDS, WorldSpec, store_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
 
@@ -308,7 +308,7 @@ class DaggerConfig:
     # ray://HOST:PORT a remote one
     ray_address: str = ""
     # the world every round records and is evaluated in (--world, --obstacles, --distractors, --distractor-look)
-    world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
+    world: WorldSpec = dataclasses.field(default_factory=WorldSpec)
     # instead of --world's one: every round records --episodes and is judged on --eval-episodes in each of these
     # named worlds, with their own counts (e.g. single,distracted,ambiguous,empty: one follower for every kind)
     worlds: tuple[str, ...] = ()
@@ -327,13 +327,13 @@ class DaggerConfig:
         for name in self.worlds:
             require_choice(name, WORLDS, "--worlds")
         require(len(set(self.worlds)) == len(self.worlds), f"--worlds {','.join(self.worlds)} names a world twice")
-        require(not self.worlds or self.world == WorldConfig(),
+        require(not self.worlds or self.world == WorldSpec(),
                 "--worlds and --world (or its object options) both name the rounds' world; give one of them")
 
     @property
-    def round_worlds(self) -> tuple[WorldConfig, ...]:
+    def round_worlds(self) -> tuple[WorldSpec, ...]:
         """The worlds every round records and is evaluated in."""
-        return tuple(WorldConfig(name) for name in self.worlds) or (self.world,)
+        return tuple(WorldSpec(name) for name in self.worlds) or (self.world,)
 
     def to_dict(self) -> dict[str, Any]:
         """The config as a run folder stores it; the empty world and an empty --worlds are left out, so a run

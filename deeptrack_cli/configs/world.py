@@ -1,4 +1,5 @@
-"""Which world an episode runs in: the empty room, or a room drawn per episode with obstacles and other robots.
+"""Which world an episode runs in: ``WorldSpec``, the one form every config, the environment's keywords and the
+run folders carry.
 
 ``empty`` is today's world (one fixed room, the pair relocated near a wall) and stays the
 default, so every figure made in it stands. The other worlds are drawn per episode from the
@@ -37,8 +38,9 @@ MAX_DISTRACTORS = 6
 
 
 @dataclass(frozen=True)
-class WorldConfig:
-    """A named world; the object options override the world's counts."""
+class WorldSpec:
+    """A named world; the object options override the world's counts. ``envs.worlds.build_world`` makes an
+    episode's ``World`` from it."""
 
     # empty (one fixed room), single (a room drawn per episode, or per position of a pair collection, with
     # obstacles), distracted (and two robots that look different), ambiguous (and two look-alikes of the target)
@@ -64,14 +66,25 @@ class WorldConfig:
                          base.drawn_room or bool(self.obstacles) or bool(self.distractors))
 
     @property
-    def is_empty(self) -> bool:
-        """Today's world exactly: no objects, the fixed room, relocation near walls."""
+    def relocates(self) -> bool:
+        """The world's relocation rule: the empty one (the fixed room, no objects) carries the pair to free floor
+        before it nears a wall, so its room is endless; a drawn room keeps its walls, nothing is moved."""
         kind = self.kind
         return not kind.drawn_room and kind.obstacles == 0 and kind.distractors == 0
 
+    @classmethod
+    def of(cls, value: WorldSpec | str | dict[str, Any]) -> WorldSpec:
+        """A world from its name (``"single"``), its stored form (``{"world": "single", "obstacles": 3}``) or
+        itself: what the environment's ``world`` keyword takes."""
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, str):
+            return cls(value)
+        return config_from_dict(cls, value, "the world")
+
     def describe(self) -> str:
         """One line for `info`, e.g. 'ambiguous: a drawn room, 6 obstacles, 2 distractors that look like the target'."""
-        if self.is_empty:
+        if self.relocates:
             return "empty"
         kind = self.kind
         look = "look like the target" if kind.look == "same" else "look different"
@@ -79,18 +92,32 @@ class WorldConfig:
         return f"{self.world}: a drawn room, {kind.obstacles} obstacles{robots}"
 
 
-def store_world(data: dict[str, Any], world: WorldConfig) -> dict[str, Any]:
+def store_world(data: dict[str, Any], world: WorldSpec) -> dict[str, Any]:
     """A stage config's stored form ``data`` with its world; the default world is left out, so the files,
     fingerprints and run folders of the empty world stay those made before there were worlds."""
     data = dict(data)
-    if world == WorldConfig():
+    if world == WorldSpec():
         data.pop("world", None)
     else:
         data["world"] = dataclasses.asdict(world)
     return data
 
 
-def stored_world(config: dict[str, Any]) -> WorldConfig:
+def stored_world(config: dict[str, Any]) -> WorldSpec:
     """The world a stored stage config (a dataset's, a run folder's) names; the empty one when it names none."""
-    data = config.get("world")
-    return config_from_dict(WorldConfig, data, "the stored world") if data is not None else WorldConfig()
+    return WorldSpec.of(config.get("world", {}))
+
+
+WORLD_FIELDS = ("obstacles", "distractors", "distractor_look")  # the object options, once flat beside ``world``
+
+
+def fold_world(data: dict[str, Any]) -> dict[str, Any]:
+    """A stored config whose world is written the older, flat way (``"world": "single"``, ``"obstacles": 3`` beside
+    it, as `track`'s config.json and the environment's keywords had it) with its world in the one form."""
+    flat = {key: data[key] for key in WORLD_FIELDS if key in data}
+    if not isinstance(data.get("world", {}), str) and not flat:
+        return data
+    data = {key: value for key, value in data.items() if key not in WORLD_FIELDS}
+    name = data.pop("world", "empty")
+    data["world"] = {"world": name, **flat} if isinstance(name, str) else {**name, **flat}
+    return data

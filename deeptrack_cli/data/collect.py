@@ -36,8 +36,8 @@ from deeptrack_cli.data.shards import (
     shard_path,
 )
 from deeptrack_cli.envs.follow_spec import recording_spec
-from deeptrack_cli.envs.pair_world import PairWorld
-from deeptrack_cli.envs.worlds import draw_world
+from deeptrack_cli.envs.pair_world import pair_world
+from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, remove_stale_temporaries, temporary_beside, write_json
 from deeptrack_cli.paths import check_outputs
@@ -62,7 +62,7 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
     """
     classes_file = config.classes_file if config.classes_file and Path(config.classes_file).is_file() else None
     check_outputs({"--out": config.out}, {"--classes": classes_file})
-    check_world(config)
+    worlds = draw_worlds(config)
     out = Path(config.out)
     ensure_parent(out)
     remove_stale_temporaries(out)  # a run killed while it merged left its half-written file
@@ -71,7 +71,7 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
         return CollectResult(out, 0, config.continuous.episodes if config.mode == "continuous" else config.positions)
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
         try:
-            return _collect(config, out, backend, on_progress)
+            return _collect(config, worlds, out, backend, on_progress)
         except Exception:
             parts = parts_folder(out)
             if parts.is_dir() and not _holds_finished_work(parts):
@@ -79,11 +79,11 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
             raise
 
 
-def _collect(config: CollectConfig, out: Path, backend: Backend, on_progress: ProgressCallback | None
-             ) -> CollectResult:
+def _collect(config: CollectConfig, worlds: list[World], out: Path, backend: Backend,
+             on_progress: ProgressCallback | None) -> CollectResult:
     parts = _prepare_parts(parts_folder(out), config)
     if config.mode == "continuous":
-        recorded, resumed = collect_episodes(config, parts, out, on_progress, backend)
+        recorded, resumed = collect_episodes(config, worlds, parts, out, on_progress, backend)
         return CollectResult(out, recorded, resumed)
     done = finished_positions(parts, config.positions)
     todo = [p for p in range(config.positions) if p not in done]
@@ -91,26 +91,21 @@ def _collect(config: CollectConfig, out: Path, backend: Backend, on_progress: Pr
     already = len(done) * config.pairs_per_position
     if on_progress:
         on_progress(already, total)
-    _run_positions(config, parts, todo, already, on_progress, backend)
+    _run_positions(config, worlds, parts, todo, already, on_progress, backend)
     merge_shards(config, parts, out)
     shutil.rmtree(parts)
     return CollectResult(out, len(todo) * config.pairs_per_position, len(done))
 
 
-def check_world(config: CollectConfig) -> None:
-    """A drawn world's every room is drawn once before anything is written: too many objects for the room,
-    or a room without a start for the pair, is a one-line error now, not in a worker later."""
-    if config.world.is_empty:
-        return
+def draw_worlds(config: CollectConfig) -> list[World]:
+    """Every position's or episode's world, drawn once, before anything is written: too many objects for the
+    room, or a room without a start for the pair, is a one-line error now, not in a worker later. The workers
+    are handed these, so no room is drawn twice."""
     check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
     if config.mode == "continuous":
         spec = recording_spec(config)
-        for k in range(config.continuous.episodes):
-            draw = spec.draw_of(k)
-            draw_world(spec.world, spec.sim, draw.seed, k, draw.stream, spec.plan(k).start_relative)
-        return
-    for position, placement in enumerate(config.placements()):
-        PairWorld(config, position, placement, config.seed)
+        return [spec.world_of(k) for k in range(config.continuous.episodes)]
+    return [pair_world(config, position, config.seed) for position in range(config.positions)]
 
 
 def _existing_matches(out: Path, config: CollectConfig) -> bool:
@@ -164,12 +159,12 @@ def _prepare_parts(parts: Path, config: CollectConfig) -> Path:
     return parts
 
 
-def _worker(config: CollectConfig, position: int, parts: Path) -> int:
-    write_shard(config, position, parts, on_pair=report)
+def _worker(config: CollectConfig, position: int, world: World, parts: Path) -> int:
+    write_shard(config, position, parts, on_pair=report, world=world)
     return position
 
 
-def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already: int,
+def _run_positions(config: CollectConfig, worlds: list[World], parts: Path, todo: list[int], already: int,
                    on_progress: ProgressCallback | None, backend: Backend) -> None:
     done = already
     workers = min(config.resolved_workers, len(todo))
@@ -180,7 +175,8 @@ def _run_positions(config: CollectConfig, parts: Path, todo: list[int], already:
         if on_progress:
             on_progress(min(done, config.pairs), config.pairs)  # a retried job reports its pairs again
 
-    run_in_workers(_worker, [(config, position, parts) for position in todo], workers, tick, backend, shared=parts)
+    jobs = [(config, position, worlds[position], parts) for position in todo]
+    run_in_workers(_worker, jobs, workers, tick, backend, shared=parts)
 
 
 def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:
@@ -191,8 +187,9 @@ def merge_shards(config: CollectConfig, parts: Path, out: Path) -> None:
                       POSITIONS_GROUP, shards, keep=("forward_m", "lateral_m"), count=("pairs", "label"))
 
 
-def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None) -> Path:
-    """Collect one position into its shard; returns the shard's final path."""
+def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None, world: World | None = None) -> Path:
+    """Collect one position, in its ``world`` (the collection's, drawn once; drawn here when not given), into its
+    shard; returns the shard's final path."""
     forward, lateral = config.placements()[position]
     final = shard_path(parts, position)
     tmp = temporary_beside(final)  # a job's own: a retried job may still run beside its first run
@@ -203,7 +200,7 @@ def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None)
                              config.compression, config.compression_level)
         handle.attrs.update({"position": position, "forward_m": forward, "lateral_m": lateral})
         robots: tuple[list, list] = ([], [])  # each frame's label rows, pair after pair
-        for i, record in enumerate(collect_pairs(config, position)):
+        for i, record in enumerate(collect_pairs(config, position, world)):
             handle["image1"][i] = record.image1
             handle["image2"][i] = record.image2
             for name in TABLE_DATASETS:

@@ -14,7 +14,9 @@ import numpy as np
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.robot_labels import label_row
 from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
+from deeptrack_cli.envs.pair_world import pair_world
 from deeptrack_cli.envs.rollout import episode_steps
+from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.perception.truth import TrueRobot, truth_perception
 from deeptrack_cli.policies import make_policy
 from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
@@ -38,8 +40,9 @@ class PairRecord:
     robot_labels2: list[tuple]  # ... and I2
 
 
-def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
-    """The pairs of one position, in order: the ``copy`` policy in the pair protocol's environment.
+def collect_pairs(config: CollectConfig, position: int, world: World | None = None) -> Iterator[PairRecord]:
+    """The pairs of one position, in order: the ``copy`` policy in the pair protocol's environment, in the
+    position's ``world`` (drawn here when not given).
 
     A fresh scene, so the result depends on nothing else.
     """
@@ -48,16 +51,17 @@ def collect_pairs(config: CollectConfig, position: int) -> Iterator[PairRecord]:
     context = PolicyContext(mode=STOP_AND_GO, camera=config.sim.camera, classes=np.asarray(config.classes),
                             step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range)
     try:
-        for world, answer in episode_steps(env, make_policy("copy", context), episode=position):
+        options = {"world": world or pair_world(config, position, config.seed)}
+        for protocol, answer in episode_steps(env, make_policy("copy", context), episode=position, options=options):
             if answer is None:
                 break
-            step = world.pair
+            step = protocol.pair
             yield PairRecord(
-                image1=step.image1, image2=step.image2, label=world.true_class, velocity=world.command,
-                follower_pose=step.follower_pose, target_pose_before=world.target_before,
+                image1=step.image1, image2=step.image2, label=protocol.true_class, velocity=protocol.command,
+                follower_pose=step.follower_pose, target_pose_before=protocol.target_before,
                 target_pose_after=step.target_after, target_visible=bool(step.target_mask.any()),
-                robot_labels1=frame_labels(world.scene, step.ids1, step.robots1, silhouettes),
-                robot_labels2=frame_labels(world.scene, step.ids2, step.robots2, silhouettes),
+                robot_labels1=frame_labels(protocol.scene, step.ids1, step.robots1, silhouettes),
+                robot_labels2=frame_labels(protocol.scene, step.ids2, step.robots2, silhouettes),
             )
     finally:
         env.close()

@@ -38,7 +38,7 @@ from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.plans import ServoPlan, relocation_rng, servo_plan
 from deeptrack_cli.envs.world import ServoWorld
-from deeptrack_cli.envs.worlds import draw_world
+from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.perception.truth import truth_perception
 from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
@@ -46,6 +46,7 @@ from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 class FollowEnv(SceneEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    reset_options = ("episode", "world")  # world: the episode's World when already built (a collection's)
 
     def __init__(self, spec: FollowSpec, render_mode: str | None = None):
         super().__init__(render_mode)
@@ -78,17 +79,16 @@ class FollowEnv(SceneEnv):
         self.next_episode(seed, options, spec.draw.seed)
         draw = spec.draw_of(self.index, self.seed_value)  # every draw below reads its seed from here
         self.plan = servo_plan(draw, spec.sim, spec.setting, self.index)
-        drawn = None if spec.world.is_empty else draw_world(spec.world, spec.sim, draw.seed, self.index,
-                                                            draw.stream, self.plan.start_relative)
-        self.open_scene(spec.sim, drawn.layout if drawn else None)
-        self.world = ServoWorld(self.scene, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach, drawn,
+        world = (options or {}).get("world") or spec.world_of(self.index, self.plan, draw)
+        if not isinstance(world, World):
+            raise ValueError(f"options['world'] must be a World (envs.worlds.build_world), got {type(world).__name__}")
+        self.open_scene(spec.sim, world.layout)
+        self.world = ServoWorld(self.scene, world, spec.camera_hz, relocation_rng(draw, self.index), spec.room_reach,
                                 self.plan.standoff)
-        if drawn:
-            self.world.start(drawn.follower_start, drawn.target_start)
-        else:
-            self.world.start(self.plan.follower_start, self.plan.target_start)
+        self.world.start()
         self.rules = LossRules(self.plan.standoff, spec.distance_band, spec.lost_seconds)
-        self.episode = WorldEpisode(standoff=self.plan.standoff) if drawn else ServoEpisode(standoff=self.plan.standoff)
+        self.episode = ServoEpisode(standoff=self.plan.standoff) if world.relocates else \
+            WorldEpisode(standoff=self.plan.standoff)
         self.ticks = int(round(draw.seconds * spec.camera_hz))
         self.tick, self.t0, self.last_seen = 0, self.world.time, 0.0
         self.own = np.zeros(2)
@@ -160,7 +160,7 @@ class FollowEnv(SceneEnv):
         problem to solve, not the end of the episode (the tracking rate counts only the ticks its
         own pixels are seen).
         """
-        if self.world.drawn is None:
+        if self.world.world.relocates:
             return self.visible
         bearing = math.atan2(self.rel[1], self.rel[0])
         return abs(bearing) < math.radians(self.follow_spec.sim.camera.hfov_deg) / 2

@@ -14,11 +14,12 @@ import numpy as np
 from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX, TrackConfig
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.envs.motion import load_motion_file
 from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, servo_plan
 from deeptrack_cli.envs.world import ROOM_REACH, camera_substeps
+from deeptrack_cli.envs.worlds import World, build_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.obstacles import check_obstacle_count
 from deeptrack_cli.streams import CONTINUOUS_COLLECTION
@@ -36,7 +37,7 @@ class FollowSpec:
     step_seconds: float  # s, the dataset's step (how far apart the paper network's frames were)
     scenarios: tuple[str, ...] = ()  # a collection's: episode k's target does scenarios[k % n]
     room_reach: float = ROOM_REACH
-    world: WorldConfig = WorldConfig()  # the empty room, or a room drawn per episode with objects
+    world: WorldSpec = WorldSpec()  # the empty room, or a room drawn per episode with objects
 
     def draw_of(self, index: int, seed: int | None = None) -> EpisodeDraw:
         """Episode ``index``'s draw, of the spec's seed; ``seed`` only for a gymnasium ``reset(seed=s)``
@@ -48,6 +49,13 @@ class FollowSpec:
 
     def plan(self, index: int) -> ServoPlan:
         return servo_plan(self.draw_of(index), self.sim, self.setting, index)
+
+    def world_of(self, index: int, plan: ServoPlan | None = None, draw: EpisodeDraw | None = None) -> World:
+        """Episode ``index``'s world (its ``plan`` and ``draw`` when already made)."""
+        draw = draw or self.draw_of(index)
+        plan = plan or servo_plan(draw, self.sim, self.setting, index)
+        return build_world(self.world, self.sim, draw.seed, index, draw.stream, plan.start_relative,
+                           (plan.follower_start, plan.target_start))
 
 
 def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
@@ -69,10 +77,9 @@ def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
     scripted = load_motion_file(config.scenario_file, v_range, w_range) if config.scenario == "file" else None
     setting = TargetSetting(tuple(v_range), tuple(w_range), np.asarray(collect.classes), scripted)
     limits = FollowerLimits(config.follower_v_range[0], config.follower_v_range[1], config.follower_w_max)
-    world = config.world_config
-    check_obstacle_count(sim.arena, world.kind.obstacles)
+    check_obstacle_count(sim.arena, config.world.kind.obstacles)
     return FollowSpec(sim, config.camera_hz, setting, EpisodeDraw.of_track(config), config.distance_band,
-                      config.lost_seconds, limits, collect.step_seconds, world=world)
+                      config.lost_seconds, limits, collect.step_seconds, world=config.world)
 
 
 def recording_spec(config: CollectConfig) -> FollowSpec:

@@ -7,8 +7,8 @@ position's exact placement, a follower near a wall starts the pair from a free s
 room, and the target's command is drawn per pair (uniform over the ranges, or an exact class)
 from the position's own stream. Nothing is lost or judged: the episode is the position's
 pairs. `collect` runs it with the ``copy`` policy (step 4: the follower drives what the
-target drove) and keeps each pair. In a drawn world (``config.world``) the room has obstacles
-and distractors around the pair (``envs.pair_world``); the empty world is as it always was.
+target drove) and keeps each pair. How the pairs are set up is the world's (``envs.pair_world``):
+relocated in the empty room, fitted among obstacles and distractors in a drawn one.
 """
 
 from __future__ import annotations
@@ -20,12 +20,11 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.envs.base import SceneEnv
-from deeptrack_cli.envs.pair_world import PairWorld
+from deeptrack_cli.envs.pair_world import pair_rules, pair_world
 from deeptrack_cli.envs.stop_and_go import pair_spaces
-from deeptrack_cli.sim.pose import compose, relative
-from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, target_half
+from deeptrack_cli.sim.pose import relative
+from deeptrack_cli.sim.world import follower_half
 from deeptrack_cli.streams import PAIR_POSITION, stream
 
 
@@ -34,40 +33,17 @@ def position_rng(seed: int, position: int) -> np.random.Generator:
     return stream(seed, position, PAIR_POSITION)
 
 
-def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
-    """A target command: uniform over the ranges (v low end excluded), or an exact class."""
-    if config.sampling == "classes":
-        return class_velocity(rng, config.classes)
-    return uniform_velocity(rng, config.v_range, config.w_range)
-
-
-def has_room(config: CollectConfig, follower_pose: np.ndarray, placement: tuple[float, float]) -> bool:
-    """True when the follower and the target, with its longest step, stay clear of the walls.
-
-    The follower captures both frames before it moves, so only its footprint needs room.
-    """
-    sim = config.sim
-    target = compose(follower_pose, *placement)
-    return pair_has_room(sim.arena, sim.robot, follower_pose, target, 0.0, config.longest_step_m)
-
-
-def free_spot(config: CollectConfig, rng: np.random.Generator, placement: tuple[float, float]) -> np.ndarray:
-    """A random follower pose from which the pair at ``placement`` has room."""
-    rel = np.array([placement[0], placement[1], 0.0])
-    return find_room(rng, config.sim.arena, config.sim.robot, rel, 0.0, config.longest_step_m)
-
-
 class PairProtocolEnv(SceneEnv):
     """``reset(seed=s, options={"episode": position})`` starts a position's pairs; one step is one pair."""
 
     metadata = {"render_modes": [], "render_fps": 2}
+    reset_options = ("episode", "world")  # world: the position's World when already built (the collection's)
 
     def __init__(self, config: CollectConfig):
         super().__init__()
         self.config = config
         self.action_space, self.observation_space, self.top = pair_spaces(config, config.pairs_per_position)
         self.episode = None  # a collection keeps its pairs, not an episode record
-        self.drawn: PairWorld | None = None  # a drawn world's room and distractors, per position
         self.done = True
 
     @property
@@ -77,18 +53,15 @@ class PairProtocolEnv(SceneEnv):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         seed = self.checked_reset(seed, options)
         super().reset(seed=seed)
-        self.position = int((options or {}).get("episode", 0))
+        options = options or {}
+        self.position = int(options.get("episode", 0))
         self.placement = self.config.placements()[self.position]
         seed = self.config.seed if seed is None else seed
         self.rng = position_rng(seed, self.position)
-        self.drawn = None if self.config.world.is_empty else PairWorld(self.config, self.position, self.placement,
-                                                                       seed)
-        if self.drawn is None:
-            self.open_scene(self.config.sim)
-            self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
-        else:
-            self.open_scene(self.config.sim, self.drawn.layout)
-            self.scene.follower.place(self.drawn.start)
+        world = options.get("world") or pair_world(self.config, self.position, seed)
+        self.rules = pair_rules(self.config, self.placement, world)
+        self.open_scene(self.config.sim, world.layout)
+        self.scene.follower.place(self.rules.start(self.rng))
         self.pairs, self.own, self.done = 0, np.zeros(2), False
         self._target_half()
         return self._observation(), self._info()
@@ -106,23 +79,8 @@ class PairProtocolEnv(SceneEnv):
         return self._observation(), 0.0, False, self.done, self._info()
 
     def _target_half(self) -> None:
-        if self.drawn is not None:
-            return self._drawn_target_half()
-        if not has_room(self.config, self.scene.follower.pose(), self.placement):
-            self.scene.follower.place(free_spot(self.config, self.rng, self.placement))
-        self.target_before = self.scene.place_target_relative(*self.placement)
-        self.command = sample_velocity(self.config, self.rng)
+        self.target_before, self.command, self.pair = self.rules.next_pair(self.scene, self.rng)
         self.true_class = int(nearest_class(np.asarray(self.config.classes), self.command)[0])
-        self.pair = target_half(self.scene, self.command, self.config.step_seconds)
-
-    def _drawn_target_half(self) -> None:
-        """A drawn world's pair: the command first, then a spot where the pair and its arcs fit (``PairWorld``)."""
-        self.command = sample_velocity(self.config, self.rng)
-        self.true_class = int(nearest_class(np.asarray(self.config.classes), self.command)[0])
-        if not self.drawn.fits(self.scene, self.scene.follower.pose(), self.command):
-            self.scene.follower.place(self.drawn.free_spot(self.scene, self.rng, self.command))
-        self.target_before = self.scene.place_target_relative(*self.placement)
-        self.pair = self.drawn.target_half(self.scene, self.command, self.config.step_seconds)
 
     def _observation(self) -> dict[str, np.ndarray]:
         return {"image": np.stack([self.pair.image1, self.pair.image2]), "own_velocity": self.own.copy(),

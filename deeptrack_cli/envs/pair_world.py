@@ -1,9 +1,11 @@
-"""The paper's pair protocol in a drawn world: a room with obstacles and other robots around the pair.
+"""The paper's pair protocol in a position's world: how its pairs are set up (``pair_rules``).
 
-`collect --world NAME` (pair mode) draws one room per position, from the position's room stream
-``(seed, position, PAIR_COLLECTION, ROOM)`` (deeptrack_cli/streams.py): its look, its obstacles and its
-distractors, which are never a benchmark's nor a continuous collection's. The
-protocol is the paper's, with what a furnished room adds:
+In the empty world (``RelocatedPairs``) the pair is the paper's: the follower is moved to free
+floor when a pair lacks room near a wall. `collect --world NAME` (pair mode) draws one room per
+position, from the position's room stream ``(seed, position, PAIR_COLLECTION, ROOM)``
+(deeptrack_cli/streams.py): its look, its obstacles and its distractors, which are never a
+benchmark's nor a continuous collection's (``DrawnPairs``). The protocol is the paper's, with
+what a furnished room adds:
 
 - **Where the pair stands.** Before every pair the target's command is drawn first; the pair
   stays where the follower stands only if both robots, and the arcs both drive this pair (the
@@ -26,17 +28,36 @@ import math
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
 from deeptrack_cli.envs.distractors import DistractorPilot
 from deeptrack_cli.envs.steering import Room, arc
-from deeptrack_cli.envs.worlds import draw_world, line_is_clear
-from deeptrack_cli.sim.scene import Layout, Scene
-from deeptrack_cli.sim.world import PLACEMENT_TRIES, Driving, NoRoomError, ProtocolStep, place_relative, scene_robots
+from deeptrack_cli.envs.worlds import World, build_world, line_is_clear
+from deeptrack_cli.sim.pose import compose
+from deeptrack_cli.sim.scene import Scene
+from deeptrack_cli.sim.world import (
+    PLACEMENT_TRIES,
+    Driving,
+    NoRoomError,
+    ProtocolStep,
+    find_room,
+    pair_has_room,
+    place_relative,
+    scene_robots,
+    target_half,
+)
 from deeptrack_cli.streams import PAIR_COLLECTION, stream
 
 PAIR_CLEARANCE = 0.35  # m, base centre to a wall or an obstacle's edge, for both robots and their arcs
 ROBOT_KEEP = 0.6  # m, base centre to base centre: how near a distractor comes to the pair and its arcs
 PILOT_PERIOD = 0.1  # s, how often a distractor's pilot answers while the target drives
 VETO_HORIZON = 1.5  # s of a distractor's arc that must keep ROBOT_KEEP from the pair
+
+
+def sample_velocity(config: CollectConfig, rng: np.random.Generator) -> np.ndarray:
+    """A target command: uniform over the ranges (v low end excluded), or an exact class."""
+    if config.sampling == "classes":
+        return class_velocity(rng, config.classes)
+    return uniform_velocity(rng, config.v_range, config.w_range)
 
 
 def clearances(room: Room, points: np.ndarray) -> np.ndarray:
@@ -59,24 +80,68 @@ def distractor_places(scene: Scene) -> np.ndarray:
     return np.array([robot.pose()[:2] for robot in scene.distractors]).reshape(-1, 2)
 
 
-class PairWorld:
+def pair_world(config: CollectConfig, position: int, seed: int) -> World:
+    """Position ``position``'s world (its room drawn from the position's room stream); the empty world's pair
+    starts at the room's centre, moved to free floor before its first pair."""
+    placement = config.placements()[position]
+    rel = np.array([placement[0], placement[1], 0.0])
+    centre = np.zeros(3)
+    return build_world(config.world, config.sim, seed, position, PAIR_COLLECTION, rel,
+                       (centre, place_relative(centre, rel)))
+
+
+def pair_rules(config: CollectConfig, placement: tuple[float, float], world: World) -> RelocatedPairs | DrawnPairs:
+    """How a position's pairs are set up in ``world``: relocated in the empty room, fitted in a drawn one."""
+    return RelocatedPairs(config, placement) if world.relocates else DrawnPairs(config, placement, world)
+
+
+class RelocatedPairs:
+    """The empty world's pairs, as the paper's: the follower moved to free floor when a pair lacks room near a
+    wall, the target put back at the placement, the command drawn, the step driven."""
+
+    def __init__(self, config: CollectConfig, placement: tuple[float, float]):
+        self.config, self.placement = config, placement
+
+    def start(self, rng: np.random.Generator) -> np.ndarray:
+        return self._free_spot(rng)
+
+    def next_pair(self, scene: Scene, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, ProtocolStep]:
+        """(the target's pose before, its command, the step)."""
+        config = self.config
+        follower = scene.follower.pose()
+        if not pair_has_room(config.sim.arena, config.sim.robot, follower, compose(follower, *self.placement), 0.0,
+                             config.longest_step_m):  # the follower captures both frames before it moves
+            scene.follower.place(self._free_spot(rng))
+        before = scene.place_target_relative(*self.placement)
+        command = sample_velocity(config, rng)
+        return before, command, target_half(scene, command, config.step_seconds)
+
+    def _free_spot(self, rng: np.random.Generator) -> np.ndarray:
+        rel = np.array([self.placement[0], self.placement[1], 0.0])
+        return find_room(rng, self.config.sim.arena, self.config.sim.robot, rel, 0.0, self.config.longest_step_m)
+
+
+class DrawnPairs:
     """One position's drawn room and its distractors' pilots; the pair's checks and the target's step there."""
 
-    def __init__(self, config: CollectConfig, position: int, placement: tuple[float, float], seed: int):
-        self.config = config
+    def __init__(self, config: CollectConfig, placement: tuple[float, float], world: World):
+        self.config, self.placement = config, placement
         self.rel = np.array([placement[0], placement[1], 0.0])
-        self.drawn = draw_world(config.world, config.sim, seed, position, PAIR_COLLECTION, self.rel)
-        self.room = self.drawn.room
-        self.pilots = [DistractorPilot(stream(s), self.room) for s in self.drawn.pilot_seeds]
+        self.world, self.room = world, world.room
+        self.pilots = [DistractorPilot(stream(s), self.room) for s in world.pilot_seeds]
 
-    @property
-    def layout(self) -> Layout:
-        return self.drawn.layout
-
-    @property
-    def start(self) -> np.ndarray:
+    def start(self, rng: np.random.Generator) -> np.ndarray:
         """The follower's first pose: the drawn start, where the pair has room with the target in view."""
-        return self.drawn.follower_start
+        return self.world.follower_start
+
+    def next_pair(self, scene: Scene, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, ProtocolStep]:
+        """The command first, then a spot where the pair and its arcs fit; (the target's pose before, the
+        command, the step)."""
+        command = sample_velocity(self.config, rng)
+        if not self.fits(scene, scene.follower.pose(), command):
+            scene.follower.place(self.free_spot(scene, rng, command))
+        before = scene.place_target_relative(*self.placement)
+        return before, command, self.target_half(scene, command, self.config.step_seconds)
 
     def pair_points(self, follower: np.ndarray, command: np.ndarray) -> np.ndarray:
         """(N, 2) where the pair stands and drives this pair: the follower and its answer's arc, the target

@@ -4,9 +4,10 @@ One tick is one camera period: the follower's frame is captured, the controller 
 both robots are commanded (each ramps towards its command within the wheel acceleration
 limit) and the physics runs ``physics_hz / camera_hz`` steps with both moving. When either
 robot nears a wall both are carried to free floor by one rigid transform, velocities and
-all, so the relative pose and the motion go on as if the room were endless. In a drawn world
-(``drawn``) nothing is relocated: the target steers around walls, obstacles and robots, the
-distractors drive their own paths, and the follower touching anything is a collision.
+all, so the relative pose and the motion go on as if the room were endless: that is the empty
+world's rule (``World.relocates``). In a drawn world nothing is relocated: the target steers
+around walls, obstacles and robots, the distractors drive their own paths, and the follower
+touching anything is a collision.
 """
 
 from __future__ import annotations
@@ -16,11 +17,10 @@ import numpy as np
 from deeptrack_cli.envs.distractors import DistractorPilot
 from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.steering import steer_target
-from deeptrack_cli.envs.worlds import DrawnWorld
+from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.perception.truth import TrueRobot
 from deeptrack_cli.sim import frames
-from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import NoRoomError, pair_has_room, relocate_pair, scene_robots
@@ -42,12 +42,11 @@ def camera_substeps(physics_hz: int, camera_hz: int) -> int:
 class ServoWorld:
     """A scene run tick by tick; poses are also kept in an unrolled frame (relocations removed)."""
 
-    def __init__(self, scene: Scene, camera_hz: int, rng: np.random.Generator, reach: float,
-                 drawn: DrawnWorld | None = None, standoff: float = 0.0):
-        self.scene, self.drawn = scene, drawn
+    def __init__(self, scene: Scene, world: World, camera_hz: int, rng: np.random.Generator, reach: float,
+                 standoff: float = 0.0):
+        self.scene, self.world = scene, world
         self.standoff = standoff  # m, the follower's set-point: a drawn world's target keeps clear of it by a share
-        seeds = drawn.pilot_seeds if drawn else ()
-        self.pilots = [DistractorPilot(stream(seed), drawn.room) for seed in seeds]
+        self.pilots = [DistractorPilot(stream(seed), world.room) for seed in world.pilot_seeds]
         self.camera_hz = camera_hz
         self.substeps = camera_substeps(scene.config.physics_hz, camera_hz)
         self.rng = rng
@@ -64,9 +63,10 @@ class ServoWorld:
     def time(self) -> float:
         return self.scene.time
 
-    def start(self, follower: np.ndarray, target: np.ndarray) -> None:
-        self.scene.follower.place(follower)
-        self.scene.target.place(target)
+    def start(self) -> None:
+        """Both robots at the world's start."""
+        self.scene.follower.place(self.world.follower_start)
+        self.scene.target.place(self.world.target_start)
         self.unroll = np.eye(3)
 
     def capture(self) -> tuple[np.ndarray, np.ndarray]:
@@ -83,34 +83,29 @@ class ServoWorld:
         return relative(self.scene.follower.pose(), self.scene.target.pose())
 
     def contact(self) -> str | None:
-        """What the follower touches: the target ('target'), or in a drawn world also 'distractor',
-        'obstacle' or 'wall'; None when nothing."""
-        if self.drawn is not None:
-            return self.scene.touched_by(self.scene.follower)
-        follower, target = self.scene.follower.body, self.scene.target.body
-        touching = p.getContactPoints(bodyA=follower, bodyB=target, physicsClientId=self.scene.client)
-        return "target" if touching else None
+        """What the follower touches: 'target', 'distractor', 'obstacle' or 'wall' (the empty world's walls are
+        for the eye: only the target is there to touch); None when nothing."""
+        return self.scene.touched_by(self.scene.follower)
 
     def surroundings(self) -> dict:
-        """A drawn world's truth for a privileged driver that keeps clear: its pose, the room, the distractors
-        (the target it keeps at the standoff by its law)."""
-        if self.drawn is None:
-            return {}
+        """The world's truth for a privileged driver: the world, its pose, the room, the distractors (the target
+        it keeps at the standoff by its law)."""
         scene = self.scene
         poses = [robot.pose() for robot in scene.distractors]  # one query a robot, for both keys
-        return {"follower_pose": scene.follower.pose(), "room": self.drawn.room, "robot": scene.config.robot,
-                "distractors_xy": [pose[:2] for pose in poses],
-                "obstacles": self.drawn.layout.obstacles, "target_pose": scene.target.pose(),
+        return {"world": self.world, "follower_pose": scene.follower.pose(), "room": self.world.room,
+                "robot": scene.config.robot, "distractors_xy": [pose[:2] for pose in poses],
+                "obstacles": self.world.layout.obstacles, "target_pose": scene.target.pose(),
                 "distractor_poses": poses,
                 "driving": [self.driving.get(robot.body, (0.0, 0.0)) for robot in (scene.target, *scene.distractors)]}
 
     def free_range(self, hfov_deg: float) -> np.ndarray | None:
-        """The true free-range scan of the follower's view (envs/free_range.py); None in the empty world."""
-        if self.drawn is None:
+        """The true free-range scan of the follower's view (envs/free_range.py); None in a world that relocates,
+        whose room is endless."""
+        if self.world.relocates:
             return None
         scene = self.scene
         robots = [robot.pose()[:2] for robot in (*scene.distractors, scene.target)]
-        return free_ranges(scene.follower.pose(), self.drawn.room.half, self.drawn.layout.obstacles, robots, hfov_deg)
+        return free_ranges(scene.follower.pose(), self.world.room.half, self.world.layout.obstacles, robots, hfov_deg)
 
     def distractors_relative(self) -> np.ndarray:
         """(K, 3) each distractor seen from the follower: [forward, left, heading difference]."""
@@ -124,7 +119,7 @@ class ServoWorld:
 
     def tick(self, follower_command: np.ndarray, target_command: np.ndarray) -> None:
         """Command both robots (and any distractors) and run one camera period."""
-        if self.drawn is None:
+        if self.world.relocates:
             self._keep_room()
             v, w = float(target_command[0]), float(target_command[1])
         else:
@@ -139,7 +134,7 @@ class ServoWorld:
         """The scenario's command, turned away from walls, obstacles and robots (a drawn world has no relocation)."""
         scene = self.scene
         distractors = [robot.pose()[:2] for robot in scene.distractors]
-        return steer_target(scene.target.pose(), float(command[0]), float(command[1]), self.drawn.room,
+        return steer_target(scene.target.pose(), float(command[0]), float(command[1]), self.world.room,
                             scene.follower.pose(), distractors, self.standoff)
 
     def _command_distractors(self) -> None:

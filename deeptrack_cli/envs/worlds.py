@@ -1,9 +1,10 @@
-"""A drawn world for one episode: its room, obstacles, other robots and a start where everyone has room.
+"""One episode's world, every kind alike: its room, obstacles, other robots, the pair's start, its relocation rule.
 
-Everything is drawn from the episode's room stream ``(seed, episode, use, ROOM)``
-(deeptrack_cli/streams.py), apart from the plan's and the relocation's streams, so the start
-distance, standoff and the target's motion stay those of the same episode in the empty world,
-and a collection's rooms are never a benchmark's.
+``build_world`` makes it from the run's ``WorldSpec``. The empty world is the fixed room, its
+pair where the plan put it, and it relocates; a drawn world is drawn from the episode's room
+stream ``(seed, episode, use, ROOM)`` (deeptrack_cli/streams.py), apart from the plan's and
+the relocation's streams, so the start distance, standoff and the target's motion stay those of
+the same episode in the empty world, and a collection's rooms are never a benchmark's.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.configs.sim import SimConfig
-from deeptrack_cli.configs.world import WorldConfig
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.envs.steering import Room
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.obstacles import lay_out
@@ -29,18 +30,31 @@ DISTRACTOR_SPACING = 1.5  # m, a distractor starts at least this far from every 
 
 
 @dataclass(frozen=True)
-class DrawnWorld:
-    layout: Layout
-    room: Room
+class World:
+    """What an episode runs in; plain data, so a collection draws it once and hands it to its worker."""
+
+    layout: Layout  # what the scene builds
+    room: Room  # its walls and obstacles, as the robots' steering and the planners know them
     follower_start: np.ndarray
     target_start: np.ndarray
-    pilot_seeds: tuple[int, ...]
+    pilot_seeds: tuple[int, ...]  # one stream a distractor's pilot
+    relocates: bool  # the pair is carried to free floor before it nears a wall (the empty world's rule)
 
 
-def draw_world(world: WorldConfig, sim: SimConfig, seed: int, index: int, use: Stream,
-               start_relative: np.ndarray) -> DrawnWorld:
-    """The room of episode ``index`` of ``use``; the pair starts at ``start_relative`` (the plan's) with the
-    target in view."""
+def build_world(spec: WorldSpec, sim: SimConfig, seed: int, index: int, use: Stream, start_relative: np.ndarray,
+                fixed_start: tuple[np.ndarray, np.ndarray]) -> World:
+    """Episode ``index`` of ``use``'s world. The pair starts at ``start_relative`` (the plan's) with the target in
+    view: in the empty world at ``fixed_start`` (the plan's place in the fixed room), in a drawn one where its
+    room has space."""
+    if spec.relocates:
+        return World(Layout.fixed_room(sim.arena), Room(sim.arena.size / 2, ()), *fixed_start, (), True)
+    return draw_world(spec, sim, seed, index, use, start_relative)
+
+
+def draw_world(world: WorldSpec, sim: SimConfig, seed: int, index: int, use: Stream,
+               start_relative: np.ndarray) -> World:
+    """The drawn room of episode ``index`` of ``use``; the pair starts at ``start_relative`` with the target in
+    view."""
     kind = world.kind
     rng = stream(seed, index, use, ROOM)
     look = draw_room(rng)
@@ -50,7 +64,7 @@ def draw_world(world: WorldConfig, sim: SimConfig, seed: int, index: int, use: S
     distractors = _distractor_starts(rng, room, [follower, target], kind.distractors, index)
     layout = Layout(look, obstacles, tuple(distractors), kind.look == "same", int(rng.integers(2**31 - 1)))
     seeds = tuple(int(s) for s in rng.integers(0, 2**31 - 1, kind.distractors))
-    return DrawnWorld(layout, room, follower, target, seeds)
+    return World(layout, room, follower, target, seeds, False)
 
 
 def line_is_clear(room: Room, a: np.ndarray, b: np.ndarray) -> bool:

@@ -47,7 +47,7 @@ class PerturbedExpert(Policy):
         if velocity is None:
             velocity = np.array(follow(truth_estimate(self.truths[0]), self.context.standoff))
             velocity += self.rng.normal(0.0, [self.settings.noise_v, self.settings.noise_w])
-        if "room" in info:  # a drawn world: perturbed, yet clear of walls, obstacles and robots, as the expert
+        if not info["world"].relocates:  # a room with walls: perturbed, yet clear of them, obstacles and robots
             v, w = (float(x) for x in self.limited(*velocity))
             velocity = steer(info["follower_pose"], v, w, info["room"], info["distractors_xy"], FOLLOWER_CLEARANCE,
                              FOLLOWER_HORIZON, FOLLOWER_ROBOT_CLEARANCE)

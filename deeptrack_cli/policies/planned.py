@@ -79,7 +79,7 @@ class PlannedPolicy(Policy):
         truth = Truth.of(info)
         aim = aim_at(truth.distance, truth.bearing)
         law = self.limited(*follow(truth_estimate(truth), self.context.standoff, self.feed_forward))
-        if "room" not in info:
+        if info["world"].relocates:  # an endless room: nothing to plan round, the law on the truth
             return Action(law, aim=aim)
         planner = self._planner(info)
         pose = np.asarray(info["follower_pose"], dtype=np.float64)
@@ -120,7 +120,7 @@ class ExpertPolicy(PlannedPolicy):
         self.last_time: float | None = None
 
     def act(self, observation, info) -> Action:
-        if "room" not in info:  # nothing to plan round: the law on the truth, as the expert always drove there
+        if info["world"].relocates:  # nothing to plan round: the law on the truth, as the expert always drove there
             return super().act(observation, info)
         perception = info["perception"]
         dt = 0.0 if self.last_time is None else perception.time - self.last_time

@@ -22,6 +22,16 @@ class RoomLook:
     exposure: float  # gain on every pixel (1: as rendered)
     noise_std: float  # grey levels of Gaussian sensor noise
 
+    @classmethod
+    def of_arena(cls, arena: ArenaConfig) -> RoomLook:
+        """The fixed room's look: the arena's own textures and light, the frame as rendered."""
+        return cls(arena.texture_seed, tuple(arena.light_direction), 1.0, 0.0)
+
+    @property
+    def plain(self) -> bool:
+        """The camera gives the frame as rendered: no gain, no noise."""
+        return self.exposure == 1.0 and self.noise_std == 0.0
+
     def arena(self, arena: ArenaConfig) -> ArenaConfig:
         return dataclasses.replace(arena, texture_seed=self.texture_seed, light_direction=self.light_direction)
 
@@ -30,6 +40,8 @@ class RoomLook:
 
         Drawn in float32 and in place: this runs on every frame of a drawn world (half the time of
         float64 noise at 160x120)."""
+        if self.plain:
+            return rgb
         image = rgb.astype(np.float32)
         image *= np.float32(self.exposure)
         if self.noise_std > 0:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.configs.sim import ArenaConfig, SimConfig
 from deeptrack_cli.sim.arena import build_arena
 from deeptrack_cli.sim.bullet import p
 from deeptrack_cli.sim.camera import Camera
@@ -24,13 +24,19 @@ OTHER_TINTS = ((0.75, 0.25, 0.2, 1.0), (0.2, 0.4, 0.8, 1.0), (0.85, 0.85, 0.82, 
 
 @dataclass(frozen=True)
 class Layout:
-    """What a drawn world adds to the room: its look, its obstacles, its other robots."""
+    """What the scene builds of a world: the room's look, its obstacles, its other robots."""
 
     look: RoomLook
     obstacles: tuple[Obstacle, ...] = ()
     distractors: tuple[np.ndarray, ...] = ()  # start poses
     same_look: bool = False  # distractors look like the target
     noise_seed: int = 0  # the camera's noise stream
+    solid_walls: bool = True  # walls a robot meets (the empty world's are for the eye: the pair is relocated first)
+
+    @classmethod
+    def fixed_room(cls, arena: ArenaConfig) -> Layout:
+        """The empty world's room: the arena's own textures and light, a plain camera, walls for the eye."""
+        return cls(RoomLook.of_arena(arena), solid_walls=False)
 
 
 class Scene:
@@ -41,22 +47,24 @@ class Scene:
     """
 
     def __init__(self, config: SimConfig, layout: Layout | None = None):
+        """``layout``: the world's room (the empty world's fixed room when not given)."""
+        layout = layout or Layout.fixed_room(config.arena)
         self.config, self.layout = config, layout
         self.client = p.connect(p.DIRECT)
         p.setGravity(0, 0, -9.81, physicsClientId=self.client)
         p.setTimeStep(1.0 / config.physics_hz, physicsClientId=self.client)
-        arena = config.arena if layout is None else layout.look.arena(config.arena)
-        self.walls = build_arena(self.client, arena, solid_walls=layout is not None)[1:]
-        self.obstacles = build_obstacles(self.client, list(layout.obstacles)) if layout else []
+        arena = layout.look.arena(config.arena)
+        self.walls = build_arena(self.client, arena, solid_walls=layout.solid_walls)[1:]
+        self.obstacles = build_obstacles(self.client, list(layout.obstacles))
         self.follower = Robot(self.client, config.robot, np.array([0.0, 0.0, 0.0]), self.dt)
         self.target = Robot(self.client, config.robot, np.array([2.0, 0.0, 0.0]), self.dt, color=TARGET_TINT)
         self.distractors = [
             Robot(self.client, config.robot, pose, self.dt,
                   color=TARGET_TINT if layout.same_look else OTHER_TINTS[k % len(OTHER_TINTS)])
-            for k, pose in enumerate(layout.distractors if layout else ())]
+            for k, pose in enumerate(layout.distractors)]
         self.steps = 0  # physics steps run since the scene was made
         self.camera = Camera(self.client, config.camera, arena)
-        self.noise = stream(layout.noise_seed) if layout else None
+        self.noise = stream(layout.noise_seed)
 
     def __enter__(self) -> Scene:
         return self
@@ -145,9 +153,7 @@ class Scene:
     def capture_ids(self) -> tuple[np.ndarray, np.ndarray]:
         """The follower's frame (exposed as a drawn room's camera does) and the body id of every pixel."""
         rgb, ids = self.camera.capture(self.follower.pose())
-        if self.layout is not None:
-            rgb = self.layout.look.expose(rgb, self.noise)
-        return rgb, ids
+        return self.layout.look.expose(rgb, self.noise), ids
 
     def touched_by(self, robot: Robot) -> str | None:
         """What ``robot`` is in contact with — 'target', 'distractor', 'obstacle', 'wall' — or None (the

@@ -17,6 +17,7 @@ import gymnasium as gym
 
 from deeptrack_cli.configs.checks import kind_problem
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.configs.world import WorldSpec, fold_world
 from deeptrack_cli.errors import UserInputError
 
 FOLLOW_ID, STOP_AND_GO_ID = "deeptrack/Follow-v0", "deeptrack/StopAndGo-v0"
@@ -24,6 +25,9 @@ FOLLOW_OPTIONS = ("seed", "scenario", "scenario_file", "seconds", "camera_hz", "
                   "start_distance", "start_bearing_deg", "start_heading_deg", "hold_seconds", "v_range", "w_range",
                   "image_size", "physics_hz", "follower_v_range", "follower_w_max", "distance_band", "data", "model",
                   "world", "obstacles", "distractors", "distractor_look")
+# ``world`` takes a WorldSpec, its stored form or a name; the object options beside it override its counts
+WORLD_HINTS = {"world": WorldSpec | str | dict, **{key: typing.get_type_hints(WorldSpec)[key]
+                                                 for key in ("obstacles", "distractors", "distractor_look")}}
 STOP_AND_GO_OPTIONS = ("seed", "steps", "scenario", "scenario_file", "hold_min", "hold_max", "distance_band",
                        "data", "model")
 
@@ -33,14 +37,14 @@ def world_config(mode: str, known: tuple[str, ...], options: dict[str, Any]) -> 
     unknown = sorted(set(options) - set(known))
     if unknown:
         raise UserInputError(f"unknown keyword {unknown[0]!r} for the {mode} environment; known: {', '.join(known)}")
-    hints = typing.get_type_hints(TrackConfig)
+    hints = {**typing.get_type_hints(TrackConfig), **WORLD_HINTS}
     for key, value in options.items():  # each of its kind first: TrackConfig's rules take its values as typed
         wanted = kind_problem(value, hints[key])
         if wanted:
             raise UserInputError(f"keyword {key}={reprlib.repr(value)} of the {mode} environment must be {wanted}"
                                  f"{' (or None)' if _optional(hints[key]) else ''}")
     values = {key: tuple(value) if isinstance(value, list) else value for key, value in options.items()}
-    return TrackConfig(mode=mode, **values)
+    return TrackConfig(mode=mode, **fold_world(values))
 
 
 def _optional(hint: Any) -> bool:

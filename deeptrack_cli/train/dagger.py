@@ -25,8 +25,8 @@ from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.train import DaggerConfig
-from deeptrack_cli.configs.world import WorldConfig
-from deeptrack_cli.data.collect import check_world, collect
+from deeptrack_cli.configs.world import WorldSpec
+from deeptrack_cli.data.collect import collect, draw_worlds
 from deeptrack_cli.data.episodes.aggregate import aggregate_episodes
 from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.errors import UserInputError
@@ -57,7 +57,7 @@ def _dagger(config: DaggerConfig, resume: bool, on_stage: Callable[[str], None] 
     with open_episodes(config.data) as handle:
         first = collect_config_from_dict(json.loads(handle.attrs["config"]))
     for world in config.round_worlds:  # before anything is written
-        check_world(recording_config(config, first, None, 1, Path(config.out) / "unused.h5", world))
+        draw_worlds(recording_config(config, first, None, 1, Path(config.out) / "unused.h5", world))
     folder = open_run_folder(config.out, resume)
     check_resumable(folder, config)
     write_config(folder, {"dagger": config.to_dict()})
@@ -107,7 +107,7 @@ def _say(on_stage, text: str) -> None:
 
 
 def recording_config(config: DaggerConfig, first: CollectConfig, model: str | None, r: int, out: Path,
-                     world: WorldConfig | None = None) -> CollectConfig:
+                     world: WorldSpec | None = None) -> CollectConfig:
     """Round ``r``'s recording in ``world`` (the run's first world by default): the first dataset's collection,
     driven by ``model``. The i-th of several worlds records from seed 1000 + r + 100 i (``streams.dagger_seed``),
     so no two worlds draw the same plans and rooms."""
@@ -129,7 +129,7 @@ def _record(config: DaggerConfig, first: CollectConfig, model: str, r: int, stag
     return files
 
 
-def _per_world(stem: str, world: WorldConfig, config: DaggerConfig) -> Path:
+def _per_world(stem: str, world: WorldSpec, config: DaggerConfig) -> Path:
     """A round's file or folder for ``world``: ``stem`` alone when the run has one world (as before there were
     several), else ``stem_<world>``."""
     return Path(stem if not config.worlds else f"{stem}_{world.world}")
@@ -152,9 +152,7 @@ def _evaluate(config: DaggerConfig, model: str, stage: Path) -> dict:
         result = track(TrackConfig(mode="continuous", policies=("follower",), model=model,
                                    episodes=config.eval_episodes, seconds=config.eval_seconds, seed=config.eval_seed,
                                    scenario=config.eval_scenario, workers=config.workers, backend=config.backend,
-                                   ray_address=config.ray_address, out=str(out), world=world.world,
-                                   obstacles=world.obstacles, distractors=world.distractors,
-                                   distractor_look=world.distractor_look),
+                                   ray_address=config.ray_address, out=str(out), world=world),
                        resume=out.exists())
         s = result.summary["follower"]
         figures[world.world] = {name: s[name]["mean"] for name in EVAL_FIGURES}

@@ -14,15 +14,17 @@ from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.episodes.layout import EPISODE_ATTRS, EPISODES_GROUP, FORMAT_NAME, FORMAT_VERSION, episode_name
 from deeptrack_cli.data.episodes.record import write_episode_shard
 from deeptrack_cli.data.shards import finished_positions, merge_shard_files, root_attrs, shard_path
+from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.follower import Follower
 from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
 UNIT = "episode"
 
 
-def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=None,
+def collect_episodes(config: CollectConfig, worlds: list[World], parts: Path, out: Path, on_progress=None,
                      backend: Backend | None = None) -> tuple[int, int]:
-    """Record the missing episodes into ``parts``, merge them into ``out``; (recorded, resumed)."""
+    """Record the missing episodes, each in its world of ``worlds``, into ``parts``, merge them into ``out``;
+    (recorded, resumed)."""
     if config.continuous.driver_model:  # a bad checkpoint is one line now, not a fault in a worker
         Follower.load(config.continuous.driver_model)
     count = config.continuous.episodes
@@ -38,18 +40,19 @@ def collect_episodes(config: CollectConfig, parts: Path, out: Path, on_progress=
     if on_progress:
         on_progress(len(done), count)
     workers = min(config.resolved_workers, len(todo))
-    run_in_workers(_worker, [(config, index, parts) for index in todo], workers, tick, backend, shared=parts)
+    jobs = [(config, index, worlds[index], parts) for index in todo]
+    run_in_workers(_worker, jobs, workers, tick, backend, shared=parts)
     merge_episode_shards(config, parts, out)
     shutil.rmtree(parts)
     return len(todo), len(done)
 
 
-def _worker(config: CollectConfig, index: int, parts: Path) -> int:
+def _worker(config: CollectConfig, index: int, world: World, parts: Path) -> int:
     if config.continuous.driver_model and in_worker():
         import torch
 
         torch.set_num_threads(1)  # one core a worker for the learned driver's network
-    write_episode_shard(config, index, parts)
+    write_episode_shard(config, index, parts, world)
     report(index)
     return index
 

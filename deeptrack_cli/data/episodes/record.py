@@ -28,6 +28,7 @@ from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import FollowSpec, recording_spec
 from deeptrack_cli.envs.rollout import rollout
+from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.files import temporary_beside
 from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
@@ -52,8 +53,10 @@ def make_driver(config: CollectConfig, index: int, context: PolicyContext):
     return PerturbedExpert(context, settings, rng)
 
 
-def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame=None) -> Path:
-    """Record episode ``index`` into its shard (a fresh scene: it depends on nothing else)."""
+def write_episode_shard(config: CollectConfig, index: int, parts: Path, world: World | None = None,
+                        on_frame=None) -> Path:
+    """Record episode ``index`` into its shard (a fresh scene: it depends on nothing else), in its ``world``
+    (the collection's, drawn once; drawn here when not given)."""
     spec = recording_spec(config)
     plan = spec.plan(index)
     driver = make_driver(config, index, driver_context(spec, plan.standoff))
@@ -79,7 +82,8 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, on_frame
 
         env = FollowEnv(spec)
         try:
-            episode = rollout(env, driver, episode=index, on_step=keep)
+            world = world or spec.world_of(index)
+            episode = rollout(env, driver, episode=index, on_step=keep, options={"world": world})
         finally:
             env.close()
             silhouettes.close()

@@ -12,8 +12,6 @@ import numpy as np
 
 from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode
 from deeptrack_cli.envs.follow_spec import FollowSpec
-from deeptrack_cli.envs.plans import servo_plan
-from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.viz.losses import plot_loss
 
 LOSSES_FOLDER = "losses"
@@ -24,17 +22,16 @@ def loss_picture_path(folder: Path, policy: str, index: int) -> Path:
 
 
 def draw_losses(spec: FollowSpec, folder: Path, episodes: dict[str, list[ServoEpisode]]) -> list[Path]:
-    """One picture for every lost episode of every policy (none in the empty world); the paths written."""
-    if spec.world.is_empty:
+    """One picture for every lost episode of every policy (none in a world that relocates: its room is endless);
+    the paths written."""
+    if spec.world.relocates:
         return []
     written = []
     for policy, runs in episodes.items():
         for index, episode in enumerate(runs):
             if episode.lost_reason is None or len(episode.time) < 2:
                 continue
-            draw = spec.draw_of(index)
-            plan = servo_plan(draw, spec.sim, spec.setting, index)
-            room = draw_world(spec.world, spec.sim, draw.seed, index, draw.stream, plan.start_relative).room
+            room = spec.world_of(index).room
             distractors = np.asarray(episode.distractors) if isinstance(episode, WorldEpisode) and \
                 episode.distractors else None
             count = min(len(episode.time), len(episode.follower_path), len(episode.target_path))
