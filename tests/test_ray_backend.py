@@ -91,7 +91,7 @@ def test_a_collection_on_ray_equals_the_local_one(ray_instance, tiny_dataset, tm
     assert json.loads(h5py.File(out, "r").attrs["config"])["backend"] == "ray"
 
 
-def _killed_once(config, position, parts):
+def _killed_once(config, position, world, parts):
     """The collection's job, but its worker kills itself after the second pair of position 1, once."""
     marker = parts.parent / f"killed_{position}"
 
@@ -101,7 +101,7 @@ def _killed_once(config, position, parts):
             marker.touch()
             os.kill(os.getpid(), signal.SIGKILL)
 
-    write_shard(config, position, parts, on_pair=on_pair)
+    write_shard(config, position, parts, on_pair=on_pair, world=world)
     return position
 
 

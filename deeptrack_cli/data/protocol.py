@@ -13,6 +13,7 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.robot_labels import label_row
+from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
 from deeptrack_cli.envs.pair_world import pair_world
 from deeptrack_cli.envs.rollout import episode_steps
@@ -49,7 +50,8 @@ def collect_pairs(config: CollectConfig, position: int, world: World | None = No
     env = PairProtocolEnv(config)
     silhouettes = Silhouettes(config.sim)
     context = PolicyContext(mode=STOP_AND_GO, camera=config.sim.camera, classes=np.asarray(config.classes),
-                            step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range)
+                            step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range,
+                            limits=top_speeds(config.sim.robot))
     try:
         options = {"world": world or pair_world(config, position, config.seed)}
         for protocol, answer in episode_steps(env, make_policy("copy", context), episode=position, options=options):

@@ -12,10 +12,12 @@ obstacles and other robots it steers around (``steering.steer``).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from deeptrack_cli.envs.steering import Room, steer
+from deeptrack_cli.sim.scene import Scene
 
 REPLAN_SECONDS = 8.0
 ARRIVED = 0.35  # m
@@ -78,3 +80,16 @@ class DistractorPilot:
     def _near_target(self, target: np.ndarray) -> np.ndarray:
         angle = self.rng.uniform(-math.pi, math.pi)
         return target[:2] + self.rng.uniform(0.9, 1.4) * np.array([math.cos(angle), math.sin(angle)])
+
+
+def pilot_answers(scene: Scene, pilots: Sequence[DistractorPilot], period: float
+                  ) -> tuple[list[np.ndarray], list[tuple[float, float]]]:
+    """Where each distractor of ``scene`` stands and what its pilot answers for the next ``period``, every pilot
+    seeing the others where they stand now: the one way distractors are driven, in both modes."""
+    follower, target = scene.follower.pose(), scene.target.pose()
+    poses = [robot.pose() for robot in scene.distractors]
+    answers = []
+    for k, pilot in enumerate(pilots):
+        others = [pose[:2] for j, pose in enumerate(poses) if j != k]
+        answers.append(pilot.command(poses[k], follower, target, others, period))
+    return poses, answers

@@ -29,7 +29,7 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.domain.velocities import class_velocity, uniform_velocity
-from deeptrack_cli.envs.distractors import DistractorPilot
+from deeptrack_cli.envs.distractors import DistractorPilot, pilot_answers
 from deeptrack_cli.envs.steering import Room, arc
 from deeptrack_cli.envs.worlds import World, build_world, line_is_clear
 from deeptrack_cli.sim.pose import compose
@@ -212,14 +212,11 @@ class DrawnPairs:
     def _command_distractors(self, scene: Scene, kept: np.ndarray) -> dict[int, tuple[float, float]]:
         """Each distractor's pilot answers; one whose arc would come nearer the pair than ROBOT_KEEP stops. What
         each was commanded, by body id."""
-        follower, target = scene.follower.pose(), scene.target.pose()
-        poses = [robot.pose() for robot in scene.distractors]
+        poses, answers = pilot_answers(scene, self.pilots, PILOT_PERIOD)
         commanded = {}
-        for k, (robot, pilot) in enumerate(zip(scene.distractors, self.pilots, strict=True)):
-            others = [pose[:2] for j, pose in enumerate(poses) if j != k]
-            v, w = pilot.command(poses[k], follower, target, others, PILOT_PERIOD)
-            limit = min(ROBOT_KEEP, nearest(poses[k][None, :2], kept))  # one already nearer may only go away
-            if v != 0 and nearest(arc(poses[k], v, w, VETO_HORIZON), kept) < limit:
+        for robot, pose, (v, w) in zip(scene.distractors, poses, answers, strict=True):
+            limit = min(ROBOT_KEEP, nearest(pose[None, :2], kept))  # one already nearer may only go away
+            if v != 0 and nearest(arc(pose, v, w, VETO_HORIZON), kept) < limit:
                 v, w = 0.0, 0.0
             scene.command(robot, v, w)
             commanded[robot.body] = (float(v), float(w))

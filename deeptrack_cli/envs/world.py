@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from deeptrack_cli.envs.distractors import DistractorPilot
+from deeptrack_cli.envs.distractors import DistractorPilot, pilot_answers
 from deeptrack_cli.envs.free_range import free_ranges
 from deeptrack_cli.envs.steering import steer_target
 from deeptrack_cli.envs.worlds import World
@@ -139,13 +139,10 @@ class ServoWorld:
 
     def _command_distractors(self) -> None:
         scene = self.scene
-        follower, target = scene.follower.pose(), scene.target.pose()
-        poses = [robot.pose() for robot in scene.distractors]
-        for k, (robot, pilot) in enumerate(zip(scene.distractors, self.pilots, strict=True)):
-            others = [pose[:2] for j, pose in enumerate(poses) if j != k]
-            command = pilot.command(poses[k], follower, target, others, self.period)
-            scene.command(robot, *command)
-            self.driving[robot.body] = (float(command[0]), float(command[1]))
+        _poses, answers = pilot_answers(scene, self.pilots, self.period)
+        for robot, (v, w) in zip(scene.distractors, answers, strict=True):
+            scene.command(robot, v, w)
+            self.driving[robot.body] = (float(v), float(w))
 
     def _keep_room(self) -> None:
         sim = self.scene.config

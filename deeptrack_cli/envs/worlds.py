@@ -9,6 +9,7 @@ the same episode in the empty world, and a collection's rooms are never a benchm
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -29,7 +30,7 @@ START_CLEARANCE = 0.6  # m, from a wall or an obstacle's edge, for every robot a
 DISTRACTOR_SPACING = 1.5  # m, a distractor starts at least this far from every other robot
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class World:
     """What an episode runs in; plain data, so a collection draws it once and hands it to its worker."""
 
@@ -39,6 +40,24 @@ class World:
     target_start: np.ndarray
     pilot_seeds: tuple[int, ...]  # one stream a distractor's pilot
     relocates: bool  # the pair is carried to free floor before it nears a wall (the empty world's rule)
+
+    def __eq__(self, other: object) -> bool:
+        """Field by field, the poses' arrays by their values (two builds of one episode's world are equal)."""
+        if not isinstance(other, World):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    __hash__ = None  # mutable arrays inside: not a dict key
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return bool(np.array_equal(a, b))
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if dataclasses.is_dataclass(a) and dataclasses.is_dataclass(b) and type(a) is type(b):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    return a == b
 
 
 def build_world(spec: WorldSpec, sim: SimConfig, seed: int, index: int, use: Stream, start_relative: np.ndarray,

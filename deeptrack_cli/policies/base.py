@@ -126,7 +126,7 @@ class Policy:
         return Action(np.asarray(self.context.classes[k], dtype=np.float64), k)
 
     def limited(self, v: float, w: float) -> np.ndarray:
-        """(v, w) within the follower's limits (continuous mode)."""
+        """(v, w) within the follower's limits (in stop-and-go the robot's top speeds, ``envs.limits.top_speeds``)."""
         return self.context.limits.clip(v, w)
 
 

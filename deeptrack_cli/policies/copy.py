@@ -8,9 +8,7 @@ the method's ceiling. Both read the truth, so both are privileged.
 
 from __future__ import annotations
 
-import numpy as np
-
-from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, register
+from deeptrack_cli.policies.base import Action, Policy, register
 
 
 @register("copy")
@@ -19,9 +17,7 @@ class CopyPolicy(Policy):
 
     def act(self, observation, info) -> Action:
         v_t, w_t = info["target_velocity"]
-        if self.context.mode == CONTINUOUS:
-            return Action(self.limited(float(v_t), float(w_t)))
-        return Action(np.asarray(info["target_velocity"], dtype=np.float64))
+        return Action(self.limited(float(v_t), float(w_t)))
 
 
 @register("oracle")
@@ -31,7 +27,5 @@ class OraclePolicy(Policy):
 
     def act(self, observation, info) -> Action:
         action = self.class_action(info["target_velocity"])
-        if self.context.mode == CONTINUOUS:
-            k = action.predicted_class
-            return Action(self.limited(*action.velocity), k, note=f"class {k}")
-        return action
+        k = action.predicted_class
+        return Action(self.limited(*action.velocity), k, note=f"class {k}")

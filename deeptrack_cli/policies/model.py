@@ -16,20 +16,21 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.checkpoint import check_classes, checkpoint_classes, load_checkpoint, models_from_checkpoint
 from deeptrack_cli.model.ensemble import EnsemblePredictor
 from deeptrack_cli.model.inference import PairPredictor, answer_classes, answer_velocities
-from deeptrack_cli.policies.base import CONTINUOUS, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.base import CONTINUOUS, STOP_AND_GO, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.history import Frame, FrameBuffer
 
 
 @register("model")
 class ModelPolicy(Policy):
+    """On the pair of the paper's protocol (stop-and-go mode)."""
+
+    modes = frozenset({STOP_AND_GO})
     is_classifier = True
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
         models = models_from_checkpoint(self.checked(context))
         self.predictor = PairPredictor(models[0]) if len(models) == 1 else EnsemblePredictor(models)
-        self.frames_back = max(1, round(context.step_seconds * context.camera_hz)) if context.mode == CONTINUOUS else 0
-        self.history = FrameBuffer(self.frames_back + 1)
 
     @staticmethod
     def checked(context: PolicyContext) -> dict:
@@ -51,17 +52,32 @@ class ModelPolicy(Policy):
     def network_seconds(self) -> float:
         return self.predictor.seconds
 
+    def frame_pair(self, observation) -> tuple[np.ndarray, np.ndarray]:
+        """The two frames the network compares: the protocol's I1 and I2."""
+        image1, image2 = observation["image"]
+        return image1, image2
+
+    def act(self, observation, info) -> Action:
+        outputs = self.predictor(*self.frame_pair(observation))
+        k = int(answer_classes(outputs, self.context.classes)[0])
+        velocity = np.asarray(answer_velocities(outputs, self.context.classes)[0], dtype=np.float64)
+        return Action(self.limited(*velocity), k, note=f"class {k}")
+
+
+@register("model")
+class StreamModelPolicy(ModelPolicy):
+    """At camera rate (continuous mode): the frame a dataset step back beside the newest."""
+
+    modes = frozenset({CONTINUOUS})
+
+    def __init__(self, context: PolicyContext):
+        super().__init__(context)
+        self.frames_back = max(1, round(context.step_seconds * context.camera_hz))
+        self.history = FrameBuffer(self.frames_back + 1)
+
     def reset(self) -> None:
         self.history.clear()
 
-    def act(self, observation, info) -> Action:
-        if self.context.mode == CONTINUOUS:
-            self.history.push(Frame(float(observation["time"][0]), observation["image"]))
-            outputs = self.predictor(self.history.oldest_within(self.frames_back).image, observation["image"])
-        else:
-            outputs = self.predictor(*observation["image"])
-        k = int(answer_classes(outputs, self.context.classes)[0])
-        velocity = np.asarray(answer_velocities(outputs, self.context.classes)[0], dtype=np.float64)
-        if self.context.mode == CONTINUOUS:
-            return Action(self.limited(*velocity), k, note=f"class {k}")
-        return Action(velocity, k)
+    def frame_pair(self, observation) -> tuple[np.ndarray, np.ndarray]:
+        self.history.push(Frame(float(observation["time"][0]), observation["image"]))
+        return self.history.oldest_within(self.frames_back).image, observation["image"]

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from deeptrack_cli.control.law import SEARCH_TURN
-from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, STOP_AND_GO, Action, Policy, PolicyContext, register
 from deeptrack_cli.vision.detection import (
     MIN_ASPECT,
     MIN_FILL,
@@ -50,21 +50,20 @@ def find_target(image: np.ndarray, previous: tuple[float, float] | None = None) 
 
 @register("visual-servo")
 class VisualServoPolicy(Policy):
+    """At camera rate (continuous mode)."""
+
+    modes = frozenset({CONTINUOUS})
+
     def __init__(self, context: PolicyContext):
         super().__init__(context)
-        self.last: tuple[float, float] | None = None  # (centre x, height) px
-        self.last_bearing = 0.0
-        self.goal: float | None = None  # stop-and-go: the distance to keep, seen in the first frame
+        self.reset()
 
     def reset(self) -> None:
-        self.last, self.last_bearing, self.goal = None, 0.0, None
+        self.last: tuple[float, float] | None = None  # (centre x, height) px
+        self.last_bearing = 0.0
 
     def act(self, observation, info) -> Action:
-        if self.context.mode == CONTINUOUS:
-            return self._at_camera_rate(observation["image"])
-        return self._stop_and_go(*observation["image"])
-
-    def _at_camera_rate(self, image: np.ndarray) -> Action:
+        image = observation["image"]
         mask = dark_mask(image)
         box = most_like(find_boxes(image, mask, MIN_ASPECT, MIN_FILL), image.shape[1], self.last)
         if box is None:
@@ -78,7 +77,23 @@ class VisualServoPolicy(Policy):
         aim = (self.context.camera.mount_x + z, z * math.tan(bearing))  # the blob's base, in the base frame
         return Action(velocity, detection=box, note=note, aim=aim)
 
-    def _stop_and_go(self, image1: np.ndarray, image2: np.ndarray) -> Action:
+
+@register("visual-servo")
+class PairVisualServoPolicy(Policy):
+    """On the pair of the paper's protocol (stop-and-go mode)."""
+
+    modes = frozenset({STOP_AND_GO})
+
+    def __init__(self, context: PolicyContext):
+        super().__init__(context)
+        self.reset()
+
+    def reset(self) -> None:
+        self.last: tuple[float, float] | None = None  # (centre x, height) px
+        self.goal: float | None = None  # the distance to keep, seen in the first frame
+
+    def act(self, observation, info) -> Action:
+        image1, image2 = observation["image"]
         step = self.context.step_seconds
         if self.goal is None:
             self.last = find_target(image1)

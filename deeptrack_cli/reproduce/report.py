@@ -15,6 +15,7 @@ from pathlib import Path
 from markdown_it import MarkdownIt
 
 from deeptrack_cli.configs.train import default_preset
+from deeptrack_cli.configs.world import stored_world
 from deeptrack_cli.files import write_text
 from deeptrack_cli.provenance import DISTRIBUTION
 from deeptrack_cli.reproduce.pipeline import STAGES_FILE, Paths
@@ -247,7 +248,7 @@ def worlds_section(root: Path) -> list[str]:
     for folder in folders:
         payload = json.loads((folder / "track.json").read_text())
         cfg = payload["config"]
-        lines += [f"### World '{cfg['world']}': {cfg['episodes']} episodes of {cfg['seconds']:g} s", ""]
+        lines += [f"### World '{stored_world(cfg).world}': {cfg['episodes']} episodes of {cfg['seconds']:g} s", ""]
         rows = []
         for name, s in payload["summary"].items():
             lost = Counter(row["lost_reason"] for row in payload["episodes"][name] if row["lost_reason"])

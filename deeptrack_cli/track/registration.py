@@ -25,9 +25,8 @@ FOLLOW_OPTIONS = ("seed", "scenario", "scenario_file", "seconds", "camera_hz", "
                   "start_distance", "start_bearing_deg", "start_heading_deg", "hold_seconds", "v_range", "w_range",
                   "image_size", "physics_hz", "follower_v_range", "follower_w_max", "distance_band", "data", "model",
                   "world", "obstacles", "distractors", "distractor_look")
-# ``world`` takes a WorldSpec, its stored form or a name; the object options beside it override its counts
-WORLD_HINTS = {"world": WorldSpec | str | dict, **{key: typing.get_type_hints(WorldSpec)[key]
-                                                 for key in ("obstacles", "distractors", "distractor_look")}}
+# the object options beside ``world`` override its counts
+WORLD_HINTS = {key: typing.get_type_hints(WorldSpec)[key] for key in ("obstacles", "distractors", "distractor_look")}
 STOP_AND_GO_OPTIONS = ("seed", "steps", "scenario", "scenario_file", "hold_min", "hold_max", "distance_band",
                        "data", "model")
 
@@ -39,12 +38,17 @@ def world_config(mode: str, known: tuple[str, ...], options: dict[str, Any]) -> 
         raise UserInputError(f"unknown keyword {unknown[0]!r} for the {mode} environment; known: {', '.join(known)}")
     hints = {**typing.get_type_hints(TrackConfig), **WORLD_HINTS}
     for key, value in options.items():  # each of its kind first: TrackConfig's rules take its values as typed
-        wanted = kind_problem(value, hints[key])
+        wanted = kind_problem(value, hints[key]) if key != "world" else _world_problem(value)
         if wanted:
             raise UserInputError(f"keyword {key}={reprlib.repr(value)} of the {mode} environment must be {wanted}"
                                  f"{' (or None)' if _optional(hints[key]) else ''}")
     values = {key: tuple(value) if isinstance(value, list) else value for key, value in options.items()}
     return TrackConfig(mode=mode, **fold_world(values))
+
+
+def _world_problem(value: Any) -> str | None:
+    """``world`` takes a name, a WorldSpec or its stored form (a dict of its fields)."""
+    return None if isinstance(value, str | dict | WorldSpec) else "a string (a world's name), a WorldSpec or its dict"
 
 
 def _optional(hint: Any) -> bool:

@@ -14,6 +14,7 @@ import numpy as np
 from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec, stop_and_go_spec
 from deeptrack_cli.envs.stop_and_go_episode import Episode
@@ -45,7 +46,7 @@ def policy_context(spec: StopAndGoSpec, model_path: str | None) -> PolicyContext
     collect = spec.collect
     return PolicyContext(mode=STOP_AND_GO, camera=collect.sim.camera, classes=np.asarray(collect.classes),
                          step_seconds=collect.step_seconds, model_path=model_path, v_range=collect.v_range,
-                         w_range=collect.w_range)
+                         w_range=collect.w_range, limits=top_speeds(collect.sim.robot))
 
 
 @dataclass
@@ -95,7 +96,7 @@ def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int,
     check_policy_names(config.policies, STOP_AND_GO)
     spec = stop_and_go_spec(config, collect)
     for name in config.policies:  # a missing, foreign or unsafe checkpoint is refused before any work
-        REGISTRY[name].check_setup(policy_context(spec, config.model))
+        REGISTRY.check_setup(name, policy_context(spec, config.model))
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
         folder = open_run_folder(config.out, resume)
         write_config(folder, {"track": config.to_dict(), "collect": collect.to_dict()})

@@ -86,7 +86,7 @@ def track_continuous(config: TrackConfig, collect: CollectConfig, resume: bool =
     check_policy_names(config.policies, CONTINUOUS)
     setup = ServoSetup(config, track_spec(config, collect))
     for name in config.policies:  # a missing or unfit checkpoint is refused before any work
-        REGISTRY[name].check_setup(policy_context(setup.spec, config.model, config))
+        REGISTRY.check_setup(name, policy_context(setup.spec, config.model, config))
     sections = {"track": config.to_dict(), "collect": collect.to_dict(), "sim": dataclasses.asdict(setup.spec.sim),
                 "start_ranges": start_ranges(config)}
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
