@@ -6,7 +6,7 @@ import pytest
 
 from deeptrack_cli.configs.train import CVConfig, TrainConfig
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.formats import EPISODES, PAIRS
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO
 from deeptrack_cli.train.cross_validation import cross_validate
 from deeptrack_cli.train.kinds import dataset_kind
 from tests.pins import pins
@@ -17,10 +17,10 @@ EPISODES_TRAIN = dict(preset="follower-tiny", epochs=1, batch_size=8, threads=1)
 
 
 def test_each_file_is_asked_its_kind(tiny_dataset, tiny_episodes, tmp_path):
-    assert dataset_kind(tiny_dataset).name == PAIRS and dataset_kind(tiny_dataset).unit == "position"
-    assert dataset_kind(tiny_episodes).name == EPISODES and dataset_kind(tiny_episodes).unit == "episode"
+    assert dataset_kind(tiny_dataset).name == STOP_AND_GO and dataset_kind(tiny_dataset).unit == "position"
+    assert dataset_kind(tiny_episodes).name == CONTINUOUS and dataset_kind(tiny_episodes).unit == "episode"
     missing = tmp_path / "none.h5"
-    assert dataset_kind(missing).name == PAIRS  # the pair reader says what is wrong with it
+    assert dataset_kind(missing).name == STOP_AND_GO  # the pair reader says what is wrong with it
     with pytest.raises(UserInputError, match="does not exist"):
         dataset_kind(missing).open(missing)
     with dataset_kind(tiny_episodes).open(tiny_episodes) as handle:

@@ -10,7 +10,7 @@ import typer
 
 from deeptrack_cli.cli.common import ProgressReporter, user_errors
 from deeptrack_cli.cli.options import ConfigSource, config_command, field_options
-from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, parse_image_size
+from deeptrack_cli.configs.collect import CollectConfig, parse_image_size
 from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.relabel import RelabelConfig
 from deeptrack_cli.configs.world import WorldSpec
@@ -44,29 +44,22 @@ def collect_command(
     """
     with user_errors():
         changes: dict = {}
-        continuous = (source.given.get("mode") or source.from_file.get("mode")) == "continuous"
-        size = parse_image_size(image_size) if image_size is not None else None
-        if size is None and continuous and "sim" not in source.from_file:
-            size = CONTINUOUS_IMAGE_SIZE
-        if size is not None:
-            changes["sim"] = {"camera": {"width": size[0], "height": size[1]}}
         if classes is not None:
             changes.update(classes=load_class_file(classes).tolist(), classes_file=classes)
+        if image_size is not None:
+            changes["sim"] = {"camera": dict(zip(("width", "height"), parse_image_size(image_size), strict=True))}
         config = source.build(**changes)
         start_early(config.backend, config.ray_address, config.workers)
         # torch, pybullet: after Ray's start, so that the two overlap (and --help is quick)
-        from deeptrack_cli.data.collect import collect
+        from deeptrack_cli.data.collect import collect, recording
 
-        with ProgressReporter("collect", "episodes" if config.mode == "continuous" else "pairs") as progress:
+        kind = recording(config.mode)
+        if image_size is None and "sim" not in source.from_file and kind.camera_size:  # the mode's own camera
+            changes["sim"] = {"camera": dict(zip(("width", "height"), kind.camera_size, strict=True))}
+            config = source.build(**changes)
+        with ProgressReporter("collect", kind.unit) as progress:
             result = collect(config, on_progress=progress)
-    if result.pairs_collected == 0:
-        typer.echo(f"{result.path} is already complete for this config; nothing to do")
-    elif config.mode == "continuous":
-        resumed = f" (kept {result.positions_resumed} finished episodes)" if result.positions_resumed else ""
-        typer.echo(f"wrote {result.path}: {config.continuous.episodes} episodes{resumed}")
-    else:
-        resumed = f" (kept {result.positions_resumed} finished positions)" if result.positions_resumed else ""
-        typer.echo(f"wrote {result.path}: {config.pairs} pairs at {config.positions} positions{resumed}")
+    typer.echo(result.describe(config))
 
 
 @config_command(RelabelConfig, "relabel", field_options(RelabelConfig))

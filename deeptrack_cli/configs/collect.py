@@ -10,13 +10,14 @@ from typing import Any
 
 from deeptrack_cli.configs.backend import BACKEND_FIELDS, LOCAL, check_backend
 from deeptrack_cli.configs.checks import require, require_choice, require_finite, require_seeds
-from deeptrack_cli.configs.episodes import COLLECT_MODES, EpisodeSettings
+from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.configs.world import WorldSpec, store_world
 from deeptrack_cli.domain.classes import PAPER_CLASSES, validate_table
 from deeptrack_cli.domain.placements import choose_placements, placement_grid
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO, mode_name
 
 SAMPLING_MODES = ("uniform", "classes")
 COMPRESSIONS = ("gzip", "lzf", "none")
@@ -51,9 +52,9 @@ class CollectConfig:
     compression: str = "gzip"  # HDF5 filter for the images (see benchmarks/compression.py)
     compression_level: int = 1  # gzip level
     overwrite: bool = False  # replace an existing file made with another config
-    # 'pairs': the paper's protocol at every position; 'continuous': episodes of the continuous
-    # world, the follower driven by the perturbed expert (160x120 unless --image-size)
-    mode: str = "pairs"
+    # 'stop-and-go': pairs of the paper's protocol at every position ('pairs' reads the same); 'continuous':
+    # episodes of the continuous world, the follower driven by the perturbed expert (160x120 unless --image-size)
+    mode: str = STOP_AND_GO
     continuous: EpisodeSettings = field(default_factory=EpisodeSettings)
     # the world the pairs or episodes are recorded in (--world, --obstacles, --distractors, --distractor-look)
     world: WorldSpec = field(default_factory=WorldSpec)
@@ -62,7 +63,8 @@ class CollectConfig:
     def __post_init__(self) -> None:
         require_finite(self)
         require_seeds(self)
-        require_choice(self.mode, COLLECT_MODES, "--mode")
+        object.__setattr__(self, "mode", mode_name(self.mode))
+        require_choice(self.mode, MODES, "--mode")
         require(self.pairs >= 1, f"--pairs must be at least 1, got {self.pairs}")
         require(self.positions >= 1, f"--positions must be at least 1, got {self.positions}")
         fitting = self.pairs - self.pairs % self.positions or self.positions
@@ -91,7 +93,7 @@ class CollectConfig:
     @property
     def world_sim(self) -> SimConfig:
         """The scene as it runs: a continuous collection runs its physics at ``continuous.physics_hz``."""
-        if self.mode == "continuous":
+        if self.mode == CONTINUOUS:
             return dataclasses.replace(self.sim, physics_hz=self.continuous.physics_hz)
         return self.sim
 
@@ -107,7 +109,7 @@ class CollectConfig:
         the empty world its world, so their files and fingerprints are those of the collections made
         before continuous mode and the drawn worlds."""
         data = dataclasses.asdict(self)
-        if self.mode == "pairs":
+        if self.mode == STOP_AND_GO:
             del data["mode"], data["continuous"]
         return store_world(data, self.world)
 
@@ -132,7 +134,7 @@ CONTINUOUS_IMAGE_SIZE = (160, 120)
 
 def continuous_collect_config(**settings: Any) -> CollectConfig:
     """A continuous collection (``EpisodeSettings`` fields as keywords) with the continuous camera."""
-    base = CollectConfig(mode="continuous", continuous=EpisodeSettings(**settings))
+    base = CollectConfig(mode=CONTINUOUS, continuous=EpisodeSettings(**settings))
     return dataclasses.replace(base, sim=with_image_size(base.sim, *CONTINUOUS_IMAGE_SIZE))
 
 

@@ -13,7 +13,6 @@ from typing import Any
 
 from deeptrack_cli.configs.checks import require, require_finite
 
-COLLECT_MODES = ("pairs", "continuous")
 EPISODE_SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go")
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -11,13 +12,10 @@ from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.collect import parse_image_size
 from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.configs.world import WorldSpec, fold_world
+from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO
 
-MODES = ("stop-and-go", "continuous")
 SCENARIOS = ("classes", "uniform", "file")  # stop-and-go
 CONTINUOUS_SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go", "file")
-DEFAULT_POLICIES = {"stop-and-go": ("oracle", "still", "visual-servo", "model"),
-                    "continuous": ("expert", "pose-feedback", "copy", "visual-servo", "still")}
-DEFAULT_SCENARIO = {"stop-and-go": "classes", "continuous": "uniform"}
 FOLLOWER_V_RANGE = (-0.2, 0.7)  # m/s, what a continuous follower may be sent (it may back off)
 FOLLOWER_W_MAX = 1.0  # rad/s, either way
 
@@ -86,31 +84,31 @@ class TrackConfig:
         require_seeds(self)
         check_backend(self.backend, self.ray_address)
         require_choice(self.mode, MODES, "--mode")
+        rules = TRACK_MODES[self.mode]  # the one place a track config asks its mode
         # the mode's defaults, written into the config so a run folder shows what ran
         if self.policies is None:
-            object.__setattr__(self, "policies", DEFAULT_POLICIES[self.mode])
+            object.__setattr__(self, "policies", rules.policies)
         if self.scenario is None:
-            object.__setattr__(self, "scenario", DEFAULT_SCENARIO[self.mode])
+            object.__setattr__(self, "scenario", rules.scenario)
         require(len(self.policies) >= 1, "--policy needs at least one policy")
-        if self.mode == "continuous":
-            self._check_continuous()
-            return
+        require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
+        require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
+        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
+        rules.check(self)
+
+    def _check_stop_and_go(self) -> None:
         require(self.world == WorldSpec(),
                 f"--world {self.world.world} and the object options run in --mode continuous only")
         require(self.steps >= 1, f"--steps must be at least 1, got {self.steps}")
-        require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
         require_choice(self.scenario, SCENARIOS, "--scenario", " in stop-and-go mode")
         require(self.scenario != "file" or bool(self.scenario_file),
                 "--scenario file needs --scenario-file with one 'v, w' a line")
         require(1 <= self.hold_min <= self.hold_max, "hold steps must satisfy 1 <= hold_min <= hold_max")
-        require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
-        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
 
     def _check_continuous(self) -> None:
         require_choice(self.scenario, CONTINUOUS_SCENARIOS, "--scenario", " in continuous mode")
         require(self.scenario != "file" or bool(self.scenario_file),
                 "--scenario file needs --scenario-file with one 't, v, w' a line")
-        require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
         require(1.0 <= self.seconds <= 3600.0, f"--seconds {self.seconds} is outside 1..3600")
         require(1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60")
         require(0 < self.lost_seconds <= self.seconds, f"--lost-seconds {self.lost_seconds} is outside (0, --seconds]")
@@ -130,8 +128,6 @@ class TrackConfig:
         require(self.follower_v_range[0] <= 0 < self.follower_v_range[1],
                 f"--follower-v-range {self.follower_v_range} must satisfy low <= 0 < high")
         require(self.follower_w_max > 0, f"--follower-w-max must be positive, got {self.follower_w_max}")
-        require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
-        require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
         planner_config(self.planner)
         tracker_config(self.tracker)
         if self.image_size is not None:
@@ -139,3 +135,19 @@ class TrackConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class TrackMode:
+    """What a track config of one mode runs by default, and its own checks."""
+
+    policies: tuple[str, ...]
+    scenario: str
+    check: Callable[[TrackConfig], None]
+
+
+TRACK_MODES = {
+    STOP_AND_GO: TrackMode(("oracle", "still", "visual-servo", "model"), "classes", TrackConfig._check_stop_and_go),
+    CONTINUOUS: TrackMode(("expert", "pose-feedback", "copy", "visual-servo", "still"), "uniform",
+                          TrackConfig._check_continuous),
+}

@@ -12,7 +12,7 @@ from deeptrack_cli.configs.network import ModelConfig
 from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 from deeptrack_cli.configs.world import WORLDS, WorldSpec, store_world
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")
@@ -161,7 +161,7 @@ class TrainConfig:
             raise UserInputError("--window-per-frame needs --window-coords: with a window per frame only the "
                                  "coordinates say where each was cut")
         hint = network.target_hint if self.target_hint is None else self.target_hint
-        if hint and kind == PAIRS:
+        if hint and kind == STOP_AND_GO:
             raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
                                  "has no track to expect the target from (leave --target-hint out)")
         if hint and window:
@@ -174,7 +174,7 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
-DEFAULT_PRESETS = {PAIRS: "cpu", EPISODES: "follower"}  # dataset kind -> the preset it trains by default
+DEFAULT_PRESETS = {STOP_AND_GO: "cpu", CONTINUOUS: "follower"}  # dataset kind -> the preset it trains by default
 
 
 def default_preset(data: str, kind: str | None = None) -> str:

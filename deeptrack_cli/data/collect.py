@@ -12,7 +12,7 @@ from pathlib import Path
 import h5py
 
 from deeptrack_cli.backends import open_backend
-from deeptrack_cli.configs.collect import CollectConfig, same_content
+from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, same_content
 from deeptrack_cli.data.episodes.collect import collect_episodes
 from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
 from deeptrack_cli.data.layout import (
@@ -40,6 +40,7 @@ from deeptrack_cli.envs.pair_world import pair_world
 from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, remove_stale_temporaries, temporary_beside, write_json
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, mode_name
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.sim.obstacles import check_obstacle_count
 from deeptrack_cli.workers import Backend, report, run_in_workers
@@ -50,8 +51,34 @@ ProgressCallback = Callable[[int, int], None]  # (pairs done, pairs in all)
 @dataclass
 class CollectResult:
     path: Path
-    pairs_collected: int  # by this run (episodes in continuous mode); 0 when the file was already complete
-    positions_resumed: int  # finished positions (episodes) kept from an earlier, interrupted run
+    pairs_collected: int  # units (pairs, or episodes in continuous mode) by this run; 0: the file was complete
+    positions_resumed: int  # finished groups (positions, or episodes) kept from an earlier, interrupted run
+    recording: Recording
+
+    def describe(self, config: CollectConfig) -> str:
+        """The line `collect` ends with."""
+        if self.pairs_collected == 0:
+            return f"{self.path} is already complete for this config; nothing to do"
+        kept = f" (kept {self.positions_resumed} finished {self.recording.group})" if self.positions_resumed else ""
+        return f"wrote {self.path}: {self.recording.amount(config)}{kept}"
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What a collection of one mode records, and how: the one place `collect` asks the mode."""
+
+    unit: str  # what the progress counts: 'pairs' or 'episodes'
+    group: str  # what a shard holds: 'positions' or 'episodes'
+    camera_size: tuple[int, int] | None  # the camera a collection of this mode gets unless its scene is given
+    groups: Callable[[CollectConfig], int]
+    world_of: Callable[[CollectConfig, int], World]  # group k's world
+    record: Callable[..., tuple[int, int]]  # (config, worlds, parts, out, on_progress, backend) -> (units, kept)
+    amount: Callable[[CollectConfig], str]  # what the file holds, in words
+
+
+def recording(mode: str) -> Recording:
+    """The recording of ``mode`` ('stop-and-go' or 'continuous', an old spelling read as today's)."""
+    return RECORDINGS[mode_name(mode)]
 
 
 def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
@@ -68,7 +95,8 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
     remove_stale_temporaries(out)  # a run killed while it merged left its half-written file
     if out.exists() and _existing_matches(out, config):
         _remove_finished_parts(out, config)  # a run killed after its merge, before it removed its shards
-        return CollectResult(out, 0, config.continuous.episodes if config.mode == "continuous" else config.positions)
+        kind = recording(config.mode)
+        return CollectResult(out, 0, kind.groups(config), kind)
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
         try:
             return _collect(config, worlds, out, backend, on_progress)
@@ -82,19 +110,23 @@ def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) 
 def _collect(config: CollectConfig, worlds: list[World], out: Path, backend: Backend,
              on_progress: ProgressCallback | None) -> CollectResult:
     parts = _prepare_parts(parts_folder(out), config)
-    if config.mode == "continuous":
-        recorded, resumed = collect_episodes(config, worlds, parts, out, on_progress, backend)
-        return CollectResult(out, recorded, resumed)
+    kind = recording(config.mode)
+    recorded, resumed = kind.record(config, worlds, parts, out, on_progress, backend)
+    return CollectResult(out, recorded, resumed, kind)
+
+
+def collect_pair_positions(config: CollectConfig, worlds: list[World], parts: Path, out: Path,
+                           on_progress: ProgressCallback | None, backend: Backend) -> tuple[int, int]:
+    """Record the missing positions into ``parts``, merge them into ``out``; (pairs recorded, positions kept)."""
     done = finished_positions(parts, config.positions)
     todo = [p for p in range(config.positions) if p not in done]
-    total = config.pairs
     already = len(done) * config.pairs_per_position
     if on_progress:
-        on_progress(already, total)
+        on_progress(already, config.pairs)
     _run_positions(config, worlds, parts, todo, already, on_progress, backend)
     merge_shards(config, parts, out)
     shutil.rmtree(parts)
-    return CollectResult(out, len(todo) * config.pairs_per_position, len(done))
+    return len(todo) * config.pairs_per_position, len(done)
 
 
 def draw_worlds(config: CollectConfig) -> list[World]:
@@ -102,10 +134,8 @@ def draw_worlds(config: CollectConfig) -> list[World]:
     room, or a room without a start for the pair, is a one-line error now, not in a worker later. The workers
     are handed these, so no room is drawn twice."""
     check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
-    if config.mode == "continuous":
-        spec = recording_spec(config)
-        return [spec.world_of(k) for k in range(config.continuous.episodes)]
-    return [pair_world(config, position, config.seed) for position in range(config.positions)]
+    kind = recording(config.mode)
+    return [kind.world_of(config, k) for k in range(kind.groups(config))]
 
 
 def _existing_matches(out: Path, config: CollectConfig) -> bool:
@@ -214,3 +244,13 @@ def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None,
         handle.attrs["complete"] = True
     os.replace(tmp, final)
     return final
+
+
+RECORDINGS = {
+    STOP_AND_GO: Recording("pairs", "positions", None, lambda config: config.positions,
+                           lambda config, k: pair_world(config, k, config.seed), collect_pair_positions,
+                           lambda config: f"{config.pairs} pairs at {config.positions} positions"),
+    CONTINUOUS: Recording("episodes", "episodes", CONTINUOUS_IMAGE_SIZE, lambda config: config.continuous.episodes,
+                          lambda config, k: recording_spec(config).world_of(k), collect_episodes,
+                          lambda config: f"{config.continuous.episodes} episodes"),
+}

@@ -23,10 +23,10 @@ from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.envs.overlay import MarkedBox
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.policies.registry import Registry
 
-STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
 NO_AIM = (math.nan, math.nan)  # Action.aim of a policy that says where it aims, at a frame it follows nothing
 
 

@@ -7,9 +7,9 @@ import json
 from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict, continuous_collect_config
 from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.episodes.reader import open_episodes
-from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name
 
-OPENERS = {PAIRS: open_pairs, EPISODES: open_episodes}  # each reader checks its file and names what is wrong
+OPENERS = {STOP_AND_GO: open_pairs, CONTINUOUS: open_episodes}  # each reader checks its file and names what is wrong
 
 
 def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfig:

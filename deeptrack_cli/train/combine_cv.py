@@ -19,7 +19,7 @@ from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.train import CombineConfig, CVConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
-from deeptrack_cli.formats import PAIRS
+from deeptrack_cli.formats import STOP_AND_GO
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, models_from_checkpoint, write_ensemble
 from deeptrack_cli.model.ensemble import average_answers
 from deeptrack_cli.model.inference import answer_classes, answer_velocities
@@ -49,7 +49,7 @@ def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int
             raise UserInputError(f"{run} scored its folds with test_mirror {other['cv'].test_mirror}, "
                                  f"{config.runs[0]} with {cv.test_mirror}; combine runs scored the same way")
     kind = dataset_kind(cv.train.data)
-    if kind.name != PAIRS:
+    if kind.name != STOP_AND_GO:
         raise UserInputError(f"{config.runs[0]} cross-validated a continuous dataset; --runs combines Table 1 "
                              "runs of a pair dataset")
     with kind.open(cv.train.data) as handle:

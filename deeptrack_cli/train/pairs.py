@@ -26,7 +26,7 @@ from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.data.episodes.layout import DISTRACTORS, EPISODES_GROUP, FRAMES, FREE_RANGE_TRUTH
 from deeptrack_cli.data.layout import POSITIONS_GROUP
 from deeptrack_cli.domain.classes import nearest_class
-from deeptrack_cli.formats import EPISODES, PAIRS
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO
 from deeptrack_cli.model.network import FREE_RANGE_BINS, FULL_ROWS
 from deeptrack_cli.model.window import cut_pair, resize_square
 from deeptrack_cli.train.task import Batch
@@ -36,7 +36,7 @@ from deeptrack_cli.train.task import Batch
 class PairSet:
     """Pairs in memory: images (N, S, S, 3) uint8, labels, commanded velocities, positions."""
 
-    kind: ClassVar[str] = PAIRS  # the dataset kind they were decoded from
+    kind: ClassVar[str] = STOP_AND_GO  # the dataset kind they were decoded from
 
     image1: np.ndarray
     image2: np.ndarray
@@ -113,7 +113,7 @@ def load_pairs(handle: h5py.File, positions: list[str], size: int,
 class EpisodePairs:
     """Frames (F, S, S, 3) in memory and the pairs (N) formed from them."""
 
-    kind: ClassVar[str] = EPISODES
+    kind: ClassVar[str] = CONTINUOUS
 
     frames: np.ndarray
     first: np.ndarray  # (N,) frame index of each pair's first frame

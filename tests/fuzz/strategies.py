@@ -7,6 +7,7 @@ import os
 
 from hypothesis import strategies as st
 
+from deeptrack_cli import formats
 from deeptrack_cli.configs import collect, episodes, track, train
 from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS
 
@@ -23,8 +24,8 @@ TEXT = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters=
 POLICIES = ("copy", "expert", "follower", "follower-no-ff", "follower-unfiltered", "model", "oracle",
             "pose-feedback", "still", "visual-servo")
 # the words the configs know, so drawn values get past the first check now and then
-WORDS = sorted({*track.MODES, *track.SCENARIOS, *track.CONTINUOUS_SCENARIOS, *episodes.EPISODE_SCENARIOS,
-                *collect.SAMPLING_MODES, *collect.COMPRESSIONS, *episodes.COLLECT_MODES, *train.OPTIMIZERS,
+WORDS = sorted({*formats.MODES, *track.SCENARIOS, *track.CONTINUOUS_SCENARIOS, *episodes.EPISODE_SCENARIOS,
+                *collect.SAMPLING_MODES, *collect.COMPRESSIONS, *formats.OLD_MODE_NAMES, *train.OPTIMIZERS,
                 *train.PRECISIONS, *PRESETS, *HEAD_NAMES, *POLICIES, "160x120", "64x48", "0x0", "paper8"})
 EDGE_FLOATS = st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, math.inf, -math.inf, math.nan, 0.5, -1.0])
 FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), EDGE_FLOATS, st.floats(-10, 10))

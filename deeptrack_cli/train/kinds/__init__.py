@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from deeptrack_cli.formats import EPISODES, PAIRS, file_kind_name
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name
 from deeptrack_cli.train.kinds.base import DatasetKind
 from deeptrack_cli.train.kinds.episodes import EPISODE_KIND
 from deeptrack_cli.train.kinds.pairs import PAIR_KIND
 
-KINDS: dict[str, DatasetKind] = {PAIRS: PAIR_KIND, EPISODES: EPISODE_KIND}
+KINDS: dict[str, DatasetKind] = {STOP_AND_GO: PAIR_KIND, CONTINUOUS: EPISODE_KIND}
 
 
 def dataset_kind(path: str | Path) -> DatasetKind:

@@ -36,7 +36,7 @@ class DatasetInfo:
 class DatasetKind(ABC):
     """One kind of dataset: how to open it, its groups and their unit, decoding, training, scoring, reports."""
 
-    name: str  # PAIRS or EPISODES
+    name: str  # STOP_AND_GO or CONTINUOUS
     unit: str  # what a group is: "position" or "episode"
     digits: int  # a group's number as stored ('3' means '03' for positions, '0003' for episodes)
     group_name: str  # the HDF5 group holding the groups

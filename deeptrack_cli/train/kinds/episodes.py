@@ -21,7 +21,7 @@ import numpy as np
 from deeptrack_cli.data.episodes import reader
 from deeptrack_cli.data.episodes.layout import EPISODES_GROUP, episodes_fingerprint
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.formats import EPISODES
+from deeptrack_cli.formats import CONTINUOUS
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.train.table1 import csv_row, mean_and_std, table_header, table_row
@@ -54,7 +54,7 @@ class FollowerCVResult:
 
 
 class EpisodeKind(DatasetKind):
-    name = EPISODES
+    name = CONTINUOUS
     unit = "episode"
     digits = 4
     group_name = EPISODES_GROUP

@@ -19,7 +19,7 @@ from deeptrack_cli.data import dataset
 from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.robot_labels import labels_line
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.formats import PAIRS
+from deeptrack_cli.formats import STOP_AND_GO
 from deeptrack_cli.runs import open_run_folder
 from deeptrack_cli.train.kinds.base import FOLD_RESULT, DatasetInfo, DatasetKind, folds_but
 from deeptrack_cli.train.table1 import (
@@ -59,7 +59,7 @@ class CVResult:
 
 
 class PairKind(DatasetKind):
-    name = PAIRS
+    name = STOP_AND_GO
     unit = "position"
     digits = 2
     group_name = POSITIONS_GROUP
