@@ -16,6 +16,8 @@ from pathlib import Path
 
 import h5py
 
+from deeptrack_cli.errors import UserInputError
+
 STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
 MODES = (STOP_AND_GO, CONTINUOUS)
 OLD_MODE_NAMES = {"pairs": STOP_AND_GO}  # `collect --mode pairs`, as it was spelt before, still reads
@@ -40,3 +42,11 @@ def file_kind_name(path: str | Path) -> str:
 def mode_name(value: str) -> str:
     """The mode ``value`` names, an old spelling read as today's (anything else is left for the checks)."""
     return OLD_MODE_NAMES.get(value, value)
+
+
+def require_mode(path: str | Path, mode: str, what: str, fix: str) -> None:
+    """Refuse a dataset recorded in the other mode: ``what`` (e.g. 'the baseline') takes ``mode``'s; ``fix`` says
+    what to give instead. The one place a stage that reads one mode's data asks a file its mode."""
+    found = file_kind_name(path)
+    if found != mode:
+        raise UserInputError(f"{what} takes a {mode} dataset; {path} is a {found} one ({fix})")

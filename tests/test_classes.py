@@ -242,7 +242,7 @@ def outside_file(path: Path) -> Path:
 @pytest.mark.parametrize(("case", "words"), [
     ("outside", ["outside.txt", "class 1 = [0.6, 0.0] is outside v in (0.0, 0.5]"]),
     ("no-velocity", ["stores no velocities", "position 01"]),
-    ("episodes", ["continuous dataset", "pair dataset"]),
+    ("episodes", ["takes a stop-and-go dataset", "is a continuous one"]),
     ("missing-classes", ["does not exist", "paper8, grid16, grid24, grid48"]),
     ("out-is-data", ["is the dataset being relabelled"]),
     ("no-classes", ["--classes is missing"]),

@@ -192,7 +192,7 @@ def test_the_hint_tells_the_network_which_of_two_look_alikes_to_read():
 def test_the_hint_on_a_pair_dataset_is_refused(tiny_dataset, tmp_path):
     result = runner.invoke(app, ["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "run"),
                                  "--target-hint"])
-    assert_one_line_error(result, "--target-hint applies to a continuous dataset")
+    assert_one_line_error(result, "--target-hint takes a continuous dataset")
     assert not (tmp_path / "run").exists()
 
 

@@ -23,7 +23,7 @@ from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.data.split import split_for
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
-from deeptrack_cli.formats import STOP_AND_GO, file_kind_name
+from deeptrack_cli.formats import STOP_AND_GO, require_mode
 from deeptrack_cli.runs import open_run_folder, write_config
 from deeptrack_cli.train.metrics import confusion_matrix, per_class
 from deeptrack_cli.train.table1 import (
@@ -84,9 +84,7 @@ class BaselineResult:
 
 def run_baseline(config: BaselineConfig, on_progress: Callable[[int, int], None] | None = None) -> BaselineResult:
     """Read every pair, score each fold, write the run folder; bad input fails before anything is written."""
-    if file_kind_name(config.data) != STOP_AND_GO:
-        raise UserInputError(f"{config.data} is a continuous dataset (episodes); the baseline reads a pair dataset "
-                             "made by `deeptrack collect` without --mode continuous")
+    require_mode(config.data, STOP_AND_GO, "the baseline", "a dataset of pairs made by `deeptrack collect`")
     if Path(config.out).exists():
         raise UserInputError(f"run folder {config.out} exists; choose another --out")
     with open_pairs(config.data) as handle:

@@ -91,9 +91,15 @@ class CollectConfig:
         return self.v_range[1] * self.step_seconds
 
     @property
+    def records_episodes(self) -> bool:
+        """Continuous mode: episodes are recorded, with their own settings and physics rate (the one place a
+        collect config asks its mode; the collection itself asks it in ``data.collect.recording``)."""
+        return self.mode == CONTINUOUS
+
+    @property
     def world_sim(self) -> SimConfig:
         """The scene as it runs: a continuous collection runs its physics at ``continuous.physics_hz``."""
-        if self.mode == CONTINUOUS:
+        if self.records_episodes:
             return dataclasses.replace(self.sim, physics_hz=self.continuous.physics_hz)
         return self.sim
 
@@ -109,7 +115,7 @@ class CollectConfig:
         the empty world its world, so their files and fingerprints are those of the collections made
         before continuous mode and the drawn worlds."""
         data = dataclasses.asdict(self)
-        if self.mode == STOP_AND_GO:
+        if not self.records_episodes:
             del data["mode"], data["continuous"]
         return store_world(data, self.world)
 

@@ -12,7 +12,7 @@ from deeptrack_cli.configs.network import ModelConfig
 from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 from deeptrack_cli.configs.world import WORLDS, WorldSpec, store_world
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name, require_mode
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")
@@ -145,8 +145,7 @@ class TrainConfig:
 
         ``kind``: the dataset kind of ``data`` where the caller knows it already (else the file is asked).
         """
-        kind = kind or file_kind_name(self.data)
-        network = preset_config(self.preset or DEFAULT_PRESETS[kind], num_classes, self.heads)
+        network = preset_config(self.preset or default_preset(self.data, kind), num_classes, self.heads)
         window = network.window if self.window is None else self.window
         context = network.window_context if self.window_context is None else self.window_context
         coords = network.window_coords if self.window_coords is None else self.window_coords
@@ -161,9 +160,9 @@ class TrainConfig:
             raise UserInputError("--window-per-frame needs --window-coords: with a window per frame only the "
                                  "coordinates say where each was cut")
         hint = network.target_hint if self.target_hint is None else self.target_hint
-        if hint and kind == STOP_AND_GO:
-            raise UserInputError("--target-hint applies to a continuous dataset (the follower's); a pair dataset "
-                                 "has no track to expect the target from (leave --target-hint out)")
+        if hint:
+            require_mode(self.data, CONTINUOUS, "--target-hint",
+                         "a dataset of pairs has no track to expect the target from: leave --target-hint out")
         if hint and window:
             raise UserInputError(f"--target-hint and --window {window} do not go together (the hint is a band of "
                                  "the whole frame's columns); leave one out")

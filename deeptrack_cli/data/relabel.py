@@ -23,7 +23,7 @@ from deeptrack_cli.data.layout import POSITIONS_GROUP, dataset_fingerprint
 from deeptrack_cli.domain.classes import load_class_file, nearest_class, shipped_tables, validate_table
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import atomic_hdf5
-from deeptrack_cli.formats import STOP_AND_GO, file_kind_name
+from deeptrack_cli.formats import STOP_AND_GO, require_mode
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.provenance import provenance
 
@@ -81,9 +81,7 @@ def relabel(config: RelabelConfig, on_progress: ProgressCallback | None = None) 
 
 def _check_source(data: Path) -> None:
     """A continuous dataset or one without stored velocities has no labels to recompute."""
-    if file_kind_name(data) != STOP_AND_GO:
-        raise UserInputError(f"{data} is a continuous dataset (`collect --mode continuous`), labelled when "
-                             "training reads it; relabel takes a pair dataset")
+    require_mode(data, STOP_AND_GO, "relabel", "a continuous dataset is labelled when training reads it")
     lacking = _positions_without_velocity(data)
     if lacking:
         raise UserInputError(f"{data} stores no velocities (position {lacking[0]} has no 'velocity' dataset), "

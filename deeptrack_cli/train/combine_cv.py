@@ -19,14 +19,14 @@ from deeptrack_cli.configs.loader import config_from_dict
 from deeptrack_cli.configs.train import CombineConfig, CVConfig
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_json
-from deeptrack_cli.formats import STOP_AND_GO
+from deeptrack_cli.formats import STOP_AND_GO, require_mode
 from deeptrack_cli.model.checkpoint import checkpoint_classes, load_checkpoint, models_from_checkpoint, write_ensemble
 from deeptrack_cli.model.ensemble import average_answers
 from deeptrack_cli.model.inference import answer_classes, answer_velocities
 from deeptrack_cli.model.runtime import pick_runtime
 from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
 from deeptrack_cli.train.evaluate import member_answers
-from deeptrack_cli.train.kinds import dataset_kind
+from deeptrack_cli.train.kinds import KINDS
 from deeptrack_cli.train.kinds.base import FOLD_RESULT
 from deeptrack_cli.train.kinds.pairs import PAIR_KIND, CVResult
 
@@ -48,10 +48,8 @@ def combine_cross_validations(config: CombineConfig, on_fold: Callable[[int, int
         if other["cv"].test_mirror != cv.test_mirror:
             raise UserInputError(f"{run} scored its folds with test_mirror {other['cv'].test_mirror}, "
                                  f"{config.runs[0]} with {cv.test_mirror}; combine runs scored the same way")
-    kind = dataset_kind(cv.train.data)
-    if kind.name != STOP_AND_GO:
-        raise UserInputError(f"{config.runs[0]} cross-validated a continuous dataset; --runs combines Table 1 "
-                             "runs of a pair dataset")
+    require_mode(cv.train.data, STOP_AND_GO, "--runs", "it combines Table 1 runs of a dataset of pairs")
+    kind = KINDS[STOP_AND_GO]
     with kind.open(cv.train.data) as handle:
         info = kind.info(handle)
         groups = kind.groups(handle)
