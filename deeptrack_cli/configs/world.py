@@ -17,6 +17,7 @@ from typing import Any
 from deeptrack_cli.configs.checks import require, require_choice
 from deeptrack_cli.configs.loader import config_from_dict
 
+DEFAULT_OBSTACLE_KINDS = ("box", "pillar")  # what a drawn world's obstacles are (sim/obstacle_kinds/)
 LOOKS = ("same", "other")  # a distractor looks like the target, or has another colour or top
 
 
