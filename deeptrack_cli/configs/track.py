@@ -134,7 +134,8 @@ class TrackConfig:
             parse_image_size(self.image_size)
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The config as a run folder stores it, its world in the world's stored form (``WorldSpec.stored``)."""
+        return {**dataclasses.asdict(self), "world": self.world.stored()}
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from typing import Any
 from deeptrack_cli.configs.checks import require, require_choice
 from deeptrack_cli.configs.loader import config_from_dict
 
-DEFAULT_OBSTACLE_KINDS = ("box", "pillar")  # what a drawn world's obstacles are (sim/obstacle_kinds/)
+DEFAULT_OBSTACLE_KINDS = ("box", "pillar")  # what a drawn world's obstacles are, unless --obstacle-kinds says
 LOOKS = ("same", "other")  # a distractor looks like the target, or has another colour or top
 
 
@@ -49,6 +49,8 @@ class WorldSpec:
     obstacles: int | None = None  # static boxes and pillars in the room (default: the world's)
     distractors: int | None = None  # other robots driving their own paths (default: the world's)
     distractor_look: str | None = None  # 'same' (the target's model and colour) or 'other' (default: the world's)
+    # the kinds each obstacle is drawn from, one picked per obstacle from the room stream (docs/worlds.md)
+    obstacle_kinds: tuple[str, ...] = DEFAULT_OBSTACLE_KINDS
 
     def __post_init__(self) -> None:
         require_choice(self.world, WORLDS, "--world")
@@ -57,6 +59,17 @@ class WorldSpec:
                 f"--distractors must be 0..{MAX_DISTRACTORS}, got {self.distractors}")
         if self.distractor_look is not None:
             require_choice(self.distractor_look, LOOKS, "--distractor-look")
+        self._check_obstacle_kinds()
+
+    def _check_obstacle_kinds(self) -> None:
+        """The kinds' names are checked against the registered kinds where they are drawn (``sim/obstacles.py``)."""
+        kinds = ",".join(self.obstacle_kinds)
+        require(len(self.obstacle_kinds) > 0, "--obstacle-kinds names no kind; name one or more, e.g. box,pillar,table")
+        require(len(set(self.obstacle_kinds)) == len(self.obstacle_kinds),
+                f"--obstacle-kinds {kinds} names a kind twice; name each once")
+        require(self.obstacle_kinds == DEFAULT_OBSTACLE_KINDS or self.kind.obstacles > 0,
+                f"--obstacle-kinds {kinds} draws nothing in a world without obstacles; give --obstacles N or a "
+                "world with obstacles (single, distracted, ambiguous)")
 
     @property
     def kind(self) -> WorldKind:
@@ -90,7 +103,16 @@ class WorldSpec:
         kind = self.kind
         look = "look like the target" if kind.look == "same" else "look different"
         robots = f", {kind.distractors} distractors that {look}" if kind.distractors else ""
-        return f"{self.world}: a drawn room, {kind.obstacles} obstacles{robots}"
+        kinds = "" if self.obstacle_kinds == DEFAULT_OBSTACLE_KINDS else f" ({', '.join(self.obstacle_kinds)})"
+        return f"{self.world}: a drawn room, {kind.obstacles} obstacles{kinds}{robots}"
+
+    def stored(self) -> dict[str, Any]:
+        """Its stored form: the default obstacle kinds are left out, so a world's files and fingerprints stay
+        those made before there were kinds to choose."""
+        data = dataclasses.asdict(self)
+        if self.obstacle_kinds == DEFAULT_OBSTACLE_KINDS:
+            del data["obstacle_kinds"]
+        return data
 
 
 def store_world(data: dict[str, Any], world: WorldSpec) -> dict[str, Any]:
@@ -100,7 +122,7 @@ def store_world(data: dict[str, Any], world: WorldSpec) -> dict[str, Any]:
     if world == WorldSpec():
         data.pop("world", None)
     else:
-        data["world"] = dataclasses.asdict(world)
+        data["world"] = world.stored()
     return data
 
 

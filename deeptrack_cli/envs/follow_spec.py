@@ -21,7 +21,7 @@ from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, serv
 from deeptrack_cli.envs.world import ROOM_REACH, camera_substeps
 from deeptrack_cli.envs.worlds import World, build_world
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.sim.obstacles import check_obstacle_count
+from deeptrack_cli.sim.obstacles import check_world_obstacles
 from deeptrack_cli.streams import CONTINUOUS_COLLECTION
 
 
@@ -77,7 +77,7 @@ def track_spec(config: TrackConfig, collect: CollectConfig) -> FollowSpec:
     scripted = load_motion_file(config.scenario_file, v_range, w_range) if config.scenario == "file" else None
     setting = TargetSetting(tuple(v_range), tuple(w_range), np.asarray(collect.classes), scripted)
     limits = FollowerLimits(config.follower_v_range[0], config.follower_v_range[1], config.follower_w_max)
-    check_obstacle_count(sim.arena, config.world.kind.obstacles)
+    check_world_obstacles(sim.arena, config.world)
     return FollowSpec(sim, config.camera_hz, setting, EpisodeDraw.of_track(config), config.distance_band,
                       config.lost_seconds, limits, collect.step_seconds, world=config.world)
 
@@ -89,7 +89,7 @@ def recording_spec(config: CollectConfig) -> FollowSpec:
     draw = EpisodeDraw(config.seed, s.scenarios[0], s.seconds, s.hold_seconds, s.start_distance,
                        s.start_bearing_deg, s.start_heading_deg, stream=CONTINUOUS_COLLECTION)
     setting = TargetSetting(tuple(config.v_range), tuple(config.w_range), np.asarray(config.classes))
-    check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
+    check_world_obstacles(config.sim.arena, config.world)
     return FollowSpec(config.world_sim, s.camera_hz, setting, draw, s.distance_band, s.lost_seconds,
                       FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX), 1.0 / s.camera_hz,
                       scenarios=tuple(s.scenarios), world=config.world)

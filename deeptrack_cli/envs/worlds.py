@@ -77,7 +77,7 @@ def draw_world(world: WorldSpec, sim: SimConfig, seed: int, index: int, use: Str
     kind = world.kind
     rng = stream(seed, index, use, ROOM)
     look = draw_room(rng)
-    obstacles = tuple(lay_out(rng, sim.arena, kind.obstacles))
+    obstacles = tuple(lay_out(rng, sim.arena, kind.obstacles, world.obstacle_kinds))
     room = Room(sim.arena.size / 2, tuple((o.x, o.y, o.radius) for o in obstacles))
     follower, target = _pair_start(rng, room, start_relative, index)
     distractors = _distractor_starts(rng, room, [follower, target], kind.distractors, index)

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from deeptrack_cli.configs.sim import ArenaConfig
-from deeptrack_cli.configs.world import DEFAULT_OBSTACLE_KINDS
+from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.obstacle_kinds.base import Obstacle, ObstacleKind, Place, kind_of, kinds_named
 
@@ -43,8 +43,13 @@ def check_obstacle_count(arena: ArenaConfig, count: int) -> None:
                              f"them; the largest that fits is {largest}")
 
 
-def lay_out(rng: np.random.Generator, arena: ArenaConfig, count: int,
-            kind_names: Sequence[str] = DEFAULT_OBSTACLE_KINDS) -> list[Obstacle]:
+def check_world_obstacles(arena: ArenaConfig, world: WorldSpec) -> None:
+    """The world's obstacles fit its room and are of registered kinds: one line before anything is drawn."""
+    check_obstacle_count(arena, world.kind.obstacles)
+    kinds_named(world.obstacle_kinds)
+
+
+def lay_out(rng: np.random.Generator, arena: ArenaConfig, count: int, kind_names: Sequence[str]) -> list[Obstacle]:
     """``count`` obstacles in distinct cells, each of a kind of ``kind_names`` picked from ``rng``, then drawn by
     its kind in size, colour and place."""
     check_obstacle_count(arena, count)
