@@ -13,6 +13,7 @@ from deeptrack_cli.sim.bullet import p
 
 LEFT_WHEEL = "wheel_left_joint"
 RIGHT_WHEEL = "wheel_right_joint"
+HEIGHT = 0.414  # m, the top of its top plate (turtlebot2.urdf: at 0.41 m, 8 mm thick), what passes over it clears
 
 
 def urdf_path() -> str:

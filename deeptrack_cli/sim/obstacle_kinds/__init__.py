@@ -8,6 +8,8 @@ there.
 from deeptrack_cli.sim.obstacle_kinds.base import register
 from deeptrack_cli.sim.obstacle_kinds.box import BOX
 from deeptrack_cli.sim.obstacle_kinds.pillar import PILLAR
+from deeptrack_cli.sim.obstacle_kinds.table import TABLE
 
 register(BOX)
 register(PILLAR)
+register(TABLE)
