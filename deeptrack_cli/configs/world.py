@@ -46,7 +46,7 @@ class WorldSpec:
     # empty (one fixed room), single (a room drawn per episode, or per position of a pair collection, with
     # obstacles), distracted (and two robots that look different), ambiguous (and two look-alikes of the target)
     world: str = "empty"
-    obstacles: int | None = None  # static boxes and pillars in the room (default: the world's)
+    obstacles: int | None = None  # static obstacles in the room, of --obstacle-kinds (default: the world's)
     distractors: int | None = None  # other robots driving their own paths (default: the world's)
     distractor_look: str | None = None  # 'same' (the target's model and colour) or 'other' (default: the world's)
     # the kinds each obstacle is drawn from, one picked per obstacle from the room stream (docs/worlds.md)
