@@ -15,6 +15,7 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.network import WindowSpec
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.formats import STOP_AND_GO
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor, predict
 from deeptrack_cli.model.network import DeepTrackNet, ModelConfig
@@ -224,7 +225,7 @@ def test_bad_window_options_are_one_line(tiny_dataset, tiny_episodes, tmp_path):
     assert_one_line_error(hinted, "--target-hint and --window 0.5", "leave one out")
     assert not out.exists()
     with pytest.raises(UserInputError, match="needs a window"):
-        TrainConfig(data=str(tiny_dataset), window_context=True).network_config(4, "pairs")
+        TrainConfig(data=str(tiny_dataset), window_context=True).network_config(4, STOP_AND_GO)
 
 
 def test_a_follower_trains_on_windowed_pairs_and_the_follower_applies_its_window(tiny_episodes, tmp_path):
@@ -273,7 +274,7 @@ def test_a_follower_trains_on_windowed_pairs_and_the_follower_applies_its_window
 
 def test_the_cpu_window_preset_looks_closer_with_the_measured_recipe(tiny_dataset):
     config = TrainConfig(data=str(tiny_dataset), preset="cpu-window")
-    network = config.network_config(8, "pairs")
+    network = config.network_config(8, STOP_AND_GO)
     window = (network.window, network.window_fit, network.window_coords, network.window_context)
     assert window == (0.5, 4.0, True, False)
     assert network.input_size == 128 and network.channels == 5
@@ -281,4 +282,4 @@ def test_the_cpu_window_preset_looks_closer_with_the_measured_recipe(tiny_datase
     assert resolved.lr_shape == "cosine" and resolved.epochs == 14 and resolved.optimizer == "adamw"
     # its options still override it
     assert TrainConfig(data=str(tiny_dataset), preset="cpu-window", window=0.0, window_fit=0.0,
-                       window_coords=False).network_config(8, "pairs").window == 0.0
+                       window_coords=False).network_config(8, STOP_AND_GO).window == 0.0
