@@ -21,7 +21,7 @@ from deeptrack_cli.errors import UserInputError
 STOP_AND_GO, CONTINUOUS = "stop-and-go", "continuous"
 MODES = (STOP_AND_GO, CONTINUOUS)
 OLD_MODE_NAMES = {"pairs": STOP_AND_GO}  # `collect --mode pairs`, as it was spelt before, still reads
-PAIRS_FORMAT = "deeptrack-pairs"  # the root's ``format`` attribute of a pair dataset
+PAIRS_FORMAT = "deeptrack-pairs"  # the root's ``format`` attribute of a stop-and-go dataset
 EPISODES_FORMAT = "deeptrack-episodes"  # ... of a continuous one
 
 

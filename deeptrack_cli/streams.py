@@ -45,7 +45,7 @@ ROOM = Stream((3,), "a drawn world's look, obstacles, starts, camera noise seed 
 # The stop-and-go and pair protocols: one stream per episode or position, (seed, index).
 STOP_AND_GO = Stream((), "a stop-and-go episode's placement, follower start and target commands, then its "
                          "relocations")
-PAIR_POSITION = Stream((), "a pair collection position's follower spots and target commands, pair by pair")
+PAIR_POSITION = Stream((), "a stop-and-go collection position's follower spots and target commands, pair by pair")
 
 # Training: (seed, epoch, ...).
 EPOCH = Stream((), "a training epoch's order and mirror flips")

@@ -1,4 +1,4 @@
-"""cv and evaluate on a tiny pair dataset and a tiny continuous one, pinned bit for bit.
+"""cv and evaluate on a tiny stop-and-go dataset and a tiny continuous one, pinned bit for bit.
 
 The pins were made before the two dataset kinds shared one cross-validation, one evaluate and
 one pairs module (per numeric platform, tests/pins.py): moving that code must not move a

@@ -35,7 +35,7 @@ def test_regression_targets_are_the_commanded_velocity_and_the_loss_is_zero_on_t
     targets = task.targets(batch, torch.device("cpu"))
     scale = np.asarray(VELOCITY_SCALE)
     np.testing.assert_allclose(targets[:, :2].numpy(), batch.velocity / scale, rtol=1e-6)
-    assert targets[:, 2].tolist() == [1.0, 1.0]  # a pair dataset has no visibility per frame: every pair counts
+    assert targets[:, 2].tolist() == [1.0, 1.0]  # a stop-and-go dataset has no visibility per frame: every pair counts
     exact = {VELOCITY: targets[:, :2].clone()}
     assert float(task.loss(exact, targets)) == 0.0
     assert float(task.loss({VELOCITY: exact[VELOCITY] + 0.5}, targets)) > 0.0

@@ -64,7 +64,7 @@ def collect_command(
 
 @config_command(RelabelConfig, "relabel", field_options(RelabelConfig))
 def relabel_command(source: ConfigSource) -> None:
-    """Write a copy of a pair dataset labelled for another class table.
+    """Write a copy of a stop-and-go dataset labelled for another class table.
 
     Every label becomes the nearest class of the pair's stored velocity; the images are copied
     as they are. The copy's class table and collect config name the new table, so its

@@ -13,7 +13,7 @@ from deeptrack_cli.configs.checks import require, require_seeds
 class BaselineConfig:
     """`deeptrack baseline`: nothing is trained, so each fold's figure is the baseline on that fold's pairs."""
 
-    data: str = "data/deeptrack.h5"  # pair dataset made by `deeptrack collect`
+    data: str = "data/deeptrack.h5"  # stop-and-go dataset made by `deeptrack collect`
     folds: int = 5  # folds of whole positions, cut as `deeptrack cv` cuts them
     split: str | None = None  # a split file made by `deeptrack split`; None: make one from split_seed
     split_seed: int = 0  # seed of the shuffle that cuts the positions into folds (as `cv --split-seed`)

@@ -111,7 +111,7 @@ class CollectConfig:
         return choose_placements(placement_grid(self.forward_m, self.lateral_m), self.positions)
 
     def to_dict(self) -> dict[str, Any]:
-        """The config as stored; a pair collection leaves the continuous fields out, and a collection in
+        """The config as stored; a stop-and-go collection leaves the continuous fields out, and a collection in
         the empty world its world, so their files and fingerprints are those of the collections made
         before continuous mode and the drawn worlds."""
         data = dataclasses.asdict(self)

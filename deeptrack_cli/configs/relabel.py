@@ -1,4 +1,4 @@
-"""The relabel stage: a pair dataset's labels recomputed for another class table, in a new file."""
+"""The relabel stage: a stop-and-go dataset's labels recomputed for another class table, in a new file."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from typing import Any
 class RelabelConfig:
     """`deeptrack relabel`: every label the nearest class of the pair's stored velocity, for a new table."""
 
-    data: str = "data/deeptrack.h5"  # pair dataset made by `deeptrack collect`, left as it is
+    data: str = "data/deeptrack.h5"  # stop-and-go dataset made by `deeptrack collect`, left as it is
     # the new class table: a shipped table (paper8, grid16, grid24, grid48) or a class file
     # (one 'v, w' a line, or JSON)
     classes: str | None = None

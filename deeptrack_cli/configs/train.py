@@ -27,7 +27,8 @@ class TrainConfig:
     out: str = "runs/train"  # run folder, never overwritten unless resuming
     # network and schedule preset: 'cpu', 'cpu-window', 'paper', 'quick', 'tiny', or for continuous data
     # 'follower' and 'follower-tiny', or 'detector' and 'detector-tiny' (the robot detector, on one or
-    # more continuous recordings joined by commas) (None: 'cpu' for a pair dataset, 'follower' for a continuous one)
+    # more continuous recordings joined by commas) (None: 'cpu' for a stop-and-go dataset, 'follower' for a
+    # continuous one)
     preset: str | None = None
     # positions (episodes, in a continuous dataset) to train on; empty: all but the validation ones
     train_positions: tuple[str, ...] = ()
@@ -56,7 +57,7 @@ class TrainConfig:
     visible_weight: float = 0.3  # continuous data: weight of the target-visible loss
     class_weight: float = 0.3  # continuous data: weight of the velocity-class loss
     free_range_weight: float = 1.0  # continuous data: weight of the free-range loss (a drawn world's pairs)
-    # the network's outputs instead of the preset's: on a pair dataset 'class' (the paper), 'velocity'
+    # the network's outputs instead of the preset's: on a stop-and-go dataset 'class' (the paper), 'velocity'
     # (regression; its class is the nearest one) or both; on a continuous one also 'pose', 'visible',
     # 'free_range' (how far the floor is free, bin by bin: the follower's way round obstacles)
     heads: tuple[str, ...] = ()
@@ -177,7 +178,7 @@ DEFAULT_PRESETS = {STOP_AND_GO: "cpu", CONTINUOUS: "follower"}  # dataset kind -
 
 
 def default_preset(data: str, kind: str | None = None) -> str:
-    """'follower' for a continuous dataset, 'cpu' for anything else (a pair dataset, or no file yet)."""
+    """'follower' for a continuous dataset, 'cpu' for anything else (a stop-and-go dataset, or no file yet)."""
     return DEFAULT_PRESETS[kind or file_kind_name(data)]
 
 

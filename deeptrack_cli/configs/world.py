@@ -43,7 +43,7 @@ class WorldSpec:
     """A named world; the object options override the world's counts. ``envs.worlds.build_world`` makes an
     episode's ``World`` from it."""
 
-    # empty (one fixed room), single (a room drawn per episode, or per position of a pair collection, with
+    # empty (one fixed room), single (a room drawn per episode, or per position of a stop-and-go collection, with
     # obstacles), distracted (and two robots that look different), ambiguous (and two look-alikes of the target)
     world: str = "empty"
     obstacles: int | None = None  # static obstacles in the room, of --obstacle-kinds (default: the world's)

@@ -1,4 +1,4 @@
-"""Reading a pair dataset: open with a clear error, summarise, check its layout, and a gallery of its classes."""
+"""Reading a stop-and-go dataset: open with a clear error, summarise, check its layout, and a gallery of its classes."""
 
 from __future__ import annotations
 

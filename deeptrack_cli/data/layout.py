@@ -1,4 +1,4 @@
-"""The HDF5 layout of a pair dataset: names, attributes, and how a group is created."""
+"""The HDF5 layout of a stop-and-go dataset: names, attributes, and how a group is created."""
 
 from __future__ import annotations
 

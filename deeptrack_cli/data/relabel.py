@@ -1,4 +1,4 @@
-"""`deeptrack relabel`: a pair dataset's labels recomputed from its stored velocities for another class table.
+"""`deeptrack relabel`: a stop-and-go dataset's labels recomputed from its stored velocities for another class table.
 
 Only the labels, the class table and the stored collect config change; images, velocities and
 poses are copied as they are (compressed chunks untouched). A uniformly sampled collection

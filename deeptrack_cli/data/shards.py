@@ -29,7 +29,7 @@ def parts_folder(out: str | Path) -> Path:
 
 
 def shard_path(parts: Path, index: int, unit: str = "position") -> Path:
-    """The shard of position ``index`` (pair collection) or of episode ``index`` (unit 'episode')."""
+    """The shard of position ``index`` (stop-and-go collection) or of episode ``index`` (unit 'episode')."""
     return parts / (f"position_{index:02d}.h5" if unit == "position" else f"{unit}_{index:04d}.h5")
 
 

@@ -440,7 +440,7 @@ def write_ensemble(sources: list[str | Path], destination: str | Path) -> Path:
     for source, payload in zip(sources, loaded, strict=True):
         if payload.get("kind") is not None:
             raise UserInputError(f"{source} is a {payload['kind']} checkpoint; an ensemble is made of pair networks "
-                                 "(`deeptrack train` on a pair dataset)")
+                                 "(`deeptrack train` on a stop-and-go dataset)")
     classes = checkpoint_classes(loaded[0])
     for source, payload in zip(sources[1:], loaded[1:], strict=True):
         other = checkpoint_classes(payload)

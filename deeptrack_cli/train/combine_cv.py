@@ -1,6 +1,6 @@
 """`deeptrack combine --runs`: Table 1 of finished cross-validations' networks, fold by fold, averaged.
 
-Two cross-validations of the same pair dataset and split (say one of the whole band, one of a
+Two cross-validations of the same stop-and-go dataset and split (say one of the whole band, one of a
 window around the target) give two networks per fold; this makes each fold's pair one
 ensemble checkpoint (`fold_K/weights/last.pt`, as `deeptrack combine --models` writes),
 scores it on the fold's held-out positions as `cv` scores a fold (mirror-averaged where the

@@ -1,6 +1,6 @@
 """`deeptrack cv`: one model per fold, tested on the fold it never saw, for either dataset kind.
 
-A pair dataset gives the paper's Table 1 (folds of whole positions); a continuous dataset the
+A stop-and-go dataset gives the paper's Table 1 (folds of whole positions); a continuous dataset the
 follower's heads on folds of whole episodes. What a fold trains and scores, and the tables
 made of the folds, are the kind's (``deeptrack_cli.train.kinds``); the split, the run folder,
 resuming and training folds side by side are the same for both.

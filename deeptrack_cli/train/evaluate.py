@@ -1,6 +1,6 @@
 """`deeptrack evaluate`: a checkpoint on a dataset's groups; figures, JSON and pictures.
 
-On a pair dataset: accuracy, confusion matrix, per-class figures and velocity RMSE of the
+On a stop-and-go dataset: accuracy, confusion matrix, per-class figures and velocity RMSE of the
 paper's network, and the gallery of misclassified pairs. On a continuous dataset: the
 follower's heads on every pair of its episodes (pose errors, velocity RMSE, visibility and
 class accuracy), and a plot of each head's answer against the truth.
@@ -108,10 +108,10 @@ def member_answers(kind: DatasetKind, handle, names: list[str], models: list, ru
 def evaluate_pairs(kind: DatasetKind, model_path: str, data: str, positions: tuple[str, ...] = (),
                    out_json: str | None = None, gallery: str | None = None, confusion_png: str | None = None,
                    scatter: str | None = None, test_mirror: bool = False) -> Evaluation:
-    """Run ``model_path`` on the pair dataset ``data`` (all positions unless given); write what is asked for."""
+    """Run ``model_path`` on the stop-and-go dataset ``data`` (all positions unless given); write what is asked for."""
     checkpoint = load_checkpoint(model_path)
     if checkpoint.get("kind") == "follower":
-        raise UserInputError(f"{model_path} is a follower checkpoint; a pair dataset evaluates a pair network: "
+        raise UserInputError(f"{model_path} is a follower checkpoint; a stop-and-go dataset evaluates a pair network: "
                              "evaluate the follower on a continuous dataset (`deeptrack collect --mode continuous`)")
     models = models_from_checkpoint(checkpoint)  # an ensemble's members each see the pairs their own way
     classes = checkpoint_classes(checkpoint)

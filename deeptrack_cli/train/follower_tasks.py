@@ -1,6 +1,6 @@
 """The regression heads as training tasks: target pose, target velocity, visibility, free range.
 
-The follower trains all three on a continuous dataset; a pair dataset can train the velocity
+The follower trains all three on a continuous dataset; a stop-and-go dataset can train the velocity
 head alone or beside the paper's class head (``--heads``).
 
 Regression targets are divided by the network's scales (model/network.py), so each loss is
@@ -98,7 +98,7 @@ class PoseTask(_Regression):
 
 
 class VelocityTask(_Regression):
-    """The target's [v, w]; on a pair dataset (no visibility per frame) every pair counts.
+    """The target's [v, w]; on a stop-and-go dataset (no visibility per frame) every pair counts.
 
     ``mirror_batch`` has negated w in the velocity already; with a class table the mirrored
     pairs' labels become the nearest class of that velocity, as the class head's do, so the

@@ -3,7 +3,7 @@
 Decoding a 640x480 pair and resizing it costs as much as a training step, so it is done
 once per process, not once per epoch; cross-validation decodes the dataset once for all folds.
 
-A pair dataset gives ``PairSet``: I1 and I2 as collected, with their label and commanded
+A stop-and-go dataset gives ``PairSet``: I1 and I2 as collected, with their label and commanded
 velocity. A continuous dataset gives ``EpisodePairs``: its frames, and the pairs formed
 ``gap_ticks`` frames apart, as the learned follower sees them (the frame k camera periods
 back, the frame now). Their targets: the target's relative pose in the second frame, the

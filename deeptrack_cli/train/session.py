@@ -1,6 +1,6 @@
 """`deeptrack train`: open the dataset, pick its groups, decode once, fit, write the run folder.
 
-A pair dataset trains the paper's network on positions; a continuous dataset trains the
+A stop-and-go dataset trains the paper's network on positions; a continuous dataset trains the
 follower on whole episodes. The recipe is the dataset kind's (``deeptrack_cli.train.kinds``).
 """
 

@@ -280,7 +280,7 @@ def batch_starts(count: int, batch_size: int) -> list[int]:
 
 
 def make_tasks(config: TrainConfig, model_config: ModelConfig, classes: np.ndarray) -> list[Task]:
-    """The heads a pair dataset trains: the paper's class head, the velocity regression, or both."""
+    """The heads a stop-and-go dataset trains: the paper's class head, the velocity regression, or both."""
     tasks: list[Task] = []
     if CLASS_LOGITS in model_config.heads:
         tasks.append(ClassTask(classes, config.label_softness))
@@ -292,7 +292,8 @@ def make_tasks(config: TrainConfig, model_config: ModelConfig, classes: np.ndarr
 def _check_pair_heads(config: TrainConfig, model_config: ModelConfig) -> None:
     other = [name for name in model_config.heads if name not in (CLASS_LOGITS, VELOCITY)]
     if other or model_config.own_velocity_input:
-        raise UserInputError(f"a pair dataset trains the class and velocity heads only (preset {config.preset!r}, "
+        raise UserInputError(f"a stop-and-go dataset trains the class and velocity heads only (preset "
+                             f"{config.preset!r}, "
                              f"heads {', '.join(model_config.heads)}); use --heads class, velocity or class,velocity")
 
 

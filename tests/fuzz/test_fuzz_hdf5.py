@@ -3,7 +3,7 @@
 traceback, and the damaged file is left as it was.
 
 The damage: the file truncated, a dataset or a group removed, a dataset shortened, an attribute
-garbled or removed; on the session's tiny pair dataset and tiny continuous one.
+garbled or removed; on the session's tiny stop-and-go dataset and tiny continuous one.
 """
 
 from __future__ import annotations

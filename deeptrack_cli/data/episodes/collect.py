@@ -1,6 +1,6 @@
 """`deeptrack collect --mode continuous`: episodes in worker processes, resumable, merged into one file.
 
-The same guarantees as the pair collection: one shard per episode, renamed when complete, so
+The same guarantees as the stop-and-go collection: one shard per episode, renamed when complete, so
 a killed run keeps its finished episodes and resumes to the file an uninterrupted run makes;
 every episode draws from its own streams, so the data does not depend on ``--workers`` or ``--backend``.
 """

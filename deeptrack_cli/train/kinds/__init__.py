@@ -13,7 +13,8 @@ KINDS: dict[str, DatasetKind] = {STOP_AND_GO: PAIR_KIND, CONTINUOUS: EPISODE_KIN
 
 
 def dataset_kind(path: str | Path) -> DatasetKind:
-    """The kind of the dataset at ``path``; a missing or unreadable file is a pair dataset (its reader says why)."""
+    """The kind of the dataset at ``path``; a missing or unreadable file is a stop-and-go dataset (its reader says
+    why)."""
     return KINDS[file_kind_name(path)]
 
 

@@ -1,6 +1,6 @@
 """What every dataset kind says of itself: how it is opened, grouped, decoded, trained, scored and reported.
 
-A pair dataset (`deeptrack collect`, grouped by position) and an episode dataset
+A stop-and-go dataset (`deeptrack collect`, grouped by position) and a continuous dataset
 (`collect --mode continuous`, grouped by episode) are opened, split, decoded, trained,
 cross-validated, evaluated and summarised differently; each kind gives its own way once, in
 its own module, and the commands ask the file's kind and call it.

@@ -1,4 +1,4 @@
-"""The pair dataset (`deeptrack collect`): image pairs grouped by position, the paper's Table 1.
+"""The stop-and-go dataset (`deeptrack collect`): image pairs grouped by position, the paper's Table 1.
 
 Training code is imported where it is used: `info` and `collect` read this module without torch.
 """
