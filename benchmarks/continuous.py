@@ -22,8 +22,7 @@ from pathlib import Path
 
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.provenance import provenance
-from deeptrack_cli.track.continuous.session import format_servo_table
-from deeptrack_cli.track.session import track
+from deeptrack_cli.track.session import format_table, track
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _options import add_backend_options, machine  # noqa: E402
@@ -57,7 +56,7 @@ def main() -> None:
                              ray_address=args.ray_address, **chosen)
         result = track(config, resume=folder.exists())  # the scene of --model's data, or the default
         print(f"\n== {scenario}: {args.episodes} episodes x {args.seconds:g} s ==")
-        print(format_servo_table(result), flush=True)
+        print(format_table(result), flush=True)
         figures["scenarios"][scenario] = {"summary": result.summary, "timing": result.timing}
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=1))

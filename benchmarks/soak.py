@@ -36,8 +36,8 @@ from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import track_spec
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.policies import make_policy
+from deeptrack_cli.policies.base import policy_context
 from deeptrack_cli.provenance import provenance
-from deeptrack_cli.track.continuous.session import policy_context
 from deeptrack_cli.track.scene import scene_config
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -15,10 +15,9 @@ import itertools
 import tempfile
 from pathlib import Path
 
-from deeptrack_cli.configs.collect import continuous_collect_config
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.policies import visual_servo
-from deeptrack_cli.track.continuous import session
+from deeptrack_cli.track.session import track
 
 GRID_K_Z = (0.8, 1.2, 1.6)
 GRID_K_X = (1.5, 2.5)
@@ -38,7 +37,7 @@ def main() -> None:
                 config = TrackConfig(mode="continuous", policies=("visual-servo",), scenario=scenario, seed=1000,
                                      episodes=10, seconds=30, workers=1,
                                      out=str(Path(folder) / f"{k_z}_{k_x}_{scenario}"))
-                s = session.track_continuous(config, continuous_collect_config()).summary["visual-servo"]
+                s = track(config).summary["visual-servo"]
                 print(f"K_Z {k_z:<4} K_X {k_x:<4} {scenario:<8} success {s['success']['mean']:.2f} "
                       f"dist {s['distance_error_m']['mean']:.3f} m bearing {s['bearing_error_deg']['mean']:.1f} deg "
                       f"reward/step {s['reward_per_step']['mean']:.3f}", flush=True)

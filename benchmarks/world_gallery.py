@@ -22,7 +22,7 @@ import numpy as np
 import deeptrack_cli  # noqa: F401  (registers the environments)
 from deeptrack_cli.configs.world import WORLDS
 from deeptrack_cli.policies import make_policy
-from deeptrack_cli.track.continuous.session import policy_context
+from deeptrack_cli.policies.base import policy_context
 from deeptrack_cli.viz.gallery import save_rgb
 
 SEED = 1000  # the tuning seed: never a reported figure's

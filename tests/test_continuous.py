@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
-from deeptrack_cli.configs.collect import continuous_collect_config, with_image_size
+from deeptrack_cli.configs.collect import with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.world import WorldSpec
@@ -24,8 +24,9 @@ from deeptrack_cli.sim.pose import arc_endpoint, relative
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import relocate_pair
 from deeptrack_cli.streams import BENCHMARK
-from deeptrack_cli.track.continuous.session import track_continuous
-from deeptrack_cli.track.continuous.store import episode_path
+from deeptrack_cli.track.modes.base import episode_path
+from deeptrack_cli.track.modes.continuous import Continuous
+from deeptrack_cli.track.session import track
 from tests.test_collect_cli import assert_one_line_error
 
 runner = CliRunner()
@@ -125,16 +126,13 @@ def test_the_lost_rule_counts_consecutive_invisible_frames():
 
 
 def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
-    result = track_continuous(servo(tmp_path / "t", scenario="circle", seconds=12.0,
-                                    policies=("expert", "copy", "still")), continuous_collect_config())
+    result = track(servo(tmp_path / "t", scenario="circle", seconds=12.0, policies=("expert", "copy", "still")))
     expert, copy, still = (result.summary[name] for name in ("expert", "copy", "still"))
     assert expert["success"]["mean"] == 1.0 and expert["time_tracked_s"]["mean"] == pytest.approx(12.0)
     assert expert["distance_error_m"]["mean"] < 0.15 and expert["bearing_error_deg"]["mean"] < 8
     assert still["success"]["mean"] == 0.0
     for k in range(2):  # copying the circle turns the placement: the bearing error grows
-        from deeptrack_cli.track.continuous.store import load_episode
-
-        episode, _ = load_episode(episode_path(tmp_path / "t", "copy", k))
+        episode = Continuous.load(episode_path(tmp_path / "t", "copy", k)).episode
         bearing = np.abs(np.degrees(episode.bearing))
         assert bearing[-1] > bearing[0] + 10, bearing
     assert copy["bearing_error_deg"]["mean"] > 2 * expert["bearing_error_deg"]["mean"]
@@ -179,14 +177,11 @@ def test_zigzag_runs_along_its_start_heading_and_stop_go_stops():
 
 
 def test_results_do_not_depend_on_workers_and_a_resumed_run_equals_a_whole_one(tmp_path):
-    whole = track_continuous(servo(tmp_path / "one", policies=("expert", "visual-servo"), seconds=4.0),
-                             continuous_collect_config())
-    split = track_continuous(servo(tmp_path / "two", policies=("expert", "visual-servo"), seconds=4.0, workers=2),
-                             continuous_collect_config())
+    whole = track(servo(tmp_path / "one", policies=("expert", "visual-servo"), seconds=4.0))
+    split = track(servo(tmp_path / "two", policies=("expert", "visual-servo"), seconds=4.0, workers=2))
     assert whole.episodes == split.episodes or _same_but_timing(whole.episodes, split.episodes)
     episode_path(tmp_path / "one", "visual-servo", 1).unlink()
-    resumed = track_continuous(servo(tmp_path / "one", policies=("expert", "visual-servo"), seconds=4.0),
-                               continuous_collect_config(), resume=True)
+    resumed = track(servo(tmp_path / "one", policies=("expert", "visual-servo"), seconds=4.0), resume=True)
     assert resumed.timing["episodes_run"] == 1
     assert _same_but_timing(whole.episodes, resumed.episodes)
 
@@ -208,9 +203,7 @@ def test_a_timed_scenario_file_drives_the_target_and_video_is_written(tmp_path):
     assert "expert" in result.output and "real-time factor" in result.output
     payload = json.loads((tmp_path / "t" / "track.json").read_text())
     assert payload["mode"] == "continuous" and payload["start_ranges"]["distance_m"] == [1.0, 3.0]
-    from deeptrack_cli.track.continuous.store import load_episode
-
-    episode, _ = load_episode(episode_path(tmp_path / "t", "expert", 0))
+    episode = Continuous.load(episode_path(tmp_path / "t", "expert", 0)).episode
     commands = np.asarray(episode.target_command)
     times = np.asarray(episode.time)
     assert np.allclose(commands[times < 2], [0.3, 0.0]) and np.allclose(commands[(times >= 2) & (times < 3.5)], 0)
@@ -252,8 +245,7 @@ def test_bad_timed_scenario_files(tmp_path, lines, words):
 
 
 def test_resuming_with_other_options_is_refused(tmp_path):
-    track_continuous(servo(tmp_path / "t", policies=("still",), seconds=2.0, episodes=1),
-                     continuous_collect_config())
+    track(servo(tmp_path / "t", policies=("still",), seconds=2.0, episodes=1))
     result = run("track", "--mode", "continuous", "--policy", "still", "--seconds", 3, "--episodes", 1,
                  "--image-size", TINY, "--workers", 1, "--out", tmp_path / "t", "--resume")
     assert_one_line_error(result, "different continuous run")

@@ -14,7 +14,7 @@ from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.model.detector import RobotDetector
 from deeptrack_cli.model.detector_checkpoint import save_detector
 from deeptrack_cli.policies import make_policy
-from deeptrack_cli.track.continuous.session import policy_context
+from deeptrack_cli.policies.base import policy_context
 from tests.test_collect_cli import assert_one_line_error
 from tests.test_planned_expert import run
 

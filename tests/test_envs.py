@@ -166,8 +166,7 @@ def test_every_policy_names_its_modes_and_is_refused_in_the_other():
 
 def test_a_vision_policy_never_sees_the_truth():
     from deeptrack_cli.envs.rollout import rollout
-    from deeptrack_cli.policies.base import Action, Policy
-    from deeptrack_cli.track.continuous.session import policy_context
+    from deeptrack_cli.policies.base import Action, Policy, policy_context
 
     seen = []
 

@@ -19,7 +19,8 @@ from deeptrack_cli.configs.episodes import EpisodeSettings
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.episodes.layout import LABEL_DATASETS
-from deeptrack_cli.track.continuous.store import episode_path, load_episode
+from deeptrack_cli.track.modes.base import episode_path
+from deeptrack_cli.track.modes.continuous import Continuous
 from deeptrack_cli.track.session import track
 from tests.pins import file_hash, pins
 
@@ -35,7 +36,8 @@ def run_hash(folder: Path, policies: tuple[str, ...], episodes: int) -> str:
     digest = hashlib.sha256()
     for name in policies:
         for k in range(episodes):
-            episode, row = load_episode(episode_path(folder, name, k))
+            finished = Continuous.load(episode_path(folder, name, k))
+            episode, row = finished.episode, finished.row
             for field in dataclasses.fields(episode):
                 value = getattr(episode, field.name)
                 digest.update(field.name.encode())

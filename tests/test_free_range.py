@@ -207,7 +207,7 @@ def test_the_true_free_range_follower_drives_on_the_simulators_scan_in_a_drawn_w
 
     from deeptrack_cli.envs.rollout import episode_steps
     from deeptrack_cli.policies import make_policy
-    from deeptrack_cli.track.continuous.session import policy_context
+    from deeptrack_cli.policies.base import policy_context
 
     env = gym.make("deeptrack/Follow-v0", world="single", image_size="64x48", seconds=2.0, model=str(tiny_follower))
     policy = make_policy("follower-true-free-range", policy_context(env.unwrapped.follow_spec, str(tiny_follower)))

@@ -7,8 +7,9 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.envs.episode import WorldEpisode
-from deeptrack_cli.track.continuous.losses import loss_picture_path
-from deeptrack_cli.track.continuous.store import episode_path, load_episode
+from deeptrack_cli.track.modes.base import episode_path
+from deeptrack_cli.track.modes.continuous import Continuous
+from deeptrack_cli.track.modes.losses import loss_picture_path
 from deeptrack_cli.viz.losses import world_poses
 
 
@@ -22,20 +23,22 @@ def track(out, world: str):
 
 def test_a_lost_episode_in_a_drawn_world_is_drawn_and_its_distractors_are_kept(tmp_path):
     out = track(tmp_path / "run", "distracted")
-    episode, row = load_episode(episode_path(out, "still", 0))
+    lost = Continuous.load(episode_path(out, "still", 0))
+    episode, row = lost.episode, lost.row
     assert row["lost_reason"]  # standing still loses a moving target within seconds
     assert isinstance(episode, WorldEpisode)
     distractors = np.asarray(episode.distractors)
     assert distractors.shape == (len(episode.time), 2, 3)  # `distracted`: two distractors, every tick
     picture = loss_picture_path(out, "still", 0)
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    kept, _ = load_episode(episode_path(out, "expert", 0))
+    kept = Continuous.load(episode_path(out, "expert", 0)).episode
     assert kept.lost_reason is None and not loss_picture_path(out, "expert", 0).exists()
 
 
 def test_the_empty_world_draws_no_losses(tmp_path):
     out = track(tmp_path / "run", "empty")
-    episode, row = load_episode(episode_path(out, "still", 0))
+    lost = Continuous.load(episode_path(out, "still", 0))
+    episode, row = lost.episode, lost.row
     assert row["lost_reason"] and not isinstance(episode, WorldEpisode)
     assert not (out / "losses").exists()
 

@@ -9,7 +9,7 @@ import pytest
 import deeptrack_cli  # noqa: F401
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.policies import make_policy
-from deeptrack_cli.track.continuous.session import policy_context
+from deeptrack_cli.policies.base import policy_context
 
 SHORT = dict(image_size="80x60", seconds=12.0)
 
@@ -69,12 +69,12 @@ def test_a_planner_or_tracker_setting_out_of_range_is_one_line_and_writes_nothin
 
 
 def test_the_run_s_settings_reach_the_planner_and_the_tracker():
-    from deeptrack_cli.configs.track import TrackConfig
+    from deeptrack_cli.configs.pipeline import planner_config
 
     env = gym.make("deeptrack/Follow-v0", world="single", **SHORT)
-    config = TrackConfig(mode="continuous", world="single", planner="first_turns=3,view_weight=5",
-                         tracker="gate=9.21")
-    policy = make_policy("expert", policy_context(env.unwrapped.follow_spec, None, config))
+    context = policy_context(env.unwrapped.follow_spec, planner=planner_config("first_turns=3,view_weight=5"),
+                             tracker="gate=9.21")
+    policy = make_policy("expert", context)
     record = rollout(env, policy, seed=7, episode=0)
     assert policy.config.first_turns == 3 and policy.config.view_weight == 5.0
     assert len(np.unique(policy.planner.sequences[:, 0, 1])) == 3

@@ -29,7 +29,6 @@ from deeptrack_cli.configs.collect import content_fields
 from deeptrack_cli.data import collect as collect_module
 from deeptrack_cli.data.collect import collect, write_shard
 from deeptrack_cli.data.shards import parts_folder
-from deeptrack_cli.track.continuous.session import track_continuous
 from deeptrack_cli.track.session import track
 from deeptrack_cli.workers import report
 from tests.conftest import TINY_H, TINY_W, tiny_config
@@ -135,12 +134,8 @@ def test_a_driver_killed_mid_collection_resumes_on_ray_to_the_uninterrupted_file
 
 
 def test_continuous_episodes_on_ray_equal_the_local_ones(ray_instance, tmp_path):
-    from deeptrack_cli.configs.collect import continuous_collect_config
-
-    local = track_continuous(servo(tmp_path / "local", policies=("expert", "copy"), seconds=4.0),
-                             continuous_collect_config())
-    on_ray = track_continuous(servo(tmp_path / "ray", policies=("expert", "copy"), seconds=4.0, workers=2,
-                                    backend="ray"), continuous_collect_config())
+    local = track(servo(tmp_path / "local", policies=("expert", "copy"), seconds=4.0))
+    on_ray = track(servo(tmp_path / "ray", policies=("expert", "copy"), seconds=4.0, workers=2, backend="ray"))
     assert _same_but_timing(local.episodes, on_ray.episodes)
     assert local.summary.keys() == on_ray.summary.keys()
 

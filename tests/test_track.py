@@ -12,9 +12,11 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.envs.stop_and_go_episode import Episode
-from deeptrack_cli.track.metrics import episode_metrics, step_reward
-from deeptrack_cli.track.session import run_policy_chunk, track
+from deeptrack_cli.envs.stop_and_go_episode import Episode, step_reward
+from deeptrack_cli.track.modes.base import Finished, episode_path
+from deeptrack_cli.track.modes.stop_and_go import StopAndGo
+from deeptrack_cli.track.modes.stop_and_go_metrics import episode_metrics
+from deeptrack_cli.track.session import track
 from deeptrack_cli.train.session import train_model
 from tests.conftest import stop_and_go_spec_of
 from tests.test_collect_cli import assert_one_line_error
@@ -83,6 +85,43 @@ def test_same_episodes_whatever_the_worker_count(tiny_dataset, tmp_path):
     assert json.dumps(a.episodes, sort_keys=True) == json.dumps(b.episodes, sort_keys=True)  # NaN-safe
 
 
+def test_a_resumed_run_equals_a_whole_one_and_another_run_is_refused(tiny_dataset, tmp_path):
+    config = tiny_track(tiny_dataset, tmp_path / "t", policies=("oracle", "visual-servo"), episodes=3)
+    whole = track(config)
+    written = (tmp_path / "t" / "track.csv").read_bytes()
+    episode_path(tmp_path / "t", "visual-servo", 1).unlink()  # as if the run had been stopped before them
+    episode_path(tmp_path / "t", "oracle", 2).unlink()
+    progress = []
+    resumed = track(config, resume=True, on_progress=lambda done, total: progress.append((done, total)))
+    assert progress == [(4, 6), (5, 6), (6, 6)]  # only the two missing episodes ran
+    assert json.dumps(resumed.episodes, sort_keys=True) == json.dumps(whole.episodes, sort_keys=True)  # NaN-safe
+    assert (tmp_path / "t" / "track.csv").read_bytes() == written
+    result = run("track", "--data", tiny_dataset, "--policy", "oracle,visual-servo", "--episodes", "3", "--steps", "5",
+                 "--workers", "1", "--out", tmp_path / "t", "--resume")
+    assert_one_line_error(result, "different stop-and-go run")
+    assert json.loads((tmp_path / "t" / "config.json").read_text())["track"]["steps"] == 6
+
+
+def test_a_stored_episode_reads_back_as_it_ran(tmp_path):
+    episode = Episode(placement=(2.0, 0.5), commands=[np.array([0.2, 0.0])] * 2, actions=[np.array([0.2, 0.1])] * 2,
+                      predicted=[1, None], true_class=[1, 0], relative=[np.array([2.0, 0.5, 0.0])] * 2,
+                      follower_path=[np.zeros(3)] * 3, target_path=[np.ones(3)] * 3, lost_reason="out of view",
+                      lost_at=2)
+    path = tmp_path / "0000.npz"
+    StopAndGo.save(path, Finished(episode, {"lost_reason": "out of view"}, 1.5, 0.25))
+    back = StopAndGo.load(path)
+    assert (back.row, back.seconds, back.network_seconds) == ({"lost_reason": "out of view"}, 1.5, 0.25)
+    assert back.episode.placement == (2.0, 0.5) and back.episode.predicted == [1, None]
+    assert back.episode.true_class == [1, 0] and (back.episode.lost_reason, back.episode.lost_at) == ("out of view", 2)
+    for name in ("commands", "actions", "relative", "follower_path", "target_path"):
+        np.testing.assert_array_equal(getattr(back.episode, name), getattr(episode, name))
+    still = Episode(placement=(1.0, 0.0), relative=[np.zeros(3)], commands=[np.zeros(2)], actions=[np.zeros(2)],
+                    predicted=[None], true_class=[0])
+    StopAndGo.save(path, Finished(still, {"lost_reason": ""}, 0.0, 0.0))
+    again = StopAndGo.load(path).episode
+    assert again.lost_at is None and again.lost_reason is None and again.follower_path == []
+
+
 def test_metrics_of_a_hand_made_trajectory():
     episode = Episode(placement=(2.0, 0.0))
     episode.relative = [np.array([2.0, 0.0, 0.0]), np.array([2.5, 0.0, 0.0]),
@@ -110,9 +149,8 @@ def test_a_scripted_scenario_is_followed_step_by_step(tiny_dataset, tmp_path):
     result = track(config)
     assert result.summary["oracle"]["steps_tracked"]["mean"] == 3  # the file has three steps
     assert result.episodes["oracle"][0]["success"] == 1.0  # the episode is as long as the script
-    spec = stop_and_go_spec_of(config)
-    collect = spec.collect
-    episode = run_policy_chunk(config, spec, "oracle", [0], tmp_path)[0].episode
+    collect = stop_and_go_spec_of(config).collect
+    episode = StopAndGo.load(episode_path(tmp_path / "t", "oracle", 0)).episode
     np.testing.assert_allclose(episode.commands, [[0.2, 0.0], [0.5, 0.0], [0.2, 0.0]])
     path = np.asarray(episode.target_path)
     steps = np.hypot(*np.diff(path[:, :2], axis=0).T)

@@ -11,7 +11,9 @@ import pytest
 from deeptrack_cli.envs.commands import uniform_commands
 from deeptrack_cli.envs.stop_and_go import episode_plan
 from deeptrack_cli.policies.base import REGISTRY, Action, Policy, register
-from deeptrack_cli.track.session import run_policy_chunk, track
+from deeptrack_cli.track.modes.base import episode_path
+from deeptrack_cli.track.modes.stop_and_go import StopAndGo
+from deeptrack_cli.track.session import track
 from tests.conftest import stop_and_go_spec_of
 from tests.test_track import tiny_track
 
@@ -47,15 +49,14 @@ def test_opening_the_distance_beyond_the_band_loses_the_target(learnable_dataset
     assert {reasons[("oracle", str(i))] for i in range(3)} == {""}
     assert result.summary["oracle"]["success"]["mean"] == 1.0
 
-    spec = stop_and_go_spec_of(config)
-    for item in run_policy_chunk(config, spec, backwards, [0, 1, 2], tmp_path):
-        episode = item.episode
+    for k in range(3):
+        episode = StopAndGo.load(episode_path(tmp_path / "t", backwards, k)).episode
         assert episode.lost_reason == "distance" and episode.lost_at == 1
         start = math.hypot(*episode.placement)
         assert math.hypot(*episode.relative[-1][:2]) - start > BAND * start
         assert episode.predicted == [None] and len(episode.relative) == 1  # stopped at the step it was lost
-    for item in run_policy_chunk(config, spec, "oracle", [0, 1, 2], tmp_path):
-        episode = item.episode
+    for k in range(3):
+        episode = StopAndGo.load(episode_path(tmp_path / "t", "oracle", k)).episode
         start = math.hypot(*episode.placement)
         assert episode.lost_reason is None and len(episode.relative) == 4
         assert all(abs(math.hypot(*rel[:2]) - start) <= BAND * start for rel in episode.relative)

@@ -10,8 +10,7 @@ import deeptrack_cli  # noqa: F401
 from deeptrack_cli.envs.overlay import DETECTED, FOLLOWED, MarkedBox, box_marks, draw_overlay, enlarged
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.policies import make_policy
-from deeptrack_cli.policies.base import Action, Policy
-from deeptrack_cli.track.continuous.session import policy_context
+from deeptrack_cli.policies.base import Action, Policy, policy_context
 
 
 def grey(width: int = 64, height: int = 48, level: int = 128) -> np.ndarray:

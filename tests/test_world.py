@@ -131,7 +131,7 @@ def test_the_closed_loops_paths_are_unrolled_across_a_relocation():
     from deeptrack_cli.envs.rollout import rollout
     from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec
     from deeptrack_cli.policies import make_policy
-    from deeptrack_cli.track.session import policy_context
+    from deeptrack_cli.policies.base import policy_context
     from tests.conftest import tiny_config
 
     collect = tiny_config(Path("unused.h5"))

@@ -19,7 +19,7 @@ from deeptrack_cli.envs.worlds import draw_world
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.sim.obstacles import most_obstacles
 from deeptrack_cli.streams import BENCHMARK, CONTINUOUS_COLLECTION
-from deeptrack_cli.track.continuous.field_metrics import field_metrics
+from deeptrack_cli.track.modes.field_metrics import field_metrics
 
 TINY = dict(image_size="64x48", seconds=6.0)
 REL = np.array([2.0, 0.2, 0.1])
@@ -71,8 +71,7 @@ def test_the_same_seed_gives_the_same_frames_in_a_drawn_world():
 
 def test_the_target_stays_in_the_room_and_out_of_obstacles_without_teleports():
     from deeptrack_cli.envs.rollout import rollout
-    from deeptrack_cli.policies.base import Action, Policy
-    from deeptrack_cli.track.continuous.session import policy_context
+    from deeptrack_cli.policies.base import Action, Policy, policy_context
 
     class Still(Policy):
         def act(self, observation, info):
@@ -151,7 +150,7 @@ def test_an_aim_far_from_every_robot_or_searching_follows_none():
 def test_the_follow_world_records_the_expert_aiming_at_the_target():
     from deeptrack_cli.envs.rollout import rollout
     from deeptrack_cli.policies import make_policy
-    from deeptrack_cli.track.continuous.session import policy_context
+    from deeptrack_cli.policies.base import policy_context
 
     env = env_of("distracted", seconds=3.0)
     episode = rollout(env, make_policy("expert", policy_context(env.unwrapped.follow_spec, None)), seed=3, episode=0)
@@ -291,7 +290,7 @@ def test_the_rescue_prefers_keeping_the_target_then_a_way_on_then_the_cost():
 def test_vision_policies_say_where_they_aim_or_that_they_follow_nothing(name, tiny_follower):
     from deeptrack_cli.envs.rollout import episode_steps
     from deeptrack_cli.policies import make_policy
-    from deeptrack_cli.track.continuous.session import policy_context
+    from deeptrack_cli.policies.base import policy_context
 
     env = env_of("ambiguous", seconds=2.0, model=str(tiny_follower))
     policy = make_policy(name, policy_context(env.unwrapped.follow_spec, str(tiny_follower)))

@@ -28,14 +28,9 @@ def track_command(
         config = source.build()
         start_early(config.backend, config.ray_address, config.workers)  # before the imports, to overlap them
         # torch, pybullet, matplotlib: only when the command runs
-        from deeptrack_cli.track.continuous.session import ServoResult, format_servo_table
         from deeptrack_cli.track.session import format_table, track
 
         with ProgressReporter("track", "episodes") as progress:
             result = track(config, resume=resume, on_progress=progress)
-    if isinstance(result, ServoResult):
-        typer.echo(format_servo_table(result))
-        typer.echo(f"wrote {result.folder}/track.json, track.csv, trajectories.png, errors.png")
-        return
     typer.echo(format_table(result))
-    typer.echo(f"wrote {result.folder}/track.json, track.csv, trajectories.png")
+    typer.echo(f"wrote {result.folder}/" + ", ".join(("track.json", "track.csv", *result.mode.plots)))

@@ -13,14 +13,14 @@ import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.data.robot_labels import label_row
-from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.pair_protocol import PairProtocolEnv
 from deeptrack_cli.envs.pair_world import pair_world
 from deeptrack_cli.envs.rollout import episode_steps
+from deeptrack_cli.envs.stop_and_go import PairSpec
 from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.perception.truth import TrueRobot, truth_perception
 from deeptrack_cli.policies import make_policy
-from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
+from deeptrack_cli.policies.base import policy_context
 from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.silhouette import Silhouettes, share_of
 
@@ -49,12 +49,10 @@ def collect_pairs(config: CollectConfig, position: int, world: World | None = No
     """
     env = PairProtocolEnv(config)
     silhouettes = Silhouettes(config.sim)
-    context = PolicyContext(mode=STOP_AND_GO, camera=config.sim.camera, classes=np.asarray(config.classes),
-                            step_seconds=config.step_seconds, v_range=config.v_range, w_range=config.w_range,
-                            limits=top_speeds(config.sim.robot))
+    copy = make_policy("copy", policy_context(PairSpec(config)))
     try:
         options = {"world": world or pair_world(config, position, config.seed)}
-        for protocol, answer in episode_steps(env, make_policy("copy", context), episode=position, options=options):
+        for protocol, answer in episode_steps(env, copy, episode=position, options=options):
             if answer is None:
                 break
             step = protocol.pair

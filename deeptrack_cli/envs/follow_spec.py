@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
-from deeptrack_cli.configs.sim import SimConfig
+from deeptrack_cli.configs.sim import CameraConfig, SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX, TrackConfig
 from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.envs.limits import FollowerLimits
@@ -21,6 +22,7 @@ from deeptrack_cli.envs.plans import EpisodeDraw, ServoPlan, TargetSetting, serv
 from deeptrack_cli.envs.world import ROOM_REACH, camera_substeps
 from deeptrack_cli.envs.worlds import World, build_world
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.formats import CONTINUOUS
 from deeptrack_cli.sim.obstacles import check_world_obstacles
 from deeptrack_cli.streams import CONTINUOUS_COLLECTION
 
@@ -38,6 +40,24 @@ class FollowSpec:
     scenarios: tuple[str, ...] = ()  # a collection's: episode k's target does scenarios[k % n]
     room_reach: float = ROOM_REACH
     world: WorldSpec = WorldSpec()  # the empty room, or a room drawn per episode with objects
+
+    mode: ClassVar[str] = CONTINUOUS
+
+    @property
+    def camera(self) -> CameraConfig:
+        return self.sim.camera
+
+    @property
+    def classes(self) -> np.ndarray:
+        return self.setting.classes
+
+    @property
+    def v_range(self) -> tuple[float, float]:
+        return self.setting.v_range
+
+    @property
+    def w_range(self) -> tuple[float, float]:
+        return self.setting.w_range
 
     def draw_of(self, index: int, seed: int | None = None) -> EpisodeDraw:
         """Episode ``index``'s draw, of the spec's seed; ``seed`` only for a gymnasium ``reset(seed=s)``

@@ -25,18 +25,21 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
+from deeptrack_cli.envs.limits import FollowerLimits, top_speeds
 from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
+from deeptrack_cli.formats import STOP_AND_GO as STOP_AND_GO_MODE
 from deeptrack_cli.sim import frames
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.world import find_room, follower_half, pair_has_room, relocate_pair, target_half
@@ -45,15 +48,54 @@ from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 
 @dataclass(frozen=True)
-class StopAndGoSpec:
-    """The scene and protocol (a collection config), and how `track` draws its episodes."""
+class PairSpec:
+    """The protocol as its policies see it: a collection config's scene, step and class table.
+
+    The pair protocol's collection makes its policy with one as it is (it judges nothing: no band);
+    `track` with a StopAndGoSpec, which adds how its episodes are drawn and the band they are lost outside.
+    """
 
     collect: CollectConfig
+    distance_band: float = math.inf  # lost when the distance leaves start * (1 +- band)
+
+    mode: ClassVar[str] = STOP_AND_GO_MODE
+    camera_hz: ClassVar[int] = 0  # no camera rate: one pair a protocol step
+    lost_seconds: ClassVar[float] = 0.0  # a target gone from I2 is lost at that step
+
+    @property
+    def camera(self) -> CameraConfig:
+        return self.collect.sim.camera
+
+    @property
+    def classes(self) -> np.ndarray:
+        return np.asarray(self.collect.classes)
+
+    @property
+    def step_seconds(self) -> float:
+        return self.collect.step_seconds
+
+    @property
+    def v_range(self) -> tuple[float, float]:
+        return self.collect.v_range
+
+    @property
+    def w_range(self) -> tuple[float, float]:
+        return self.collect.w_range
+
+    @property
+    def limits(self) -> FollowerLimits:
+        """The robot's top speeds either way: what an answer is clipped to."""
+        return top_speeds(self.collect.sim.robot)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StopAndGoSpec(PairSpec):
+    """The scene and protocol (a collection config), and how `track` draws its episodes."""
+
     seed: int
     steps: int
     scenario: str  # 'classes', 'uniform' or 'file'
     hold: tuple[int, int]  # a command is held for hold[0]..hold[1] steps
-    distance_band: float
     scripted: np.ndarray | None = None  # --scenario file: (steps, 2)
 
 
@@ -61,8 +103,8 @@ def stop_and_go_spec(config: TrackConfig, collect: CollectConfig) -> StopAndGoSp
     scripted = None
     if config.scenario == "file":
         scripted = load_scenario_file(config.scenario_file, collect.v_range, collect.w_range)
-    return StopAndGoSpec(collect, config.seed, config.steps, config.scenario, (config.hold_min, config.hold_max),
-                         config.distance_band, scripted)
+    return StopAndGoSpec(collect, config.distance_band, seed=config.seed, steps=config.steps,
+                         scenario=config.scenario, hold=(config.hold_min, config.hold_max), scripted=scripted)
 
 
 @dataclass

@@ -203,13 +203,10 @@ def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | N
     for scenario in config.scenarios:
         track_config = dataclasses.replace(config.track, model=str(model), data=str(data), scenario=scenario,
                                            out=str(paths.track(scenario)))
-
-        def run_track(track_config=track_config) -> None:
-            shutil.rmtree(track_config.out, ignore_errors=True)  # an interrupted scenario starts again
-            track(track_config, on_progress=report(f"track {track_config.scenario}"))
-
-        stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint,
-                                    "model_digest": digest}, run_track)
+        stage(f"track_{scenario}", {**track_config.to_dict(), "fingerprint": fingerprint, "model_digest": digest},
+              lambda track_config=track_config: track(track_config, resume=Path(track_config.out).exists(),
+                                                      on_progress=report(f"track {track_config.scenario}")),
+              Path(track_config.out))
     if config.follow:
         follow_part(config, paths, stage, report)
     write_json(root / "config.json", config.to_dict())

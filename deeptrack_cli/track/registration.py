@@ -19,6 +19,7 @@ from deeptrack_cli.configs.checks import kind_problem
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.world import WorldSpec, fold_world
 from deeptrack_cli.errors import UserInputError
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO
 
 FOLLOW_ID, STOP_AND_GO_ID = "deeptrack/Follow-v0", "deeptrack/StopAndGo-v0"
 FOLLOW_OPTIONS = ("seed", "scenario", "scenario_file", "seconds", "camera_hz", "lost_seconds", "standoff",
@@ -55,23 +56,21 @@ def _optional(hint: Any) -> bool:
     return type(None) in typing.get_args(hint)
 
 
-def make_follow_env(render_mode: str | None = None, **options: Any):
+def make_follow_env(render_mode: str | None = None, **options: Any) -> gym.Env:
+    return make_env(world_config(CONTINUOUS, FOLLOW_OPTIONS, options), render_mode)
+
+
+def make_stop_and_go_env(render_mode: str | None = None, **options: Any) -> gym.Env:
+    return make_env(world_config(STOP_AND_GO, STOP_AND_GO_OPTIONS, options), render_mode)
+
+
+def make_env(config: TrackConfig, render_mode: str | None) -> gym.Env:
+    """The environment of ``config``'s mode, in the scene `track` would run it in."""
     # the world's modules (OpenCV, the simulator's, the readers') load when one is made, not on `import deeptrack_cli`
-    from deeptrack_cli.envs.follow import FollowEnv
-    from deeptrack_cli.envs.follow_spec import track_spec
+    from deeptrack_cli.track.modes import track_mode
     from deeptrack_cli.track.scene import scene_config
 
-    config = world_config("continuous", FOLLOW_OPTIONS, options)
-    return FollowEnv(track_spec(config, scene_config(config.data, config.model, config.mode)), render_mode)
-
-
-def make_stop_and_go_env(render_mode: str | None = None, **options: Any):
-    # the world's modules (OpenCV, the simulator's, the readers') load when one is made, not on `import deeptrack_cli`
-    from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, stop_and_go_spec
-    from deeptrack_cli.track.scene import scene_config
-
-    config = world_config("stop-and-go", STOP_AND_GO_OPTIONS, options)
-    return StopAndGoEnv(stop_and_go_spec(config, scene_config(config.data, config.model, config.mode)), render_mode)
+    return track_mode(config, scene_config(config.data, config.model, config.mode)).environment(render_mode)
 
 
 def register_envs() -> None:

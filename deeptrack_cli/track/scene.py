@@ -10,6 +10,7 @@ from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name
 
 OPENERS = {STOP_AND_GO: open_pairs, CONTINUOUS: open_episodes}  # each reader checks its file and names what is wrong
+DEFAULT_SCENES = {STOP_AND_GO: CollectConfig, CONTINUOUS: continuous_collect_config}  # mode -> its scene
 
 
 def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfig:
@@ -30,4 +31,4 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
         stored = (load_detector_payload(model) if detector else load_checkpoint(model)).get("collect_config")
         if stored:
             return collect_config_from_dict(stored)
-    return continuous_collect_config() if mode == "continuous" else CollectConfig()
+    return DEFAULT_SCENES[mode]()

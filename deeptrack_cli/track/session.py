@@ -1,36 +1,44 @@
-"""`deeptrack track`: every policy on the same seeded episodes; table, JSON, CSV, plots, video."""
+"""`deeptrack track`: every policy on the same seeded episodes, in either mode; table, JSON, CSV, plots, video.
+
+Episodes run in worker processes, a few a job, each in a fresh scene; each finished episode is saved on
+its own (track/modes/base.py), so ``--resume`` runs only the missing ones and an interrupted run loses at most
+the episodes in flight. The table, track.json, track.csv and the plots are made from the saved episodes,
+so they are the same whatever the worker count. What differs between the modes (the world, the metrics,
+the record, the table's columns, the extra plots) is the run's mode's (track/modes/).
+"""
 
 from __future__ import annotations
 
-import math
+import json
 import multiprocessing as mp
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.backends import open_backend
-from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.configs.backend import BACKEND_FIELDS
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.rollout import rollout
-from deeptrack_cli.envs.stop_and_go import StopAndGoEnv, StopAndGoSpec, stop_and_go_spec
-from deeptrack_cli.envs.stop_and_go_episode import Episode
+from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
-from deeptrack_cli.policies.base import STOP_AND_GO, PolicyContext
-from deeptrack_cli.runs import open_run_folder, write_config
-from deeptrack_cli.track.continuous.session import ServoResult, track_continuous
-from deeptrack_cli.track.metrics import METRICS, episode_metrics, summarize
+from deeptrack_cli.policies.base import Policy
+from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
+from deeptrack_cli.track.modes import TrackMode, track_mode
+from deeptrack_cli.track.modes.base import Finished, episode_path
 from deeptrack_cli.track.scene import scene_config
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.trajectories import plot_trajectories
-from deeptrack_cli.workers import Backend, report, run_in_workers
+from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
-VIDEO_FPS = 2.0  # stop-and-go frames a second of video: one a protocol step, slow enough to read
+CHUNK = 5  # episodes a worker job runs
+RUN_ONLY = ("workers", "out", "video", "trajectories", *BACKEND_FIELDS)  # may change on --resume
 
 
 @dataclass
@@ -38,129 +46,135 @@ class TrackResult:
     folder: Path
     summary: dict[str, dict[str, dict[str, float]]]  # policy -> metric -> mean/std
     episodes: dict[str, list[dict]]  # policy -> per-episode rows
-    timing: dict[str, dict[str, float]]  # policy -> seconds per step, network ms per step
-
-
-def policy_context(spec: StopAndGoSpec, model_path: str | None) -> PolicyContext:
-    """What a stop-and-go policy is made with; ``rollout`` sets each episode's start distance."""
-    collect = spec.collect
-    return PolicyContext(mode=STOP_AND_GO, camera=collect.sim.camera, classes=np.asarray(collect.classes),
-                         step_seconds=collect.step_seconds, model_path=model_path, v_range=collect.v_range,
-                         w_range=collect.w_range, limits=top_speeds(collect.sim.robot))
-
-
-@dataclass
-class EpisodeResult:
-    """One policy's episode: its index, its metrics row, what happened, and what it cost."""
-
-    index: int
-    row: dict
-    episode: Episode
-    seconds: float  # wall time of the episode
-    network_seconds: float  # of which in a network
-
-
-def run_policy_chunk(config: TrackConfig, spec: StopAndGoSpec, policy_name: str, episodes: list[int],
-                     folder: Path) -> list[EpisodeResult]:
-    """Episodes of one policy (a worker's job), each in a fresh scene so none depends on another."""
-    out = []
-    policy = make_policy(policy_name, policy_context(spec, config.model))
-    env = StopAndGoEnv(spec, render_mode="rgb_array" if config.video else None)
-    try:
-        for index in episodes:
-            video = FrameVideo(folder / f"video_{policy_name}.mp4", VIDEO_FPS) if config.video and index == 0 else None
-            network_before, started = policy.network_seconds, time.perf_counter()
-            episode = rollout(env, policy, episode=index,
-                              on_step=(lambda world, _action, video=video: video.add(world.render())) if video
-                              else None)
-            seconds = time.perf_counter() - started
-            if video:
-                video.close()
-            row = episode_metrics(episode, len(env.unwrapped.plan.commands), spec.collect.sim.camera.hfov_deg,
-                                  policy.is_classifier)
-            out.append(EpisodeResult(index, row, episode, seconds, policy.network_seconds - network_before))
-            report(index)
-    finally:
-        env.close()
-    return out
+    timing: dict  # the mode's: stop-and-go per policy, continuous of the whole run
+    mode: TrackMode  # what ran: the table's columns and notes, the plots
 
 
 def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int, int], None] | None = None
-          ) -> TrackResult | ServoResult:
+          ) -> TrackResult:
     """Run every policy of ``config`` on the same episodes and write the run folder."""
     check_outputs({}, {"--model": config.model or None, "--data": config.data or None},
                   folders={"--out": config.out})  # before a checkpoint or a dataset is read
     collect = scene_config(config.data, config.model, config.mode)
-    if config.mode == "continuous":
-        return track_continuous(config, collect, resume, on_progress)
-    check_policy_names(config.policies, STOP_AND_GO)
-    spec = stop_and_go_spec(config, collect)
-    for name in config.policies:  # a missing, foreign or unsafe checkpoint is refused before any work
-        REGISTRY.check_setup(name, policy_context(spec, config.model))
+    check_policy_names(config.policies, config.mode)
+    mode = track_mode(config, collect)
+    for name in config.policies:  # a missing, foreign or unfit checkpoint is refused before any work
+        REGISTRY.check_setup(name, mode.context())
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
-        folder = open_run_folder(config.out, resume)
-        write_config(folder, {"track": config.to_dict(), "collect": collect.to_dict()})
-        results = _run_all(config, spec, folder, on_progress, backend)
-    return _write_outputs(config, collect, folder, results)
+        folder = _open_folder(config, mode.sections(), resume)
+        todo = [(name, k) for name in config.policies for k in range(config.episodes)
+                if not episode_path(folder, name, k).is_file()]
+        started = time.perf_counter()
+        _run_missing(mode, folder, todo, on_progress, backend)
+        wall = time.perf_counter() - started
+    return _write_outputs(mode, folder, wall, len(todo))
 
 
-def _run_all(config: TrackConfig, spec: StopAndGoSpec, folder: Path, on_progress, backend: Backend
-             ) -> dict[str, list[EpisodeResult]]:
-    """Every policy's episodes in chunks (policy, every ``workers``-th episode), one chunk a job."""
-    workers = config.workers or mp.cpu_count()
-    chunks = [(name, list(range(k, config.episodes, workers))) for name in config.policies for k in range(workers)]
-    chunks = [(name, eps) for name, eps in chunks if eps]
+def _open_folder(config: TrackConfig, sections: dict, resume: bool) -> Path:
+    """The run folder; on --resume it must hold the same run (only run-only options may differ)."""
+    existing = Path(config.out) / CONFIG_FILE
+    if resume and existing.is_file():
+        stored = json.loads(existing.read_text())
+        same = all(_comparable(stored.get(key)) == _comparable(json.loads(json.dumps(value)))
+                   for key, value in sections.items())
+        if not same:
+            raise UserInputError(f"run folder {config.out} holds a different {config.mode} run; "
+                                 "resume it with its own options (--config its config.json) or choose another --out")
+    folder = open_run_folder(config.out, resume)
+    write_config(folder, sections)
+    return folder
+
+
+def _comparable(section):
+    if isinstance(section, dict):
+        return {k: v for k, v in section.items() if k not in RUN_ONLY}
+    return section
+
+
+def _run_missing(mode: TrackMode, folder: Path, todo: list[tuple[str, int]],
+                 on_progress: Callable[[int, int], None] | None, backend: Backend) -> None:
+    config = mode.config
     total = len(config.policies) * config.episodes
-    done = 0
+    done = total - len(todo)
+    if on_progress:
+        on_progress(done, total)
+    jobs = []
+    for name in config.policies:
+        mine = [k for policy, k in todo if policy == name]
+        jobs += [(mode, name, mine[i:i + CHUNK], folder) for i in range(0, len(mine), CHUNK)]
+    workers = min(config.workers or mp.cpu_count(), max(len(jobs), 1))
 
-    def count(_index: int) -> None:
+    def count(_message) -> None:
         nonlocal done
         done += 1
         if on_progress:
             on_progress(min(done, total), total)  # a retried job reports its episodes again
 
-    jobs = [(config, spec, name, eps, folder) for name, eps in chunks]
-    chunk_results = run_in_workers(run_policy_chunk, jobs, min(workers, len(jobs)), count, backend, shared=folder)
-    results: dict[str, list[EpisodeResult]] = {name: [] for name in config.policies}
-    for (name, _eps), items in zip(chunks, chunk_results, strict=True):
-        results[name] += items
-    return results
+    run_in_workers(run_chunk, jobs, workers, count, backend, shared=folder)
 
 
-def _write_outputs(config: TrackConfig, collect: CollectConfig, folder: Path,
-                   results: dict[str, list[EpisodeResult]]) -> TrackResult:
-    summary, rows, timing, drawn = {}, {}, {}, {}
-    for name, items in results.items():
-        items.sort(key=lambda item: item.index)
-        rows[name] = [{"episode": item.index, **item.row} for item in items]
-        summary[name] = summarize([item.row for item in items])
-        steps = sum(len(item.episode.relative) for item in items)
-        timing[name] = {"seconds_per_step": sum(item.seconds for item in items) / max(steps, 1),
-                        "network_ms_per_step": 1000 * sum(item.network_seconds for item in items) / max(steps, 1)}
-        drawn[name] = [item.episode for item in items[:config.trajectories]]
-    payload = {"config": config.to_dict(), "summary": summary, "timing": timing, "episodes": rows}
+def run_chunk(mode: TrackMode, policy_name: str, indices: list[int], folder: Path) -> None:
+    """Episodes of one policy (a job), each in a fresh scene, saved and ``report``ed when done."""
+    policy = make_policy(policy_name, mode.context())
+    if "torch" in sys.modules and in_worker():
+        sys.modules["torch"].set_num_threads(1)  # one core a worker
+    env = mode.environment("rgb_array" if mode.config.video else None)
+    try:
+        for index in indices:
+            mode.save(episode_path(folder, policy_name, index), run_episode(mode, env, policy, index, folder))
+            report(index)
+    finally:
+        env.close()
+
+
+def run_episode(mode: TrackMode, env: gym.Env, policy: Policy, index: int, folder: Path) -> Finished:
+    """Episode ``index``; with --video the first of each policy is filmed into ``folder``."""
+    video = FrameVideo(folder / f"video_{policy.name}.mp4", mode.video_fps) if mode.config.video and index == 0 \
+        else None
+    network_before, started = policy.network_seconds, time.perf_counter()
+    episode = rollout(env, policy, episode=index,
+                      on_step=(lambda world, _action: video.add(world.render())) if video else None)
+    seconds = time.perf_counter() - started
+    if video:
+        video.close()
+    return Finished(episode, mode.row(env.unwrapped, policy, seconds), seconds,
+                    policy.network_seconds - network_before)
+
+
+def _write_outputs(mode: TrackMode, folder: Path, wall: float, ran: int) -> TrackResult:
+    config = mode.config
+    finished = {name: [mode.load(episode_path(folder, name, k)) for k in range(config.episodes)]
+                for name in config.policies}
+    rows = {name: [{"episode": k, **item.row} for k, item in enumerate(items)] for name, items in finished.items()}
+    summary = {name: summarize([item.row for item in items], mode.metrics) for name, items in finished.items()}
+    timing = mode.timing(finished, wall, ran)
+    payload = {"config": config.to_dict(), **mode.payload_head(), "summary": summary, "timing": timing,
+               "episodes": rows}
     write_json(folder / "track.json", payload)
     table = [{"policy": name, **row} for name, policy_rows in rows.items() for row in policy_rows]
-    write_csv(folder / "track.csv", table, fieldnames=["policy", "episode", *METRICS, "lost_reason"])
-    plot_trajectories(drawn, folder / "trajectories.png")
-    return TrackResult(folder, summary, rows, timing)
+    write_csv(folder / "track.csv", table, fieldnames=["policy", "episode", *mode.csv_columns])
+    drawn = {name: [item.episode for item in items] for name, items in finished.items()}
+    plot_trajectories({name: episodes[:config.trajectories] for name, episodes in drawn.items()},
+                      folder / "trajectories.png")
+    mode.draw(folder, drawn)
+    return TrackResult(folder, summary, rows, timing, mode)
+
+
+def summarize(rows: list[dict], metrics: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation of every metric over episodes (NaN entries left out)."""
+    out = {}
+    for name in metrics:
+        values = np.array([r[name] for r in rows], dtype=float)
+        values = values[~np.isnan(values)]
+        out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),
+                     "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0}
+    return out
 
 
 def format_table(result: TrackResult) -> str:
-    head = (f"{'policy':<14}{'success':>9}{'steps':>13}{'dist err m':>15}{'bearing err deg':>17}"
-            f"{'reward':>15}{'step acc':>10}")
-    lines = [head]
-    for name, s in result.summary.items():
-        acc = s["step_accuracy"]["mean"]
-        lines.append(
-            f"{name:<14}{s['success']['mean']:>9.2f}"
-            f"{s['steps_tracked']['mean']:>7.1f}±{s['steps_tracked']['std']:<5.1f}"
-            f"{s['distance_error_m']['mean']:>9.3f}±{s['distance_error_m']['std']:<5.3f}"
-            f"{s['bearing_error_deg']['mean']:>11.2f}±{s['bearing_error_deg']['std']:<5.2f}"
-            f"{s['reward']['mean']:>9.1f}±{s['reward']['std']:<5.1f}"
-            f"{'' if math.isnan(acc) else f'{acc:.3f}':>10}")
-    lines.append("")
-    lines.append("time per step: " + ", ".join(
-        f"{name} {t['seconds_per_step'] * 1000:.0f} ms (network {t['network_ms_per_step']:.1f} ms)"
-        for name, t in result.timing.items()))
-    return "\n".join(lines)
+    """The console table, in the columns of the run's mode, and the mode's notes under it."""
+    mode = result.mode
+    lines = [f"{'policy':<{mode.name_width}}" + "".join(f"{column.heading:>{column.width}}" for column in mode.table)]
+    lines += [f"{name:<{mode.name_width}}" + "".join(column.cell(figures) for column in mode.table)
+              for name, figures in result.summary.items()]
+    return "\n".join([*lines, "", *mode.notes(result.timing)])

@@ -26,22 +26,15 @@ from deeptrack_cli.data.episodes.layout import (
 from deeptrack_cli.data.robot_labels import label_row, write_labels
 from deeptrack_cli.data.shards import shard_path
 from deeptrack_cli.envs.follow import FollowEnv
-from deeptrack_cli.envs.follow_spec import FollowSpec, recording_spec
+from deeptrack_cli.envs.follow_spec import recording_spec
 from deeptrack_cli.envs.rollout import rollout
 from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.files import temporary_beside
-from deeptrack_cli.policies.base import CONTINUOUS, PolicyContext
+from deeptrack_cli.policies.base import PolicyContext, policy_context
 from deeptrack_cli.policies.drivers import LearnedDriver, PerturbedExpert
 from deeptrack_cli.sim.pose import relative
 from deeptrack_cli.sim.silhouette import Silhouettes, share_of
 from deeptrack_cli.streams import CONTINUOUS_COLLECTION, DRIVER, stream
-
-
-def driver_context(spec: FollowSpec, standoff: float) -> PolicyContext:
-    return PolicyContext(mode=CONTINUOUS, camera=spec.sim.camera, classes=spec.setting.classes,
-                         step_seconds=spec.step_seconds, camera_hz=spec.camera_hz, standoff=standoff,
-                         limits=spec.limits, distance_band=spec.distance_band,
-                         lost_seconds=spec.lost_seconds)
 
 
 def make_driver(config: CollectConfig, index: int, context: PolicyContext):
@@ -59,7 +52,7 @@ def write_episode_shard(config: CollectConfig, index: int, parts: Path, world: W
     (the collection's, drawn once; drawn here when not given)."""
     spec = recording_spec(config)
     plan = spec.plan(index)
-    driver = make_driver(config, index, driver_context(spec, plan.standoff))
+    driver = make_driver(config, index, policy_context(spec, standoff=plan.standoff))
     final = shard_path(parts, index, "episode")
     tmp = temporary_beside(final)  # a job's own: a retried job may still run beside its first run
     camera = spec.sim.camera

@@ -1,4 +1,4 @@
-"""Closed-loop figures per episode and over episodes (mean and spread)."""
+"""The stop-and-go figures of an episode (the paper's protocol), summarised over episodes by the session."""
 
 from __future__ import annotations
 
@@ -36,13 +36,3 @@ def episode_metrics(episode: Episode, steps: int, hfov_deg: float, is_classifier
             row["step_accuracy"] = float(np.mean([p == t for p, t in answered]))
     return row
 
-
-def summarize(rows: list[dict], metrics: tuple[str, ...] = METRICS) -> dict[str, dict[str, float]]:
-    """Mean and standard deviation of every metric over episodes (NaN entries left out)."""
-    out = {}
-    for name in metrics:
-        values = np.array([r[name] for r in rows], dtype=float)
-        values = values[~np.isnan(values)]
-        out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),
-                     "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0}
-    return out

@@ -1,0 +1,116 @@
+"""What the one `track` session asks of a mode: its world, each episode's metrics row, the episode's record
+as arrays, the table's columns and notes, the timing figures and the extra plots.
+
+The session (track/session.py) runs and writes every mode's episodes the same way; a mode is chosen
+once, from ``TrackConfig.mode`` (track/modes/__init__.py). A finished episode is one ``.npz`` file,
+written whole, so an interrupted run resumes from the episodes it has: the mode's arrays of what
+happened, the episode's metrics row and what the episode cost.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from deeptrack_cli.configs.collect import CollectConfig
+from deeptrack_cli.configs.pipeline import planner_config
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.files import atomic_path
+from deeptrack_cli.policies.base import ContextSpec, PolicyContext, policy_context
+
+COST = ("seconds", "network_seconds")
+
+
+def episode_path(folder: Path, policy: str, index: int) -> Path:
+    return folder / "episodes" / policy / f"{index:04d}.npz"
+
+
+@dataclass
+class Finished:
+    """One policy's finished episode: the environment's record, its metrics row, and what it cost."""
+
+    episode: Any
+    row: dict
+    seconds: float  # wall time of the episode
+    network_seconds: float  # of which in a network
+
+
+@dataclass(frozen=True)
+class Column:
+    """A column of the console table: a metric's mean over episodes (blank where there is none), or with
+    ``spread`` its mean ± standard deviation."""
+
+    heading: str
+    metric: str
+    width: int
+    digits: int
+    spread: bool = False
+
+    def cell(self, summary: dict[str, dict[str, float]]) -> str:
+        mean, std = summary[self.metric]["mean"], summary[self.metric]["std"]
+        if self.spread:
+            return f"{mean:>{self.width - 6}.{self.digits}f}±{std:<5.{self.digits}f}"
+        return f"{'' if math.isnan(mean) else f'{mean:.{self.digits}f}':>{self.width}}"
+
+
+@dataclass(frozen=True)
+class TrackMode:
+    """One mode of `track` with its world resolved once (plain data: it travels to the workers).
+
+    A mode gives, beside the class fields below: ``video_fps``; ``environment(render_mode)``, a fresh one
+    of its world; ``row(world, policy, seconds)``, the metrics of the episode the unwrapped ``world`` has
+    just run in ``seconds`` of wall time; ``timing(finished, wall, ran)``, track.json's timing of every
+    policy's finished episodes (``ran`` of them run now, in ``wall`` s); ``notes(timing)``, the lines under
+    the table; and ``encode(episode)`` / ``decode(arrays, row)``, its record as arrays and back.
+    """
+
+    config: TrackConfig
+    collect: CollectConfig
+    spec: ContextSpec
+
+    name: ClassVar[str]
+    world_spec: ClassVar[Callable[[TrackConfig, CollectConfig], ContextSpec]]  # the mode's world, checked
+    metrics: ClassVar[tuple[str, ...]]  # the figures summarised over episodes
+    csv_columns: ClassVar[tuple[str, ...]]  # track.csv's, after the policy and the episode
+    name_width: ClassVar[int]  # of the table's policy column
+    table: ClassVar[tuple[Column, ...]]
+    plots: ClassVar[tuple[str, ...]] = ("trajectories.png",)  # what the run folder shows, as the command says
+
+    @classmethod
+    def of(cls, config: TrackConfig, collect: CollectConfig) -> TrackMode:
+        return cls(config, collect, cls.world_spec(config, collect))
+
+    def context(self) -> PolicyContext:
+        """What every policy of the run is made with; ``rollout`` sets each episode's set-point."""
+        return policy_context(self.spec, self.config.model, planner_config(self.config.planner), self.config.tracker)
+
+    def sections(self) -> dict[str, Any]:
+        """config.json's sections: what a resumed run must share with the run in its folder."""
+        return {"track": self.config.to_dict(), "collect": self.collect.to_dict()}
+
+    def payload_head(self) -> dict[str, Any]:
+        """What track.json says of the run between its config and its summary."""
+        return {}
+
+    def draw(self, folder: Path, episodes: dict[str, list]) -> None:
+        """The mode's plots beyond the trajectories, from every policy's episodes."""
+
+    @classmethod
+    def save(cls, path: Path, finished: Finished) -> None:
+        cost = {key: np.array(getattr(finished, key)) for key in COST}
+        with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+            np.savez(handle, row=np.array(json.dumps(finished.row)), **cost, **cls.encode(finished.episode))
+
+    @classmethod
+    def load(cls, path: Path) -> Finished:
+        with np.load(path) as data:
+            row = json.loads(str(data["row"]))
+            # a continuous episode saved before its cost was kept says nothing of it
+            seconds, network_seconds = (float(data[key]) if key in data.files else math.nan for key in COST)
+            return Finished(cls.decode(data, row), row, seconds, network_seconds)
