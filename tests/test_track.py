@@ -14,8 +14,7 @@ from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.stop_and_go_episode import Episode, step_reward
 from deeptrack_cli.track.modes.base import Finished, episode_path
-from deeptrack_cli.track.modes.stop_and_go import StopAndGo
-from deeptrack_cli.track.modes.stop_and_go_metrics import episode_metrics
+from deeptrack_cli.track.modes.stop_and_go import StopAndGo, episode_metrics
 from deeptrack_cli.track.session import track
 from deeptrack_cli.train.session import train_model
 from tests.conftest import stop_and_go_spec_of

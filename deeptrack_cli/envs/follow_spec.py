@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import ClassVar
 
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig, parse_image_size, with_image_size
-from deeptrack_cli.configs.sim import CameraConfig, SimConfig
+from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX, TrackConfig
 from deeptrack_cli.configs.world import WorldSpec
 from deeptrack_cli.envs.limits import FollowerLimits
@@ -41,23 +42,12 @@ class FollowSpec:
     room_reach: float = ROOM_REACH
     world: WorldSpec = WorldSpec()  # the empty room, or a room drawn per episode with objects
 
+    # what a policy's context reads beside the fields above, as envs/stop_and_go.py's PairSpec gives it
     mode: ClassVar[str] = CONTINUOUS
-
-    @property
-    def camera(self) -> CameraConfig:
-        return self.sim.camera
-
-    @property
-    def classes(self) -> np.ndarray:
-        return self.setting.classes
-
-    @property
-    def v_range(self) -> tuple[float, float]:
-        return self.setting.v_range
-
-    @property
-    def w_range(self) -> tuple[float, float]:
-        return self.setting.w_range
+    camera = property(attrgetter("sim.camera"))
+    classes = property(attrgetter("setting.classes"))
+    v_range = property(attrgetter("setting.v_range"))
+    w_range = property(attrgetter("setting.w_range"))
 
     def draw_of(self, index: int, seed: int | None = None) -> EpisodeDraw:
         """Episode ``index``'s draw, of the spec's seed; ``seed`` only for a gymnasium ``reset(seed=s)``

@@ -25,13 +25,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.base import SceneEnv
@@ -49,11 +49,8 @@ from deeptrack_cli.vision.detection import MIN_ASPECT, MIN_FILL, find_boxes
 
 @dataclass(frozen=True)
 class PairSpec:
-    """The protocol as its policies see it: a collection config's scene, step and class table.
-
-    The pair protocol's collection makes its policy with one as it is (it judges nothing: no band);
-    `track` with a StopAndGoSpec, which adds how its episodes are drawn and the band they are lost outside.
-    """
+    """The protocol as its policies see it (a collection config's scene, step and classes): the pair protocol's,
+    which judges nothing; `track`'s StopAndGoSpec adds how its episodes are drawn and the band they are lost outside."""
 
     collect: CollectConfig
     distance_band: float = math.inf  # lost when the distance leaves start * (1 +- band)
@@ -62,25 +59,11 @@ class PairSpec:
     camera_hz: ClassVar[int] = 0  # no camera rate: one pair a protocol step
     lost_seconds: ClassVar[float] = 0.0  # a target gone from I2 is lost at that step
 
-    @property
-    def camera(self) -> CameraConfig:
-        return self.collect.sim.camera
-
-    @property
-    def classes(self) -> np.ndarray:
-        return np.asarray(self.collect.classes)
-
-    @property
-    def step_seconds(self) -> float:
-        return self.collect.step_seconds
-
-    @property
-    def v_range(self) -> tuple[float, float]:
-        return self.collect.v_range
-
-    @property
-    def w_range(self) -> tuple[float, float]:
-        return self.collect.w_range
+    camera = property(attrgetter("collect.sim.camera"))
+    classes = property(lambda self: np.asarray(self.collect.classes))
+    step_seconds = property(attrgetter("collect.step_seconds"))
+    v_range = property(attrgetter("collect.v_range"))
+    w_range = property(attrgetter("collect.w_range"))
 
     @property
     def limits(self) -> FollowerLimits:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,10 @@ from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.policies.registry import Registry
+
+if TYPE_CHECKING:  # for the hint alone: the contract loads without the simulator's modules
+    from deeptrack_cli.envs.follow_spec import FollowSpec
+    from deeptrack_cli.envs.stop_and_go import PairSpec
 
 NO_AIM = (math.nan, math.nan)  # Action.aim of a policy that says where it aims, at a frame it follows nothing
 
@@ -61,26 +65,11 @@ class PolicyContext:
         return dataclasses.replace(self, **changes)
 
 
-class ContextSpec(Protocol):
-    """What a world tells its policies; both modes' specs answer it (envs/stop_and_go.py's ``PairSpec`` and
-    ``StopAndGoSpec``, envs/follow_spec.py's ``FollowSpec``)."""
-
-    mode: str
-    camera: CameraConfig
-    classes: np.ndarray
-    step_seconds: float
-    camera_hz: int
-    limits: FollowerLimits | None
-    distance_band: float
-    lost_seconds: float
-    v_range: tuple[float, float]
-    w_range: tuple[float, float]
-
-
-def policy_context(spec: ContextSpec, model_path: str | None = None, planner: PlannerConfig = PlannerConfig(),
+def policy_context(spec: PairSpec | FollowSpec, model_path: str | None = None, planner: PlannerConfig = PlannerConfig(),
                    tracker: str = "", standoff: float | None = None) -> PolicyContext:
-    """What a policy of ``spec``'s world is made with: `track` in either mode, the collections and their
-    drivers all build it here. ``rollout`` sets each episode's set-point (``world.task``)."""
+    """What a policy of ``spec``'s world is made with, read from the attributes both modes' specs share:
+    `track` in either mode, the collections and their drivers all build it here. ``rollout`` sets each
+    episode's set-point (``world.task``)."""
     return PolicyContext(mode=spec.mode, camera=spec.camera, classes=spec.classes, step_seconds=spec.step_seconds,
                          model_path=model_path, camera_hz=spec.camera_hz, standoff=standoff, limits=spec.limits,
                          distance_band=spec.distance_band, lost_seconds=spec.lost_seconds, planner=planner,

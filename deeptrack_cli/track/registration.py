@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import reprlib
 import typing
+from functools import partial
 from typing import Any
 
 import gymnasium as gym
@@ -56,26 +57,19 @@ def _optional(hint: Any) -> bool:
     return type(None) in typing.get_args(hint)
 
 
-def make_follow_env(render_mode: str | None = None, **options: Any) -> gym.Env:
-    return make_env(world_config(CONTINUOUS, FOLLOW_OPTIONS, options), render_mode)
-
-
-def make_stop_and_go_env(render_mode: str | None = None, **options: Any) -> gym.Env:
-    return make_env(world_config(STOP_AND_GO, STOP_AND_GO_OPTIONS, options), render_mode)
-
-
-def make_env(config: TrackConfig, render_mode: str | None) -> gym.Env:
-    """The environment of ``config``'s mode, in the scene `track` would run it in."""
+def make_env(mode: str, known: tuple[str, ...], render_mode: str | None = None, **options: Any) -> gym.Env:
+    """The environment of ``mode`` from `track`'s keywords ``known`` to it, in the scene `track` would run it in."""
     # the world's modules (OpenCV, the simulator's, the readers') load when one is made, not on `import deeptrack_cli`
-    from deeptrack_cli.track.modes import track_mode
     from deeptrack_cli.track.scene import scene_config
+    from deeptrack_cli.track.session import MODES
 
-    return track_mode(config, scene_config(config.data, config.model, config.mode)).environment(render_mode)
+    config = world_config(mode, known, options)
+    return MODES[mode](config, scene_config(config.data, config.model, mode)).environment(render_mode)
 
 
 def register_envs() -> None:
     """Register both ids once (importing ``deeptrack_cli`` calls this)."""
-    if FOLLOW_ID not in gym.registry:
-        gym.register(FOLLOW_ID, entry_point="deeptrack_cli.track.registration:make_follow_env")
-    if STOP_AND_GO_ID not in gym.registry:
-        gym.register(STOP_AND_GO_ID, entry_point="deeptrack_cli.track.registration:make_stop_and_go_env")
+    for env_id, mode, known in ((FOLLOW_ID, CONTINUOUS, FOLLOW_OPTIONS),
+                                (STOP_AND_GO_ID, STOP_AND_GO, STOP_AND_GO_OPTIONS)):
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point=partial(make_env, mode, known))

@@ -1,10 +1,8 @@
 """`deeptrack track`: every policy on the same seeded episodes, in either mode; table, JSON, CSV, plots, video.
 
-Episodes run in worker processes, a few a job, each in a fresh scene; each finished episode is saved on
-its own (track/modes/base.py), so ``--resume`` runs only the missing ones and an interrupted run loses at most
-the episodes in flight. The table, track.json, track.csv and the plots are made from the saved episodes,
-so they are the same whatever the worker count. What differs between the modes (the world, the metrics,
-the record, the table's columns, the extra plots) is the run's mode's (track/modes/).
+Episodes run in worker processes, a few a job, each in a fresh scene, and each finished one is saved on its
+own: ``--resume`` runs only the missing ones, and the outputs, made from the saved episodes, are the same
+whatever the worker count. What differs between the modes is asked of the run's mode (track/modes/).
 """
 
 from __future__ import annotations
@@ -29,9 +27,10 @@ from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
 from deeptrack_cli.policies.base import Policy
-from deeptrack_cli.runs import CONFIG_FILE, open_run_folder, write_config
-from deeptrack_cli.track.modes import TrackMode, track_mode
-from deeptrack_cli.track.modes.base import Finished, episode_path
+from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
+from deeptrack_cli.track.modes.base import Finished, TrackMode, episode_path
+from deeptrack_cli.track.modes.continuous import Continuous
+from deeptrack_cli.track.modes.stop_and_go import StopAndGo
 from deeptrack_cli.track.scene import scene_config
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.trajectories import plot_trajectories
@@ -39,6 +38,7 @@ from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
 CHUNK = 5  # episodes a worker job runs
 RUN_ONLY = ("workers", "out", "video", "trajectories", *BACKEND_FIELDS)  # may change on --resume
+MODES: dict[str, type[TrackMode]] = {mode.name: mode for mode in (StopAndGo, Continuous)}  # the one choice of mode
 
 
 @dataclass
@@ -57,17 +57,17 @@ def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int,
                   folders={"--out": config.out})  # before a checkpoint or a dataset is read
     collect = scene_config(config.data, config.model, config.mode)
     check_policy_names(config.policies, config.mode)
-    mode = track_mode(config, collect)
+    mode = MODES[config.mode](config, collect)
     for name in config.policies:  # a missing, foreign or unfit checkpoint is refused before any work
         REGISTRY.check_setup(name, mode.context())
     with open_backend(config.backend, config.ray_address, config.workers) as backend:
         folder = _open_folder(config, mode.sections(), resume)
-        todo = [(name, k) for name in config.policies for k in range(config.episodes)
-                if not episode_path(folder, name, k).is_file()]
+        todo = {name: [k for k in range(config.episodes) if not episode_path(folder, name, k).is_file()]
+                for name in config.policies}
         started = time.perf_counter()
-        _run_missing(mode, folder, todo, on_progress, backend)
+        _run_missing(mode, folder, todo, on_progress or (lambda _done, _total: None), backend)
         wall = time.perf_counter() - started
-    return _write_outputs(mode, folder, wall, len(todo))
+    return _write_outputs(mode, folder, wall, sum(map(len, todo.values())))
 
 
 def _open_folder(config: TrackConfig, sections: dict, resume: bool) -> Path:
@@ -75,42 +75,30 @@ def _open_folder(config: TrackConfig, sections: dict, resume: bool) -> Path:
     existing = Path(config.out) / CONFIG_FILE
     if resume and existing.is_file():
         stored = json.loads(existing.read_text())
-        same = all(_comparable(stored.get(key)) == _comparable(json.loads(json.dumps(value)))
-                   for key, value in sections.items())
-        if not same:
-            raise UserInputError(f"run folder {config.out} holds a different {config.mode} run; "
-                                 "resume it with its own options (--config its config.json) or choose another --out")
+        changed = [f"{key}.{name}" for key, section in sections.items()
+                   for name in changed_settings(stored.get(key) or {}, section, RUN_ONLY)]
+        if changed:
+            raise UserInputError(f"run folder {config.out} holds a different {config.mode} run ({', '.join(changed)});"
+                                 " resume it with its own options (--config its config.json) or choose another --out")
     folder = open_run_folder(config.out, resume)
     write_config(folder, sections)
     return folder
 
 
-def _comparable(section):
-    if isinstance(section, dict):
-        return {k: v for k, v in section.items() if k not in RUN_ONLY}
-    return section
-
-
-def _run_missing(mode: TrackMode, folder: Path, todo: list[tuple[str, int]],
-                 on_progress: Callable[[int, int], None] | None, backend: Backend) -> None:
-    config = mode.config
-    total = len(config.policies) * config.episodes
-    done = total - len(todo)
-    if on_progress:
-        on_progress(done, total)
-    jobs = []
-    for name in config.policies:
-        mine = [k for policy, k in todo if policy == name]
-        jobs += [(mode, name, mine[i:i + CHUNK], folder) for i in range(0, len(mine), CHUNK)]
-    workers = min(config.workers or mp.cpu_count(), max(len(jobs), 1))
+def _run_missing(mode: TrackMode, folder: Path, todo: dict[str, list[int]], on_progress: Callable[[int, int], None],
+                 backend: Backend) -> None:
+    total = len(mode.config.policies) * mode.config.episodes
+    done = total - sum(map(len, todo.values()))
+    on_progress(done, total)
+    jobs = [(mode, name, mine[i:i + CHUNK], folder) for name, mine in todo.items() for i in range(0, len(mine), CHUNK)]
 
     def count(_message) -> None:
         nonlocal done
         done += 1
-        if on_progress:
-            on_progress(min(done, total), total)  # a retried job reports its episodes again
+        on_progress(min(done, total), total)  # a retried job reports its episodes again
 
-    run_in_workers(run_chunk, jobs, workers, count, backend, shared=folder)
+    run_in_workers(run_chunk, jobs, min(mode.config.workers or mp.cpu_count(), max(len(jobs), 1)), count, backend,
+                   shared=folder)
 
 
 def run_chunk(mode: TrackMode, policy_name: str, indices: list[int], folder: Path) -> None:

@@ -1,10 +1,7 @@
-"""What the one `track` session asks of a mode: its world, each episode's metrics row, the episode's record
-as arrays, the table's columns and notes, the timing figures and the extra plots.
+"""What the one `track` session (track/session.py) asks of a mode, chosen once from ``TrackConfig.mode``.
 
-The session (track/session.py) runs and writes every mode's episodes the same way; a mode is chosen
-once, from ``TrackConfig.mode`` (track/modes/__init__.py). A finished episode is one ``.npz`` file,
-written whole, so an interrupted run resumes from the episodes it has: the mode's arrays of what
-happened, the episode's metrics row and what the episode cost.
+A finished episode is one ``.npz`` file, written whole, so an interrupted run resumes from the episodes
+it has: the mode's arrays of what happened, the episode's metrics row and what the episode cost.
 """
 
 from __future__ import annotations
@@ -16,19 +13,28 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
 from deeptrack_cli.configs.pipeline import planner_config
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.envs.follow_spec import FollowSpec
+from deeptrack_cli.envs.stop_and_go import StopAndGoSpec
 from deeptrack_cli.files import atomic_path
-from deeptrack_cli.policies.base import ContextSpec, PolicyContext, policy_context
+from deeptrack_cli.policies.base import PolicyContext, policy_context
 
 COST = ("seconds", "network_seconds")
 
 
 def episode_path(folder: Path, policy: str, index: int) -> Path:
     return folder / "episodes" / policy / f"{index:04d}.npz"
+
+
+def arrays_of(record: Any, widths: dict[str, int | None]) -> dict[str, np.ndarray]:
+    """A record's per-step lists as arrays of a row ``width`` each (None: one value a step)."""
+    return {name: np.asarray(getattr(record, name)).reshape(-1, width) if width else np.asarray(getattr(record, name))
+            for name, width in widths.items()}
 
 
 @dataclass
@@ -59,36 +65,32 @@ class Column:
         return f"{'' if math.isnan(mean) else f'{mean:.{self.digits}f}':>{self.width}}"
 
 
-@dataclass(frozen=True)
 class TrackMode:
-    """One mode of `track` with its world resolved once (plain data: it travels to the workers).
-
-    A mode gives, beside the class fields below: ``video_fps``; ``environment(render_mode)``, a fresh one
-    of its world; ``row(world, policy, seconds)``, the metrics of the episode the unwrapped ``world`` has
-    just run in ``seconds`` of wall time; ``timing(finished, wall, ran)``, track.json's timing of every
-    policy's finished episodes (``ran`` of them run now, in ``wall`` s); ``notes(timing)``, the lines under
-    the table; and ``encode(episode)`` / ``decode(arrays, row)``, its record as arrays and back.
-    """
-
-    config: TrackConfig
-    collect: CollectConfig
-    spec: ContextSpec
+    """One mode of `track`, its world resolved once (plain data: it travels to the workers). Beside the class
+    fields below a mode gives ``video_fps``; ``row(world, policy, seconds)``, the figures of the episode the
+    unwrapped ``world`` has just run in ``seconds``; ``timing(finished, wall, ran)`` of every policy's finished
+    episodes, ``ran`` of them run now in ``wall`` s; ``notes(timing)``, the lines under the table; and
+    ``encode(episode)`` and ``decode(arrays, row)``, its record as arrays and back."""
 
     name: ClassVar[str]
-    world_spec: ClassVar[Callable[[TrackConfig, CollectConfig], ContextSpec]]  # the mode's world, checked
+    world_spec: ClassVar[Callable[[TrackConfig, CollectConfig], StopAndGoSpec | FollowSpec]]  # resolved once, checked
     metrics: ClassVar[tuple[str, ...]]  # the figures summarised over episodes
     csv_columns: ClassVar[tuple[str, ...]]  # track.csv's, after the policy and the episode
     name_width: ClassVar[int]  # of the table's policy column
     table: ClassVar[tuple[Column, ...]]
     plots: ClassVar[tuple[str, ...]] = ("trajectories.png",)  # what the run folder shows, as the command says
+    environment_class: ClassVar[type[gym.Env]]  # made with the spec, a fresh one for each chunk of episodes
 
-    @classmethod
-    def of(cls, config: TrackConfig, collect: CollectConfig) -> TrackMode:
-        return cls(config, collect, cls.world_spec(config, collect))
+    def __init__(self, config: TrackConfig, collect: CollectConfig):
+        self.config, self.collect = config, collect
+        self.spec: StopAndGoSpec | FollowSpec = self.world_spec(config, collect)
 
     def context(self) -> PolicyContext:
         """What every policy of the run is made with; ``rollout`` sets each episode's set-point."""
         return policy_context(self.spec, self.config.model, planner_config(self.config.planner), self.config.tracker)
+
+    def environment(self, render_mode: str | None) -> gym.Env:
+        return self.environment_class(self.spec, render_mode)
 
     def sections(self) -> dict[str, Any]:
         """config.json's sections: what a resumed run must share with the run in its folder."""
@@ -96,7 +98,7 @@ class TrackMode:
 
     def payload_head(self) -> dict[str, Any]:
         """What track.json says of the run between its config and its summary."""
-        return {}
+        return {}  # stop-and-go's says nothing more
 
     def draw(self, folder: Path, episodes: dict[str, list]) -> None:
         """The mode's plots beyond the trajectories, from every policy's episodes."""
@@ -111,6 +113,5 @@ class TrackMode:
     def load(cls, path: Path) -> Finished:
         with np.load(path) as data:
             row = json.loads(str(data["row"]))
-            # a continuous episode saved before its cost was kept says nothing of it
-            seconds, network_seconds = (float(data[key]) if key in data.files else math.nan for key in COST)
-            return Finished(cls.decode(data, row), row, seconds, network_seconds)
+            cost = (float(data.get(key, math.nan)) for key in COST)  # NaN: a continuous episode kept before its cost
+            return Finished(cls.decode(data, row), row, *cost)

@@ -1,4 +1,12 @@
-"""`track --mode continuous`: both robots move at once (``FollowEnv``), the follower acts at camera rate."""
+"""`track --mode continuous`: both robots move at once (``FollowEnv``), the follower acts at camera rate.
+
+Its figures, in the active-tracking benchmarks' conventions, per episode: success (kept to the end),
+time tracked, the mean distance error |d - d*| and bearing error |b| over the ticks while tracked, the
+dense reward of AD-VAT / D-VAT summed over those ticks, r = 1 - |d - d*| / d_max - |b| / b_max clipped
+at -1 (d_max: the distance band, band * d*; b_max: half the camera's field of view, so r reaches 0 at the
+edge of the band or of the image and a loss ends the return), whether the robots touched, the frames in
+which the target was not visible, and the real-time factor; beside them the field's (field_metrics.py).
+"""
 
 from __future__ import annotations
 
@@ -8,30 +16,48 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode
+from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode, tracking_reward
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import track_spec
 from deeptrack_cli.formats import CONTINUOUS
-from deeptrack_cli.track.modes.base import Column, Finished, TrackMode
-from deeptrack_cli.track.modes.continuous_metrics import METRICS, episode_metrics
+from deeptrack_cli.track.modes.base import Column, Finished, TrackMode, arrays_of
 from deeptrack_cli.track.modes.field_metrics import FIELD_METRICS, field_metrics
 from deeptrack_cli.track.modes.losses import draw_losses
 from deeptrack_cli.viz.servo_errors import plot_errors
 
+METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
+           "collision", "invisible_frames", "real_time_factor")
 TICK_ARRAYS = {"time": None, "distance": None, "bearing": None, "visible": None, "target_command": 2,
                "follower_command": 2, "follower_path": 3, "target_path": 3}  # name: width (None: one value a tick)
 
 
-def start_ranges(config: TrackConfig) -> dict[str, list[float]]:
-    return {"distance_m": list(config.start_distance),
-            "bearing_deg": [-config.start_bearing_deg, config.start_bearing_deg],
-            "heading_deg": [-config.start_heading_deg, config.start_heading_deg]}
+def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float, wall_seconds: float) -> dict:
+    tracked = len(episode.time) - (1 if episode.lost_reason else 0)  # the losing tick is not tracked
+    tracked = max(tracked, 1)
+    d = np.asarray(episode.distance[:tracked])
+    b = np.asarray(episode.bearing[:tracked])
+    rewards = tracking_reward(episode.distance, episode.bearing, episode.standoff, distance_band, hfov_deg)[:tracked]
+    simulated = episode.time[-1]
+    return {
+        "success": float(episode.lost_reason is None),
+        "time_tracked_s": float(episode.lost_time if episode.lost_reason else simulated),
+        "distance_error_m": float(np.mean(np.abs(d - episode.standoff))),
+        "bearing_error_deg": float(np.degrees(np.mean(np.abs(b)))),
+        "reward": float(rewards.sum()),
+        "reward_per_step": float(rewards.mean()),
+        "collision": float(episode.lost_reason == "collision"),  # the follower touched the target, or anything
+        "invisible_frames": int(np.sum(~np.asarray(episode.visible))),
+        "real_time_factor": float(simulated / wall_seconds) if wall_seconds > 0 else float("nan"),
+        "lost_reason": episode.lost_reason or "",
+        "standoff_m": float(episode.standoff),
+        "relocations": int(episode.relocations),
+    }
 
 
 class Continuous(TrackMode):
     name = CONTINUOUS
     world_spec = staticmethod(track_spec)
+    environment_class = FollowEnv
     metrics = (*METRICS, *FIELD_METRICS)
     csv_columns = (*METRICS, *FIELD_METRICS, "lost_reason", "collided_with", "mislead_time_s", "standoff_m",
                    "relocations")
@@ -48,15 +74,18 @@ class Continuous(TrackMode):
     def video_fps(self) -> float:
         return self.config.camera_hz
 
+    @property
+    def start_ranges(self) -> dict[str, list[float]]:
+        config = self.config
+        return {"distance_m": list(config.start_distance),
+                "bearing_deg": [-config.start_bearing_deg, config.start_bearing_deg],
+                "heading_deg": [-config.start_heading_deg, config.start_heading_deg]}
+
     def sections(self) -> dict:
-        sim = dataclasses.asdict(self.spec.sim)
-        return {**super().sections(), "sim": sim, "start_ranges": start_ranges(self.config)}
+        return {**super().sections(), "sim": dataclasses.asdict(self.spec.sim), "start_ranges": self.start_ranges}
 
     def payload_head(self) -> dict:
-        return {"mode": CONTINUOUS, "start_ranges": start_ranges(self.config)}
-
-    def environment(self, render_mode: str | None) -> FollowEnv:
-        return FollowEnv(self.spec, render_mode)
+        return {"mode": self.name, "start_ranges": self.start_ranges}
 
     def row(self, world: FollowEnv, policy, seconds: float) -> dict:
         """The active-tracking figures and the field's (tracking rate, mislead, what was hit)."""
@@ -77,11 +106,10 @@ class Continuous(TrackMode):
         return timing
 
     def notes(self, timing: dict) -> list[str]:
-        ranges = start_ranges(self.config)
-        lines = [f"starts: distance {ranges['distance_m'][0]:g}-{ranges['distance_m'][1]:g} m, "
-                 f"bearing +-{ranges['bearing_deg'][1]:g} deg, "
-                 f"relative heading +-{ranges['heading_deg'][1]:g} deg; track: tracking rate; "
-                 "RTF per worker (simulated s per wall s)"]
+        config = self.config
+        lines = [f"starts: distance {config.start_distance[0]:g}-{config.start_distance[1]:g} m, bearing "
+                 f"+-{config.start_bearing_deg:g} deg, relative heading +-{config.start_heading_deg:g} deg; "
+                 "track: tracking rate; RTF per worker (simulated s per wall s)"]
         if "real_time_factor_all_cores" in timing:
             lines.append(f"wall {timing['wall_seconds']:.0f} s, real-time factor on all cores "
                          f"{timing['real_time_factor_all_cores']:.1f}")
@@ -93,8 +121,7 @@ class Continuous(TrackMode):
 
     @staticmethod
     def encode(episode: ServoEpisode) -> dict[str, np.ndarray]:
-        arrays = {name: np.asarray(getattr(episode, name)) if width is None else
-                  np.asarray(getattr(episode, name)).reshape(-1, width) for name, width in TICK_ARRAYS.items()}
+        arrays = arrays_of(episode, TICK_ARRAYS)
         if isinstance(episode, WorldEpisode) and episode.distractors:  # (T, K, 3) [forward, left, heading] per tick
             arrays["distractors"] = np.stack([np.asarray(d).reshape(-1, 3) for d in episode.distractors])
         return arrays
@@ -105,7 +132,7 @@ class Continuous(TrackMode):
         if "distractors" in arrays:
             kind, extra = WorldEpisode, {"distractors": list(arrays["distractors"]),
                                          "collided_with": row.get("collided_with") or None}
-        episode = kind(standoff=row["standoff_m"], **{name: list(arrays[name]) for name in TICK_ARRAYS},
-                       lost_reason=row["lost_reason"] or None, relocations=row["relocations"], **extra)
+        episode = kind(standoff=row["standoff_m"], lost_reason=row["lost_reason"] or None,
+                       relocations=row["relocations"], **{name: list(arrays[name]) for name in TICK_ARRAYS}, **extra)
         episode.lost_time = episode.time[-1] if episode.lost_reason else None
         return episode
