@@ -36,7 +36,7 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
-from deeptrack_cli.envs.limits import FollowerLimits, top_speeds
+from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
 from deeptrack_cli.formats import STOP_AND_GO as STOP_AND_GO_MODE
@@ -64,11 +64,7 @@ class PairSpec:
     step_seconds = property(attrgetter("collect.step_seconds"))
     v_range = property(attrgetter("collect.v_range"))
     w_range = property(attrgetter("collect.w_range"))
-
-    @property
-    def limits(self) -> FollowerLimits:
-        """The robot's top speeds either way: what an answer is clipped to."""
-        return top_speeds(self.collect.sim.robot)
+    limits = property(lambda self: top_speeds(self.collect.sim.robot))  # what an answer is clipped to
 
 
 @dataclass(frozen=True, kw_only=True)
