@@ -11,11 +11,16 @@ import torch
 from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
+from deeptrack_cli.configs.collect import CollectConfig, continuous_collect_config
 from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.envs.follow_spec import track_spec
+from deeptrack_cli.envs.limits import top_speeds
+from deeptrack_cli.envs.stop_and_go import PairSpec
 from deeptrack_cli.envs.stop_and_go_episode import Episode, step_reward
+from deeptrack_cli.policies.base import policy_context
 from deeptrack_cli.track.modes.base import Finished, episode_path
 from deeptrack_cli.track.modes.stop_and_go import StopAndGo, episode_metrics
-from deeptrack_cli.track.session import track
+from deeptrack_cli.track.session import MODES, TrackResult, format_table, track
 from deeptrack_cli.train.session import train_model
 from tests.conftest import stop_and_go_spec_of
 from tests.test_collect_cli import assert_one_line_error
@@ -119,6 +124,56 @@ def test_a_stored_episode_reads_back_as_it_ran(tmp_path):
     StopAndGo.save(path, Finished(still, {"lost_reason": ""}, 0.0, 0.0))
     again = StopAndGo.load(path).episode
     assert again.lost_at is None and again.lost_reason is None and again.follower_path == []
+
+
+STOP_AND_GO_TABLE = "\n".join([
+    "policy          success        steps     dist err m  bearing err deg         reward  step acc",
+    "oracle             0.50    0.5±0.1      0.500±0.125       0.50±0.12       0.5±0.1  " + " " * 10,  # no accuracy
+    "model              0.50    0.5±0.1      0.500±0.125       0.50±0.12       0.5±0.1       0.750", "",
+    "time per step: oracle 500 ms (network 0.0 ms), model 250 ms (network 12.5 ms)"])
+CONTINUOUS_TABLE = "\n".join([
+    "policy          success     tracked s    dist err m   bearing deg         reward collide  unseen  track mislead"
+    "    RTF",
+    "expert             1.50     1.5±0.2     1.500±0.250     1.5±0.2        1.5±0.2      1.50     1.5   1.50    1.50"
+    "    1.5", "",
+    "starts: distance 1-3 m, bearing +-15 deg, relative heading +-30 deg; track: tracking rate; RTF per worker "
+    "(simulated s per wall s)"])
+
+
+def test_each_mode_prints_the_columns_and_notes_it_printed_before(tmp_path):
+    """The tables as each mode's own session printed them (a NaN mean, as a non-classifier's step accuracy, blank)."""
+    stop_and_go = MODES["stop-and-go"](TrackConfig(), CollectConfig())
+    figures = {name: {"mean": 0.5, "std": 0.125} for name in stop_and_go.metrics}
+    summary = {"oracle": {**figures, "step_accuracy": {"mean": math.nan, "std": 0.0}},
+               "model": {**figures, "step_accuracy": {"mean": 0.75, "std": 0.0}}}
+    timing = {"oracle": {"seconds_per_step": 0.5, "network_ms_per_step": 0.0},
+              "model": {"seconds_per_step": 0.25, "network_ms_per_step": 12.5}}
+    assert format_table(TrackResult(tmp_path, summary, {}, timing, stop_and_go)) == STOP_AND_GO_TABLE
+    continuous = MODES["continuous"](TrackConfig(mode="continuous"), continuous_collect_config())
+    summary = {"expert": {name: {"mean": 1.5, "std": 0.25} for name in continuous.metrics}}
+    whole = format_table(TrackResult(tmp_path, summary, {}, {"wall_seconds": 12.0, "real_time_factor_all_cores": 3.5},
+                                     continuous))
+    assert whole == CONTINUOUS_TABLE + "\nwall 12 s, real-time factor on all cores 3.5"
+    resumed = format_table(TrackResult(tmp_path, summary, {}, {"wall_seconds": 12.0}, continuous))
+    assert resumed == CONTINUOUS_TABLE  # a resumed run's wall time is not all of its episodes'
+
+
+def test_every_world_spec_gives_a_policy_its_context(tiny_dataset, tmp_path):
+    """The one context a policy is made with, from either mode's spec and from the pair collection's."""
+    stop_and_go = stop_and_go_spec_of(tiny_track(tiny_dataset, tmp_path / "t"))
+    continuous = track_spec(TrackConfig(mode="continuous"), continuous_collect_config())
+    for spec, mode in ((stop_and_go, "stop-and-go"), (continuous, "continuous")):
+        context = policy_context(spec, "model.pt", standoff=1.5)
+        assert (context.mode, context.model_path, context.standoff) == (mode, "model.pt", 1.5)
+        assert (context.camera, context.step_seconds, context.camera_hz) == (spec.camera, spec.step_seconds,
+                                                                            spec.camera_hz)
+        np.testing.assert_array_equal(context.classes, spec.classes)
+        assert (context.v_range, context.w_range, context.limits) == (spec.v_range, spec.w_range, spec.limits)
+    collect = stop_and_go.collect
+    assert policy_context(stop_and_go).limits == top_speeds(collect.sim.robot)  # the robot's top speeds
+    assert policy_context(stop_and_go).distance_band == 0.5 and policy_context(continuous).camera_hz == 10
+    pairs = policy_context(PairSpec(collect))  # the collection's copy policy: nothing is judged
+    assert pairs.distance_band == math.inf and pairs.camera == collect.sim.camera and pairs.v_range == collect.v_range
 
 
 def test_metrics_of_a_hand_made_trajectory():
