@@ -97,7 +97,7 @@ class Action:
     detection: tuple[float, float, float, float] | None = None  # (x, y, w, h) px of what it saw, for video
     note: str = ""  # what it read (a class, an estimate), drawn on the video
     # continuous: (forward, left) m in the follower's base frame, where the policy takes the robot it
-    # follows to be at this frame (the mislead figure scores the robot nearest it: track/continuous/
+    # follows to be at this frame (the mislead figure scores the robot nearest it: track/modes/
     # field_metrics.py); NO_AIM while it follows nothing (searching); None: the policy does not say
     aim: tuple[float, float] | None = None
 
