@@ -18,9 +18,10 @@ from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.stop_and_go import PairSpec
 from deeptrack_cli.envs.stop_and_go_episode import Episode, step_reward
 from deeptrack_cli.policies.base import policy_context
+from deeptrack_cli.track.modes import MODES
 from deeptrack_cli.track.modes.base import Finished, episode_path
 from deeptrack_cli.track.modes.stop_and_go import StopAndGo, episode_metrics
-from deeptrack_cli.track.session import MODES, TrackResult, format_table, track
+from deeptrack_cli.track.session import TrackResult, format_table, track
 from deeptrack_cli.train.session import train_model
 from tests.conftest import stop_and_go_spec_of
 from tests.test_collect_cli import assert_one_line_error

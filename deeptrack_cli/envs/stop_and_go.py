@@ -54,11 +54,9 @@ class PairSpec:
 
     collect: CollectConfig
     distance_band: float = math.inf  # lost when the distance leaves start * (1 +- band)
-
     mode: ClassVar[str] = STOP_AND_GO_MODE
     camera_hz: ClassVar[int] = 0  # no camera rate: one pair a protocol step
     lost_seconds: ClassVar[float] = 0.0  # a target gone from I2 is lost at that step
-
     camera = property(attrgetter("collect.sim.camera"))
     classes = property(lambda self: np.asarray(self.collect.classes))
     step_seconds = property(attrgetter("collect.step_seconds"))
@@ -79,9 +77,8 @@ class StopAndGoSpec(PairSpec):
 
 
 def stop_and_go_spec(config: TrackConfig, collect: CollectConfig) -> StopAndGoSpec:
-    scripted = None
-    if config.scenario == "file":
-        scripted = load_scenario_file(config.scenario_file, collect.v_range, collect.w_range)
+    scripted = load_scenario_file(config.scenario_file, collect.v_range, collect.w_range) \
+        if config.scenario == "file" else None
     return StopAndGoSpec(collect, config.distance_band, seed=config.seed, steps=config.steps,
                          scenario=config.scenario, hold=(config.hold_min, config.hold_max), scripted=scripted)
 

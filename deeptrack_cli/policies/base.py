@@ -67,9 +67,8 @@ class PolicyContext:
 
 def policy_context(spec: PairSpec | FollowSpec, model_path: str | None = None, planner: PlannerConfig = PlannerConfig(),
                    tracker: str = "", standoff: float | None = None) -> PolicyContext:
-    """What a policy of ``spec``'s world is made with, read from the attributes both modes' specs share:
-    `track` in either mode, the collections and their drivers all build it here. ``rollout`` sets each
-    episode's set-point (``world.task``)."""
+    """What a policy of ``spec``'s world is made with, from the attributes both modes' specs share: `track`, the
+    collections and their drivers all build it here. ``rollout`` sets each episode's set-point (``world.task``)."""
     return PolicyContext(mode=spec.mode, camera=spec.camera, classes=spec.classes, step_seconds=spec.step_seconds,
                          model_path=model_path, camera_hz=spec.camera_hz, standoff=standoff, limits=spec.limits,
                          distance_band=spec.distance_band, lost_seconds=spec.lost_seconds, planner=planner,

@@ -60,11 +60,11 @@ def _optional(hint: Any) -> bool:
 def make_env(mode: str, known: tuple[str, ...], render_mode: str | None = None, **options: Any) -> gym.Env:
     """The environment of ``mode`` from `track`'s keywords ``known`` to it, in the scene `track` would run it in."""
     # the world's modules (OpenCV, the simulator's, the readers') load when one is made, not on `import deeptrack_cli`
+    from deeptrack_cli.track.modes import track_mode
     from deeptrack_cli.track.scene import scene_config
-    from deeptrack_cli.track.session import MODES
 
     config = world_config(mode, known, options)
-    return MODES[mode](config, scene_config(config.data, config.model, mode)).environment(render_mode)
+    return track_mode(config, scene_config(config.data, config.model, config.mode)).environment(render_mode)
 
 
 def register_envs() -> None:

@@ -2,8 +2,7 @@
 
 Episodes run in worker processes, a few a job, each in a fresh scene, and each finished one is saved on its
 own: ``--resume`` runs only the missing ones, and the outputs, made from the saved episodes, are the same
-whatever the worker count. What differs between the modes is asked of the run's mode (track/modes/).
-"""
+whatever the worker count. What differs between the modes is asked of the run's mode (track/modes/)."""
 
 from __future__ import annotations
 
@@ -28,9 +27,8 @@ from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.policies import REGISTRY, check_policy_names, make_policy
 from deeptrack_cli.policies.base import Policy
 from deeptrack_cli.runs import CONFIG_FILE, changed_settings, open_run_folder, write_config
+from deeptrack_cli.track.modes import track_mode
 from deeptrack_cli.track.modes.base import Finished, TrackMode, episode_path
-from deeptrack_cli.track.modes.continuous import Continuous
-from deeptrack_cli.track.modes.stop_and_go import StopAndGo
 from deeptrack_cli.track.scene import scene_config
 from deeptrack_cli.track.video import FrameVideo
 from deeptrack_cli.viz.trajectories import plot_trajectories
@@ -38,7 +36,6 @@ from deeptrack_cli.workers import Backend, in_worker, report, run_in_workers
 
 CHUNK = 5  # episodes a worker job runs
 RUN_ONLY = ("workers", "out", "video", "trajectories", *BACKEND_FIELDS)  # may change on --resume
-MODES: dict[str, type[TrackMode]] = {mode.name: mode for mode in (StopAndGo, Continuous)}  # the one choice of mode
 
 
 @dataclass
@@ -57,7 +54,7 @@ def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int,
                   folders={"--out": config.out})  # before a checkpoint or a dataset is read
     collect = scene_config(config.data, config.model, config.mode)
     check_policy_names(config.policies, config.mode)
-    mode = MODES[config.mode](config, collect)
+    mode = track_mode(config, collect)
     for name in config.policies:  # a missing, foreign or unfit checkpoint is refused before any work
         REGISTRY.check_setup(name, mode.context())
     with open_backend(config.backend, config.ray_address, config.workers) as backend:

@@ -1,8 +1,6 @@
-"""What the one `track` session (track/session.py) asks of a mode, chosen once from ``TrackConfig.mode``.
-
-A finished episode is one ``.npz`` file, written whole, so an interrupted run resumes from the episodes
-it has: the mode's arrays of what happened, the episode's metrics row and what the episode cost.
-"""
+"""What the one `track` session (track/session.py) asks of a mode. A finished episode is one ``.npz`` file,
+written whole, so an interrupted run resumes from the episodes it has: the mode's arrays of what happened,
+the episode's metrics row and what it cost."""
 
 from __future__ import annotations
 
@@ -49,8 +47,7 @@ class Finished:
 
 @dataclass(frozen=True)
 class Column:
-    """A column of the console table: a metric's mean over episodes (blank where there is none), or with
-    ``spread`` its mean ± standard deviation."""
+    """A column of the console table: a metric's mean (blank where there is none), or with ``spread`` mean ± std."""
 
     heading: str
     metric: str
@@ -97,8 +94,7 @@ class TrackMode:
         return {"track": self.config.to_dict(), "collect": self.collect.to_dict()}
 
     def payload_head(self) -> dict[str, Any]:
-        """What track.json says of the run between its config and its summary."""
-        return {}  # stop-and-go's says nothing more
+        return {}  # what track.json says of the run between its config and its summary: here nothing more
 
     def draw(self, folder: Path, episodes: dict[str, list]) -> None:
         """The mode's plots beyond the trajectories, from every policy's episodes."""

@@ -5,8 +5,7 @@ time tracked, the mean distance error |d - d*| and bearing error |b| over the ti
 dense reward of AD-VAT / D-VAT summed over those ticks, r = 1 - |d - d*| / d_max - |b| / b_max clipped
 at -1 (d_max: the distance band, band * d*; b_max: half the camera's field of view, so r reaches 0 at the
 edge of the band or of the image and a loss ends the return), whether the robots touched, the frames in
-which the target was not visible, and the real-time factor; beside them the field's (field_metrics.py).
-"""
+which the target was not visible, and the real-time factor; beside them the field's (field_metrics.py)."""
 
 from __future__ import annotations
 
@@ -106,10 +105,9 @@ class Continuous(TrackMode):
         return timing
 
     def notes(self, timing: dict) -> list[str]:
-        config = self.config
-        lines = [f"starts: distance {config.start_distance[0]:g}-{config.start_distance[1]:g} m, bearing "
-                 f"+-{config.start_bearing_deg:g} deg, relative heading +-{config.start_heading_deg:g} deg; "
-                 "track: tracking rate; RTF per worker (simulated s per wall s)"]
+        (near, far), config = self.config.start_distance, self.config
+        lines = [f"starts: distance {near:g}-{far:g} m, bearing +-{config.start_bearing_deg:g} deg, relative heading "
+                 f"+-{config.start_heading_deg:g} deg; track: tracking rate; RTF per worker (simulated s per wall s)"]
         if "real_time_factor_all_cores" in timing:
             lines.append(f"wall {timing['wall_seconds']:.0f} s, real-time factor on all cores "
                          f"{timing['real_time_factor_all_cores']:.1f}")
