@@ -125,7 +125,8 @@ def test_a_circle_through_a_function_level_import_is_found(tmp_path):
 # ("files.py") imports only from the layers below its own, never from its own layer or one above.
 # docs/architecture.md draws the same order; a new folder or top-level module gets its place here.
 LAYERS: list[set[str]] = [
-    {"errors.py", "version.py", "formats.py", "monitor.py", "robot.py", "class_tables/", "streams.py"},
+    {"errors.py"},
+    {"version.py", "formats.py", "monitor.py", "robot.py", "class_tables/", "streams.py"},
     {"paths.py", "provenance.py", "domain/"},
     {"files.py"},
     {"runs.py", "viz/"},

@@ -14,9 +14,9 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).parents[1] / "deeptrack_cli"
 # a comparison with a mode's name, a table indexed by the mode, or a file asked its mode
-ASKS = [re.compile(p) for p in (r"\bmode\s*(==|!=)", r"(==|!=)\s*(CONTINUOUS|STOP_AND_GO)\b", r"(==|!=)\s*\"continuous\"",
-                                r"(==|!=)\s*\"stop-and-go\"", r"\bmode\]", r"\bmode\)\]", r"\bkind\.name\s*(==|!=)",
-                                r"\bfile_kind_name\(")]
+ASKS = [re.compile(p) for p in (
+    r"\bmode\s*(==|!=)", r"(==|!=)\s*(CONTINUOUS|STOP_AND_GO)\b", r"(==|!=)\s*\"continuous\"",
+    r"(==|!=)\s*\"stop-and-go\"", r"\bmode\]", r"\bmode\)\]", r"\bkind\.name\s*(==|!=)", r"\bfile_kind_name\(")]
 SEAMS = {
     "configs/collect.py",  # CollectConfig.records_episodes
     "configs/track.py",  # TRACK_MODES: a track config's defaults and checks by mode

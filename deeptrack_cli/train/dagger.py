@@ -112,7 +112,7 @@ def recording_config(config: DaggerConfig, first: CollectConfig, model: str | No
     driven by ``model``. The i-th of several worlds records from seed 1000 + r + 100 i (``streams.dagger_seed``),
     so no two worlds draw the same plans and rooms."""
     worlds = config.round_worlds
-    world = worlds[0] if world is None else world
+    world = world or worlds[0]
     settings = dataclasses.replace(first.continuous, episodes=config.episodes, seconds=config.seconds,
                                    driver_model=model, expert_share=config.expert_share)
     return dataclasses.replace(first, continuous=settings, seed=dagger_seed(r, worlds.index(world)),
