@@ -6,9 +6,9 @@
 
 No simulator is involved: the follower keeps its own frame buffer, forms the pair its network
 was trained on (the newest frame and the one ``gap`` seconds before it), reads the target's
-pose and velocity, tracks the target's motion over time (track/continuous/target_filter.py: a
+pose and velocity, tracks the target's motion over time (control/target_filter.py: a
 Kalman filter in the robot's odometry frame) and drives the same law as the simulator's expert
-(track/continuous/control.py): feedback on the newest reading's distance and bearing,
+(control/law.py): feedback on the newest reading's distance and bearing,
 feed-forward from the filter's velocity of the target. Until it has the frames it needs it answers a
 stop; when it cannot see the target it turns on the spot towards the side the filter puts it.
 
