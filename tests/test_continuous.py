@@ -186,6 +186,20 @@ def test_results_do_not_depend_on_workers_and_a_resumed_run_equals_a_whole_one(t
     assert _same_but_timing(whole.episodes, resumed.episodes)
 
 
+def test_a_run_folder_of_the_flat_world_form_still_resumes(tmp_path):
+    """A config.json written before the world was nested ("world": "empty" beside "obstacles", ...) is the same run."""
+    config = servo(tmp_path / "old", policies=("still",), seconds=2.0)
+    first = track(config)
+    stored = json.loads((first.folder / "config.json").read_text())
+    world = stored["track"].pop("world")
+    stored["track"].update(world=world["world"], obstacles=world["obstacles"], distractors=world["distractors"],
+                           distractor_look=world["distractor_look"])
+    (first.folder / "config.json").write_text(json.dumps(stored))
+    episode_path(first.folder, "still", 0).unlink()
+    resumed = track(config, resume=True)
+    assert resumed.timing["episodes_run"] == 1 and _same_but_timing(first.episodes, resumed.episodes)
+
+
 def _same_but_timing(a: dict, b: dict) -> bool:
     strip = {name: [{k: v for k, v in row.items() if k != "real_time_factor"} for row in rows]
              for name, rows in a.items()}

@@ -72,6 +72,7 @@ def _open_folder(config: TrackConfig, sections: dict, resume: bool) -> Path:
     existing = Path(config.out) / CONFIG_FILE
     if resume and existing.is_file():
         stored = json.loads(existing.read_text())
+        stored["track"] = TrackConfig.upgrade_stored(stored.get("track") or {})  # a folder of the flat world form
         changed = [f"{key}.{name}" for key, section in sections.items()
                    for name in changed_settings(stored.get(key) or {}, section, RUN_ONLY)]
         if changed:
