@@ -65,6 +65,9 @@ class Scene:
         self.steps = 0  # physics steps run since the scene was made
         self.camera = Camera(self.client, config.camera, arena)
         self.noise = stream(layout.noise_seed)
+        # what each body is, for the contact query every tick asks (the bodies are fixed once built)
+        self.body_kinds = {self.target.body: "target", **{d.body: "distractor" for d in self.distractors},
+                           **{body: "obstacle" for body in self.obstacles}, **{body: "wall" for body in self.walls}}
 
     def __enter__(self) -> Scene:
         return self
@@ -158,7 +161,6 @@ class Scene:
     def touched_by(self, robot: Robot) -> str | None:
         """What ``robot`` is in contact with — 'target', 'distractor', 'obstacle', 'wall' — or None (the
         floor aside); one contact query, the target named first when it touches several things."""
-        kinds = {self.target.body: "target", **{d.body: "distractor" for d in self.distractors},
-                 **{body: "obstacle" for body in self.obstacles}, **{body: "wall" for body in self.walls}}
-        touched = {kinds.get(point[2]) for point in p.getContactPoints(bodyA=robot.body, physicsClientId=self.client)}
+        touched = {self.body_kinds.get(point[2])
+                   for point in p.getContactPoints(bodyA=robot.body, physicsClientId=self.client)}
         return next((kind for kind in ("target", "distractor", "obstacle", "wall") if kind in touched), None)
