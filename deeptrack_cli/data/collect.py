@@ -71,7 +71,7 @@ class Recording:
     group: str  # what a shard holds: 'positions' or 'episodes'
     camera_size: tuple[int, int] | None  # the camera a collection of this mode gets unless its scene is given
     groups: Callable[[CollectConfig], int]
-    world_of: Callable[[CollectConfig, int], World]  # group k's world
+    worlds: Callable[[CollectConfig], list[World]]  # every group's world, in order
     record: Callable[..., tuple[int, int]]  # (config, worlds, parts, out, on_progress, backend) -> (units, kept)
     amount: Callable[[CollectConfig], str]  # what the file holds, in words
 
@@ -135,7 +135,7 @@ def draw_worlds(config: CollectConfig) -> list[World]:
     are handed these, so no room is drawn twice."""
     check_obstacle_count(config.sim.arena, config.world.kind.obstacles)
     kind = recording(config.mode)
-    return [kind.world_of(config, k) for k in range(kind.groups(config))]
+    return kind.worlds(config)
 
 
 def _existing_matches(out: Path, config: CollectConfig) -> bool:
@@ -246,11 +246,19 @@ def write_shard(config: CollectConfig, position: int, parts: Path, on_pair=None,
     return final
 
 
+
+def _episode_worlds(config: CollectConfig) -> list[World]:
+    """Every episode's world of a continuous collection, from its recording spec (made once)."""
+    spec = recording_spec(config)
+    return [spec.world_of(k) for k in range(config.continuous.episodes)]
+
+
 RECORDINGS = {
     STOP_AND_GO: Recording("pairs", "positions", None, lambda config: config.positions,
-                           lambda config, k: pair_world(config, k, config.seed), collect_pair_positions,
+                           lambda config: [pair_world(config, k, config.seed) for k in range(config.positions)],
+                           collect_pair_positions,
                            lambda config: f"{config.pairs} pairs at {config.positions} positions"),
     CONTINUOUS: Recording("episodes", "episodes", CONTINUOUS_IMAGE_SIZE, lambda config: config.continuous.episodes,
-                          lambda config, k: recording_spec(config).world_of(k), collect_episodes,
+                          _episode_worlds, collect_episodes,
                           lambda config: f"{config.continuous.episodes} episodes"),
 }
