@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deeptrack_cli.configs.sim import RobotConfig
+from deeptrack_cli.configs.sim import CameraConfig, RobotConfig
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.limits import FollowerLimits
@@ -32,12 +32,21 @@ from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.tracker import Tracker
 
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
+CAMERA = CameraConfig()  # where the follower's camera sits on it (a TurtleBot-2's Kinect)
+NEAR_FLOOR_DOUBT = 0.4  # m beyond the nearest floor seen where a scan's reading is still too poor to clear a kept hit
 PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
 
 
 def follower_drive(limits: FollowerLimits, robot: RobotConfig = ROBOT) -> Drive:
     """The follower's wheels within ``limits``, at ``robot``'s acceleration and track (a TurtleBot-2's)."""
     return Drive(limits.v_min, limits.v_max, limits.w_max, robot.max_wheel_accel, robot.wheel_separation / 2)
+
+
+def nearest_floor_seen(camera: CameraConfig, hfov_deg: float, aspect: float) -> float:
+    """m from the base centre to where the frame's lowest row meets the floor (a level camera): the scan map keeps
+    what stands nearer than this, since no scan can see past it."""
+    half_vertical = math.atan(math.tan(math.radians(hfov_deg) / 2) * aspect)
+    return max(camera.mount_z / math.tan(half_vertical) + camera.mount_x, 0.0)
 
 
 def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -88,13 +97,15 @@ class Pipeline:
     """The tracker, the scan map and the planner of one follower (the module's text)."""
 
     def __init__(self, limits: FollowerLimits, hfov_deg: float, scan_reach: float, scan_bins: int,
-                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True):
+                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True, aspect: float = 0.75):
+        """``aspect``: the frame's height over its width (with ``hfov_deg``, how near the camera sees the floor)."""
         self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
         self.drive = follower_drive(limits)
         self.planner = Planner(self.drive, planner)
         self.half_fov = math.radians(hfov_deg) / 2
         self.bearings = bin_bearings(hfov_deg, scan_bins)
-        self.map = ScanMap(scan_reach)
+        blind = nearest_floor_seen(CAMERA, hfov_deg, aspect) + NEAR_FLOOR_DOUBT
+        self.map = ScanMap(scan_reach, blind=min(blind, scan_reach / 2))
         self.reset()
 
     def reset(self, target: TargetChoice | None = None) -> None:
@@ -128,7 +139,9 @@ class Pipeline:
         self.tracker.step(perception, tuple(own), dt)
         pose = self.tracker.odometry.pose  # the own motion integrated since the reset: the map's frame
         if perception.free_floor is not None:
-            self.map.see(pose, perception.free_floor.bearings, perception.free_floor.ranges, now)
+            robots = np.array([track.position() for track in self.tracker.tracks]).reshape(-1, 2)
+            self.map.see(pose, perception.free_floor.bearings, perception.free_floor.ranges, now,
+                         np.concatenate([robots, perception.places().reshape(-1, 2)]))
         target = self.tracker.target
         if target is None:
             return Answer(self.limits.clip(0.0, SEARCH_TURN), None, "looking for the target")

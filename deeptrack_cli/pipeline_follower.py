@@ -50,7 +50,7 @@ class PipelineFollower:
         config = model.config
         self.size = (config.width, config.height)
         self.pipeline = Pipeline(limits, config.hfov_deg, config.free_floor_scale, config.free_floor_bins, planner,
-                                 tracker, uses_map)
+                                 tracker, uses_map, config.height / config.width)
         self.reset()
 
     @classmethod

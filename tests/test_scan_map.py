@@ -38,6 +38,31 @@ def test_an_open_scan_sees_through_old_hits_and_those_out_of_view_are_forgotten_
     assert len(scans.points) == 0
 
 
+def test_the_robots_in_view_are_not_kept_as_walls():
+    scans = ScanMap(reach=3.0)
+    robot = np.array([[1.2, 0.0]])  # a robot's centre straight ahead; the scan ends on its front, 0.18 m nearer
+    ranges = np.full(12, 3.0)
+    ranges[5:7] = 1.02
+    scans.see(np.zeros(3), BEARINGS, ranges, 0.0, robots=robot)
+    assert len(scans.points) == 0
+    assert scans.snapshot(np.zeros(3)).sight_is_clear(np.zeros(2), robot[0])
+    scans.see(np.zeros(3), BEARINGS, ranges, 0.1)  # the same hits with no robot there: a thing that stands
+    assert len(scans.points) == 2
+
+
+def test_a_hit_nearer_than_the_floor_the_camera_sees_is_not_cleared_by_a_scan():
+    scans = ScanMap(reach=3.0, blind=0.8)
+    ranges = np.full(12, 3.0)
+    ranges[0] = 0.6  # a post at the left edge, nearer than the camera sees the floor
+    ranges[11] = 1.5  # and one on the right, farther
+    scans.see(np.zeros(3), BEARINGS, ranges, 0.0)
+    scans.see(np.zeros(3), BEARINGS, np.full(12, 3.0), 0.5)  # the next scan reads the floor free in both bins
+    kept = scans.points
+    assert len(kept) == 1 and math.hypot(*kept[0]) == pytest.approx(0.6)
+    with pytest.raises(ValueError, match="blind"):
+        ScanMap(reach=3.0, blind=3.0)
+
+
 def test_open_floor_answers_the_reach_and_blocks_nothing():
     room = PointMap(np.zeros((0, 2)), np.zeros(2))
     assert not room.obstacles

@@ -5,9 +5,14 @@ is free bin by bin across the field of view, perception/record.py's ``FreeFloor`
 ends short of the scan's reach something stands there, and that hit is kept as a point in the
 odometry frame (the follower's own motion integrated: no localisation). A kept point that comes
 back into view is dropped when the new scan sees past it, and one out of view is forgotten after
-``keep_seconds``. ``snapshot`` gives the planner one tick's map: the points drawn into a grid
-around the follower whose distance transform answers ``clearances`` and whose sampled segments
-answer ``sight_is_clear``; the floor beyond what was seen counts as free.
+``keep_seconds``; so is one nearer than ``blind`` (the frame's lowest row meets the floor about
+0.6 m ahead of a TurtleBot's base, and a reading just past it is poor), where no scan can see past
+it. A scan ends on the robots in view too, the target among them: those hits are not kept
+(``robots``), since a robot moves and the planner keeps clear of it by its track; kept as a wall,
+the target would stand between the follower and itself, hiding itself from every rollout.
+``snapshot`` gives the planner one tick's map: the points drawn into a grid around the follower
+whose distance transform answers ``clearances`` and whose sampled segments answer
+``sight_is_clear``; the floor beyond what was seen counts as free.
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ CELL = 0.05  # m, the distance grid's cells
 REACH = 4.0  # m: the grid spans this far from the follower either way
 SIGHT_SAMPLES = 12  # points a line of sight is checked at
 HIT_RADIUS = 0.1  # m: a line of sight passing nearer a kept hit than this is blocked (hits lie a scan bin apart)
+ROBOT_MASK = 0.45  # m from a robot's reported centre within which a hit is the robot's (its radius, 0.18 m, and
+# the spread of a detector's distance reading)
 
 
 def rotation(yaw: float) -> np.ndarray:
@@ -33,19 +40,22 @@ def rotation(yaw: float) -> np.ndarray:
 class ScanMap:
     """The kept scan hits (module text); ``see`` each frame, ``snapshot`` for the planner."""
 
-    def __init__(self, reach: float, keep_seconds: float = KEEP_SECONDS):
-        if not reach > FREE_MARGIN or not keep_seconds > 0:
-            raise ValueError(f"scan map reach {reach} m must exceed {FREE_MARGIN} m and keep_seconds "
-                             f"{keep_seconds} must be positive")
-        self.scan_reach, self.keep_seconds = reach, keep_seconds
+    def __init__(self, reach: float, keep_seconds: float = KEEP_SECONDS, blind: float = 0.0):
+        if not reach > FREE_MARGIN or not keep_seconds > 0 or not 0 <= blind < reach:
+            raise ValueError(f"scan map reach {reach} m must exceed {FREE_MARGIN} m, keep_seconds "
+                             f"{keep_seconds} must be positive and blind {blind} m within [0, reach)")
+        self.scan_reach, self.keep_seconds, self.blind = reach, keep_seconds, blind
         self.reset()
 
     def reset(self) -> None:
         self.points = np.zeros((0, 2))  # odometry frame
         self.times = np.zeros(0)
 
-    def see(self, pose: np.ndarray, bearings: np.ndarray, ranges: np.ndarray, time: float) -> None:
-        """Take the scan ``ranges`` (m) along ``bearings`` (rad, left to right) seen from ``pose`` [x, y, yaw]."""
+    def see(self, pose: np.ndarray, bearings: np.ndarray, ranges: np.ndarray, time: float,
+            robots: np.ndarray | None = None) -> None:
+        """Take the scan ``ranges`` (m) along ``bearings`` (rad, left to right) seen from ``pose`` [x, y, yaw];
+        a hit within ``ROBOT_MASK`` of one of ``robots`` ((K, 2) forward, left m: the robots seen now) is not
+        kept."""
         pose = np.asarray(pose, dtype=np.float64)
         ranges = np.clip(np.asarray(ranges, dtype=np.float64), 0.0, self.scan_reach)
         bearings = np.asarray(bearings, dtype=np.float64)
@@ -54,11 +64,15 @@ class ScanMap:
             local = (self.points - pose[:2]) @ rotation(pose[2])  # into the follower's frame
             bearing, distance = np.arctan2(local[:, 1], local[:, 0]), np.hypot(local[:, 0], local[:, 1])
             half_bin = abs(bearings[0] - bearings[1]) / 2
-            inside = (bearing <= bearings.max() + half_bin) & (bearing >= bearings.min() - half_bin)
+            inside = (bearing <= bearings.max() + half_bin) & (bearing >= bearings.min() - half_bin) & (
+                distance >= self.blind)  # nearer than the floor the camera sees: out of view
             nearest = np.abs(bearing[:, None] - bearings[None, :]).argmin(axis=1)
             keep &= ~inside | (distance > ranges[nearest] + FREE_MARGIN)  # hidden behind a nearer hit
         hits = ranges < self.scan_reach - FREE_MARGIN
         local = np.stack([ranges[hits] * np.cos(bearings[hits]), ranges[hits] * np.sin(bearings[hits])], axis=1)
+        if robots is not None and len(robots) and len(local):
+            near = np.hypot(*(local[:, None, :] - np.asarray(robots, dtype=np.float64)[None]).transpose(2, 0, 1))
+            local = local[near.min(axis=1) > ROBOT_MASK]
         new = pose[:2] + local @ rotation(pose[2]).T
         self.points = np.concatenate([self.points[keep], new])
         self.times = np.concatenate([self.times[keep], np.full(len(new), float(time))])

@@ -43,7 +43,8 @@ class DetectorFollowerPolicy(Policy):
 
     def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int) -> None:
         self.pipeline = Pipeline(context.limits, context.camera.hfov_deg, reach, bins, context.planner,
-                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map)
+                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map,
+                                 context.camera.height / context.camera.width)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings
 
