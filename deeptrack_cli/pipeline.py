@@ -23,6 +23,7 @@ from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.model.detector import RobotDetector, answer, decode, free_floor_ranges
+from deeptrack_cli.perception.occlusion import doubt_hidden
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.planner import Planner
@@ -34,6 +35,7 @@ from deeptrack_cli.tracking.tracker import Tracker
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
 CAMERA = CameraConfig()  # where the follower's camera sits on it (a TurtleBot-2's Kinect)
 NEAR_FLOOR_DOUBT = 0.4  # m beyond the nearest floor seen where a scan's reading is still too poor to clear a kept hit
+UNSEEN_HOLD = 0.3  # s unmatched after which the target's track is coasting: the follower no longer backs off it
 PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
 
 
@@ -74,13 +76,14 @@ def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarra
 def detected(model: RobotDetector, image: np.ndarray, before: np.ndarray | None, now: float, threshold: float,
              bearings: np.ndarray) -> Perception:
     """The detector's record of one RGB frame (H, W, 3) uint8 at the detector's size: every robot scored at least
-    ``threshold`` and the free floor along ``bearings``; a two-frame detector also reads ``before`` (the frame
+    ``threshold`` (a half-hidden one's distance doubted: perception/occlusion.py) and the free floor along
+    ``bearings``; a two-frame detector also reads ``before`` (the frame
     itself again when there is none yet)."""
     images = image
     if model.config.frames == 2:
         images = np.concatenate([image, image if before is None else before], axis=2)
     outputs = answer(model, images[None])
-    robots = decode(outputs, model.config, threshold=threshold)[0]
+    robots = doubt_hidden(decode(outputs, model.config, threshold=threshold)[0])
     return Perception(now, robots, FreeFloor(bearings, free_floor_ranges(outputs, model.config)[0]))
 
 
@@ -149,6 +152,8 @@ class Pipeline:
         if self.first_distance is None:
             self.first_distance = estimate.distance
         standoff = self.first_distance if standoff is None else standoff
+        if target.since_matched >= UNSEEN_HOLD:  # a coasting track's distance is a guess: never back away from it
+            standoff = min(standoff, estimate.distance)
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
         law = self.limits.clip(*follow(estimate, standoff, True))
         target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)

@@ -22,7 +22,7 @@ import math
 import cv2
 import numpy as np
 
-KEEP_SECONDS = 4.0  # s a point out of view is remembered
+KEEP_SECONDS = 12.0  # s a point out of view is remembered
 FREE_MARGIN = 0.1  # m: a bin read this close to its reach is open; a kept point this far past a new hit is seen through
 CELL = 0.05  # m, the distance grid's cells
 REACH = 4.0  # m: the grid spans this far from the follower either way
