@@ -25,7 +25,7 @@ from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.model.detector import RobotDetector, answer, decode, free_floor_ranges
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.planning.planner import Planner
+from deeptrack_cli.planning.planner import Plan, Planner
 from deeptrack_cli.planning.scan_map import ScanMap
 from deeptrack_cli.planning.scene import Drive, PlanScene
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
@@ -118,15 +118,17 @@ class Pipeline:
         self.last_time: float | None = None
         self.out_of_view = 0.0  # s the target's track has been outside the field of view
         self.first_distance: float | None = None  # m, the target's when its track was first there
+        self.last_plan: Plan | None = None  # the latest frame's plan (None: it planned none), poses in the map frame
 
     def snapshot(self) -> tuple:
         """Everything ``step`` changes, to ``restore`` after a refused call."""
         return (copy.deepcopy(self.tracker), self.map.points.copy(), self.map.times.copy(), self.planner.previous,
-                self.planner.field, self.planner.view, self.last_time, self.out_of_view, self.first_distance)
+                self.planner.field, self.planner.view, self.last_time, self.out_of_view, self.first_distance,
+                self.last_plan)
 
     def restore(self, saved: tuple) -> None:
         (self.tracker, self.map.points, self.map.times, self.planner.previous, self.planner.field,
-         self.planner.view, self.last_time, self.out_of_view, self.first_distance) = saved
+         self.planner.view, self.last_time, self.out_of_view, self.first_distance, self.last_plan) = saved
 
     def step(self, perception: Perception, own: np.ndarray, standoff: float | None, distance_band: float,
              lost_seconds: float) -> Answer:
@@ -136,6 +138,7 @@ class Pipeline:
         now = perception.time
         dt = 0.0 if self.last_time is None else now - self.last_time
         self.last_time = now
+        self.last_plan = None
         self.tracker.step(perception, tuple(own), dt)
         pose = self.tracker.odometry.pose  # the own motion integrated since the reset: the map's frame
         if perception.free_floor is not None:
@@ -154,7 +157,7 @@ class Pipeline:
         target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
         scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,
                           self.map.snapshot(pose) if self.uses_map else None, law, self.out_of_view, lost_seconds)
-        plan = self.planner.plan(scene)
+        plan = self.last_plan = self.planner.plan(scene)
         note = f"d {estimate.distance:.2f} b {math.degrees(estimate.bearing):+.0f} tracks {len(self.tracker.tracks)}"
         forward, left = target.position()
         return Answer(self.limits.clip(*plan.command), (float(forward), float(left)), note)

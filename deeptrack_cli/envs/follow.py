@@ -64,6 +64,7 @@ class FollowEnv(SceneEnv):
         self.plan: ServoPlan | None = None
         self.answer = None  # what the policy answered to the current frame (``annotate``)
         self.marks: tuple[MarkedBox, ...] = ()  # ... and the boxes it wants drawn
+        self.path: np.ndarray | None = None  # ... and its planned path on the floor, (N, 2) px of the frame
         self.start_box: tuple[float, float, float, float] | None = None  # the target's box in the first frame
 
     @property
@@ -92,7 +93,7 @@ class FollowEnv(SceneEnv):
         self.ticks = int(round(draw.seconds * spec.camera_hz))
         self.tick, self.t0, self.last_seen = 0, self.world.time, 0.0
         self.own = np.zeros(2)
-        self.answer, self.marks = None, ()
+        self.answer, self.marks, self.path = None, (), None
         self._observe()
         target = self.perception.target
         self.start_box = None if target is None else target.box
@@ -106,7 +107,7 @@ class FollowEnv(SceneEnv):
         self.episode.follower_command.append(self.own)
         if isinstance(self.episode, WorldEpisode):  # where the policy aimed at the frame it answered
             self.episode.aims.append(getattr(self.answer, "aim", None))
-        self.answer, self.marks = None, ()
+        self.answer, self.marks, self.path = None, (), None
         self.world.tick(self.own, self.target_command)
         self.tick += 1
         self._observe()
@@ -183,14 +184,16 @@ class FollowEnv(SceneEnv):
         return float(tracking_reward(self.episode.distance[-1], self.episode.bearing[-1], self.plan.standoff,
                                      spec.distance_band, spec.sim.camera.hfov_deg))
 
-    def annotate(self, answer, marks: tuple[MarkedBox, ...] = ()) -> None:
-        """The policy's answer to this frame (``velocity``, ``note``, ``detection``) and the boxes it wants
-        drawn (``Policy.video_marks``), drawn by ``render()``."""
-        self.answer, self.marks = answer, tuple(marks)
+    def annotate(self, answer, marks: tuple[MarkedBox, ...] = (), path: np.ndarray | None = None) -> None:
+        """The policy's answer to this frame (``velocity``, ``note``, ``detection``), the boxes it wants drawn
+        (``Policy.video_marks``) and the path it planned on the floor (``Policy.video_path``), drawn by
+        ``render()``."""
+        self.answer, self.marks, self.path = answer, tuple(marks), path
 
     def render(self) -> np.ndarray | None:
         """The frame enlarged with the overlay: every robot the detector finds (thin), the one the policy
-        follows (thick: its answer's detection or its own marks), the target's true place, and the text."""
+        follows (thick: its answer's detection or its own marks, its tracks), the path it planned, the target's
+        true place, and the text."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None
         episode, command = self.episode, self.target_command
@@ -202,4 +205,4 @@ class FollowEnv(SceneEnv):
         last = note if not self.done else f"lost: {episode.lost_reason}" if episode.lost_reason else "end"
         lines = [f"t {self.time:5.1f} s  d {episode.distance[-1]:.2f} m  (keep {episode.standoff:.2f})",
                  f"target [{command[0]:+.2f}, {command[1]:+.2f}]  sent {sent}", last]
-        return draw_overlay(self.image, lines, box_marks(detected, followed), truth_box(self.mask))
+        return draw_overlay(self.image, lines, box_marks(detected, followed), truth_box(self.mask), self.path)

@@ -93,5 +93,5 @@ class PairProtocolEnv(SceneEnv):
                 "bearing_rad": math.atan2(rel[1], rel[0]), "relative_heading_rad": float(rel[2]),
                 "visible": bool(self.pair.target_mask.any())}
 
-    def annotate(self, answer, marks=()) -> None:
+    def annotate(self, answer, marks=(), path=None) -> None:
         """A collection draws nothing: the answer is the copied command."""

@@ -2,10 +2,11 @@
 
 `track` (both modes), `collect` (both modes), DAgger's recordings, the benchmarks and the
 videos all run their episodes here. The policy's whole answer is handed to the environment
-(``annotate``) before its velocity is stepped, with the boxes it wants drawn (``video_marks``),
-so ``render()`` draws what it read and the stop-and-go record keeps the class it answered. A
-privileged policy is handed the environment's ``info`` (the truth); every other policy gets an
-empty one, so a vision policy cannot read the truth by mistake.
+(``annotate``) before its velocity is stepped, with the boxes it wants drawn (``video_marks``)
+and the path it planned (``video_path``), so ``render()`` draws what it read and the stop-and-go
+record keeps the class it answered. A privileged policy is handed the environment's ``info``
+(the truth); every other policy gets an empty one, so a vision policy cannot read the truth by
+mistake.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def episode_steps(env: gym.Env, policy, seed: int | None = None, episode: int | 
     policy.reset()
     while not world.done:  # a stop-and-go target may be gone from the very first pair
         action = policy.act(observation, info if policy.privileged else {})
-        world.annotate(action, policy.video_marks())
+        world.annotate(action, policy.video_marks(), policy.video_path())
         yield world, action
         observation, _reward, _terminated, _truncated, info = env.step(action.velocity)
     yield world, None

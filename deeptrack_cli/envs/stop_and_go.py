@@ -235,10 +235,10 @@ class StopAndGoEnv(SceneEnv):
         hfov = math.radians(self.stop_and_go_spec.collect.sim.camera.hfov_deg)
         return float(step_reward(self.episode.relative[-1], self.start_distance, bearing(placement), hfov))
 
-    def annotate(self, answer, marks: tuple[MarkedBox, ...] = ()) -> None:
+    def annotate(self, answer, marks: tuple[MarkedBox, ...] = (), path: np.ndarray | None = None) -> None:
         """The policy's answer to this pair (``velocity``, ``predicted_class``, ``note``): kept in the
         episode's record (the class it answered) and drawn by ``render()`` with the boxes the policy
-        wants drawn (``Policy.video_marks``)."""
+        wants drawn (``Policy.video_marks``); no stop-and-go policy plans a path, so ``path`` is not drawn."""
         self.answer, self.marks = answer, tuple(marks)
 
     def render(self) -> np.ndarray | None:

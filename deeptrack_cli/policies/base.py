@@ -134,6 +134,12 @@ class Policy:
             return ()
         return (MarkedBox(tuple(float(v) for v in self.followed_box), "followed", followed=True),)
 
+    def video_path(self) -> np.ndarray | None:
+        """The path the policy planned at the current frame, (N, 2) px of the camera frame where it lies on the
+        floor (``envs.floor_view.floor_pixels``: NaN rows for points the frame does not show), drawn on the video
+        as a line; the hook a planning policy overrides. None by default: nothing drawn."""
+        return None
+
     def class_action(self, velocity: np.ndarray) -> Action:
         """The nearest class of ``velocity``, as the follower would be sent it."""
         k = int(nearest_class(self.context.classes, velocity)[0])

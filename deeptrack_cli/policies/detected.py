@@ -26,6 +26,7 @@ from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.pipeline import Pipeline, detected
 from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.tracked_video import path_pixels, track_marks
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
 
 
@@ -103,15 +104,12 @@ class DetectorFollowerPolicy(Policy):
         return Action(decided.command, aim=NO_AIM if decided.aim is None else decided.aim, note=decided.note)
 
     def video_marks(self) -> tuple[MarkedBox, ...]:
-        """Every robot the detector found this frame; the one nearest the target's track, when it took one, thick."""
-        if self.perception is None or not self.perception.robots:
-            return ()
-        target = self.tracker.target
-        taken = -1
-        if target is not None and target.matched:
-            taken = int(np.argmin(np.hypot(*(self.perception.places() - target.position()).T)))
-        return tuple(MarkedBox(tuple(float(v) for v in s.box), "target" if k == taken else "other",
-                               followed=k == taken) for k, s in enumerate(self.perception.robots) if s.box is not None)
+        """Every confirmed track by its id, the target's thick (``tracked_video.track_marks``)."""
+        return track_marks(self.tracker, self.context.camera)
+
+    def video_path(self) -> np.ndarray | None:
+        """The planner's chosen path of this frame on the floor (its poses in the odometry frame)."""
+        return path_pixels(self.pipeline.last_plan, self.tracker.odometry.pose, self.context.camera)
 
 
 @register("detector-follower-no-map")

@@ -24,10 +24,12 @@ import numpy as np
 
 from deeptrack_cli.configs.pipeline import tracker_config
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
+from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.pipeline import follower_drive, track_estimate, tracked_futures
-from deeptrack_cli.planning.planner import Planner, Wheels, turn_path
+from deeptrack_cli.planning.planner import Plan, Planner, Wheels, turn_path
 from deeptrack_cli.planning.scene import PlanScene
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, Truth, aim_at, register
+from deeptrack_cli.policies.tracked_video import path_pixels, track_marks
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.tracker import Tracker
 
@@ -49,13 +51,14 @@ class PlannedPolicy(Policy):
         super().__init__(context)
         self.config = context.planner
         self.planner: Planner | None = None
-        self.last_plan = None
+        self.last_plan: Plan | None = None
+        self.plan_pose: np.ndarray | None = None  # the follower's true pose the last plan was made from
 
     def reset(self) -> None:
         if self.planner is not None:
             self.planner.reset()
             self.wheels.reset()
-        self.last_plan = None
+        self.last_plan, self.plan_pose = None, None
         self.out_of_view = 0.0  # s the target has been outside the field of view (as the follower reckons it)
 
     def count_out_of_view(self, bearing: float) -> float:
@@ -75,7 +78,12 @@ class PlannedPolicy(Policy):
         """The velocity the wheels drive at this frame (the last command, ramped: ``Wheels``)."""
         return self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
 
+    def video_path(self) -> np.ndarray | None:
+        """The planner's chosen path of this frame on the floor (its poses in the world frame, as the truth's)."""
+        return path_pixels(self.last_plan, self.plan_pose, self.context.camera)
+
     def act(self, observation, info) -> Action:
+        self.last_plan = None
         truth = Truth.of(info)
         aim = aim_at(truth.distance, truth.bearing)
         law = self.limited(*follow(truth_estimate(truth), self.context.standoff, self.feed_forward))
@@ -95,7 +103,7 @@ class PlannedPolicy(Policy):
                           turn_path(target[:2], target[2], v, w, planner.times, TURN_FADE), others,
                           info["room"] if self.uses_map else None, law, self.count_out_of_view(truth.bearing),
                           self.context.lost_seconds)
-        self.last_plan = planner.plan(scene)
+        self.last_plan, self.plan_pose = planner.plan(scene), pose
         return Action(self.limited(*self.last_plan.command), aim=aim)
 
 
@@ -119,7 +127,12 @@ class ExpertPolicy(PlannedPolicy):
         self.tracker.reset(choice)
         self.last_time: float | None = None
 
+    def video_marks(self) -> tuple[MarkedBox, ...]:
+        """Every confirmed track by its id, the target's thick (``tracked_video.track_marks``)."""
+        return track_marks(self.tracker, self.context.camera)
+
     def act(self, observation, info) -> Action:
+        self.last_plan = None
         if info["world"].relocates:  # nothing to plan round: the law on the truth, as the expert always drove there
             return super().act(observation, info)
         perception = info["perception"]
@@ -139,7 +152,7 @@ class ExpertPolicy(PlannedPolicy):
                           math.radians(self.context.camera.hfov_deg) / 2, target_path, others, info["room"], law,
                           self.count_out_of_view(estimate.bearing), self.context.lost_seconds)
         forward, left = target.position()
-        self.last_plan = planner.plan(scene)
+        self.last_plan, self.plan_pose = planner.plan(scene), pose
         return Action(self.limited(*self.last_plan.command), aim=(float(forward), float(left)))
 
 

@@ -23,7 +23,7 @@ from functools import lru_cache
 import numpy as np
 
 from deeptrack_cli.control.target_filter import MIN_POLAR_DISTANCE, drive_arc
-from deeptrack_cli.perception.record import Sighting
+from deeptrack_cli.perception.record import Box, Sighting
 from deeptrack_cli.tracking.config import TrackerConfig
 
 STRAIGHT_ANGLE = 1e-6  # rad: a turn of less than this in one step is taken straight (as the target filter's _turn)
@@ -218,6 +218,7 @@ class Track:
     confirmed: bool = False
     matched: bool = True  # whether it took a sighting in the latest frame
     last_identity: int | None = None  # the identity of the last sighting it took (the truth's; None otherwise)
+    last_box: Box | None = None  # px of the frame, the box of the last sighting it took (None: it gave none)
 
     @classmethod
     def start(cls, track_id: int, sighting: Sighting, odometry: Odometry, config: TrackerConfig) -> Track:
@@ -233,7 +234,7 @@ class Track:
                                                *sighting_motions([sighting], odometry, config), MOTION)
             state, covariance = states[0], covariances[0]
         return cls(track_id, state, covariance, odometry, confirmed=config.confirm_hits <= 1,
-                   last_identity=sighting.identity)
+                   last_identity=sighting.identity, last_box=sighting.box)
 
     def count_match(self, sighting: Sighting, config: TrackerConfig) -> None:
         """Count a sighting this track took (its filter corrected with it: ``correct``)."""
@@ -242,6 +243,7 @@ class Track:
         self.matched = True
         self.confirmed = self.confirmed or self.hits >= config.confirm_hits
         self.last_identity = sighting.identity
+        self.last_box = sighting.box
 
     def position(self) -> np.ndarray:
         """(forward, left) m in the follower's current frame."""
