@@ -20,6 +20,7 @@ import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig, RobotConfig
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
+from deeptrack_cli.envs.floor_view import nearest_floor
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.model.detector import RobotDetector, answer, decode, free_floor_ranges
@@ -33,7 +34,6 @@ from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.tracker import Tracker
 
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
-CAMERA = CameraConfig()  # where the follower's camera sits on it (a TurtleBot-2's Kinect)
 NEAR_FLOOR_DOUBT = 0.4  # m beyond the nearest floor seen where a scan's reading is still too poor to clear a kept hit
 UNSEEN_HOLD = 0.3  # s unmatched after which the target's track is coasting: the follower no longer backs off it
 PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
@@ -42,13 +42,6 @@ PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the plan
 def follower_drive(limits: FollowerLimits, robot: RobotConfig = ROBOT) -> Drive:
     """The follower's wheels within ``limits``, at ``robot``'s acceleration and track (a TurtleBot-2's)."""
     return Drive(limits.v_min, limits.v_max, limits.w_max, robot.max_wheel_accel, robot.wheel_separation / 2)
-
-
-def nearest_floor_seen(camera: CameraConfig, hfov_deg: float, aspect: float) -> float:
-    """m from the base centre to where the frame's lowest row meets the floor (a level camera): the scan map keeps
-    what stands nearer than this, since no scan can see past it."""
-    half_vertical = math.atan(math.tan(math.radians(hfov_deg) / 2) * aspect)
-    return max(camera.mount_z / math.tan(half_vertical) + camera.mount_x, 0.0)
 
 
 def to_map(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -99,15 +92,16 @@ class Answer:
 class Pipeline:
     """The tracker, the scan map and the planner of one follower (the module's text)."""
 
-    def __init__(self, limits: FollowerLimits, hfov_deg: float, scan_reach: float, scan_bins: int,
-                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True, aspect: float = 0.75):
-        """``aspect``: the frame's height over its width (with ``hfov_deg``, how near the camera sees the floor)."""
+    def __init__(self, limits: FollowerLimits, camera: CameraConfig, scan_reach: float, scan_bins: int,
+                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True):
+        """``camera``: the follower's (its view, and where it sits: how near it sees the floor)."""
+        hfov_deg = camera.hfov_deg
         self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
         self.drive = follower_drive(limits)
         self.planner = Planner(self.drive, planner)
         self.half_fov = math.radians(hfov_deg) / 2
         self.bearings = bin_bearings(hfov_deg, scan_bins)
-        blind = nearest_floor_seen(CAMERA, hfov_deg, aspect) + NEAR_FLOOR_DOUBT
+        blind = nearest_floor(camera) + NEAR_FLOOR_DOUBT
         self.map = ScanMap(scan_reach, blind=min(blind, scan_reach / 2))
         self.reset()
 

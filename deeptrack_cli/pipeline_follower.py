@@ -26,6 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.follower_inputs import checked_own_velocity, checked_rgb, checked_standoff, checked_time
@@ -49,8 +50,9 @@ class PipelineFollower:
         self.standoff = checked_standoff(standoff)
         config = model.config
         self.size = (config.width, config.height)
-        self.pipeline = Pipeline(limits, config.hfov_deg, config.free_floor_scale, config.free_floor_bins, planner,
-                                 tracker, uses_map, config.height / config.width)
+        camera = CameraConfig(width=config.width, height=config.height, hfov_deg=config.hfov_deg)
+        self.pipeline = Pipeline(limits, camera, config.free_floor_scale, config.free_floor_bins, planner, tracker,
+                                 uses_map)
         self.reset()
 
     @classmethod

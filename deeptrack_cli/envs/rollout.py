@@ -30,7 +30,10 @@ def episode_steps(env: gym.Env, policy, seed: int | None = None, episode: int | 
     policy.reset()
     while not world.done:  # a stop-and-go target may be gone from the very first pair
         action = policy.act(observation, info if policy.privileged else {})
-        world.annotate(action, policy.video_marks(), policy.video_path())
+        if world.render_mode is None:  # nothing is drawn: the policy is not asked what it would draw
+            world.annotate(action)
+        else:
+            world.annotate(action, policy.video_marks(), policy.video_path())
         yield world, action
         observation, _reward, _terminated, _truncated, info = env.step(action.velocity)
     yield world, None

@@ -43,9 +43,8 @@ class DetectorFollowerPolicy(Policy):
         self._wheels_and_planner(context, self.model.config.free_floor_scale, self.model.config.free_floor_bins)
 
     def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int) -> None:
-        self.pipeline = Pipeline(context.limits, context.camera.hfov_deg, reach, bins, context.planner,
-                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map,
-                                 context.camera.height / context.camera.width)
+        self.pipeline = Pipeline(context.limits, context.camera, reach, bins, context.planner,
+                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings
 
