@@ -35,7 +35,7 @@ from deeptrack_cli.tracking.tracker import Tracker
 
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
 NEAR_FLOOR_DOUBT = 0.4  # m beyond the nearest floor seen where a scan's reading is still too poor to clear a kept hit
-UNSEEN_HOLD = 0.3  # s unmatched after which the target's track is coasting: the follower no longer backs off it
+UNSEEN_HOLD = 0.3  # s unmatched after which the target's track is coasting: the follower does not back off it
 PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
 
 
@@ -93,8 +93,11 @@ class Pipeline:
     """The tracker, the scan map and the planner of one follower (the module's text)."""
 
     def __init__(self, limits: FollowerLimits, camera: CameraConfig, scan_reach: float, scan_bins: int,
-                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True):
-        """``camera``: the follower's (its view, and where it sits: how near it sees the floor)."""
+                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True,
+                 tracker_kind: type[Tracker] = Tracker):
+        """``camera``: the follower's (its view, and where it sits: how near it sees the floor); ``tracker_kind``
+        the tracker's class (tracking/nearest.py's ``NearestSighting`` is the ablation without one)."""
+        self.tracker_kind = tracker_kind
         hfov_deg = camera.hfov_deg
         self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
         self.drive = follower_drive(limits)
@@ -108,7 +111,7 @@ class Pipeline:
     def reset(self, target: TargetChoice | None = None) -> None:
         """Forget every track, the map and the odometry; ``target`` says which robot of the first frame to follow
         (by default the one nearest the image's centre)."""
-        self.tracker = Tracker(self.tracker_config)
+        self.tracker = self.tracker_kind(self.tracker_config)
         self.tracker.reset(target)
         self.planner.reset()
         self.map.reset()
@@ -149,13 +152,15 @@ class Pipeline:
         if self.first_distance is None:
             self.first_distance = estimate.distance
         standoff = self.first_distance if standoff is None else standoff
-        if target.since_matched >= UNSEEN_HOLD:  # a coasting track's distance is a guess: never back away from it
-            standoff = min(standoff, estimate.distance)
+        coasting = target.since_matched >= UNSEEN_HOLD  # its place is a guess: never back away from it
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
         law = self.limits.clip(*follow(estimate, standoff, True))
+        if coasting:
+            law[0] = max(law[0], 0.0)
         target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
         scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,
-                          self.map.snapshot(pose) if self.uses_map else None, law, self.out_of_view, lost_seconds)
+                          self.map.snapshot(pose) if self.uses_map else None, law, self.out_of_view, lost_seconds,
+                          near_costs=not coasting)
         plan = self.last_plan = self.planner.plan(scene)
         note = f"d {estimate.distance:.2f} b {math.degrees(estimate.bearing):+.0f} tracks {len(self.tracker.tracks)}"
         forward, left = target.position()

@@ -64,3 +64,22 @@ def test_a_pair_network_given_as_the_detector_follower_s_model_is_refused(tmp_pa
                                  str(network), "--episodes", "1", "--seconds", "3", "--out", str(tmp_path / "run")])
     assert_one_line_error(result, "not a robot detector")
     assert not (tmp_path / "run").exists()
+
+
+def test_the_network_follower_and_the_detector_follower_run_side_by_side(tmp_path):
+    """--model for the pair network, --detector for the pipeline policies: one run, the same episodes."""
+    import json
+    from pathlib import Path
+
+    models = Path(__file__).resolve().parent.parent / "models"
+    result = runner.invoke(app, ["track", "--mode", "continuous", "--policies", "follower,detector-follower",
+                                 "--model", str(models / "follower.pt"), "--detector", str(models / "detector.pt"),
+                                 "--episodes", "1", "--seconds", "2", "--workers", "1",
+                                 "--out", str(tmp_path / "run")])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "run" / "track.json").read_text())["summary"]
+    assert set(summary) == {"follower", "detector-follower"}
+    refused = runner.invoke(app, ["track", "--mode", "continuous", "--policies", "detector-follower",
+                                  "--detector", str(models / "follower.pt"), "--episodes", "1", "--seconds", "2",
+                                  "--out", str(tmp_path / "other")])
+    assert_one_line_error(refused, "not a robot detector")

@@ -31,6 +31,8 @@ class TrackConfig:
     # continuous: expert,pose-feedback,copy,visual-servo,still)
     policies: tuple[str, ...] | None = None
     model: str | None = None  # checkpoint for the 'model' policy
+    # continuous: the robot detector the detector-follower policies run (e.g. models/detector.pt); none: --model
+    detector: str | None = None
     data: str | None = None  # dataset whose scene, step and classes the loop uses (else the checkpoint's)
     # what the target does (default stop-and-go: classes; continuous: uniform). Stop-and-go:
     # classes, uniform, file ('v, w' per step); continuous: uniform, classes, circle, figure8,

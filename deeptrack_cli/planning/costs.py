@@ -124,6 +124,8 @@ def terminal_costs(config: PlannerConfig, scene: PlanScene, field: GeodesicField
     if field is None or scene.target is None:
         return np.zeros(len(ends))
     error = np.minimum((field.distance(ends) - scene.standoff) / scene.standoff, TERMINAL_ERROR)
+    if not scene.near_costs:
+        error = np.maximum(error, 0.0)
     cost = config.terminal_weight * error ** 2
     if view is not None and config.view_terminal_weight > 0:
         cost += config.view_terminal_weight * np.minimum(view.distance(ends) / scene.standoff, TERMINAL_ERROR) ** 2
@@ -156,6 +158,8 @@ def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout
     bearing = np.abs(_wrapped(np.arctan2(rel[1], rel[0]) - points.yaw + math.pi) - math.pi)
     out = np.maximum(bearing - (scene.half_fov - math.radians(config.view_margin_deg)), 0.0)
     error = (distance - scene.standoff) / scene.standoff
+    if not scene.near_costs:
+        error = np.maximum(error, 0.0)
     rate = config.view_weight * (out + out ** 2) + config.bearing_weight * bearing ** 2 \
         + config.distance_weight * error ** 2
     rate += _step(config.band_weight, np.abs(error) > config.band_share * scene.distance_band)

@@ -56,6 +56,8 @@ class PlanScene:
     law: np.ndarray | None = None  # (2,) the follower law's command, tried beside the lattice
     out_of_view_seconds: float = 0.0  # s the target has been outside the field of view until now
     lost_seconds: float = 2.0  # s out of view after which the target counts as lost
+    near_costs: bool = True  # whether coming nearer the target than the standoff costs (False: its place is a
+    # guess, as a coasting track's is, and backing off a guess loses the robot that drove on)
 
     def __post_init__(self) -> None:
         if self.standoff <= 0 or not np.isfinite(self.standoff):

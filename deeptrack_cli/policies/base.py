@@ -48,6 +48,7 @@ class PolicyContext:
     classes: np.ndarray  # (K, 2) the dataset's velocity classes
     step_seconds: float  # s, the dataset's step: how far apart its two frames were
     model_path: str | None = None
+    detector_path: str | None = None  # continuous: the robot detector's checkpoint (None: ``model_path``)
     camera_hz: int = 0  # continuous: camera and controller rate
     standoff: float | None = None  # continuous: m, the distance to keep (a set-point every follower is given)
     limits: FollowerLimits | None = None  # continuous: what the follower may be sent
@@ -66,11 +67,13 @@ class PolicyContext:
 
 
 def policy_context(spec: PairSpec | FollowSpec, model_path: str | None = None, planner: PlannerConfig = PlannerConfig(),
-                   tracker: str = "", standoff: float | None = None) -> PolicyContext:
+                   tracker: str = "", standoff: float | None = None, detector_path: str | None = None
+                   ) -> PolicyContext:
     """What a policy of ``spec``'s world is made with, from the attributes both modes' specs share: `track`, the
     collections and their drivers all build it here. ``rollout`` sets each episode's set-point (``world.task``)."""
     return PolicyContext(mode=spec.mode, camera=spec.camera, classes=spec.classes, step_seconds=spec.step_seconds,
-                         model_path=model_path, camera_hz=spec.camera_hz, standoff=standoff, limits=spec.limits,
+                         model_path=model_path, detector_path=detector_path, camera_hz=spec.camera_hz,
+                         standoff=standoff, limits=spec.limits,
                          distance_band=spec.distance_band, lost_seconds=spec.lost_seconds, planner=planner,
                          tracker=tracker, v_range=spec.v_range, w_range=spec.w_range)
 

@@ -8,7 +8,10 @@ taken), carried by the follower's own motion, the target's track starting on the
 points out, and plans with the expert's planner on a map the follower builds from its own
 free-floor scans in its odometry frame (``planning/scan_map.py``): what separates it from the
 expert is perception alone. ``detector-follower-no-map`` plans with no map (open floor): what the
-follower's own map is worth.
+follower's own map is worth; ``detector-follower-no-tracker`` takes each robot to be the detection
+nearest where it was last seen, standing still (no motion model, no assignment, no coasting): what
+the tracker is worth; ``detector-follower-true-perception`` runs on the truth's record: what a
+perfect detector would give.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.tracked_video import path_pixels, track_marks
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
+from deeptrack_cli.tracking.nearest import NearestSighting
+from deeptrack_cli.tracking.tracker import Tracker
 
 
 @register("detector-follower")
@@ -35,6 +40,7 @@ class DetectorFollowerPolicy(Policy):
     modes = frozenset({CONTINUOUS})
     needs_model = True
     uses_map = True
+    tracker_kind: type[Tracker] = Tracker
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
@@ -44,7 +50,7 @@ class DetectorFollowerPolicy(Policy):
 
     def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int) -> None:
         self.pipeline = Pipeline(context.limits, context.camera, reach, bins, context.planner,
-                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map)
+                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map, self.tracker_kind)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings
 
@@ -62,13 +68,14 @@ class DetectorFollowerPolicy(Policy):
 
     @classmethod
     def load(cls, context: PolicyContext):
-        if not context.model_path:
-            raise UserInputError(f"policy {cls.name!r} needs --model with a robot detector (`deeptrack train "
-                                 "--preset detector`, or models/detector.pt)")
-        model, payload = load_detector(context.model_path)
+        path = context.detector_path or context.model_path
+        if not path:
+            raise UserInputError(f"policy {cls.name!r} needs --detector (or --model) with a robot detector "
+                                 "(`deeptrack train --preset detector`, or models/detector.pt)")
+        model, payload = load_detector(path)
         camera = context.camera
         if (camera.width, camera.height) != (model.config.width, model.config.height):
-            raise UserInputError(f"{context.model_path} reads {model.config.width}x{model.config.height} frames, the "
+            raise UserInputError(f"{path} reads {model.config.width}x{model.config.height} frames, the "
                                  f"run's camera gives {camera.width}x{camera.height}; run with --image-size "
                                  f"{model.config.width}x{model.config.height}")
         return model, payload
@@ -114,6 +121,13 @@ class DetectorFollowerPolicy(Policy):
 @register("detector-follower-no-map")
 class DetectorFollowerWithoutMap(DetectorFollowerPolicy):
     uses_map = False
+
+
+@register("detector-follower-no-tracker")
+class DetectorFollowerWithoutTracker(DetectorFollowerPolicy):
+    """Each robot the detection nearest where it was last seen, standing still (tracking/nearest.py)."""
+
+    tracker_kind = NearestSighting
 
 
 @register("detector-follower-true-perception")

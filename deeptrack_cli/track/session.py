@@ -50,9 +50,9 @@ class TrackResult:
 def track(config: TrackConfig, resume: bool = False, on_progress: Callable[[int, int], None] | None = None
           ) -> TrackResult:
     """Run every policy of ``config`` on the same episodes and write the run folder."""
-    check_outputs({}, {"--model": config.model or None, "--data": config.data or None},
-                  folders={"--out": config.out})  # before a checkpoint or a dataset is read
-    collect = scene_config(config.data, config.model, config.mode)
+    check_outputs({}, {"--model": config.model or None, "--detector": config.detector or None,
+                       "--data": config.data or None}, folders={"--out": config.out})  # before any is read
+    collect = scene_config(config.data, config.model or config.detector, config.mode)
     check_policy_names(config.policies, config.mode)
     mode = track_mode(config, collect)
     for name in config.policies:  # a missing, foreign or unfit checkpoint is refused before any work
