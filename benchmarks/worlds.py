@@ -8,12 +8,14 @@
 Per world (`empty`, `single`, `distracted`, `ambiguous`) three `deeptrack track --mode
 continuous` runs, each resumable in runs/bench-worlds/<world>/<run>:
 
-- `short`: --episodes (30) x --seconds (120) of the follower (--model), the follower without
-  association (the ablation), the expert (privileged ceiling), the visual servo and still;
+- `short`: --episodes (30) x --seconds (120) of the pipeline follower (the robot detector of
+  --detector -> the tracker -> the planner on its own map) and its ablations (no tracker, no map,
+  true perception), the pair-network follower (--model) and its ablation without association, the
+  expert (privileged ceiling), the visual servo and still (--policies picks some);
 - `empty_model`: the same episodes of the follower trained in the empty world only (--empty-model;
   skipped when it is --model's own file, as today, when no worlds follower has shipped and
   models/follower.pt is the empty world's: the `short` follower row is then that row);
-- `long`: --long-episodes (10) x --long-seconds (600) of the follower (another seed).
+- `long`: --long-episodes (10) x --long-seconds (600) of --long-policy (the detector follower; another seed).
 
 The episodes are seed --seed's (0; the long rows seed + 1): their rooms come from the track
 room stream, which no collection, DAgger round or tuning run draws from (collections use
@@ -38,20 +40,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _options import add_backend_options, machine  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results" / "worlds.json"
-SHORT_POLICIES = ("follower", "follower-no-association", "expert", "visual-servo", "still")
-ROW_NAMES = {"follower": "follower", "follower-no-association": "follower, no association",
-             "expert": "expert (privileged)", "visual-servo": "visual servo", "still": "still"}
+PIPELINE_POLICIES = ("detector-follower", "detector-follower-no-tracker", "detector-follower-no-map",
+                     "detector-follower-true-perception")
+SHORT_POLICIES = (*PIPELINE_POLICIES, "follower", "follower-no-association", "expert", "visual-servo", "still")
+ROW_NAMES = {"follower": "follower (pair network)", "follower-no-association": "follower, no association",
+             "expert": "expert (privileged)", "visual-servo": "visual servo", "still": "still",
+             "detector-follower": "detector follower", "detector-follower-no-tracker": "detector follower, no tracker",
+             "detector-follower-no-map": "detector follower, no map",
+             "detector-follower-true-perception": "detector follower on true perception (privileged)"}
 
 
 def run_world(world: str, args: argparse.Namespace) -> dict:
     """The three runs of one world; their summaries, lost reasons and timing."""
     runs = {
-        "short": dict(policies=SHORT_POLICIES, model=args.model, episodes=args.episodes, seconds=args.seconds,
-                      seed=args.seed),
+        "short": dict(policies=tuple(args.policies.split(",")), model=args.model, detector=args.detector,
+                      episodes=args.episodes, seconds=args.seconds, seed=args.seed),
         "empty_model": dict(policies=("follower",), model=args.empty_model, episodes=args.episodes,
                             seconds=args.seconds, seed=args.seed),
-        "long": dict(policies=("follower",), model=args.model, episodes=args.long_episodes,
-                     seconds=args.long_seconds, seed=args.seed + 1),
+        "long": dict(policies=(args.long_policy,), model=args.model, detector=args.detector,
+                     episodes=args.long_episodes, seconds=args.long_seconds, seed=args.seed + 1),
     }
     empty_only = same_model(args)
     if empty_only:
@@ -96,8 +103,9 @@ def table_rows(world_figures: dict) -> list[tuple[str, dict, dict, str]]:
                         "empty_model"))
     if "long" in world_figures:
         run = world_figures["long"]
-        rows.append((f"follower, {run['seconds']:g} s episodes", run["summary"]["follower"],
-                     run["lost"].get("follower", {}), "long"))
+        policy = next(iter(run["summary"]))
+        rows.append((f"{ROW_NAMES.get(policy, policy)}, {run['seconds']:g} s episodes", run["summary"][policy],
+                     run["lost"].get(policy, {}), "long"))
     return rows
 
 
@@ -132,6 +140,9 @@ def main() -> None:
     parser.add_argument("--empty-model", default="",
                         help="the follower trained in the empty world only (default models/follower-empty.pt, "
                              "or --model itself while no worlds follower has shipped)")
+    parser.add_argument("--detector", default="models/detector.pt", help="the robot detector of the pipeline rows")
+    parser.add_argument("--policies", default=",".join(SHORT_POLICIES), help="the short rows' policies")
+    parser.add_argument("--long-policy", default="detector-follower", help="the long rows' policy")
     parser.add_argument("--out", type=Path, default=Path("runs/bench-worlds"))
     parser.add_argument("--json", type=Path, default=RESULTS)
     parser.add_argument("--markdown", action="store_true", help="only print the tables of --json as Markdown")
@@ -143,7 +154,7 @@ def main() -> None:
     if not args.empty_model:
         kept = Path("models/follower-empty.pt")
         args.empty_model = str(kept) if kept.is_file() else args.model
-    for flag, path in (("--model", args.model), ("--empty-model", args.empty_model)):
+    for flag, path in (("--model", args.model), ("--empty-model", args.empty_model), ("--detector", args.detector)):
         if not Path(path).is_file():
             sys.exit(f"{flag} {path} does not exist; the follower trained in the empty world only is today's "
                      "models/follower.pt, kept as models/follower-empty.pt when the worlds follower ships")

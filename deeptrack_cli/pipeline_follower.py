@@ -33,7 +33,7 @@ from deeptrack_cli.follower_inputs import checked_own_velocity, checked_rgb, che
 from deeptrack_cli.model.detector import RobotDetector
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.pipeline import Pipeline, detected
-from deeptrack_cli.planning.config import PlannerConfig
+from deeptrack_cli.planning.config import DETECTOR_PLANNER, PlannerConfig
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice, TrackerConfig
 
 DISTANCE_BAND = 0.75  # share of the standoff the distance may stray (the loss rule the planner keeps clear of)
@@ -44,7 +44,7 @@ class PipelineFollower:
     """A robot detector, the tracker of every robot and the planner on its own map (the module's text)."""
 
     def __init__(self, model: RobotDetector, standoff: float | None = None, uses_map: bool = True,
-                 planner: PlannerConfig = PlannerConfig(), tracker: TrackerConfig = DETECTOR_TRACKER,
+                 planner: PlannerConfig = DETECTOR_PLANNER, tracker: TrackerConfig = DETECTOR_TRACKER,
                  limits: FollowerLimits = FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX)):
         self.model = model
         self.standoff = checked_standoff(standoff)

@@ -66,6 +66,19 @@ def test_open_floor_drives_towards_a_target_beyond_the_standoff_and_keeps_it_cen
     assert not plan.collides
 
 
+def test_a_robot_standing_in_the_line_of_sight_sends_the_follower_to_one_side_of_it():
+    """The target drives away from 2.4 m ahead, a look-alike stands 1.6 m ahead on the line to it: with the cost of
+    a robot hiding the target the follower steers off that line; without it, it drives straight on."""
+    planner = Planner(DRIVE)
+    target = turn_path(np.array([2.4, 0.0]), 0.0, 0.3, 0.0, planner.times)
+    others = np.tile([1.6, 0.05], (1, len(target), 1))
+    plans = {weight: Planner(DRIVE, PlannerConfig(robot_hidden_weight=weight)).plan(
+        scene([0.0, 0.0, 0.0], target, others=others, standoff=2.0, velocity=(0.3, 0.0))) for weight in (0.0, 6.0)}
+    assert plans[0.0].command[1] == 0.0 and abs(plans[0.0].path[-1, 1]) < 0.05
+    assert abs(plans[6.0].command[1]) > 0.2 and abs(plans[6.0].path[-1, 1]) > 0.3
+    assert not plans[6.0].collides
+
+
 def test_never_drives_a_sequence_into_a_wall():
     """Driving fast at a wall 0.6 m ahead with the target beside it: every tick's plan keeps clear."""
     room = Room(2.0)

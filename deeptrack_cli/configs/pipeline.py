@@ -49,9 +49,9 @@ def _build(cls: type, text: str, flag: str, base: Any = None) -> Any:
         raise UserInputError(f"{flag}: {error}; give a value in range or leave it out for the default") from None
 
 
-def planner_config(text: str) -> PlannerConfig:
-    """``--planner``'s settings over the planner's defaults."""
-    return _build(PlannerConfig, text, "--planner")
+def planner_config(text: str, base: PlannerConfig | None = None) -> PlannerConfig:
+    """``--planner``'s settings over ``base`` (the planner's defaults unless given)."""
+    return _build(PlannerConfig, text, "--planner", base)
 
 
 def tracker_config(text: str, base: TrackerConfig | None = None) -> TrackerConfig:

@@ -30,6 +30,7 @@ class PlannerConfig:
     view_budget: float = 0.8  # share of the loss rule's time out of view a rollout may keep the target out
     lost_weight: float = 60.0  # per second of a first run out of view beyond that budget
     hidden_weight: float = 6.0  # per second the target is hidden behind an obstacle
+    robot_hidden_weight: float = 0.0  # per second another robot stands in the line of sight to the target
     bearing_weight: float = 2.0  # per rad^2 of the target's bearing, a second (keep it centred)
     distance_weight: float = 8.0  # per (share of the standoff)^2, a second
     terminal_weight: float = 6.0  # per (share of the standoff)^2 of the floor distance to the target at the end
@@ -77,3 +78,9 @@ class PlannerConfig:
         for item in fields(self):
             if item.name.endswith(("_weight", "_cost", "margin", "clearance")) and getattr(self, item.name) < 0:
                 raise ValueError(f"planner {item.name} {getattr(self, item.name)} must not be negative")
+
+
+# the detector follower's planner: a look-alike in the line of sight takes the target's place in the detector's
+# frame and makes it read the target behind it too near, so standing there costs as an obstacle's hiding does;
+# the truth sees through it (the expert kept 11 of 12 tuning episodes with this cost, 12 without: docs/worlds.md)
+DETECTOR_PLANNER = PlannerConfig(robot_hidden_weight=6.0)

@@ -6,7 +6,8 @@ predicted target is less sure, count less):
 
 - the view: how far the target's bearing goes beyond the field of view's edge (the loss rule
   ends an episode after 2 s out of view), and the time it is hidden behind an obstacle (the
-  tracker then only coasts on its prediction);
+  tracker then only coasts on its prediction) or behind another robot (which takes its place in
+  the frame);
 - the distance: its error as a share of the standoff, and the time it is beyond the band the
   loss rule allows (by ``band_share``);
 - the clearance to walls and obstacles, and to the other robots (their predicted paths), below
@@ -167,9 +168,24 @@ def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout
         blocked = _hidden(scene, points, layout, floor, target, rel)
         if blocked is not None:
             rate += _step(config.hidden_weight, blocked)
+    if len(scene.others) and config.robot_hidden_weight > 0:
+        rate += _step(config.robot_hidden_weight, _robots_hide(config, scene.others, points, layout, rel))
     touch |= distance < 2 * config.robot_radius + config.collision_margin
     out_of_view |= bearing > scene.half_fov
     return rate
+
+
+def _robots_hide(config: PlannerConfig, others: np.ndarray, points: Points, layout: Layout,
+                 rel: np.ndarray) -> np.ndarray:
+    """(P,) whether another robot predicted at ``others`` (K, T, 2) stands in the line of sight from each point to
+    the target (``rel`` (2, P), the segment to it): within two robots' radii of it, and nearer than the target by
+    more than a robot. A look-alike in front of the target takes its place in the frame, and the detector reads
+    the target half hidden behind it too near."""
+    to = _at_points(others.transpose(0, 2, 1), layout) - points.q[None, :2]  # (K, 2, P)
+    length = np.maximum(np.hypot(rel[0], rel[1]), 1e-9)
+    along = (to[:, 0] * rel[0] + to[:, 1] * rel[1]) / length  # (K, P) m along the line of sight
+    across = np.abs(to[:, 0] * rel[1] - to[:, 1] * rel[0]) / length
+    return ((along > 0) & (along < length - 2 * config.robot_radius) & (across < 2 * config.robot_radius)).any(axis=0)
 
 
 def _at_points(paths: np.ndarray, layout: Layout) -> np.ndarray:

@@ -21,12 +21,13 @@ import time
 import numpy as np
 
 from deeptrack_cli.configs.network import FREE_RANGE_BINS, FREE_RANGE_SCALE
-from deeptrack_cli.configs.pipeline import tracker_config
+from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.pipeline import Pipeline, detected
+from deeptrack_cli.planning.config import DETECTOR_PLANNER
 from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.tracked_video import path_pixels, track_marks
@@ -49,7 +50,8 @@ class DetectorFollowerPolicy(Policy):
         self._wheels_and_planner(context, self.model.config.free_floor_scale, self.model.config.free_floor_bins)
 
     def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int) -> None:
-        self.pipeline = Pipeline(context.limits, context.camera, reach, bins, context.planner,
+        self.pipeline = Pipeline(context.limits, context.camera, reach, bins,
+                                 planner_config(context.planner_settings, DETECTOR_PLANNER),
                                  tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map, self.tracker_kind)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings

@@ -85,7 +85,7 @@ class TrackMode:
     def context(self) -> PolicyContext:
         """What every policy of the run is made with; ``rollout`` sets each episode's set-point."""
         return policy_context(self.spec, self.config.model, planner_config(self.config.planner), self.config.tracker,
-                              detector_path=self.config.detector)
+                              detector_path=self.config.detector, planner_settings=self.config.planner)
 
     def environment(self, render_mode: str | None) -> gym.Env:
         return self.environment_class(self.spec, render_mode)
