@@ -26,6 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from deeptrack_cli.configs.pipeline import stored_pipeline
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
 from deeptrack_cli.envs.limits import FollowerLimits
@@ -57,12 +58,14 @@ class PipelineFollower:
 
     @classmethod
     def load(cls, path: str | Path, standoff: float | None = None, uses_map: bool = True) -> PipelineFollower:
-        """The follower on the detector in checkpoint ``path`` (`deeptrack train --preset detector`);
+        """The follower on the detector in checkpoint ``path`` (`deeptrack train --preset detector`), with the
+        planner's and the tracker's settings the checkpoint keeps (else the detector follower's defaults);
         ``uses_map=False`` plans on open floor."""
         if not isinstance(uses_map, bool):
             raise ValueError(f"uses_map must be True or False, got {uses_map!r:.40}")
-        model, _ = load_detector(path)
-        return cls(model, standoff, uses_map)
+        model, payload = load_detector(path)
+        planner, tracker = stored_pipeline(payload, str(path))
+        return cls(model, standoff, uses_map, planner, tracker)
 
     def reset(self, target: TargetChoice | None = None) -> None:
         """Forget every track, the map and the time (a new episode); ``target`` picks the robot to follow: a bearing,

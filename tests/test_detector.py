@@ -179,6 +179,9 @@ def test_a_tiny_detector_trains_through_the_cli_and_lowers_its_loss(tiny_detecto
     assert (tiny_detector / "weights" / "best.pt").is_file() and (tiny_detector / "curves.png").is_file()
     model, payload = load_detector(tiny_detector / "weights" / "last.pt")
     assert (model.config.width, model.config.height) == (64, 48) and payload["preset"] == "detector-tiny"
+    from deeptrack_cli.configs.pipeline import pipeline_settings
+    _, best = load_detector(tiny_detector / "weights" / "best.pt")
+    assert best["pipeline"] == pipeline_settings()  # the follower it makes runs with today's planner and tracker
 
 
 class Interrupted(Exception):

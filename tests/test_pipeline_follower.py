@@ -89,3 +89,26 @@ def test_a_new_episode_restarts_the_clock_and_a_target_box_outside_the_frame_is_
         follower.reset(TargetChoice(box=(150.0, 10.0, 20.0, 10.0)))
     with pytest.raises(ValueError, match="pair network"):
         Follower.load(DETECTOR, associate=False)
+
+
+def test_the_checkpoint_s_planner_and_tracker_settings_are_the_follower_s(tmp_path):
+    import torch
+
+    from deeptrack_cli.configs.pipeline import PIPELINE_KEY, pipeline_settings
+    from deeptrack_cli.planning.config import DETECTOR_PLANNER
+    from deeptrack_cli.tracking.config import DETECTOR_TRACKER
+
+    assert Follower.load(DETECTOR).pipeline.planner.config == DETECTOR_PLANNER  # none kept: the defaults
+    payload = torch.load(DETECTOR, weights_only=True)
+    settings = pipeline_settings()
+    settings["planner"]["bearing_weight"] = 3.5
+    settings["tracker"]["gate"] = 20.0
+    kept = tmp_path / "kept.pt"
+    torch.save({**payload, PIPELINE_KEY: settings}, kept)
+    follower = Follower.load(kept)
+    assert follower.pipeline.planner.config.bearing_weight == 3.5
+    assert follower.pipeline.tracker_config == DETECTOR_TRACKER.__class__(**settings["tracker"])
+    settings["tracker"]["gate"] = -1.0
+    torch.save({**payload, PIPELINE_KEY: settings}, kept)
+    with pytest.raises(ValueError, match="stored tracker settings are refused"):
+        Follower.load(kept)

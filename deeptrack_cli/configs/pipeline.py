@@ -12,8 +12,10 @@ import dataclasses
 from typing import Any
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.tracking.config import TrackerConfig
+from deeptrack_cli.planning.config import DETECTOR_PLANNER, PlannerConfig
+from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TrackerConfig
+
+PIPELINE_KEY = "pipeline"  # a detector checkpoint's follower settings: {"planner": {...}, "tracker": {...}}
 
 
 def parse_settings(text: str, flag: str) -> dict[str, float]:
@@ -57,3 +59,33 @@ def planner_config(text: str, base: PlannerConfig | None = None) -> PlannerConfi
 def tracker_config(text: str, base: TrackerConfig | None = None) -> TrackerConfig:
     """``--tracker``'s settings over ``base`` (the tracker's defaults unless given)."""
     return _build(TrackerConfig, text, "--tracker", base)
+
+
+def pipeline_settings() -> dict[str, dict[str, Any]]:
+    """The detector follower's planner and tracker settings as a detector checkpoint keeps them (``PIPELINE_KEY``)."""
+    return {"planner": dataclasses.asdict(DETECTOR_PLANNER), "tracker": dataclasses.asdict(DETECTOR_TRACKER)}
+
+
+def stored_pipeline(payload: dict, source: str) -> tuple[PlannerConfig, TrackerConfig]:
+    """The planner and the tracker a detector checkpoint's follower runs with: the ones it keeps, else the
+    detector follower's defaults (``DETECTOR_PLANNER``, ``DETECTOR_TRACKER``); a stored setting of another
+    name or out of range is refused in one line naming ``source``."""
+    stored = payload.get(PIPELINE_KEY)
+    if stored is None:
+        return DETECTOR_PLANNER, DETECTOR_TRACKER
+    if not isinstance(stored, dict) or not all(isinstance(stored.get(k, {}), dict) for k in ("planner", "tracker")):
+        raise UserInputError(f"{source}: its {PIPELINE_KEY!r} settings are not {{'planner': {{...}}, 'tracker': "
+                             "{...}}; it is damaged, train it again")
+    configs = []
+    for cls, key in ((PlannerConfig, "planner"), (TrackerConfig, "tracker")):
+        values = stored.get(key, {})
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise UserInputError(f"{source}: its {key} setting {unknown[0]!r} is not one this version knows; "
+                                 "upgrade deeptrack or train it again")
+        try:
+            configs.append(cls(**values))
+        except (TypeError, ValueError) as error:
+            raise UserInputError(f"{source}: its stored {key} settings are refused ({error}); train it again") from None
+    return configs[0], configs[1]

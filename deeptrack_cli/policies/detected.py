@@ -21,17 +21,17 @@ import time
 import numpy as np
 
 from deeptrack_cli.configs.network import FREE_RANGE_BINS, FREE_RANGE_SCALE
-from deeptrack_cli.configs.pipeline import planner_config, tracker_config
+from deeptrack_cli.configs.pipeline import planner_config, stored_pipeline, tracker_config
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.pipeline import Pipeline, detected
-from deeptrack_cli.planning.config import DETECTOR_PLANNER
+from deeptrack_cli.planning.config import DETECTOR_PLANNER, PlannerConfig
 from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.tracked_video import path_pixels, track_marks
-from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
+from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.nearest import NearestSighting
 from deeptrack_cli.tracking.tracker import Tracker
 
@@ -45,14 +45,18 @@ class DetectorFollowerPolicy(Policy):
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
-        self.model, _ = self.load(context)
+        self.model, payload = self.load(context)
         self.network_seconds = 0.0
-        self._wheels_and_planner(context, self.model.config.free_floor_scale, self.model.config.free_floor_bins)
+        self._wheels_and_planner(context, self.model.config.free_floor_scale, self.model.config.free_floor_bins,
+                                 stored_pipeline(payload, str(context.detector_path or context.model_path)))
 
-    def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int) -> None:
+    def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int,
+                            stored: tuple[PlannerConfig, TrackerConfig] = (DETECTOR_PLANNER, DETECTOR_TRACKER)
+                            ) -> None:
+        """The pipeline with ``stored`` (the checkpoint's planner and tracker) under the run's --planner, --tracker."""
         self.pipeline = Pipeline(context.limits, context.camera, reach, bins,
-                                 planner_config(context.planner_settings, DETECTOR_PLANNER),
-                                 tracker_config(context.tracker, DETECTOR_TRACKER), self.uses_map, self.tracker_kind)
+                                 planner_config(context.planner_settings, stored[0]),
+                                 tracker_config(context.tracker, stored[1]), self.uses_map, self.tracker_kind)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings
 

@@ -31,6 +31,7 @@ from deeptrack_cli.configs.detector import (
     SIZE,
     DetectorConfig,
 )
+from deeptrack_cli.configs.pipeline import PIPELINE_KEY, pipeline_settings
 from deeptrack_cli.configs.presets import detector_config
 from deeptrack_cli.configs.train import TrainConfig
 from deeptrack_cli.data.robot_labels import ROBOT_COLUMNS
@@ -213,7 +214,7 @@ def fit_detector(config: TrainConfig, network: DetectorConfig, data: DetectionFr
 
 def _save_epoch(folder: Path, model: RobotDetector, history: list[dict], extra: dict, optimizer, scheduler) -> None:
     write_results(folder, history)
-    state = {**extra, "epoch": history[-1]["epoch"], "history": history}
+    state = {**extra, "epoch": history[-1]["epoch"], "history": history, PIPELINE_KEY: pipeline_settings()}
     save_detector(folder / WEIGHTS / "last.pt", model, **state, optimizer=optimizer.state_dict(),
                   scheduler=scheduler.state_dict())
     if _is_best(history):
