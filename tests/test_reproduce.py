@@ -141,11 +141,17 @@ def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
     import dataclasses
 
     from deeptrack_cli.configs.collect import continuous_collect_config
+    from deeptrack_cli.configs.detector import DetectorConfig
     from deeptrack_cli.configs.episodes import EpisodeSettings
+    from deeptrack_cli.model.detector import RobotDetector
+    from deeptrack_cli.model.detector_checkpoint import save_detector
     from deeptrack_cli.configs.train import DaggerConfig
     from deeptrack_cli.reproduce.report import FOLLOW_SECTION, WORLDS_SECTION
 
     out = tmp_path / "run"
+    detector = tmp_path / "detector.pt"  # an untrained one at the run's frame size: the row's plumbing, not its skill
+    save_detector(detector, RobotDetector(DetectorConfig(width=64, height=48, channels=(8, 8, 16, 16),
+                                                         head_channels=8)))
     base = continuous_collect_config(episodes=3, seconds=3.0)
     follow_collect = dataclasses.replace(base, workers=1, continuous=EpisodeSettings(episodes=3, seconds=3.0),
                                          sim=dataclasses.replace(base.sim, camera=dataclasses.replace(
@@ -158,7 +164,8 @@ def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
                                  workers=1),
         follow_worlds=("ambiguous",),
         follow_world_track=TrackConfig(mode="continuous", policies=("follower", "expert"), episodes=1, seconds=2.0,
-                                       workers=1))
+                                       workers=1),
+        follow_world_detector=str(detector))
     seen = []
     reproduce(config, on_stage=lambda name, skipped: seen.append(name))
     assert seen[-4:] == ["follow_collect", "follow_dagger", "follow_circle", "world_ambiguous"]
@@ -166,5 +173,6 @@ def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
     section, worlds = report.split(f"## {FOLLOW_SECTION}")[1].split(f"## {WORLDS_SECTION}")
     assert "| follower |" in section and "| expert |" in section and "DAgger rounds" in section
     assert "### World 'ambiguous'" in worlds and "| follower |" in worlds and "mislead" in worlds
+    assert "| detector-follower |" in worlds
     for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", section + worlds):
         assert (out / image).is_file(), image

@@ -50,6 +50,9 @@ class ReproduceConfig:
     follow_worlds: tuple[str, ...] = ("single", "distracted", "ambiguous")
     follow_world_track: TrackConfig = field(default_factory=lambda: TrackConfig(
         mode="continuous", policies=WORLD_POLICIES, episodes=20))
+    # the robot detector of the worlds' detector-follower row (the detector -> the tracker -> the planner: the
+    # follower that sees every robot; examples/detector_follower.sh trains one); empty leaves the row out
+    follow_world_detector: str = "models/detector.pt"
 
     def __post_init__(self) -> None:
         require_seeds(self)

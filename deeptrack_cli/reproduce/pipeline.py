@@ -134,7 +134,9 @@ def _json(obj) -> dict:
 def reproduce(config: ReproduceConfig, on_stage: Callable[[str, bool], None] | None = None,
               progress: Callable[[str], Callable] | None = None) -> Path:
     """Run every stage of ``config`` under ``config.out``; returns the folder."""
-    check_outputs({}, {"--data": config.data}, folders={"--out": config.out})  # before anything is made
+    detector = config.follow_world_detector if config.follow and config.follow_worlds else ""
+    check_outputs({}, {"--data": config.data, "--follow-world-detector": detector or None},
+                  folders={"--out": config.out})  # before anything is made
     root = Path(config.out)
     paths = Paths(root)
     paths.data.parent.mkdir(parents=True, exist_ok=True)  # with the run folder and its parents
@@ -230,9 +232,12 @@ def follow_part(config: ReproduceConfig, paths: Paths, stage: Callable, report: 
     runs = [(f"follow_{scenario}", dataclasses.replace(config.follow_track, scenario=scenario,
                                                        out=str(paths.follow(scenario))), f"follow {scenario}")
             for scenario in config.follow_scenarios]
-    runs += [(f"world_{world}", dataclasses.replace(config.follow_world_track, world=world,
-                                                    out=str(paths.world(world))), f"world {world}")
-             for world in config.follow_worlds]
+    world_track = config.follow_world_track
+    if config.follow_world_detector:  # the detector follower beside the network follower, on the same episodes
+        world_track = dataclasses.replace(world_track, detector=config.follow_world_detector,
+                                          policies=("detector-follower", *world_track.policies))
+    runs += [(f"world_{world}", dataclasses.replace(world_track, world=world, out=str(paths.world(world))),
+              f"world {world}") for world in config.follow_worlds]
     for name, track_config, label in runs:  # the follower on each scenario, then in each harder world
         track_config = dataclasses.replace(track_config, model=str(model), video=True)
         stage(name, {**track_config.to_dict(), "model_digest": digest},
