@@ -24,7 +24,6 @@ from deeptrack_cli.envs.floor_view import nearest_floor
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.model.detector import RobotDetector, answer, decode, free_floor_ranges
-from deeptrack_cli.perception.occlusion import doubt_hidden
 from deeptrack_cli.perception.record import FreeFloor, Perception
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.planner import Plan, Planner
@@ -69,14 +68,13 @@ def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarra
 def detected(model: RobotDetector, image: np.ndarray, before: np.ndarray | None, now: float, threshold: float,
              bearings: np.ndarray) -> Perception:
     """The detector's record of one RGB frame (H, W, 3) uint8 at the detector's size: every robot scored at least
-    ``threshold`` (a half-hidden one's distance doubted: perception/occlusion.py) and the free floor along
-    ``bearings``; a two-frame detector also reads ``before`` (the frame
+    ``threshold`` and the free floor along ``bearings``; a two-frame detector also reads ``before`` (the frame
     itself again when there is none yet)."""
     images = image
     if model.config.frames == 2:
         images = np.concatenate([image, image if before is None else before], axis=2)
     outputs = answer(model, images[None])
-    robots = doubt_hidden(decode(outputs, model.config, threshold=threshold)[0])
+    robots = decode(outputs, model.config, threshold=threshold)[0]
     return Perception(now, robots, FreeFloor(bearings, free_floor_ranges(outputs, model.config)[0]))
 
 

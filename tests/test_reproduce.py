@@ -143,9 +143,9 @@ def test_the_following_part_runs_after_the_papers_and_reports(tmp_path):
     from deeptrack_cli.configs.collect import continuous_collect_config
     from deeptrack_cli.configs.detector import DetectorConfig
     from deeptrack_cli.configs.episodes import EpisodeSettings
+    from deeptrack_cli.configs.train import DaggerConfig
     from deeptrack_cli.model.detector import RobotDetector
     from deeptrack_cli.model.detector_checkpoint import save_detector
-    from deeptrack_cli.configs.train import DaggerConfig
     from deeptrack_cli.reproduce.report import FOLLOW_SECTION, WORLDS_SECTION
 
     out = tmp_path / "run"

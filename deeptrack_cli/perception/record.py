@@ -38,7 +38,6 @@ class Sighting:
     identity: int | None = None  # the truth only: TARGET_IDENTITY for the target, 1.. for the distractors
     pixels: int | None = None  # its own visible pixels (the truth, or a detector's mask)
     visible_share: float | None = None  # the truth only: its visible pixels over those it would show unoccluded
-    range_doubt: float = 1.0  # times the source's usual spread of the distance reading (a half-hidden robot's)
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -47,8 +46,6 @@ class Sighting:
             raise ValueError(f"sighting place ({self.forward}, {self.left}) is not finite")
         if not 0.0 <= self.score <= 1.0:
             raise ValueError(f"sighting score {self.score} is outside 0..1")
-        if not self.range_doubt >= 1.0:
-            raise ValueError(f"sighting range_doubt {self.range_doubt} is under 1 (or not a number)")
 
     @property
     def distance(self) -> float:

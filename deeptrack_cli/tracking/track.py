@@ -147,8 +147,7 @@ def sighting_positions(sightings: Sequence[Sighting], odometry: Odometry,
         sight = theta + sighting.bearing
         c, s = math.cos(sight), math.sin(sight)
         positions.append((x + distance * c, y + distance * s))
-        range_sd = (config.range_m + config.range_fraction * distance) * sighting.range_doubt
-        noises.append(_spread(c, s, range_sd ** 2,
+        noises.append(_spread(c, s, (config.range_m + config.range_fraction * distance) ** 2,
                               (distance * bearing_rad) ** 2))
     return np.array(positions).reshape(-1, 2), np.array(noises).reshape(-1, 2, 2)
 

@@ -111,8 +111,7 @@ class Tracker:
                                                 covariances[:, :2, :2])
         polar = np.array([(s.distance, s.bearing) for s in sightings])
         sighting_cov = np.zeros((len(sightings), 2, 2))
-        doubts = np.array([s.range_doubt for s in sightings])
-        sighting_cov[:, 0, 0] = ((self.config.range_m + self.config.range_fraction * polar[:, 0]) * doubts) ** 2
+        sighting_cov[:, 0, 0] = (self.config.range_m + self.config.range_fraction * polar[:, 0]) ** 2
         sighting_cov[:, 1, 1] = math.radians(self.config.bearing_deg) ** 2
         return gate_costs(np.stack([distance, bearing], axis=1), track_cov, polar, sighting_cov)
 
