@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -20,7 +21,7 @@ import numpy as np
 from deeptrack_cli.backends import open_backend
 from deeptrack_cli.configs.backend import BACKEND_FIELDS
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.envs.rollout import rollout
+from deeptrack_cli.envs.rollout import StepHook, rollout
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import write_csv, write_json
 from deeptrack_cli.paths import check_outputs
@@ -102,8 +103,8 @@ def _run_missing(mode: TrackMode, folder: Path, todo: dict[str, list[int]], on_p
 def run_chunk(mode: TrackMode, policy_name: str, indices: list[int], folder: Path) -> None:
     """Episodes of one policy (a job), each in a fresh scene, saved and ``report``ed when done."""
     policy = make_policy(policy_name, mode.context())
-    if "torch" in sys.modules and in_worker():
-        sys.modules["torch"].set_num_threads(1)  # one core a worker
+    if in_worker():
+        one_thread()  # one core a worker
     env = mode.environment("rgb_array" if mode.config.video else None)
     try:
         for index in indices:
@@ -113,13 +114,28 @@ def run_chunk(mode: TrackMode, policy_name: str, indices: list[int], folder: Pat
         env.close()
 
 
-def run_episode(mode: TrackMode, env: gym.Env, policy: Policy, index: int, folder: Path) -> Finished:
-    """Episode ``index``; with --video the first of each policy is filmed into ``folder``."""
+def one_thread() -> None:
+    """Torch, when it is loaded, on one thread, as a worker runs its episodes (a replay of a run's episode runs so
+    too: another thread count moves a network's last bits, and the episode goes another way)."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+def run_episode(mode: TrackMode, env: gym.Env, policy: Policy, index: int, folder: Path,
+                on_step: StepHook | None = None) -> Finished:
+    """Episode ``index``; with --video the first of each policy is filmed into ``folder``; ``on_step`` sees every
+    frame as ``rollout``'s does (a replay's, track/replay.py)."""
     video = FrameVideo(folder / f"video_{policy.name}.mp4", mode.video_fps) if mode.config.video and index == 0 \
         else None
+
+    def step(world: gym.Env, action: Any) -> None:
+        if video:
+            video.add(world.render())
+        if on_step:
+            on_step(world, action)
+
     network_before, started = policy.network_seconds, time.perf_counter()
-    episode = rollout(env, policy, episode=index,
-                      on_step=(lambda world, _action: video.add(world.render())) if video else None)
+    episode = rollout(env, policy, episode=index, on_step=step if video or on_step else None)
     seconds = time.perf_counter() - started
     if video:
         video.close()
