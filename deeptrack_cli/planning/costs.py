@@ -95,12 +95,14 @@ def point_costs(config: PlannerConfig, scene: PlanScene, points: Points, layout:
     room = scene.map if is_disc_room(scene.map) else None
     floor = _Map(room, None if room is None else Rows.of(points.x, points.y, layout.row_start, layout.row_length),
                reach)
+    # (K, 2, P) from each other robot's predicted place to each point, at the point's time
+    apart = points.q[None, :2] - _at_points(scene.others.transpose(0, 2, 1), layout) if len(scene.others) else None
     if scene.target is not None:
-        rate += _target_rate(config, scene, points, layout, floor, touch, out)
+        rate += _target_rate(config, scene, points, layout, floor, touch, out, apart)
     if scene.map is not None:
         _map_rate(config, scene, points, floor, rate, touch)
-    if len(scene.others):
-        _robot_rate(config, scene.others, points, layout, rate, touch)
+    if apart is not None:
+        _robot_rate(config, apart, rate, touch)
     return PointCosts(rate, touch, out)
 
 
@@ -150,7 +152,7 @@ def _local_map(scene: PlanScene, reach: float):
 
 
 def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout: Layout, floor: _Map,
-                 touch: np.ndarray, out_of_view: np.ndarray) -> np.ndarray:
+                 touch: np.ndarray, out_of_view: np.ndarray, apart: np.ndarray | None) -> np.ndarray:
     """(P,) the view's and the distance's cost per second at each point; marks in ``touch`` where the
     follower would touch the target and in ``out_of_view`` where it would not have it in its field of view."""
     target = _at_points(scene.target.T, layout)  # (2, P): its place at each point's time
@@ -168,20 +170,19 @@ def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout
         blocked = _hidden(scene, points, layout, floor, target, rel)
         if blocked is not None:
             rate += _step(config.hidden_weight, blocked)
-    if len(scene.others) and config.robot_hidden_weight > 0:
-        rate += _step(config.robot_hidden_weight, _robots_hide(config, scene.others, points, layout, rel))
+    if apart is not None and config.robot_hidden_weight > 0:
+        rate += _step(config.robot_hidden_weight, _robots_hide(config, apart, rel))
     touch |= distance < 2 * config.robot_radius + config.collision_margin
     out_of_view |= bearing > scene.half_fov
     return rate
 
 
-def _robots_hide(config: PlannerConfig, others: np.ndarray, points: Points, layout: Layout,
-                 rel: np.ndarray) -> np.ndarray:
-    """(P,) whether another robot predicted at ``others`` (K, T, 2) stands in the line of sight from each point to
-    the target (``rel`` (2, P), the segment to it): within two robots' radii of it, and nearer than the target by
-    more than a robot. A look-alike in front of the target takes its place in the frame, and the detector reads
-    the target half hidden behind it too near."""
-    to = _at_points(others.transpose(0, 2, 1), layout) - points.q[None, :2]  # (K, 2, P)
+def _robots_hide(config: PlannerConfig, apart: np.ndarray, rel: np.ndarray) -> np.ndarray:
+    """(P,) whether another robot (``apart`` (K, 2, P): from it to each point) stands in the line of sight from
+    each point to the target (``rel`` (2, P), the segment to it): within two robots' radii of it, and nearer than
+    the target by more than a robot. A look-alike in front of the target takes its place in the frame, and the
+    detector reads the target half hidden behind it too near."""
+    to = -apart  # from each point to each robot
     length = np.maximum(np.hypot(rel[0], rel[1]), 1e-9)
     along = (to[:, 0] * rel[0] + to[:, 1] * rel[1]) / length  # (K, P) m along the line of sight
     across = np.abs(to[:, 0] * rel[1] - to[:, 1] * rel[0]) / length
@@ -239,15 +240,14 @@ def _map_rate(config: PlannerConfig, scene: PlanScene, points: Points, floor: _M
     touch[index] |= free < config.robot_radius + config.collision_margin
 
 
-def _robot_rate(config: PlannerConfig, others: np.ndarray, points: Points, layout: Layout, rate: np.ndarray,
-                touch: np.ndarray) -> None:
-    """Adds each point's closeness cost to each robot predicted at ``others`` (K, T, 2) to ``rate``, one robot
-    after another, and marks in ``touch`` where the follower would touch one. Only the points that may come
-    within the clearance are measured (their squared distance is within float32's roundings of the true)."""
+def _robot_rate(config: PlannerConfig, apart: np.ndarray, rate: np.ndarray, touch: np.ndarray) -> None:
+    """Adds each point's closeness cost to each other robot (``apart`` (K, 2, P): from its predicted place to each
+    point) to ``rate``, one robot after another, and marks in ``touch`` where the follower would touch one. Only
+    the points that may come within the clearance are measured (their squared distance is within float32's
+    roundings of the true)."""
     keep = max(config.robot_clearance, 2 * config.robot_radius + config.collision_margin) + SLACK
-    apart = points.q[None, :2] - _at_points(others.transpose(0, 2, 1), layout)  # (K, 2, P)
     near = apart[:, 0] ** 2 + apart[:, 1] ** 2 < keep ** 2
-    for k in range(len(others)):
+    for k in range(len(apart)):
         index = np.flatnonzero(near[k])
         gaps = np.hypot(apart[k, 0, index], apart[k, 1, index])
         rate[index] += config.robot_weight * np.maximum(config.robot_clearance - gaps, 0.0) ** 2
