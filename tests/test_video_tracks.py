@@ -13,7 +13,8 @@ import pytest
 import deeptrack_cli  # noqa: F401
 from deeptrack_cli.configs.sim import ArenaConfig, CameraConfig
 from deeptrack_cli.configs.track import TrackConfig
-from deeptrack_cli.envs.floor_view import floor_pixels, follower_frame, nearest_floor, robot_box
+from deeptrack_cli.domain.frames import to_frame
+from deeptrack_cli.envs.floor_view import floor_pixels, nearest_floor, robot_box
 from deeptrack_cli.envs.overlay import FOLLOWED, PATH, TRACKED, MarkedBox, draw_overlay, enlarged
 from deeptrack_cli.envs.rollout import episode_steps
 from deeptrack_cli.perception.record import TRUTH, Perception, Sighting
@@ -73,7 +74,7 @@ def test_a_floor_point_lands_where_the_simulators_camera_draws_it():
     finally:
         p.disconnect(client)
     world = np.array([[pose[0] + c * f - s * lf, pose[1] + s * f + c * lf] for f, lf in places])
-    np.testing.assert_allclose(follower_frame(pose, world), places, atol=1e-12)  # the truth's frame, and back
+    np.testing.assert_allclose(to_frame(pose, world), places, atol=1e-12)  # the truth's frame, and back
     projected = floor_pixels(places, camera_config)
     for body, expected in zip(bodies, projected, strict=True):
         rows, columns = np.nonzero(ids == body)

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deeptrack_cli.control.law import TargetEstimate
+from deeptrack_cli.domain.frames import rotation
 
 MIN_POLAR_DISTANCE = 0.05  # m: a predicted position nearer than this is given this distance in polar form
 
@@ -51,11 +52,6 @@ class FilterNoise:
     accel: float = 0.3  # m/s^2, the target's acceleration (process noise)
     turn_accel: float = 0.5  # rad/s^2, the target's angular acceleration (process noise)
     min_speed: float = 0.05  # m/s: below it the speed reading is not used (its direction is undefined)
-
-
-def _rotation(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 class TargetFilter:
@@ -118,7 +114,7 @@ class TargetFilter:
         """(distance m, bearing rad, their 2x2 covariance): where the target should be now, in the
         follower's current frame (the position part of the covariance, carried into polar form)."""
         assert self.state is not None, "no reading yet"
-        back = _rotation(-self.pose[2])
+        back = rotation(-self.pose[2])
         forward, left = back @ (self.state[:2] - self.pose[:2])
         distance = max(math.hypot(forward, left), MIN_POLAR_DISTANCE)
         polar = np.array([[forward / distance, left / distance],
@@ -128,7 +124,7 @@ class TargetFilter:
     def _start(self, position: np.ndarray, position_cov: np.ndarray, reading: TargetEstimate,
                turn_rate: float) -> None:
         speed = max(reading.speed, 0.0)
-        along = _rotation(self.pose[2] + reading.heading)
+        along = rotation(self.pose[2] + reading.heading)
         across = max(speed, self.noise.min_speed) * math.radians(self.noise.heading_deg)
         self.state = np.concatenate([position, along @ np.array([speed, 0.0]), [turn_rate]])
         self.covariance = np.zeros((5, 5))
@@ -154,7 +150,7 @@ class TargetFilter:
     def estimate(self) -> TargetEstimate:
         """The filtered target in the follower's current frame."""
         assert self.state is not None, "no reading yet"
-        back = _rotation(-self.pose[2])
+        back = rotation(-self.pose[2])
         forward, left = back @ (self.state[:2] - self.pose[:2])
         vx, vy = back @ self.state[2:4]
         return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), math.atan2(vy, vx),
@@ -162,7 +158,7 @@ class TargetFilter:
 
     def _position_measurement(self, d: float, b: float, range_m: float,
                               bearing_deg: float) -> tuple[np.ndarray, np.ndarray]:
-        world = _rotation(self.pose[2] + b)  # line of sight, then across it
+        world = rotation(self.pose[2] + b)  # line of sight, then across it
         spread = np.diag([range_m ** 2, (d * math.radians(bearing_deg)) ** 2])
         return self.pose[:2] + world @ np.array([d, 0.0]), world @ spread @ world.T
 

@@ -12,8 +12,6 @@ or behind the camera, is not in the frame.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
@@ -21,13 +19,6 @@ from deeptrack_cli.vision.detection import ROBOT_HEIGHT, ROBOT_WIDTH
 
 Box = tuple[float, float, float, float]  # (x, y, w, h) px of the camera frame
 NEAREST_DEPTH = 0.05  # m ahead of the camera: a robot nearer than this has no box worth drawing
-
-
-def follower_frame(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(..., 2) points of the frame ``pose`` [x, y, yaw] is given in, as (forward, left) m from the follower there."""
-    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
-    dx, dy = points[..., 0] - pose[0], points[..., 1] - pose[1]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
 
 
 def nearest_floor(camera: CameraConfig) -> float:

@@ -22,6 +22,8 @@ import math
 import cv2
 import numpy as np
 
+from deeptrack_cli.domain.frames import rotation, to_frame
+
 KEEP_SECONDS = 12.0  # s a point out of view is remembered
 FREE_MARGIN = 0.1  # m: a bin read this close to its reach is open; a kept point this far past a new hit is seen through
 CELL = 0.05  # m, the distance grid's cells
@@ -30,11 +32,6 @@ SIGHT_SAMPLES = 12  # points a line of sight is checked at
 HIT_RADIUS = 0.1  # m: a line of sight passing nearer a kept hit than this is blocked (hits lie a scan bin apart)
 ROBOT_MASK = 0.45  # m from a robot's reported centre within which a hit is the robot's (its radius, 0.18 m, and
 # the spread of a detector's distance reading)
-
-
-def rotation(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
 
 
 class ScanMap:
@@ -61,7 +58,7 @@ class ScanMap:
         bearings = np.asarray(bearings, dtype=np.float64)
         keep = self.times > time - self.keep_seconds
         if len(self.points) and len(bearings) > 1:
-            local = (self.points - pose[:2]) @ rotation(pose[2])  # into the follower's frame
+            local = to_frame(pose, self.points)  # into the follower's frame
             bearing, distance = np.arctan2(local[:, 1], local[:, 0]), np.hypot(local[:, 0], local[:, 1])
             half_bin = abs(bearings[0] - bearings[1]) / 2
             inside = (bearing <= bearings.max() + half_bin) & (bearing >= bearings.min() - half_bin) & (

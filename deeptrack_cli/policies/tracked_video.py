@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
-from deeptrack_cli.envs.floor_view import floor_pixels, follower_frame, robot_box
+from deeptrack_cli.domain.frames import to_frame
+from deeptrack_cli.envs.floor_view import floor_pixels, robot_box
 from deeptrack_cli.envs.overlay import TRACKED, MarkedBox
 from deeptrack_cli.planning.planner import Plan
 from deeptrack_cli.tracking.track import Track
@@ -45,4 +46,4 @@ def path_pixels(plan: Plan | None, pose: np.ndarray, camera: CameraConfig) -> np
     world's). None without a plan."""
     if plan is None:
         return None
-    return floor_pixels(follower_frame(np.asarray(pose, dtype=np.float64), np.asarray(plan.path)[:, :2]), camera)
+    return floor_pixels(to_frame(np.asarray(pose, dtype=np.float64), np.asarray(plan.path)[:, :2]), camera)

@@ -23,16 +23,12 @@ from functools import lru_cache
 import numpy as np
 
 from deeptrack_cli.control.target_filter import MIN_POLAR_DISTANCE, drive_arc
+from deeptrack_cli.domain.frames import rotation, to_frame
 from deeptrack_cli.perception.record import Box, Sighting
 from deeptrack_cli.tracking.config import TrackerConfig
 
 STRAIGHT_ANGLE = 1e-6  # rad: a turn of less than this in one step is taken straight (as the target filter's _turn)
 POSITION, MOTION, WHOLE = slice(0, 2), slice(2, 5), slice(0, 5)  # parts of the state [x, y, vx, vy, w]
-
-
-def rotation(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 @dataclass
@@ -46,7 +42,7 @@ class Odometry:
 
     def to_follower(self, points: np.ndarray) -> np.ndarray:
         """(..., 2) odometry-frame points as (forward, left) in the follower's current frame."""
-        return (points - self.pose[:2]) @ rotation(self.pose[2])
+        return to_frame(self.pose, points)
 
 
 def _turn_terms(w: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
