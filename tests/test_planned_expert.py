@@ -69,10 +69,8 @@ def test_a_planner_or_tracker_setting_out_of_range_is_one_line_and_writes_nothin
 
 
 def test_the_run_s_settings_reach_the_planner_and_the_tracker():
-    from deeptrack_cli.configs.pipeline import planner_config
-
     env = gym.make("deeptrack/Follow-v0", world="single", **SHORT)
-    context = policy_context(env.unwrapped.follow_spec, planner=planner_config("first_turns=3,view_weight=5"),
+    context = policy_context(env.unwrapped.follow_spec, planner="first_turns=3,view_weight=5",
                              tracker="gate=9.21")
     policy = make_policy("expert", context)
     record = rollout(env, policy, seed=7, episode=0)

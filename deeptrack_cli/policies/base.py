@@ -24,7 +24,6 @@ from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO
-from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.policies.registry import Registry
 
 if TYPE_CHECKING:  # for the hint alone: the contract loads without the simulator's modules
@@ -56,10 +55,8 @@ class PolicyContext:
     lost_seconds: float = 2.0  # continuous: ... or when it has been out of view longer than this
     # continuous: (x, y, w, h) px of the target in the episode's first frame (which robot to follow); None: not shown
     target_box: tuple[float, float, float, float] | None = None
-    planner: PlannerConfig = PlannerConfig()  # continuous: the planner-* policies' settings
+    planner: str = ""  # continuous: the run's planner settings, KEY=VALUE,... over the policy's own planner defaults
     tracker: str = ""  # continuous: the run's tracker settings, KEY=VALUE,... over the policy's own tracker defaults
-    planner_settings: str = ""  # continuous: the run's planner settings as given (``planner`` is them over the
-    # planner's defaults; a policy with defaults of its own puts them over those)
     start_distance: float = 0.0  # stop-and-go: m, target from follower at the start
     v_range: tuple[float, float] = (0.0, 0.0)  # stop-and-go: the class ranges that bound an answer
     w_range: tuple[float, float] = (0.0, 0.0)
@@ -68,16 +65,16 @@ class PolicyContext:
         return dataclasses.replace(self, **changes)
 
 
-def policy_context(spec: PairSpec | FollowSpec, model_path: str | None = None, planner: PlannerConfig = PlannerConfig(),
-                   tracker: str = "", standoff: float | None = None, detector_path: str | None = None,
-                   planner_settings: str = "") -> PolicyContext:
+def policy_context(spec: PairSpec | FollowSpec, model_path: str | None = None, planner: str = "",
+                   tracker: str = "", standoff: float | None = None, detector_path: str | None = None
+                   ) -> PolicyContext:
     """What a policy of ``spec``'s world is made with, from the attributes both modes' specs share: `track`, the
     collections and their drivers all build it here. ``rollout`` sets each episode's set-point (``world.task``)."""
     return PolicyContext(mode=spec.mode, camera=spec.camera, classes=spec.classes, step_seconds=spec.step_seconds,
                          model_path=model_path, detector_path=detector_path, camera_hz=spec.camera_hz,
                          standoff=standoff, limits=spec.limits,
                          distance_band=spec.distance_band, lost_seconds=spec.lost_seconds, planner=planner,
-                         tracker=tracker, planner_settings=planner_settings, v_range=spec.v_range, w_range=spec.w_range)
+                         tracker=tracker, v_range=spec.v_range, w_range=spec.w_range)
 
 
 @dataclass(frozen=True)

@@ -55,7 +55,7 @@ class DetectorFollowerPolicy(Policy):
                             ) -> None:
         """The pipeline with ``stored`` (the checkpoint's planner and tracker) under the run's --planner, --tracker."""
         self.pipeline = Pipeline(context.limits, context.camera, reach, bins,
-                                 planner_config(context.planner_settings, stored[0]),
+                                 planner_config(context.planner, stored[0]),
                                  tracker_config(context.tracker, stored[1]), self.uses_map, self.tracker_kind)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from deeptrack_cli.configs.pipeline import tracker_config
+from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.pipeline import follower_drive, track_estimate, tracked_futures
@@ -49,7 +49,7 @@ class PlannedPolicy(Policy):
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
-        self.config = context.planner
+        self.config = planner_config(context.planner)
         self.planner: Planner | None = None
         self.last_plan: Plan | None = None
         self.plan_pose: np.ndarray | None = None  # the follower's true pose the last plan was made from

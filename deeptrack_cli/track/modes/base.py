@@ -15,7 +15,6 @@ import gymnasium as gym
 import numpy as np
 
 from deeptrack_cli.configs.collect import CollectConfig
-from deeptrack_cli.configs.pipeline import planner_config
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.envs.follow_spec import FollowSpec
 from deeptrack_cli.envs.stop_and_go import StopAndGoSpec
@@ -84,8 +83,8 @@ class TrackMode:
 
     def context(self) -> PolicyContext:
         """What every policy of the run is made with; ``rollout`` sets each episode's set-point."""
-        return policy_context(self.spec, self.config.model, planner_config(self.config.planner), self.config.tracker,
-                              detector_path=self.config.detector, planner_settings=self.config.planner)
+        return policy_context(self.spec, self.config.model, self.config.planner, self.config.tracker,
+                              detector_path=self.config.detector)
 
     def environment(self, render_mode: str | None) -> gym.Env:
         return self.environment_class(self.spec, render_mode)
