@@ -100,3 +100,26 @@ def test_a_broken_config_file_is_one_line(tmp_path):
     assert_one_line_error(run("train", "--config", path), "warp")
     path.write_text("not json")
     assert_one_line_error(run("train", "--config", path), "not JSON")
+
+
+def test_each_mode_is_one_value_the_configs_read():
+    """The configs read a mode's facts from its one value; an unknown name is refused in one line."""
+    from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, mode_of
+
+    assert TrackConfig().policies == mode_of(STOP_AND_GO).track_policies
+    assert TrackConfig(mode=CONTINUOUS).scenario == mode_of(CONTINUOUS).track_scenarios[0] == "uniform"
+    assert CollectConfig(mode=CONTINUOUS).records_episodes and not CollectConfig().records_episodes
+    assert mode_of("pairs") is mode_of(STOP_AND_GO)
+    with pytest.raises(UserInputError, match="--mode 'pair' is unknown; use one of stop-and-go, continuous"):
+        mode_of("pair")
+
+
+@pytest.mark.parametrize("mode", ["stop-and-go", "continuous"])
+def test_a_track_option_out_of_range_is_refused_in_either_mode(mode):
+    """An option the mode does not read is still a bad value, not silently kept in the run's config."""
+    with pytest.raises(UserInputError, match="--seconds 0.5 is outside"):
+        TrackConfig(mode=mode, seconds=0.5)
+    with pytest.raises(UserInputError, match="--steps must be at least 1"):
+        TrackConfig(mode=mode, steps=0)
+    with pytest.raises(UserInputError, match=f"--scenario 'spiral' is unknown in {mode} mode"):
+        TrackConfig(mode=mode, scenario="spiral")

@@ -18,14 +18,10 @@ ASKS = [re.compile(p) for p in (
     r"\bmode\s*(==|!=)", r"(==|!=)\s*(CONTINUOUS|STOP_AND_GO)\b", r"(==|!=)\s*\"continuous\"",
     r"(==|!=)\s*\"stop-and-go\"", r"\bmode\]", r"\bmode\)\]", r"\bkind\.name\s*(==|!=)", r"\bfile_kind_name\(")]
 SEAMS = {
-    "configs/collect.py",  # CollectConfig.records_episodes
-    "configs/track.py",  # TRACK_MODES: a track config's defaults and checks by mode
-    "configs/train.py",  # DEFAULT_PRESETS: the preset a dataset of each mode trains by default
-    "data/collect.py",  # RECORDINGS: what a collection of each mode records
-    "formats.py",  # file_kind_name, require_mode: a file's mode
+    "formats.py",  # MODE_FACTS: what the configs read of a mode; file_kind_name, require_mode: a file's mode
+    "data/collect.py",  # RECORDINGS: what a collection of each mode records, its reader and its default scene
     "policies/registry.py",  # a policy's class for the mode it runs in
     "track/modes/__init__.py",  # the track session's mode object
-    "track/scene.py",  # the scene a dataset of either mode was recorded in
     "train/kinds/__init__.py",  # dataset_kind: a file's kind object
 }
 
@@ -45,6 +41,12 @@ def asking_lines() -> dict[str, list[str]]:
 def test_the_mode_is_asked_at_its_seams_only():
     outside = {module: lines for module, lines in asking_lines().items() if module not in SEAMS}
     assert not outside, f"the mode asked outside its seams (add to a seam's table instead): {outside}"
+
+
+def test_the_mode_is_asked_in_at_most_five_places_each_of_which_asks():
+    """The issue's goal: mode and kind tests in at most 5 places; a seam that no longer asks leaves the list."""
+    assert len(SEAMS) <= 5
+    assert set(asking_lines()) == SEAMS
 
 
 def test_each_seam_asks_in_few_lines():

@@ -17,7 +17,7 @@ from deeptrack_cli.configs.world import WorldSpec, store_world
 from deeptrack_cli.domain.classes import PAPER_CLASSES, validate_table
 from deeptrack_cli.domain.placements import choose_placements, placement_grid
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO, mode_name
+from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO, mode_name, mode_of
 
 SAMPLING_MODES = ("uniform", "classes")
 COMPRESSIONS = ("gzip", "lzf", "none")
@@ -92,9 +92,9 @@ class CollectConfig:
 
     @property
     def records_episodes(self) -> bool:
-        """Continuous mode: episodes are recorded, with their own settings and physics rate (the one place a
-        collect config asks its mode; the collection itself asks it in ``data.collect.recording``)."""
-        return self.mode == CONTINUOUS
+        """Continuous mode: episodes are recorded, with their own settings and physics rate (the collection
+        itself asks its mode in ``data.collect.recording``)."""
+        return mode_of(self.mode).records_episodes
 
     @property
     def world_sim(self) -> SimConfig:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,10 +11,10 @@ from deeptrack_cli.configs.checks import require, require_choice, require_finite
 from deeptrack_cli.configs.collect import parse_image_size
 from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.configs.world import WorldSpec, fold_world
-from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO
+from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO, mode_of
 
-SCENARIOS = ("classes", "uniform", "file")  # stop-and-go
-CONTINUOUS_SCENARIOS = ("uniform", "classes", "circle", "figure8", "zigzag", "stop-go", "file")
+SCENARIOS = mode_of(STOP_AND_GO).track_scenarios
+CONTINUOUS_SCENARIOS = mode_of(CONTINUOUS).track_scenarios
 FOLLOWER_V_RANGE = (-0.2, 0.7)  # m/s, what a continuous follower may be sent (it may back off)
 FOLLOWER_W_MAX = 1.0  # rad/s, either way
 
@@ -86,31 +85,27 @@ class TrackConfig:
         require_seeds(self)
         check_backend(self.backend, self.ray_address)
         require_choice(self.mode, MODES, "--mode")
-        rules = TRACK_MODES[self.mode]  # the one place a track config asks its mode
+        mode = mode_of(self.mode)
         # the mode's defaults, written into the config so a run folder shows what ran
         if self.policies is None:
-            object.__setattr__(self, "policies", rules.policies)
+            object.__setattr__(self, "policies", mode.track_policies)
         if self.scenario is None:
-            object.__setattr__(self, "scenario", rules.scenario)
+            object.__setattr__(self, "scenario", mode.track_scenarios[0])
         require(len(self.policies) >= 1, "--policy needs at least one policy")
         require(self.episodes >= 1, f"--episodes must be at least 1, got {self.episodes}")
         require(0 < self.distance_band < 1, f"--distance-band {self.distance_band} is outside (0, 1)")
         require(self.workers >= 0, f"--workers must be 0 (all cores) or more, got {self.workers}")
-        rules.check(self)
-
-    def _check_stop_and_go(self) -> None:
-        require(self.world == WorldSpec(),
+        require(mode.drawn_worlds or self.world == WorldSpec(),
                 f"--world {self.world.world} and the object options run in --mode continuous only")
-        require(self.steps >= 1, f"--steps must be at least 1, got {self.steps}")
-        require_choice(self.scenario, SCENARIOS, "--scenario", " in stop-and-go mode")
+        require_choice(self.scenario, mode.track_scenarios, "--scenario", f" in {self.mode} mode")
         require(self.scenario != "file" or bool(self.scenario_file),
-                "--scenario file needs --scenario-file with one 'v, w' a line")
-        require(1 <= self.hold_min <= self.hold_max, "hold steps must satisfy 1 <= hold_min <= hold_max")
+                f"--scenario file needs --scenario-file with one '{mode.scenario_line}' a line")
+        self._check_values()
 
-    def _check_continuous(self) -> None:
-        require_choice(self.scenario, CONTINUOUS_SCENARIOS, "--scenario", " in continuous mode")
-        require(self.scenario != "file" or bool(self.scenario_file),
-                "--scenario file needs --scenario-file with one 't, v, w' a line")
+    def _check_values(self) -> None:
+        """The options' ranges, checked in either mode (an option the mode does not read is still a bad value)."""
+        require(self.steps >= 1, f"--steps must be at least 1, got {self.steps}")
+        require(1 <= self.hold_min <= self.hold_max, "hold steps must satisfy 1 <= hold_min <= hold_max")
         require(1.0 <= self.seconds <= 3600.0, f"--seconds {self.seconds} is outside 1..3600")
         require(1 <= self.camera_hz <= 60, f"--camera-hz {self.camera_hz} is outside 1..60")
         require(0 < self.lost_seconds <= self.seconds, f"--lost-seconds {self.lost_seconds} is outside (0, --seconds]")
@@ -138,19 +133,3 @@ class TrackConfig:
     def to_dict(self) -> dict[str, Any]:
         """The config as a run folder stores it, its world in the world's stored form (``WorldSpec.stored``)."""
         return {**dataclasses.asdict(self), "world": self.world.stored()}
-
-
-@dataclass(frozen=True)
-class TrackMode:
-    """What a track config of one mode runs by default, and its own checks."""
-
-    policies: tuple[str, ...]
-    scenario: str
-    check: Callable[[TrackConfig], None]
-
-
-TRACK_MODES = {
-    STOP_AND_GO: TrackMode(("oracle", "still", "visual-servo", "model"), "classes", TrackConfig._check_stop_and_go),
-    CONTINUOUS: TrackMode(("expert", "pose-feedback", "copy", "visual-servo", "still"), "uniform",
-                          TrackConfig._check_continuous),
-}

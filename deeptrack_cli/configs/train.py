@@ -12,7 +12,7 @@ from deeptrack_cli.configs.network import ModelConfig
 from deeptrack_cli.configs.presets import HEAD_NAMES, PRESETS, get_preset, preset_config
 from deeptrack_cli.configs.world import WORLDS, WorldSpec, store_world
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name, require_mode
+from deeptrack_cli.formats import CONTINUOUS, file_mode, mode_of, require_mode
 
 PRECISIONS = ("auto", "bf16", "fp32")
 OPTIMIZERS = ("sgd", "adamw")
@@ -174,12 +174,10 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
 
-DEFAULT_PRESETS = {STOP_AND_GO: "cpu", CONTINUOUS: "follower"}  # dataset kind -> the preset it trains by default
-
-
 def default_preset(data: str, kind: str | None = None) -> str:
-    """'follower' for a continuous dataset, 'cpu' for anything else (a stop-and-go dataset, or no file yet)."""
-    return DEFAULT_PRESETS[kind or file_kind_name(data)]
+    """The preset a dataset trains by default (its mode's: 'follower' for a continuous dataset, 'cpu' for anything
+    else, a stop-and-go dataset or no file yet); ``kind``: the dataset's mode where the caller knows it."""
+    return (mode_of(kind) if kind else file_mode(data)).default_preset
 
 
 @dataclass(frozen=True)

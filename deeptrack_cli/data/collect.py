@@ -12,9 +12,11 @@ from pathlib import Path
 import h5py
 
 from deeptrack_cli.backends import open_backend
-from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, same_content
+from deeptrack_cli.configs.collect import CONTINUOUS_IMAGE_SIZE, CollectConfig, continuous_collect_config, same_content
+from deeptrack_cli.data.dataset import open_pairs
 from deeptrack_cli.data.episodes.collect import collect_episodes
 from deeptrack_cli.data.episodes.layout import FORMAT_NAME as EPISODES_FORMAT
+from deeptrack_cli.data.episodes.reader import open_episodes
 from deeptrack_cli.data.layout import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -40,7 +42,7 @@ from deeptrack_cli.envs.pair_world import pair_world
 from deeptrack_cli.envs.worlds import World
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.files import ensure_parent, remove_stale_temporaries, temporary_beside, write_json
-from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, mode_name
+from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name, mode_name
 from deeptrack_cli.paths import check_outputs
 from deeptrack_cli.sim.obstacles import check_obstacle_count
 from deeptrack_cli.workers import Backend, report, run_in_workers
@@ -74,11 +76,18 @@ class Recording:
     worlds: Callable[[CollectConfig], list[World]]  # every group's world, in order
     record: Callable[..., tuple[int, int]]  # (config, worlds, parts, out, on_progress, backend) -> (units, kept)
     amount: Callable[[CollectConfig], str]  # what the file holds, in words
+    open: Callable[[str | Path], h5py.File]  # its file's reader, which checks the file and names what is wrong
+    default_scene: Callable[[], CollectConfig]  # the scene a run of this mode builds when no file gives one
 
 
 def recording(mode: str) -> Recording:
     """The recording of ``mode`` ('stop-and-go' or 'continuous', an old spelling read as today's)."""
     return RECORDINGS[mode_name(mode)]
+
+
+def open_dataset(path: str | Path) -> h5py.File:
+    """The dataset at ``path`` opened by the reader of the mode it was recorded in."""
+    return RECORDINGS[file_kind_name(path)].open(path)
 
 
 def collect(config: CollectConfig, on_progress: ProgressCallback | None = None) -> CollectResult:
@@ -257,8 +266,10 @@ RECORDINGS = {
     STOP_AND_GO: Recording("pairs", "positions", None, lambda config: config.positions,
                            lambda config: [pair_world(config, k, config.seed) for k in range(config.positions)],
                            collect_pair_positions,
-                           lambda config: f"{config.pairs} pairs at {config.positions} positions"),
+                           lambda config: f"{config.pairs} pairs at {config.positions} positions",
+                           open_pairs, CollectConfig),
     CONTINUOUS: Recording("episodes", "episodes", CONTINUOUS_IMAGE_SIZE, lambda config: config.continuous.episodes,
                           _episode_worlds, collect_episodes,
-                          lambda config: f"{config.continuous.episodes} episodes"),
+                          lambda config: f"{config.continuous.episodes} episodes",
+                          open_episodes, continuous_collect_config),
 }

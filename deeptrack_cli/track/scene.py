@@ -4,13 +4,8 @@ from __future__ import annotations
 
 import json
 
-from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict, continuous_collect_config
-from deeptrack_cli.data.dataset import open_pairs
-from deeptrack_cli.data.episodes.reader import open_episodes
-from deeptrack_cli.formats import CONTINUOUS, STOP_AND_GO, file_kind_name
-
-OPENERS = {STOP_AND_GO: open_pairs, CONTINUOUS: open_episodes}  # each reader checks its file and names what is wrong
-DEFAULT_SCENES = {STOP_AND_GO: CollectConfig, CONTINUOUS: continuous_collect_config}  # mode -> its scene
+from deeptrack_cli.configs.collect import CollectConfig, collect_config_from_dict
+from deeptrack_cli.data.collect import open_dataset, recording
 
 
 def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfig:
@@ -20,7 +15,7 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
     the paper's scene for stop-and-go, the continuous camera and physics rate for continuous.
     """
     if data:
-        with OPENERS[file_kind_name(data)](data) as handle:
+        with open_dataset(data) as handle:
             return collect_config_from_dict(json.loads(handle.attrs["config"]))
     if model:
         # torch: only when a checkpoint gives the scene
@@ -31,4 +26,4 @@ def scene_config(data: str | None, model: str | None, mode: str) -> CollectConfi
         stored = (load_detector_payload(model) if detector else load_checkpoint(model)).get("collect_config")
         if stored:
             return collect_config_from_dict(stored)
-    return DEFAULT_SCENES[mode]()
+    return recording(mode).default_scene()
