@@ -62,6 +62,7 @@ from deeptrack_cli.control.association import (
 from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.control.target_filter import FilterNoise, TargetFilter
 from deeptrack_cli.envs.avoidance import Surroundings
+from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower_inputs import (
     checked_free_range,
@@ -74,20 +75,16 @@ from deeptrack_cli.follower_state import FollowerReading, FollowerState
 from deeptrack_cli.model.checkpoint import DETECTOR_KIND, checkpoint_kind, load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.model.network import (
-    FREE_RANGE,
     FREE_RANGE_BINS,
-    FREE_RANGE_SCALE,
     POSE,
-    POSE_SCALE,
     VELOCITY,
-    VELOCITY_SCALE,
     VISIBLE_LOGIT,
 )
+from deeptrack_cli.pair_perception import PairPerceiver
 from deeptrack_cli.pipeline_follower import PipelineFollower
 from deeptrack_cli.vision.detection import Sighting, every_robot
 
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
-GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the trained gap apart
 MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
 # association (docs/worlds.md; set, not yet tuned: the shipped network's readings in the drawn
 # rooms decide more than these): how long it drives on the prediction alone before it drops the
@@ -96,6 +93,22 @@ MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the re
 COAST_SECONDS = 1.5
 DETECTOR_RANGE_M = 0.15
 DETECTOR_BEARING_DEG = 2.0
+
+
+def load_pair_network(path: str | Path) -> tuple[PairPredictor, float, CameraConfig | None]:
+    """The pair network in follower checkpoint ``path`` (`deeptrack train --data <continuous dataset>`), the gap
+    in seconds between the two frames it reads and the camera they were taken with (None where the checkpoint
+    does not say: its reading alone)."""
+    checkpoint = load_checkpoint(path)  # every field checked there (model/checkpoint.py)
+    heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
+    missing = [head for head in NEEDED if head not in heads]
+    if checkpoint.get("kind") != "follower" or missing:
+        raise UserInputError(f"{path} is not a follower checkpoint (it has no {', '.join(missing) or 'follower'} "
+                             "head); train one with `deeptrack train --data <continuous dataset>`")
+    camera_hz = float(checkpoint["collect_config"]["continuous"]["camera_hz"])
+    camera = checkpoint["collect_config"].get("sim", {}).get("camera")
+    return (PairPredictor(model_from_checkpoint(checkpoint)), int(checkpoint["gap_ticks"]) / camera_hz,
+            None if camera is None else CameraConfig(**camera))
 
 
 class Follower:
@@ -118,7 +131,8 @@ class Follower:
         # the way round what the camera shows: kept hits of the free-range scans, from the network's
         # free-range head or passed to ``act`` (envs/avoidance.py)
         hfov = camera.hfov_deg if camera is not None else CameraConfig().hfov_deg
-        self.reads_free_range = FREE_RANGE in predictor.heads
+        # its frame buffer and reading; the OpenCV detector's robots it finds itself, for the association
+        self.perceiver = PairPerceiver(predictor, gap_seconds, None, bin_bearings(hfov, FREE_RANGE_BINS))
         self.surroundings = Surroundings(hfov, FREE_RANGE_BINS) if avoid else None
         self.reset()
 
@@ -149,22 +163,13 @@ class Follower:
                 raise ValueError("feed_forward, filtered and associate are the pair network's follower's; a robot "
                                  "detector's follower always tracks every robot: leave them True")
             return PipelineFollower.load(path, standoff, uses_map=avoid)
-        checkpoint = load_checkpoint(path)  # every field checked there (model/checkpoint.py)
-        heads = tuple(checkpoint.get("model_config", {}).get("heads", ()))
-        missing = [head for head in NEEDED if head not in heads]
-        if checkpoint.get("kind") != "follower" or missing:
-            raise UserInputError(f"{path} is not a follower checkpoint (it has no {', '.join(missing) or 'follower'} "
-                                 "head); train one with `deeptrack train --data <continuous dataset>`")
-        camera_hz = float(checkpoint["collect_config"]["continuous"]["camera_hz"])
-        predictor = PairPredictor(model_from_checkpoint(checkpoint))
-        camera = checkpoint["collect_config"].get("sim", {}).get("camera")  # None: the network's reading alone
-        camera = None if camera is None else CameraConfig(**camera)
-        return cls(predictor, int(checkpoint["gap_ticks"]) / camera_hz, standoff, feed_forward, filtered=filtered,
-                   associate=associate, camera=camera, avoid=avoid)
+        predictor, gap_seconds, camera = load_pair_network(path)
+        return cls(predictor, gap_seconds, standoff, feed_forward, filtered=filtered, associate=associate,
+                   camera=camera, avoid=avoid)
 
     def reset(self) -> None:
         """Forget the frames and the target (a new episode)."""
-        self.frames: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (t, resized frame, own velocity)
+        self.perceiver.reset()
         self.goal = self.standoff
         self.last_bearing = 0.0
         self.last_time: float | None = None
@@ -182,6 +187,11 @@ class Follower:
     @property
     def network_seconds(self) -> float:
         return self.predictor.seconds
+
+    @property
+    def frames(self) -> deque:
+        """The frames kept for the next pair: (t, the frame as the network takes it, own velocity)."""
+        return self.perceiver.frames
 
     def act(self, frame: np.ndarray, t: float, own_velocity=(0.0, 0.0), free_range=None) -> tuple[float, float]:
         """(v, w) to send now, for the RGB ``frame`` (any size) taken at ``t`` seconds.
@@ -221,10 +231,6 @@ class Follower:
 
     def _step(self, frame: np.ndarray, t: float, own_now: np.ndarray, scan: np.ndarray | None) -> tuple[float, float]:
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
-        # a network with a window places it from the pair's first frame: keep the frames whole until then
-        small = frame.copy() if self.predictor.windowed else self.predictor.prepare(frame)
-        if small is frame:
-            small = small.copy()  # a frame already at the input size: keep our own, the caller may reuse it
         if self.filter and self.last_time is not None:
             self.filter.predict(own_now, float(t) - self.last_time)
         if self.surroundings is not None and self.last_time is not None:
@@ -233,32 +239,18 @@ class Follower:
         if self.surroundings is not None and scan is not None:
             self.surroundings.see(scan, t)
             self.scanned = True
-        self.frames.append((float(t), small, own_now))
-        while len(self.frames) > 2 and self.frames[1][0] <= t - self.gap_seconds + 1e-9:
-            self.frames.popleft()  # keep the newest frame at least gap seconds old, and all after it
-        first_t, first, _ = self.frames[0]
-        if t - first_t < self.gap_seconds * GAP_TOLERANCE:
+        perception = self.perceiver.perceive(frame, t, own_now, self._expected(), scan)
+        if perception is None:
             return 0.0, 0.0  # not yet the frames it was trained on: stand still
-        # what the robot drove between the two frames, as in training: the velocities reported
-        # with every frame after the first (each one driven since the frame before it)
-        own = np.mean([entry[2] for entry in list(self.frames)[1:]], axis=0)
-        self.reading = self._read(first, small, own, t, see=scan is None)
+        if scan is None and perception.free_floor is not None and self.surroundings is not None:
+            self.surroundings.see(perception.free_floor.ranges, t)  # the network's own free-range scan
+            self.scanned = True
+        read = self.perceiver.reading
+        self.reading = FollowerReading(read.visible, TargetEstimate(read.distance, read.bearing, read.heading,
+                                                                    read.speed), read.turn_rate)
         if self.associate and self.filter.started:
             return self._associated_command(self.reading, self._sightings(frame), t)
         return self._command(self.reading, t)
-
-    def _read(self, first: np.ndarray, second: np.ndarray, own: np.ndarray, t: float, see: bool) -> FollowerReading:
-        if self.predictor.windowed:
-            first, second = self.predictor.prepare_pair(first, second)
-        # else both prepared when they came
-        outputs = self.predictor.answer_prepared(first, second, own, self._expected())
-        if see and self.reads_free_range and self.surroundings is not None:
-            self.surroundings.see(outputs[FREE_RANGE] * FREE_RANGE_SCALE, t)
-            self.scanned = True
-        d, b, phi = (outputs[POSE] * np.asarray(POSE_SCALE)).tolist()
-        v, w = (outputs[VELOCITY] * np.asarray(VELOCITY_SCALE)).tolist()
-        visible = 1.0 / (1.0 + math.exp(-float(outputs[VISIBLE_LOGIT])))
-        return FollowerReading(visible, TargetEstimate(d, b, phi, v), w)
 
     def _expected(self) -> np.ndarray | None:
         """Where the target should be now, for a network that takes a target hint: the filter's

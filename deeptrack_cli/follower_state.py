@@ -41,6 +41,7 @@ class FollowerState:
     filter: tuple | None  # the filter's pose, state and covariance
     network_seconds: float
     seen: tuple | None = None  # the kept free-range hits and their times (envs/avoidance.py)
+    network_reading: Any = None  # the perceiver's last reading (pair_perception.py)
 
     @classmethod
     def of(cls, follower: Any) -> FollowerState:
@@ -48,12 +49,13 @@ class FollowerState:
         f = follower.filter
         kept = None if f is None else (f.pose.copy(), None if f.state is None else f.state.copy(), f.covariance.copy())
         seen = follower.surroundings
-        return cls(deque(follower.frames), follower.goal, follower.last_bearing, follower.last_time,
+        return cls(deque(follower.perceiver.frames), follower.goal, follower.last_bearing, follower.last_time,
                    follower.reading, follower.estimate, follower.last_association, follower.last_accepted, kept,
-                   follower.predictor.seconds, None if seen is None else (seen.points.copy(), seen.times.copy()))
+                   follower.predictor.seconds, None if seen is None else (seen.points.copy(), seen.times.copy()),
+                   follower.perceiver.reading)
 
     def restore(self, follower: Any) -> None:
-        follower.frames = deque(self.frames)
+        follower.perceiver.frames, follower.perceiver.reading = deque(self.frames), self.network_reading
         follower.goal, follower.last_bearing, follower.last_time = self.goal, self.last_bearing, self.last_time
         follower.reading, follower.estimate = self.reading, self.estimate
         follower.last_association, follower.last_accepted = self.last_association, self.last_accepted

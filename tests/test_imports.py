@@ -139,7 +139,7 @@ LAYERS: list[set[str]] = [
     {"sim/", "vision/"},
     {"model/"},
     {"envs/", "follower_state.py", "follower_inputs.py"},
-    {"pipeline.py"},
+    {"pipeline.py", "pair_perception.py"},
     {"pipeline_follower.py"},
     {"follower.py"},
     {"policies/"},

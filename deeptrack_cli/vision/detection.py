@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from deeptrack_cli.configs.sim import CameraConfig
+from deeptrack_cli.perception import record
 
 ROBOT_HEIGHT = 0.415  # m, floor to the top plate of a TurtleBot-2
 DARK_VALUE = 110  # HSV value below which a pixel may belong to the robot (dark parts, lit) ...
@@ -30,6 +31,9 @@ ROBOT_WIDTH = 0.36  # m, a TurtleBot-2's diameter (the Kobuki base with its bump
 # floor contact gives, are within this factor of a TurtleBot-2's (a grey pillar is too tall, a
 # stretch of dark floor too flat or too wide)
 SIZE_FACTOR = 1.4
+# the score its sightings carry in the perception record: under the tracker's confident 0.5, so an OpenCV blob
+# keeps a robot's track (the network's reading of it missed, or outside the gate) but starts none (walls, boxes)
+OPENCV_SCORE = 0.3
 
 Box = tuple[int, int, int, int]  # (x, y, width, height) px
 
@@ -117,6 +121,12 @@ def every_robot(image: np.ndarray, camera: CameraConfig) -> list[Sighting]:
     mask = dark_mask(image)
     return [Sighting(*range_and_bearing(mask, box, camera), box)
             for box in find_boxes(image, mask, MIN_ASPECT, MIN_FILL) if robot_sized(box, camera)]
+
+
+def opencv_sightings(image: np.ndarray, camera: CameraConfig) -> tuple[record.Sighting, ...]:
+    """``every_robot`` as the perception record's sightings: weak ones (``OPENCV_SCORE``), with their boxes."""
+    return tuple(record.Sighting.polar(s.distance, s.bearing, score=OPENCV_SCORE, source=record.OPENCV,
+                                       box=tuple(float(v) for v in s.box)) for s in every_robot(image, camera))
 
 
 def robot_sized(box: Box, camera: CameraConfig) -> bool:
