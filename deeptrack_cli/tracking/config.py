@@ -137,3 +137,7 @@ class TargetChoice:
 # `ambiguous` recording (8 episodes x 60 s: the target's ID switches 2 at the default 0.1, 1 at 0.2, 14 at 0.3;
 # docs/training.md, "The robot detector"); the detector-follower and `evaluate` of a detector use it.
 DETECTOR_TRACKER = TrackerConfig(low_score=0.2)
+# the pair network follower's (policies/network_pipeline.py): its distance reading is within about 0.05 m in the
+# empty room, and a track held to the default 0.15 m + 5 % lagged the target by 0.2-0.3 m; with the readings' own
+# spread and a robot's brisker acceleration the distance kept 0.07 m off the standoff (tuning seed, empty, 6 x 30 s)
+NETWORK_TRACKER = TrackerConfig(range_m=0.05, range_fraction=0.02, accel=1.0)
