@@ -141,8 +141,9 @@ class Pipeline:
         pose = self.tracker.odometry.pose  # the own motion integrated since the reset: the map's frame
         if perception.free_floor is not None:
             robots = np.array([track.position() for track in self.tracker.tracks]).reshape(-1, 2)
+            sure = [[s.forward, s.left] for s in perception.robots if s.score >= self.tracker_config.high_score]
             self.map.see(pose, perception.free_floor.bearings, perception.free_floor.ranges, now,
-                         np.concatenate([robots, perception.places().reshape(-1, 2)]))
+                         np.concatenate([robots, perception.places().reshape(-1, 2)]), np.array(sure).reshape(-1, 2))
         target = self.tracker.target
         if target is None:
             return Answer(self.limits.clip(0.0, SEARCH_TURN), None, "looking for the target")

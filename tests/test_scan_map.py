@@ -75,3 +75,20 @@ def test_open_floor_answers_the_reach_and_blocks_nothing():
 def test_a_bad_reach_is_refused():
     with pytest.raises(ValueError, match="reach"):
         ScanMap(reach=0.05)
+
+
+def test_a_robot_in_view_is_not_a_wall_where_the_floor_reads_short_in_front_of_it():
+    """The detector reads the floor ending up to 1 m short of a robot 2.5 m away: in the bins the robot covers,
+    such a hit is its front, not kept; a kept hit nearer than it is seen through, and one where it stands dropped."""
+    scans = ScanMap(reach=3.0)
+    robot = np.array([[2.5, 0.0]])
+    ranges = np.full(12, 3.0)
+    ranges[5:7] = 1.7  # 0.8 m short of the robot's centre: beyond ROBOT_MASK of it
+    scans.see(np.zeros(3), BEARINGS, ranges, 0.0, robots=robot)
+    assert len(scans.points) == 2  # seen by its place alone, the short reading stands as a wall
+    scans.see(np.zeros(3), BEARINGS, ranges, 0.1, robots=robot, seen=robot)
+    assert len(scans.points) == 0  # seen through to the robot, and not taken again
+    scans.points, scans.times = np.array([[2.4, 0.1], [0.5, 1.5]]), np.zeros(2)  # a stale hit where it stands now
+    scans.see(np.zeros(3), BEARINGS, np.full(12, 3.0), 0.2, seen=robot)  # and one beside it, out of view
+    assert scans.points.tolist() == [[0.5, 1.5]]
+    assert scans.snapshot(np.zeros(3)).sight_is_clear(np.zeros(2), robot[0])

@@ -32,6 +32,9 @@ SIGHT_SAMPLES = 12  # points a line of sight is checked at
 HIT_RADIUS = 0.1  # m: a line of sight passing nearer a kept hit than this is blocked (hits lie a scan bin apart)
 ROBOT_MASK = 0.45  # m from a robot's reported centre within which a hit is the robot's (its radius, 0.18 m, and
 # the spread of a detector's distance reading)
+ROBOT_RADIUS = 0.18  # m, a TurtleBot's: how wide a robot seen now stands across the scan's bins
+ROBOT_FRONT = 1.0  # m: along a robot seen now, a hit up to this much nearer than its reported centre is its front (the
+# detector reads the floor ending 0.2-0.3 m short of the target at 1.6-2.4 m, up to 1.0 m short at 2.4-2.8 m)
 
 
 class ScanMap:
@@ -49,23 +52,38 @@ class ScanMap:
         self.times = np.zeros(0)
 
     def see(self, pose: np.ndarray, bearings: np.ndarray, ranges: np.ndarray, time: float,
-            robots: np.ndarray | None = None) -> None:
+            robots: np.ndarray | None = None, seen: np.ndarray | None = None) -> None:
         """Take the scan ``ranges`` (m) along ``bearings`` (rad, left to right) seen from ``pose`` [x, y, yaw];
-        a hit within ``ROBOT_MASK`` of one of ``robots`` ((K, 2) forward, left m: the robots seen now) is not
-        kept."""
+        a hit within ``ROBOT_MASK`` of one of ``robots`` ((K, 2) forward, left m: the robots seen or tracked now)
+        is not kept. ``seen`` ((S, 2) forward, left m) are the robots surely in view now: the floor is open up to
+        each, so in the bins it covers a hit up to ``ROBOT_FRONT`` nearer than its centre is its front, not kept,
+        a kept hit nearer than it is seen through, and a kept hit within ``ROBOT_MASK`` of it is dropped (a robot
+        stands there)."""
         pose = np.asarray(pose, dtype=np.float64)
         ranges = np.clip(np.asarray(ranges, dtype=np.float64), 0.0, self.scan_reach)
         bearings = np.asarray(bearings, dtype=np.float64)
+        half_bin = abs(bearings[0] - bearings[1]) / 2 if len(bearings) > 1 else math.pi
         keep = self.times > time - self.keep_seconds
+        fronts = np.zeros(len(ranges), dtype=bool)  # the bins whose hit is a seen robot's front
+        open_to = ranges  # how far each bin's floor is open, for seeing through kept hits
+        if seen is not None and len(seen):
+            seen = np.asarray(seen, dtype=np.float64).reshape(-1, 2)
+            reach = np.hypot(seen[:, 0], seen[:, 1])
+            covers = np.abs(bearings[None] - np.arctan2(seen[:, 1], seen[:, 0])[:, None]) \
+                < np.arctan2(ROBOT_RADIUS, np.maximum(reach, ROBOT_RADIUS))[:, None] + half_bin  # (S, bins)
+            fronts = (covers & (ranges[None] > reach[:, None] - ROBOT_FRONT)
+                      & (ranges[None] < reach[:, None] + ROBOT_MASK)).any(axis=0)
+            open_to = np.maximum(ranges, np.where(covers, reach[:, None] - ROBOT_MASK, 0.0).max(axis=0))
+        local = to_frame(pose, self.points)  # the kept hits in the follower's frame
+        if seen is not None and len(seen) and len(local):
+            keep &= np.hypot(*(local[:, None] - seen[None]).transpose(2, 0, 1)).min(axis=1) > ROBOT_MASK
         if len(self.points) and len(bearings) > 1:
-            local = to_frame(pose, self.points)  # into the follower's frame
             bearing, distance = np.arctan2(local[:, 1], local[:, 0]), np.hypot(local[:, 0], local[:, 1])
-            half_bin = abs(bearings[0] - bearings[1]) / 2
             inside = (bearing <= bearings.max() + half_bin) & (bearing >= bearings.min() - half_bin) & (
                 distance >= self.blind)  # nearer than the floor the camera sees: out of view
             nearest = np.abs(bearing[:, None] - bearings[None, :]).argmin(axis=1)
-            keep &= ~inside | (distance > ranges[nearest] + FREE_MARGIN)  # hidden behind a nearer hit
-        hits = ranges < self.scan_reach - FREE_MARGIN
+            keep &= ~inside | (distance > open_to[nearest] + FREE_MARGIN)  # hidden behind a nearer hit
+        hits = (ranges < self.scan_reach - FREE_MARGIN) & ~fronts
         local = np.stack([ranges[hits] * np.cos(bearings[hits]), ranges[hits] * np.sin(bearings[hits])], axis=1)
         if robots is not None and len(robots) and len(local):
             near = np.hypot(*(local[:, None, :] - np.asarray(robots, dtype=np.float64)[None]).transpose(2, 0, 1))
