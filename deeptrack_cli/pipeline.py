@@ -36,6 +36,9 @@ ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulat
 NEAR_FLOOR_DOUBT = 0.4  # m beyond the nearest floor seen where a scan's reading is still too poor to clear a kept hit
 UNSEEN_HOLD = 0.3  # s unmatched after which the target's track is coasting: the follower does not back off it
 PATH_STEP = 0.1  # s between the points of the tracks' predicted paths (the planner's times are whole multiples)
+COVER_NEARER = 0.3  # m: a robot seen this much nearer than the target, its box across the target's, covers it ...
+COVER_HOLD = 0.5  # s: ... and the target's distance stays in doubt this long after it last did ...
+COVER_LONGEST = 3.0  # s: ... for at most this long after its last reading in the clear
 
 
 def follower_drive(limits: FollowerLimits, robot: RobotConfig = ROBOT) -> Drive:
@@ -63,6 +66,26 @@ def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarra
     paths = tracker.predict_paths([target, *others], float(times[-1]), PATH_STEP)
     picked = to_map(pose, paths[:, np.rint(times / PATH_STEP).astype(int) - 1])
     return picked[0], picked[1:]
+
+
+def covered(target, sightings) -> bool:
+    """Whether a robot seen this frame stands in front of the target's track's sighting (``COVER_NEARER`` nearer,
+    its box across the target's): the detector then reads the half-hidden target too near."""
+    if not target.matched or target.last_box is None:
+        return False
+    x, _, width, _ = target.last_box
+    distance = math.hypot(*target.position())
+    return any(s.box is not None and s.distance < distance - COVER_NEARER and s.box[0] < x + width
+               and x < s.box[0] + s.box[2] for s in sightings)
+
+
+def lifted(path: np.ndarray, clear_path: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """(T, 2) ``path``'s places, each moved out along its line from ``eye`` (2,) to at least the distance of
+    ``clear_path``'s place at the same time (both in the map frame)."""
+    rel = path - eye
+    distance = np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)
+    farther = np.hypot(*(clear_path - eye).T)
+    return eye + rel * (np.maximum(distance, farther) / distance)[:, None]
 
 
 def detected(model: RobotDetector, image: np.ndarray, before: np.ndarray | None, now: float, threshold: float,
@@ -117,16 +140,42 @@ class Pipeline:
         self.out_of_view = 0.0  # s the target's track has been outside the field of view
         self.first_distance: float | None = None  # m, the target's when its track was first there
         self.last_plan: Plan | None = None  # the latest frame's plan (None: it planned none), poses in the map frame
+        self.clear: tuple[float, object] | None = None  # (time, copy) of the target's track at its last reading in
+        # the clear, while another robot covers it
+        self.covered_at = -math.inf  # s, when another robot last covered the target
 
     def snapshot(self) -> tuple:
         """Everything ``step`` changes, to ``restore`` after a refused call."""
         return (copy.deepcopy(self.tracker), self.map.points.copy(), self.map.times.copy(), self.planner.previous,
                 self.planner.field, self.planner.view, self.last_time, self.out_of_view, self.first_distance,
-                self.last_plan)
+                self.last_plan, self.clear, self.covered_at)
 
     def restore(self, saved: tuple) -> None:
         (self.tracker, self.map.points, self.map.times, self.planner.previous, self.planner.field,
-         self.planner.view, self.last_time, self.out_of_view, self.first_distance, self.last_plan) = saved
+         self.planner.view, self.last_time, self.out_of_view, self.first_distance, self.last_plan, self.clear,
+         self.covered_at) = saved
+
+    def _doubted(self, target, perception: Perception, now: float):
+        """While another robot covers the target (``covered``) and ``COVER_HOLD`` after, for at most
+        ``COVER_LONGEST`` after its last reading in the clear: a function of the times (T,) s from now to where its
+        track as it was then will be, (T, 2) in the map frame; else None (and the track now is the one in the clear)."""
+        if covered(target, perception.robots):
+            self.covered_at = now
+        if now - self.covered_at > COVER_HOLD:
+            if target.matched:
+                self.clear = (now, copy.copy(target))
+                self.clear[1].state = target.state.copy()
+            return None
+        if self.clear is None or now - self.clear[0] > COVER_LONGEST:
+            return None
+        since, ghost = now - self.clear[0], self.clear[1]
+
+        def where(times: np.ndarray) -> np.ndarray:
+            steps = np.rint((since + times) / PATH_STEP).astype(int)
+            path = self.tracker.predict_paths([ghost], float(steps.max()) * PATH_STEP, PATH_STEP)[0]
+            here = np.concatenate([target.odometry.to_follower(ghost.state[:2])[None], path])[steps]
+            return to_map(self.tracker.odometry.pose, here)
+        return where
 
     def step(self, perception: Perception, own: np.ndarray, standoff: float | None, distance_band: float,
              lost_seconds: float) -> Answer:
@@ -151,16 +200,24 @@ class Pipeline:
         if self.first_distance is None:
             self.first_distance = estimate.distance
         standoff = self.first_distance if standoff is None else standoff
+        target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
+        doubted = self._doubted(target, perception, now)
+        if doubted is not None:  # not nearer than its track in the clear would be now
+            clear_path = doubted(np.concatenate([[0.0], self.planner.times]))
+            target_path = lifted(target_path, clear_path[1:], pose[:2])
+            place = lifted(target.state[None, :2], clear_path[:1], pose[:2])
+            aim = target.odometry.to_follower(place[0])
+            estimate = TargetEstimate(math.hypot(*aim), estimate.bearing, estimate.heading, estimate.speed)
+        else:
+            aim = target.position()
         coasting = target.since_matched >= UNSEEN_HOLD  # its place is a guess: never back away from it
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
         law = self.limits.clip(*follow(estimate, standoff, True))
         if coasting:
             law[0] = max(law[0], 0.0)
-        target_path, others = tracked_futures(self.tracker, target, self.planner.times, pose)
         scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,
                           self.map.snapshot(pose) if self.uses_map else None, law, self.out_of_view, lost_seconds,
                           near_costs=not coasting)
         plan = self.last_plan = self.planner.plan(scene)
         note = f"d {estimate.distance:.2f} b {math.degrees(estimate.bearing):+.0f} tracks {len(self.tracker.tracks)}"
-        forward, left = target.position()
-        return Answer(self.limits.clip(*plan.command), (float(forward), float(left)), note)
+        return Answer(self.limits.clip(*plan.command), (float(aim[0]), float(aim[1])), note)
