@@ -3,10 +3,11 @@ as the one perception record every source emits (perception/record.py).
 
 The network reads the target from two frames ``gap`` seconds apart (the newest and the one at least that old),
 told what the robot drove between them. ``PairPerceiver.perceive`` keeps the frames and, once it has the pair,
-gives a ``Perception`` with the network's one robot (scored by the network's own probability that the target is
-in view, with its heading and velocity), every robot the OpenCV detector finds (weak sightings: they keep a
-robot's track but start none, vision/detection.py), and the free floor where the network reads it (its
-free-range head) or a scan is given. ``Follower`` (follower.py) and the ``network-follower`` policy read it.
+gives a ``Perception`` with the network's one robot (its place, scored by the network's own probability that
+the target is in view; its heading and velocity stay in ``reading``), every robot the OpenCV detector finds
+(weak sightings: they keep a robot's track but start none, vision/detection.py), and the free floor where
+the network reads it (its free-range head) or a scan is given. ``Follower`` (follower.py) and the
+``network-follower`` policy read it.
 """
 
 from __future__ import annotations
@@ -63,11 +64,11 @@ class PairPerceiver:
     """The frame buffer of a pair network and its reading as a record (the module's text)."""
 
     def __init__(self, predictor: PairPredictor, gap_seconds: float, camera: CameraConfig | None,
-                 bearings: np.ndarray, opencv: bool = True):
+                 bearings: np.ndarray):
         """``camera``: the one the frames come from (None: no OpenCV sightings, the network's reading alone);
         ``bearings``: the free-range head's bins, left to right."""
         self.predictor, self.gap_seconds, self.camera = predictor, gap_seconds, camera
-        self.bearings, self.opencv = bearings, opencv and camera is not None
+        self.bearings = bearings
         self.reads_free_range = FREE_RANGE in predictor.heads
         self.reset()
 
@@ -120,6 +121,6 @@ class PairPerceiver:
     def _opencv(self, frame: np.ndarray) -> tuple[Sighting, ...]:
         """Every robot the OpenCV detector finds in ``frame`` (none without a camera, or in a frame too small)."""
         height, width = frame.shape[:2]
-        if not self.opencv or width < MIN_IMAGE_WIDTH or height < MIN_IMAGE_HEIGHT:
+        if self.camera is None or width < MIN_IMAGE_WIDTH or height < MIN_IMAGE_HEIGHT:
             return ()
         return opencv_sightings(frame, dataclasses.replace(self.camera, width=width, height=height))

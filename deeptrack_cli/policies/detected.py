@@ -91,13 +91,17 @@ class DetectorFollowerPolicy(Policy):
         cls.load(context)
 
     def reset(self) -> None:
-        box = self.context.target_box
-        self.pipeline.reset(None if box is None else TargetChoice(box=box))
+        self.pipeline.reset(self.target_choice())
         self.wheels.reset()
         self.perception: Perception | None = None
         self.previous: np.ndarray | None = None
 
-    def perceive(self, observation, info, now: float) -> Perception:
+    def target_choice(self) -> TargetChoice | None:
+        """Which robot of the first frame the target's track starts on: the one the episode's box points out."""
+        box = self.context.target_box
+        return None if box is None else TargetChoice(box=box)
+
+    def perceive(self, observation, info, now: float) -> Perception | None:
         """This frame's record from the detector (the frame and, for a two-frame detector, the one before it)."""
         image = observation["image"]
         started = time.perf_counter()
@@ -109,10 +113,12 @@ class DetectorFollowerPolicy(Policy):
     def act(self, observation, info) -> Action:
         now = float(observation["time"][0])
         own = self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
-        self.perception = self.perceive(observation, info, now)
+        perception = self.perceive(observation, info, now)
+        if perception is None:  # a perceiver that needs more frames first
+            return Action(np.zeros(2), aim=NO_AIM, note="waiting for frames")
+        self.perception = perception
         context = self.context
-        decided = self.pipeline.step(self.perception, own, context.standoff, context.distance_band,
-                                     context.lost_seconds)
+        decided = self.pipeline.step(perception, own, context.standoff, context.distance_band, context.lost_seconds)
         return Action(decided.command, aim=NO_AIM if decided.aim is None else decided.aim, note=decided.note)
 
     def video_marks(self) -> tuple[MarkedBox, ...]:

@@ -21,7 +21,7 @@ from deeptrack_cli.follower import load_pair_network
 from deeptrack_cli.pair_perception import PairPerceiver
 from deeptrack_cli.perception.record import Perception
 from deeptrack_cli.planning.config import PlannerConfig
-from deeptrack_cli.policies.base import NO_AIM, Action, Policy, PolicyContext, register
+from deeptrack_cli.policies.base import Policy, PolicyContext, register
 from deeptrack_cli.policies.detected import DetectorFollowerPolicy
 from deeptrack_cli.tracking.config import NETWORK_TRACKER
 
@@ -48,11 +48,13 @@ class NetworkFollowerPolicy(DetectorFollowerPolicy):
         return self.perceiver.predictor.seconds
 
     def reset(self) -> None:
-        """A new episode. The target's track starts on the network's first confident reading: the network reads
-        the target and no other robot (the episode's box of it is not asked: the network's sighting has none)."""
         super().reset()
-        self.pipeline.reset(None)
         self.perceiver.reset()
+
+    def target_choice(self) -> None:
+        """The target's track starts on the network's first confident reading: the network reads the target and no
+        other robot (the episode's box of it is not asked: the network's sighting has none)."""
+        return None
 
     def expected(self) -> np.ndarray | None:
         """Where the target's track put it at the last frame, for a network that takes a hint (else None)."""
@@ -65,16 +67,6 @@ class NetworkFollowerPolicy(DetectorFollowerPolicy):
         return np.array([np.hypot(forward, left), np.arctan2(left, forward), 1.0], np.float32)
 
     def perceive(self, observation, info, now: float) -> Perception | None:
+        """The network's record of this frame (None while it gathers its first pair)."""
         return self.perceiver.perceive(observation["image"], now, np.asarray(observation["own_velocity"], float),
                                        self.expected())
-
-    def act(self, observation, info) -> Action:
-        now = float(observation["time"][0])
-        own = self.wheels.advance(observation["own_velocity"], 1.0 / self.context.camera_hz)
-        perception = self.perceive(observation, info, now)
-        if perception is None:
-            return Action(np.zeros(2), aim=NO_AIM, note="waiting for frames")
-        self.perception = perception
-        context = self.context
-        decided = self.pipeline.step(perception, own, context.standoff, context.distance_band, context.lost_seconds)
-        return Action(decided.command, aim=NO_AIM if decided.aim is None else decided.aim, note=decided.note)
