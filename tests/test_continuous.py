@@ -25,7 +25,7 @@ from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import relocate_pair
 from deeptrack_cli.streams import BENCHMARK
 from deeptrack_cli.track.modes.base import episode_path
-from deeptrack_cli.track.modes.continuous import Continuous
+from deeptrack_cli.track.modes.continuous import Continuous, band_margin
 from deeptrack_cli.track.session import track
 from tests.test_collect_cli import assert_one_line_error
 
@@ -136,8 +136,22 @@ def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
         bearing = np.abs(np.degrees(episode.bearing))
         assert bearing[-1] > bearing[0] + 10, bearing
     assert copy["bearing_error_deg"]["mean"] > 2 * expert["bearing_error_deg"]["mean"]
+    for k in range(2):  # the band's margin: kept with room to spare, or lost by distance at or under 0
+        kept = Continuous.load(episode_path(tmp_path / "t", "expert", k)).row
+        lost = Continuous.load(episode_path(tmp_path / "t", "still", k)).row
+        assert kept["band_margin_m"] > 0.2 * kept["standoff_m"]
+        assert lost["lost_reason"] != "distance" or lost["band_margin_m"] <= 0
     for name in ("track.json", "track.csv", "trajectories.png", "errors.png", "config.json"):
         assert (tmp_path / "t" / name).is_file(), name
+    assert "band_margin_m" in (tmp_path / "t" / "track.csv").read_text().splitlines()[0].split(",")
+
+
+def test_the_band_margin_is_the_least_room_left_inside_the_distance_band():
+    episode = ServoEpisode(standoff=2.0, distance=[2.0, 2.3, 1.6, 2.1])
+    assert band_margin(episode, 0.5) == pytest.approx(1.0 - 0.4)  # nearest the band at 1.6 m
+    episode.distance.append(3.2)  # the losing tick: 0.2 m beyond the band
+    assert band_margin(episode, 0.5) == pytest.approx(-0.2)
+    assert math.isnan(band_margin(ServoEpisode(standoff=2.0), 0.5))
 
 
 def test_plans_are_the_same_for_a_seed_and_every_policy_and_differ_between_seeds():

@@ -7,6 +7,7 @@ whatever the worker count. What differs between the modes is asked of the run's 
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing as mp
 import sys
 import time
@@ -163,10 +164,11 @@ def _write_outputs(mode: TrackMode, folder: Path, wall: float, ran: int) -> Trac
 
 
 def summarize(rows: list[dict], metrics: tuple[str, ...]) -> dict[str, dict[str, float]]:
-    """Mean and standard deviation of every metric over episodes (NaN entries left out)."""
+    """Mean and standard deviation of every metric over episodes (NaN entries, and rows stored before a metric was
+    added, left out)."""
     out = {}
     for name in metrics:
-        values = np.array([r[name] for r in rows], dtype=float)
+        values = np.array([r.get(name, math.nan) for r in rows], dtype=float)
         values = values[~np.isnan(values)]
         out[name] = {"mean": float(values.mean()) if len(values) else float("nan"),
                      "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0}

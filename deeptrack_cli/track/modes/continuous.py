@@ -25,9 +25,18 @@ from deeptrack_cli.track.modes.losses import draw_losses
 from deeptrack_cli.viz.servo_errors import plot_errors
 
 METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg", "reward", "reward_per_step",
-           "collision", "invisible_frames", "real_time_factor")
+           "collision", "invisible_frames", "real_time_factor", "band_margin_m")
 TICK_ARRAYS = {"time": None, "distance": None, "bearing": None, "visible": None, "target_command": 2,
                "follower_command": 2, "follower_path": 3, "target_path": 3}  # name: width (None: one value a tick)
+
+
+def band_margin(episode: ServoEpisode, distance_band: float) -> float:
+    """m: how near the distance came to leaving the loss rule's band, the least over every tick (the losing one
+    included) of band x standoff - |distance - standoff|; at or under 0 the episode was lost by distance. A
+    success rate says whether an episode was kept; this says by how much, so two followers that keep the same
+    episodes can still be told apart."""
+    d = np.asarray(episode.distance)
+    return float(np.min(distance_band * episode.standoff - np.abs(d - episode.standoff))) if len(d) else float("nan")
 
 
 def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float, wall_seconds: float) -> dict:
@@ -50,6 +59,7 @@ def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float
         "lost_reason": episode.lost_reason or "",
         "standoff_m": float(episode.standoff),
         "relocations": int(episode.relocations),
+        "band_margin_m": band_margin(episode, distance_band),
     }
 
 
