@@ -136,11 +136,11 @@ def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
         bearing = np.abs(np.degrees(episode.bearing))
         assert bearing[-1] > bearing[0] + 10, bearing
     assert copy["bearing_error_deg"]["mean"] > 2 * expert["bearing_error_deg"]["mean"]
-    for k in range(2):  # the band's margin: kept with room to spare, or lost by distance at or under 0
+    for k in range(2):  # the band's margin: kept with room to spare; at or under 0 exactly when lost by distance
         kept = Continuous.load(episode_path(tmp_path / "t", "expert", k)).row
         lost = Continuous.load(episode_path(tmp_path / "t", "still", k)).row
         assert kept["band_margin_m"] > 0.2 * kept["standoff_m"]
-        assert lost["lost_reason"] != "distance" or lost["band_margin_m"] <= 0
+        assert (lost["band_margin_m"] <= 0) == (lost["lost_reason"] == "distance"), lost
     for name in ("track.json", "track.csv", "trajectories.png", "errors.png", "config.json"):
         assert (tmp_path / "t" / name).is_file(), name
     assert "band_margin_m" in (tmp_path / "t" / "track.csv").read_text().splitlines()[0].split(",")
