@@ -14,7 +14,7 @@ from deeptrack_cli.configs.collect import with_image_size
 from deeptrack_cli.configs.sim import SimConfig
 from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.configs.world import WorldSpec
-from deeptrack_cli.envs.episode import LossRules, ServoEpisode, loss
+from deeptrack_cli.envs.episode import LossRules, ServoEpisode, band_margin, loss
 from deeptrack_cli.envs.motion import scripted_motion
 from deeptrack_cli.envs.plans import EpisodeDraw, TargetSetting, servo_plan
 from deeptrack_cli.envs.world import ServoWorld
@@ -25,7 +25,7 @@ from deeptrack_cli.sim.scene import Scene
 from deeptrack_cli.sim.world import relocate_pair
 from deeptrack_cli.streams import BENCHMARK
 from deeptrack_cli.track.modes.base import episode_path
-from deeptrack_cli.track.modes.continuous import Continuous, band_margin
+from deeptrack_cli.track.modes.continuous import Continuous
 from deeptrack_cli.track.session import track
 from tests.test_collect_cli import assert_one_line_error
 
@@ -136,11 +136,11 @@ def test_expert_keeps_a_turning_target_copy_drifts_and_still_loses_it(tmp_path):
         bearing = np.abs(np.degrees(episode.bearing))
         assert bearing[-1] > bearing[0] + 10, bearing
     assert copy["bearing_error_deg"]["mean"] > 2 * expert["bearing_error_deg"]["mean"]
-    for k in range(2):  # the band's margin: kept with room to spare; at or under 0 exactly when lost by distance
+    for k in range(2):  # the band's margin: kept with room to spare; below 0 exactly when lost by distance
         kept = Continuous.load(episode_path(tmp_path / "t", "expert", k)).row
         lost = Continuous.load(episode_path(tmp_path / "t", "still", k)).row
         assert kept["band_margin_m"] > 0.2 * kept["standoff_m"]
-        assert (lost["band_margin_m"] <= 0) == (lost["lost_reason"] == "distance"), lost
+        assert (lost["band_margin_m"] < 0) == (lost["lost_reason"] == "distance"), lost
     for name in ("track.json", "track.csv", "trajectories.png", "errors.png", "config.json"):
         assert (tmp_path / "t" / name).is_file(), name
     assert "band_margin_m" in (tmp_path / "t" / "track.csv").read_text().splitlines()[0].split(",")

@@ -63,11 +63,26 @@ def tracking_reward(distance, bearing, standoff: float, distance_band: float, hf
     return np.maximum(1.0 - np.abs(d - standoff) / d_max - np.abs(b) / b_max, -1.0)
 
 
+def band_room(distance, standoff: float, distance_band: float):
+    """m left inside the loss rule's band at ``distance`` (one or an array): band x standoff - |distance - standoff|;
+    below 0 the target is lost by distance."""
+    return distance_band * standoff - np.abs(np.asarray(distance) - standoff)
+
+
+def band_margin(episode: ServoEpisode, distance_band: float) -> float:
+    """m: the least ``band_room`` over every tick of ``episode`` (the losing one included; NaN with none). A
+    success rate says whether an episode was kept; this says by how much, so two followers that keep the same
+    episodes can still be told apart."""
+    if not episode.distance:
+        return float("nan")
+    return float(np.min(band_room(episode.distance, episode.standoff, distance_band)))
+
+
 def loss(episode: ServoEpisode, rules: LossRules, touching: bool, last_seen: float) -> str | None:
     """Why the target counts as lost at the newest tick, or None."""
     if touching:
         return "collision"
-    if abs(episode.distance[-1] - rules.standoff) > rules.distance_band * rules.standoff:
+    if band_room(episode.distance[-1], rules.standoff, rules.distance_band) < 0:
         return "distance"
     if episode.time[-1] - last_seen > rules.lost_seconds + 1e-9:
         return "out of view"

@@ -36,6 +36,7 @@ from deeptrack_cli.configs.track import TrackConfig
 from deeptrack_cli.domain.classes import nearest_class
 from deeptrack_cli.envs.base import SceneEnv
 from deeptrack_cli.envs.commands import class_commands, load_scenario_file, uniform_commands
+from deeptrack_cli.envs.episode import band_room
 from deeptrack_cli.envs.limits import top_speeds
 from deeptrack_cli.envs.overlay import MarkedBox, box_marks, draw_overlay, truth_box
 from deeptrack_cli.envs.stop_and_go_episode import Episode, bearing, step_reward
@@ -205,7 +206,7 @@ class StopAndGoEnv(SceneEnv):
         lost = None if self.pair.target_mask.any() else "out of view"
         after = relative(scene.follower.pose(), scene.target.pose())
         band = self.stop_and_go_spec.distance_band
-        if not lost and abs(math.hypot(after[0], after[1]) - self.start_distance) > band * self.start_distance:
+        if not lost and band_room(math.hypot(after[0], after[1]), self.start_distance, band) < 0:
             lost = "distance"  # judged once the follower has answered, as at the end of a step
         episode.commands.append(np.asarray(self.command))
         episode.actions.append(velocity if velocity is not None else np.zeros(2))

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode, tracking_reward
+from deeptrack_cli.envs.episode import ServoEpisode, WorldEpisode, band_margin, tracking_reward
 from deeptrack_cli.envs.follow import FollowEnv
 from deeptrack_cli.envs.follow_spec import track_spec
 from deeptrack_cli.formats import CONTINUOUS
@@ -28,15 +28,6 @@ METRICS = ("success", "time_tracked_s", "distance_error_m", "bearing_error_deg",
            "collision", "invisible_frames", "real_time_factor", "band_margin_m")
 TICK_ARRAYS = {"time": None, "distance": None, "bearing": None, "visible": None, "target_command": 2,
                "follower_command": 2, "follower_path": 3, "target_path": 3}  # name: width (None: one value a tick)
-
-
-def band_margin(episode: ServoEpisode, distance_band: float) -> float:
-    """m: how near the distance came to leaving the loss rule's band, the least over every tick (the losing one
-    included) of band x standoff - |distance - standoff|; at or under 0 the episode was lost by distance. A
-    success rate says whether an episode was kept; this says by how much, so two followers that keep the same
-    episodes can still be told apart."""
-    d = np.asarray(episode.distance)
-    return float(np.min(distance_band * episode.standoff - np.abs(d - episode.standoff))) if len(d) else float("nan")
 
 
 def episode_metrics(episode: ServoEpisode, distance_band: float, hfov_deg: float, wall_seconds: float) -> dict:
