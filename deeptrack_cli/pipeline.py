@@ -59,6 +59,18 @@ def track_estimate(track) -> TargetEstimate:
     return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), track.heading(), track.speed())
 
 
+def law_estimate(track, on_sighting: bool) -> TargetEstimate:
+    """What the follower law drives on: the track's (``track_estimate``), or with ``on_sighting`` the place of the
+    sighting the track took this frame with the track's heading and speed. A reading that is good on its own (the
+    pair network's, within 0.05 m in the empty room) lags nothing, where the track's place lags a target that
+    speeds up or turns; the motion comes from the track, as the network's own is poor (control/target_filter.py)."""
+    estimate = track_estimate(track)
+    if not (on_sighting and track.matched and track.last_place is not None):
+        return estimate
+    forward, left = track.last_place
+    return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), estimate.heading, estimate.speed)
+
+
 def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T, 2) where the target's track and (K, T, 2) where every other confirmed track will be at the planner's
     ``times``, in the map frame of the follower's ``pose``."""
@@ -115,10 +127,11 @@ class Pipeline:
 
     def __init__(self, limits: FollowerLimits, camera: CameraConfig, scan_reach: float, scan_bins: int,
                  planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True,
-                 tracker_kind: type[Tracker] = Tracker):
+                 tracker_kind: type[Tracker] = Tracker, law_on_sighting: bool = False):
         """``camera``: the follower's (its view, and where it sits: how near it sees the floor); ``tracker_kind``
-        the tracker's class (tracking/nearest.py's ``NearestSighting`` is the ablation without one)."""
-        self.tracker_kind = tracker_kind
+        the tracker's class (tracking/nearest.py's ``NearestSighting`` is the ablation without one);
+        ``law_on_sighting``: the law's feedback on the place of the target's newest sighting (``law_estimate``)."""
+        self.tracker_kind, self.law_on_sighting = tracker_kind, law_on_sighting
         hfov_deg = camera.hfov_deg
         self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
         self.drive = follower_drive(limits)
@@ -212,7 +225,8 @@ class Pipeline:
             aim = target.position()
         coasting = target.since_matched >= UNSEEN_HOLD  # its place is a guess: never back away from it
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
-        law = self.limits.clip(*follow(estimate, standoff, True))
+        law = self.limits.clip(*follow(estimate if doubted is not None else law_estimate(target, self.law_on_sighting),
+                                       standoff, True))
         if coasting:
             law[0] = max(law[0], 0.0)
         scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,

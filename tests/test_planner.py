@@ -250,9 +250,27 @@ def test_keeps_a_target_in_view_round_a_box():
     assert worst_out < 1.0
 
 
+def test_law_first_drives_the_law_in_the_open_and_the_cheapest_near_a_wall():
+    """In the open the law's command is driven as it is, whatever a lattice sequence would cost; where the law's
+    rollout comes within the clearance of a wall the planner's cheapest sequence is driven, and it keeps clear."""
+    planner = Planner(DRIVE, PlannerConfig(law_first=1))
+    target = turn_path(np.array([1.2, 0.3]), 0.0, 0.3, 0.3, planner.times)
+    law = np.array([0.23, 0.41])
+    open_plan = planner.plan(scene([0.0, 0.0, 0.0], target, law=law, standoff=1.5))
+    assert np.allclose(open_plan.command, law) and np.allclose(open_plan.sequence, [law, law])
+    assert not np.allclose(Planner(DRIVE).plan(scene([0.0, 0.0, 0.0], target, law=law, standoff=1.5)).command, law)
+    room = Room(2.0)  # the law drives fast at the wall 1.8 m ahead: within 3 s it would touch it
+    pose, fast = np.array([1.0, 0.2, math.pi / 2]), np.array([0.7, 0.0])
+    wall_target = np.broadcast_to([1.0, 1.7], (len(planner.times), 2))
+    near_plan = planner.plan(scene(pose, wall_target, room, velocity=fast, standoff=1.0, law=fast))
+    assert not np.allclose(near_plan.sequence, [fast, fast]) and not near_plan.collides
+    assert room.clearances(near_plan.path[:, :2]).min() >= DRIVE_RADIUS
+
+
 @pytest.mark.parametrize("change", [{"first_seconds": 0.5, "second_seconds": 1.0}, {"step_seconds": 0.0},
                                     {"first_turns": 0}, {"view_weight": -1.0}, {"band_share": 1.5},
-                                    {"second_step_seconds": 5.0}, {"clearance": math.nan}, {"first_speeds": 2.5}])
+                                    {"second_step_seconds": 5.0}, {"clearance": math.nan}, {"first_speeds": 2.5},
+                                    {"law_first": 2}, {"law_first": 1.0}])
 def test_config_refuses_values_out_of_range(change):
     with pytest.raises(ValueError, match="planner"):
         PlannerConfig(**change)

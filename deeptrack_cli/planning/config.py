@@ -44,6 +44,7 @@ class PlannerConfig:
     effort_weight: float = 0.05  # per (m/s)^2 and (rad/s)^2, a second
     change_weight: float = 0.5  # per (m/s)^2 and (rad/s)^2 of change from the command driven now
     collision_cost: float = 1.0e4  # a rollout that touches anything
+    law_first: int = 0  # 1: drive the law's command while its rollout meets nothing of the map's or the robots'
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -55,6 +56,8 @@ class PlannerConfig:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"planner {name} {getattr(self, name)} must be positive")
+        if self.law_first not in (0, 1) or not isinstance(self.law_first, int):
+            raise ValueError(f"planner law_first {self.law_first!r} is not 0 or 1 (1: the law first)")
         for name in ("first_speeds", "first_turns", "second_speeds", "second_turns"):
             value = getattr(self, name)
             if not isinstance(value, int) or not 1 <= value <= 41:
@@ -84,3 +87,10 @@ class PlannerConfig:
 # frame and makes it read the target behind it too near, so standing there costs as an obstacle's hiding does;
 # the truth sees through it (the expert kept 11 of 12 tuning episodes with this cost, 12 without: docs/worlds.md)
 DETECTOR_PLANNER = PlannerConfig(robot_hidden_weight=6.0)
+
+# today's pair network on the pipeline (policies/network_pipeline.py): in the open the law drives, its feedback on
+# the network's newest reading, and the planner takes over where the law's rollout meets a wall, an obstacle or
+# a robot. On the tuning seed's sustained turns (40 x 60 s of `circle` and of `figure8`) the planner's own
+# choice lost 3 and 1 by distance where the law lost none (docs/worlds.md)
+NETWORK_PLANNER = PlannerConfig(law_first=1)
+

@@ -15,6 +15,10 @@ predicted target is less sure, count less):
   ``collision_cost``, more the sooner it comes;
 - the effort (in ``point_costs``), and the change from the command driven now (``command_costs``).
 
+A planner that drives the law first (``law_first``) also keeps each point's ``hazard``: the part of its cost
+that comes from the map and the other robots (their clearances, touching them, the target hidden behind an
+obstacle or a robot); it keeps to the law's command while the law's rollout has none.
+
 Each rolled-out place is scored once however many sequences pass it (points.py: the lattice's
 first commands, the turns on the spot), and its cost gathered into every sequence's sum.
 """
@@ -49,6 +53,13 @@ class PointCosts:
     rate: np.ndarray
     touch: np.ndarray
     out: np.ndarray
+    hazard: np.ndarray | None = None  # the part of ``rate`` from the map and the other robots (with ``law_first``)
+
+    def hazards(self, index: np.ndarray) -> np.ndarray:
+        """(N,) whether any point of each sequence whose points ``index`` (N, T) names meets a hazard (the
+        module's text) or touches anything."""
+        touches = self.touch[index].any(axis=1)
+        return touches if self.hazard is None else touches | (self.hazard[index] > 0).any(axis=1)
 
     def part(self, block: Block, weights: np.ndarray, fade: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) the summed cost and (N,) the collision term of each column of ``block``, each point's cost weighted
@@ -90,6 +101,7 @@ def point_costs(config: PlannerConfig, scene: PlanScene, points: Points, layout:
     The terms are added at each point in one order (the effort, the target's, the map's, each robot's), so a
     point costs the same bit for bit wherever its sequence is scored."""
     rate = config.effort_weight * (points.v ** 2 + points.w ** 2)
+    hazard = np.zeros_like(rate) if config.law_first else None
     touch = np.zeros(layout.size, dtype=bool)
     out = np.zeros(layout.size, dtype=bool)
     room = scene.map if is_disc_room(scene.map) else None
@@ -98,12 +110,15 @@ def point_costs(config: PlannerConfig, scene: PlanScene, points: Points, layout:
     # (K, 2, P) from each other robot's predicted place to each point, at the point's time
     apart = points.q[None, :2] - _at_points(scene.others.transpose(0, 2, 1), layout) if len(scene.others) else None
     if scene.target is not None:
-        rate += _target_rate(config, scene, points, layout, floor, touch, out, apart)
+        rate += _target_rate(config, scene, points, layout, floor, touch, out, apart, hazard)
+    near = rate if hazard is None else hazard  # without ``law_first`` straight into the whole cost, as always
     if scene.map is not None:
-        _map_rate(config, scene, points, floor, rate, touch)
+        _map_rate(config, scene, points, floor, near, touch)
     if apart is not None:
-        _robot_rate(config, apart, rate, touch)
-    return PointCosts(rate, touch, out)
+        _robot_rate(config, apart, near, touch)
+    if hazard is not None:
+        rate += hazard
+    return PointCosts(rate, touch, out, hazard)
 
 
 def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray,
@@ -152,9 +167,11 @@ def _local_map(scene: PlanScene, reach: float):
 
 
 def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout: Layout, floor: _Map,
-                 touch: np.ndarray, out_of_view: np.ndarray, apart: np.ndarray | None) -> np.ndarray:
+                 touch: np.ndarray, out_of_view: np.ndarray, apart: np.ndarray | None,
+                 hazard: np.ndarray | None = None) -> np.ndarray:
     """(P,) the view's and the distance's cost per second at each point; marks in ``touch`` where the
-    follower would touch the target and in ``out_of_view`` where it would not have it in its field of view."""
+    follower would touch the target and in ``out_of_view`` where it would not have it in its field of view, and
+    adds to ``hazard`` (when given) the cost of the target hidden behind an obstacle or a robot."""
     target = _at_points(scene.target.T, layout)  # (2, P): its place at each point's time
     rel = target - points.q[:2]
     distance = np.hypot(rel[0], rel[1])
@@ -166,12 +183,13 @@ def _target_rate(config: PlannerConfig, scene: PlanScene, points: Points, layout
     rate = config.view_weight * (out + out ** 2) + config.bearing_weight * bearing ** 2 \
         + config.distance_weight * error ** 2
     rate += _step(config.band_weight, np.abs(error) > config.band_share * scene.distance_band)
+    hiding = rate if hazard is None else hazard  # with ``law_first`` a hazard (``point_costs`` adds it to the cost)
     if scene.map is not None:
         blocked = _hidden(scene, points, layout, floor, target, rel)
         if blocked is not None:
-            rate += _step(config.hidden_weight, blocked)
+            hiding += _step(config.hidden_weight, blocked)
     if apart is not None and config.robot_hidden_weight > 0:
-        rate += _step(config.robot_hidden_weight, _robots_hide(config, apart, rel))
+        hiding += _step(config.robot_hidden_weight, _robots_hide(config, apart, rel))
     touch |= distance < 2 * config.robot_radius + config.collision_margin
     out_of_view |= bearing > scene.half_fov
     return rate

@@ -137,6 +137,12 @@ class Planner:
         field = self._field(scene)
         cost, collides = self._lattice_costs(scene, sequences, layout, points, costs, field)
         turn_cost, turn_collides = self._turn_costs(scene, layout, points, costs, field)
+        if self.config.law_first and scene.law is not None:
+            held = len(self.sequences)  # the law's command held comes first after the lattice (``_sequences``)
+            if not costs.hazards(layout.lattice_index[held:held + 1])[0]:
+                self.previous = sequences[held].copy()
+                return Plan(sequences[held, 0].copy(), sequences[held].copy(),
+                            points.poses(layout.lattice_index[held]), float(cost[held]), False)
         best = int(np.argmin(cost))
         if len(turn_cost) and turn_cost.min() < cost[best]:
             k = int(np.argmin(turn_cost))

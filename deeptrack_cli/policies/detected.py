@@ -41,6 +41,7 @@ class DetectorFollowerPolicy(Policy):
     modes = frozenset({CONTINUOUS})
     needs_model = True
     uses_map = True
+    law_on_sighting = False  # the law's feedback on the track's place (the detector's own are coarser)
     tracker_kind: type[Tracker] = Tracker
 
     def __init__(self, context: PolicyContext):
@@ -56,7 +57,8 @@ class DetectorFollowerPolicy(Policy):
         """The pipeline with ``stored`` (the checkpoint's planner and tracker) under the run's --planner, --tracker."""
         self.pipeline = Pipeline(context.limits, context.camera, reach, bins,
                                  planner_config(context.planner, stored[0]),
-                                 tracker_config(context.tracker, stored[1]), self.uses_map, self.tracker_kind)
+                                 tracker_config(context.tracker, stored[1]), self.uses_map, self.tracker_kind,
+                                 self.law_on_sighting)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings
 

@@ -20,7 +20,7 @@ from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import load_pair_network
 from deeptrack_cli.pair_perception import PairPerceiver
 from deeptrack_cli.perception.record import Perception
-from deeptrack_cli.planning.config import PlannerConfig
+from deeptrack_cli.planning.config import NETWORK_PLANNER
 from deeptrack_cli.policies.base import Policy, PolicyContext, register
 from deeptrack_cli.policies.detected import DetectorFollowerPolicy
 from deeptrack_cli.tracking.config import NETWORK_TRACKER
@@ -30,10 +30,12 @@ from deeptrack_cli.tracking.config import NETWORK_TRACKER
 class NetworkFollowerPolicy(DetectorFollowerPolicy):
     """The pair network's reading through the tracker and the planner (the module's text)."""
 
+    law_on_sighting = True  # the network's reading is good on its own: the law's feedback on it
+
     def __init__(self, context: PolicyContext):
         Policy.__init__(self, context)
         predictor, gap_seconds, _ = self.load(context)
-        self._wheels_and_planner(context, FREE_RANGE_SCALE, FREE_RANGE_BINS, (PlannerConfig(), NETWORK_TRACKER))
+        self._wheels_and_planner(context, FREE_RANGE_SCALE, FREE_RANGE_BINS, (NETWORK_PLANNER, NETWORK_TRACKER))
         self.perceiver = PairPerceiver(predictor, gap_seconds, context.camera, self.bearings)
 
     @classmethod

@@ -139,5 +139,8 @@ class TargetChoice:
 DETECTOR_TRACKER = TrackerConfig(low_score=0.2)
 # the pair network follower's (policies/network_pipeline.py): its distance reading is within about 0.05 m in the
 # empty room, and a track held to the default 0.15 m + 5 % lagged the target by 0.2-0.3 m; with the readings' own
-# spread and a robot's brisker acceleration the distance kept 0.07 m off the standoff (tuning seed, empty, 6 x 30 s)
-NETWORK_TRACKER = TrackerConfig(range_m=0.05, range_fraction=0.02, accel=1.0)
+# spread the distance kept 0.08 m off the standoff (tuning seed, empty, 6 x 30 s). The law's feedback is on the
+# newest reading (NETWORK_PLANNER), so the track gives the target's motion: at the default acceleration, steadier
+# than at 1.0 m/s^2 (which kept the planner's distance 0.01 m nearer), the law kept all 40 of the tuning seed's
+# `circle` and `figure8` episodes (at 1.0: 40 and 39; docs/worlds.md)
+NETWORK_TRACKER = TrackerConfig(range_m=0.05, range_fraction=0.02)

@@ -215,6 +215,7 @@ class Track:
     matched: bool = True  # whether it took a sighting in the latest frame
     last_identity: int | None = None  # the identity of the last sighting it took (the truth's; None otherwise)
     last_box: Box | None = None  # px of the frame, the box of the last sighting it took (None: it gave none)
+    last_place: tuple[float, float] | None = None  # (forward, left) m where the last sighting it took saw it
 
     @classmethod
     def start(cls, track_id: int, sighting: Sighting, odometry: Odometry, config: TrackerConfig) -> Track:
@@ -230,7 +231,8 @@ class Track:
                                                *sighting_motions([sighting], odometry, config), MOTION)
             state, covariance = states[0], covariances[0]
         return cls(track_id, state, covariance, odometry, confirmed=config.confirm_hits <= 1,
-                   last_identity=sighting.identity, last_box=sighting.box)
+                   last_identity=sighting.identity, last_box=sighting.box,
+                   last_place=(sighting.forward, sighting.left))
 
     def count_match(self, sighting: Sighting, config: TrackerConfig) -> None:
         """Count a sighting this track took (its filter corrected with it: ``correct``)."""
@@ -240,6 +242,7 @@ class Track:
         self.confirmed = self.confirmed or self.hits >= config.confirm_hits
         self.last_identity = sighting.identity
         self.last_box = sighting.box
+        self.last_place = (sighting.forward, sighting.left)
 
     def position(self) -> np.ndarray:
         """(forward, left) m in the follower's current frame."""
