@@ -1,18 +1,20 @@
-"""The pipeline's doubt of a target reading taken through a nearer robot: its distance is not let come nearer than
-its track in the clear would be."""
+"""What the pipeline's law drives on: a target reading taken through a nearer robot is doubted (its distance is not
+let come nearer than its track in the clear would be), and the newest sighting's place where the law takes it."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import pytest
 
 from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
 from deeptrack_cli.envs.limits import FollowerLimits
-from deeptrack_cli.perception.record import DETECTOR, Perception, Sighting
-from deeptrack_cli.pipeline import Pipeline, covered
+from deeptrack_cli.perception.record import DETECTOR, TRUTH, Perception, Sighting
+from deeptrack_cli.pipeline import Pipeline, covered, law_estimate, track_estimate
 from deeptrack_cli.planning.config import DETECTOR_PLANNER
+from deeptrack_cli.tracking import Tracker
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
 
 CAMERA = CameraConfig(width=160, height=120, hfov_deg=60.0)
@@ -68,3 +70,23 @@ def test_a_target_read_near_through_a_nearer_robot_is_not_backed_off_from():
     assert min(d for d, _ in doubted[25:]) > 2.3
     assert min(v for _, v in doubted[22:]) >= 0.0
     assert abs(np.mean([d for d, _ in doubted[25:]]) - np.mean([d for d, _ in clear[25:]])) < 0.3
+
+
+def test_the_law_on_the_newest_sighting_takes_its_place_and_the_tracks_motion():
+    """With ``on_sighting`` the law's distance and bearing are the sighting the target's track took this frame
+    (a reading that lags nothing), its heading and speed the track's; without one this frame, or without the
+    setting, the track's own estimate."""
+    tracker = Tracker()
+    for k in range(20):  # a robot driving away at 0.3 m/s, 2 m ahead at first
+        tracker.step(Perception(0.1 * k, (Sighting(2.0 + 0.03 * k, 0.0, 0.9, TRUTH),)), (0.0, 0.0), 0.1)
+    jump = Sighting(3.2, 0.4, 0.9, TRUTH)  # the newest reading, ahead of where the track puts it
+    tracker.step(Perception(2.0, (jump,)), (0.0, 0.0), 0.1)
+    target = tracker.target
+    on_track, on_sighting = track_estimate(target), law_estimate(target, True)
+    assert on_sighting.distance == pytest.approx(math.hypot(3.2, 0.4))
+    assert on_sighting.bearing == pytest.approx(math.atan2(0.4, 3.2))
+    assert on_track.distance < on_sighting.distance - 0.1
+    assert (on_sighting.heading, on_sighting.speed) == (on_track.heading, on_track.speed)
+    assert law_estimate(target, False) == on_track
+    tracker.step(Perception(2.1, ()), (0.0, 0.0), 0.1)  # nothing seen: the track's guess
+    assert law_estimate(tracker.target, True) == track_estimate(tracker.target)
