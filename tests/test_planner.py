@@ -267,6 +267,21 @@ def test_law_first_drives_the_law_in_the_open_and_the_cheapest_near_a_wall():
     assert room.clearances(near_plan.path[:, :2]).min() >= DRIVE_RADIUS
 
 
+def test_law_first_in_the_open_is_the_whole_lattices_decision():
+    """In the open the law is driven without scoring the lattice, as the whole lattice decides with ``law_first``
+    (here in a room whose walls are too far to cost): the law where it keeps clear, and the same refusal of a law
+    that would drive into the target."""
+    target = turn_path(np.array([0.6, 0.0]), 0.0, 0.0, 0.0, Planner(DRIVE).times)  # standing 0.6 m ahead
+    for law in (np.array([0.0, 0.3]), np.array([0.5, 0.0])):  # turning on the spot; driving into it
+        open_plan = Planner(DRIVE, PlannerConfig(law_first=1)).plan(scene([0.0, 0.0, 0.0], target, law=law))
+        wall = Room(20.0)  # walls 10 m off: the same floor, scored by the whole lattice
+        room_plan = Planner(DRIVE, PlannerConfig(law_first=1)).plan(
+            scene([10.0, 10.0, 0.0], target + 10.0, wall, law=law))
+        keeps_clear = law[0] == 0.0
+        assert np.allclose(open_plan.command, law) == np.allclose(room_plan.command, law) == keeps_clear
+        assert math.isnan(open_plan.cost) == keeps_clear and not math.isnan(room_plan.cost)
+
+
 @pytest.mark.parametrize("change", [{"first_seconds": 0.5, "second_seconds": 1.0}, {"step_seconds": 0.0},
                                     {"first_turns": 0}, {"view_weight": -1.0}, {"band_share": 1.5},
                                     {"second_step_seconds": 5.0}, {"clearance": math.nan}, {"first_speeds": 2.5},

@@ -121,6 +121,22 @@ def point_costs(config: PlannerConfig, scene: PlanScene, points: Points, layout:
     return PointCosts(rate, touch, out, hazard)
 
 
+def open_floor(scene: PlanScene, reach: float) -> bool:
+    """Whether nothing of the map's or the other robots' can cost a point within ``reach`` of the follower: no
+    other robot, and no map or one with nothing in it there (a room's walls always count)."""
+    if len(scene.others):
+        return False
+    return scene.map is None or (not is_disc_room(scene.map) and not _local_map(scene, reach).obstacles)
+
+
+def touches_target(config: PlannerConfig, scene: PlanScene, places: np.ndarray) -> bool:
+    """Whether the follower at ``places`` (T, 2), one at each of the planner's times, would touch the target there."""
+    if scene.target is None:
+        return False
+    gaps = np.hypot(*(scene.target - places).T)
+    return bool((gaps < 2 * config.robot_radius + config.collision_margin).any())
+
+
 def lost_costs(config: PlannerConfig, scene: PlanScene, times: np.ndarray, steps: np.ndarray,
                out: np.ndarray) -> np.ndarray:
     """(N,) what each rollout costs for keeping the target out of view so long, counting the time it is out

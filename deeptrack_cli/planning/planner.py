@@ -27,9 +27,11 @@ from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.costs import (
     PointCosts,
     command_costs,
+    open_floor,
     point_costs,
     terminal_costs,
     terminal_reach,
+    touches_target,
 )
 from deeptrack_cli.planning.geodesic import GeodesicField, ViewField
 from deeptrack_cli.planning.points import REAL, Block, Layout, Points, TurnShape, integrate, layout, ramp
@@ -131,6 +133,10 @@ class Planner:
         scene = dataclasses.replace(scene, pose=np.asarray(scene.pose, REAL), velocity=np.asarray(scene.velocity, REAL),
                                     target=None if scene.target is None else np.asarray(scene.target, REAL),
                                     others=np.asarray(scene.others, REAL))
+        if self.config.law_first and scene.law is not None and open_floor(scene, self.reach):
+            plan = self._law_in_the_open(scene)
+            if plan is not None:
+                return plan
         sequences, layout = self._sequences(scene.law)
         points = self._roll(scene, sequences, layout)
         costs = point_costs(self.config, scene, points, layout, self.reach)
@@ -152,6 +158,17 @@ class Planner:
         self.previous = sequences[best].copy()
         return Plan(sequences[best, 0].copy(), sequences[best].copy(), points.poses(layout.lattice_index[best]),
                     float(cost[best]), bool(collides.all() and turn_collides.all()))
+
+    def _law_in_the_open(self, scene: PlanScene) -> Plan | None:
+        """The law's command held, when nothing but the target is near (``open_floor``) and its rollout does not
+        touch the target: what ``law_first`` drives there, without scoring the lattice (its cost is not
+        summed: NaN). None: the whole lattice decides."""
+        held = self._held(scene.law)
+        poses, _ = self.rollout(scene.pose[None], scene.velocity[None], held[:1, :], self.times, self.steps)
+        if touches_target(self.config, scene, poses[0, :, :2]):
+            return None
+        self.previous = held.copy()
+        return Plan(held[0].copy(), held, poses[0], math.nan, False)
 
     def _sequences(self, law: np.ndarray | None) -> tuple[np.ndarray, Layout]:
         """(N, 2, 2) the lattice, then the law's command held and the last tick's choice; their points' layout."""

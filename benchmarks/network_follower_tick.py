@@ -1,0 +1,76 @@
+"""The network follower's own compute per frame on one core: the pair network, then the tracker and the planner.
+
+    python benchmarks/network_follower_tick.py                        # circle, 3 x 60 s, seed 1000, one thread
+    python benchmarks/network_follower_tick.py --scenario uniform --world single
+
+Runs ``network-follower`` (models/follower.pt through the pipeline) in the simulator and times each of its
+``act`` calls (the frame kept, the pair network, the OpenCV detector, the tracker, the planner), and apart the
+perceiving and the tracking with planning. The simulator's own time is not counted. Prints the median, 95th
+percentile and mean per frame. The issue's goal: at most 10 ms a tick on one core at 160x120.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from deeptrack_cli.configs.track import TrackConfig
+from deeptrack_cli.envs.rollout import episode_steps
+from deeptrack_cli.policies import make_policy
+from deeptrack_cli.track.modes import track_mode
+from deeptrack_cli.track.scene import scene_config
+
+
+def timed(owner, name: str, into: list[float]) -> None:
+    """Replaces ``owner.name`` by a wrapper that appends each call's seconds to ``into``."""
+    inner = getattr(owner, name)
+
+    def wrapper(*args, **kwargs):
+        started = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            into.append(time.perf_counter() - started)
+    setattr(owner, name, wrapper)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", default="models/follower.pt")
+    parser.add_argument("--scenario", default="circle")
+    parser.add_argument("--world", default="empty")
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    config = TrackConfig(mode="continuous", scenario=args.scenario, world=args.world, policies=["network-follower"],
+                         model=args.model, episodes=args.episodes, seconds=args.seconds, seed=args.seed, workers=1)
+    mode = track_mode(config, scene_config(None, config.model, config.mode))
+    policy = make_policy("network-follower", mode.context())
+    whole, perceive, plan = [], [], []
+    timed(policy, "act", whole)
+    timed(policy.perceiver, "perceive", perceive)
+    timed(policy.pipeline, "step", plan)
+    env = mode.environment(None)
+    for episode in range(args.episodes):
+        for _ in episode_steps(env, policy, episode=episode):
+            pass
+    figures = {name: {"median_ms": 1000 * float(np.median(values)), "p95_ms": 1000 * float(np.percentile(values, 95)),
+                      "mean_ms": 1000 * float(np.mean(values))}
+               for name, values in (("act", whole), ("perceive", perceive), ("track_and_plan", plan))}
+    for name, row in figures.items():
+        print(f"{name:<15} median {row['median_ms']:.2f} ms, p95 {row['p95_ms']:.2f} ms, mean {row['mean_ms']:.2f} ms")
+    print(f"{len(whole)} frames, {args.episodes} episodes of {args.scenario} in {args.world} (seed {args.seed}), "
+          f"{args.threads} thread(s)")
+    print(json.dumps({"scenario": args.scenario, "world": args.world, "seed": args.seed, "frames": len(whole),
+                      "threads": args.threads, **figures}))
+
+
+if __name__ == "__main__":
+    main()
