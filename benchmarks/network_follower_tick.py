@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
 import torch
 
 from deeptrack_cli.configs.track import TrackConfig
@@ -23,6 +24,10 @@ from deeptrack_cli.envs.rollout import episode_steps
 from deeptrack_cli.policies import make_policy
 from deeptrack_cli.track.modes import track_mode
 from deeptrack_cli.track.scene import scene_config
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _measure import frame_figures  # noqa: E402
+from _options import add_frame_timing_options  # noqa: E402
 
 
 def timed(owner, name: str, into: list[float]) -> None:
@@ -40,13 +45,8 @@ def timed(owner, name: str, into: list[float]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--model", default="models/follower.pt")
+    add_frame_timing_options(parser, "models/follower.pt", "empty")
     parser.add_argument("--scenario", default="circle")
-    parser.add_argument("--world", default="empty")
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--seconds", type=float, default=60.0)
-    parser.add_argument("--seed", type=int, default=1000)
-    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     config = TrackConfig(mode="continuous", scenario=args.scenario, world=args.world, policies=["network-follower"],
@@ -61,11 +61,7 @@ def main() -> None:
     for episode in range(args.episodes):
         for _ in episode_steps(env, policy, episode=episode):
             pass
-    figures = {name: {"median_ms": 1000 * float(np.median(values)), "p95_ms": 1000 * float(np.percentile(values, 95)),
-                      "mean_ms": 1000 * float(np.mean(values))}
-               for name, values in (("act", whole), ("perceive", perceive), ("track_and_plan", plan))}
-    for name, row in figures.items():
-        print(f"{name:<15} median {row['median_ms']:.2f} ms, p95 {row['p95_ms']:.2f} ms, mean {row['mean_ms']:.2f} ms")
+    figures = frame_figures({"act": whole, "perceive": perceive, "track_and_plan": plan})
     print(f"{len(whole)} frames, {args.episodes} episodes of {args.scenario} in {args.world} (seed {args.seed}), "
           f"{args.threads} thread(s)")
     print(json.dumps({"scenario": args.scenario, "world": args.world, "seed": args.seed, "frames": len(whole),

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -24,15 +26,14 @@ import deeptrack_cli  # noqa: F401  (registers the environment)
 from deeptrack_cli import Follower
 from deeptrack_cli.tracking.config import TargetChoice
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _measure import frame_figures  # noqa: E402
+from _options import add_frame_timing_options  # noqa: E402
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--model", default="models/detector.pt")
-    parser.add_argument("--world", default="ambiguous")
-    parser.add_argument("--episodes", type=int, default=3)
-    parser.add_argument("--seconds", type=float, default=60.0)
-    parser.add_argument("--seed", type=int, default=1000)
-    parser.add_argument("--threads", type=int, default=1)
+    add_frame_timing_options(parser, "models/detector.pt", "ambiguous")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     env = gym.make("deeptrack/Follow-v0", world=args.world, image_size="160x120", seconds=args.seconds,
@@ -54,11 +55,7 @@ def main() -> None:
             done = terminated or truncated
         lost += env.unwrapped.episode.lost_reason is not None
     env.close()
-    figures = {name: {"median_ms": 1000 * float(np.median(values)), "p95_ms": 1000 * float(np.percentile(values, 95)),
-                      "mean_ms": 1000 * float(np.mean(values))}
-               for name, values in (("act", whole), ("perceive", perceive), ("track_and_plan", plan))}
-    for name, row in figures.items():
-        print(f"{name:<15} median {row['median_ms']:.2f} ms, p95 {row['p95_ms']:.2f} ms, mean {row['mean_ms']:.2f} ms")
+    figures = frame_figures({"act": whole, "perceive": perceive, "track_and_plan": plan})
     print(f"{len(whole)} frames, {args.episodes} episodes of {args.world} (seed {args.seed}), {lost} lost, "
           f"{args.threads} thread(s)")
     print(json.dumps({"world": args.world, "seed": args.seed, "frames": len(whole), "threads": args.threads,

@@ -59,12 +59,12 @@ def track_estimate(track) -> TargetEstimate:
     return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), track.heading(), track.speed())
 
 
-def law_estimate(track, on_sighting: bool) -> TargetEstimate:
-    """What the follower law drives on: the track's (``track_estimate``), or with ``on_sighting`` the place of the
-    sighting the track took this frame with the track's heading and speed. A reading that is good on its own (the
-    pair network's, within 0.05 m in the empty room) lags nothing, where the track's place lags a target that
-    speeds up or turns; the motion comes from the track, as the network's own is poor (control/target_filter.py)."""
-    estimate = track_estimate(track)
+def law_estimate(track, estimate: TargetEstimate, on_sighting: bool) -> TargetEstimate:
+    """What the follower law drives on: the track's ``estimate`` (``track_estimate``), or with ``on_sighting`` the
+    place of the sighting the track took this frame with the track's heading and speed. A reading that is good on
+    its own (the pair network's, within 0.05 m in the empty room) lags nothing, where the track's place lags a
+    target that speeds up or turns; the motion comes from the track, as the network's own is poor
+    (control/target_filter.py)."""
     if not (on_sighting and track.matched and track.last_place is not None):
         return estimate
     forward, left = track.last_place
@@ -225,8 +225,8 @@ class Pipeline:
             aim = target.position()
         coasting = target.since_matched >= UNSEEN_HOLD  # its place is a guess: never back away from it
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
-        law = self.limits.clip(*follow(estimate if doubted is not None else law_estimate(target, self.law_on_sighting),
-                                       standoff, True))
+        driven = estimate if doubted is not None else law_estimate(target, estimate, self.law_on_sighting)
+        law = self.limits.clip(*follow(driven, standoff, True))
         if coasting:
             law[0] = max(law[0], 0.0)
         scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,

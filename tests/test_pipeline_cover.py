@@ -82,11 +82,12 @@ def test_the_law_on_the_newest_sighting_takes_its_place_and_the_tracks_motion():
     jump = Sighting(3.2, 0.4, 0.9, TRUTH)  # the newest reading, ahead of where the track puts it
     tracker.step(Perception(2.0, (jump,)), (0.0, 0.0), 0.1)
     target = tracker.target
-    on_track, on_sighting = track_estimate(target), law_estimate(target, True)
+    on_track = track_estimate(target)
+    on_sighting = law_estimate(target, on_track, True)
     assert on_sighting.distance == pytest.approx(math.hypot(3.2, 0.4))
     assert on_sighting.bearing == pytest.approx(math.atan2(0.4, 3.2))
     assert on_track.distance < on_sighting.distance - 0.1
     assert (on_sighting.heading, on_sighting.speed) == (on_track.heading, on_track.speed)
-    assert law_estimate(target, False) == on_track
+    assert law_estimate(target, on_track, False) == on_track
     tracker.step(Perception(2.1, ()), (0.0, 0.0), 0.1)  # nothing seen: the track's guess
-    assert law_estimate(tracker.target, True) == track_estimate(tracker.target)
+    assert law_estimate(tracker.target, track_estimate(tracker.target), True) == track_estimate(tracker.target)
