@@ -15,10 +15,11 @@ def add_backend_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_frame_timing_options(parser: argparse.ArgumentParser, model: str, world: str) -> None:
-    """--model, --world, --episodes, --seconds, --seed and --threads of a benchmark that times a follower's frames
-    in a few tuning-seed episodes on one core."""
+    """--model, --world, --scenario, --episodes, --seconds, --seed and --threads of a benchmark that times a
+    follower's frames in a few tuning-seed episodes on one core."""
     parser.add_argument("--model", default=model)
     parser.add_argument("--world", default=world)
+    parser.add_argument("--scenario", default="uniform", help="what the target does (the environment's scenarios)")
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=1000)

@@ -2,7 +2,7 @@
 
     python benchmarks/follower_latency.py --model models/follower.pt
 
-Times `Follower.act` on 160x120 frames (resize, the network, the law), and the network alone,
+Times `Follower.act` on 160x120 frames (the network, the tracker, the planner), and the network alone,
 with 1 and with all threads, fp32 and bf16 autocast; prints the median and 95th percentile.
 """
 
@@ -47,7 +47,7 @@ def main() -> None:
             runtime = pick_runtime(precision, threads)
             predictor = PairPredictor(model_from_checkpoint(checkpoint), runtime)
             network = timed(lambda predictor=predictor: predictor(frames[0], frames[1], own), args.repeats)
-            follower = Follower(predictor, gap_seconds=0.5, standoff=2.0)
+            follower = Follower.on_pair_network(predictor, gap_seconds=0.5, standoff=2.0)
             clock = iter(range(10**9))
             act = timed(lambda follower=follower, clock=clock: follower.act(frames[next(clock) % 8],
                                                                             0.1 * next(clock), own), args.repeats)

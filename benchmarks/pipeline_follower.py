@@ -1,11 +1,11 @@
-"""The pipeline follower's own compute per frame on one core: the detector, then the tracker and the planner.
+"""The follower's own compute per frame on one core through the API: the perceiver, then the tracker and the planner.
 
-    python benchmarks/pipeline_follower.py                       # ambiguous, 3 x 60 s, seed 1000, one thread
-    python benchmarks/pipeline_follower.py --world single --episodes 5
+    python benchmarks/pipeline_follower.py                       # the detector, ambiguous, 3 x 60 s, seed 1000
+    python benchmarks/pipeline_follower.py --model models/follower.pt --world empty --scenario circle
 
-Drives the simulator's follower through the API (`Follower.load(models/detector.pt)`: frames in,
-(v, w) out) in a drawn world and times each `act` (resize, detector, tracker, planner on its own
-scan map), and apart the perceiving and the tracking with planning. The simulator's own time is
+Drives the simulator's follower through the API (`Follower.load(<checkpoint>)`: frames in, (v, w)
+out) in a world and times each `act` (the detector or the pair network, the tracker, the planner on
+its own scan map), and apart the perceiving and the tracking with planning. The simulator's own time is
 not counted. Prints the median, 95th percentile and mean per frame. The issue's goal: at most
 10 ms a tick on one core at 160x120.
 """
@@ -36,14 +36,15 @@ def main() -> None:
     add_frame_timing_options(parser, "models/detector.pt", "ambiguous")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    env = gym.make("deeptrack/Follow-v0", world=args.world, image_size="160x120", seconds=args.seconds,
-                   seed=args.seed)
+    env = gym.make("deeptrack/Follow-v0", world=args.world, scenario=args.scenario, image_size="160x120",
+                   seconds=args.seconds, seed=args.seed)
     whole, perceive, plan, lost = [], [], [], 0
     for episode in range(args.episodes):
         observation, _ = env.reset(options={"episode": episode})
         task = env.unwrapped.task
         follower = Follower.load(args.model, standoff=task["standoff"])
-        follower.reset(TargetChoice(box=task["target_box"]) if task["target_box"] else None)
+        box = task["target_box"] if follower.size is not None else None  # a pair network reads its target alone
+        follower.reset(TargetChoice(box=box) if box else None)
         done = False
         while not done:
             started = time.perf_counter()
@@ -56,10 +57,10 @@ def main() -> None:
         lost += env.unwrapped.episode.lost_reason is not None
     env.close()
     figures = frame_figures({"act": whole, "perceive": perceive, "track_and_plan": plan})
-    print(f"{len(whole)} frames, {args.episodes} episodes of {args.world} (seed {args.seed}), {lost} lost, "
-          f"{args.threads} thread(s)")
-    print(json.dumps({"world": args.world, "seed": args.seed, "frames": len(whole), "threads": args.threads,
-                      **figures}))
+    print(f"{args.model}: {len(whole)} frames, {args.episodes} episodes of {args.scenario} in {args.world} "
+          f"(seed {args.seed}), {lost} lost, {args.threads} thread(s)")
+    print(json.dumps({"model": args.model, "world": args.world, "scenario": args.scenario, "seed": args.seed,
+                      "frames": len(whole), "threads": args.threads, **figures}))
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """What a follower on a robot is given each call, checked: one ``ValueError`` naming the problem and the fix.
 
-Both followers of the API (``follower.py``: the pair network's; ``pipeline_follower.py``: the
-detector's pipeline) take the same frames, times, own velocities and standoff, and refuse the
-same bad ones in the same words, before anything they keep is touched.
+The follower of the API (``follower.py``), on a pair network or a robot detector alike, takes
+these frames, times, own velocities, scans and standoff, and refuses the bad ones in these words
+before anything it keeps is touched.
 """
 
 from __future__ import annotations
@@ -75,10 +75,11 @@ def _floats(value, name: str, wanted: str) -> np.ndarray:
         raise ValueError(f"{name} must be {wanted}, got {value!r:.80}") from None
 
 
-def checked_free_range(free_range) -> np.ndarray:
-    scan = _floats(free_range, "free_range", f"{FREE_RANGE_BINS} numbers (m)")
-    if scan.shape != (FREE_RANGE_BINS,):
-        raise ValueError(f"free_range must be {FREE_RANGE_BINS} ranges in m, left to right, got shape {scan.shape}")
+def checked_free_range(free_range, bins: int = FREE_RANGE_BINS) -> np.ndarray:
+    """``bins`` ranges in m, left to right, finite and not negative."""
+    scan = _floats(free_range, "free_range", f"{bins} numbers (m)")
+    if scan.shape != (bins,):
+        raise ValueError(f"free_range must be {bins} ranges in m, left to right, got shape {scan.shape}")
     if not np.isfinite(scan).all() or (scan < 0).any():
         raise ValueError(f"free_range must be finite and not negative, got {scan.tolist()}")
     return scan

@@ -7,7 +7,7 @@ gives a ``Perception`` with the network's one robot (its place, scored by the ne
 the target is in view; its heading and velocity stay in ``reading``), every robot the OpenCV detector finds
 (weak sightings: they keep a robot's track but start none, vision/detection.py), and the free floor where
 the network reads it (its free-range head) or a scan is given. ``Follower`` (follower.py) and the
-``network-follower`` policy read it.
+``follower`` policies read it.
 """
 
 from __future__ import annotations
@@ -30,9 +30,10 @@ from deeptrack_cli.configs.network import (
 from deeptrack_cli.configs.sim import MIN_IMAGE_HEIGHT, MIN_IMAGE_WIDTH, CameraConfig
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.perception.record import NETWORK, FreeFloor, Perception, Sighting
-from deeptrack_cli.vision.detection import opencv_sightings
+from deeptrack_cli.vision.detection import every_robot
 
 GAP_TOLERANCE = 0.9  # the pair's frames must be at least this fraction of the trained gap apart
+MIN_FRAME_SIDE = 2  # px: a frame's band of rows and columns must survive the resize
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,6 +76,29 @@ class PairPerceiver:
     def reset(self) -> None:
         self.frames: deque[tuple[float, np.ndarray, np.ndarray]] = deque()  # (t, prepared frame, own velocity)
         self.reading: NetworkReading | None = None
+
+    @property
+    def takes_hint(self) -> bool:
+        """Whether the network is told where the target should be (``train --target-hint``)."""
+        return self.predictor.takes_hint
+
+    def snapshot(self) -> tuple:
+        """What ``perceive`` changes, to ``restore`` after a refused call."""
+        return self.frames.copy(), self.reading, self.predictor.seconds
+
+    def restore(self, saved: tuple) -> None:
+        frames, self.reading, self.predictor.seconds = saved
+        self.frames = frames.copy()
+
+    def checked(self, frame: np.ndarray) -> np.ndarray:
+        """``frame`` if its band of rows the network reads keeps at least ``MIN_FRAME_SIDE`` rows, else a
+        ``ValueError``."""
+        low, high = self.predictor.input_rows
+        rows = round(high * frame.shape[0]) - round(low * frame.shape[0])
+        if min(rows, frame.shape[1]) < MIN_FRAME_SIDE:
+            raise ValueError(f"frame of shape {frame.shape} is too small (its band of rows {low}..{high} keeps "
+                             f"{rows} rows); send the camera's frame, at least {MIN_FRAME_SIDE}x{MIN_FRAME_SIDE}")
+        return frame
 
     def perceive(self, frame: np.ndarray, t: float, own_now: np.ndarray, expected: np.ndarray | None = None,
                  scan: np.ndarray | None = None) -> Perception | None:
@@ -123,4 +147,4 @@ class PairPerceiver:
         height, width = frame.shape[:2]
         if self.camera is None or width < MIN_IMAGE_WIDTH or height < MIN_IMAGE_HEIGHT:
             return ()
-        return opencv_sightings(frame, dataclasses.replace(self.camera, width=width, height=height))
+        return every_robot(frame, dataclasses.replace(self.camera, width=width, height=height))

@@ -23,8 +23,7 @@ from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.envs.floor_view import nearest_floor
 from deeptrack_cli.envs.free_range import bin_bearings
 from deeptrack_cli.envs.limits import FollowerLimits
-from deeptrack_cli.model.detector import RobotDetector, answer, decode, free_floor_ranges
-from deeptrack_cli.perception.record import FreeFloor, Perception
+from deeptrack_cli.perception.record import Perception
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.planner import Plan, Planner
 from deeptrack_cli.planning.scan_map import ScanMap
@@ -71,6 +70,16 @@ def law_estimate(track, estimate: TargetEstimate, on_sighting: bool) -> TargetEs
     return TargetEstimate(math.hypot(forward, left), math.atan2(left, forward), estimate.heading, estimate.speed)
 
 
+def target_hint(tracker: Tracker) -> np.ndarray:
+    """Where the target's track put it at the last frame, [distance, bearing, 1], for a network that takes a target
+    hint (``train --target-hint``); zeros while there is no target's track."""
+    target = tracker.target
+    if target is None:
+        return np.zeros(3, np.float32)
+    forward, left = target.position()
+    return np.array([np.hypot(forward, left), np.arctan2(left, forward), 1.0], np.float32)
+
+
 def tracked_futures(tracker: Tracker, target, times: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(T, 2) where the target's track and (K, T, 2) where every other confirmed track will be at the planner's
     ``times``, in the map frame of the follower's ``pose``."""
@@ -100,19 +109,6 @@ def lifted(path: np.ndarray, clear_path: np.ndarray, eye: np.ndarray) -> np.ndar
     return eye + rel * (np.maximum(distance, farther) / distance)[:, None]
 
 
-def detected(model: RobotDetector, image: np.ndarray, before: np.ndarray | None, now: float, threshold: float,
-             bearings: np.ndarray) -> Perception:
-    """The detector's record of one RGB frame (H, W, 3) uint8 at the detector's size: every robot scored at least
-    ``threshold`` and the free floor along ``bearings``; a two-frame detector also reads ``before`` (the frame
-    itself again when there is none yet)."""
-    images = image
-    if model.config.frames == 2:
-        images = np.concatenate([image, image if before is None else before], axis=2)
-    outputs = answer(model, images[None])
-    robots = decode(outputs, model.config, threshold=threshold)[0]
-    return Perception(now, robots, FreeFloor(bearings, free_floor_ranges(outputs, model.config)[0]))
-
-
 @dataclass(frozen=True)
 class Answer:
     """One frame's decision: the command, where the target's track puts it (None: no target yet) and a note."""
@@ -127,12 +123,14 @@ class Pipeline:
 
     def __init__(self, limits: FollowerLimits, camera: CameraConfig, scan_reach: float, scan_bins: int,
                  planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True,
-                 tracker_kind: type[Tracker] = Tracker, law_on_sighting: bool = False):
+                 tracker_kind: type[Tracker] = Tracker, law_on_sighting: bool = False, feed_forward: bool = True):
         """``camera``: the follower's (its view, and where it sits: how near it sees the floor); ``tracker_kind``
         the tracker's class (tracking/nearest.py's ``NearestSighting`` is the ablation without one);
-        ``law_on_sighting``: the law's feedback on the place of the target's newest sighting (``law_estimate``)."""
-        self.tracker_kind, self.law_on_sighting = tracker_kind, law_on_sighting
+        ``law_on_sighting``: the law's feedback on the place of the target's newest sighting (``law_estimate``);
+        ``feed_forward=False``: the law without the target's velocity (the ablation of Deep-Track's idea)."""
+        self.tracker_kind, self.law_on_sighting, self.feed_forward = tracker_kind, law_on_sighting, feed_forward
         hfov_deg = camera.hfov_deg
+        self.camera = camera
         self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
         self.drive = follower_drive(limits)
         self.planner = Planner(self.drive, planner)
@@ -158,15 +156,16 @@ class Pipeline:
         self.covered_at = -math.inf  # s, when another robot last covered the target
 
     def snapshot(self) -> tuple:
-        """Everything ``step`` changes, to ``restore`` after a refused call."""
-        return (copy.deepcopy(self.tracker), self.map.points.copy(), self.map.times.copy(), self.planner.previous,
-                self.planner.field, self.planner.view, self.last_time, self.out_of_view, self.first_distance,
-                self.last_plan, self.clear, self.covered_at)
+        """Everything ``step`` changes, to ``restore`` after a refused call (the tracker and the target's track in
+        the clear copied together: the track shares the tracker's odometry)."""
+        return (copy.deepcopy((self.tracker, self.clear)), self.map.points.copy(), self.map.times.copy(),
+                self.planner.previous, self.planner.field, self.planner.view, self.last_time, self.out_of_view,
+                self.first_distance, self.last_plan, self.covered_at)
 
     def restore(self, saved: tuple) -> None:
-        (self.tracker, self.map.points, self.map.times, self.planner.previous, self.planner.field,
-         self.planner.view, self.last_time, self.out_of_view, self.first_distance, self.last_plan, self.clear,
-         self.covered_at) = saved
+        ((self.tracker, self.clear), self.map.points, self.map.times, self.planner.previous, self.planner.field,
+         self.planner.view, self.last_time, self.out_of_view, self.first_distance, self.last_plan,
+         self.covered_at) = copy.deepcopy(saved[0]), *saved[1:]
 
     def _doubted(self, target, perception: Perception, now: float):
         """While another robot covers the target (``covered``) and ``COVER_HOLD`` after, for at most
@@ -226,7 +225,7 @@ class Pipeline:
         coasting = target.since_matched >= UNSEEN_HOLD  # its place is a guess: never back away from it
         self.out_of_view = self.out_of_view + dt if abs(estimate.bearing) > self.half_fov else 0.0
         driven = estimate if doubted is not None else law_estimate(target, estimate, self.law_on_sighting)
-        law = self.limits.clip(*follow(driven, standoff, True))
+        law = self.limits.clip(*follow(driven, standoff, self.feed_forward))
         if coasting:
             law[0] = max(law[0], 0.0)
         scene = PlanScene(pose, own, standoff, distance_band, self.half_fov, target_path, others,

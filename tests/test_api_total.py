@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 import deeptrack_cli  # noqa: F401  (registers the environments)
 from deeptrack_cli.cli.main import app
-from deeptrack_cli.follower import Follower, FollowerState
+from deeptrack_cli.follower import Follower
 from deeptrack_cli.model.checkpoint import load_checkpoint
 from tests.conftest import TINY_H, TINY_W
 from tests.test_follower_input import GOOD, running_follower
@@ -178,11 +178,11 @@ def test_a_path_that_is_no_name_is_refused():
 ])
 def test_a_huge_number_in_act_is_a_value_error_and_changes_nothing(argument, call):
     follower = running_follower()
-    before = FollowerState.of(follower)
+    before = follower.state_digest()
     with pytest.raises(ValueError, match=argument) as raised:
         call(follower)
     assert "too large" in str(raised.value)
-    assert FollowerState.of(follower).same_as(before)
+    assert follower.state_digest() == before
 
 
 # --- point 7: the environment ----------------------------------------------------------------------

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.presets import preset_config
-from deeptrack_cli.control.law import TargetEstimate, follow
+from deeptrack_cli.control.law import SEARCH_TURN, TargetEstimate, follow
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.network import (
     CLASS_LOGITS,
@@ -107,17 +107,21 @@ def test_the_follower_drives_the_experts_law_on_what_it_reads():
     from deeptrack_cli.follower import Follower
 
     predictor = FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1])
-    follower = Follower(predictor, gap_seconds=0.5, standoff=2.0)
+    follower = Follower.on_pair_network(predictor, gap_seconds=0.5, standoff=2.0)
     frames = [np.full((30, 40, 3), k, np.uint8) for k in range(7)]
     answers = [follower.act(frame, 0.1 * k, own_velocity=(0.1 * k, 0.0)) for k, frame in enumerate(frames)]
     assert answers[:5] == [(0.0, 0.0)] * 5  # until a frame 0.5 s old exists it stands still
-    expected = follow(TargetEstimate(2.2, 0.1, 0.2, 0.3), 2.0)
-    assert answers[5] == pytest.approx(expected)
+    target = follower.tracker.target  # the track that started on the network's first confident reading
+    assert target is not None and target.hits == 2
+    # on open floor the planner drives the law: feedback on the network's reading of the place, feed-forward
+    # from the track's motion (its first sighting had none; the second, seen while driving, gives it one)
+    assert answers[5] == pytest.approx(follow(TargetEstimate(2.2, 0.1, 0.0, 0.0), 2.0))
+    assert answers[6] == pytest.approx(follow(TargetEstimate(2.2, 0.1, target.heading(), target.speed()), 2.0))
     # the own velocity fed to the network: the mean of what was driven between the two frames
     assert predictor.calls[0][0] == pytest.approx(np.mean([0.1 * k for k in range(1, 6)]))
-    blind = Follower(FixedPredictor([2.0, -0.2, 0.0], [0.3, 0.0], visible_logit=-5.0), 0.5, standoff=2.0)
-    blind.last_bearing = -0.2
-    assert [blind.act(f, 0.1 * k) for k, f in enumerate(frames)][-1] == (0.0, -0.4)  # search to the right
+    blind = Follower.on_pair_network(FixedPredictor([2.0, -0.2, 0.0], [0.3, 0.0], visible_logit=-5.0), 0.5, None,
+                                     standoff=2.0)
+    assert [blind.act(f, 0.1 * k) for k, f in enumerate(frames)][-1] == (0.0, SEARCH_TURN)  # no target: it looks
 
 
 def test_the_api_runs_on_frames_without_a_simulator(tiny_follower):
@@ -128,7 +132,7 @@ def test_the_api_runs_on_frames_without_a_simulator(tiny_follower):
     answers = [follower.act(rng.integers(0, 255, (120, 160, 3), dtype=np.uint8), 0.1 * k) for k in range(8)]
     assert answers[0] == (0.0, 0.0)
     assert all(isinstance(v, float) and isinstance(w, float) for v, w in answers)
-    assert follower.reading is not None and 0.0 <= follower.reading.visible <= 1.0
+    assert follower.perceiver.reading is not None and 0.0 <= follower.perceiver.reading.visible <= 1.0
 
 
 def test_the_follower_policy_runs_in_the_continuous_loop(tiny_follower, tmp_path):
@@ -210,49 +214,18 @@ def test_evaluate_reports_the_heads_on_a_continuous_dataset(tiny_follower, tiny_
     assert (tmp_path / "s.png").stat().st_size > 1000
 
 
-def _relative(follower_pose, target_pose):
-    dx, dy = target_pose[0] - follower_pose[0], target_pose[1] - follower_pose[1]
-    c, s = math.cos(follower_pose[2]), math.sin(follower_pose[2])
-    forward, left = c * dx + s * dy, -s * dx + c * dy
-    heading = (target_pose[2] - follower_pose[2] + math.pi) % (2 * math.pi) - math.pi
-    return math.hypot(forward, left), math.atan2(left, forward), heading
-
-
-def test_the_filter_finds_a_turning_targets_heading_from_its_positions():
-    """Readings with the right position but a wrong (zero) heading: the track of positions in the
-    odometry frame, on a coordinated turn, gives the true heading and speed back."""
-    from deeptrack_cli.control.target_filter import TargetFilter, drive_arc
-
-    dt, own = 0.1, np.array([0.2, -0.05])
-    follower, target = np.zeros(3), np.array([2.0, 0.3, 0.4])
-    kalman = TargetFilter()
-    errors = []
-    for tick in range(150):
-        if tick:
-            follower = drive_arc(follower, *own, dt)
-            target = drive_arc(target, 0.3, 0.3, dt)
-            kalman.predict(own, dt)
-        d, b, heading = _relative(follower, target)
-        kalman.update(TargetEstimate(d, b, 0.0, 0.3), turn_rate=0.3)
-        estimate = kalman.estimate()
-        errors.append((estimate.distance - d, estimate.bearing - b, estimate.heading - heading, estimate.speed - 0.3))
-    late = np.abs(np.array(errors[-50:]))
-    assert late[:, 0].max() < 0.01 and late[:, 1].max() < math.radians(0.5)
-    assert late[:, 2].max() < math.radians(2.0)  # the readings said 0; the truth sweeps through tens of degrees
-    assert late[:, 3].max() < 0.02
-    assert abs(errors[0][2]) > math.radians(10)  # at the start it only had the wrong reading
-
-
 def test_the_unfiltered_follower_drives_each_reading_as_it_comes():
-    from deeptrack_cli.follower import Follower
+    from deeptrack_cli.follower import Ablation, Follower
 
     frames = [np.full((30, 40, 3), k, np.uint8) for k in range(8)]
-    raw = Follower(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), 0.5, standoff=2.0, filtered=False)
+    raw = Follower.on_pair_network(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), 0.5, None, 2.0,
+                                   Ablation(filtered=False))
     answers = [raw.act(frame, 0.1 * k, own_velocity=(0.2, 0.0)) for k, frame in enumerate(frames)]
-    assert answers[5] == answers[6] == answers[7] == pytest.approx(follow(TargetEstimate(2.2, 0.1, 0.2, 0.3), 2.0))
-    kalman = Follower(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), 0.5, standoff=2.0)
+    # no motion model: the same place read each frame is a robot standing there, whatever the follower drives
+    assert answers[5] == answers[6] == answers[7] == pytest.approx(follow(TargetEstimate(2.2, 0.1, 0.0, 0.0), 2.0))
+    kalman = Follower.on_pair_network(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), 0.5, None, 2.0)
     answers = [kalman.act(frame, 0.1 * k, own_velocity=(0.2, 0.0)) for k, frame in enumerate(frames)]
-    assert answers[7] != pytest.approx(answers[5])  # the same reading while driving: the filter moves its estimate
+    assert answers[7] != pytest.approx(answers[5])  # the same reading while driving: the track gives it a motion
 
 
 def test_cv_on_a_continuous_dataset_scores_whole_held_out_episodes(tiny_episodes, tmp_path):

@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.follower import Follower, FollowerState
+from deeptrack_cli.follower import Follower
 from tests.test_follower import FixedPredictor
 
 GOOD = np.full((30, 40, 3), 90, np.uint8)
 
 
 def running_follower(ticks: int = 8) -> Follower:
-    """A follower past its first pair, its filter started: every part of its state is in use."""
-    follower = Follower(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), gap_seconds=0.5, standoff=2.0)
+    """A follower past its first pair, the target's track started: every part of its state is in use."""
+    follower = Follower.on_pair_network(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), gap_seconds=0.5, standoff=2.0)
     for k in range(ticks):
         follower.act(GOOD, 0.1 * k, own_velocity=(0.2, 0.05))
-    assert follower.filter.started and follower.reading is not None
+    assert follower.tracker.target is not None and follower.perceiver.reading is not None
     return follower
 
 
@@ -27,13 +27,13 @@ NEXT = object()  # the next tick's time
 
 
 def refused(follower: Follower, *words: str, frame=GOOD, t=NEXT, own=(0.2, 0.05)) -> None:
-    before = FollowerState.of(follower)
+    before = follower.state_digest()
     t = follower.last_time + 0.1 if t is NEXT else t
     with pytest.raises(ValueError) as raised:
         follower.act(frame, t, own_velocity=own)
     for word in words:
         assert word in str(raised.value), raised.value
-    assert FollowerState.of(follower).same_as(before)
+    assert follower.state_digest() == before
 
 
 BAD_FRAMES = [
@@ -62,7 +62,7 @@ def test_a_bad_own_velocity_is_refused_and_the_next_good_call_answers(own, word)
     refused(follower, word, own=own)
     v, w = follower.act(GOOD, follower.last_time + 0.1, own_velocity=(0.2, 0.05))  # nothing was buffered
     assert math.isfinite(v) and math.isfinite(w)
-    assert len(follower.frames[-1][2]) == 2
+    assert len(follower.perceiver.frames[-1][2]) == 2
 
 
 @pytest.mark.parametrize(("t", "word"), [(math.nan, "finite"), (math.inf, "finite"), (-math.inf, "finite"),
@@ -81,15 +81,16 @@ def test_time_that_repeats_or_goes_back_is_refused_until_reset():
 
 def test_a_non_finite_reading_rolls_the_follower_back():
     follower = running_follower()
-    follower.predictor.outputs = {**follower.predictor.outputs, "pose": np.array([math.nan, 0.0, 0.0])}
+    predictor = follower.perceiver.predictor
+    predictor.outputs = {**predictor.outputs, "pose": np.array([math.nan, 0.0, 0.0])}
     refused(follower, "non-finite")
-    follower.predictor.outputs = FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]).outputs
+    predictor.outputs = FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]).outputs
     v, w = follower.act(GOOD, follower.last_time + 0.1, own_velocity=(0.2, 0.05))
     assert math.isfinite(v) and math.isfinite(w)
 
 
 def test_integer_numpy_times_and_velocities_are_taken():
-    follower = Follower(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), gap_seconds=0.5, standoff=2.0)
+    follower = Follower.on_pair_network(FixedPredictor([2.2, 0.1, 0.2], [0.3, 0.1]), gap_seconds=0.5, standoff=2.0)
     answers = [follower.act(GOOD, np.int64(k), own_velocity=np.array([0, 0], np.int32)) for k in range(3)]
     assert all(math.isfinite(v) and math.isfinite(w) for v, w in answers)
 

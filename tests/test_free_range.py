@@ -11,10 +11,8 @@ import numpy as np
 import pytest
 import torch
 
-from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.data.collect import collect
 from deeptrack_cli.data.episodes.layout import FREE_RANGE_TRUTH
-from deeptrack_cli.envs.avoidance import SeenPoints, Surroundings
 from deeptrack_cli.envs.free_range import MAX_RANGE, bin_bearings, free_ranges
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.follower import Follower
@@ -64,64 +62,6 @@ def test_the_mirrored_room_reverses_the_bins():
     np.testing.assert_allclose(scan, back[::-1], atol=1e-9)
 
 
-def test_kept_hits_move_with_the_follower_and_stay_while_out_of_view():
-    seen = Surroundings(HFOV, FREE_RANGE_BINS)
-    scan = np.full(FREE_RANGE_BINS, MAX_RANGE)
-    scan[5:7] = 2.0  # a wall 2 m straight ahead
-    seen.see(scan, t=0.0)
-    ahead = seen.points[:, 0].mean()
-    seen.move(np.array([0.5, 0.0]), dt=2.0)  # 1 m forward
-    assert seen.points[:, 0].mean() == pytest.approx(ahead - 1.0, abs=1e-9)
-    seen.move(np.array([0.0, math.pi / 2]), dt=1.0)  # a quarter turn left: the wall is now on the right
-    assert (seen.points[:, 1] < -0.9).all()
-    seen.see(np.full(FREE_RANGE_BINS, MAX_RANGE), t=1.0)  # nothing ahead now; the wall is out of view
-    assert len(seen.points) == 6
-    seen.see(np.full(FREE_RANGE_BINS, MAX_RANGE), t=10.0)  # remembered only for a few seconds
-    assert len(seen.points) == 0
-
-
-def test_a_hit_seen_again_as_free_is_dropped_and_one_hidden_behind_a_nearer_one_kept():
-    seen = Surroundings(HFOV, FREE_RANGE_BINS)
-    far = np.full(FREE_RANGE_BINS, MAX_RANGE)
-    far[6] = 2.5
-    seen.see(far, t=0.0)
-    nearer = np.full(FREE_RANGE_BINS, MAX_RANGE)
-    nearer[6] = 1.0  # something came in front of it
-    seen.see(nearer, t=0.1)
-    assert sorted(np.round(np.hypot(*seen.points.T), 2)) == [1.0] * 3 + [2.5] * 3
-    seen.see(np.full(FREE_RANGE_BINS, MAX_RANGE), t=0.2)  # the view is free: both were wrong or moved
-    assert len(seen.points) == 0
-
-
-def test_the_follower_turns_away_from_a_wall_ahead_and_drives_the_law_when_clear():
-    seen = Surroundings(HFOV, FREE_RANGE_BINS)
-    target = TargetEstimate(1.5, math.radians(10), 0.0, 0.3)
-    law = (0.4, 0.1)
-    own = np.array([0.4, 0.0])
-    seen.see(np.full(FREE_RANGE_BINS, MAX_RANGE), t=0.0)
-    assert seen.command(law, own, target, 0.0, 0.0, 1.0) == pytest.approx(law)
-    blocked = np.full(FREE_RANGE_BINS, MAX_RANGE)
-    blocked[3:9] = 0.45  # a box across the way, 0.45 m ahead
-    seen.see(blocked, t=0.1)
-    v, w = seen.command(law, own, target, 0.0, 0.0, 1.0)
-    assert (v, w) != pytest.approx(law)
-    assert abs(w) > abs(law[1]) or v < law[0]
-
-
-def test_the_clearance_grid_never_claims_more_room_than_the_points_leave_and_is_close_to_the_truth():
-    rng = np.random.default_rng(3)
-    points = rng.uniform(-2.5, 2.5, size=(200, 2))
-    places = rng.uniform(-3.5, 3.5, size=(2000, 2))  # some beyond the grid
-    exact = np.hypot(*(places[:, None, :] - points).transpose(2, 0, 1)).min(axis=1)
-    read = SeenPoints(points).clearances(places)
-    assert (read <= exact + 1e-9).all()
-    assert (exact - read)[exact < 0.5].max() < 0.07  # where a clearance is judged, within 7 cm
-    assert (exact - read).max() < 0.12
-    assert SeenPoints(np.zeros((0, 2))).clearances(places).min() == math.inf
-    far = np.array([[4.0, 0.0]])  # beyond the grid only: the exact distance everywhere
-    np.testing.assert_allclose(SeenPoints(far).clearances(places), np.hypot(*(places - far).T))
-
-
 @pytest.fixture(scope="module")
 def drawn_episodes(tmp_path_factory):
     out = tmp_path_factory.mktemp("drawn-episodes") / "follow.h5"
@@ -165,16 +105,19 @@ def test_the_free_range_task_learns_where_the_truth_is_known_and_mirrors_the_bin
 def test_a_follower_takes_a_scan_from_elsewhere_and_refuses_a_bad_one(tiny_follower):
     follower = Follower.load(tiny_follower, standoff=1.0)
     frame = np.zeros((48, 64, 3), np.uint8)
-    follower.act(frame, 0.0, (0.0, 0.0), free_range=np.full(FREE_RANGE_BINS, 1.0))
-    assert len(follower.surroundings.points) == FREE_RANGE_BINS * 3
+    wall = np.full(FREE_RANGE_BINS, 1.0)  # a wall 1 m ahead across the view
+    t = 0.0
+    while follower.last_answer is None:  # until the network has its pair, no record and no scan is taken
+        follower.act(frame, t, (0.0, 0.0), free_range=wall)
+        t += 0.1
+    kept = follower.pipeline.map.points
+    assert len(kept) > 0 and np.allclose(np.hypot(*kept.T), 1.0, atol=0.1)  # the given scan's, not the network's
     for bad in (np.ones(3), np.full(FREE_RANGE_BINS, np.nan), -np.ones(FREE_RANGE_BINS), "far"):
-        before = follower.surroundings.points.copy()
+        before = follower.pipeline.map.points.copy()
         with pytest.raises(ValueError, match="free_range"):
-            follower.act(frame, 1.0, (0.0, 0.0), free_range=bad)
-        np.testing.assert_array_equal(follower.surroundings.points, before)
-    plain = Follower.load(tiny_follower, standoff=1.0, avoid=False)
-    plain.act(frame, 0.0, (0.0, 0.0), free_range=np.full(FREE_RANGE_BINS, 1.0))
-    assert plain.surroundings is None
+            follower.act(frame, t, (0.0, 0.0), free_range=bad)
+        np.testing.assert_array_equal(follower.pipeline.map.points, before)
+    assert not Follower.load(tiny_follower, standoff=1.0, avoid=False).pipeline.uses_map  # it plans on open floor
 
 
 def test_init_from_a_follower_without_the_free_range_head_keeps_every_other_weight(tmp_path):
@@ -216,9 +159,10 @@ def test_the_true_free_range_follower_drives_on_the_simulators_scan_in_a_drawn_w
     for world, action in episode_steps(env, policy, seed=1000, episode=0):
         if action is None:
             break
+        if policy.perception is None:  # the network gathers its first pair
+            continue
         truth = world.world.free_range(world.follow_spec.sim.camera.hfov_deg)
         scans.append(truth)
-        seen = policy.follower.surroundings
-        assert seen is not None and policy.follower.scanned
+        np.testing.assert_allclose(policy.perception.free_floor.ranges, truth, atol=1e-6)  # the truth's, not its own
     assert len(scans) > 10 and all(scan.shape == (FREE_RANGE_BINS,) for scan in scans)
     env.close()

@@ -67,12 +67,12 @@ def test_a_non_finite_reading_is_refused_and_leaves_the_buffer_as_it_was():
     assert [entry[0] for entry in perceiver.frames] == kept
 
 
-def test_the_network_follower_runs_in_the_continuous_loop(tiny_follower, tmp_path):
+def test_the_follower_s_old_name_runs_the_follower_in_the_continuous_loop(tiny_follower, tmp_path):
     result = runner.invoke(app, ["track", "--mode", "continuous", "--policy", "network-follower", "--model",
                                  str(tiny_follower), "--episodes", "1", "--seconds", "3", "--workers", "1",
                                  "--out", str(tmp_path / "t")])
     assert result.exit_code == 0, result.output
-    (row,) = json.loads((tmp_path / "t" / "track.json").read_text())["episodes"]["network-follower"]
+    (row,) = json.loads((tmp_path / "t" / "track.json").read_text())["episodes"]["follower"]  # its name now
     assert row["time_tracked_s"] > 0
 
 

@@ -10,7 +10,7 @@ import pytest
 
 import deeptrack_cli  # noqa: F401
 from deeptrack_cli import Follower
-from deeptrack_cli.pipeline_follower import PipelineFollower
+from deeptrack_cli.detector_perception import DetectorPerceiver
 from deeptrack_cli.tracking.config import TargetChoice
 
 DETECTOR = Path(__file__).parents[1] / "models" / "detector.pt"
@@ -35,7 +35,7 @@ def follow_in_the_simulator(world: str, seconds: float, seed: int = 7, size: str
 
 def test_a_detector_checkpoint_loads_as_the_pipeline_follower_and_keeps_the_target():
     episode, follower = follow_in_the_simulator("empty", 12.0)
-    assert isinstance(follower, PipelineFollower)
+    assert isinstance(follower.perceiver, DetectorPerceiver)
     assert episode.lost_reason is None, episode.lost_reason
     target = follower.tracker.target
     assert target is not None and target.confirmed and follower.last_answer.aim is not None
@@ -50,7 +50,7 @@ def test_a_frame_of_another_size_is_read_at_the_detector_s():
     assert np.isfinite([v, w]).all()
 
 
-def state(follower: PipelineFollower):
+def state(follower: Follower):
     tracker = follower.tracker
     return (follower.last_time, len(tracker.all_tracks), tracker.odometry.pose.tolist(),
             follower.pipeline.map.points.tolist(), follower.pipeline.out_of_view)
@@ -72,10 +72,10 @@ def test_bad_input_is_refused_and_changes_nothing(call, words):
     for k, t in enumerate((0.0, 0.1, 0.2)):
         follower.act(frame, t, (0.1 * k, 0.0))
     env.close()
-    before = state(follower)
+    before, digest = state(follower), follower.state_digest()
     with pytest.raises(ValueError, match=words):
         call(follower, frame)
-    assert state(follower) == before
+    assert state(follower) == before and follower.state_digest() == digest
     follower.act(frame, 0.3)  # it goes on as if the bad call never came
 
 
@@ -87,8 +87,9 @@ def test_a_new_episode_restarts_the_clock_and_a_target_box_outside_the_frame_is_
     follower.act(frame, 0.0)
     with pytest.raises(ValueError, match="outside the frame"):
         follower.reset(TargetChoice(box=(150.0, 10.0, 20.0, 10.0)))
-    with pytest.raises(ValueError, match="pair network"):
-        Follower.load(DETECTOR, associate=False)
+    with pytest.raises(ValueError, match="associate must be True or False"):
+        Follower.load(DETECTOR, associate="no")
+    assert Follower.load(DETECTOR, associate=False).pipeline.tracker_config.gate == float("inf")  # the ablation
 
 
 def test_the_checkpoint_s_planner_and_tracker_settings_are_the_follower_s(tmp_path):

@@ -12,9 +12,9 @@ from typer.testing import CliRunner
 
 from deeptrack_cli.cli.main import app
 from deeptrack_cli.configs.presets import preset_config
-from deeptrack_cli.control.law import TargetEstimate
 from deeptrack_cli.model.checkpoint import load_checkpoint, model_from_checkpoint
 from deeptrack_cli.model.network import POSE, POSE_SCALE, DeepTrackNet, hint_band
+from deeptrack_cli.perception.record import NETWORK, Perception, Sighting
 from deeptrack_cli.train.hints import KNOWN_SHARE, simulated_hints, validation_hints
 from deeptrack_cli.train.task import Batch, mirror_batch
 from tests.test_collect_cli import assert_one_line_error
@@ -110,8 +110,9 @@ def test_training_with_the_hint_makes_a_checkpoint_the_follower_feeds_its_predic
     assert checkpoint["history"][-1]["train_loss"] < checkpoint["history"][0]["train_loss"] * 1.5
     follower = Follower.load(hinted_follower)
     given: list[np.ndarray] = []
-    answer = follower.predictor.answer_prepared
-    monkeypatch.setattr(follower.predictor, "answer_prepared",
+    predictor = follower.perceiver.predictor
+    answer = predictor.answer_prepared
+    monkeypatch.setattr(predictor, "answer_prepared",
                         lambda a, b, own, hint=None: given.append(np.array(hint)) or answer(a, b, own, hint))
     rng = np.random.default_rng(0)
     follower.reset()
@@ -119,9 +120,10 @@ def test_training_with_the_hint_makes_a_checkpoint_the_follower_feeds_its_predic
         follower.act(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), 0.1 * k)
     assert given and np.all(given[0] == 0)  # no track yet: nothing expected
     # a track on a target standing 2 m ahead, 0.1 rad to the left: the next pair is told so
-    follower.filter.reset()
-    follower.filter.update(TargetEstimate(2.0, 0.1, 0.0, 0.0), 0.0)
-    follower.last_accepted = 0.5
+    follower.pipeline.tracker.reset()
+    seen = Sighting.polar(2.0, 0.1, score=1.0, source=NETWORK)
+    for _ in range(3):
+        follower.pipeline.tracker.step(Perception(0.5, (seen,), None), (0.0, 0.0), 0.0)
     follower.act(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), 0.6)
     np.testing.assert_allclose(given[-1], [2.0, 0.1, 1.0], atol=1e-3)
 
@@ -131,8 +133,9 @@ def test_the_follower_without_association_expects_nothing(hinted_follower, monke
 
     follower = Follower.load(hinted_follower, associate=False)
     given: list[np.ndarray] = []
-    answer = follower.predictor.answer_prepared
-    monkeypatch.setattr(follower.predictor, "answer_prepared",
+    predictor = follower.perceiver.predictor
+    answer = predictor.answer_prepared
+    monkeypatch.setattr(predictor, "answer_prepared",
                         lambda a, b, own, hint=None: given.append(np.array(hint)) or answer(a, b, own, hint))
     rng = np.random.default_rng(1)
     for k in range(12):

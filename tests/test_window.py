@@ -266,10 +266,12 @@ def test_a_follower_trains_on_windowed_pairs_and_the_follower_applies_its_window
     follower.act(raw[0], 0.0, (0.0, 0.0))
     follower.act(raw[1], 0.5, (0.0, 0.0))
     image1, image2, _ = network_pair(raw[0], raw[1], model.config)
-    expected = predict(follower.predictor.model, image1[None], image2[None], follower.predictor.runtime,
+    predictor = follower.perceiver.predictor
+    expected = predict(predictor.model, image1[None], image2[None], predictor.runtime,
                        own_velocity=np.zeros((1, 2), np.float32))
-    assert follower.reading is not None
-    assert follower.reading.target.distance == pytest.approx(float(expected["pose"][0, 0]), rel=1e-4)
+    reading = follower.perceiver.reading
+    assert reading is not None
+    assert reading.distance == pytest.approx(float(expected["pose"][0, 0]), rel=1e-4)
 
 
 def test_the_cpu_window_preset_looks_closer_with_the_measured_recipe(tiny_dataset):

@@ -13,6 +13,9 @@ from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.configs.world import WorldSpec, fold_world
 from deeptrack_cli.formats import CONTINUOUS, MODES, STOP_AND_GO, mode_of
 
+# policies renamed: the old name is still accepted where users type it, and runs (and is stored as) the new one
+RENAMED_POLICIES = {"network-follower": "follower"}
+
 SCENARIOS = mode_of(STOP_AND_GO).track_scenarios
 CONTINUOUS_SCENARIOS = mode_of(CONTINUOUS).track_scenarios
 FOLLOWER_V_RANGE = (-0.2, 0.7)  # m/s, what a continuous follower may be sent (it may back off)
@@ -89,6 +92,7 @@ class TrackConfig:
         # the mode's defaults, written into the config so a run folder shows what ran
         if self.policies is None:
             object.__setattr__(self, "policies", mode.track_policies)
+        object.__setattr__(self, "policies", tuple(RENAMED_POLICIES.get(name, name) for name in self.policies))
         if self.scenario is None:
             object.__setattr__(self, "scenario", mode.track_scenarios[0])
         require(len(self.policies) >= 1, "--policy needs at least one policy")

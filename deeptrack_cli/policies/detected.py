@@ -22,11 +22,12 @@ import numpy as np
 
 from deeptrack_cli.configs.network import FREE_RANGE_BINS, FREE_RANGE_SCALE
 from deeptrack_cli.configs.pipeline import planner_config, stored_pipeline, tracker_config
+from deeptrack_cli.detector_perception import DetectorPerceiver
 from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.perception.record import FreeFloor, Perception
-from deeptrack_cli.pipeline import Pipeline, detected
+from deeptrack_cli.pipeline import Pipeline
 from deeptrack_cli.planning.config import DETECTOR_PLANNER, PlannerConfig
 from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
@@ -46,10 +47,11 @@ class DetectorFollowerPolicy(Policy):
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
-        self.model, payload = self.load(context)
+        model, payload = self.load(context)
         self.network_seconds = 0.0
-        self._wheels_and_planner(context, self.model.config.free_floor_scale, self.model.config.free_floor_bins,
+        self._wheels_and_planner(context, model.config.free_floor_scale, model.config.free_floor_bins,
                                  stored_pipeline(payload, str(context.detector_path or context.model_path)))
+        self.perceiver = DetectorPerceiver(model, self.bearings, self.tracker.config.low_score)
 
     def _wheels_and_planner(self, context: PolicyContext, reach: float, bins: int,
                             stored: tuple[PlannerConfig, TrackerConfig] = (DETECTOR_PLANNER, DETECTOR_TRACKER)
@@ -94,9 +96,10 @@ class DetectorFollowerPolicy(Policy):
 
     def reset(self) -> None:
         self.pipeline.reset(self.target_choice())
+        if self.perceiver is not None:
+            self.perceiver.reset()
         self.wheels.reset()
         self.perception: Perception | None = None
-        self.previous: np.ndarray | None = None
 
     def target_choice(self) -> TargetChoice | None:
         """Which robot of the first frame the target's track starts on: the one the episode's box points out."""
@@ -105,11 +108,9 @@ class DetectorFollowerPolicy(Policy):
 
     def perceive(self, observation, info, now: float) -> Perception | None:
         """This frame's record from the detector (the frame and, for a two-frame detector, the one before it)."""
-        image = observation["image"]
         started = time.perf_counter()
-        record = detected(self.model, image, self.previous, now, self.tracker.config.low_score, self.bearings)
+        record = self.perceiver.perceive(observation["image"], now, observation["own_velocity"])
         self.network_seconds += time.perf_counter() - started
-        self.previous = image
         return record
 
     def act(self, observation, info) -> Action:
@@ -160,6 +161,7 @@ class DetectorFollowerOnTruth(DetectorFollowerPolicy):
         Policy.__init__(self, context)
         self.network_seconds = 0.0
         self._wheels_and_planner(context, FREE_RANGE_SCALE, FREE_RANGE_BINS)
+        self.perceiver = None  # the truth's record is read from the frame's info
 
     def perceive(self, observation, info, now: float) -> Perception:
         truth = info["perception"]

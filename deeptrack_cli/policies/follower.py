@@ -1,126 +1,97 @@
-"""The learned follower (`deeptrack_cli.Follower`) in the simulator, and its ablation.
+"""The learned follower (`deeptrack_cli.Follower` on a follower checkpoint) in the simulator, and its ablations.
 
-``follower`` reads the target's pose and velocity from the camera alone and drives the
-expert's law on them; ``follower-no-ff`` is the same network with the velocity feed-forward
-switched off, which says what Deep-Track's idea (the target's velocity from two frames) is
-worth to a follower; ``follower-unfiltered`` drives the law on each reading as it comes,
-without the Kalman filter over time, which says what the filter is worth (and, with no
-prediction to gate on, without association); ``follower-no-association`` takes every reading
-the network makes, of whichever robot (today's follower before association), which says what
-the association is worth among look-alikes (docs/worlds.md); ``follower-no-avoidance`` drives
-the law straight at the target whatever its free-range scans show, and
-``follower-true-free-range`` (privileged) takes the simulator's true free range in place of its
-network's, which says what a perfect reading of the way would give.
+``follower`` runs the pair network of a follower checkpoint (models/follower.pt) through the
+pipeline (``deeptrack_cli/pipeline.py``): each frame's record holds the network's one robot
+(scored by its probability that the target is in view), the robots the OpenCV detector finds (weak
+sightings, which keep a track but start none) and, for a network with the free-range head, its
+scan; the tracker of every robot with the network's spread (``NETWORK_TRACKER``), the target's
+track starting on the network's first confident reading; and the expert's planner, the law first,
+on the follower's own scan map. What separates it from ``detector-follower`` is the perception.
+Its old name ``network-follower`` is still accepted (configs/track.py).
 
-For the videos, ``drawn_boxes()`` gives what the newest frame's association weighed: every
-robot the detector found, and which one it took for the target.
+The ablations say what each part is worth: ``follower-no-ff`` drives the law without the target's
+velocity (Deep-Track's idea: the target's motion from frames); ``follower-unfiltered`` takes each
+robot to be the sighting nearest where it was last seen, standing still (no motion model, no
+coasting: tracking/nearest.py); ``follower-no-association`` opens the tracker's gate, so the
+target's track takes whichever robot the network reads; ``follower-no-avoidance`` plans on open
+floor whatever the scans show; ``follower-true-free-range`` (privileged) takes the simulator's
+true free range in place of its network's.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from deeptrack_cli.control.association import DETECTOR
-from deeptrack_cli.envs.overlay import MarkedBox
+from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.follower import Follower
-from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, aim_at, register
+from deeptrack_cli.follower import Ablation, load_pair_network, network_hint, pair_network_pipeline
+from deeptrack_cli.perception.record import Perception
+from deeptrack_cli.planning.config import NETWORK_PLANNER
+from deeptrack_cli.planning.planner import Wheels
+from deeptrack_cli.policies.base import Policy, PolicyContext, register
+from deeptrack_cli.policies.detected import DetectorFollowerPolicy
+from deeptrack_cli.tracking.config import NETWORK_TRACKER
 
 
 @register("follower")
-class FollowerPolicy(Policy):
-    modes = frozenset({CONTINUOUS})
-    feed_forward = True
-    filtered = True
-    associate = True
-    avoid = True
-    needs_model = True
+class FollowerPolicy(DetectorFollowerPolicy):
+    """The pair network's reading through the tracker and the planner (the module's text)."""
+
+    parts = Ablation()
 
     def __init__(self, context: PolicyContext):
-        super().__init__(context)
-        self.follower = self.load(context.model_path, context.standoff)
+        Policy.__init__(self, context)
+        predictor, gap_seconds, _ = self.load(context)
+        self.perceiver, self.pipeline = pair_network_pipeline(
+            predictor, gap_seconds, context.camera, self.parts, tracker_config(context.tracker, NETWORK_TRACKER),
+            planner_config(context.planner, NETWORK_PLANNER), limits=context.limits)
+        self.wheels = Wheels(self.pipeline.drive)
+        self.bearings = self.pipeline.bearings
 
     @classmethod
-    def load(cls, path: str | None, standoff: float | None = None) -> Follower:
-        if not path:
+    def load(cls, context: PolicyContext):
+        if not context.model_path:
             raise UserInputError(f"policy {cls.name!r} needs --model with a follower checkpoint "
                                  "(`deeptrack train --data <continuous dataset>`, or models/follower.pt)")
-        return Follower.load(path, standoff, cls.feed_forward, cls.filtered, cls.associate, cls.avoid)
-
-    @classmethod
-    def check_setup(cls, context: PolicyContext) -> None:
-        cls.load(context.model_path)
+        return load_pair_network(context.model_path)
 
     @property
     def network_seconds(self) -> float:
-        return self.follower.network_seconds
+        return self.perceiver.predictor.seconds
 
-    def reset(self) -> None:
-        self.follower.standoff = self.context.standoff  # each episode's set-point
-        self.follower.reset()
+    def target_choice(self) -> None:
+        """The target's track starts on the network's first confident reading: the network reads the target and no
+        other robot (the episode's box of it is not asked: the network's sighting has none)."""
+        return None
 
-    def act(self, observation, info) -> Action:
-        before = self.follower.estimate
-        v, w = self.follower.act(observation["image"], float(observation["time"][0]), observation["own_velocity"],
-                                 self.free_range(info))
-        reading, target = self.follower.reading, self.follower.estimate  # what it read, what the law drove on
-        # the law drove on a new estimate at this frame (a reading or a coast); else it waits or searches
-        aim = NO_AIM if target is None or target is before else aim_at(target.distance, target.bearing)
-        if reading is None:
-            note = "waiting for frames"
-        elif target is None:
-            note = f"seen {reading.visible:.2f}: not found yet"
-        else:
-            note = (f"seen {reading.visible:.2f} d {target.distance:.2f} b {math.degrees(target.bearing):+.0f}"
-                    f" h {math.degrees(target.heading):+.0f} v {target.speed:.2f} w {reading.turn_rate:+.2f}")
-        association = self.follower.last_association
-        if association is not None:
-            chosen = association.chosen
-            note += f"  [{'coast' if chosen is None else chosen.source}]"
-        return Action(self.limited(v, w), detection=None if association is None else association.box, note=note,
-                      aim=aim)
+    def perceive(self, observation, info, now: float) -> Perception | None:
+        """The network's record of this frame (None while it gathers its first pair)."""
+        return self.perceiver.perceive(observation["image"], now, np.asarray(observation["own_velocity"], float),
+                                       network_hint(self.perceiver, self.tracker, self.parts), self.free_range(info))
 
     def free_range(self, info) -> np.ndarray | None:
         """A scan to take in place of the network's (None: the network's own, where it reads one)."""
         return None
 
-    def drawn_boxes(self) -> list[tuple[tuple[int, int, int, int], str]]:
-        """(box, label) px of the newest frame's candidates: 'target' for the one the association took
-        for the target (the detector's, or the detector's box under the network's reading), 'other'
-        for every other robot the detector found; empty when it did not associate."""
-        association = self.follower.last_association
-        if association is None:
-            return []
-        taken = association.box
-        return [(c.box, "target" if c.box == taken else "other") for c in association.candidates
-                if c.source == DETECTOR]
-
-    def video_marks(self) -> tuple[MarkedBox, ...]:
-        """The video's marks: the robot the association took for the target drawn thick, every other one thin."""
-        return tuple(MarkedBox(tuple(float(v) for v in box), label, followed=label == "target")
-                     for box, label in self.drawn_boxes())
-
 
 @register("follower-no-ff")
 class FollowerFeedbackOnly(FollowerPolicy):
-    feed_forward = False
+    parts = Ablation(feed_forward=False)
 
 
 @register("follower-unfiltered")
 class FollowerUnfiltered(FollowerPolicy):
-    filtered = False
+    parts = Ablation(filtered=False)
 
 
 @register("follower-no-association")
 class FollowerWithoutAssociation(FollowerPolicy):
-    associate = False
+    parts = Ablation(associate=False)
 
 
 @register("follower-no-avoidance")
 class FollowerWithoutAvoidance(FollowerPolicy):
-    avoid = False
+    parts = Ablation(avoid=False)
 
 
 @register("follower-true-free-range")

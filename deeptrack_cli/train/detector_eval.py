@@ -27,7 +27,7 @@ from deeptrack_cli.files import write_json
 from deeptrack_cli.model.detector import SCORE_THRESHOLD, answer, decode, free_floor_ranges
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.model.runtime import pick_runtime
-from deeptrack_cli.perception.record import OPENCV, TARGET_IDENTITY, TRUTH, Sighting
+from deeptrack_cli.perception.record import TARGET_IDENTITY, TRUTH, Sighting
 from deeptrack_cli.perception.scores import LEAST_PIXELS, detection_figures, match_frame, pixels_at, scan_errors
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.identities import (
@@ -82,8 +82,7 @@ def detector_sightings(model, data: DetectionFrames, on_progress: Callable | Non
 
 def opencv_sightings(data: DetectionFrames, camera: CameraConfig) -> list[tuple[Sighting, ...]]:
     """Every frame's robots as the OpenCV detector finds them (it gives no score: each is 1)."""
-    return [tuple(Sighting.polar(s.distance, s.bearing, score=1.0, source=OPENCV, box=tuple(map(float, s.box)))
-                  for s in every_robot(frame, camera)) for frame in data.frames]
+    return [every_robot(frame, camera, score=1.0) for frame in data.frames]
 
 
 def truth_sightings(data: DetectionFrames) -> list[tuple[Sighting, ...]]:

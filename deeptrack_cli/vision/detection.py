@@ -11,7 +11,6 @@ through these.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -105,28 +104,15 @@ def range_and_bearing(mask: np.ndarray, box: Box, camera: CameraConfig) -> tuple
     return camera.focal_px * ROBOT_HEIGHT / max(h, 1), bearing
 
 
-@dataclass(frozen=True)
-class Sighting:
-    """One robot-like blob: where it stands and its box in the image."""
-
-    distance: float  # m (``range_and_bearing``)
-    bearing: float  # rad, positive left
-    box: Box
-
-
-def every_robot(image: np.ndarray, camera: CameraConfig) -> list[Sighting]:
+def every_robot(image: np.ndarray, camera: CameraConfig, score: float = OPENCV_SCORE) -> tuple[record.Sighting, ...]:
     """Every robot-shaped dark grey blob above the own deck (not wall trim, not a door frame) and,
-    where it stands on the floor in view, robot-sized at its range; largest first. ``camera``
-    must be the one ``image`` was taken with (its size included)."""
+    where it stands on the floor in view, robot-sized at its range, largest first, as the perception
+    record's sightings with their boxes, each scored ``score`` (by default weak: ``OPENCV_SCORE``).
+    ``camera`` must be the one ``image`` was taken with (its size included)."""
     mask = dark_mask(image)
-    return [Sighting(*range_and_bearing(mask, box, camera), box)
-            for box in find_boxes(image, mask, MIN_ASPECT, MIN_FILL) if robot_sized(box, camera)]
-
-
-def opencv_sightings(image: np.ndarray, camera: CameraConfig) -> tuple[record.Sighting, ...]:
-    """``every_robot`` as the perception record's sightings: weak ones (``OPENCV_SCORE``), with their boxes."""
-    return tuple(record.Sighting.polar(s.distance, s.bearing, score=OPENCV_SCORE, source=record.OPENCV,
-                                       box=tuple(float(v) for v in s.box)) for s in every_robot(image, camera))
+    return tuple(record.Sighting.polar(*range_and_bearing(mask, box, camera), score=score, source=record.OPENCV,
+                                       box=tuple(float(v) for v in box))
+                 for box in find_boxes(image, mask, MIN_ASPECT, MIN_FILL) if robot_sized(box, camera))
 
 
 def robot_sized(box: Box, camera: CameraConfig) -> bool:

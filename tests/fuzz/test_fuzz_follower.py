@@ -13,7 +13,7 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from deeptrack_cli.follower import Follower, FollowerState
+from deeptrack_cli.follower import Follower
 from tests.fuzz.strategies import FLOATS, INTS, TEXT, examples
 
 MODEL = Path(__file__).resolve().parents[2] / "models" / "follower.pt"
@@ -76,15 +76,17 @@ def test_act_answers_or_refuses_and_a_refusal_changes_nothing(follower, calls):
     for frame, t, own in calls:
         if isinstance(t, str) and t == NEXT_TICK:
             t = 0.0 if follower.last_time is None else follower.last_time + 0.1
-        before = FollowerState.of(follower)
+        before = follower.state_digest()
         try:
             v, w = follower.act(frame, t, own_velocity=own)
         except ValueError as err:
             event("a call refused")
             assert str(err), err
-            assert FollowerState.of(follower).same_as(before), (frame, t, own)
+            assert follower.state_digest() == before, (frame, t, own)
             continue
-        event("a call answered by the network" if follower.reading is not None else "a call answered: waiting")
+        answered = follower.perceiver.reading is not None
+        event("a call answered by the network" if answered else "a call answered: waiting")
         assert isinstance(v, float) and isinstance(w, float)
-        assert follower.v_range[0] <= v <= follower.v_range[1] and abs(w) <= follower.w_max
-        assert FollowerState.of(follower).finite()
+        limits = follower.pipeline.limits
+        assert limits.v_min <= v <= limits.v_max and abs(w) <= limits.w_max
+        assert follower._finite()
