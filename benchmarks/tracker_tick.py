@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from deeptrack_cli.control.target_filter import drive_arc
+from deeptrack_cli.domain.motion import drive_arc
 from deeptrack_cli.perception.record import TRUTH, Perception, Sighting
 from deeptrack_cli.tracking import Tracker, TrackerConfig
 

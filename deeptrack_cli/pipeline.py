@@ -63,7 +63,7 @@ def law_estimate(track, estimate: TargetEstimate, on_sighting: bool) -> TargetEs
     place of the sighting the track took this frame with the track's heading and speed. A reading that is good on
     its own (the pair network's, within 0.05 m in the empty room) lags nothing, where the track's place lags a
     target that speeds up or turns; the motion comes from the track, as the network's own is poor
-    (control/target_filter.py)."""
+    (tracking/track.py)."""
     if not (on_sighting and track.matched and track.last_place is not None):
         return estimate
     forward, left = track.last_place

@@ -27,14 +27,26 @@ def numeric_platform() -> str:
     return f"{platform.machine()}-{widest.lower()}"
 
 
-def pins(file_name: str) -> dict[str, str]:
+class PlatformPins(dict):
+    """One platform's pins; a result with no pin on this platform skips, naming the file to add it to."""
+
+    def __init__(self, pinned: dict[str, str], file_name: str):
+        super().__init__(pinned)
+        self.file_name = file_name
+
+    def __missing__(self, key: str) -> str:
+        pytest.skip(f"no pin {key!r} for {numeric_platform()} in tests/data/{self.file_name} "
+                    "(made on the other platforms; add it on a machine of this one)")
+
+
+def pins(file_name: str) -> PlatformPins:
     """This platform's pins in ``tests/data/<file_name>``; skips when it has none."""
     stored = json.loads((PIN_FOLDER / file_name).read_text())
     mine = stored["platforms"].get(numeric_platform())
     if mine is None:
         pytest.skip(f"no pins for {numeric_platform()} in tests/data/{file_name} "
                     f"(known: {', '.join(stored['platforms'])})")
-    return mine
+    return PlatformPins(mine, file_name)
 
 
 def file_hash(path: Path, group_name: str, with_attrs: bool = False, leave_out: tuple[str, ...] = ()) -> str:

@@ -1,7 +1,8 @@
 """Continuous results pinned bit for bit: a continuous collection and every continuous policy's run.
 
-The pins were made before the follow world became a gymnasium environment (per numeric
-platform, tests/pins.py); moving code must not move a single byte or figure.
+Per numeric platform (tests/pins.py): the AVX2 pins were made before the follow world became a
+gymnasium environment, the AVX-512 ones once the follower became the pipeline (its AVX2 pin went
+with the follower it pinned). Moving code must not move a single byte or figure.
 """
 
 from __future__ import annotations

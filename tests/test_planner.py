@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from deeptrack_cli.control.target_filter import drive_arc
+from deeptrack_cli.domain.motion import drive_arc
 from deeptrack_cli.envs.steering import Room
 from deeptrack_cli.planning.config import PlannerConfig
 from deeptrack_cli.planning.costs import _wrapped

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from deeptrack_cli.control.target_filter import _turn, _turn_jacobian, drive_arc
+from deeptrack_cli.domain.motion import drive_arc
 from deeptrack_cli.perception.record import TRUTH, Perception, Sighting
 from deeptrack_cli.tracking import TargetChoice, Tracker, TrackerConfig, assign
 from deeptrack_cli.tracking.track import rotation, turn_jacobians, turn_many
@@ -49,9 +49,32 @@ turn_rates = st.floats(0.05, 2.0).flatmap(lambda w: st.sampled_from([w, -w]))
 states = st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-1, 1), st.floats(-1, 1), turn_rates)
 
 
+def _turn(state: np.ndarray, dt: float) -> np.ndarray:
+    """One state after ``dt`` on its current turn (a straight line when w is 0): the reference, written plainly."""
+    x, y, vx, vy, w = state
+    angle = w * dt
+    if abs(angle) < 1e-6:
+        sin_term, cos_term = dt, 0.0  # sin(w dt)/w and (1 - cos(w dt))/w as w -> 0
+    else:
+        sin_term, cos_term = math.sin(angle) / w, (1 - math.cos(angle)) / w
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([x + sin_term * vx - cos_term * vy, y + cos_term * vx + sin_term * vy,
+                     c * vx - s * vy, s * vx + c * vy, w])
+
+
+def _turn_jacobian(state: np.ndarray, dt: float, step: float = 1e-5) -> np.ndarray:
+    """d _turn / d state by central differences."""
+    columns = []
+    for i in range(5):
+        delta = np.zeros(5)
+        delta[i] = step
+        columns.append((_turn(state + delta, dt) - _turn(state - delta, dt)) / (2 * step))
+    return np.stack(columns, axis=1)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.lists(states, min_size=1, max_size=4), st.floats(0.02, 0.5))
-def test_the_vectorised_turn_and_its_jacobian_are_the_target_filters(rows, dt):
+def test_the_vectorised_turn_and_its_jacobian_are_the_one_state_reference(rows, dt):
     batch = np.array(rows)
     assert np.allclose(turn_many(batch, dt), np.stack([_turn(row, dt) for row in batch]), atol=1e-12)
     assert np.allclose(turn_jacobians(batch, dt), np.stack([_turn_jacobian(row, dt) for row in batch]), atol=1e-6)

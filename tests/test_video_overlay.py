@@ -65,21 +65,20 @@ def frames_of(policy_name: str | None, **options) -> tuple[list[np.ndarray], lis
     spec = env.unwrapped.follow_spec
     policy = Pointing(policy_context(spec, None)) if policy_name is None else make_policy(
         policy_name, policy_context(spec, None))
-    frames, answers = [], []
+    frames, boxes = [], []
 
     def keep(world, answer) -> None:
         frames.append(world.render())
-        answers.append(answer)
+        boxes.append(policy.followed_box)  # the box the policy followed at this frame (drawn thick)
 
     rollout(env, policy, seed=0, episode=0, on_step=keep)
     env.close()
-    return frames, answers
+    return frames, boxes
 
 
 def test_the_video_marks_the_visual_servos_detection_and_a_policys_own_box():
-    frames, answers = frames_of("visual-servo")
-    seen = [(frame, answer.detection) for frame, answer in zip(frames, answers, strict=True)
-            if answer is not None and answer.detection is not None]
+    frames, boxes = frames_of("visual-servo")
+    seen = [(frame, box) for frame, box in zip(frames, boxes, strict=True) if box is not None]
     assert seen, "the target should be detected in the first second"
     frame, box = seen[0]
     assert edge_colour(frame, box, SCALE) == FOLLOWED

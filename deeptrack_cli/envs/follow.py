@@ -185,24 +185,23 @@ class FollowEnv(SceneEnv):
                                      spec.distance_band, spec.sim.camera.hfov_deg))
 
     def annotate(self, answer, marks: tuple[MarkedBox, ...] = (), path: np.ndarray | None = None) -> None:
-        """The policy's answer to this frame (``velocity``, ``note``, ``detection``), the boxes it wants drawn
+        """The policy's answer to this frame (``velocity``, ``note``), the boxes it wants drawn
         (``Policy.video_marks``) and the path it planned on the floor (``Policy.video_path``), drawn by
         ``render()``."""
         self.answer, self.marks, self.path = answer, tuple(marks), path
 
     def render(self) -> np.ndarray | None:
         """The frame enlarged with the overlay: every robot the detector finds (thin), the one the policy
-        follows (thick: its answer's detection or its own marks, its tracks), the path it planned, the target's
+        follows (thick: its own marks, its tracks), the path it planned, the target's
         true place, and the text."""
         if self.render_mode != "rgb_array" or self.episode is None:
             return None
         episode, command = self.episode, self.target_command
         answer = self.answer
-        note, box = getattr(answer, "note", ""), getattr(answer, "detection", None)
-        followed = [*(() if box is None else (MarkedBox(tuple(box), "followed", followed=True),)), *self.marks]
+        note = getattr(answer, "note", "")
         detected = find_boxes(self.image, min_aspect=MIN_ASPECT, min_fill=MIN_FILL)
         sent = "-" if answer is None else f"[{answer.velocity[0]:+.2f}, {answer.velocity[1]:+.2f}]"
         last = note if not self.done else f"lost: {episode.lost_reason}" if episode.lost_reason else "end"
         lines = [f"t {self.time:5.1f} s  d {episode.distance[-1]:.2f} m  (keep {episode.standoff:.2f})",
                  f"target [{command[0]:+.2f}, {command[1]:+.2f}]  sent {sent}", last]
-        return draw_overlay(self.image, lines, box_marks(detected, followed), truth_box(self.mask), self.path)
+        return draw_overlay(self.image, lines, box_marks(detected, self.marks), truth_box(self.mask), self.path)

@@ -251,8 +251,5 @@ class StopAndGoEnv(SceneEnv):
         lines = [f"step {self.step_index}",
                  f"true  [{self.command[0]:.2f}, {self.command[1]:+.2f}] class {self.true_class}",
                  f"sent  {answered}" + ("" if predicted is None else f" class {predicted}"), note]
-        box = getattr(answer, "detection", None)
-        followed = [*(() if box is None else (MarkedBox(tuple(box), "followed", followed=True),)),
-                    *self.marks]
         detected = find_boxes(self.pair.image2, min_aspect=MIN_ASPECT, min_fill=MIN_FILL)
-        return draw_overlay(self.pair.image2, lines, box_marks(detected, followed), truth_box(self.pair.target_mask))
+        return draw_overlay(self.pair.image2, lines, box_marks(detected, self.marks), truth_box(self.pair.target_mask))

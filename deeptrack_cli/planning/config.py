@@ -88,7 +88,7 @@ class PlannerConfig:
 # the truth sees through it (the expert kept 11 of 12 tuning episodes with this cost, 12 without: docs/worlds.md)
 DETECTOR_PLANNER = PlannerConfig(robot_hidden_weight=6.0)
 
-# today's pair network on the pipeline (policies/network_pipeline.py): in the open the law drives, its feedback on
+# today's pair network on the pipeline (policies/follower.py): in the open the law drives, its feedback on
 # the network's newest reading, and the planner takes over where the law's rollout meets a wall, an obstacle or
 # a robot. On the tuning seed's sustained turns (40 x 60 s of `circle` and of `figure8`) the planner's own
 # choice lost 3 and 1 by distance, the law first 1 and 0 (docs/worlds.md, "The law first")

@@ -95,7 +95,6 @@ class Truth:
 class Action:
     velocity: np.ndarray  # (2,) [v, w] for the follower
     predicted_class: int | None = None  # classifier policies: the class answered
-    detection: tuple[float, float, float, float] | None = None  # (x, y, w, h) px of what it saw, for video
     note: str = ""  # what it read (a class, an estimate), drawn on the video
     # continuous: (forward, left) m in the follower's base frame, where the policy takes the robot it
     # follows to be at this frame (the mislead figure scores the robot nearest it: track/modes/

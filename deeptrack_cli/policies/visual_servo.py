@@ -61,11 +61,13 @@ class VisualServoPolicy(Policy):
     def reset(self) -> None:
         self.last: tuple[float, float] | None = None  # (centre x, height) px
         self.last_bearing = 0.0
+        self.followed_box = None
 
     def act(self, observation, info) -> Action:
         image = observation["image"]
         mask = dark_mask(image)
         box = most_like(find_boxes(image, mask, MIN_ASPECT, MIN_FILL), image.shape[1], self.last)
+        self.followed_box = box  # the video marks the blob it follows (``Policy.video_marks``)
         if box is None:
             return Action(self.limited(0.0, math.copysign(SEARCH_TURN, self.last_bearing)), note="searching",
                           aim=NO_AIM)
@@ -75,7 +77,7 @@ class VisualServoPolicy(Policy):
         velocity = self.limited(K_Z * (z - self.context.standoff), K_X * bearing)
         note = f"z {z:.2f} m, bearing {math.degrees(bearing):+.0f} deg"
         aim = (self.context.camera.mount_x + z, z * math.tan(bearing))  # the blob's base, in the base frame
-        return Action(velocity, detection=box, note=note, aim=aim)
+        return Action(velocity, note=note, aim=aim)
 
 
 @register("visual-servo")

@@ -1,7 +1,7 @@
 """Every robot in view tracked at once, and the target among them (tracker.py); perception records in.
 
-Below ``envs/`` and ``policies/``, beside ``control/``: it reads ``perception/`` records and reuses
-the target filter's motion model (``control/target_filter.py``); ``control/`` never imports it.
+Below ``envs/`` and ``policies/``, above ``control/`` and ``perception/``: it reads ``perception/``
+records; ``control/`` never imports it.
 """
 
 from deeptrack_cli.tracking.assignment import assign, box_overlap, gate_costs

@@ -2,8 +2,8 @@
 
 A frame shows several look-alike robots, so each sighting is not simply given to the nearest
 track: taken greedily, nearest first, a sighting between two tracks can go to the wrong one and
-leave the other with nothing near enough. The cost of a pair is the association's gate
-(control/association.py): the squared Mahalanobis distance in (distance, bearing) between the
+leave the other with nothing near enough. The cost of a pair is the gate's: the squared
+Mahalanobis distance in (distance, bearing) between the
 track's predicted position and the sighting, over the spread of both; ``assign`` minimises the
 total cost with ``scipy.optimize.linear_sum_assignment``, a pair beyond the gate never being
 assigned. ``box_overlap`` (intersection over union) matches a target chosen by its box.

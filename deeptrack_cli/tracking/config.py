@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from deeptrack_cli.control.association import CHI2_2DOF_999
 from deeptrack_cli.perception.record import Box
+
+CHI2_2DOF_999 = 13.816  # the 0.999 quantile of chi-square with 2 degrees of freedom
 
 # (low, high, low is allowed): each numeric field's allowed range; high is always allowed
 _RANGES: dict[str, tuple[float, float, bool]] = {
@@ -66,7 +67,7 @@ class TrackerConfig:
     tentative_end_after_seconds: float = 0.5  # s without a match that end a tentative track (a passing false alarm)
     target_end_after_seconds: float = 5.0  # s without a match that end the target's track (it is coasted longer)
 
-    # a sighting's spread about the truth (the association's gate noise: control/association.py, GateNoise)
+    # a sighting's spread about the truth
     range_m: float = 0.15  # m, of a distance reading, plus ...
     range_fraction: float = 0.05  # ... this fraction of the distance
     bearing_deg: float = 3.0  # of a bearing reading
@@ -79,7 +80,7 @@ class TrackerConfig:
     birth_turn_rate_sd: float = 0.5  # rad/s, of the turn rate
     min_speed: float = 0.05  # m/s: the across-heading spread of a velocity reading is taken at least at this speed
 
-    # the motion model (the target filter's process noise: control/target_filter.py, FilterNoise)
+    # the motion model's process noise
     accel: float = 0.3  # m/s^2, a robot's acceleration (white noise)
     turn_accel: float = 0.5  # rad/s^2, a robot's angular acceleration (white noise)
     turn_decay_seconds: float = 2.0  # s: predict_paths' turn rate fades as exp(-t / this); inf keeps it constant
@@ -137,7 +138,7 @@ class TargetChoice:
 # `ambiguous` recording (8 episodes x 60 s: the target's ID switches 2 at the default 0.1, 1 at 0.2, 14 at 0.3;
 # docs/training.md, "The robot detector"); the detector-follower and `evaluate` of a detector use it.
 DETECTOR_TRACKER = TrackerConfig(low_score=0.2)
-# the pair network follower's (policies/network_pipeline.py): its distance reading is within about 0.05 m in the
+# the pair network follower's (policies/follower.py): its distance reading is within about 0.05 m in the
 # empty room, and a track held to the default 0.15 m + 5 % lagged the target by 0.2-0.3 m; with the readings' own
 # spread the distance kept 0.08 m off the standoff (tuning seed, empty, 6 x 30 s). The law's feedback is on the
 # newest reading (NETWORK_PLANNER), so the track gives the target's motion: at the default acceleration, steadier

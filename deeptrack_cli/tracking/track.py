@@ -1,16 +1,19 @@
-"""One robot's track: the target filter's coordinated-turn Kalman filter, kept in the follower's odometry frame.
+"""One robot's track: a coordinated-turn Kalman filter, kept in the follower's odometry frame.
 
-The state is the one the target filter keeps, [x, y, vx, vy, w] in the follower's odometry frame
-(control/target_filter.py, whose text says why a fixed frame and a coordinated turn): there the
-follower's own motion moves nothing, so a still robot stays still however the follower drives,
-and a robot's velocity is its own. Every track of a tracker shares one ``Odometry`` (the follower's
-pose in that frame), through which a track is read in the follower's current frame.
+The state is [x, y, vx, vy, w] in the follower's odometry frame (integrated from its own
+velocity): there the follower's own motion moves nothing, so a still robot stays still however
+the follower drives, a robot's velocity is its own, and a sequence of position readings shows
+its velocity vector directly (a network's relative heading is poor: the TurtleBot is nearly
+round, so its heading shows only in how it moves). The velocity vector rotates at w (a
+coordinated turn: a constant-velocity model lags a turning robot by several degrees), with
+white-noise acceleration and angular acceleration (an extended Kalman filter: the prediction is
+non-linear in w). Every track of a tracker shares one ``Odometry`` (the follower's pose in that
+frame), through which a track is read in the follower's current frame.
 
-The motion model is the target filter's ``_turn``, written here over many states at once (a
-tracker predicts all its tracks together, with the Jacobian in closed form); tests pin both to
-the target filter's own functions. A track with no sighting is only predicted, so its spread
-grows with the process noise and the gate on it widens: a robot that was hidden is found again
-where its track has carried it.
+The motion model is written over many states at once (a tracker predicts all its tracks
+together, with the Jacobian in closed form); tests pin both to a one-state reference. A track
+with no sighting is only predicted, so its spread grows with the process noise and the gate on it
+widens: a robot that was hidden is found again where its track has carried it.
 """
 
 from __future__ import annotations
@@ -22,12 +25,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from deeptrack_cli.control.target_filter import MIN_POLAR_DISTANCE, drive_arc
 from deeptrack_cli.domain.frames import rotation, to_frame
+from deeptrack_cli.domain.motion import drive_arc
 from deeptrack_cli.perception.record import Box, Sighting
 from deeptrack_cli.tracking.config import TrackerConfig
 
-STRAIGHT_ANGLE = 1e-6  # rad: a turn of less than this in one step is taken straight (as the target filter's _turn)
+STRAIGHT_ANGLE = 1e-6  # rad: a turn of less than this in one step is taken straight
+MIN_POLAR_DISTANCE = 0.05  # m: a predicted position nearer than this is given this distance in polar form
 POSITION, MOTION, WHOLE = slice(0, 2), slice(2, 5), slice(0, 5)  # parts of the state [x, y, vx, vy, w]
 
 

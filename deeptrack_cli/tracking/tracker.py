@@ -1,10 +1,10 @@
 """A tracker of every robot in view, and of the one the follower follows among them.
 
-The follower's association (control/association.py) keeps one filter, of the target, and asks
-each frame which reading is the target's. Among look-alike robots that is not enough: a
-distractor that crosses the target's line of sight takes the target's place unless the
-distractor is tracked too. This tracker keeps one track per robot (track.py: the target
-filter's coordinated-turn Kalman filter in the follower's odometry frame) and, each frame:
+A follower that keeps one filter, of the target, and asks each frame which reading is the
+target's, is not enough among look-alike robots: a distractor that crosses the target's line of
+sight takes the target's place unless the distractor is tracked too. This tracker keeps one track
+per robot (track.py: a coordinated-turn Kalman filter in the follower's odometry frame) and, each
+frame:
 
 1. drives the follower by its own velocity and predicts every track;
 2. assigns the frame's sightings to tracks with an optimal assignment inside the gate
