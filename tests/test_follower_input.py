@@ -125,3 +125,13 @@ def test_a_replayed_recording_restarts_and_a_repeated_stamp_is_skipped():
     clock = StreamClock()
     assert [clock.check(t) for t in (5.0, 5.1, 5.1, 5.2, 0.0, 0.1)] == [
         "next", "next", "repeat", "next", "restart", "next"]
+
+
+def test_a_call_refused_after_the_tracker_moved_puts_back_every_track_it_had():
+    """A time so far on that the tracks' prediction overflows is refused after the tracker has moved the follower's
+    odometry: the target's track as last seen in the clear shares that odometry and must come back with it."""
+    follower = running_follower()
+    assert follower.pipeline.clear is not None  # the target's track in the clear is kept
+    refused(follower, "too long a gap", t=1e300)
+    v, w = follower.act(GOOD, follower.last_time + 0.1, own_velocity=(0.2, 0.05))
+    assert math.isfinite(v) and math.isfinite(w)
