@@ -39,7 +39,6 @@ It takes
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import math
 import time
@@ -67,10 +66,9 @@ from deeptrack_cli.model.checkpoint import DETECTOR_KIND, checkpoint_kind, load_
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.model.inference import PairPredictor
 from deeptrack_cli.pair_perception import PairPerceiver
-from deeptrack_cli.pipeline import Answer, Pipeline, target_hint
+from deeptrack_cli.pipeline import Ablation, Answer, Pipeline, target_hint
 from deeptrack_cli.planning.config import NETWORK_PLANNER
 from deeptrack_cli.tracking.config import NETWORK_TRACKER, TargetChoice, TrackerConfig
-from deeptrack_cli.tracking.nearest import NearestSighting
 from deeptrack_cli.tracking.tracker import Tracker
 
 NEEDED = (POSE, VELOCITY, VISIBLE_LOGIT)
@@ -95,30 +93,6 @@ def load_pair_network(path: str | Path) -> tuple[PairPredictor, float, CameraCon
             None if camera is None else CameraConfig(**camera))
 
 
-@dataclasses.dataclass(frozen=True)
-class Ablation:
-    """Which parts of the pipeline a follower runs with (all on: the follower; the module's text)."""
-
-    feed_forward: bool = True
-    filtered: bool = True
-    associate: bool = True
-    avoid: bool = True
-
-    def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not isinstance(value, bool):
-                raise ValueError(f"{field.name} must be True or False, got {value!r:.40}")
-
-    @property
-    def tracker_kind(self) -> type[Tracker]:
-        return Tracker if self.filtered else NearestSighting
-
-    def tracker(self, config: TrackerConfig) -> TrackerConfig:
-        """``config``, its gate opened wide without association (every pair of a track and a sighting is taken)."""
-        return config if self.associate else dataclasses.replace(config, gate=math.inf)
-
-
 def network_hint(perceiver, tracker: Tracker, parts: Ablation) -> np.ndarray | None:
     """What a network that takes a target hint is told of the target (``pipeline.target_hint``; zeros without
     association: it is told nothing of which robot it follows); None for a perceiver that takes none."""
@@ -138,8 +112,7 @@ def pair_network_pipeline(predictor: PairPredictor, gap_seconds: float, camera: 
     view = view or camera or CameraConfig()
     bearings = bin_bearings(view.hfov_deg, FREE_RANGE_BINS)
     perceiver = PairPerceiver(predictor, gap_seconds, camera, bearings)
-    pipeline = Pipeline(limits, view, FREE_RANGE_SCALE, FREE_RANGE_BINS, planner, parts.tracker(tracker), parts.avoid,
-                        parts.tracker_kind, law_on_sighting=True, feed_forward=parts.feed_forward)
+    pipeline = Pipeline(limits, view, FREE_RANGE_SCALE, FREE_RANGE_BINS, planner, tracker, parts, law_on_sighting=True)
     return perceiver, pipeline
 
 
@@ -168,9 +141,8 @@ class Follower:
             planner, tracker = stored_pipeline(payload, str(path))
             config = model.config
             camera = CameraConfig(width=config.width, height=config.height, hfov_deg=config.hfov_deg)
-            pipeline = Pipeline(LIMITS, camera, config.free_floor_scale, config.free_floor_bins, planner,
-                                parts.tracker(tracker), parts.avoid, parts.tracker_kind,
-                                feed_forward=parts.feed_forward)
+            pipeline = Pipeline(LIMITS, camera, config.free_floor_scale, config.free_floor_bins, planner, tracker,
+                                parts)
             return cls(DetectorPerceiver(model, pipeline.bearings, tracker.low_score), pipeline, standoff, parts)
         return cls.on_pair_network(*load_pair_network(path), standoff, parts)
 
@@ -188,7 +160,7 @@ class Follower:
         if target is not None:
             if not isinstance(target, TargetChoice):
                 raise ValueError(f"target must be a TargetChoice (a box or a bearing), got {type(target).__name__}")
-            size = getattr(self.perceiver, "size", None)
+            size = self.size
             if target.box is not None and size is None:
                 raise ValueError("a pair network reads one robot, the one it was trained to follow: give no box "
                                  "(or a bearing), or load a robot detector's checkpoint")

@@ -13,6 +13,7 @@ tracks' predicted paths. Until the target has a track it turns on the spot to lo
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -29,6 +30,7 @@ from deeptrack_cli.planning.planner import Plan, Planner
 from deeptrack_cli.planning.scan_map import ScanMap
 from deeptrack_cli.planning.scene import Drive, PlanScene
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
+from deeptrack_cli.tracking.nearest import NearestSighting
 from deeptrack_cli.tracking.tracker import Tracker
 
 ROBOT = RobotConfig()  # the follower's own wheels: known to it, not the simulator's truth
@@ -110,6 +112,32 @@ def lifted(path: np.ndarray, clear_path: np.ndarray, eye: np.ndarray) -> np.ndar
 
 
 @dataclass(frozen=True)
+class Ablation:
+    """Which parts of the pipeline a follower runs with; all on by default, each off is an ablation: the law without
+    the target's velocity (``feed_forward``), each robot the nearest sighting standing still (``filtered``:
+    tracking/nearest.py), the tracker's gate opened (``associate``), open floor for the planner (``avoid``)."""
+
+    feed_forward: bool = True
+    filtered: bool = True
+    associate: bool = True
+    avoid: bool = True
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not isinstance(value, bool):
+                raise ValueError(f"{field.name} must be True or False, got {value!r:.40}")
+
+    @property
+    def tracker_kind(self) -> type[Tracker]:
+        return Tracker if self.filtered else NearestSighting
+
+    def tracker(self, config: TrackerConfig) -> TrackerConfig:
+        """``config``, its gate opened wide without association (every pair of a track and a sighting is taken)."""
+        return config if self.associate else dataclasses.replace(config, gate=math.inf)
+
+
+@dataclass(frozen=True)
 class Answer:
     """One frame's decision: the command, where the target's track puts it (None: no target yet) and a note."""
 
@@ -122,16 +150,16 @@ class Pipeline:
     """The tracker, the scan map and the planner of one follower (the module's text)."""
 
     def __init__(self, limits: FollowerLimits, camera: CameraConfig, scan_reach: float, scan_bins: int,
-                 planner: PlannerConfig, tracker: TrackerConfig, uses_map: bool = True,
-                 tracker_kind: type[Tracker] = Tracker, law_on_sighting: bool = False, feed_forward: bool = True):
-        """``camera``: the follower's (its view, and where it sits: how near it sees the floor); ``tracker_kind``
-        the tracker's class (tracking/nearest.py's ``NearestSighting`` is the ablation without one);
-        ``law_on_sighting``: the law's feedback on the place of the target's newest sighting (``law_estimate``);
-        ``feed_forward=False``: the law without the target's velocity (the ablation of Deep-Track's idea)."""
-        self.tracker_kind, self.law_on_sighting, self.feed_forward = tracker_kind, law_on_sighting, feed_forward
+                 planner: PlannerConfig, tracker: TrackerConfig, parts: Ablation = Ablation(),
+                 law_on_sighting: bool = False):
+        """``camera``: the follower's (its view, and where it sits: how near it sees the floor); ``parts``: which
+        parts it runs with (``Ablation``); ``law_on_sighting``: the law's feedback on the place of the target's
+        newest sighting (``law_estimate``)."""
+        self.tracker_kind, self.law_on_sighting, self.feed_forward = parts.tracker_kind, law_on_sighting, \
+            parts.feed_forward
         hfov_deg = camera.hfov_deg
         self.camera = camera
-        self.limits, self.tracker_config, self.uses_map = limits, tracker, uses_map
+        self.limits, self.tracker_config, self.uses_map = limits, parts.tracker(tracker), parts.avoid
         self.drive = follower_drive(limits)
         self.planner = Planner(self.drive, planner)
         self.half_fov = math.radians(hfov_deg) / 2

@@ -12,7 +12,7 @@ from deeptrack_cli.configs.sim import CameraConfig
 from deeptrack_cli.configs.track import FOLLOWER_V_RANGE, FOLLOWER_W_MAX
 from deeptrack_cli.envs.limits import FollowerLimits
 from deeptrack_cli.perception.record import DETECTOR, TRUTH, Perception, Sighting
-from deeptrack_cli.pipeline import Pipeline, covered, law_estimate, track_estimate
+from deeptrack_cli.pipeline import Ablation, Pipeline, covered, law_estimate, track_estimate
 from deeptrack_cli.planning.config import DETECTOR_PLANNER
 from deeptrack_cli.tracking import Tracker
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice
@@ -34,7 +34,7 @@ def run(cover_from: float) -> list[tuple[float, float]]:
     ``cover_from`` s a robot 1.0 m away, its box across the target's, makes the detector read the target 0.7 m
     too near."""
     pipeline = Pipeline(FollowerLimits(*FOLLOWER_V_RANGE, FOLLOWER_W_MAX), CAMERA, 3.0, 12, DETECTOR_PLANNER,
-                        DETECTOR_TRACKER, uses_map=False)
+                        DETECTOR_TRACKER, Ablation(avoid=False))
     pipeline.reset(TargetChoice(bearing=0.0))
     own, out = np.zeros(2), []
     for k in range(40):

@@ -27,23 +27,20 @@ from deeptrack_cli.envs.overlay import MarkedBox
 from deeptrack_cli.errors import UserInputError
 from deeptrack_cli.model.detector_checkpoint import load_detector
 from deeptrack_cli.perception.record import FreeFloor, Perception
-from deeptrack_cli.pipeline import Pipeline
+from deeptrack_cli.pipeline import Ablation, Pipeline
 from deeptrack_cli.planning.config import DETECTOR_PLANNER, PlannerConfig
 from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import CONTINUOUS, NO_AIM, Action, Policy, PolicyContext, register
 from deeptrack_cli.policies.tracked_video import path_pixels, track_marks
 from deeptrack_cli.tracking.config import DETECTOR_TRACKER, TargetChoice, TrackerConfig
-from deeptrack_cli.tracking.nearest import NearestSighting
-from deeptrack_cli.tracking.tracker import Tracker
 
 
 @register("detector-follower")
 class DetectorFollowerPolicy(Policy):
     modes = frozenset({CONTINUOUS})
     needs_model = True
-    uses_map = True
+    parts = Ablation()  # every part of the pipeline (a subclass's ablation switches one off)
     law_on_sighting = False  # the law's feedback on the track's place (the detector's own are coarser)
-    tracker_kind: type[Tracker] = Tracker
 
     def __init__(self, context: PolicyContext):
         super().__init__(context)
@@ -59,7 +56,7 @@ class DetectorFollowerPolicy(Policy):
         """The pipeline with ``stored`` (the checkpoint's planner and tracker) under the run's --planner, --tracker."""
         self.pipeline = Pipeline(context.limits, context.camera, reach, bins,
                                  planner_config(context.planner, stored[0]),
-                                 tracker_config(context.tracker, stored[1]), self.uses_map, self.tracker_kind,
+                                 tracker_config(context.tracker, stored[1]), self.parts,
                                  self.law_on_sighting)
         self.wheels = Wheels(self.pipeline.drive)
         self.bearings = self.pipeline.bearings
@@ -135,14 +132,14 @@ class DetectorFollowerPolicy(Policy):
 
 @register("detector-follower-no-map")
 class DetectorFollowerWithoutMap(DetectorFollowerPolicy):
-    uses_map = False
+    parts = Ablation(avoid=False)
 
 
 @register("detector-follower-no-tracker")
 class DetectorFollowerWithoutTracker(DetectorFollowerPolicy):
     """Each robot the detection nearest where it was last seen, standing still (tracking/nearest.py)."""
 
-    tracker_kind = NearestSighting
+    parts = Ablation(filtered=False)
 
 
 @register("detector-follower-true-perception")

@@ -24,8 +24,9 @@ import numpy as np
 
 from deeptrack_cli.configs.pipeline import planner_config, tracker_config
 from deeptrack_cli.errors import UserInputError
-from deeptrack_cli.follower import Ablation, load_pair_network, network_hint, pair_network_pipeline
+from deeptrack_cli.follower import load_pair_network, network_hint, pair_network_pipeline
 from deeptrack_cli.perception.record import Perception
+from deeptrack_cli.pipeline import Ablation
 from deeptrack_cli.planning.config import NETWORK_PLANNER
 from deeptrack_cli.planning.planner import Wheels
 from deeptrack_cli.policies.base import Policy, PolicyContext, register
