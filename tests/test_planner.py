@@ -282,10 +282,28 @@ def test_law_first_in_the_open_is_the_whole_lattices_decision():
         assert math.isnan(open_plan.cost) == keeps_clear and not math.isnan(room_plan.cost)
 
 
+def test_backing_off_only_while_the_target_is_nearer_than_its_share_of_the_standoff():
+    """A target standing 0.5 m ahead of a follower that keeps 1.5 m: the planner backs off; with ``back_off_below``
+    under 0.5 / 1.5 neither a sequence nor the law's command held (asking -0.2 m/s) does, and it does again with the
+    share above it."""
+    target = turn_path(np.array([0.5, 0.0]), 0.0, 0.0, 0.0, Planner(DRIVE).times)
+    law = np.array([-0.2, 0.0])
+    assert Planner(DRIVE).plan(scene([0.0, 0.0, 0.0], target, law=law)).command[0] < 0
+    for share in (0.0, 0.3):
+        plan = Planner(DRIVE, PlannerConfig(back_off_below=share)).plan(scene([0.0, 0.0, 0.0], target, law=law))
+        assert plan.command[0] >= 0 and plan.sequence[..., 0].min() >= 0 and not plan.collides
+        assert np.diff(plan.path[:, 0]).min() >= -1e-9  # it never rolls back along its heading
+        law_first = Planner(DRIVE, PlannerConfig(back_off_below=share, law_first=1))
+        assert law_first.plan(scene([0.0, 0.0, 0.0], target, law=law)).command[0] >= 0
+    near = Planner(DRIVE, PlannerConfig(back_off_below=0.4)).plan(scene([0.0, 0.0, 0.0], target, law=law))
+    assert near.command[0] < 0
+
+
 @pytest.mark.parametrize("change", [{"first_seconds": 0.5, "second_seconds": 1.0}, {"step_seconds": 0.0},
                                     {"first_turns": 0}, {"view_weight": -1.0}, {"band_share": 1.5},
                                     {"second_step_seconds": 5.0}, {"clearance": math.nan}, {"first_speeds": 2.5},
-                                    {"law_first": 2}, {"law_first": 1.0}])
+                                    {"law_first": 2}, {"law_first": 1.0}, {"back_off_below": -0.1},
+                                    {"back_off_below": math.nan}, {"clearance": math.inf}])
 def test_config_refuses_values_out_of_range(change):
     with pytest.raises(ValueError, match="planner"):
         PlannerConfig(**change)

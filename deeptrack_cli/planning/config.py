@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+INFINITE = ("back_off_below",)  # the settings that may be inf
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
@@ -45,11 +47,15 @@ class PlannerConfig:
     change_weight: float = 0.5  # per (m/s)^2 and (rad/s)^2 of change from the command driven now
     collision_cost: float = 1.0e4  # a rollout that touches anything
     law_first: int = 0  # 1: drive the law's command while its rollout meets nothing of the map's or the robots'
+    # share of the standoff: a sequence backs off only while the target is nearer than this (inf: whenever it is
+    # the cheapest; 0: never)
+    back_off_below: float = math.inf
 
     def __post_init__(self) -> None:
         for item in fields(self):
             value = getattr(self, item.name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value) or (
+                    math.isinf(value) and item.name not in INFINITE):
                 raise ValueError(f"planner {item.name} {value!r} is not a finite number")
         positive = ("geodesic_cell", "first_seconds", "second_seconds", "step_seconds", "second_step_seconds",
                     "robot_radius", "fade_seconds")
@@ -58,6 +64,9 @@ class PlannerConfig:
                 raise ValueError(f"planner {name} {getattr(self, name)} must be positive")
         if self.law_first not in (0, 1) or not isinstance(self.law_first, int):
             raise ValueError(f"planner law_first {self.law_first!r} is not 0 or 1 (1: the law first)")
+        if not self.back_off_below >= 0:
+            raise ValueError(f"planner back_off_below {self.back_off_below} is negative; give a share of the standoff "
+                             "(0: never back off, inf: whenever it is the cheapest)")
         for name in ("first_speeds", "first_turns", "second_speeds", "second_turns"):
             value = getattr(self, name)
             if not isinstance(value, int) or not 1 <= value <= 41:
@@ -85,8 +94,15 @@ class PlannerConfig:
 
 # the detector follower's planner: a look-alike in the line of sight takes the target's place in the detector's
 # frame and makes it read the target behind it too near, so standing there costs as an obstacle's hiding does;
-# the truth sees through it (the expert kept 11 of 12 tuning episodes with this cost, 12 without: docs/worlds.md)
-DETECTOR_PLANNER = PlannerConfig(robot_hidden_weight=6.0)
+# the truth sees through it (the expert kept 11 of 12 tuning episodes with this cost, 12 without: docs/worlds.md).
+# It backs off only while the target is nearer than 0.7 of the standoff: its camera sees only ahead, so what
+# stands behind it is a scan seconds old. In a drawn world the target keeps 0.75 of the standoff from it, so
+# there it never does; in the empty room, where a target may drive at it, it still keeps the band (which ends
+# at 0.5). On the tuning seed (48 x 60 s a world) backing off into a post it had passed or a distractor behind
+# it was 2 of the 4 collisions of `distracted`; with this, success 0.85 / 0.69 / 0.69 -> 0.88 / 0.75 / 0.85 in
+# `single` / `distracted` / `ambiguous`, collisions 0.04 / 0.08 / 0.06 -> 0.02 / 0.00 / 0.02, the empty
+# room's 24 x 60 s all kept (docs/worlds.md, "It does not back off blind")
+DETECTOR_PLANNER = PlannerConfig(robot_hidden_weight=6.0, back_off_below=0.7)
 
 # today's pair network on the pipeline (policies/follower.py): in the open the law drives, its feedback on
 # the network's newest reading, and the planner takes over where the law's rollout meets a wall, an obstacle or

@@ -137,12 +137,16 @@ class Planner:
             plan = self._law_in_the_open(scene)
             if plan is not None:
                 return plan
-        sequences, layout = self._sequences(scene.law)
+        backs = self.backs_off(scene)
+        sequences, layout = self._sequences(scene.law, backs)
         points = self._roll(scene, sequences, layout)
         costs = point_costs(self.config, scene, points, layout, self.reach)
         field = self._field(scene)
         cost, collides = self._lattice_costs(scene, sequences, layout, points, costs, field)
         turn_cost, turn_collides = self._turn_costs(scene, layout, points, costs, field)
+        if not backs:  # a sequence that backs off is not a choice now
+            cost = np.where(sequences[:, :, 0].min(axis=1) < 0, np.inf, cost)
+            turn_cost = np.where(self.turn_sequences[:, 1, 0] < 0, np.inf, turn_cost)
         if self.config.law_first and scene.law is not None:
             held = len(self.sequences)  # the law's command held comes first after the lattice (``_sequences``)
             if not costs.hazards(layout.lattice_index[held:held + 1])[0]:
@@ -159,20 +163,28 @@ class Planner:
         return Plan(sequences[best, 0].copy(), sequences[best].copy(), points.poses(layout.lattice_index[best]),
                     float(cost[best]), bool(collides.all() and turn_collides.all()))
 
+    def backs_off(self, scene: PlanScene) -> bool:
+        """Whether a sequence may back off this tick: while the target is nearer than ``back_off_below`` of the
+        standoff (always without a target)."""
+        if math.isinf(self.config.back_off_below) or scene.target is None:
+            return True
+        distance = math.hypot(float(scene.target[0, 0] - scene.pose[0]), float(scene.target[0, 1] - scene.pose[1]))
+        return distance < self.config.back_off_below * scene.standoff
+
     def _law_in_the_open(self, scene: PlanScene) -> Plan | None:
         """The law's command held, when nothing but the target is near (``open_floor``) and its rollout does not
         touch the target: what ``law_first`` drives there, without scoring the lattice (its cost is not
         summed: NaN). None: the whole lattice decides."""
-        held = self._held(scene.law)
+        held = self._held(scene.law, self.backs_off(scene))
         poses, _ = self.rollout(scene.pose[None], scene.velocity[None], held[:1, :], self.times, self.steps)
         if touches_target(self.config, scene, poses[0, :, :2]):
             return None
         self.previous = held.copy()
         return Plan(held[0].copy(), held, poses[0], math.nan, False)
 
-    def _sequences(self, law: np.ndarray | None) -> tuple[np.ndarray, Layout]:
+    def _sequences(self, law: np.ndarray | None, backs: bool = True) -> tuple[np.ndarray, Layout]:
         """(N, 2, 2) the lattice, then the law's command held and the last tick's choice; their points' layout."""
-        extras = [seq for seq in (self._held(law), self.previous) if seq is not None]
+        extras = [seq for seq in (self._held(law, backs), self.previous) if seq is not None]
         sequences = np.concatenate([self.sequences, np.asarray(extras).reshape(-1, 2, 2)]) if extras \
             else self.sequences
         if len(extras) not in self.layouts:
@@ -252,10 +264,12 @@ class Planner:
         cost += costs.lost(self.config, scene, layout.turn_index, self.times, self.steps)
         return cost, collision > 0
 
-    def _held(self, law: np.ndarray | None) -> np.ndarray | None:
+    def _held(self, law: np.ndarray | None, backs: bool = True) -> np.ndarray | None:
+        """The law's command held for the whole horizon, within the wheels' limits (and not backing off unless
+        ``backs``)."""
         if law is None:
             return None
-        v = min(max(law[0], self.drive.v_min), self.drive.v_max)  # np.clip's value, without its call
+        v = min(max(law[0], self.drive.v_min if backs else 0.0), self.drive.v_max)  # np.clip's, without its call
         w = min(max(law[1], -self.drive.w_max), self.drive.w_max)
         return np.array([[v, w], [v, w]], dtype=REAL)
 
