@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from deeptrack_cli.domain.motion import drive_arc
 from deeptrack_cli.perception.record import TRUTH, Perception, Sighting
 from deeptrack_cli.tracking import TargetChoice, Tracker, TrackerConfig, assign
+from deeptrack_cli.tracking.assignment import assign_in_two_stages, likelihood_costs
 from deeptrack_cli.tracking.track import rotation, turn_jacobians, turn_many
 
 DT = 0.1  # s between frames
@@ -120,6 +121,36 @@ def test_the_tracker_gives_two_tracks_the_optimal_assignment_of_two_sightings():
                  (0.0, 0.0), DT)
     assert first.matched and second.matched and len(tracker.all_tracks) == 2
     assert first.position()[1] > 0.05 and second.position()[1] > 0.45
+
+
+def test_a_pair_costs_its_likelihood_so_a_sure_track_keeps_a_sighting_an_unsure_one_is_nearer_to_by_distance():
+    """Track 0 is sure (0.05 m) and 0.05 m from the sighting, track 1 unsure (0.5 m) and 0.25 m from it: by the
+    Mahalanobis distance alone the unsure track is nearer; by the likelihood the sure one takes it."""
+    tracks = np.array([[2.0, 0.0], [2.3, 0.0]])
+    spread = np.array([np.diag([0.05 ** 2, 1e-4]), np.diag([0.5 ** 2, 1e-2])])
+    sighting, noise = np.array([[2.05, 0.0]]), np.array([np.diag([0.05 ** 2, 1e-4])])
+    gated, likelihood = likelihood_costs(tracks, spread, sighting, noise)
+    assert gated[1, 0] < gated[0, 0] < 13.8
+    assert assign(gated, 13.8) == [(1, 0)] and assign(likelihood, 13.8, gated) == [(0, 0)]
+    assert assign(likelihood, 0.1, gated) == []  # the gate stays on the distance
+
+
+def test_tentative_tracks_take_only_the_confident_sightings_confirmed_tracks_left():
+    one = np.array([[2.0], [1.0]])  # row 1 tentative, nearer to the one sighting than row 0 is
+    assert assign_in_two_stages(one, [0], [], 13.8) == [(1, 0)]
+    assert assign_in_two_stages(one, [0], [], 13.8, tentative=[1]) == [(0, 0)]
+    two = np.array([[2.0, 20.0], [1.0, 3.0]])  # the tentative row takes the sighting left over
+    assert sorted(assign_in_two_stages(two, [0, 1], [], 13.8, tentative=[1])) == [(0, 0), (1, 1)]
+    assert assign_in_two_stages(two, [0], [1], 13.8, tentative=[1]) == [(0, 0)]  # and never a weak one
+    for first, sure_takes_it in ((0, False), (1, True)):  # a robot seen 0.3 m left of a still one's track, and a
+        tracker = Tracker(TrackerConfig(confirmed_first=first))  # track born 0.45 m left of it a frame before
+        still_frames(tracker, [(3.0, 0.0)], 10)
+        sure = track_at(tracker, (3.0, 0.0))
+        tracker.step(frame(10, Sighting(3.0, 0.0, CONFIDENT, TRUTH), Sighting(3.0, 0.45, CONFIDENT, TRUTH)),
+                     (0.0, 0.0), DT)
+        young = next(track for track in tracker.all_tracks if not track.confirmed)
+        tracker.step(frame(11, Sighting(3.0, 0.3, CONFIDENT, TRUTH)), (0.0, 0.0), DT)
+        assert (sure.matched, young.matched) == (sure_takes_it, not sure_takes_it)
 
 
 # identities, births, ends, coasting
@@ -303,6 +334,8 @@ def test_a_target_choice_inside_the_frame_and_view_passes_and_both_at_once_is_re
     ({"bearing_deg": float("nan")}, "bearing_deg = nan"),
     ({"turn_decay_seconds": 0.0}, "turn_decay_seconds = 0.0"),
     ({"accel": "fast"}, "accel = 'fast'"),
+    ({"likelihood_cost": 2}, "likelihood_cost = 2"),
+    ({"confirmed_first": 1.0}, "confirmed_first = 1.0"),
 ])
 def test_the_config_refuses_bad_values_in_one_line_naming_the_field_and_its_range(changes, fragment):
     with pytest.raises(ValueError) as refused:

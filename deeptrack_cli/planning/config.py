@@ -101,7 +101,8 @@ class PlannerConfig:
 # at 0.5). On the tuning seed (48 x 60 s a world) backing off into a post it had passed or a distractor behind
 # it was 2 of the 4 collisions of `distracted`; with this, success 0.85 / 0.69 / 0.69 -> 0.88 / 0.75 / 0.85 in
 # `single` / `distracted` / `ambiguous`, collisions 0.04 / 0.08 / 0.06 -> 0.02 / 0.00 / 0.02, the empty
-# room's 24 x 60 s all kept (docs/worlds.md, "It does not back off blind")
+# room's 24 x 60 s all kept; on the benchmark's seed 0, measured after, no better (16 of 30 against 17, its
+# collisions all driving forward: docs/worlds.md, "It does not back off blind")
 DETECTOR_PLANNER = PlannerConfig(robot_hidden_weight=6.0, back_off_below=0.7)
 
 # today's pair network on the pipeline (policies/follower.py): in the open the law drives, its feedback on

@@ -36,6 +36,8 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "accel": (0.0, math.inf, False),
     "turn_accel": (0.0, math.inf, False),
     "turn_decay_seconds": (0.0, math.inf, False),
+    "likelihood_cost": (0, 1, True),
+    "confirmed_first": (0, 1, True),
 }
 
 
@@ -60,6 +62,8 @@ class TrackerConfig:
     high_score: float = 0.5  # a sighting at or above this score is confident: it may start a track
     low_score: float = 0.1  # a sighting below this score is ignored; between the two it only extends a track
     gate: float = CHI2_2DOF_999  # squared Mahalanobis distance in (distance, bearing) beyond which a pair is refused
+    likelihood_cost: int = 0  # 1: a pair costs its negative log-likelihood (the distance favours unsure tracks)
+    confirmed_first: int = 0  # 1: tentative tracks take only the confident sightings confirmed ones left
 
     # a track's life
     confirm_hits: int = 3  # matches (its first sighting included) that confirm a tentative track
@@ -97,6 +101,10 @@ class TrackerConfig:
         if not isinstance(self.confirm_hits, int):
             raise ValueError(f"TrackerConfig.confirm_hits = {self.confirm_hits!r} is outside the allowed range "
                              "of whole numbers [1, inf)")
+        for name in ("likelihood_cost", "confirmed_first"):
+            if getattr(self, name) not in (0, 1) or not isinstance(getattr(self, name), int):
+                raise ValueError(f"TrackerConfig.{name} = {getattr(self, name)!r} is outside the allowed range "
+                                 "{0, 1}")
 
 
 @dataclass(frozen=True)
@@ -136,8 +144,11 @@ class TargetChoice:
 # The tracker on the robot detector's output (model/detector.py): its sightings under 0.2 are mostly second peaks
 # beside a robot already found, so they are not taken even to extend a track. Chosen on the tuning seed 1000's
 # `ambiguous` recording (8 episodes x 60 s: the target's ID switches 2 at the default 0.1, 1 at 0.2, 14 at 0.3;
-# docs/training.md, "The robot detector"); the detector-follower and `evaluate` of a detector use it.
-DETECTOR_TRACKER = TrackerConfig(low_score=0.2)
+# docs/training.md, "The robot detector"); the detector-follower and `evaluate` of a detector use it. A pair costs
+# its likelihood and tentative tracks wait for what the confirmed ones leave: on the tuning seed's 12 x 60 s
+# `ambiguous` recording a track born beside the target took its sightings while the target's own track coasted
+# onto a distractor; every switch 27 -> 14, the target's 5 -> 3 (on seed 502's held-out recording 6 -> 0)
+DETECTOR_TRACKER = TrackerConfig(low_score=0.2, likelihood_cost=1, confirmed_first=1)
 # the pair network follower's (policies/follower.py): its distance reading is within about 0.05 m in the
 # empty room, and a track held to the default 0.15 m + 5 % lagged the target by 0.2-0.3 m; with the readings' own
 # spread the distance kept 0.08 m off the standoff (tuning seed, empty, 6 x 30 s). The law's feedback is on the

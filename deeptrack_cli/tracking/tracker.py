@@ -10,7 +10,9 @@ frame:
 2. assigns the frame's sightings to tracks with an optimal assignment inside the gate
    (assignment.py), in two stages as ByteTrack does: the confident sightings against every
    track, then the weak ones against the tracks still unmatched, so a robot half hidden (a weak
-   sighting) keeps its track while a weak false alarm starts none;
+   sighting) keeps its track while a weak false alarm starts none (with ``confirmed_first`` the
+   tentative tracks wait for a third stage, as ByteTrack's do, and with ``likelihood_cost`` a pair
+   costs its negative log-likelihood, not its distance alone);
 3. corrects each matched track, starts a tentative track from each unmatched confident sighting
    (confirmed after ``confirm_hits`` matches) and ends the tracks unmatched for too long.
 
@@ -27,7 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from deeptrack_cli.perception.record import Perception, Sighting
-from deeptrack_cli.tracking.assignment import assign_in_two_stages, box_overlap, gate_costs
+from deeptrack_cli.tracking.assignment import assign_in_two_stages, box_overlap, gate_costs, likelihood_costs
 from deeptrack_cli.tracking.config import TargetChoice, TrackerConfig
 from deeptrack_cli.tracking.track import Odometry, Track, _turn_terms, correct, predict_many, to_polar
 
@@ -92,8 +94,10 @@ class Tracker:
                 states[unseen, 4] *= math.exp(-dt / self.config.turn_decay_seconds)
         pairs = []
         if sightings:
-            costs = self._costs(states, covariances, sightings)
-            pairs = assign_in_two_stages(costs, confident, weak, self.config.gate)
+            gated, costs = self._costs(states, covariances, sightings)
+            tentative = [k for k, track in enumerate(self._tracks) if not track.confirmed] \
+                if self.config.confirmed_first else []
+            pairs = assign_in_two_stages(costs, confident, weak, self.config.gate, gated, tentative)
         if pairs:
             rows = [k for k, _ in pairs]
             states[rows], covariances[rows] = correct(states[rows], covariances[rows],
@@ -105,15 +109,22 @@ class Tracker:
             self._tracks[k].count_match(sightings[n], self.config)
         return pairs
 
-    def _costs(self, states: np.ndarray, covariances: np.ndarray, sightings: list[Sighting]) -> np.ndarray:
-        """(K, N) the gate's squared Mahalanobis distance of every sighting from every track's prediction."""
+    def _costs(self, states: np.ndarray, covariances: np.ndarray,
+               sightings: list[Sighting]) -> tuple[np.ndarray, np.ndarray]:
+        """(K, N) the gate's squared Mahalanobis distance of every sighting from every track's prediction, and
+        (K, N) what the assignment minimises: that distance, or with ``likelihood_cost`` the pair's negative
+        log-likelihood (assignment.py)."""
         distance, bearing, track_cov = to_polar(self.odometry.to_follower(states[:, :2]), self.odometry,
                                                 covariances[:, :2, :2])
         polar = np.array([(s.distance, s.bearing) for s in sightings])
         sighting_cov = np.zeros((len(sightings), 2, 2))
         sighting_cov[:, 0, 0] = (self.config.range_m + self.config.range_fraction * polar[:, 0]) ** 2
         sighting_cov[:, 1, 1] = math.radians(self.config.bearing_deg) ** 2
-        return gate_costs(np.stack([distance, bearing], axis=1), track_cov, polar, sighting_cov)
+        predicted = np.stack([distance, bearing], axis=1)
+        if self.config.likelihood_cost:
+            return likelihood_costs(predicted, track_cov, polar, sighting_cov)
+        gated = gate_costs(predicted, track_cov, polar, sighting_cov)
+        return gated, gated
 
     def _start(self, sighting: Sighting) -> Track:
         track = Track.start(self._next_id, sighting, self.odometry, self.config)
