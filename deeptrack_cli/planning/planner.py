@@ -75,6 +75,7 @@ class Planner:
         self.turn_sequences, self.turn_switch = turn_first_sequences(config, drive, self.sequences)
         self.sequences, self.firsts = self.sequences.astype(REAL), self.firsts.astype(REAL)
         self.turn_sequences, self.turn_switch = self.turn_sequences.astype(REAL), self.turn_switch.astype(REAL)
+        self.turn_backs = self.turn_sequences[:, 1, 0] < 0  # the sequences that turn first and then back off
         first = config.step_seconds * np.arange(1, int(round(config.first_seconds / config.step_seconds)) + 1)
         second = config.first_seconds + config.second_step_seconds * np.arange(
             1, int(round(config.second_seconds / config.second_step_seconds)) + 1)
@@ -133,11 +134,11 @@ class Planner:
         scene = dataclasses.replace(scene, pose=np.asarray(scene.pose, REAL), velocity=np.asarray(scene.velocity, REAL),
                                     target=None if scene.target is None else np.asarray(scene.target, REAL),
                                     others=np.asarray(scene.others, REAL))
+        backs = self.backs_off(scene)
         if self.config.law_first and scene.law is not None and open_floor(scene, self.reach):
-            plan = self._law_in_the_open(scene)
+            plan = self._law_in_the_open(scene, backs)
             if plan is not None:
                 return plan
-        backs = self.backs_off(scene)
         sequences, layout = self._sequences(scene.law, backs)
         points = self._roll(scene, sequences, layout)
         costs = point_costs(self.config, scene, points, layout, self.reach)
@@ -146,7 +147,7 @@ class Planner:
         turn_cost, turn_collides = self._turn_costs(scene, layout, points, costs, field)
         if not backs:  # a sequence that backs off is not a choice now
             cost = np.where(sequences[:, :, 0].min(axis=1) < 0, np.inf, cost)
-            turn_cost = np.where(self.turn_sequences[:, 1, 0] < 0, np.inf, turn_cost)
+            turn_cost = np.where(self.turn_backs, np.inf, turn_cost)
         if self.config.law_first and scene.law is not None:
             held = len(self.sequences)  # the law's command held comes first after the lattice (``_sequences``)
             if not costs.hazards(layout.lattice_index[held:held + 1])[0]:
@@ -171,11 +172,11 @@ class Planner:
         distance = math.hypot(float(scene.target[0, 0] - scene.pose[0]), float(scene.target[0, 1] - scene.pose[1]))
         return distance < self.config.back_off_below * scene.standoff
 
-    def _law_in_the_open(self, scene: PlanScene) -> Plan | None:
+    def _law_in_the_open(self, scene: PlanScene, backs: bool) -> Plan | None:
         """The law's command held, when nothing but the target is near (``open_floor``) and its rollout does not
         touch the target: what ``law_first`` drives there, without scoring the lattice (its cost is not
         summed: NaN). None: the whole lattice decides."""
-        held = self._held(scene.law, self.backs_off(scene))
+        held = self._held(scene.law, backs)
         poses, _ = self.rollout(scene.pose[None], scene.velocity[None], held[:1, :], self.times, self.steps)
         if touches_target(self.config, scene, poses[0, :, :2]):
             return None

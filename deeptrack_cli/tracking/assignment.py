@@ -31,22 +31,27 @@ def gate_costs(track_polar: np.ndarray, track_covariances: np.ndarray, sighting_
     ``track_polar`` (K, 2) and ``sighting_polar`` (N, 2) are (distance m, bearing rad); the covariances
     (K, 2, 2) and (N, 2, 2) are over the same; the bearing's difference is wrapped to (-pi, pi].
     """
-    nu = sighting_polar[None, :, :] - track_polar[:, None, :]
-    nu[..., 1] = np.remainder(nu[..., 1] + np.pi, 2 * np.pi) - np.pi
-    spread = track_covariances[:, None] + sighting_covariances[None, :]
-    a, b, c, d = spread[..., 0, 0], spread[..., 0, 1], spread[..., 1, 0], spread[..., 1, 1]
-    n0, n1 = nu[..., 0], nu[..., 1]
-    return (d * n0 ** 2 - (b + c) * n0 * n1 + a * n1 ** 2) / (a * d - b * c)
+    return _distances(track_polar, track_covariances, sighting_polar, sighting_covariances)[0]
 
 
 def likelihood_costs(track_polar: np.ndarray, track_covariances: np.ndarray, sighting_polar: np.ndarray,
                      sighting_covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(K, N) the gate's squared Mahalanobis distances (``gate_costs``) and (K, N) each pair's negative
     log-likelihood up to a constant: that distance plus log det (P_k + R_n)."""
-    gated = gate_costs(track_polar, track_covariances, sighting_polar, sighting_covariances)
-    spread = track_covariances[:, None] + sighting_covariances[None, :]
-    determinant = spread[..., 0, 0] * spread[..., 1, 1] - spread[..., 0, 1] * spread[..., 1, 0]
+    gated, determinant = _distances(track_polar, track_covariances, sighting_polar, sighting_covariances)
     return gated, gated + np.log(determinant)
+
+
+def _distances(track_polar: np.ndarray, track_covariances: np.ndarray, sighting_polar: np.ndarray,
+               sighting_covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, N) the squared Mahalanobis distances (``gate_costs``) and (K, N) the determinants of the pairs' spreads."""
+    nu = sighting_polar[None, :, :] - track_polar[:, None, :]
+    nu[..., 1] = np.remainder(nu[..., 1] + np.pi, 2 * np.pi) - np.pi
+    spread = track_covariances[:, None] + sighting_covariances[None, :]
+    a, b, c, d = spread[..., 0, 0], spread[..., 0, 1], spread[..., 1, 0], spread[..., 1, 1]
+    n0, n1 = nu[..., 0], nu[..., 1]
+    determinant = a * d - b * c
+    return (d * n0 ** 2 - (b + c) * n0 * n1 + a * n1 ** 2) / determinant, determinant
 
 
 def assign(costs: np.ndarray, gate: float, gated: np.ndarray | None = None) -> list[tuple[int, int]]:
